@@ -1,0 +1,189 @@
+//! Convex shapes for occlusion and collision: spheres, capsules, boxes, vertical cylinders.
+
+use glam::Vec3;
+use serde::{Deserialize, Serialize};
+
+use crate::{Ray, RayCast};
+
+/// Below this, a direction component counts as parallel to a face or axis.
+const PARALLEL_EPS: f32 = 1e-12;
+
+/// The interval where `origin + t * dir` has `lo <= s(t) <= hi` for `s(t) = s0 + t * ds`.
+fn slab(s0: f32, ds: f32, lo: f32, hi: f32) -> Option<(f32, f32)> {
+    if ds.abs() < PARALLEL_EPS {
+        return (s0 >= lo && s0 <= hi).then_some((f32::NEG_INFINITY, f32::INFINITY));
+    }
+    let (a, b) = ((lo - s0) / ds, (hi - s0) / ds);
+    Some((a.min(b), a.max(b)))
+}
+
+fn intersect(a: (f32, f32), b: (f32, f32)) -> Option<(f32, f32)> {
+    let interval = (a.0.max(b.0), a.1.min(b.1));
+    (interval.0 <= interval.1).then_some(interval)
+}
+
+/// Union of intervals known to be connected (pieces of one convex shape).
+fn hull(a: Option<(f32, f32)>, b: Option<(f32, f32)>) -> Option<(f32, f32)> {
+    match (a, b) {
+        (Some(a), Some(b)) => Some((a.0.min(b.0), a.1.max(b.1))),
+        (a, None) => a,
+        (None, b) => b,
+    }
+}
+
+/// Roots of `a t^2 + 2 b t + c = 0` as an interval, for `a > 0`.
+fn quadratic_interval(a: f32, b: f32, c: f32) -> Option<(f32, f32)> {
+    let discriminant = b * b - a * c;
+    if discriminant < 0.0 {
+        return None;
+    }
+    let root = discriminant.sqrt();
+    Some(((-b - root) / a, (-b + root) / a))
+}
+
+/// A ball.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Sphere {
+    /// Centre, metres.
+    pub center: Vec3,
+    /// Radius, metres.
+    pub radius: f32,
+}
+
+impl RayCast for Sphere {
+    fn ray_interval(&self, ray: &Ray) -> Option<(f32, f32)> {
+        let oc = ray.origin - self.center;
+        quadratic_interval(1.0, oc.dot(ray.direction), oc.length_squared() - self.radius * self.radius)
+    }
+
+    fn contains_point(&self, p: Vec3) -> bool {
+        p.distance_squared(self.center) <= self.radius * self.radius
+    }
+}
+
+/// The points within `radius` of the segment `a`-`b` (a body segment: torso, arm, leg).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Capsule {
+    /// First end of the axis, metres.
+    pub a: Vec3,
+    /// Second end of the axis, metres.
+    pub b: Vec3,
+    /// Radius, metres.
+    pub radius: f32,
+}
+
+impl Capsule {
+    /// Distance from `p` to the capsule's axis segment, metres.
+    pub fn distance_to_axis(&self, p: Vec3) -> f32 {
+        let ab = self.b - self.a;
+        let length_squared = ab.length_squared();
+        let t = if length_squared > 0.0 {
+            ((p - self.a).dot(ab) / length_squared).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        p.distance(self.a + t * ab)
+    }
+
+    /// The smallest sphere around the capsule (a cheap first test before the exact one).
+    pub fn bounding_sphere(&self) -> Sphere {
+        Sphere {
+            center: 0.5 * (self.a + self.b),
+            radius: 0.5 * self.a.distance(self.b) + self.radius,
+        }
+    }
+
+    fn body_interval(&self, ray: &Ray) -> Option<(f32, f32)> {
+        let axis = self.b - self.a;
+        let length = axis.length();
+        if length <= 0.0 {
+            return None;
+        }
+        let axis = axis / length;
+        let oa = ray.origin - self.a;
+        let along_origin = oa.dot(axis);
+        let along_direction = ray.direction.dot(axis);
+        let d_perp = ray.direction - along_direction * axis;
+        let o_perp = oa - along_origin * axis;
+        let c = o_perp.length_squared() - self.radius * self.radius;
+        let a = d_perp.length_squared();
+        let tube = if a < PARALLEL_EPS {
+            (c <= 0.0).then_some((f32::NEG_INFINITY, f32::INFINITY))?
+        } else {
+            quadratic_interval(a, o_perp.dot(d_perp), c)?
+        };
+        intersect(tube, slab(along_origin, along_direction, 0.0, length)?)
+    }
+}
+
+impl RayCast for Capsule {
+    fn ray_interval(&self, ray: &Ray) -> Option<(f32, f32)> {
+        let caps = hull(
+            Sphere { center: self.a, radius: self.radius }.ray_interval(ray),
+            Sphere { center: self.b, radius: self.radius }.ray_interval(ray),
+        );
+        hull(caps, self.body_interval(ray))
+    }
+
+    fn contains_point(&self, p: Vec3) -> bool {
+        self.distance_to_axis(p) <= self.radius
+    }
+}
+
+/// An axis-aligned box (walls, benches, parked cars, the camera box).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Aabb {
+    /// Smallest corner, metres.
+    pub min: Vec3,
+    /// Largest corner, metres.
+    pub max: Vec3,
+}
+
+impl RayCast for Aabb {
+    fn ray_interval(&self, ray: &Ray) -> Option<(f32, f32)> {
+        let x = slab(ray.origin.x, ray.direction.x, self.min.x, self.max.x)?;
+        let y = slab(ray.origin.y, ray.direction.y, self.min.y, self.max.y)?;
+        let z = slab(ray.origin.z, ray.direction.z, self.min.z, self.max.z)?;
+        intersect(intersect(x, y)?, z)
+    }
+
+    fn contains_point(&self, p: Vec3) -> bool {
+        p.cmpge(self.min).all() && p.cmple(self.max).all()
+    }
+}
+
+/// A cylinder with a vertical axis (poles, tree trunks, rocks).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct VerticalCylinder {
+    /// Centre of the base disc, metres.
+    pub base: Vec3,
+    /// Height above the base, metres.
+    pub height: f32,
+    /// Radius, metres.
+    pub radius: f32,
+}
+
+impl RayCast for VerticalCylinder {
+    fn ray_interval(&self, ray: &Ray) -> Option<(f32, f32)> {
+        let o = (ray.origin - self.base).truncate();
+        let d = ray.direction.truncate();
+        let c = o.length_squared() - self.radius * self.radius;
+        let a = d.length_squared();
+        let disc = if a < PARALLEL_EPS {
+            (c <= 0.0).then_some((f32::NEG_INFINITY, f32::INFINITY))?
+        } else {
+            quadratic_interval(a, o.dot(d), c)?
+        };
+        let z = slab(ray.origin.z, ray.direction.z, self.base.z, self.base.z + self.height)?;
+        intersect(disc, z)
+    }
+
+    fn contains_point(&self, p: Vec3) -> bool {
+        (p - self.base).truncate().length_squared() <= self.radius * self.radius
+            && p.z >= self.base.z
+            && p.z <= self.base.z + self.height
+    }
+}
+
+#[cfg(test)]
+mod tests;
