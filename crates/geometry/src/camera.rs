@@ -18,7 +18,10 @@ fn finite(field: &'static str, value: f32) -> Result<f32, GeometryError> {
     if value.is_finite() {
         Ok(value)
     } else {
-        Err(GeometryError::NonFinite { field, value: value.into() })
+        Err(GeometryError::NonFinite {
+            field,
+            value: value.into(),
+        })
     }
 }
 
@@ -71,7 +74,14 @@ impl Intrinsics {
             });
         }
         let focal = 0.5 * width_px as f32 / (0.5 * fov).tan();
-        Self::try_new(focal, focal, 0.5 * width_px as f32, 0.5 * height_px as f32, width_px, height_px)
+        Self::try_new(
+            focal,
+            focal,
+            0.5 * width_px as f32,
+            0.5 * height_px as f32,
+            width_px,
+            height_px,
+        )
     }
 
     /// General intrinsics.
@@ -107,7 +117,14 @@ impl Intrinsics {
                 });
             }
         }
-        Ok(Self { fx, fy, cx, cy, width_px, height_px })
+        Ok(Self {
+            fx,
+            fy,
+            cx,
+            cy,
+            width_px,
+            height_px,
+        })
     }
 
     /// The calibration matrix `K = image_from_camera`.
@@ -124,17 +141,24 @@ impl Intrinsics {
     /// [`Intrinsics::contains`].
     #[inline]
     pub fn project(&self, p_cam: Vec3) -> Option<Vec2> {
-        if !(p_cam.z > MIN_DEPTH_M) || !p_cam.is_finite() {
+        if !p_cam.is_finite() || p_cam.z <= MIN_DEPTH_M {
             return None;
         }
         let inv_z = 1.0 / p_cam.z;
-        Some(Vec2::new(self.fx * p_cam.x * inv_z + self.cx, self.fy * p_cam.y * inv_z + self.cy))
+        Some(Vec2::new(
+            self.fx * p_cam.x * inv_z + self.cx,
+            self.fy * p_cam.y * inv_z + self.cy,
+        ))
     }
 
     /// The camera-frame direction (with `z = 1`) through pixel `uv_px`.
     #[inline]
     pub fn unproject(&self, uv_px: Vec2) -> Vec3 {
-        Vec3::new((uv_px.x - self.cx) / self.fx, (uv_px.y - self.cy) / self.fy, 1.0)
+        Vec3::new(
+            (uv_px.x - self.cx) / self.fx,
+            (uv_px.y - self.cy) / self.fy,
+            1.0,
+        )
     }
 
     /// Whether a pixel position lies inside the image, `[0, width) x [0, height)`.
@@ -173,14 +197,18 @@ impl CameraPose {
         finite("position.y", position.y)?;
         finite("position.z", position.z)?;
         finite("yaw", yaw)?;
-        if !(finite("pitch", pitch)?.abs() <= MAX_PITCH_RAD) {
+        if finite("pitch", pitch)?.abs() > MAX_PITCH_RAD {
             return Err(GeometryError::OutOfRange {
                 field: "pitch",
                 value: pitch.to_degrees().into(),
                 allowed: "[-90, 90] deg",
             });
         }
-        Ok(Self { position, pitch, yaw })
+        Ok(Self {
+            position,
+            pitch,
+            yaw,
+        })
     }
 
     /// The pose at `position` whose optical axis points at `target`.
@@ -191,7 +219,7 @@ impl CameraPose {
     pub fn looking_at(position: Vec3, target: Vec3) -> Result<Self, GeometryError> {
         let d = target - position;
         let horizontal = d.truncate().length();
-        if !(d.length() > 0.0) {
+        if d.length().is_nan() || d.length() <= 0.0 {
             return Err(GeometryError::OutOfRange {
                 field: "target distance",
                 value: d.length().into(),
@@ -248,7 +276,10 @@ pub struct Camera {
 impl Camera {
     /// A camera from intrinsics and extrinsics.
     pub fn new(intrinsics: Intrinsics, camera_from_world: RigidTransform) -> Self {
-        Self { intrinsics, camera_from_world }
+        Self {
+            intrinsics,
+            camera_from_world,
+        }
     }
 
     /// The camera with default intrinsics at `pose`.
@@ -277,7 +308,8 @@ impl Camera {
     /// The pixel of `p_world` when it is in front of the camera and inside the image.
     #[inline]
     pub fn sees(&self, p_world: Vec3) -> Option<Vec2> {
-        self.project(p_world).filter(|uv| self.intrinsics.contains(*uv))
+        self.project(p_world)
+            .filter(|uv| self.intrinsics.contains(*uv))
     }
 
     /// The world-frame ray from the optical centre through pixel `uv_px` (unit direction).

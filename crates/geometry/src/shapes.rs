@@ -53,7 +53,11 @@ pub struct Sphere {
 impl RayCast for Sphere {
     fn ray_interval(&self, ray: &Ray) -> Option<(f32, f32)> {
         let oc = ray.origin - self.center;
-        quadratic_interval(1.0, oc.dot(ray.direction), oc.length_squared() - self.radius * self.radius)
+        quadratic_interval(
+            1.0,
+            oc.dot(ray.direction),
+            oc.length_squared() - self.radius * self.radius,
+        )
     }
 
     fn contains_point(&self, p: Vec3) -> bool {
@@ -119,8 +123,16 @@ impl Capsule {
 impl RayCast for Capsule {
     fn ray_interval(&self, ray: &Ray) -> Option<(f32, f32)> {
         let caps = hull(
-            Sphere { center: self.a, radius: self.radius }.ray_interval(ray),
-            Sphere { center: self.b, radius: self.radius }.ray_interval(ray),
+            Sphere {
+                center: self.a,
+                radius: self.radius,
+            }
+            .ray_interval(ray),
+            Sphere {
+                center: self.b,
+                radius: self.radius,
+            }
+            .ray_interval(ray),
         );
         hull(caps, self.body_interval(ray))
     }
@@ -174,7 +186,12 @@ impl RayCast for VerticalCylinder {
         } else {
             quadratic_interval(a, o.dot(d), c)?
         };
-        let z = slab(ray.origin.z, ray.direction.z, self.base.z, self.base.z + self.height)?;
+        let z = slab(
+            ray.origin.z,
+            ray.direction.z,
+            self.base.z,
+            self.base.z + self.height,
+        )?;
         intersect(disc, z)
     }
 

@@ -2,7 +2,13 @@ use super::*;
 use proptest::prelude::*;
 
 fn pose_strategy() -> impl Strategy<Value = CameraPose> {
-    (-6.0f32..6.0, -6.0f32..6.0, 0.5f32..4.0, -1.5f32..1.5, -7.0f32..7.0)
+    (
+        -6.0f32..6.0,
+        -6.0f32..6.0,
+        0.5f32..4.0,
+        -1.5f32..1.5,
+        -7.0f32..7.0,
+    )
         .prop_map(|(x, y, z, pitch, yaw)| CameraPose::new(Vec3::new(x, y, z), pitch, yaw).unwrap())
 }
 
@@ -49,10 +55,17 @@ fn points_behind_or_not_finite_do_not_project() {
     let pose = CameraPose::new(Vec3::ZERO, 0.0, 0.0).unwrap();
     let camera = Camera::from_pose(Intrinsics::default(), &pose);
     assert!(camera.project(Vec3::new(-1.0, 0.0, 0.0)).is_none());
-    assert!(camera.project(Vec3::new(0.0, 1.0, 0.0)).is_none(), "on the camera plane");
+    assert!(
+        camera.project(Vec3::new(0.0, 1.0, 0.0)).is_none(),
+        "on the camera plane"
+    );
     assert!(camera.project(Vec3::new(f32::NAN, 0.0, 0.0)).is_none());
     assert!(camera.project(Vec3::new(f32::INFINITY, 0.0, 0.0)).is_none());
-    assert!(camera.ray_through_pixel(glam::Vec2::new(f32::NAN, 1.0)).is_none());
+    assert!(
+        camera
+            .ray_through_pixel(glam::Vec2::new(f32::NAN, 1.0))
+            .is_none()
+    );
 }
 
 #[test]
@@ -63,7 +76,10 @@ fn bad_numbers_are_rejected_with_the_field_name() {
     ));
     assert!(matches!(
         CameraPose::new(Vec3::new(0.0, f32::NAN, 0.0), 0.0, 0.0),
-        Err(GeometryError::NonFinite { field: "position.y", .. })
+        Err(GeometryError::NonFinite {
+            field: "position.y",
+            ..
+        })
     ));
     assert!(matches!(
         Intrinsics::try_new(-1.0, 160.0, 160.0, 120.0, 320, 240),
@@ -71,7 +87,10 @@ fn bad_numbers_are_rejected_with_the_field_name() {
     ));
     assert!(matches!(
         Intrinsics::from_horizontal_fov(320, 240, 3.2),
-        Err(GeometryError::OutOfRange { field: "horizontal_fov", .. })
+        Err(GeometryError::OutOfRange {
+            field: "horizontal_fov",
+            ..
+        })
     ));
     assert!(CameraPose::looking_at(Vec3::ONE, Vec3::ONE).is_err());
 }

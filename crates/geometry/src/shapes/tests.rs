@@ -5,7 +5,9 @@ use proptest::prelude::*;
 /// inside the shape. Exact casts must agree with it to about the step size.
 fn marched_toi(shape: &impl RayCast, ray: &Ray, max_toi: f32, step: f32) -> Option<f32> {
     let steps = (max_toi / step).ceil() as usize;
-    (0..=steps).map(|i| i as f32 * step).find(|&t| shape.contains_point(ray.point_at(t)))
+    (0..=steps)
+        .map(|i| i as f32 * step)
+        .find(|&t| shape.contains_point(ray.point_at(t)))
 }
 
 fn ray_strategy() -> impl Strategy<Value = Ray> {
@@ -13,7 +15,9 @@ fn ray_strategy() -> impl Strategy<Value = Ray> {
         prop::array::uniform3(-3.0f32..3.0),
         prop::array::uniform3(-1.0f32..1.0),
     )
-        .prop_filter_map("non-zero direction", |(o, d)| Ray::new(Vec3::from(o), Vec3::from(d)))
+        .prop_filter_map("non-zero direction", |(o, d)| {
+            Ray::new(Vec3::from(o), Vec3::from(d))
+        })
 }
 
 fn check_against_marching(shape: &impl RayCast, ray: &Ray) -> Result<(), TestCaseError> {
@@ -26,7 +30,10 @@ fn check_against_marching(shape: &impl RayCast, ray: &Ray) -> Result<(), TestCas
         // A grazing ray can touch the shape between two samples.
         (Some(a), None) => {
             let p = ray.point_at(a);
-            prop_assert!(shape.contains_point(p) || grazing(shape, p), "exact hit at {a} not inside")
+            prop_assert!(
+                shape.contains_point(p) || grazing(shape, p),
+                "exact hit at {a} not inside"
+            )
         }
         (None, Some(b)) => prop_assert!(false, "missed a hit the march found at {b}"),
         (None, None) => {}
@@ -36,7 +43,14 @@ fn check_against_marching(shape: &impl RayCast, ray: &Ray) -> Result<(), TestCas
 
 /// Whether `p` is within a hair of the shape (for grazing hits the march skips).
 fn grazing(shape: &impl RayCast, p: Vec3) -> bool {
-    let offsets = [Vec3::X, Vec3::NEG_X, Vec3::Y, Vec3::NEG_Y, Vec3::Z, Vec3::NEG_Z];
+    let offsets = [
+        Vec3::X,
+        Vec3::NEG_X,
+        Vec3::Y,
+        Vec3::NEG_Y,
+        Vec3::Z,
+        Vec3::NEG_Z,
+    ];
     offsets.iter().any(|o| shape.contains_point(p + 1e-3 * *o))
 }
 
@@ -97,25 +111,43 @@ proptest! {
 
 #[test]
 fn capsule_hits_from_the_side_along_the_axis_and_from_inside() {
-    let capsule = Capsule { a: Vec3::new(0.0, 0.0, 0.0), b: Vec3::new(0.0, 0.0, 1.0), radius: 0.2 };
+    let capsule = Capsule {
+        a: Vec3::new(0.0, 0.0, 0.0),
+        b: Vec3::new(0.0, 0.0, 1.0),
+        radius: 0.2,
+    };
     let side = Ray::new(Vec3::new(-2.0, 0.0, 0.5), Vec3::X).unwrap();
     assert!((capsule.cast_ray(&side, 10.0, true).unwrap() - 1.8).abs() < 1e-5);
-    assert!(capsule.cast_ray(&side, 1.7, true).is_none(), "beyond max_toi");
+    assert!(
+        capsule.cast_ray(&side, 1.7, true).is_none(),
+        "beyond max_toi"
+    );
     let along_axis = Ray::new(Vec3::new(0.0, 0.0, 3.0), Vec3::NEG_Z).unwrap();
     assert!((capsule.cast_ray(&along_axis, 10.0, true).unwrap() - 1.8).abs() < 1e-5);
     let inside = Ray::new(Vec3::new(0.0, 0.0, 0.5), Vec3::X).unwrap();
     assert_eq!(capsule.cast_ray(&inside, 10.0, true), Some(0.0));
     assert!((capsule.cast_ray(&inside, 10.0, false).unwrap() - 0.2).abs() < 1e-5);
     let away = Ray::new(Vec3::new(1.0, 0.0, 0.5), Vec3::X).unwrap();
-    assert!(capsule.cast_ray(&away, 10.0, true).is_none(), "shape behind the ray");
-    let (segment, length) = Ray::between(Vec3::new(-1.0, 0.0, 1.3), Vec3::new(1.0, 0.0, 1.3)).unwrap();
-    assert!(!capsule.intersects_ray(&segment, length), "passes over the top cap");
+    assert!(
+        capsule.cast_ray(&away, 10.0, true).is_none(),
+        "shape behind the ray"
+    );
+    let (segment, length) =
+        Ray::between(Vec3::new(-1.0, 0.0, 1.3), Vec3::new(1.0, 0.0, 1.3)).unwrap();
+    assert!(
+        !capsule.intersects_ray(&segment, length),
+        "passes over the top cap"
+    );
 }
 
 #[test]
 fn degenerate_capsule_is_a_sphere() {
     let point = Vec3::new(1.0, 1.0, 1.0);
-    let capsule = Capsule { a: point, b: point, radius: 0.5 };
+    let capsule = Capsule {
+        a: point,
+        b: point,
+        radius: 0.5,
+    };
     let ray = Ray::new(Vec3::new(1.0, 1.0, -2.0), Vec3::Z).unwrap();
     assert!((capsule.cast_ray(&ray, 10.0, true).unwrap() - 2.5).abs() < 1e-5);
 }

@@ -1,0 +1,308 @@
+//! Shapley values of the per-joint team reward, one joint at a time.
+//!
+//! With per-joint aggregation the team reward is linear in per-joint terms:
+//!
+//! `r(S) = [|S| >= 2] - (1/J) sum_j ( 2 [|S| >= 2] [|S & U_j| < 2] + H_j(S & U_j) )`
+//!
+//! where `U_j` are the views in which joint `j` is usable and
+//! `H_j(T) = [|T| >= 2] GM(e_j(T))` is the Geman-McClure error of the joint triangulated from
+//! `T` (2 when degenerate). The Shapley value is linear, so
+//!
+//! - the first term gives `1/n` to every camera;
+//! - the *lost-joint* term depends only on how many usable and other views a coalition
+//!   holds, and has a closed form ([`lost_joint_shapley`]);
+//! - `H_j` is a game among the `|U_j|` usable views only (the others are null players in it),
+//!   computed exactly when small and sampled when large.
+//!
+//! This is exact where the whole-team computation is exact, and it takes the largest jumps of
+//! the team reward (joints becoming lost or found) out of what is sampled, which cuts the
+//! sampler's variance by an order of magnitude.
+
+use super::{LOW_TABLE_BITS, SplitSums, TriangulationGame};
+use crate::reward::LOST_JOINT_GM;
+use crate::shapley::{
+    CoalitionGame, SamplingConfig, ShapleyEstimate, ShapleyMethod, shapley,
+    shapley_from_values_into, shapley_weights,
+};
+use crate::triangulation::NormalBlock;
+use crate::{PoseError, ViewSet};
+
+/// The Geman-McClure error of one joint as a game among the views that see it.
+struct JointGame<'a> {
+    game: &'a TriangulationGame,
+    joint: usize,
+    /// Global view index of each player.
+    members: Vec<usize>,
+}
+
+impl JointGame<'_> {
+    fn block(&self, player: usize) -> NormalBlock {
+        *self.game.block(self.joint, self.members[player])
+    }
+
+    /// `H(T)` for the summed block of `T`'s `players` views.
+    #[inline]
+    fn gm_of(&self, block: &NormalBlock, players: usize) -> f64 {
+        if players < 2 {
+            return 0.0;
+        }
+        match block.solve() {
+            Some(point) => {
+                let error_squared_mm2 =
+                    1e6 * point.distance_squared(self.game.ground_truth[self.joint]);
+                self.game.reward.geman_mcclure_of_squared(error_squared_mm2)
+            }
+            None => LOST_JOINT_GM,
+        }
+    }
+}
+
+impl CoalitionGame for JointGame<'_> {
+    fn players(&self) -> usize {
+        self.members.len()
+    }
+
+    fn value(&mut self, coalition: ViewSet) -> f64 {
+        let mut block = NormalBlock::default();
+        for player in coalition.iter() {
+            block += self.block(player);
+        }
+        self.gm_of(&block, coalition.len())
+    }
+
+    fn growing_values(&mut self, base: ViewSet, order: &[usize], out: &mut [f64]) {
+        let mut block = NormalBlock::default();
+        for player in base.iter() {
+            block += self.block(player);
+        }
+        let mut players = base.len();
+        for (value, &player) in out.iter_mut().zip(order) {
+            block += self.block(player);
+            players += 1;
+            *value = self.gm_of(&block, players);
+        }
+    }
+
+    fn all_values(&mut self, out: &mut Vec<f64>) {
+        let blocks: Vec<NormalBlock> = (0..self.members.len()).map(|p| self.block(p)).collect();
+        let sums = SplitSums::new(&blocks);
+        out.clear();
+        out.extend(
+            (0..1u64 << blocks.len())
+                .map(|bits| self.gm_of(&sums.sum(bits), bits.count_ones() as usize)),
+        );
+    }
+}
+
+/// Buffers reused from step to step by the exact per-joint path.
+#[derive(Debug, Clone, Default)]
+pub(super) struct Scratch {
+    sums: Vec<NormalBlock>,
+    values: Vec<f64>,
+    phi: Vec<f64>,
+    /// `weights[u]`: the Shapley weights of a `u`-player game.
+    weights: Vec<Vec<f64>>,
+    /// `lost[u]`: [`lost_joint_shapley`] of `lost_players` players with `u` usable.
+    lost: Vec<(f64, f64)>,
+    lost_players: usize,
+}
+
+impl JointGame<'_> {
+    /// Exact Shapley values of the joint's game into `scratch.phi`, without allocating once
+    /// the buffers have grown. Up to [`LOW_TABLE_BITS`] players.
+    fn exact_into(&self, scratch: &mut Scratch) {
+        let u = self.members.len();
+        debug_assert!(u <= LOW_TABLE_BITS);
+        let size = 1usize << u;
+        scratch.sums.resize(size, NormalBlock::default());
+        scratch.values.resize(size, 0.0);
+        scratch.values[0] = 0.0;
+        for s in 1..size {
+            let sum = scratch.sums[s & (s - 1)] + self.block(s.trailing_zeros() as usize);
+            scratch.sums[s] = sum;
+            scratch.values[s] = self.gm_of(&sum, s.count_ones() as usize);
+        }
+        if scratch.weights.len() <= u {
+            scratch.weights.resize(u + 1, Vec::new());
+        }
+        if scratch.weights[u].is_empty() {
+            scratch.weights[u] = shapley_weights(u);
+        }
+        scratch.phi.resize(u, 0.0);
+        shapley_from_values_into(
+            &scratch.values[..size],
+            &scratch.weights[u],
+            &mut scratch.phi,
+        );
+    }
+}
+
+/// Shapley values, for a view that sees the joint and for one that does not, of the game
+/// `h(S) = [|S| >= 2] [|S & U| <= 1]` with `n` players of which `usable` are in `U`.
+fn lost_joint_shapley(n: usize, usable: usize) -> (f64, f64) {
+    let others = n - usable;
+    let binomial = |m: usize, k: usize| -> f64 {
+        (0..k).fold(1.0, |c, i| c * (m - i) as f64 / (i + 1) as f64)
+    };
+    // Shapley weight of a coalition of k other players.
+    let weight = |k: usize| 1.0 / (n as f64 * binomial(n - 1, k));
+    let h = |a: usize, b: usize| f64::from(u8::from(a + b >= 2 && a <= 1));
+    let mut usable_value = 0.0;
+    if usable > 0 {
+        for a in 0..usable {
+            for b in 0..=others {
+                let count = binomial(usable - 1, a) * binomial(others, b);
+                usable_value += count * weight(a + b) * (h(a + 1, b) - h(a, b));
+            }
+        }
+    }
+    let mut other_value = 0.0;
+    if others > 0 {
+        for a in 0..=usable {
+            for b in 0..others {
+                let count = binomial(usable, a) * binomial(others - 1, b);
+                other_value += count * weight(a + b) * (h(a, b + 1) - h(a, b));
+            }
+        }
+    }
+    (usable_value, other_value)
+}
+
+/// Shapley values of the team reward of `game` (per-joint aggregation), joint by joint.
+/// `method` applies to each joint's game among its usable views.
+pub(super) fn per_joint_shapley(
+    game: &TriangulationGame,
+    method: &ShapleyMethod,
+    scratch: &mut Scratch,
+) -> Result<ShapleyEstimate, PoseError> {
+    let n = game.views;
+    if n < 2 || game.joints == 0 {
+        return Ok(ShapleyEstimate {
+            values: vec![0.0; n],
+            standard_error: None,
+            orders: 0,
+        });
+    }
+    let joints = game.joints as f64;
+    if scratch.lost_players != n || scratch.lost.is_empty() {
+        scratch.lost = (0..=n).map(|u| lost_joint_shapley(n, u)).collect();
+        scratch.lost_players = n;
+    }
+    let mut values = vec![1.0 / n as f64; n];
+    let mut variance: Option<Vec<f64>> = None;
+    let mut orders = 0;
+    for joint in 0..game.joints {
+        let usable = game.usable[joint];
+        let (lost_usable, lost_other) = scratch.lost[usable.len()];
+        for (view, value) in values.iter_mut().enumerate() {
+            let lost = if usable.contains(view) {
+                lost_usable
+            } else {
+                lost_other
+            };
+            *value -= LOST_JOINT_GM * lost / joints;
+        }
+        let members: Vec<usize> = usable.iter().collect();
+        if members.len() < 2 {
+            continue;
+        }
+        let mut joint_game = JointGame {
+            game,
+            joint,
+            members,
+        };
+        let exact = match method {
+            ShapleyMethod::Exact => true,
+            ShapleyMethod::Sampled(_) => false,
+            ShapleyMethod::Auto {
+                max_exact_players, ..
+            } => joint_game.members.len() <= *max_exact_players,
+        };
+        if exact && joint_game.members.len() <= LOW_TABLE_BITS {
+            joint_game.exact_into(scratch);
+            for (player, &view) in joint_game.members.iter().enumerate() {
+                values[view] -= scratch.phi[player] / joints;
+            }
+            continue;
+        }
+        // Independent streams per joint, so their errors add up as variances.
+        let method = reseeded(method, joint);
+        let estimate = shapley(&mut joint_game, &method)?;
+        orders = orders.max(estimate.orders);
+        for (player, &view) in joint_game.members.iter().enumerate() {
+            values[view] -= estimate.values[player] / joints;
+        }
+        if let Some(errors) = estimate.standard_error {
+            let variance = variance.get_or_insert_with(|| vec![0.0; n]);
+            for (player, &view) in joint_game.members.iter().enumerate() {
+                variance[view] += (errors[player] / joints).powi(2);
+            }
+        }
+    }
+    let standard_error = variance.map(|v| v.into_iter().map(f64::sqrt).collect());
+    Ok(ShapleyEstimate {
+        values,
+        standard_error,
+        orders,
+    })
+}
+
+fn reseeded(method: &ShapleyMethod, joint: usize) -> ShapleyMethod {
+    let reseed = |sampling: &SamplingConfig| SamplingConfig {
+        seed: sampling.seed ^ (joint as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15),
+        ..*sampling
+    };
+    match method {
+        ShapleyMethod::Exact => ShapleyMethod::Exact,
+        ShapleyMethod::Sampled(sampling) => ShapleyMethod::Sampled(reseed(sampling)),
+        ShapleyMethod::Auto {
+            max_exact_players,
+            sampling,
+        } => ShapleyMethod::Auto {
+            max_exact_players: *max_exact_players,
+            sampling: reseed(sampling),
+        },
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::shapley::exact_shapley;
+
+    /// The closed form against the definition on the counting game itself.
+    #[test]
+    fn lost_joint_closed_form_matches_enumeration() {
+        struct Lost {
+            n: usize,
+            usable: ViewSet,
+        }
+        impl CoalitionGame for Lost {
+            fn players(&self) -> usize {
+                self.n
+            }
+            fn value(&mut self, s: ViewSet) -> f64 {
+                f64::from(u8::from(
+                    s.len() >= 2 && s.intersection(self.usable).len() <= 1,
+                ))
+            }
+        }
+        for n in 1..=7 {
+            for u in 0..=n {
+                let mut game = Lost {
+                    n,
+                    usable: ViewSet::all(u),
+                };
+                let exact = exact_shapley(&mut game, 12).unwrap();
+                let (usable, other) = lost_joint_shapley(n, u);
+                for (i, value) in exact.iter().enumerate() {
+                    let closed = if i < u { usable } else { other };
+                    assert!(
+                        (value - closed).abs() < 1e-12,
+                        "n {n} u {u} player {i}: {value} vs {closed}"
+                    );
+                }
+            }
+        }
+    }
+}

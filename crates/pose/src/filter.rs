@@ -1,0 +1,212 @@
+//! Temporal smoothing: the One Euro filter (Casiez, Roussel and Vogel, CHI 2012) per joint
+//! coordinate, filling lost joints with their last value.
+
+use glam::Vec3;
+use serde::{Deserialize, Serialize};
+
+use crate::PoseError;
+
+/// One Euro filter parameters. Defaults are the paper's baseline: 1.0, 1.0, 1.0.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OneEuroConfig {
+    /// Cutoff frequency at zero speed, hertz. Lower smooths more.
+    pub min_cutoff_hz: f32,
+    /// How fast the cutoff rises with speed, hertz per (unit per second). Higher lags less.
+    pub beta: f32,
+    /// Cutoff of the speed estimate, hertz.
+    pub derivative_cutoff_hz: f32,
+}
+
+impl Default for OneEuroConfig {
+    fn default() -> Self {
+        Self {
+            min_cutoff_hz: 1.0,
+            beta: 1.0,
+            derivative_cutoff_hz: 1.0,
+        }
+    }
+}
+
+impl OneEuroConfig {
+    /// Checks every field.
+    ///
+    /// # Errors
+    /// [`PoseError::InvalidConfig`] naming the first bad field.
+    pub fn validate(&self) -> Result<(), PoseError> {
+        for (field, value) in [
+            ("min_cutoff_hz", self.min_cutoff_hz),
+            ("derivative_cutoff_hz", self.derivative_cutoff_hz),
+        ] {
+            if !(value > 0.0 && value.is_finite()) {
+                return Err(PoseError::InvalidConfig {
+                    field,
+                    value: value.into(),
+                    allowed: "(0, inf) Hz",
+                });
+            }
+        }
+        if !(self.beta >= 0.0 && self.beta.is_finite()) {
+            return Err(PoseError::InvalidConfig {
+                field: "beta",
+                value: self.beta.into(),
+                allowed: "[0, inf)",
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Smoothing factor of a first-order low-pass filter with `cutoff_hz` at time step `dt_s`.
+fn alpha(cutoff_hz: f32, dt_s: f32) -> f32 {
+    let tau = 1.0 / (2.0 * std::f32::consts::PI * cutoff_hz);
+    1.0 / (1.0 + tau / dt_s)
+}
+
+/// A One Euro filter of a 3D point (each axis filtered, the cutoff driven by the speed).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct OneEuroFilter {
+    config: OneEuroConfig,
+    state: Option<(Vec3, Vec3)>,
+}
+
+impl OneEuroFilter {
+    /// A filter that has seen nothing yet.
+    pub fn new(config: OneEuroConfig) -> Self {
+        Self {
+            config,
+            state: None,
+        }
+    }
+
+    /// Filters `x` observed `dt_s` seconds after the previous sample.
+    pub fn filter(&mut self, x: Vec3, dt_s: f32) -> Vec3 {
+        let Some((previous, previous_speed)) = self.state else {
+            self.state = Some((x, Vec3::ZERO));
+            return x;
+        };
+        let c = &self.config;
+        let speed = (x - previous) / dt_s;
+        let speed = previous_speed.lerp(speed, alpha(c.derivative_cutoff_hz, dt_s));
+        let cutoff = Vec3::splat(c.min_cutoff_hz) + c.beta * speed.abs();
+        let a = Vec3::new(
+            alpha(cutoff.x, dt_s),
+            alpha(cutoff.y, dt_s),
+            alpha(cutoff.z, dt_s),
+        );
+        let smoothed = previous + a * (x - previous);
+        self.state = Some((smoothed, speed));
+        smoothed
+    }
+
+    /// The last output, if any.
+    pub fn last(&self) -> Option<Vec3> {
+        self.state.map(|(x, _)| x)
+    }
+}
+
+/// Smooths a whole pose over time; a lost joint is filled with its last smoothed value (and
+/// stays lost until it has been seen once).
+#[derive(Debug, Clone, PartialEq)]
+pub struct PoseSmoother {
+    filters: Vec<OneEuroFilter>,
+}
+
+impl PoseSmoother {
+    /// A smoother for `joints` joints.
+    ///
+    /// # Errors
+    /// An invalid `config`.
+    pub fn new(joints: usize, config: OneEuroConfig) -> Result<Self, PoseError> {
+        config.validate()?;
+        Ok(Self {
+            filters: vec![OneEuroFilter::new(config); joints],
+        })
+    }
+
+    /// Filters one frame observed `dt_s` seconds after the previous one.
+    ///
+    /// # Errors
+    /// [`PoseError::JointCountMismatch`] for a frame of the wrong size, and
+    /// [`PoseError::InvalidConfig`] for a non-positive `dt_s`.
+    pub fn step(
+        &mut self,
+        frame: &[Option<Vec3>],
+        dt_s: f32,
+    ) -> Result<Vec<Option<Vec3>>, PoseError> {
+        if frame.len() != self.filters.len() {
+            return Err(PoseError::JointCountMismatch {
+                what: "frame".into(),
+                expected: self.filters.len(),
+                got: frame.len(),
+            });
+        }
+        if !(dt_s > 0.0 && dt_s.is_finite()) {
+            return Err(PoseError::InvalidConfig {
+                field: "dt_s",
+                value: dt_s.into(),
+                allowed: "(0, inf) s",
+            });
+        }
+        Ok(self
+            .filters
+            .iter_mut()
+            .zip(frame)
+            .map(|(filter, joint)| match joint {
+                Some(x) => Some(filter.filter(*x, dt_s)),
+                None => filter.last(),
+            })
+            .collect())
+    }
+
+    /// Forgets every joint (start of a new episode).
+    pub fn reset(&mut self) {
+        for filter in &mut self.filters {
+            filter.state = None;
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn smooths_noise_and_follows_a_step_and_fills_gaps() {
+        let mut smoother = PoseSmoother::new(1, OneEuroConfig::default()).unwrap();
+        let dt = 0.2;
+        // Alternating noise of +-5 cm around 1 m is damped.
+        let mut last = None;
+        for k in 0..50 {
+            let x = Vec3::splat(1.0 + if k % 2 == 0 { 0.05 } else { -0.05 });
+            last = smoother.step(&[Some(x)], dt).unwrap()[0];
+        }
+        let deviation = (last.unwrap() - Vec3::ONE).abs().max_element();
+        assert!(deviation < 0.05, "deviation {deviation}");
+        // A lost joint keeps its last value.
+        assert_eq!(smoother.step(&[None], dt).unwrap()[0], last);
+        // A step is followed within a few frames.
+        let mut y = Vec3::ZERO;
+        for _ in 0..15 {
+            y = smoother.step(&[Some(Vec3::splat(3.0))], dt).unwrap()[0].unwrap();
+        }
+        assert!((y - Vec3::splat(3.0)).length() < 0.05, "{y}");
+        smoother.reset();
+        assert_eq!(
+            smoother.step(&[None], dt).unwrap()[0],
+            None,
+            "never seen since reset"
+        );
+        assert!(smoother.step(&[None, None], dt).is_err());
+        assert!(
+            PoseSmoother::new(
+                1,
+                OneEuroConfig {
+                    beta: -1.0,
+                    ..OneEuroConfig::default()
+                }
+            )
+            .is_err()
+        );
+    }
+}

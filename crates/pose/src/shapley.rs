@@ -1,0 +1,388 @@
+//! Shapley values of a coalition game, exact or by stratified permutation sampling.
+//!
+//! ```
+//! use activepose_pose::shapley::{exact_shapley, CoalitionGame};
+//! use activepose_pose::ViewSet;
+//!
+//! /// A coalition is worth 1 once it holds two players (the team reward's shape).
+//! struct Pairs(usize);
+//! impl CoalitionGame for Pairs {
+//!     fn players(&self) -> usize { self.0 }
+//!     fn value(&mut self, coalition: ViewSet) -> f64 { if coalition.len() >= 2 { 1.0 } else { 0.0 } }
+//! }
+//! let phi = exact_shapley(&mut Pairs(4), 12).unwrap();
+//! assert!(phi.iter().all(|v| (v - 0.25).abs() < 1e-12));
+//! ```
+//!
+//! The Shapley value of player `i` in an `n`-player game `v` is
+//! `phi(i) = sum over S in N \ {i} of |S|! (n - |S| - 1)! / n! * (v(S + i) - v(S))`.
+//! Equivalently `phi(i) = (1/n) sum_k mu(i, k)`, where `mu(i, k)` is the mean marginal
+//! contribution of `i` to a uniformly random coalition of `k` other players (the *stratum*
+//! `k`). The sampler uses that form.
+
+use rand::SeedableRng;
+use rand::seq::SliceRandom;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::{PoseError, ViewSet};
+
+/// Largest game [`exact_shapley`] accepts: it stores `2^n` values (`2^24` is 128 MiB).
+pub const EXACT_LIMIT: usize = 24;
+
+/// A transferable-utility coalition game whose players are the cameras.
+///
+/// Required: [`CoalitionGame::players`] and [`CoalitionGame::value`]. The batch methods are
+/// provided in terms of `value`; a game that can share work between related coalitions
+/// (as triangulation can, by summing normal-equation blocks) overrides them.
+pub trait CoalitionGame {
+    /// Number of players `n` (at most 64).
+    fn players(&self) -> usize;
+
+    /// The worth `v(S)` of a coalition.
+    fn value(&mut self, coalition: ViewSet) -> f64;
+
+    /// Writes `v(base + order[0] + ... + order[k])` into `out[k]` for every `k` in
+    /// `0..order.len()`, the values of a coalition growing one player at a time.
+    ///
+    /// # Panics
+    /// When `out` is shorter than `order`.
+    fn growing_values(&mut self, base: ViewSet, order: &[usize], out: &mut [f64]) {
+        let mut coalition = base;
+        for (k, &player) in order.iter().enumerate() {
+            coalition = coalition.with(player);
+            out[k] = self.value(coalition);
+        }
+    }
+
+    /// Replaces `out` with `v(S)` for all `2^n` coalitions, indexed by their bits.
+    fn all_values(&mut self, out: &mut Vec<f64>) {
+        let n = self.players();
+        out.clear();
+        out.extend((0..1u64 << n).map(|bits| self.value(ViewSet(bits))));
+    }
+}
+
+/// `w[k] = k! (n - k - 1)! / n!`, the Shapley weight of a coalition of `k` others.
+pub(crate) fn shapley_weights(n: usize) -> Vec<f64> {
+    // w[k] = 1 / (n * C(n - 1, k)), with C built up multiplicatively.
+    let mut binomial = 1.0f64;
+    (0..n)
+        .map(|k| {
+            if k > 0 {
+                binomial *= (n - k) as f64 / k as f64;
+            }
+            1.0 / (n as f64 * binomial)
+        })
+        .collect()
+}
+
+/// Exact Shapley values from a table of all `2^n` coalition values (indexed by bits).
+///
+/// # Panics
+/// When `values.len() != 2^n`.
+pub fn shapley_from_values(n: usize, values: &[f64]) -> Vec<f64> {
+    let mut out = vec![0.0; n];
+    shapley_from_values_into(values, &shapley_weights(n), &mut out);
+    out
+}
+
+/// [`shapley_from_values`] into `out` (length `n`) with precomputed [`shapley_weights`].
+pub(crate) fn shapley_from_values_into(values: &[f64], weights: &[f64], out: &mut [f64]) {
+    let n = out.len();
+    assert_eq!(values.len(), 1usize << n, "need 2^n coalition values");
+    for (i, phi) in out.iter_mut().enumerate() {
+        let low = (1usize << i) - 1;
+        // Every coalition without i: spread the bits of `rest` around a zero at bit i.
+        *phi = (0..1usize << (n - 1))
+            .map(|rest| {
+                let s = (rest & low) | ((rest & !low) << 1);
+                weights[rest.count_ones() as usize] * (values[s | 1 << i] - values[s])
+            })
+            .sum();
+    }
+}
+
+/// Exact Shapley values of every player.
+///
+/// # Errors
+/// [`PoseError::TooMany`] when the game has more than `max_players` players or more than
+/// [`EXACT_LIMIT`].
+pub fn exact_shapley(
+    game: &mut impl CoalitionGame,
+    max_players: usize,
+) -> Result<Vec<f64>, PoseError> {
+    let n = game.players();
+    let max = max_players.min(EXACT_LIMIT);
+    if n > max {
+        return Err(PoseError::TooMany {
+            what: "players for the exact Shapley value",
+            got: n,
+            max,
+        });
+    }
+    let mut values = Vec::new();
+    game.all_values(&mut values);
+    Ok(shapley_from_values(n, &values))
+}
+
+/// Budget and stopping rule of [`sampled_shapley`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct SamplingConfig {
+    /// Random orders drawn at least. Each order gives every player one sample in every
+    /// sampled stratum and costs about `n^2` coalition values.
+    pub min_orders: usize,
+    /// Random orders drawn at most.
+    pub max_orders: usize,
+    /// Stop once every player's standard error is at most this (in units of `v`); needs two
+    /// orders or more. `0` draws `max_orders` orders.
+    pub tolerance: f64,
+    /// Seed of the orders.
+    pub seed: u64,
+}
+
+impl Default for SamplingConfig {
+    fn default() -> Self {
+        Self {
+            min_orders: 1,
+            max_orders: 1,
+            tolerance: 0.0,
+            seed: 0,
+        }
+    }
+}
+
+impl SamplingConfig {
+    /// Checks every field.
+    ///
+    /// # Errors
+    /// [`PoseError::InvalidConfig`] naming the first bad field.
+    pub fn validate(&self) -> Result<(), PoseError> {
+        if self.min_orders == 0 {
+            return Err(PoseError::InvalidConfig {
+                field: "min_orders",
+                value: 0.0,
+                allowed: ">= 1",
+            });
+        }
+        if self.max_orders < self.min_orders {
+            return Err(PoseError::InvalidConfig {
+                field: "max_orders",
+                value: self.max_orders as f64,
+                allowed: ">= min_orders",
+            });
+        }
+        if !(self.tolerance >= 0.0 && self.tolerance.is_finite()) {
+            return Err(PoseError::InvalidConfig {
+                field: "tolerance",
+                value: self.tolerance,
+                allowed: "[0, inf)",
+            });
+        }
+        Ok(())
+    }
+}
+
+/// A sampled Shapley value with its uncertainty.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct ShapleyEstimate {
+    /// Estimated `phi(i)` per player.
+    pub values: Vec<f64>,
+    /// Standard error of each estimate (`None` from a single order).
+    pub standard_error: Option<Vec<f64>>,
+    /// Random orders used.
+    pub orders: usize,
+}
+
+/// Unbiased Shapley estimate by stratified permutation sampling.
+///
+/// The strata whose coalitions are few are computed exactly: `k = 0` (alone), `k = 1`
+/// (every pair, `n (n - 1) / 2` values) and `k = n - 1` (leave one out). The strata in between
+/// are sampled with random orders read as circles: for each start on the circle the
+/// coalition grows one player at a time, so the `k` players before `i` on the circle are a
+/// uniformly random `k`-subset of the others, and every player gets exactly one sample of
+/// every stratum per order. Each order's estimate is unbiased; the result is their mean.
+///
+/// For the team reward (which is 0 below two cameras and saturates as cameras are added) the
+/// exact strata hold most of the value, so the sampled remainder has little variance.
+///
+/// # Errors
+/// An invalid `config`, or a game with more than 64 players.
+pub fn sampled_shapley(
+    game: &mut impl CoalitionGame,
+    config: &SamplingConfig,
+) -> Result<ShapleyEstimate, PoseError> {
+    config.validate()?;
+    let n = game.players();
+    if n > ViewSet::MAX_VIEWS {
+        return Err(PoseError::TooMany {
+            what: "players",
+            got: n,
+            max: ViewSet::MAX_VIEWS,
+        });
+    }
+    if n == 0 {
+        return Ok(ShapleyEstimate {
+            values: Vec::new(),
+            standard_error: None,
+            orders: 0,
+        });
+    }
+    let exact = exact_strata(game);
+    if n < 4 {
+        // Every stratum is exact.
+        let values = exact.into_iter().map(|s| s / n as f64).collect();
+        return Ok(ShapleyEstimate {
+            values,
+            standard_error: None,
+            orders: 0,
+        });
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
+    let mut order: Vec<usize> = (0..n).collect();
+    let mut circle = vec![0usize; 2 * n];
+    let mut grown = vec![0.0; n];
+    let mut sum = vec![0.0; n];
+    let mut sum_squares = vec![0.0; n];
+    let mut sample = vec![0.0; n];
+    let mut orders = 0;
+    loop {
+        order.shuffle(&mut rng);
+        for (k, slot) in circle.iter_mut().enumerate() {
+            *slot = order[k % n];
+        }
+        sample.copy_from_slice(&exact);
+        for start in 0..n {
+            // grown[k - 1] = v(circle[start..=start + k]) for k = 1..n-1 (coalitions of 2..n-1).
+            let arc = &circle[start + 1..start + n - 1];
+            game.growing_values(ViewSet::single(circle[start]), arc, &mut grown);
+            // The player at start + k joins the k players before it: strata 2..=n-2.
+            for k in 2..n - 1 {
+                sample[circle[start + k]] += grown[k - 1] - grown[k - 2];
+            }
+        }
+        orders += 1;
+        for i in 0..n {
+            let estimate = sample[i] / n as f64;
+            sum[i] += estimate;
+            sum_squares[i] += estimate * estimate;
+        }
+        let standard_error = (orders >= 2).then(|| standard_errors(&sum, &sum_squares, orders));
+        let converged = standard_error
+            .as_ref()
+            .is_some_and(|se| config.tolerance > 0.0 && se.iter().all(|&e| e <= config.tolerance));
+        if orders >= config.max_orders || (orders >= config.min_orders && converged) {
+            let values = sum.iter().map(|s| s / orders as f64).collect();
+            return Ok(ShapleyEstimate {
+                values,
+                standard_error,
+                orders,
+            });
+        }
+    }
+}
+
+/// `sum over the exact strata k in {0, 1, n - 1} of mu(i, k)` for each player (not yet
+/// divided by `n`).
+fn exact_strata(game: &mut impl CoalitionGame) -> Vec<f64> {
+    let n = game.players();
+    let empty = game.value(ViewSet::EMPTY);
+    let single: Vec<f64> = (0..n).map(|i| game.value(ViewSet::single(i))).collect();
+    let mut strata: Vec<f64> = single.iter().map(|v| v - empty).collect();
+    if n >= 2 {
+        // k = 1: mean over partners j of v({i, j}) - v({j}).
+        let mut pair_sum = vec![0.0; n];
+        for i in 0..n {
+            for j in i + 1..n {
+                let pair = game.value(ViewSet::single(i).with(j));
+                pair_sum[i] += pair - single[j];
+                pair_sum[j] += pair - single[i];
+            }
+        }
+        for (stratum, pairs) in strata.iter_mut().zip(pair_sum) {
+            *stratum += pairs / (n - 1) as f64;
+        }
+    }
+    if n >= 3 {
+        // k = n - 1: leave one out.
+        let all = ViewSet::all(n);
+        let grand = game.value(all);
+        for (i, stratum) in strata.iter_mut().enumerate() {
+            *stratum += grand - game.value(all.without(i));
+        }
+    }
+    strata
+}
+
+fn standard_errors(sum: &[f64], sum_squares: &[f64], count: usize) -> Vec<f64> {
+    let m = count as f64;
+    sum.iter()
+        .zip(sum_squares)
+        .map(|(s, s2)| {
+            let mean = s / m;
+            let variance = ((s2 / m - mean * mean) * m / (m - 1.0)).max(0.0);
+            (variance / m).sqrt()
+        })
+        .collect()
+}
+
+/// How [`shapley`] computes the values.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case", deny_unknown_fields)]
+pub enum ShapleyMethod {
+    /// Every coalition (`2^n` values); at most [`EXACT_LIMIT`] players.
+    Exact,
+    /// [`sampled_shapley`].
+    Sampled(SamplingConfig),
+    /// Exact up to `max_exact_players` players, sampled beyond. **Default**: exact up to 12.
+    Auto {
+        /// Largest team computed exactly.
+        max_exact_players: usize,
+        /// Sampling for larger teams.
+        sampling: SamplingConfig,
+    },
+}
+
+impl Default for ShapleyMethod {
+    fn default() -> Self {
+        Self::Auto {
+            max_exact_players: 12,
+            sampling: SamplingConfig::default(),
+        }
+    }
+}
+
+/// Shapley values by `method`.
+///
+/// # Errors
+/// See [`exact_shapley`] and [`sampled_shapley`].
+pub fn shapley(
+    game: &mut impl CoalitionGame,
+    method: &ShapleyMethod,
+) -> Result<ShapleyEstimate, PoseError> {
+    let exact = |game: &mut _| {
+        exact_shapley(game, EXACT_LIMIT).map(|values| ShapleyEstimate {
+            values,
+            standard_error: None,
+            orders: 0,
+        })
+    };
+    match method {
+        ShapleyMethod::Exact => exact(game),
+        ShapleyMethod::Sampled(config) => sampled_shapley(game, config),
+        ShapleyMethod::Auto {
+            max_exact_players,
+            sampling,
+        } => {
+            if game.players() <= *max_exact_players {
+                exact(game)
+            } else {
+                sampled_shapley(game, sampling)
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests;

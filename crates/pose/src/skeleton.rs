@@ -1,0 +1,170 @@
+//! The 14 evaluated joints (COCO keypoints 5..16 then the eyes) and a reference rest pose.
+
+use glam::Vec3;
+use serde::{Deserialize, Serialize};
+
+/// Number of joints in the evaluated skeleton.
+pub const JOINT_COUNT: usize = 14;
+
+/// One evaluated joint, in skeleton order (the index is the position in every joint array).
+///
+/// Left and right are the person's own: for a person facing world `+x`, the left side is `+y`.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+#[expect(missing_docs, reason = "the variant names are the joint names")]
+pub enum Joint {
+    LeftShoulder = 0,
+    RightShoulder,
+    LeftElbow,
+    RightElbow,
+    LeftWrist,
+    RightWrist,
+    LeftHip,
+    RightHip,
+    LeftKnee,
+    RightKnee,
+    LeftAnkle,
+    RightAnkle,
+    LeftEye,
+    RightEye,
+}
+
+impl Joint {
+    /// Every joint in skeleton order.
+    pub const ALL: [Joint; JOINT_COUNT] = [
+        Joint::LeftShoulder,
+        Joint::RightShoulder,
+        Joint::LeftElbow,
+        Joint::RightElbow,
+        Joint::LeftWrist,
+        Joint::RightWrist,
+        Joint::LeftHip,
+        Joint::RightHip,
+        Joint::LeftKnee,
+        Joint::RightKnee,
+        Joint::LeftAnkle,
+        Joint::RightAnkle,
+        Joint::LeftEye,
+        Joint::RightEye,
+    ];
+
+    /// Position in joint arrays.
+    #[inline]
+    pub const fn index(self) -> usize {
+        self as usize
+    }
+
+    /// snake_case name, as in files.
+    pub const fn name(self) -> &'static str {
+        match self {
+            Joint::LeftShoulder => "left_shoulder",
+            Joint::RightShoulder => "right_shoulder",
+            Joint::LeftElbow => "left_elbow",
+            Joint::RightElbow => "right_elbow",
+            Joint::LeftWrist => "left_wrist",
+            Joint::RightWrist => "right_wrist",
+            Joint::LeftHip => "left_hip",
+            Joint::RightHip => "right_hip",
+            Joint::LeftKnee => "left_knee",
+            Joint::RightKnee => "right_knee",
+            Joint::LeftAnkle => "left_ankle",
+            Joint::RightAnkle => "right_ankle",
+            Joint::LeftEye => "left_eye",
+            Joint::RightEye => "right_eye",
+        }
+    }
+
+    /// Index of this joint in the 17 COCO keypoints.
+    pub const fn coco_index(self) -> usize {
+        match self {
+            Joint::LeftEye => 1,
+            Joint::RightEye => 2,
+            other => other as usize + 5,
+        }
+    }
+
+    /// The COCO keypoint-similarity constant `k_j` (the per-keypoint sigma of the COCO
+    /// evaluation), dimensionless. Larger for joints annotators place less precisely.
+    pub const fn coco_sigma(self) -> f32 {
+        match self {
+            Joint::LeftShoulder | Joint::RightShoulder => 0.079,
+            Joint::LeftElbow | Joint::RightElbow => 0.072,
+            Joint::LeftWrist | Joint::RightWrist => 0.062,
+            Joint::LeftHip | Joint::RightHip => 0.107,
+            Joint::LeftKnee | Joint::RightKnee => 0.087,
+            Joint::LeftAnkle | Joint::RightAnkle => 0.089,
+            Joint::LeftEye | Joint::RightEye => 0.025,
+        }
+    }
+
+    /// The same joint on the other side (what a left/right swap of the detector reports).
+    pub const fn mirrored(self) -> Joint {
+        let i = self as usize;
+        Joint::ALL[i ^ 1]
+    }
+}
+
+/// Joint positions of a person of `height_m` standing upright at the origin with the feet on
+/// `z = 0`, facing world `+x`, arms hanging slightly away from the body.
+///
+/// Heights above the ground and widths are standard anthropometric fractions of stature
+/// (Drillis and Contini, as tabulated by Winter, *Biomechanics and Motor Control of Human
+/// Movement*): shoulder 0.818, elbow 0.630, wrist 0.485, hip 0.530, knee 0.285, ankle 0.039,
+/// eye 0.936; shoulder breadth 0.259, hip breadth 0.191. Metres.
+pub fn rest_pose(height_m: f32) -> [Vec3; JOINT_COUNT] {
+    let h = height_m;
+    let side = |joint: Joint| if joint.index().is_multiple_of(2) { 1.0 } else { -1.0 };
+    Joint::ALL.map(|joint| {
+        let (forward, half_width, up) = match joint {
+            Joint::LeftShoulder | Joint::RightShoulder => (0.0, 0.129, 0.818),
+            Joint::LeftElbow | Joint::RightElbow => (0.0, 0.145, 0.630),
+            Joint::LeftWrist | Joint::RightWrist => (0.02, 0.150, 0.485),
+            Joint::LeftHip | Joint::RightHip => (0.0, 0.095, 0.530),
+            Joint::LeftKnee | Joint::RightKnee => (0.01, 0.070, 0.285),
+            Joint::LeftAnkle | Joint::RightAnkle => (0.0, 0.065, 0.039),
+            Joint::LeftEye | Joint::RightEye => (0.055, 0.018, 0.936),
+        };
+        Vec3::new(forward * h, side(joint) * half_width * h, up * h)
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn indices_names_and_mirrors_are_consistent() {
+        for (i, joint) in Joint::ALL.iter().enumerate() {
+            assert_eq!(joint.index(), i);
+            assert_eq!(joint.mirrored().mirrored(), *joint);
+            assert_ne!(joint.mirrored(), *joint);
+            assert_eq!(joint.mirrored().coco_sigma(), joint.coco_sigma());
+            let (name, mirror) = (joint.name(), joint.mirrored().name());
+            assert_eq!(
+                name.replace("left", "right"),
+                mirror.replace("left", "right")
+            );
+        }
+        assert_eq!(Joint::LeftShoulder.coco_index(), 5);
+        assert_eq!(Joint::RightAnkle.coco_index(), 16);
+        assert_eq!(Joint::RightEye.coco_index(), 2);
+    }
+
+    #[test]
+    fn rest_pose_is_upright_and_left_is_plus_y_when_facing_plus_x() {
+        let pose = rest_pose(1.75);
+        let z = |j: Joint| pose[j.index()].z;
+        assert!(z(Joint::LeftEye) > z(Joint::LeftShoulder));
+        assert!(z(Joint::LeftShoulder) > z(Joint::LeftElbow));
+        assert!(z(Joint::LeftHip) > z(Joint::LeftKnee) && z(Joint::LeftKnee) > z(Joint::LeftAnkle));
+        for joint in Joint::ALL {
+            let p = pose[joint.index()];
+            assert!(p.z > 0.0 && p.z < 1.75);
+            assert_eq!(p.y > 0.0, joint.name().starts_with("left"));
+            assert!(
+                (p + pose[joint.mirrored().index()]).y.abs() < 1e-6,
+                "symmetric"
+            );
+        }
+    }
+}

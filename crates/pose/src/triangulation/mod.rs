@@ -1,0 +1,307 @@
+//! Multi-view triangulation of 2D keypoints: DLT, confidence-weighted DLT and RANSAC.
+//!
+//! ```
+//! use activepose_geometry::{Camera, CameraPose, Intrinsics};
+//! use activepose_pose::triangulation::{triangulate, Keypoint, TriangulationConfig, View};
+//! use glam::Vec3;
+//!
+//! let truth = Vec3::new(0.2, -0.1, 1.4);
+//! let cameras: Vec<Camera> = [Vec3::new(4.0, 0.0, 2.5), Vec3::new(0.0, 4.0, 2.5)]
+//!     .map(|c| Camera::from_pose(Intrinsics::default(), &CameraPose::looking_at(c, Vec3::Z).unwrap()))
+//!     .to_vec();
+//! let projections: Vec<_> = cameras.iter().map(Camera::projection_matrix).collect();
+//! let keypoints: Vec<[Keypoint; 1]> = cameras
+//!     .iter()
+//!     .map(|c| [Keypoint::detected(c.project(truth).unwrap(), 0.9)])
+//!     .collect();
+//! let views: Vec<View> = projections.iter().zip(&keypoints)
+//!     .map(|(p, k)| View { projection: p, keypoints: k })
+//!     .collect();
+//! let result = triangulate(&views, &TriangulationConfig::default()).unwrap();
+//! let joint = result.joints[0].unwrap();
+//! assert!((joint.position - truth).length() < 1e-3);
+//! assert_eq!(joint.views.len(), 2);
+//! ```
+//!
+//! A joint is *lost* (`None`) when fewer than two views see it with confidence above the
+//! threshold, when those views are degenerate (rays on one line), or when the point lands
+//! behind every camera that saw it; it is never NaN.
+
+mod normal;
+mod ransac;
+#[cfg(test)]
+mod tests;
+
+use glam::{DVec3, Vec2, Vec3};
+use serde::{Deserialize, Serialize};
+
+use activepose_geometry::ProjectionMatrix;
+
+pub use normal::NormalBlock;
+pub use ransac::RansacConfig;
+
+use crate::{PoseError, ViewSet};
+
+/// One detected 2D joint.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct Keypoint {
+    /// Pixel position, image frame (see `activepose_geometry`).
+    pub uv_px: Vec2,
+    /// Detector confidence in `[0, 1]`; `0` means not detected.
+    pub confidence: f32,
+}
+
+impl Keypoint {
+    /// A keypoint that was not detected.
+    pub const MISSING: Self = Self {
+        uv_px: Vec2::ZERO,
+        confidence: 0.0,
+    };
+
+    /// A keypoint detected at `uv_px` with `confidence`.
+    pub const fn detected(uv_px: Vec2, confidence: f32) -> Self {
+        Self { uv_px, confidence }
+    }
+}
+
+/// What one camera contributes: its projection matrix and one keypoint per joint.
+#[derive(Debug, Clone, Copy)]
+pub struct View<'a> {
+    /// `image_from_world`, 3x4.
+    pub projection: &'a ProjectionMatrix,
+    /// One keypoint per joint, in skeleton order.
+    pub keypoints: &'a [Keypoint],
+}
+
+/// How views are weighted in the DLT.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Weighting {
+    /// Every usable view counts the same (the paper's triangulation). **Default.**
+    #[default]
+    Uniform,
+    /// Each view's rows are multiplied by its confidence.
+    Confidence,
+}
+
+/// Settings of [`triangulate`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct TriangulationConfig {
+    /// A keypoint is used only when its confidence is strictly above this. Paper: 0.3.
+    pub min_confidence: f32,
+    /// Row weighting of the DLT.
+    pub weighting: Weighting,
+    /// RANSAC over view pairs; `None` runs a single DLT over every usable view.
+    pub ransac: Option<RansacConfig>,
+}
+
+impl Default for TriangulationConfig {
+    fn default() -> Self {
+        Self {
+            min_confidence: 0.3,
+            weighting: Weighting::Uniform,
+            ransac: None,
+        }
+    }
+}
+
+impl TriangulationConfig {
+    /// The default with RANSAC switched on at its default settings.
+    pub fn with_ransac() -> Self {
+        Self {
+            ransac: Some(RansacConfig::default()),
+            ..Self::default()
+        }
+    }
+
+    /// Checks every field.
+    ///
+    /// # Errors
+    /// [`PoseError::InvalidConfig`] naming the first bad field.
+    pub fn validate(&self) -> Result<(), PoseError> {
+        if !(0.0..1.0).contains(&self.min_confidence) {
+            return Err(PoseError::InvalidConfig {
+                field: "min_confidence",
+                value: self.min_confidence.into(),
+                allowed: "[0, 1)",
+            });
+        }
+        self.ransac.as_ref().map_or(Ok(()), RansacConfig::validate)
+    }
+
+    /// The DLT row weight of a keypoint, or `None` when it is not usable.
+    #[inline]
+    pub(crate) fn weight(&self, keypoint: &Keypoint) -> Option<f64> {
+        let usable = keypoint.confidence > self.min_confidence && keypoint.uv_px.is_finite();
+        usable.then(|| match self.weighting {
+            Weighting::Uniform => 1.0,
+            Weighting::Confidence => f64::from(keypoint.confidence),
+        })
+    }
+}
+
+/// One reconstructed joint.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+pub struct TriangulatedJoint {
+    /// World position, metres.
+    pub position: Vec3,
+    /// The views the final fit used (all usable views, or RANSAC's inliers).
+    pub views: ViewSet,
+    /// Mean reprojection error over those views, pixels.
+    pub reprojection_error_px: f32,
+}
+
+/// The result of [`triangulate`]: one entry per joint, `None` for a lost joint.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Triangulation {
+    /// Per joint, in skeleton order.
+    pub joints: Vec<Option<TriangulatedJoint>>,
+}
+
+impl Triangulation {
+    /// Joint positions, `None` where lost.
+    pub fn positions(&self) -> Vec<Option<Vec3>> {
+        self.joints.iter().map(|j| j.map(|j| j.position)).collect()
+    }
+}
+
+/// Checks that the views agree on the joint count and fit in a [`ViewSet`]; returns the
+/// joint count.
+///
+/// # Errors
+/// [`PoseError::TooMany`] for more than [`ViewSet::MAX_VIEWS`] views and
+/// [`PoseError::JointCountMismatch`] when views disagree.
+pub fn joint_count(views: &[View]) -> Result<usize, PoseError> {
+    if views.len() > ViewSet::MAX_VIEWS {
+        return Err(PoseError::TooMany {
+            what: "views",
+            got: views.len(),
+            max: ViewSet::MAX_VIEWS,
+        });
+    }
+    let expected = views.first().map_or(0, |v| v.keypoints.len());
+    for (i, view) in views.iter().enumerate() {
+        if view.keypoints.len() != expected {
+            return Err(PoseError::JointCountMismatch {
+                what: format!("view {i}"),
+                expected,
+                got: view.keypoints.len(),
+            });
+        }
+    }
+    Ok(expected)
+}
+
+/// Triangulates every joint from every view.
+///
+/// # Errors
+/// An invalid `config` ([`TriangulationConfig::validate`]) or inconsistent views
+/// ([`joint_count`]).
+pub fn triangulate(
+    views: &[View],
+    config: &TriangulationConfig,
+) -> Result<Triangulation, PoseError> {
+    config.validate()?;
+    let joints = joint_count(views)?;
+    let joints = (0..joints)
+        .map(|joint| match &config.ransac {
+            None => {
+                let usable = usable_views(views, joint, config);
+                triangulate_views(views, joint, usable, config)
+            }
+            Some(ransac) => ransac::triangulate_joint(views, joint, config, ransac),
+        })
+        .collect();
+    Ok(Triangulation { joints })
+}
+
+/// The views in which `joint` is usable under `config`.
+pub(crate) fn usable_views(views: &[View], joint: usize, config: &TriangulationConfig) -> ViewSet {
+    views
+        .iter()
+        .enumerate()
+        .filter(|(_, view)| config.weight(&view.keypoints[joint]).is_some())
+        .map(|(i, _)| i)
+        .collect()
+}
+
+/// The DLT block of `joint` in view `view`, or `None` when that keypoint is not usable.
+#[inline]
+pub(crate) fn view_block(
+    view: &View,
+    joint: usize,
+    config: &TriangulationConfig,
+) -> Option<NormalBlock> {
+    let keypoint = &view.keypoints[joint];
+    let weight = config.weight(keypoint)?;
+    Some(NormalBlock::from_view(
+        view.projection,
+        f64::from(keypoint.uv_px.x),
+        f64::from(keypoint.uv_px.y),
+        weight,
+    ))
+}
+
+/// DLT of `joint` over the views in `subset` (all assumed usable); `None` when fewer than
+/// two or degenerate.
+pub(crate) fn dlt(
+    views: &[View],
+    joint: usize,
+    subset: ViewSet,
+    config: &TriangulationConfig,
+) -> Option<DVec3> {
+    if subset.len() < 2 {
+        return None;
+    }
+    let mut block = NormalBlock::default();
+    for i in subset.iter() {
+        block += view_block(&views[i], joint, config)?;
+    }
+    block.solve()
+}
+
+/// DLT over `subset` with the reprojection error filled in.
+pub(crate) fn triangulate_views(
+    views: &[View],
+    joint: usize,
+    subset: ViewSet,
+    config: &TriangulationConfig,
+) -> Option<TriangulatedJoint> {
+    let point = dlt(views, joint, subset, config)?;
+    // Views in which the point lies behind the camera have no reprojection error; a point
+    // behind every camera that saw it cannot be right and is lost.
+    let errors: Vec<f64> = subset
+        .iter()
+        .filter_map(|i| {
+            reprojection_error_px(views[i].projection, point, views[i].keypoints[joint].uv_px)
+        })
+        .collect();
+    if errors.is_empty() {
+        return None;
+    }
+    Some(TriangulatedJoint {
+        position: point.as_vec3(),
+        views: subset,
+        reprojection_error_px: (errors.iter().sum::<f64>() / errors.len() as f64) as f32,
+    })
+}
+
+/// Pixel distance between `uv_px` and the projection of `point`; `None` when the point is
+/// behind the camera.
+#[inline]
+pub fn reprojection_error_px(
+    projection: &ProjectionMatrix,
+    point: DVec3,
+    uv_px: Vec2,
+) -> Option<f64> {
+    let h = point.extend(1.0);
+    let row = |r: usize| h.dot(glam::DVec4::from_array(projection[r]));
+    let depth = row(2);
+    if depth.is_nan() || depth <= 0.0 {
+        return None;
+    }
+    let du = row(0) / depth - f64::from(uv_px.x);
+    let dv = row(1) / depth - f64::from(uv_px.y);
+    Some(du.hypot(dv))
+}
