@@ -1,1 +1,60 @@
-fn main() {}
+//! `activepose`: the command-line tool.
+//!
+//! Thin subcommands over the library crates. Run `activepose --help` for the list and
+//! `activepose <command> --help` for each command's options and file formats.
+
+mod bench;
+mod ctcr_command;
+mod input;
+mod output;
+mod synth_command;
+mod triangulate_command;
+
+use std::process::ExitCode;
+
+use clap::{Parser, Subcommand};
+
+/// Flying cameras that learn to capture 3D human pose together: geometry, triangulation and
+/// the CTCR reward on your own multi-view data.
+#[derive(Debug, Parser)]
+#[command(name = "activepose", version, about, long_about = None)]
+struct Cli {
+    #[command(subcommand)]
+    command: Command,
+}
+
+#[derive(Debug, Subcommand)]
+enum Command {
+    /// Triangulate 3D joints from calibrated multi-view 2D keypoints.
+    #[command(long_about = triangulate_command::LONG_ABOUT)]
+    Triangulate(triangulate_command::Args),
+    /// Score each camera's contribution (Shapley value and CTCR) to a reconstruction.
+    #[command(long_about = ctcr_command::LONG_ABOUT)]
+    Ctcr(ctcr_command::Args),
+    /// Write a synthetic multi-view input file (to try the other commands on).
+    Synth(synth_command::Args),
+    /// Measure the speed of the core computations.
+    Bench(bench::Args),
+}
+
+fn main() -> ExitCode {
+    let cli = Cli::parse();
+    let result = match cli.command {
+        Command::Triangulate(args) => triangulate_command::run(&args),
+        Command::Ctcr(args) => ctcr_command::run(&args),
+        Command::Synth(args) => synth_command::run(&args),
+        Command::Bench(args) => bench::run(&args),
+    };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(error) => {
+            eprintln!("error: {error:#}");
+            // Bad input is the user's to fix (exit 2, like a bad flag); anything else is ours.
+            if error.downcast_ref::<input::InputError>().is_some() {
+                ExitCode::from(2)
+            } else {
+                ExitCode::from(1)
+            }
+        }
+    }
+}

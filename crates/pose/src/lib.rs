@@ -35,3 +35,8 @@ pub mod triangulation;
 
 pub use error::PoseError;
 pub use viewset::ViewSet;
+
+/// The README's Rust example, compiled and run as a doctest so it cannot rot.
+#[cfg(doctest)]
+#[doc = include_str!("../../../README.md")]
+struct ReadmeDoctests;

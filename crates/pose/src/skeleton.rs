@@ -113,7 +113,13 @@ impl Joint {
 /// eye 0.936; shoulder breadth 0.259, hip breadth 0.191. Metres.
 pub fn rest_pose(height_m: f32) -> [Vec3; JOINT_COUNT] {
     let h = height_m;
-    let side = |joint: Joint| if joint.index().is_multiple_of(2) { 1.0 } else { -1.0 };
+    let side = |joint: Joint| {
+        if joint.index().is_multiple_of(2) {
+            1.0
+        } else {
+            -1.0
+        }
+    };
     Joint::ALL.map(|joint| {
         let (forward, half_width, up) = match joint {
             Joint::LeftShoulder | Joint::RightShoulder => (0.0, 0.129, 0.818),

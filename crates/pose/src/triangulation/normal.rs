@@ -73,7 +73,7 @@ impl NormalBlock {
     ///
     /// Solved without a general eigen-decomposition: the inhomogeneous least-squares point
     /// `x0 = -M[..3, ..3]^-1 M[..3, 3]` starts inverse iteration on `M`, which converges to
-    /// the smallest eigenvector (usually in one step, at most [`MAX_REFINEMENT_STEPS`]).
+    /// the smallest eigenvector (usually in one step, at most 32).
     /// Tests compare it with an SVD.
     #[inline]
     pub fn solve(&self) -> Option<DVec3> {

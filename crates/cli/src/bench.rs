@@ -1,0 +1,308 @@
+//! `activepose bench`: speed of the core computations, measured here and now.
+
+use std::collections::BTreeMap;
+use std::time::{Duration, Instant};
+
+use activepose_pose::ctcr::{TriangulationGame, ctcr};
+use activepose_pose::reward::RewardConfig;
+use activepose_pose::shapley::{SamplingConfig, ShapleyMethod};
+use activepose_pose::synthetic::{SyntheticNoise, SyntheticScene, ring_scene};
+use activepose_pose::triangulation::{TriangulationConfig, triangulate};
+use anyhow::ensure;
+use clap::{Subcommand, ValueEnum};
+use serde::Serialize;
+
+use crate::input::InputError;
+
+/// Measure how fast the core runs on this machine (one thread).
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    #[command(subcommand)]
+    pub suite: Suite,
+}
+
+/// What to measure.
+#[derive(Debug, Subcommand)]
+pub enum Suite {
+    /// Triangulation and CTCR per step (14 joints, synthetic ring of cameras).
+    Core(CoreArgs),
+}
+
+/// Options of `bench core`.
+#[derive(Debug, clap::Args)]
+pub struct CoreArgs {
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    pub json: bool,
+    /// Team sizes whose exact CTCR is timed.
+    #[arg(long, value_delimiter = ',', default_value = "3,5,8,12")]
+    pub exact_cameras: Vec<usize>,
+    /// Team sizes whose sampled CTCR is timed and compared with the exact value.
+    #[arg(long, value_delimiter = ',', default_value = "16,24")]
+    pub sampled_cameras: Vec<usize>,
+    /// Sampler budgets (random orders) to measure for each sampled team size.
+    #[arg(long, value_delimiter = ',', default_value = "1,4,16,64")]
+    pub orders: Vec<usize>,
+    /// Shortest time each measurement runs for, milliseconds.
+    #[arg(long, default_value_t = 300)]
+    pub min_time_ms: u64,
+    /// Seed of the synthetic scenes.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Output format of the table (ignored with --json).
+    #[arg(long, value_enum, default_value_t = TableStyle::Plain)]
+    pub style: TableStyle,
+}
+
+/// Table layouts.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum TableStyle {
+    /// Aligned text.
+    Plain,
+    /// A Markdown table.
+    Markdown,
+}
+
+#[derive(Debug, Serialize)]
+struct SampledPoint {
+    orders: usize,
+    us: f64,
+    /// `max_i |ctcr_i - exact_i| / max_i |exact_i|`.
+    max_rel_error: f64,
+}
+
+#[derive(Debug, Serialize)]
+struct SampledReport {
+    exact_us: f64,
+    budgets: Vec<SampledPoint>,
+    /// Fewest measured orders whose error is at most 1 %, if any.
+    orders_for_1_percent: Option<usize>,
+}
+
+#[derive(Debug, Serialize)]
+struct CoreReport {
+    scene: String,
+    triangulate_14j_5views_us: f64,
+    triangulate_14j_5views_ransac_us: f64,
+    ctcr_exact_us: BTreeMap<usize, f64>,
+    ctcr_sampled: BTreeMap<usize, SampledReport>,
+}
+
+/// Runs the command.
+///
+/// # Errors
+/// Bad flags.
+pub fn run(args: &Args) -> anyhow::Result<()> {
+    match &args.suite {
+        Suite::Core(core) => run_core(core),
+    }
+}
+
+/// Median time of one call of `f`, microseconds: batches sized to about a tenth of
+/// `min_time`, at least five batches.
+fn time_us(min_time: Duration, mut f: impl FnMut()) -> f64 {
+    f();
+    let start = Instant::now();
+    f();
+    let once = start.elapsed().max(Duration::from_nanos(20));
+    let per_batch = ((min_time / 10).as_secs_f64() / once.as_secs_f64()).clamp(1.0, 1e7) as usize;
+    let mut samples = Vec::new();
+    let started = Instant::now();
+    while samples.len() < 5 || started.elapsed() < min_time {
+        let batch = Instant::now();
+        for _ in 0..per_batch {
+            f();
+        }
+        samples.push(batch.elapsed().as_secs_f64() * 1e6 / per_batch as f64);
+    }
+    samples.sort_by(f64::total_cmp);
+    samples[samples.len() / 2]
+}
+
+fn scene(cameras: usize, seed: u64) -> SyntheticScene {
+    ring_scene(cameras, 4.0, SyntheticNoise::default(), seed)
+}
+
+fn game(scene: &SyntheticScene) -> anyhow::Result<TriangulationGame> {
+    Ok(TriangulationGame::new(
+        &scene.views(),
+        &scene.truth,
+        &TriangulationConfig::default(),
+        &RewardConfig::default(),
+    )?)
+}
+
+fn run_core(args: &CoreArgs) -> anyhow::Result<()> {
+    let flag = |message: &str| InputError {
+        location: "flags".into(),
+        message: message.into(),
+    };
+    if args
+        .exact_cameras
+        .iter()
+        .chain(&args.sampled_cameras)
+        .any(|&n| !(2..=24).contains(&n))
+    {
+        return Err(flag("team sizes must be in 2..=24").into());
+    }
+    if args.orders.contains(&0) {
+        return Err(flag("--orders values must be at least 1").into());
+    }
+    let min_time = Duration::from_millis(args.min_time_ms);
+    let five = scene(5, args.seed);
+    let five_views = five.views();
+    let plain = TriangulationConfig::default();
+    let ransac = TriangulationConfig::with_ransac();
+    let triangulate_us = time_us(min_time, || {
+        std::hint::black_box(triangulate(std::hint::black_box(&five_views), &plain).ok());
+    });
+    let triangulate_ransac_us = time_us(min_time, || {
+        std::hint::black_box(triangulate(std::hint::black_box(&five_views), &ransac).ok());
+    });
+
+    let mut ctcr_exact_us = BTreeMap::new();
+    for &cameras in &args.exact_cameras {
+        let scene = scene(cameras, args.seed);
+        let views = scene.views();
+        let mut game = game(&scene)?;
+        let result = ctcr(&mut game, &ShapleyMethod::Exact)?;
+        ensure!(
+            (result.shapley.iter().sum::<f64>() - result.team_reward).abs() < 1e-9,
+            "exact CTCR lost efficiency"
+        );
+        // Per step: load the step's views, then score every camera.
+        let us = time_us(min_time, || {
+            game.load(&views, &scene.truth, &plain)
+                .expect("valid scene");
+            std::hint::black_box(ctcr(&mut game, &ShapleyMethod::Exact).expect("valid game"));
+        });
+        ctcr_exact_us.insert(cameras, us);
+    }
+
+    let mut ctcr_sampled = BTreeMap::new();
+    for &cameras in &args.sampled_cameras {
+        let scene = scene(cameras, args.seed);
+        let views = scene.views();
+        let mut game = game(&scene)?;
+        let started = Instant::now();
+        let exact = ctcr(&mut game, &ShapleyMethod::Exact)?;
+        let exact_us = started.elapsed().as_secs_f64() * 1e6;
+        let scale = exact.ctcr.iter().map(|c| c.abs()).fold(0.0, f64::max);
+        let mut budgets = Vec::new();
+        for &orders in &args.orders {
+            let sampling = SamplingConfig {
+                min_orders: orders,
+                max_orders: orders,
+                tolerance: 0.0,
+                seed: args.seed,
+            };
+            let method = ShapleyMethod::Sampled(sampling);
+            let estimate = ctcr(&mut game, &method)?;
+            let max_rel_error = estimate
+                .ctcr
+                .iter()
+                .zip(&exact.ctcr)
+                .map(|(a, b)| (a - b).abs())
+                .fold(0.0, f64::max)
+                / scale;
+            let us = time_us(min_time, || {
+                game.load(&views, &scene.truth, &plain)
+                    .expect("valid scene");
+                std::hint::black_box(ctcr(&mut game, &method).expect("valid game"));
+            });
+            budgets.push(SampledPoint {
+                orders,
+                us,
+                max_rel_error,
+            });
+        }
+        let orders_for_1_percent = budgets
+            .iter()
+            .find(|b| b.max_rel_error <= 0.01)
+            .map(|b| b.orders);
+        ctcr_sampled.insert(
+            cameras,
+            SampledReport {
+                exact_us,
+                budgets,
+                orders_for_1_percent,
+            },
+        );
+    }
+
+    let report = CoreReport {
+        scene: format!(
+            "activepose_pose::synthetic::ring_scene(n, 4.0 m, SyntheticNoise::default(), seed {}): 14 joints, 2 px noise, 10% dropped, 5% outliers",
+            args.seed
+        ),
+        triangulate_14j_5views_us: triangulate_us,
+        triangulate_14j_5views_ransac_us: triangulate_ransac_us,
+        ctcr_exact_us,
+        ctcr_sampled,
+    };
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        print_table(&report, args.style);
+    }
+    Ok(())
+}
+
+fn print_table(report: &CoreReport, style: TableStyle) {
+    let mut rows: Vec<[String; 3]> = vec![
+        [
+            "triangulate, 14 joints, 5 views (DLT)".into(),
+            format!("{:.2}", report.triangulate_14j_5views_us),
+            String::new(),
+        ],
+        [
+            "triangulate, 14 joints, 5 views (RANSAC)".into(),
+            format!("{:.2}", report.triangulate_14j_5views_ransac_us),
+            String::new(),
+        ],
+    ];
+    for (n, us) in &report.ctcr_exact_us {
+        rows.push([
+            format!("CTCR exact, {n} cameras"),
+            format!("{us:.2}"),
+            String::new(),
+        ]);
+    }
+    for (n, sampled) in &report.ctcr_sampled {
+        rows.push([
+            format!("CTCR exact, {n} cameras (reference, one run)"),
+            format!("{:.0}", sampled.exact_us),
+            String::new(),
+        ]);
+        for point in &sampled.budgets {
+            rows.push([
+                format!("CTCR sampled, {n} cameras, {} orders", point.orders),
+                format!("{:.2}", point.us),
+                format!("{:.2} %", 100.0 * point.max_rel_error),
+            ]);
+        }
+    }
+    let header = ["measurement (one thread)", "us per step", "max rel. error"];
+    match style {
+        TableStyle::Markdown => {
+            println!("| {} | {} | {} |", header[0], header[1], header[2]);
+            println!("|---|---:|---:|");
+            for row in rows {
+                println!("| {} | {} | {} |", row[0], row[1], row[2]);
+            }
+        }
+        TableStyle::Plain => {
+            let width = rows
+                .iter()
+                .map(|r| r[0].len())
+                .max()
+                .unwrap_or(0)
+                .max(header[0].len());
+            println!("{:width$}  {:>12}  {:>14}", header[0], header[1], header[2]);
+            for row in rows {
+                println!("{:width$}  {:>12}  {:>14}", row[0], row[1], row[2]);
+            }
+        }
+    }
+    println!("scene: {}", report.scene);
+}

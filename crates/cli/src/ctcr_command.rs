@@ -1,0 +1,144 @@
+//! `activepose ctcr`: each camera's contribution to a multi-view reconstruction.
+
+use std::path::PathBuf;
+
+use activepose_pose::ctcr::{TriangulationGame, ctcr};
+use activepose_pose::metrics::{FrameMetrics, LostJoints};
+use activepose_pose::reward::{RewardAggregation, RewardConfig};
+use activepose_pose::shapley::{SamplingConfig, ShapleyMethod};
+use activepose_pose::triangulation::triangulate;
+use clap::ValueEnum;
+use serde::Serialize;
+
+use crate::input::{self, InputError};
+use crate::output;
+use crate::triangulate_command::TriangulationArgs;
+
+/// Help text of the command (`--help`): what it reads and writes.
+pub const LONG_ABOUT: &str = r#"Score every camera: the team reward r(N) of all cameras, each camera's Shapley value phi
+of the team reward over all camera subsets, and its CTCR = n * phi (the paper's reward).
+
+INPUT (JSON): as for `triangulate`, plus "ground_truth": [[x, y, z], ...] (metres, one per
+joint).
+
+OUTPUT (JSON): {"team_reward": r, "shapley": [...], "ctcr": [...], "mpjpe_mm": m | null,
+"lost_joints": k, "method": "exact" | "sampled", "orders": o, "standard_error": [...] | null}.
+r(X) = 1 - mean over joints of GM(error), GM(e) = 2 (e/c)^2 / ((e/c)^2 + 4), a lost joint
+scoring 2, and r = 0 for fewer than two cameras. MPJPE is over the joints all cameras
+reconstruct. Full description: docs/cli-formats.md."#;
+
+/// Score every camera: the team reward r(N) of all cameras, each camera's Shapley value phi
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Input JSON file (`-` for standard input).
+    #[arg(long)]
+    pub input: PathBuf,
+    /// Write the result here instead of standard output.
+    #[arg(long)]
+    pub output: Option<PathBuf>,
+    #[command(flatten)]
+    pub triangulation: TriangulationArgs,
+    /// Geman-McClure scale c, millimetres.
+    #[arg(long, default_value_t = 50.0)]
+    pub gm_scale_mm: f64,
+    /// Per-joint GM (the authors' code) or GM of the MPJPE (the paper's formula).
+    #[arg(long, value_enum, default_value_t = AggregationArg::PerJoint)]
+    pub aggregation: AggregationArg,
+    /// Teams up to this size are scored exactly (2^n subsets); larger ones are sampled.
+    #[arg(long, default_value_t = 12)]
+    pub max_exact: usize,
+    /// Random orders drawn by the sampler for larger teams.
+    #[arg(long, default_value_t = 16)]
+    pub orders: usize,
+    /// Seed of the sampler.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+}
+
+/// `--aggregation` values.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum AggregationArg {
+    /// 1 - mean_j GM(e_j).
+    PerJoint,
+    /// 1 - GM(MPJPE).
+    Mpjpe,
+}
+
+#[derive(Debug, Serialize)]
+struct Output {
+    team_reward: f64,
+    shapley: Vec<f64>,
+    ctcr: Vec<f64>,
+    mpjpe_mm: Option<f32>,
+    lost_joints: usize,
+    method: &'static str,
+    orders: usize,
+    standard_error: Option<Vec<f64>>,
+}
+
+/// Runs the command.
+///
+/// # Errors
+/// Bad input or flags ([`InputError`]) and output failures.
+pub fn run(args: &Args) -> anyhow::Result<()> {
+    let input = input::read(&args.input)?;
+    let flag_error = |message: String| InputError {
+        location: "flags".into(),
+        message,
+    };
+    let Some(truth) = input.ground_truth.as_deref() else {
+        return Err(InputError {
+            location: args.input.display().to_string(),
+            message:
+                "`ctcr` needs \"ground_truth\": [[x, y, z], ...] (one point per joint, metres)"
+                    .into(),
+        }
+        .into());
+    };
+    if args.orders == 0 {
+        return Err(flag_error("--orders must be at least 1".into()).into());
+    }
+    let triangulation = args.triangulation.config();
+    let aggregation = match args.aggregation {
+        AggregationArg::PerJoint => RewardAggregation::PerJoint,
+        AggregationArg::Mpjpe => RewardAggregation::Mpjpe,
+    };
+    let reward = RewardConfig {
+        gm_scale_mm: args.gm_scale_mm,
+        aggregation,
+    };
+    reward.validate().map_err(|e| flag_error(e.to_string()))?;
+    triangulation
+        .validate()
+        .map_err(|e| flag_error(e.to_string()))?;
+    let views = input.views();
+    let mut game = TriangulationGame::new(&views, truth, &triangulation, &reward)?;
+    let sampling = SamplingConfig {
+        min_orders: args.orders,
+        max_orders: args.orders,
+        tolerance: 0.0,
+        seed: args.seed,
+    };
+    let method = ShapleyMethod::Auto {
+        max_exact_players: args.max_exact,
+        sampling,
+    };
+    let scores = ctcr(&mut game, &method)?;
+    let full = triangulate(&views, &triangulation)?;
+    let frame = FrameMetrics::new(&full.positions(), truth, LostJoints::Exclude)?;
+    let output = Output {
+        team_reward: scores.team_reward,
+        shapley: scores.shapley,
+        ctcr: scores.ctcr,
+        mpjpe_mm: frame.mpjpe_mm,
+        lost_joints: frame.lost_joints,
+        method: if scores.orders == 0 {
+            "exact"
+        } else {
+            "sampled"
+        },
+        orders: scores.orders,
+        standard_error: scores.standard_error,
+    };
+    output::write_json(&output, args.output.as_deref())
+}

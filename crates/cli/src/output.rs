@@ -1,0 +1,32 @@
+//! Writing results: to standard output, or atomically to a file.
+
+use std::io::Write;
+use std::path::Path;
+
+use anyhow::Context;
+use serde::Serialize;
+
+/// Writes `value` as pretty JSON to `path`, or to standard output when `path` is `None`.
+/// A file is written to a temporary sibling first and renamed into place, so an interrupted
+/// run never leaves a half-written result.
+pub fn write_json(value: &impl Serialize, path: Option<&Path>) -> anyhow::Result<()> {
+    let mut text = serde_json::to_string_pretty(value)?;
+    text.push('\n');
+    match path {
+        None => std::io::stdout()
+            .lock()
+            .write_all(text.as_bytes())
+            .context("writing to standard output"),
+        Some(path) => {
+            let file_name = path
+                .file_name()
+                .map(|n| n.to_string_lossy())
+                .unwrap_or_default();
+            let temporary = path.with_file_name(format!(".{file_name}.partial"));
+            std::fs::write(&temporary, text)
+                .with_context(|| format!("writing {}", temporary.display()))?;
+            std::fs::rename(&temporary, path)
+                .with_context(|| format!("moving the result to {}", path.display()))
+        }
+    }
+}

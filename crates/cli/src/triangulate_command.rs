@@ -1,0 +1,119 @@
+//! `activepose triangulate`: 3D joints from calibrated multi-view keypoints.
+
+use std::path::PathBuf;
+
+use activepose_pose::triangulation::{RansacConfig, TriangulationConfig, Weighting, triangulate};
+use clap::ValueEnum;
+use serde::Serialize;
+
+use crate::{input, output};
+
+/// Help text of the command (`--help`): what it reads and writes.
+pub const LONG_ABOUT: &str = r#"Triangulate every joint from every camera's 2D keypoints.
+
+INPUT (JSON): {"cameras": [{"K": 3x3, "R": 3x3, "t": [3]}, ...], "views": [{"keypoints":
+[[u, v, conf], ...]}, ...]} with x_cam = R x_world + t in metres, one view per camera, the
+same joints in every view, conf 0 for "not detected".
+
+OUTPUT (JSON): {"joints": [[x, y, z] | null, ...], "reprojection_error_px": [e | null, ...],
+"views_used": [[i, ...], ...]}; null marks a lost joint (fewer than two usable views, or
+degenerate geometry). Full description: docs/cli-formats.md."#;
+
+/// Triangulate every joint from every camera's 2D keypoints.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// Input JSON file (`-` for standard input).
+    #[arg(long)]
+    pub input: PathBuf,
+    /// Write the result here instead of standard output.
+    #[arg(long)]
+    pub output: Option<PathBuf>,
+    #[command(flatten)]
+    pub triangulation: TriangulationArgs,
+    /// Reject outlier views with RANSAC over view pairs.
+    #[arg(long)]
+    pub ransac: bool,
+    /// RANSAC inlier threshold, pixels.
+    #[arg(long, default_value_t = 5.0, requires = "ransac")]
+    pub ransac_threshold_px: f32,
+}
+
+/// Options shared by the commands that triangulate.
+#[derive(Debug, clap::Args)]
+pub struct TriangulationArgs {
+    /// Keypoints are used only with a confidence strictly above this.
+    #[arg(long, default_value_t = 0.3)]
+    pub min_confidence: f32,
+    /// Row weighting of the DLT.
+    #[arg(long, value_enum, default_value_t = WeightingArg::Uniform)]
+    pub weighting: WeightingArg,
+}
+
+/// `--weighting` values.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum WeightingArg {
+    /// Every usable view counts the same.
+    Uniform,
+    /// Each view's rows are scaled by its confidence.
+    Confidence,
+}
+
+impl TriangulationArgs {
+    /// The triangulation settings these flags describe (without RANSAC).
+    pub fn config(&self) -> TriangulationConfig {
+        let weighting = match self.weighting {
+            WeightingArg::Uniform => Weighting::Uniform,
+            WeightingArg::Confidence => Weighting::Confidence,
+        };
+        TriangulationConfig {
+            min_confidence: self.min_confidence,
+            weighting,
+            ransac: None,
+        }
+    }
+}
+
+#[derive(Debug, Serialize)]
+struct Output {
+    joints: Vec<Option<[f32; 3]>>,
+    reprojection_error_px: Vec<Option<f32>>,
+    views_used: Vec<Vec<usize>>,
+}
+
+/// Runs the command.
+///
+/// # Errors
+/// Bad input or flags ([`input::InputError`]) and output failures.
+pub fn run(args: &Args) -> anyhow::Result<()> {
+    let input = input::read(&args.input)?;
+    let mut config = args.triangulation.config();
+    if args.ransac {
+        config.ransac = Some(RansacConfig {
+            reprojection_threshold_px: args.ransac_threshold_px,
+            ..RansacConfig::default()
+        });
+    }
+    config.validate().map_err(|e| input::InputError {
+        location: "flags".into(),
+        message: e.to_string(),
+    })?;
+    let result = triangulate(&input.views(), &config)?;
+    let output = Output {
+        joints: result
+            .joints
+            .iter()
+            .map(|j| j.map(|j| j.position.to_array()))
+            .collect(),
+        reprojection_error_px: result
+            .joints
+            .iter()
+            .map(|j| j.map(|j| j.reprojection_error_px))
+            .collect(),
+        views_used: result
+            .joints
+            .iter()
+            .map(|j| j.map_or_else(Vec::new, |j| j.views.iter().collect()))
+            .collect(),
+    };
+    output::write_json(&output, args.output.as_deref())
+}

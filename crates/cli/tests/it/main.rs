@@ -1,0 +1,219 @@
+//! Smoke tests of every `activepose` command: run the binary on tiny inputs and check what it
+//! writes and how it exits.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+use serde_json::Value;
+
+fn activepose(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_activepose"))
+        .args(args)
+        .output()
+        .expect("the binary runs")
+}
+
+/// A fresh directory under the target dir for one test's files.
+fn scratch(name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+fn json(output: &Output) -> Value {
+    assert!(
+        output.status.success(),
+        "failed: {}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+    serde_json::from_slice(&output.stdout).expect("JSON on standard output")
+}
+
+fn synth(dir: &Path, cameras: usize) -> PathBuf {
+    let path = dir.join(format!("cams{cameras}.json"));
+    let out = activepose(&[
+        "synth",
+        "--cameras",
+        &cameras.to_string(),
+        "--seed",
+        "3",
+        "--output",
+        path.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    path
+}
+
+#[test]
+fn synth_then_triangulate_reconstructs_every_joint() {
+    let dir = scratch("triangulate");
+    let input = synth(&dir, 5);
+    let result = dir.join("out.json");
+    let out = activepose(&[
+        "triangulate",
+        "--input",
+        input.to_str().unwrap(),
+        "--ransac",
+        "--output",
+        result.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert!(
+        out.stdout.is_empty(),
+        "with --output nothing goes to stdout"
+    );
+    let value: Value = serde_json::from_str(&std::fs::read_to_string(&result).unwrap()).unwrap();
+    let truth: Value = serde_json::from_str(&std::fs::read_to_string(&input).unwrap()).unwrap();
+    let joints = value["joints"].as_array().unwrap();
+    assert_eq!(joints.len(), 14);
+    let errors: Vec<f64> = joints
+        .iter()
+        .zip(truth["ground_truth"].as_array().unwrap())
+        .map(|(joint, true_joint)| {
+            (0..3)
+                .map(|k| (joint[k].as_f64().unwrap() - true_joint[k].as_f64().unwrap()).powi(2))
+                .sum::<f64>()
+                .sqrt()
+        })
+        .collect();
+    // 2 px noise from 4 m with 5 % confident outliers: a few centimetres on average.
+    let mean = errors.iter().sum::<f64>() / errors.len() as f64;
+    assert!(mean < 0.15, "mean error {mean} m: {errors:?}");
+    assert_eq!(value["reprojection_error_px"].as_array().unwrap().len(), 14);
+    assert!(value["views_used"][0].as_array().unwrap().len() >= 2);
+    let leftovers: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .filter_map(Result::ok)
+        .map(|e| e.file_name())
+        .collect();
+    assert!(
+        leftovers
+            .iter()
+            .all(|n| !n.to_string_lossy().ends_with(".partial")),
+        "{leftovers:?}"
+    );
+}
+
+#[test]
+fn ctcr_scores_add_up_to_the_team_reward() {
+    let dir = scratch("ctcr");
+    let input = synth(&dir, 4);
+    let value = json(&activepose(&["ctcr", "--input", input.to_str().unwrap()]));
+    let team = value["team_reward"].as_f64().unwrap();
+    let shapley: Vec<f64> = value["shapley"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    let ctcr: Vec<f64> = value["ctcr"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    assert_eq!(shapley.len(), 4);
+    assert!((shapley.iter().sum::<f64>() - team).abs() < 1e-9);
+    for (c, phi) in ctcr.iter().zip(&shapley) {
+        assert!((c - 4.0 * phi).abs() < 1e-9);
+    }
+    assert!(value["mpjpe_mm"].as_f64().unwrap() > 0.0);
+    assert_eq!(value["method"], "exact");
+    // A team past --max-exact is sampled, with standard errors.
+    let big = synth(&dir, 14);
+    let sampled = json(&activepose(&[
+        "ctcr",
+        "--input",
+        big.to_str().unwrap(),
+        "--max-exact",
+        "8",
+        "--orders",
+        "2",
+    ]));
+    assert_eq!(sampled["method"], "sampled");
+    assert_eq!(sampled["standard_error"].as_array().unwrap().len(), 14);
+}
+
+#[test]
+fn bad_input_names_the_field_and_exits_2() {
+    let dir = scratch("bad");
+    let input = synth(&dir, 3);
+    let text = std::fs::read_to_string(&input).unwrap();
+    let mut value: Value = serde_json::from_str(&text).unwrap();
+    value["cameras"][1]["R"][0][0] = Value::from(3.0);
+    let bad = dir.join("bad_rotation.json");
+    std::fs::write(&bad, value.to_string()).unwrap();
+    let out = activepose(&["triangulate", "--input", bad.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    let message = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        message.contains("bad_rotation.json: cameras[1].R"),
+        "{message}"
+    );
+
+    let mut no_truth: Value = serde_json::from_str(&text).unwrap();
+    no_truth.as_object_mut().unwrap().remove("ground_truth");
+    let path = dir.join("no_truth.json");
+    std::fs::write(&path, no_truth.to_string()).unwrap();
+    let out = activepose(&["ctcr", "--input", path.to_str().unwrap()]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("ground_truth"));
+
+    let out = activepose(&[
+        "triangulate",
+        "--input",
+        dir.join("missing.json").to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    let out = activepose(&[
+        "ctcr",
+        "--input",
+        input.to_str().unwrap(),
+        "--gm-scale-mm=-1",
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("gm_scale_mm"));
+    let out = activepose(&["synth", "--cameras", "1"]);
+    assert_eq!(out.status.code(), Some(2));
+}
+
+#[test]
+fn bench_core_reports_every_key() {
+    let out = activepose(&[
+        "bench",
+        "core",
+        "--json",
+        "--exact-cameras",
+        "3,5",
+        "--sampled-cameras",
+        "6",
+        "--orders",
+        "1,2",
+        "--min-time-ms",
+        "5",
+    ]);
+    let value = json(&out);
+    assert!(value["triangulate_14j_5views_us"].as_f64().unwrap() > 0.0);
+    assert!(value["triangulate_14j_5views_ransac_us"].as_f64().unwrap() > 0.0);
+    assert!(value["ctcr_exact_us"]["5"].as_f64().unwrap() > 0.0);
+    let sampled = &value["ctcr_sampled"]["6"];
+    assert!(sampled["exact_us"].as_f64().unwrap() > 0.0);
+    let budgets = sampled["budgets"].as_array().unwrap();
+    assert_eq!(budgets.len(), 2);
+    assert!(
+        budgets
+            .iter()
+            .all(|b| b["max_rel_error"].as_f64().unwrap() < 1.0)
+    );
+    let out = activepose(&["bench", "core", "--exact-cameras", "1"]);
+    assert_eq!(out.status.code(), Some(2));
+}

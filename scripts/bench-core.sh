@@ -1,0 +1,19 @@
+#!/usr/bin/env bash
+# Regenerates docs/benchmarks.md from `activepose bench core` on this machine.
+# Usage: scripts/bench-core.sh
+set -euo pipefail
+cd "$(dirname "$0")/.."
+cargo build --release --locked -p activepose-cli
+out=docs/benchmarks.md
+{
+  echo "# Core benchmarks"
+  echo
+  echo "Made by \`scripts/bench-core.sh\`, which runs"
+  echo "\`target/release/activepose bench core --style markdown\` (seed 0), on $(date -u +%Y-%m-%d),"
+  echo "one thread of: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //'), $(nproc) cores."
+  echo "Times are medians per step; \`max rel. error\` is \`max_i |ctcr_i - exact_i| / max_i |exact_i|\`."
+  echo
+  target/release/activepose bench core --style markdown
+} > "$out.partial"
+mv "$out.partial" "$out"
+echo "wrote $out"
