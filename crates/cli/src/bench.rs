@@ -7,7 +7,7 @@ use activepose_pose::ctcr::{TriangulationGame, ctcr};
 use activepose_pose::reward::RewardConfig;
 use activepose_pose::shapley::{SamplingConfig, ShapleyMethod};
 use activepose_pose::synthetic::{SyntheticNoise, SyntheticScene, ring_scene};
-use activepose_pose::triangulation::{TriangulationConfig, triangulate};
+use activepose_pose::triangulation::{DltSolver, TriangulationConfig, triangulate};
 use anyhow::ensure;
 use clap::{Subcommand, ValueEnum};
 use serde::Serialize;
@@ -85,6 +85,7 @@ struct CoreReport {
     triangulate_14j_5views_us: f64,
     triangulate_14j_5views_ransac_us: f64,
     ctcr_exact_us: BTreeMap<usize, f64>,
+    ctcr_exact_linear_ls_us: BTreeMap<usize, f64>,
     ctcr_sampled: BTreeMap<usize, SampledReport>,
 }
 
@@ -160,23 +161,34 @@ fn run_core(args: &CoreArgs) -> anyhow::Result<()> {
         std::hint::black_box(triangulate(std::hint::black_box(&five_views), &ransac).ok());
     });
 
+    let linear_ls = TriangulationConfig {
+        solver: DltSolver::LinearLeastSquares,
+        ..plain
+    };
     let mut ctcr_exact_us = BTreeMap::new();
+    let mut ctcr_exact_linear_ls_us = BTreeMap::new();
     for &cameras in &args.exact_cameras {
         let scene = scene(cameras, args.seed);
         let views = scene.views();
-        let mut game = game(&scene)?;
-        let result = ctcr(&mut game, &ShapleyMethod::Exact)?;
-        ensure!(
-            (result.shapley.iter().sum::<f64>() - result.team_reward).abs() < 1e-9,
-            "exact CTCR lost efficiency"
-        );
-        // Per step: load the step's views, then score every camera.
-        let us = time_us(min_time, || {
-            game.load(&views, &scene.truth, &plain)
-                .expect("valid scene");
-            std::hint::black_box(ctcr(&mut game, &ShapleyMethod::Exact).expect("valid game"));
-        });
-        ctcr_exact_us.insert(cameras, us);
+        for (config, table) in [
+            (&plain, &mut ctcr_exact_us),
+            (&linear_ls, &mut ctcr_exact_linear_ls_us),
+        ] {
+            let mut game =
+                TriangulationGame::new(&views, &scene.truth, config, &RewardConfig::default())?;
+            let result = ctcr(&mut game, &ShapleyMethod::Exact)?;
+            ensure!(
+                (result.shapley.iter().sum::<f64>() - result.team_reward).abs() < 1e-9,
+                "exact CTCR lost efficiency"
+            );
+            // Per step: load the step's views, then score every camera.
+            let us = time_us(min_time, || {
+                game.load(&views, &scene.truth, config)
+                    .expect("valid scene");
+                std::hint::black_box(ctcr(&mut game, &ShapleyMethod::Exact).expect("valid game"));
+            });
+            table.insert(cameras, us);
+        }
     }
 
     let mut ctcr_sampled = BTreeMap::new();
@@ -238,6 +250,7 @@ fn run_core(args: &CoreArgs) -> anyhow::Result<()> {
         triangulate_14j_5views_us: triangulate_us,
         triangulate_14j_5views_ransac_us: triangulate_ransac_us,
         ctcr_exact_us,
+        ctcr_exact_linear_ls_us,
         ctcr_sampled,
     };
     if args.json {
@@ -267,6 +280,13 @@ fn print_table(report: &CoreReport, style: TableStyle) {
             format!("{us:.2}"),
             String::new(),
         ]);
+        if let Some(fast) = report.ctcr_exact_linear_ls_us.get(n) {
+            rows.push([
+                format!("CTCR exact, {n} cameras, linear-LS DLT"),
+                format!("{fast:.2}"),
+                String::new(),
+            ]);
+        }
     }
     for (n, sampled) in &report.ctcr_sampled {
         rows.push([

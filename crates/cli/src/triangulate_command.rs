@@ -2,7 +2,9 @@
 
 use std::path::PathBuf;
 
-use activepose_pose::triangulation::{RansacConfig, TriangulationConfig, Weighting, triangulate};
+use activepose_pose::triangulation::{
+    DltSolver, RansacConfig, TriangulationConfig, Weighting, triangulate,
+};
 use clap::ValueEnum;
 use serde::Serialize;
 
@@ -47,6 +49,18 @@ pub struct TriangulationArgs {
     /// Row weighting of the DLT.
     #[arg(long, value_enum, default_value_t = WeightingArg::Uniform)]
     pub weighting: WeightingArg,
+    /// Which DLT solution: the smallest singular vector, or linear least squares (w = 1).
+    #[arg(long, value_enum, default_value_t = SolverArg::Svd)]
+    pub solver: SolverArg,
+}
+
+/// `--solver` values.
+#[derive(Debug, Clone, Copy, ValueEnum)]
+pub enum SolverArg {
+    /// Right singular vector of the smallest singular value (the paper's DLT).
+    Svd,
+    /// Linear least squares with the homogeneous coordinate fixed to 1 (faster).
+    LinearLs,
 }
 
 /// `--weighting` values.
@@ -65,9 +79,14 @@ impl TriangulationArgs {
             WeightingArg::Uniform => Weighting::Uniform,
             WeightingArg::Confidence => Weighting::Confidence,
         };
+        let solver = match self.solver {
+            SolverArg::Svd => DltSolver::Svd,
+            SolverArg::LinearLs => DltSolver::LinearLeastSquares,
+        };
         TriangulationConfig {
             min_confidence: self.min_confidence,
             weighting,
+            solver,
             ransac: None,
         }
     }

@@ -36,7 +36,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::reward::{RewardAggregation, RewardConfig};
 use crate::shapley::{CoalitionGame, ShapleyEstimate, ShapleyMethod, shapley};
-use crate::triangulation::{NormalBlock, TriangulationConfig, View, joint_count, view_block};
+use crate::triangulation::{
+    DltSolver, NormalBlock, TriangulationConfig, View, joint_count, view_block,
+};
 use crate::{PoseError, ViewSet};
 
 /// Views whose partial block sums [`SplitSums`] tables directly; the rest get a second
@@ -58,6 +60,7 @@ pub struct TriangulationGame {
     usable: Vec<ViewSet>,
     ground_truth: Vec<DVec3>,
     reward: RewardConfig,
+    solver: DltSolver,
     /// Scratch: per-joint error of the coalition being valued, millimetres.
     errors: Vec<Option<f64>>,
     /// Scratch: per-joint running block sums.
@@ -85,6 +88,7 @@ impl TriangulationGame {
             usable: Vec::new(),
             ground_truth: Vec::new(),
             reward: *reward,
+            solver: triangulation.solver,
             errors: Vec::new(),
             running: Vec::new(),
             scratch: per_joint::Scratch::default(),
@@ -127,6 +131,7 @@ impl TriangulationGame {
         }
         self.views = views.len();
         self.joints = joints;
+        self.solver = triangulation.solver;
         self.blocks.clear();
         self.usable.clear();
         for joint in 0..joints {
@@ -175,7 +180,7 @@ impl TriangulationGame {
             return None;
         }
         block
-            .solve()
+            .solve_with(self.solver)
             .map(|p| 1000.0 * p.distance(self.ground_truth[joint]))
     }
 

@@ -32,21 +32,23 @@ struct JointGame<'a> {
     game: &'a TriangulationGame,
     joint: usize,
     /// Global view index of each player.
-    members: Vec<usize>,
+    members: &'a [usize],
+    /// Each player's normal-equation block for this joint.
+    blocks: &'a [NormalBlock],
 }
 
 impl JointGame<'_> {
     fn block(&self, player: usize) -> NormalBlock {
-        *self.game.block(self.joint, self.members[player])
+        self.blocks[player]
     }
 
-    /// `H(T)` for the summed block of `T`'s `players` views.
+    /// `H(T)` from the joint's solved position (`None`: degenerate) for `players` views.
     #[inline]
-    fn gm_of(&self, block: &NormalBlock, players: usize) -> f64 {
+    fn gm_of_solution(&self, solution: Option<glam::DVec3>, players: usize) -> f64 {
         if players < 2 {
             return 0.0;
         }
-        match block.solve() {
+        match solution {
             Some(point) => {
                 let error_squared_mm2 =
                     1e6 * point.distance_squared(self.game.ground_truth[self.joint]);
@@ -54,6 +56,24 @@ impl JointGame<'_> {
             }
             None => LOST_JOINT_GM,
         }
+    }
+
+    /// `H(T)` for the summed block of `T`'s `players` views.
+    fn gm_of(&self, block: &NormalBlock, players: usize) -> f64 {
+        if players < 2 {
+            return 0.0;
+        }
+        self.gm_of_solution(block.solve_with(self.game.solver), players)
+    }
+
+    /// `H` of two coalitions at once (their blocks and sizes), solved side by side.
+    #[inline]
+    fn gm_of_pair(&self, blocks: [&NormalBlock; 2], players: [usize; 2]) -> [f64; 2] {
+        let [a, b] = NormalBlock::solve_pair(blocks, self.game.solver);
+        [
+            self.gm_of_solution(a, players[0]),
+            self.gm_of_solution(b, players[1]),
+        ]
     }
 }
 
@@ -76,16 +96,27 @@ impl CoalitionGame for JointGame<'_> {
             block += self.block(player);
         }
         let mut players = base.len();
-        for (value, &player) in out.iter_mut().zip(order) {
-            block += self.block(player);
-            players += 1;
-            *value = self.gm_of(&block, players);
+        // Two coalitions at a time, solved side by side.
+        for (values, pair) in out.chunks_mut(2).zip(order.chunks(2)) {
+            let first = block + self.block(pair[0]);
+            if let [_, second_player] = *pair {
+                let second = first + self.block(second_player);
+                let [a, b] = self.gm_of_pair([&first, &second], [players + 1, players + 2]);
+                values[0] = a;
+                values[1] = b;
+                block = second;
+                players += 2;
+            } else {
+                values[0] = self.gm_of(&first, players + 1);
+                block = first;
+                players += 1;
+            }
         }
     }
 
     fn all_values(&mut self, out: &mut Vec<f64>) {
-        let blocks: Vec<NormalBlock> = (0..self.members.len()).map(|p| self.block(p)).collect();
-        let sums = SplitSums::new(&blocks);
+        let sums = SplitSums::new(self.blocks);
+        let blocks = self.blocks;
         out.clear();
         out.extend(
             (0..1u64 << blocks.len())
@@ -112,15 +143,23 @@ impl JointGame<'_> {
     /// the buffers have grown. Up to [`LOW_TABLE_BITS`] players.
     fn exact_into(&self, scratch: &mut Scratch) {
         let u = self.members.len();
-        debug_assert!(u <= LOW_TABLE_BITS);
+        debug_assert!((1..=LOW_TABLE_BITS).contains(&u));
         let size = 1usize << u;
         scratch.sums.resize(size, NormalBlock::default());
         scratch.values.resize(size, 0.0);
         scratch.values[0] = 0.0;
-        for s in 1..size {
-            let sum = scratch.sums[s & (s - 1)] + self.block(s.trailing_zeros() as usize);
-            scratch.sums[s] = sum;
-            scratch.values[s] = self.gm_of(&sum, s.count_ones() as usize);
+        // Coalitions two at a time (s even, s + 1 = s plus player 0), solved side by side.
+        scratch.sums[1] = self.block(0);
+        scratch.values[1] = 0.0;
+        for s in (2..size).step_by(2) {
+            let even = scratch.sums[s & (s - 1)] + self.block(s.trailing_zeros() as usize);
+            let odd = even + self.block(0);
+            scratch.sums[s] = even;
+            scratch.sums[s + 1] = odd;
+            let players = s.count_ones() as usize;
+            let [a, b] = self.gm_of_pair([&even, &odd], [players, players + 1]);
+            scratch.values[s] = a;
+            scratch.values[s + 1] = b;
         }
         if scratch.weights.len() <= u {
             scratch.weights.resize(u + 1, Vec::new());
@@ -189,6 +228,8 @@ pub(super) fn per_joint_shapley(
         scratch.lost_players = n;
     }
     let mut values = vec![1.0 / n as f64; n];
+    let mut members = Vec::with_capacity(n);
+    let mut member_blocks = Vec::with_capacity(n);
     let mut variance: Option<Vec<f64>> = None;
     let mut orders = 0;
     for joint in 0..game.joints {
@@ -202,14 +243,18 @@ pub(super) fn per_joint_shapley(
             };
             *value -= LOST_JOINT_GM * lost / joints;
         }
-        let members: Vec<usize> = usable.iter().collect();
+        members.clear();
+        members.extend(usable.iter());
         if members.len() < 2 {
             continue;
         }
+        member_blocks.clear();
+        member_blocks.extend(members.iter().map(|&view| *game.block(joint, view)));
         let mut joint_game = JointGame {
             game,
             joint,
-            members,
+            members: &members,
+            blocks: &member_blocks,
         };
         let exact = match method {
             ShapleyMethod::Exact => true,

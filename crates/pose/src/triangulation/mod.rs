@@ -84,6 +84,20 @@ pub enum Weighting {
     Confidence,
 }
 
+/// Which solution of the DLT's normal equations is returned.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DltSolver {
+    /// The right singular vector of the smallest singular value of the stacked rows
+    /// (homogeneous DLT, the paper's and the authors' code), to within 1e-6 m. **Default.**
+    #[default]
+    Svd,
+    /// Linear least squares with the homogeneous coordinate fixed to 1 (Hartley and Sturm's
+    /// "linear-LS": affine invariant, about twice as fast). Differs from `Svd` by a fraction
+    /// of the noise.
+    LinearLeastSquares,
+}
+
 /// Settings of [`triangulate`].
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -92,6 +106,8 @@ pub struct TriangulationConfig {
     pub min_confidence: f32,
     /// Row weighting of the DLT.
     pub weighting: Weighting,
+    /// Which solution of the DLT is returned.
+    pub solver: DltSolver,
     /// RANSAC over view pairs; `None` runs a single DLT over every usable view.
     pub ransac: Option<RansacConfig>,
 }
@@ -101,6 +117,7 @@ impl Default for TriangulationConfig {
         Self {
             min_confidence: 0.3,
             weighting: Weighting::Uniform,
+            solver: DltSolver::Svd,
             ransac: None,
         }
     }
@@ -258,7 +275,7 @@ pub(crate) fn dlt(
     for i in subset.iter() {
         block += view_block(&views[i], joint, config)?;
     }
-    block.solve()
+    block.solve_with(config.solver)
 }
 
 /// DLT over `subset` with the reprojection error filled in.

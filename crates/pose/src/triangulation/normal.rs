@@ -9,8 +9,11 @@
 use std::ops::{Add, AddAssign, Sub};
 
 use glam::DVec3;
+use wide::f64x2;
 
 use activepose_geometry::ProjectionMatrix;
+
+use super::DltSolver;
 
 /// Views whose 3x3 position block `M[..3, ..3]` has `det / (trace / 3)^3` below this are
 /// degenerate (all rays nearly on one line: too few views, coincident cameras, or cameras
@@ -24,9 +27,10 @@ const DEGENERACY_RATIO: f64 = 1e-9;
 /// only for nearly collinear rays.
 const MAX_REFINEMENT_STEPS: usize = 32;
 
-/// Refinement stops once the distance left to the exact DLT point is estimated below this,
-/// metres (the `f32` resolution of the output near 1 m).
-const REFINEMENT_TOLERANCE_M: f64 = 1e-7;
+/// Refinement stops once the distance left to the exact DLT point is bounded below this,
+/// metres: a thousandth of a millimetre, far below any keypoint noise. (The bound is
+/// pessimistic; the distance actually left is usually well under 1e-8 m.)
+const REFINEMENT_TOLERANCE_M: f64 = 1e-6;
 
 /// A symmetric 4x4 block of the DLT normal equations `A^T A`, upper triangle row by row:
 /// `[m00, m01, m02, m03, m11, m12, m13, m22, m23, m33]`.
@@ -77,8 +81,15 @@ impl NormalBlock {
     /// Tests compare it with an SVD.
     #[inline]
     pub fn solve(&self) -> Option<DVec3> {
+        self.solve_with(DltSolver::Svd)
+    }
+
+    /// The point by `solver`: [`DltSolver::Svd`] is [`NormalBlock::solve`];
+    /// [`DltSolver::LinearLeastSquares`] stops at the inhomogeneous point `x0`.
+    #[inline]
+    pub fn solve_with(&self, solver: DltSolver) -> Option<DVec3> {
         let [m00, m01, m02, m03, m11, m12, m13, m22, m23, m33] = self.0;
-        // Adjugate of the symmetric 3x3 block A.
+        // Adjugate of the symmetric 3x3 block A (A^-1 = adj / det).
         let i00 = m11 * m22 - m12 * m12;
         let i01 = m02 * m12 - m01 * m22;
         let i02 = m01 * m12 - m02 * m11;
@@ -87,37 +98,201 @@ impl NormalBlock {
         let i22 = m00 * m11 - m01 * m01;
         let det = m00 * i00 + m01 * i01 + m02 * i02;
         let mean_diagonal = (m00 + m11 + m22) / 3.0;
-        let regular = mean_diagonal > 0.0 && det > DEGENERACY_RATIO * mean_diagonal.powi(3);
+        let regular = mean_diagonal > 0.0
+            && det > DEGENERACY_RATIO * (mean_diagonal * mean_diagonal * mean_diagonal);
         if !regular {
             return None;
         }
-        let inv_det = 1.0 / det;
-        let inverse = [i00, i01, i02, i11, i12, i22].map(|i| i * inv_det);
+        let adjugate = [i00, i01, i02, i11, i12, i22];
         let b = DVec3::new(m03, m13, m23);
-        let a_inv_b = a_inv(&inverse, b);
-        // The inhomogeneous least-squares point.
-        let x0 = -a_inv_b;
-        // Schur complement of A in M, an upper bound of M's smallest eigenvalue. Zero means
-        // the views agree exactly, and x0 is already the null vector.
-        let schur = m33 - b.dot(a_inv_b);
-        if schur.is_nan() || schur <= 1e-14 * m33.abs() {
+        // The inhomogeneous least-squares point is x0 = -A^-1 b = -y / det.
+        let y = a_inv(&adjugate, b);
+        if solver == DltSolver::LinearLeastSquares {
+            let x0 = -y / det;
             return x0.is_finite().then_some(x0);
         }
-        // First inverse-iteration step in closed form: solving M [y; w] = [x0; 1] gives
-        // x1 = x0 + schur / (1 + |x0|^2) * A^-1 x0.
-        let x1 = x0 + (schur / (1.0 + x0.length_squared())) * a_inv(&inverse, x0);
-        // Convergence ratio bound lambda_1(M) / lambda_2(M) <= schur / lambda_min(A)
-        // (interlacing), with lambda_min(A) >= det / e2(A), e2 the sum of the principal 2x2
-        // minors (the adjugate's diagonal), which is tight when lambda_min(A) is small.
-        let ratio = (schur * (i00 + i11 + i22) * inv_det).min(0.999);
+        // det times the Schur complement of A in M (an upper bound of M's smallest
+        // eigenvalue). Zero means the views agree exactly, and x0 is already the null vector.
+        let schur_det = m33 * det - b.dot(y);
+        if schur_det.is_nan() || schur_det <= 1e-14 * m33.abs() * det {
+            let x0 = -y / det;
+            return x0.is_finite().then_some(x0);
+        }
+        // One inverse-iteration step in closed form. Solving M [z; w] = [x0; 1] by block
+        // elimination gives x1 = x0 + s / (1 + |x0|^2) A^-1 x0 with s the Schur complement;
+        // in terms of y and the adjugate that is one division:
+        // x1 = -(y q + schur_det adj y) / (det q), q = det^2 + |y|^2.
+        let adj_y = a_inv(&adjugate, y);
+        let q = det * det + y.length_squared();
+        let inv = 1.0 / (det * q);
+        let x1 = -(y * q + adj_y * schur_det) * inv;
+        // The step x1 - x0 = -schur_det adj_y / (det q). Inverse iteration converges linearly
+        // with ratio lambda_1(M) / lambda_2(M) <= s / lambda_min(A) (interlacing) and
+        // lambda_min(A) >= det / e2(A), e2 the sum of the principal 2x2 minors (the
+        // adjugate's diagonal): tight when lambda_min(A) is small.
+        let scaled = scaled_step(schur_det, inv);
+        let step_squared = scaled * scaled * adj_y.length_squared();
+        let ratio = (schur_det * (i00 + i11 + i22) / (det * det)).min(0.999);
+        let tolerance_squared = REFINEMENT_TOLERANCE_M * REFINEMENT_TOLERANCE_M;
+        let converged =
+            step_squared * ratio * ratio <= tolerance_squared * (1.0 - ratio) * (1.0 - ratio);
+        if converged && x1.is_finite() {
+            return Some(x1);
+        }
+        // The bound is pessimistic: take a second step and judge by the observed ratio.
+        let x0 = x1 + adj_y * scaled_step(schur_det, inv);
+        let (x2, converged) = second_step(&adjugate, b, det, schur_det, x0, x1);
+        if converged && x2.is_finite() {
+            return Some(x2);
+        }
+        // Slow convergence (nearly collinear rays) or extreme magnitudes: iterate.
+        let inv_det = 1.0 / det;
+        let inverse = adjugate.map(|i| i * inv_det);
+        let a_inv_b = y * inv_det;
+        let start = if x1.is_finite() { x1 } else { -a_inv_b };
         Refinement {
             inverse,
             b,
             a_inv_b,
-            schur,
+            inv_schur: det / schur_det,
         }
-        .finish(x0, x1, ratio)
+        .finish(-a_inv_b, start, ratio)
     }
+
+    /// [`NormalBlock::solve_with`] of two blocks at once, bit for bit the same results.
+    ///
+    /// One solve is a long chain of dependent operations (divisions among them); two in the
+    /// lanes of one SIMD register share that latency, which nearly halves the time per block
+    /// in the all-subsets loops. Lanes that need more than the closed-form step fall back to
+    /// the scalar solver.
+    #[inline]
+    pub fn solve_pair(blocks: [&Self; 2], solver: DltSolver) -> [Option<DVec3>; 2] {
+        let (p, r) = (&blocks[0].0, &blocks[1].0);
+        let lane = |k: usize| f64x2::new([p[k], r[k]]);
+        let (m00, m01, m02, m03, m11) = (lane(0), lane(1), lane(2), lane(3), lane(4));
+        let (m12, m13, m22, m23, m33) = (lane(5), lane(6), lane(7), lane(8), lane(9));
+        let i00 = m11 * m22 - m12 * m12;
+        let i01 = m02 * m12 - m01 * m22;
+        let i02 = m01 * m12 - m02 * m11;
+        let i11 = m00 * m22 - m02 * m02;
+        let i12 = m01 * m02 - m00 * m12;
+        let i22 = m00 * m11 - m01 * m01;
+        let det = m00 * i00 + m01 * i01 + m02 * i02;
+        let mean_diagonal = (m00 + m11 + m22) / f64x2::splat(3.0);
+        let cube = mean_diagonal * mean_diagonal * mean_diagonal;
+        let regular =
+            mean_diagonal.simd_gt(f64x2::ZERO) & det.simd_gt(f64x2::splat(DEGENERACY_RATIO) * cube);
+        let adjugate = [i00, i01, i02, i11, i12, i22];
+        let b = [m03, m13, m23];
+        let y = a_inv_wide(&adjugate, &b);
+        let x0 = [-y[0] / det, -y[1] / det, -y[2] / det];
+        let schur_det = m33 * det - dot_wide(&b, &y);
+        let adj_y = a_inv_wide(&adjugate, &y);
+        let q = det * det + dot_wide(&y, &y);
+        let inv = f64x2::ONE / (det * q);
+        let x1 = [
+            -(y[0] * q + adj_y[0] * schur_det) * inv,
+            -(y[1] * q + adj_y[1] * schur_det) * inv,
+            -(y[2] * q + adj_y[2] * schur_det) * inv,
+        ];
+        let scaled = schur_det * inv;
+        let step_squared = scaled * scaled * dot_wide(&adj_y, &adj_y);
+        let ratio = (schur_det * (i00 + i11 + i22) / (det * det)).min(f64x2::splat(0.999));
+        let tolerance_squared = f64x2::splat(REFINEMENT_TOLERANCE_M * REFINEMENT_TOLERANCE_M);
+        let slack = f64x2::ONE - ratio;
+        let converged_1 = (step_squared * ratio * ratio).simd_le(tolerance_squared * slack * slack);
+        // The second step, as `second_step` does it.
+        let start = [
+            x1[0] + adj_y[0] * scaled,
+            x1[1] + adj_y[1] * scaled,
+            x1[2] + adj_y[2] * scaled,
+        ];
+        let adj_x1 = a_inv_wide(&adjugate, &x1);
+        let factor = schur_det / (det * (det - dot_wide(&b, &adj_x1)));
+        let x2 = [
+            start[0] + adj_x1[0] * factor,
+            start[1] + adj_x1[1] * factor,
+            start[2] + adj_x1[2] * factor,
+        ];
+        let first = distance_squared_wide(&x1, &start);
+        let second = distance_squared_wide(&x2, &x1);
+        let observed = (second / first).sqrt().min(f64x2::splat(0.999));
+        let slack_2 = f64x2::ONE - observed;
+        let converged_2 =
+            (second * observed * observed).simd_le(tolerance_squared * slack_2 * slack_2);
+        let exact = schur_det.is_nan() | schur_det.simd_le(f64x2::splat(1e-14) * m33.abs() * det);
+        let masks = [regular, exact, converged_1, converged_2].map(|m| m.to_bitmask());
+        let [x0, x1, x2] = [x0, x1, x2].map(|p| p.map(f64x2::to_array));
+        let mut solutions = [None; 2];
+        for (l, solution) in solutions.iter_mut().enumerate() {
+            let set = |mask: u32| mask >> l & 1 == 1;
+            let point = |p: &[[f64; 2]; 3]| DVec3::new(p[0][l], p[1][l], p[2][l]);
+            *solution = if !set(masks[0]) {
+                None
+            } else if solver == DltSolver::LinearLeastSquares || set(masks[1]) {
+                Some(point(&x0)).filter(|p| p.is_finite())
+            } else if set(masks[2]) && point(&x1).is_finite() {
+                Some(point(&x1))
+            } else if set(masks[3]) && point(&x2).is_finite() {
+                Some(point(&x2))
+            } else {
+                blocks[l].solve_with(solver)
+            };
+        }
+        solutions
+    }
+}
+
+/// `schur_det / (det q)`, the factor of `adj y` in the first step `x1 - x0`.
+#[inline]
+fn scaled_step(schur_det: f64, inv: f64) -> f64 {
+    schur_det * inv
+}
+
+/// The second inverse-iteration step from `x1`, and whether it has converged by the observed
+/// ratio. Solving `M [z; w] = [x1; 1]` gives `x2 = x0 + adj x1 * schur_det / (det (det - b .
+/// adj x1))`.
+#[inline]
+fn second_step(
+    adjugate: &[f64; 6],
+    b: DVec3,
+    det: f64,
+    schur_det: f64,
+    x0: DVec3,
+    x1: DVec3,
+) -> (DVec3, bool) {
+    let adj_x1 = a_inv(adjugate, x1);
+    let x2 = x0 + adj_x1 * (schur_det / (det * (det - b.dot(adj_x1))));
+    let (first, second) = (x1.distance_squared(x0), x2.distance_squared(x1));
+    // Observed ratio r = |x2 - x1| / |x1 - x0|; what is left is about |x2 - x1| r / (1 - r).
+    let ratio = (second / first).sqrt().min(0.999);
+    let tolerance_squared = REFINEMENT_TOLERANCE_M * REFINEMENT_TOLERANCE_M;
+    let converged = second * ratio * ratio <= tolerance_squared * (1.0 - ratio) * (1.0 - ratio);
+    (x2, converged)
+}
+
+/// [`a_inv`] on two lanes at once.
+#[inline]
+fn a_inv_wide(inverse: &[f64x2; 6], v: &[f64x2; 3]) -> [f64x2; 3] {
+    let [j00, j01, j02, j11, j12, j22] = *inverse;
+    [
+        j00 * v[0] + j01 * v[1] + j02 * v[2],
+        j01 * v[0] + j11 * v[1] + j12 * v[2],
+        j02 * v[0] + j12 * v[1] + j22 * v[2],
+    ]
+}
+
+/// Squared distance on two lanes, in glam's order of operations.
+#[inline]
+fn distance_squared_wide(a: &[f64x2; 3], b: &[f64x2; 3]) -> f64x2 {
+    let d = [a[0] - b[0], a[1] - b[1], a[2] - b[2]];
+    dot_wide(&d, &d)
+}
+
+/// The dot product on two lanes, in glam's order of operations.
+#[inline]
+fn dot_wide(a: &[f64x2; 3], b: &[f64x2; 3]) -> f64x2 {
+    a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 }
 
 /// `A^-1 v` from the six distinct entries of the symmetric inverse, row by row.
@@ -136,14 +311,14 @@ struct Refinement {
     inverse: [f64; 6],
     b: DVec3,
     a_inv_b: DVec3,
-    schur: f64,
+    /// One over the Schur complement of `A` in `M`.
+    inv_schur: f64,
 }
 
 impl Refinement {
-    /// Continues from `x1` (one step after `x0`) until the distance left is estimated below
-    /// [`REFINEMENT_TOLERANCE_M`]. Linear convergence: what is left is about the last step
-    /// times `ratio / (1 - ratio)`.
-    #[inline]
+    /// Inverse iteration from `x1` (one step past `x0`) until the distance left is bounded
+    /// below [`REFINEMENT_TOLERANCE_M`]. Linear convergence: what is left is about the last
+    /// step times `ratio / (1 - ratio)`; `ratio` starts at its bound and is then observed.
     fn finish(&self, x0: DVec3, x1: DVec3, mut ratio: f64) -> Option<DVec3> {
         let tolerance_squared = REFINEMENT_TOLERANCE_M * REFINEMENT_TOLERANCE_M;
         let mut step = x1.distance_squared(x0);
@@ -156,7 +331,7 @@ impl Refinement {
             }
             // Solve M [y; w] = [point; 1] by block elimination, then de-homogenise.
             let a_inv_point = a_inv(&self.inverse, point);
-            let w = (1.0 - self.b.dot(a_inv_point)) / self.schur;
+            let w = (1.0 - self.b.dot(a_inv_point)) * self.inv_schur;
             if w.is_nan() || w.abs() <= 1e-300 {
                 return None;
             }

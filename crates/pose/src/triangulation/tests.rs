@@ -303,3 +303,72 @@ fn inconsistent_input_is_an_error() {
         })
     ));
 }
+
+#[test]
+fn linear_least_squares_is_exact_without_noise_and_close_with_it() {
+    let linear = TriangulationConfig {
+        solver: DltSolver::LinearLeastSquares,
+        ..TriangulationConfig::default()
+    };
+    let clean = SyntheticNoise {
+        pixel_sigma: 0.0,
+        dropout: 0.0,
+        outlier_rate: 0.0,
+        outlier_px: 0.0,
+    };
+    let scene = ring_scene(4, 4.0, clean, 0);
+    for (found, truth) in triangulate(&scene.views(), &linear)
+        .unwrap()
+        .joints
+        .iter()
+        .zip(&scene.truth)
+    {
+        assert!((found.unwrap().position - *truth).length() < 1e-4);
+    }
+    let noise = SyntheticNoise {
+        dropout: 0.0,
+        outlier_rate: 0.0,
+        ..SyntheticNoise::default()
+    };
+    let scene = ring_scene(4, 4.0, noise, 1);
+    let svd = triangulate(&scene.views(), &TriangulationConfig::default()).unwrap();
+    let fast = triangulate(&scene.views(), &linear).unwrap();
+    for ((a, b), truth) in svd.joints.iter().zip(&fast.joints).zip(&scene.truth) {
+        let (a, b) = (a.unwrap().position, b.unwrap().position);
+        // Both are within the noise of the truth, and much closer to each other.
+        assert!(
+            (a - b).length() < 0.2 * (a - *truth).length().max(1e-3),
+            "{a} {b} {truth}"
+        );
+    }
+}
+
+proptest! {
+    #[test]
+    fn pair_solver_matches_the_scalar_one_bit_for_bit(seed in 0u64..10_000, cameras in 2usize..6, subset in 0u64..64) {
+        let noise = SyntheticNoise { pixel_sigma: 3.0, dropout: 0.2, outlier_rate: 0.1, outlier_px: 30.0 };
+        let scene = ring_scene(cameras, 3.5, noise, seed);
+        let views = scene.views();
+        let config = TriangulationConfig::default();
+        let block_of = |joint: usize, members: u64| {
+            let mut block = NormalBlock::default();
+            for (i, view) in views.iter().enumerate() {
+                if members >> i & 1 == 1
+                    && let Some(b) = view_block(view, joint, &config)
+                {
+                    block += b;
+                }
+            }
+            block
+        };
+        for solver in [DltSolver::Svd, DltSolver::LinearLeastSquares] {
+            for joint in 0..14 {
+                let (a, b) = (block_of(joint, subset), block_of(joint, subset.rotate_left(1) | 1));
+                let pair = NormalBlock::solve_pair([&a, &b], solver);
+                let bits = |p: Option<DVec3>| p.map(|p| p.to_array().map(f64::to_bits));
+                prop_assert_eq!(bits(pair[0]), bits(a.solve_with(solver)));
+                prop_assert_eq!(bits(pair[1]), bits(b.solve_with(solver)));
+            }
+        }
+    }
+}
