@@ -183,3 +183,20 @@ fn bad_game_input_is_an_error() {
         Err(PoseError::JointCountMismatch { .. })
     ));
 }
+
+#[test]
+fn sampled_ctcr_is_bit_identical_for_a_seed() {
+    let scene = ring_scene(14, 4.0, SyntheticNoise::default(), 8);
+    let run = |seed: u64| {
+        let sampling = SamplingConfig {
+            min_orders: 2,
+            max_orders: 2,
+            tolerance: 0.0,
+            seed,
+        };
+        let result = ctcr(&mut game_of(&scene), &ShapleyMethod::Sampled(sampling)).unwrap();
+        result.ctcr.iter().map(|c| c.to_bits()).collect::<Vec<_>>()
+    };
+    assert_eq!(run(5), run(5));
+    assert_ne!(run(5), run(6));
+}

@@ -320,5 +320,5 @@ pub fn reprojection_error_px(
     }
     let du = row(0) / depth - f64::from(uv_px.x);
     let dv = row(1) / depth - f64::from(uv_px.y);
-    Some(du.hypot(dv))
+    Some((du * du + dv * dv).sqrt())
 }
