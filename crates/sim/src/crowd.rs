@@ -1,0 +1,375 @@
+//! The crowd: people walking to random goals at their own speed, avoiding each other and the
+//! obstacles with ORCA (the `dodgy_2d` port of RVO2). Person 0 is the target.
+
+use std::borrow::Cow;
+
+use glam::Vec2;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::SimError;
+use crate::body::{BodyPose, BodyShape};
+use crate::gait::{GaitConfig, walking_pose};
+use crate::scene::Scene;
+
+/// Index of a person in the crowd; `HumanId(0)` is the target.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash, PartialOrd, Ord, Serialize, Deserialize)]
+pub struct HumanId(pub usize);
+
+/// How people are made and how they walk.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CrowdConfig {
+    /// Slowest preferred walking speed, m/s.
+    pub speed_min: f32,
+    /// Fastest preferred walking speed, m/s.
+    pub speed_max: f32,
+    /// Shortest person, metres.
+    pub height_min: f32,
+    /// Tallest person, metres.
+    pub height_max: f32,
+    /// People spawn in the walking area shrunk about its centre by this factor.
+    pub spawn_shrink: f32,
+    /// Smallest distance between two people at spawn, metres.
+    pub spawn_min_gap_m: f32,
+    /// Radius each person keeps clear in the crowd steering, metres.
+    pub personal_radius_m: f32,
+    /// A goal counts as reached within this distance, metres.
+    pub goal_tolerance_m: f32,
+    /// How far ahead ORCA looks for collisions with people, seconds.
+    pub time_horizon_s: f32,
+    /// How far ahead ORCA looks for collisions with obstacles, seconds.
+    pub obstacle_time_horizon_s: f32,
+    /// Fastest turn of the body towards the walking direction, degrees per second.
+    pub turn_rate_deg_s: f32,
+    /// The walking gait.
+    pub gait: GaitConfig,
+}
+
+impl Default for CrowdConfig {
+    fn default() -> Self {
+        Self {
+            speed_min: 0.5,
+            speed_max: 1.5,
+            height_min: 1.55,
+            height_max: 1.95,
+            spawn_shrink: 0.9,
+            spawn_min_gap_m: 0.6,
+            personal_radius_m: 0.3,
+            goal_tolerance_m: 0.5,
+            time_horizon_s: 2.0,
+            obstacle_time_horizon_s: 1.0,
+            turn_rate_deg_s: 360.0,
+            gait: GaitConfig::default(),
+        }
+    }
+}
+
+impl CrowdConfig {
+    /// Checks every field.
+    ///
+    /// # Errors
+    /// [`SimError::InvalidField`] naming the first bad field.
+    pub fn validate(&self) -> Result<(), SimError> {
+        let fail = |field: &str, value: f32, allowed: &str| SimError::InvalidField {
+            source_name: "crowd config".into(),
+            field: field.into(),
+            value: value.to_string(),
+            allowed: allowed.into(),
+        };
+        if !(self.speed_min > 0.0 && self.speed_min <= self.speed_max && self.speed_max <= 5.0) {
+            return Err(fail(
+                "speed_min",
+                self.speed_min,
+                "0 < speed_min <= speed_max <= 5 m/s",
+            ));
+        }
+        if !(self.height_min >= 0.5 && self.height_min <= self.height_max && self.height_max <= 2.5)
+        {
+            return Err(fail(
+                "height_min",
+                self.height_min,
+                "0.5 <= height_min <= height_max <= 2.5 m",
+            ));
+        }
+        if !(self.spawn_shrink > 0.0 && self.spawn_shrink <= 1.0) {
+            return Err(fail("spawn_shrink", self.spawn_shrink, "(0, 1]"));
+        }
+        for (field, value) in [
+            ("spawn_min_gap_m", self.spawn_min_gap_m),
+            ("personal_radius_m", self.personal_radius_m),
+            ("goal_tolerance_m", self.goal_tolerance_m),
+            ("time_horizon_s", self.time_horizon_s),
+            ("obstacle_time_horizon_s", self.obstacle_time_horizon_s),
+            ("turn_rate_deg_s", self.turn_rate_deg_s),
+        ] {
+            if !(value > 0.0 && value.is_finite()) {
+                return Err(fail(field, value, "(0, inf)"));
+            }
+        }
+        Ok(())
+    }
+}
+
+/// One person.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Person {
+    /// Who.
+    pub id: HumanId,
+    /// Body proportions.
+    pub shape: BodyShape,
+    /// Ground position, metres.
+    pub position: Vec2,
+    /// Ground velocity, m/s.
+    pub velocity: Vec2,
+    /// Facing direction, radians (zero along `+x`).
+    pub heading: f32,
+    /// Where the person is walking to.
+    pub goal: Vec2,
+    /// Preferred walking speed, m/s.
+    pub preferred_speed: f32,
+    /// Gait phase, radians.
+    pub phase: f32,
+    /// The body this step.
+    pub pose: BodyPose,
+}
+
+/// Everyone in the scene and the random streams that move them.
+#[derive(Debug, Clone)]
+pub struct Crowd {
+    people: Vec<Person>,
+    config: CrowdConfig,
+    goals: ChaCha8Rng,
+    obstacles: Vec<dodgy_2d::Obstacle>,
+}
+
+/// Tries at placing a person before giving up.
+const PLACEMENT_TRIES: usize = 10_000;
+
+fn to_dodgy(v: Vec2) -> dodgy_2d::Vec2 {
+    dodgy_2d::Vec2::new(v.x, v.y)
+}
+
+impl Crowd {
+    /// `count` people spawned in `scene` from `seed`.
+    ///
+    /// # Errors
+    /// An invalid config, `count` outside `1..=64`, or no room to place everyone.
+    pub fn new(
+        scene: &Scene,
+        count: usize,
+        config: &CrowdConfig,
+        seed: u64,
+    ) -> Result<Self, SimError> {
+        config.validate()?;
+        if !(1..=64).contains(&count) {
+            return Err(SimError::InvalidField {
+                source_name: "crowd".into(),
+                field: "humans".into(),
+                value: count.to_string(),
+                allowed: "1..=64".into(),
+            });
+        }
+        // Separate streams: changing how goals are drawn leaves the spawn unchanged.
+        let mut spawn = ChaCha8Rng::seed_from_u64(seed);
+        spawn.set_stream(1);
+        let mut goals = ChaCha8Rng::seed_from_u64(seed);
+        goals.set_stream(2);
+        let region = scene.config.area.scaled(config.spawn_shrink);
+        let clear = |p: Vec2| {
+            scene
+                .obstacles()
+                .iter()
+                .all(|o| o.ground_distance(p) > config.personal_radius_m)
+        };
+        let mut people: Vec<Person> = Vec::with_capacity(count);
+        for id in 0..count {
+            let position = (0..PLACEMENT_TRIES)
+                .map(|_| random_point(&mut spawn, &region))
+                .find(|p| {
+                    clear(*p)
+                        && people
+                            .iter()
+                            .all(|q| q.position.distance(*p) >= config.spawn_min_gap_m)
+                })
+                .ok_or_else(|| SimError::InvalidField {
+                    source_name: scene.config.name.clone(),
+                    field: "humans".into(),
+                    value: count.to_string(),
+                    allowed: "few enough to place them all apart in the walking area".into(),
+                })?;
+            let heading = spawn.random_range(-std::f32::consts::PI..std::f32::consts::PI);
+            let shape = BodyShape::new(spawn.random_range(config.height_min..=config.height_max));
+            let preferred_speed = spawn.random_range(config.speed_min..=config.speed_max);
+            let phase = spawn.random_range(0.0..std::f32::consts::TAU);
+            let goal = pick_goal(&mut goals, scene, config);
+            let pose = walking_pose(
+                &shape,
+                &config.gait,
+                phase,
+                0.0,
+                position,
+                heading,
+                &scene.terrain,
+            );
+            people.push(Person {
+                id: HumanId(id),
+                shape,
+                position,
+                velocity: Vec2::ZERO,
+                heading,
+                goal,
+                preferred_speed,
+                phase,
+                pose,
+            });
+        }
+        let obstacles = scene
+            .obstacles()
+            .iter()
+            .map(|o| dodgy_2d::Obstacle::Closed {
+                vertices: o.footprint().into_iter().map(to_dodgy).collect(),
+            })
+            .collect();
+        Ok(Self {
+            people,
+            config: *config,
+            goals,
+            obstacles,
+        })
+    }
+
+    /// Everyone, target first.
+    pub fn people(&self) -> &[Person] {
+        &self.people
+    }
+
+    /// The target (person 0).
+    pub fn target(&self) -> &Person {
+        &self.people[0]
+    }
+
+    /// Moves everyone by `dt_s` seconds: new velocities from ORCA (all from the same
+    /// previous state), then positions, headings, gait phases and bodies.
+    pub fn step(&mut self, scene: &Scene, dt_s: f32) {
+        let agents: Vec<dodgy_2d::Agent> = self
+            .people
+            .iter()
+            .map(|p| dodgy_2d::Agent {
+                position: to_dodgy(p.position),
+                velocity: to_dodgy(p.velocity),
+                radius: self.config.personal_radius_m,
+                avoidance_responsibility: 1.0,
+            })
+            .collect();
+        let obstacles: Vec<Cow<'_, dodgy_2d::Obstacle>> =
+            self.obstacles.iter().map(Cow::Borrowed).collect();
+        let options = dodgy_2d::AvoidanceOptions {
+            obstacle_margin: self.config.personal_radius_m,
+            time_horizon: self.config.time_horizon_s,
+            obstacle_time_horizon: self.config.obstacle_time_horizon_s,
+        };
+        let velocities: Vec<Vec2> = self
+            .people
+            .iter()
+            .enumerate()
+            .map(|(i, person)| {
+                let neighbours: Vec<Cow<'_, dodgy_2d::Agent>> = agents
+                    .iter()
+                    .enumerate()
+                    .filter(|(j, _)| *j != i)
+                    .map(|(_, a)| Cow::Borrowed(a))
+                    .collect();
+                let to_goal = person.goal - person.position;
+                let preferred = to_goal.normalize_or_zero()
+                    * person.preferred_speed.min(to_goal.length() / dt_s);
+                let v = agents[i].compute_avoiding_velocity(
+                    &neighbours,
+                    &obstacles,
+                    to_dodgy(preferred),
+                    person.preferred_speed,
+                    dt_s,
+                    &options,
+                );
+                Vec2::new(v.x, v.y)
+            })
+            .collect();
+        let area = scene.config.area;
+        let max_turn = self.config.turn_rate_deg_s.to_radians() * dt_s;
+        for (person, velocity) in self.people.iter_mut().zip(velocities) {
+            let velocity = if velocity.is_finite() {
+                velocity
+            } else {
+                Vec2::ZERO
+            };
+            let next = area.clamp(person.position + velocity * dt_s);
+            let moved = next - person.position;
+            person.velocity = moved / dt_s;
+            person.position = next;
+            let speed = person.velocity.length();
+            if speed > 0.05 {
+                let wanted = person.velocity.y.atan2(person.velocity.x);
+                let turn = wrap_angle(wanted - person.heading).clamp(-max_turn, max_turn);
+                person.heading = wrap_angle(person.heading + turn);
+            }
+            person.phase = (person.phase
+                + self
+                    .config
+                    .gait
+                    .phase_advance(moved.length(), person.shape.height))
+            .rem_euclid(std::f32::consts::TAU);
+            if person.position.distance(person.goal) < self.config.goal_tolerance_m {
+                person.goal = pick_goal(&mut self.goals, scene, &self.config);
+            }
+            person.pose = walking_pose(
+                &person.shape,
+                &self.config.gait,
+                person.phase,
+                speed,
+                person.position,
+                person.heading,
+                &scene.terrain,
+            );
+        }
+    }
+}
+
+/// A uniformly random point of `region`.
+fn random_point(rng: &mut ChaCha8Rng, region: &crate::scene::Rect) -> Vec2 {
+    Vec2::new(
+        rng.random_range(region.min[0]..=region.max[0]),
+        rng.random_range(region.min[1]..=region.max[1]),
+    )
+}
+
+/// A random goal in the walking area away from obstacles.
+fn pick_goal(rng: &mut ChaCha8Rng, scene: &Scene, config: &CrowdConfig) -> Vec2 {
+    let region = scene.config.area.scaled(config.spawn_shrink);
+    let mut goal = random_point(rng, &region);
+    for _ in 0..PLACEMENT_TRIES {
+        if scene
+            .obstacles()
+            .iter()
+            .all(|o| o.ground_distance(goal) > 2.0 * config.personal_radius_m)
+        {
+            break;
+        }
+        goal = random_point(rng, &region);
+    }
+    goal
+}
+
+/// An angle in `(-pi, pi]`.
+fn wrap_angle(angle: f32) -> f32 {
+    let wrapped =
+        (angle + std::f32::consts::PI).rem_euclid(std::f32::consts::TAU) - std::f32::consts::PI;
+    if wrapped <= -std::f32::consts::PI {
+        wrapped + std::f32::consts::TAU
+    } else {
+        wrapped
+    }
+}
+
+#[cfg(test)]
+mod tests;
