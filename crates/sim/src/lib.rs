@@ -21,8 +21,11 @@ mod error;
 
 pub mod body;
 pub mod crowd;
+pub mod drone;
 pub mod gait;
+pub mod perception;
 pub mod scene;
 pub mod terrain;
+pub mod world;
 
 pub use error::SimError;

@@ -1,0 +1,271 @@
+//! What each camera's detector reports: for every person it detects, 14 keypoints with
+//! confidences, which joints it really saw, a box, and the identity its ReID assigned.
+//!
+//! The paper ran YOLOv3, HRNet-w32 and a ReID network on rendered images; without a renderer
+//! this module models their behaviour from the ground truth:
+//! - a joint is *visible* when it is in front of the camera, inside the image, and the ray
+//!   from the camera to it hits no other person's capsules and no obstacle (own torso
+//!   optional);
+//! - pixel noise per joint and axis is Gaussian with
+//!   `sigma_px = q * sqrt((c * 2 * k_j * s)^2 + sigma0^2)`, `s` the square root of the box
+//!   area, `k_j` the COCO sigma of the joint, `q` the scene's perception quality;
+//! - occluded joints still get a guess: mostly a low confidence (below the 0.3 threshold),
+//!   sometimes a confident point displaced by part of the box height; left/right swaps happen
+//!   with a small probability;
+//! - tiny or mostly hidden people are missed; ReID mislabels people more in scenes where they
+//!   look alike.
+
+use activepose_geometry::Camera;
+use activepose_pose::skeleton::{JOINT_COUNT, Joint};
+use activepose_pose::triangulation::Keypoint;
+use glam::{Vec2, Vec3};
+use rand::{Rng, RngExt};
+use rand_distr::StandardNormal;
+use serde::{Deserialize, Serialize};
+
+use crate::SimError;
+use crate::crowd::{HumanId, Person};
+use crate::scene::Scene;
+
+/// Detector model settings (calibrated starting values of SPEC.md).
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DetectorConfig {
+    /// Calibration constant `c` of the pixel noise.
+    pub noise_scale: f32,
+    /// Pixel floor `sigma0` of the noise, pixels.
+    pub pixel_floor_px: f32,
+    /// Confidence range of visible joints.
+    pub visible_confidence: [f32; 2],
+    /// Share of occluded joints reported with a low confidence (dropped by the threshold).
+    pub occluded_drop_share: f32,
+    /// Confidence range of those dropped guesses.
+    pub occluded_low_confidence: [f32; 2],
+    /// Confidence range of the confident wrong guesses for the other occluded joints.
+    pub outlier_confidence: [f32; 2],
+    /// Displacement of a confident wrong guess, as a share of the box height (range).
+    pub outlier_displacement: [f32; 2],
+    /// Probability that a left/right joint pair is swapped in a detection.
+    pub swap_probability: f32,
+    /// Whether a person's own torso hides their limbs and face.
+    pub self_occlusion: bool,
+    /// People whose box is shorter than this are missed, pixels.
+    pub min_box_height_px: f32,
+    /// People with a smaller share of visible joints are missed with `occluded_miss_probability`.
+    pub min_visible_share: f32,
+    /// Probability of missing a mostly hidden person.
+    pub occluded_miss_probability: f32,
+    /// ReID error probability in a scene whose people look entirely different.
+    pub reid_base_error: f32,
+    /// Extra ReID error probability per unit of the scene's appearance similarity.
+    pub reid_similarity_error: f32,
+}
+
+impl Default for DetectorConfig {
+    fn default() -> Self {
+        Self {
+            noise_scale: 0.22,
+            pixel_floor_px: 1.5,
+            visible_confidence: [0.6, 1.0],
+            occluded_drop_share: 0.85,
+            occluded_low_confidence: [0.05, 0.3],
+            outlier_confidence: [0.5, 0.9],
+            outlier_displacement: [0.05, 0.3],
+            swap_probability: 0.03,
+            self_occlusion: false,
+            min_box_height_px: 12.0,
+            min_visible_share: 0.2,
+            occluded_miss_probability: 0.7,
+            reid_base_error: 0.005,
+            reid_similarity_error: 0.1,
+        }
+    }
+}
+
+impl DetectorConfig {
+    /// Checks every field.
+    ///
+    /// # Errors
+    /// [`SimError::InvalidField`] naming the first bad field.
+    pub fn validate(&self) -> Result<(), SimError> {
+        let fail = |field: &str, value: String, allowed: &str| SimError::InvalidField {
+            source_name: "detector config".into(),
+            field: field.into(),
+            value,
+            allowed: allowed.into(),
+        };
+        for (field, value) in [("noise_scale", self.noise_scale), ("pixel_floor_px", self.pixel_floor_px), ("min_box_height_px", self.min_box_height_px)] {
+            if !(value >= 0.0 && value.is_finite()) {
+                return Err(fail(field, value.to_string(), "[0, inf)"));
+            }
+        }
+        for (field, value) in [
+            ("occluded_drop_share", self.occluded_drop_share),
+            ("swap_probability", self.swap_probability),
+            ("min_visible_share", self.min_visible_share),
+            ("occluded_miss_probability", self.occluded_miss_probability),
+            ("reid_base_error", self.reid_base_error),
+            ("reid_similarity_error", self.reid_similarity_error),
+        ] {
+            if !(0.0..=1.0).contains(&value) {
+                return Err(fail(field, value.to_string(), "[0, 1]"));
+            }
+        }
+        for (field, [lo, hi]) in [
+            ("visible_confidence", self.visible_confidence),
+            ("occluded_low_confidence", self.occluded_low_confidence),
+            ("outlier_confidence", self.outlier_confidence),
+        ] {
+            if !(0.0 <= lo && lo <= hi && hi <= 1.0) {
+                return Err(fail(field, format!("[{lo}, {hi}]"), "0 <= lo <= hi <= 1"));
+            }
+        }
+        let [lo, hi] = self.outlier_displacement;
+        if !(0.0 <= lo && lo <= hi && hi <= 2.0) {
+            return Err(fail("outlier_displacement", format!("[{lo}, {hi}]"), "0 <= lo <= hi <= 2"));
+        }
+        Ok(())
+    }
+}
+
+/// One person as one camera's detector reports them.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Detection {
+    /// The identity the ReID assigned (what the team believes).
+    pub identity: HumanId,
+    /// Who it really is (for evaluation only; agents never read it).
+    pub true_identity: HumanId,
+    /// One keypoint per joint, skeleton order.
+    pub keypoints: [Keypoint; JOINT_COUNT],
+    /// Which joints the camera really saw (ground truth of the occlusion test).
+    pub visible: [bool; JOINT_COUNT],
+    /// Box `(x centre, y centre, width, height)`, pixels.
+    pub bbox: [f32; 4],
+}
+
+/// The geometry of one person in one camera before any noise.
+struct Projection {
+    pixels: [Option<Vec2>; JOINT_COUNT],
+    visible: [bool; JOINT_COUNT],
+    bbox: [f32; 4],
+}
+
+/// Detects every person in one camera's image.
+///
+/// # Panics
+/// Never on valid worlds; a person entirely behind the camera is simply not detected.
+pub fn detect(
+    camera: &Camera,
+    people: &[Person],
+    scene: &Scene,
+    config: &DetectorConfig,
+    rng: &mut impl Rng,
+) -> Vec<Detection> {
+    let centre = camera.center();
+    let quality = scene.config.perception.quality;
+    let reid_error = (config.reid_base_error + config.reid_similarity_error * scene.config.perception.appearance_similarity).min(1.0);
+    let mut detections = Vec::new();
+    for person in people {
+        let Some(projection) = project(camera, centre, person, people, scene, config) else { continue };
+        let box_height = projection.bbox[3];
+        let visible_share = projection.visible.iter().filter(|v| **v).count() as f32 / JOINT_COUNT as f32;
+        if box_height < config.min_box_height_px {
+            continue;
+        }
+        if visible_share < config.min_visible_share && rng.random::<f32>() < config.occluded_miss_probability {
+            continue;
+        }
+        let size = (projection.bbox[2] * projection.bbox[3]).sqrt();
+        let mut keypoints = [Keypoint::MISSING; JOINT_COUNT];
+        for joint in Joint::ALL {
+            let j = joint.index();
+            let Some(uv) = projection.pixels[j] else { continue };
+            let sigma = quality * ((config.noise_scale * 2.0 * joint.coco_sigma() * size).powi(2) + config.pixel_floor_px.powi(2)).sqrt();
+            let noise = Vec2::new(rng.sample::<f32, _>(StandardNormal), rng.sample::<f32, _>(StandardNormal)) * sigma;
+            keypoints[j] = if projection.visible[j] {
+                Keypoint::detected(uv + noise, uniform(rng, config.visible_confidence))
+            } else if rng.random::<f32>() < config.occluded_drop_share {
+                Keypoint::detected(uv + noise, uniform(rng, config.occluded_low_confidence))
+            } else {
+                let angle = rng.random_range(0.0..std::f32::consts::TAU);
+                let shift = uniform(rng, config.outlier_displacement) * box_height;
+                Keypoint::detected(uv + shift * Vec2::new(angle.cos(), angle.sin()), uniform(rng, config.outlier_confidence))
+            };
+        }
+        for left in (0..JOINT_COUNT).step_by(2) {
+            if rng.random::<f32>() < config.swap_probability {
+                keypoints.swap(left, left + 1);
+            }
+        }
+        detections.push(Detection {
+            identity: person.id,
+            true_identity: person.id,
+            keypoints,
+            visible: projection.visible,
+            bbox: projection.bbox,
+        });
+    }
+    // ReID: each detection is mislabelled with the scene's error rate, taking the label of
+    // another detected person (labels swap, so identities stay unique).
+    if detections.len() >= 2 {
+        for i in 0..detections.len() {
+            if rng.random::<f32>() < reid_error {
+                let other = (i + rng.random_range(1..detections.len())) % detections.len();
+                let (a, b) = (detections[i].identity, detections[other].identity);
+                detections[i].identity = b;
+                detections[other].identity = a;
+            }
+        }
+    }
+    detections
+}
+
+fn uniform(rng: &mut impl Rng, [lo, hi]: [f32; 2]) -> f32 {
+    if hi > lo { rng.random_range(lo..hi) } else { lo }
+}
+
+/// Pixels, visibility and box of `person` in `camera`; `None` when no part of them is in the
+/// image.
+fn project(camera: &Camera, centre: Vec3, person: &Person, people: &[Person], scene: &Scene, config: &DetectorConfig) -> Option<Projection> {
+    let intrinsics = &camera.intrinsics;
+    let pixels: [Option<Vec2>; JOINT_COUNT] = person.pose.joints.map(|p| camera.project(p));
+    // The box covers the in-front parts of the body, clipped to the image.
+    let outline = pixels.iter().flatten().copied().chain(camera.project(person.pose.head_top));
+    let (mut lo, mut hi) = (Vec2::splat(f32::INFINITY), Vec2::splat(f32::NEG_INFINITY));
+    for uv in outline {
+        lo = lo.min(uv);
+        hi = hi.max(uv);
+    }
+    let image = Vec2::new(intrinsics.width_px as f32, intrinsics.height_px as f32);
+    let (lo, hi) = (lo.max(Vec2::ZERO), hi.min(image));
+    if !(lo.x < hi.x && lo.y < hi.y) {
+        return None;
+    }
+    let size = hi - lo;
+    let bbox = [0.5 * (lo.x + hi.x), 0.5 * (lo.y + hi.y), size.x, size.y];
+    // Other people whose bounding sphere the sight lines could cross.
+    let occluders: Vec<&Person> = people.iter().filter(|other| other.id != person.id).collect();
+    let spheres: Vec<_> = occluders.iter().map(|o| o.pose.bounding_sphere(&o.shape)).collect();
+    let own_torso = config.self_occlusion.then(|| person.pose.capsules(&person.shape)[1]);
+    let mut visible = [false; JOINT_COUNT];
+    for joint in Joint::ALL {
+        let j = joint.index();
+        let Some(uv) = pixels[j] else { continue };
+        if !intrinsics.contains(uv) {
+            continue;
+        }
+        let target = person.pose.joints[j];
+        let Some((ray, length)) = activepose_geometry::Ray::between(centre, target) else { continue };
+        use activepose_geometry::RayCast;
+        let by_people = occluders.iter().zip(&spheres).any(|(other, sphere)| {
+            sphere.intersects_ray(&ray, length) && other.pose.capsules(&other.shape).iter().any(|c| c.intersects_ray(&ray, length))
+        });
+        let torso_joint = matches!(joint, Joint::LeftShoulder | Joint::RightShoulder | Joint::LeftHip | Joint::RightHip);
+        let by_self = !torso_joint && own_torso.is_some_and(|torso| torso.intersects_ray(&ray, length - 0.02));
+        visible[j] = !by_people && !by_self && !scene.blocked(centre, target);
+    }
+    Some(Projection { pixels, visible, bbox })
+}
+
+#[cfg(test)]
+mod tests;

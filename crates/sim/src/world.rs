@@ -1,0 +1,400 @@
+//! The world: a scene, a crowd, a team of camera drones and their detectors, stepped
+//! together. Each step the cameras move, the crowd walks, every camera detects, the team
+//! triangulates the target from the broadcast detections, and the step's team reward and
+//! CTCR are computed.
+//!
+//! ```
+//! use std::sync::Arc;
+//! use activepose_sim::scene::Scene;
+//! use activepose_sim::world::{World, WorldConfig};
+//!
+//! let scene = Arc::new(Scene::builtin("blank").unwrap());
+//! let mut world = World::new(scene, WorldConfig { cameras: 3, humans: 4, ..WorldConfig::default() }, 1).unwrap();
+//! let stay = vec![vec![1, 1, 1]; 3];
+//! let report = world.step(&stay).unwrap();
+//! assert_eq!(report.ctcr.len(), 3);
+//! ```
+
+use std::sync::Arc;
+
+use activepose_geometry::{CameraPose, Intrinsics, ProjectionMatrix};
+use activepose_pose::ctcr::{TriangulationGame, ctcr};
+use activepose_pose::estimate::human_center;
+use activepose_pose::reward::RewardConfig;
+use activepose_pose::shapley::ShapleyMethod;
+use activepose_pose::skeleton::JOINT_COUNT;
+use activepose_pose::triangulation::{Keypoint, TriangulationConfig, View, triangulate};
+use glam::Vec3;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::SimError;
+use crate::crowd::{Crowd, CrowdConfig, HumanId};
+use crate::drone::{ActionSpace, Drone, DroneConfig, fixed_formation};
+use crate::perception::{Detection, DetectorConfig, detect};
+use crate::scene::Scene;
+
+/// Where cameras start.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Placement {
+    /// The paper's fixed formation for 2..5 cameras, a ring for other sizes. **Default.**
+    #[default]
+    Fixed,
+    /// Uniformly in the camera box, looking at the centre of the area.
+    Random,
+}
+
+/// What the rule-based aiming points cameras at.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum AimSource {
+    /// The team's latest estimate of the target's centre (what a real team knows). **Default.**
+    #[default]
+    Estimate,
+    /// The previous step's true centre of the target (the authors' code).
+    GroundTruth,
+    /// No aiming: cameras keep their orientation (passive, fixed cameras).
+    Off,
+}
+
+/// Everything that shapes a world.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct WorldConfig {
+    /// People in the scene, target included (1..=7).
+    pub humans: usize,
+    /// Camera drones (1..=24).
+    pub cameras: usize,
+    /// Where cameras start.
+    pub placement: Placement,
+    /// The actions cameras take.
+    pub action_space: ActionSpace,
+    /// What the rule-based aiming follows (translation action space).
+    pub aim: AimSource,
+    /// Seconds per step (the control rate's inverse). Default 0.2 s (5 Hz).
+    pub dt_s: f32,
+    /// Camera motion.
+    pub drone: DroneConfig,
+    /// The crowd.
+    pub crowd: CrowdConfig,
+    /// The detector model.
+    pub detector: DetectorConfig,
+    /// The team's triangulation.
+    pub triangulation: TriangulationConfig,
+    /// The team reward.
+    pub reward: RewardConfig,
+    /// How CTCR is computed.
+    pub shapley: ShapleyMethod,
+}
+
+impl Default for WorldConfig {
+    fn default() -> Self {
+        Self {
+            humans: 6,
+            cameras: 3,
+            placement: Placement::Fixed,
+            action_space: ActionSpace::Translation,
+            aim: AimSource::Estimate,
+            dt_s: 0.2,
+            drone: DroneConfig::default(),
+            crowd: CrowdConfig::default(),
+            detector: DetectorConfig::default(),
+            triangulation: TriangulationConfig::default(),
+            reward: RewardConfig::default(),
+            shapley: ShapleyMethod::default(),
+        }
+    }
+}
+
+impl WorldConfig {
+    /// Checks every field.
+    ///
+    /// # Errors
+    /// [`SimError::InvalidField`] naming the first bad field.
+    pub fn validate(&self) -> Result<(), SimError> {
+        let fail = |field: &str, value: String, allowed: &str| SimError::InvalidField {
+            source_name: "world config".into(),
+            field: field.into(),
+            value,
+            allowed: allowed.into(),
+        };
+        if !(1..=7).contains(&self.humans) {
+            return Err(fail("humans", self.humans.to_string(), "1..=7"));
+        }
+        if !(1..=24).contains(&self.cameras) {
+            return Err(fail("cameras", self.cameras.to_string(), "1..=24"));
+        }
+        if !(self.dt_s > 0.0 && self.dt_s <= 2.0) {
+            return Err(fail("dt_s", self.dt_s.to_string(), "(0, 2] s"));
+        }
+        self.drone.validate()?;
+        self.crowd.validate()?;
+        self.detector.validate()?;
+        self.triangulation.validate().map_err(|e| fail("triangulation", e.to_string(), "a valid triangulation config"))?;
+        self.reward.validate().map_err(|e| fail("reward", e.to_string(), "a valid reward config"))?;
+        Ok(())
+    }
+}
+
+/// What happened in one step.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct StepReport {
+    /// Step index since the last reset (1 after the first step).
+    pub step: usize,
+    /// Each camera's detections.
+    pub detections: Vec<Vec<Detection>>,
+    /// The team's triangulated target (what every agent computes locally from the broadcast).
+    pub target_estimate: [Option<Vec3>; JOINT_COUNT],
+    /// The target's true joints.
+    pub target_truth: [Vec3; JOINT_COUNT],
+    /// Per-joint error of the estimate, millimetres (`None`: lost).
+    pub joint_errors_mm: [Option<f32>; JOINT_COUNT],
+    /// Team reward `r(N)` of all cameras.
+    pub team_reward: f64,
+    /// Each camera's Shapley value of the team reward.
+    pub shapley: Vec<f64>,
+    /// Each camera's CTCR, `n * phi`.
+    pub ctcr: Vec<f64>,
+    /// Smallest distance between any camera and any person's body centre line, metres.
+    pub min_camera_human_distance_m: f32,
+}
+
+/// The world.
+#[derive(Debug, Clone)]
+pub struct World {
+    scene: Arc<Scene>,
+    config: WorldConfig,
+    crowd: Crowd,
+    drones: Vec<Drone>,
+    /// Detector noise stream (separate, so that switching noise off leaves the crowd alone).
+    detector_rng: ChaCha8Rng,
+    steps: usize,
+    target_centre_estimate: Option<Vec3>,
+    game: Option<TriangulationGame>,
+}
+
+impl World {
+    /// A world in `scene` from `seed`.
+    ///
+    /// # Errors
+    /// An invalid config, or a crowd that cannot be placed.
+    pub fn new(scene: Arc<Scene>, config: WorldConfig, seed: u64) -> Result<Self, SimError> {
+        config.validate()?;
+        let crowd = Crowd::new(&scene, config.humans, &config.crowd, seed)?;
+        let mut world = Self {
+            drones: Vec::new(),
+            detector_rng: ChaCha8Rng::seed_from_u64(seed),
+            crowd,
+            scene,
+            config,
+            steps: 0,
+            target_centre_estimate: None,
+            game: None,
+        };
+        world.reset(seed)?;
+        Ok(world)
+    }
+
+    /// Starts a new episode from `seed`: a new crowd, cameras at their start.
+    ///
+    /// # Errors
+    /// A crowd that cannot be placed.
+    pub fn reset(&mut self, seed: u64) -> Result<(), SimError> {
+        self.crowd = Crowd::new(&self.scene, self.config.humans, &self.config.crowd, seed)?;
+        let mut placement = ChaCha8Rng::seed_from_u64(seed);
+        placement.set_stream(3);
+        self.detector_rng = ChaCha8Rng::seed_from_u64(seed);
+        self.detector_rng.set_stream(4);
+        self.drones = start_drones(&self.scene, &self.config, &mut placement);
+        self.steps = 0;
+        self.target_centre_estimate = None;
+        Ok(())
+    }
+
+    /// The scene.
+    pub fn scene(&self) -> &Scene {
+        &self.scene
+    }
+
+    /// The config.
+    pub fn config(&self) -> &WorldConfig {
+        &self.config
+    }
+
+    /// The crowd.
+    pub fn crowd(&self) -> &Crowd {
+        &self.crowd
+    }
+
+    /// The cameras.
+    pub fn drones(&self) -> &[Drone] {
+        &self.drones
+    }
+
+    /// Steps since the last reset.
+    pub fn steps(&self) -> usize {
+        self.steps
+    }
+
+    /// Advances the world by one step: each camera applies its action (one index per action
+    /// component, `0..3`), the crowd walks `dt_s`, and the cameras perceive.
+    ///
+    /// # Errors
+    /// [`SimError::InvalidField`] for a missing camera action or an out-of-range component.
+    pub fn step(&mut self, actions: &[Vec<usize>]) -> Result<StepReport, SimError> {
+        self.check_actions(actions)?;
+        let aim = match self.config.aim {
+            AimSource::Estimate => self.target_centre_estimate,
+            AimSource::GroundTruth => Some(self.crowd.target().pose.center()),
+            AimSource::Off => None,
+        };
+        for (drone, action) in self.drones.iter_mut().zip(actions) {
+            let step = drone.move_of(action, &self.config.drone);
+            drone.translate(step, &self.scene.config.camera_box);
+            match self.config.action_space {
+                ActionSpace::Translation => {
+                    if let Some(aim) = aim {
+                        drone.aim_at(aim, &self.config.drone);
+                    }
+                }
+                ActionSpace::Full => drone.rotate_by_action(action, &self.config.drone),
+            }
+        }
+        self.crowd.step(&self.scene, self.config.dt_s);
+        self.steps += 1;
+        self.perceive()
+    }
+
+    fn check_actions(&self, actions: &[Vec<usize>]) -> Result<(), SimError> {
+        let nvec = self.config.action_space.nvec();
+        let fail = |field: String, value: String, allowed: String| SimError::InvalidField {
+            source_name: "actions".into(),
+            field,
+            value,
+            allowed,
+        };
+        if actions.len() != self.drones.len() {
+            return Err(fail("actions".into(), actions.len().to_string(), format!("one per camera ({})", self.drones.len())));
+        }
+        for (agent, action) in actions.iter().enumerate() {
+            if action.len() != nvec.len() {
+                return Err(fail(format!("actions[{agent}]"), format!("{action:?}"), format!("{} components", nvec.len())));
+            }
+            if let Some((k, value)) = action.iter().enumerate().find(|(k, v)| **v >= nvec[*k]) {
+                return Err(fail(format!("actions[{agent}][{k}]"), value.to_string(), format!("0..{}", nvec[k])));
+            }
+        }
+        Ok(())
+    }
+
+    /// Detection, team triangulation and rewards of the current state.
+    fn perceive(&mut self) -> Result<StepReport, SimError> {
+        let people = self.crowd.people();
+        let cameras: Vec<_> = self.drones.iter().map(Drone::camera).collect();
+        let detections: Vec<Vec<Detection>> = cameras
+            .iter()
+            .map(|camera| detect(camera, people, &self.scene, &self.config.detector, &mut self.detector_rng))
+            .collect();
+        let projections: Vec<ProjectionMatrix> = cameras.iter().map(|c| c.projection_matrix()).collect();
+        // Each camera's keypoints for the person it labels as the target.
+        let target_keypoints: Vec<[Keypoint; JOINT_COUNT]> = detections
+            .iter()
+            .map(|list| {
+                list.iter().find(|d| d.identity == HumanId(0)).map_or([Keypoint::MISSING; JOINT_COUNT], |d| d.keypoints)
+            })
+            .collect();
+        let views: Vec<View> = projections
+            .iter()
+            .zip(&target_keypoints)
+            .map(|(projection, keypoints)| View { projection, keypoints })
+            .collect();
+        let truth = self.crowd.target().pose.joints;
+        let internal = |e: activepose_pose::PoseError| SimError::InvalidField {
+            source_name: "world".into(),
+            field: "triangulation".into(),
+            value: e.to_string(),
+            allowed: "consistent views".into(),
+        };
+        let estimate = triangulate(&views, &self.config.triangulation).map_err(internal)?.positions();
+        let target_estimate: [Option<Vec3>; JOINT_COUNT] = std::array::from_fn(|j| estimate[j]);
+        if let Some(centre) = human_center(&target_estimate) {
+            self.target_centre_estimate = Some(centre);
+        }
+        let joint_errors_mm = std::array::from_fn(|j| target_estimate[j].map(|p| 1000.0 * p.distance(truth[j])));
+        // The reward's subsets use the DLT (RANSAC is for the team's estimate).
+        let subset_config = TriangulationConfig { ransac: None, ..self.config.triangulation };
+        let game = match &mut self.game {
+            Some(game) => {
+                game.load(&views, &truth, &subset_config).map_err(internal)?;
+                game
+            }
+            None => self.game.insert(TriangulationGame::new(&views, &truth, &subset_config, &self.config.reward).map_err(internal)?),
+        };
+        let scores = ctcr(game, &self.config.shapley).map_err(internal)?;
+        let min_camera_human_distance_m = self
+            .drones
+            .iter()
+            .flat_map(|d| people.iter().map(move |p| body_distance(d.pose.position, p)))
+            .fold(f32::INFINITY, f32::min);
+        Ok(StepReport {
+            step: self.steps,
+            detections,
+            target_estimate,
+            target_truth: truth,
+            joint_errors_mm,
+            team_reward: scores.team_reward,
+            shapley: scores.shapley,
+            ctcr: scores.ctcr,
+            min_camera_human_distance_m,
+        })
+    }
+}
+
+/// Distance from `point` to a person's vertical centre line (ground to head top), metres.
+fn body_distance(point: Vec3, person: &crate::crowd::Person) -> f32 {
+    let base = person.position.extend(person.pose.head_top.z - person.shape.height);
+    let top = base.with_z(person.pose.head_top.z);
+    let t = ((point.z - base.z) / (top.z - base.z)).clamp(0.0, 1.0);
+    point.distance(base.lerp(top, t))
+}
+
+/// The cameras at the start of an episode.
+fn start_drones(scene: &Scene, config: &WorldConfig, rng: &mut ChaCha8Rng) -> Vec<Drone> {
+    let intrinsics = Intrinsics::default();
+    let area = &scene.config.area;
+    let centre = Vec3::new(0.5 * (area.min[0] + area.max[0]), 0.5 * (area.min[1] + area.max[1]), 1.0);
+    match config.placement {
+        Placement::Fixed => fixed_formation(config.cameras, intrinsics).unwrap_or_else(|| ring(config.cameras, centre, intrinsics)),
+        Placement::Random => {
+            let b = &scene.config.camera_box;
+            (0..config.cameras)
+                .map(|_| {
+                    let position = Vec3::new(
+                        rng.random_range(b.min[0]..b.max[0]),
+                        rng.random_range(b.min[1]..b.max[1]),
+                        rng.random_range(b.min[2]..b.max[2]),
+                    );
+                    let pose = CameraPose::looking_at(position, centre).unwrap_or(CameraPose { position, pitch: 0.0, yaw: 0.0 });
+                    Drone { pose, intrinsics }
+                })
+                .collect()
+        }
+    }
+}
+
+/// `n` cameras on a ring of radius 5 m at 3 m, pitch -35 deg, facing the centre.
+fn ring(n: usize, centre: Vec3, intrinsics: Intrinsics) -> Vec<Drone> {
+    (0..n)
+        .map(|k| {
+            let angle = -std::f32::consts::FRAC_PI_2 + std::f32::consts::TAU * k as f32 / n as f32;
+            let position = Vec3::new(centre.x + 5.0 * angle.cos(), centre.y + 5.0 * angle.sin(), 3.0);
+            let yaw = (centre.y - position.y).atan2(centre.x - position.x);
+            Drone { pose: CameraPose { position, pitch: (-35f32).to_radians(), yaw }, intrinsics }
+        })
+        .collect()
+}
+
+#[cfg(test)]
+mod tests;
