@@ -1,7 +1,5 @@
 //! `activepose ctcr`: each camera's contribution to a multi-view reconstruction.
 
-use std::path::PathBuf;
-
 use activepose_pose::ctcr::{TriangulationGame, ctcr};
 use activepose_pose::metrics::{FrameMetrics, LostJoints};
 use activepose_pose::reward::{RewardAggregation, RewardConfig};
@@ -12,7 +10,7 @@ use serde::Serialize;
 
 use crate::input::{self, InputError};
 use crate::output;
-use crate::triangulate_command::TriangulationArgs;
+use crate::triangulate_command::{IoArgs, TriangulationArgs};
 
 /// Help text of the command (`--help`): what it reads and writes.
 pub const LONG_ABOUT: &str = r#"Score every camera: the team reward r(N) of all cameras, each camera's Shapley value phi
@@ -30,12 +28,8 @@ reconstruct. Full description: docs/cli-formats.md."#;
 /// Score every camera: the team reward r(N) of all cameras, each camera's Shapley value phi
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// Input JSON file (`-` for standard input).
-    #[arg(long)]
-    pub input: PathBuf,
-    /// Write the result here instead of standard output.
-    #[arg(long)]
-    pub output: Option<PathBuf>,
+    #[command(flatten)]
+    pub io: IoArgs,
     #[command(flatten)]
     pub triangulation: TriangulationArgs,
     /// Geman-McClure scale c, millimetres.
@@ -47,9 +41,13 @@ pub struct Args {
     /// Teams up to this size are scored exactly (2^n subsets); larger ones are sampled.
     #[arg(long, default_value_t = 12)]
     pub max_exact: usize,
-    /// Random orders drawn by the sampler for larger teams.
+    /// Random orders drawn by the sampler for larger teams (at most, with --tolerance).
     #[arg(long, default_value_t = 16)]
     pub orders: usize,
+    /// Stop sampling a joint's subset game once every camera's standard error in it is at
+    /// most this (the team reward's are smaller still); 0 draws all --orders.
+    #[arg(long, default_value_t = 0.0)]
+    pub tolerance: f64,
     /// Seed of the sampler.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
@@ -81,14 +79,14 @@ struct Output {
 /// # Errors
 /// Bad input or flags ([`InputError`]) and output failures.
 pub fn run(args: &Args) -> anyhow::Result<()> {
-    let input = input::read(&args.input)?;
+    let input = input::read(&args.io.input)?;
     let flag_error = |message: String| InputError {
         location: "flags".into(),
         message,
     };
     let Some(truth) = input.ground_truth.as_deref() else {
         return Err(InputError {
-            location: args.input.display().to_string(),
+            location: args.io.input.display().to_string(),
             message:
                 "`ctcr` needs \"ground_truth\": [[x, y, z], ...] (one point per joint, metres)"
                     .into(),
@@ -113,12 +111,18 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         .map_err(|e| flag_error(e.to_string()))?;
     let views = input.views();
     let mut game = TriangulationGame::new(&views, truth, &triangulation, &reward)?;
+    let min_orders = if args.tolerance > 0.0 {
+        2.min(args.orders)
+    } else {
+        args.orders
+    };
     let sampling = SamplingConfig {
-        min_orders: args.orders,
+        min_orders,
         max_orders: args.orders,
-        tolerance: 0.0,
+        tolerance: args.tolerance,
         seed: args.seed,
     };
+    sampling.validate().map_err(|e| flag_error(e.to_string()))?;
     let method = ShapleyMethod::Auto {
         max_exact_players: args.max_exact,
         sampling,
@@ -140,5 +144,5 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         orders: scores.orders,
         standard_error: scores.standard_error,
     };
-    output::write_json(&output, args.output.as_deref())
+    output::write_json(&output, args.io.output.as_deref())
 }

@@ -15,9 +15,9 @@ use std::fmt;
 use std::path::Path;
 
 use activepose_geometry::{ProjectionMatrix, RigidTransform};
-use activepose_pose::triangulation::{Keypoint, View};
+use activepose_pose::triangulation::{Keypoint, View, views_of};
 use glam::{Mat3, Vec2, Vec3};
-use serde::Deserialize;
+use serde::{Deserialize, Serialize};
 
 /// A problem with the user's input: the exit code is 2.
 #[derive(Debug)]
@@ -36,29 +36,39 @@ impl fmt::Display for InputError {
 
 impl std::error::Error for InputError {}
 
-#[derive(Debug, Deserialize)]
+/// The file as written: what `synth` writes and `triangulate` and `ctcr` read.
+#[derive(Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-struct RawInput {
-    cameras: Vec<RawCamera>,
-    views: Vec<RawView>,
-    #[serde(default)]
-    ground_truth: Option<Vec<[f64; 3]>>,
+pub struct RawInput {
+    /// One entry per camera.
+    pub cameras: Vec<RawCamera>,
+    /// One entry per camera, same order.
+    pub views: Vec<RawView>,
+    /// True joint positions, metres (`ctcr` only).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub ground_truth: Option<Vec<[f64; 3]>>,
 }
 
-#[derive(Debug, Deserialize)]
+/// One camera: `x_cam = R x_world + t`, pixel `= K x_cam / z`.
+#[derive(Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-struct RawCamera {
+pub struct RawCamera {
+    /// Intrinsics, row major, pixels.
     #[serde(rename = "K")]
-    k: [[f64; 3]; 3],
+    pub k: [[f64; 3]; 3],
+    /// Rotation of `camera_from_world`, row major.
     #[serde(rename = "R")]
-    r: [[f64; 3]; 3],
-    t: [f64; 3],
+    pub r: [[f64; 3]; 3],
+    /// Translation of `camera_from_world`, metres.
+    pub t: [f64; 3],
 }
 
-#[derive(Debug, Deserialize)]
+/// One camera's keypoints: `[u, v, confidence]` per joint.
+#[derive(Debug, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
-struct RawView {
-    keypoints: Vec<[f64; 3]>,
+pub struct RawView {
+    /// Pixel position and confidence per joint.
+    pub keypoints: Vec<[f64; 3]>,
 }
 
 /// Checked input: projection matrices, keypoints and (optionally) the ground truth.
@@ -75,14 +85,7 @@ pub struct MultiViewInput {
 impl MultiViewInput {
     /// The views, borrowing from the input.
     pub fn views(&self) -> Vec<View<'_>> {
-        self.projections
-            .iter()
-            .zip(&self.keypoints)
-            .map(|(projection, keypoints)| View {
-                projection,
-                keypoints,
-            })
-            .collect()
+        views_of(&self.projections, &self.keypoints)
     }
 }
 
@@ -189,16 +192,15 @@ pub fn parse(name: &str, text: &str) -> Result<MultiViewInput, InputError> {
                         format!("confidence {confidence} is outside [0, 1]"),
                     ));
                 }
-                if *confidence > 0.0 && !(u.is_finite() && v.is_finite()) {
+                let uv = Vec2::new(*u as f32, *v as f32);
+                if *confidence > 0.0 && !uv.is_finite() {
                     return Err(fail(
                         field,
-                        "a detected keypoint needs finite pixel coordinates".into(),
+                        "a detected keypoint needs finite pixel coordinates (within f32 range)"
+                            .into(),
                     ));
                 }
-                Ok(Keypoint::detected(
-                    Vec2::new(*u as f32, *v as f32),
-                    *confidence as f32,
-                ))
+                Ok(Keypoint::detected(uv, *confidence as f32))
             })
             .collect::<Result<Vec<_>, _>>()?;
         keypoints.push(checked);
@@ -214,10 +216,10 @@ pub fn parse(name: &str, text: &str) -> Result<MultiViewInput, InputError> {
             }
             let mut checked = Vec::with_capacity(joints);
             for (j, p) in points.iter().enumerate() {
-                if !p.iter().all(|x| x.is_finite()) {
+                if !p.iter().all(|x| (*x as f32).is_finite()) {
                     return Err(fail(
                         format!("ground_truth[{j}]"),
-                        "coordinates must be finite numbers (metres)".into(),
+                        "coordinates must be finite numbers (metres, within f32 range)".into(),
                     ));
                 }
                 checked.push(Vec3::new(p[0] as f32, p[1] as f32, p[2] as f32));
@@ -235,7 +237,7 @@ pub fn parse(name: &str, text: &str) -> Result<MultiViewInput, InputError> {
 /// `P = K [R | t]` in `f64`, after checking `K` and `R`. Errors are `(field, message)`.
 fn projection(camera: &RawCamera) -> Result<ProjectionMatrix, (&'static str, String)> {
     let k = camera.k;
-    if !k.iter().flatten().all(|x| x.is_finite()) {
+    if !k.iter().flatten().all(|x| (*x as f32).is_finite()) {
         return Err(("K", "entries must be finite numbers".into()));
     }
     let upper_triangular = k[1][0] == 0.0 && k[2][0] == 0.0 && k[2][1] == 0.0 && k[2][2] == 1.0;
@@ -247,8 +249,11 @@ fn projection(camera: &RawCamera) -> Result<ProjectionMatrix, (&'static str, Str
             ),
         ));
     }
-    if !camera.t.iter().all(|x| x.is_finite()) {
-        return Err(("t", "entries must be finite numbers (metres)".into()));
+    if !camera.t.iter().all(|x| (*x as f32).is_finite()) {
+        return Err((
+            "t",
+            "entries must be finite numbers (metres, within f32 range)".into(),
+        ));
     }
     let r = camera.r;
     let rotation = Mat3::from_cols_array_2d(&r.map(|row| row.map(|x| x as f32))).transpose();
@@ -329,6 +334,22 @@ mod tests {
             error_of("{").starts_with("in.json: not valid JSON"),
             "{}",
             error_of("{")
+        );
+        let huge = GOOD.replace("[160, 120, 0.9]", "[1e39, 120, 0.9]");
+        assert!(
+            error_of(&huge).contains("views[0].keypoints[0]"),
+            "{}",
+            error_of(&huge)
+        );
+        let huge_truth = GOOD.replacen(
+            "\"views\"",
+            "\"ground_truth\": [[1e39, 0, 0]], \"views\"",
+            1,
+        );
+        assert!(
+            error_of(&huge_truth).contains("ground_truth[0]"),
+            "{}",
+            error_of(&huge_truth)
         );
     }
 }

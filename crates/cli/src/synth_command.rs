@@ -2,11 +2,9 @@
 
 use std::path::PathBuf;
 
-use activepose_pose::synthetic::{SyntheticNoise, ring_scene};
-use serde::Serialize;
-
-use crate::input::InputError;
+use crate::input::{InputError, RawCamera, RawInput, RawView};
 use crate::output;
+use activepose_pose::synthetic::{SyntheticNoise, ring_scene};
 
 /// Write a synthetic input file for `triangulate` and `ctcr`: a 1.75 m person standing at
 /// the origin, seen by cameras on a ring (alternately 2.5 m and 1.5 m high, aimed at the
@@ -35,27 +33,6 @@ pub struct Args {
     /// Write the file here instead of standard output.
     #[arg(long)]
     pub output: Option<PathBuf>,
-}
-
-#[derive(Debug, Serialize)]
-struct File {
-    cameras: Vec<CameraRecord>,
-    views: Vec<ViewRecord>,
-    ground_truth: Vec<[f32; 3]>,
-}
-
-#[derive(Debug, Serialize)]
-struct CameraRecord {
-    #[serde(rename = "K")]
-    k: [[f32; 3]; 3],
-    #[serde(rename = "R")]
-    r: [[f32; 3]; 3],
-    t: [f32; 3],
-}
-
-#[derive(Debug, Serialize)]
-struct ViewRecord {
-    keypoints: Vec<[f32; 3]>,
 }
 
 /// Runs the command.
@@ -99,28 +76,30 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         ..SyntheticNoise::default()
     };
     let scene = ring_scene(args.cameras, args.radius_m, noise, args.seed);
-    let rows = |m: glam::Mat3| m.transpose().to_cols_array_2d();
-    let file = File {
+    // f32 values written with their shortest decimal form (not the f64 widening's digits).
+    let tidy = |x: f32| -> f64 { x.to_string().parse().expect("a float prints as a float") };
+    let rows = |m: glam::Mat3| m.transpose().to_cols_array_2d().map(|row| row.map(tidy));
+    let file = RawInput {
         cameras: scene
             .cameras
             .iter()
-            .map(|c| CameraRecord {
+            .map(|c| RawCamera {
                 k: rows(c.intrinsics.image_from_camera()),
                 r: rows(c.camera_from_world.rotation),
-                t: c.camera_from_world.translation.to_array(),
+                t: c.camera_from_world.translation.to_array().map(tidy),
             })
             .collect(),
         views: scene
             .keypoints
             .iter()
-            .map(|view| ViewRecord {
+            .map(|view| RawView {
                 keypoints: view
                     .iter()
-                    .map(|k| [k.uv_px.x, k.uv_px.y, k.confidence])
+                    .map(|k| [k.uv_px.x, k.uv_px.y, k.confidence].map(tidy))
                     .collect(),
             })
             .collect(),
-        ground_truth: scene.truth.iter().map(|p| p.to_array()).collect(),
+        ground_truth: Some(scene.truth.iter().map(|p| p.to_array().map(tidy)).collect()),
     };
     output::write_json(&file, args.output.as_deref())
 }

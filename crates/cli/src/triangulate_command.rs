@@ -24,12 +24,8 @@ degenerate geometry). Full description: docs/cli-formats.md."#;
 /// Triangulate every joint from every camera's 2D keypoints.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// Input JSON file (`-` for standard input).
-    #[arg(long)]
-    pub input: PathBuf,
-    /// Write the result here instead of standard output.
-    #[arg(long)]
-    pub output: Option<PathBuf>,
+    #[command(flatten)]
+    pub io: IoArgs,
     #[command(flatten)]
     pub triangulation: TriangulationArgs,
     /// Reject outlier views with RANSAC over view pairs.
@@ -38,6 +34,17 @@ pub struct Args {
     /// RANSAC inlier threshold, pixels.
     #[arg(long, default_value_t = 5.0, requires = "ransac")]
     pub ransac_threshold_px: f32,
+}
+
+/// Where a command reads its input and writes its result.
+#[derive(Debug, clap::Args)]
+pub struct IoArgs {
+    /// Input JSON file (`-` for standard input).
+    #[arg(long)]
+    pub input: PathBuf,
+    /// Write the result here instead of standard output.
+    #[arg(long)]
+    pub output: Option<PathBuf>,
 }
 
 /// Options shared by the commands that triangulate.
@@ -104,7 +111,7 @@ struct Output {
 /// # Errors
 /// Bad input or flags ([`input::InputError`]) and output failures.
 pub fn run(args: &Args) -> anyhow::Result<()> {
-    let input = input::read(&args.input)?;
+    let input = input::read(&args.io.input)?;
     let mut config = args.triangulation.config();
     if args.ransac {
         config.ransac = Some(RansacConfig {
@@ -134,5 +141,5 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             .map(|j| j.map_or_else(Vec::new, |j| j.views.iter().collect()))
             .collect(),
     };
-    output::write_json(&output, args.output.as_deref())
+    output::write_json(&output, args.io.output.as_deref())
 }

@@ -30,6 +30,7 @@ fn finite(field: &'static str, value: f32) -> Result<f32, GeometryError> {
 /// `u = fx * x / z + cx`, `v = fy * y / z + cy` for a camera-frame point `(x, y, z)`.
 /// The image covers `u` in `[0, width_px)` and `v` in `[0, height_px)`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "RawIntrinsics")]
 pub struct Intrinsics {
     /// Focal length along `u`, pixels.
     pub fx: f32,
@@ -177,6 +178,7 @@ impl Intrinsics {
 /// the optical axis up (positive) or down (negative). The camera's `x` (right) axis stays
 /// horizontal.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "RawCameraPose")]
 pub struct CameraPose {
     /// Optical centre in the world frame, metres.
     pub position: Vec3,
@@ -217,6 +219,12 @@ impl CameraPose {
     /// [`GeometryError::OutOfRange`] when `target` coincides with `position`, and
     /// [`GeometryError::NonFinite`] for non-finite input.
     pub fn looking_at(position: Vec3, target: Vec3) -> Result<Self, GeometryError> {
+        finite("target.x", target.x)?;
+        finite("target.y", target.y)?;
+        finite("target.z", target.z)?;
+        finite("position.x", position.x)?;
+        finite("position.y", position.y)?;
+        finite("position.z", position.z)?;
         let d = target - position;
         let horizontal = d.truncate().length();
         if d.length().is_nan() || d.length() <= 0.0 {
@@ -261,6 +269,41 @@ impl CameraPose {
     /// `camera_from_world`, the extrinsics `(R, t)` with `p_cam = R p_world + t`.
     pub fn camera_from_world(&self) -> RigidTransform {
         self.world_from_camera().inverse()
+    }
+}
+
+/// [`Intrinsics`] as read from a file, checked by [`Intrinsics::try_new`].
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawIntrinsics {
+    fx: f32,
+    fy: f32,
+    cx: f32,
+    cy: f32,
+    width_px: u32,
+    height_px: u32,
+}
+
+impl TryFrom<RawIntrinsics> for Intrinsics {
+    type Error = GeometryError;
+    fn try_from(raw: RawIntrinsics) -> Result<Self, GeometryError> {
+        Self::try_new(raw.fx, raw.fy, raw.cx, raw.cy, raw.width_px, raw.height_px)
+    }
+}
+
+/// [`CameraPose`] as read from a file, checked by [`CameraPose::new`].
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawCameraPose {
+    position: Vec3,
+    pitch: f32,
+    yaw: f32,
+}
+
+impl TryFrom<RawCameraPose> for CameraPose {
+    type Error = GeometryError;
+    fn try_from(raw: RawCameraPose) -> Result<Self, GeometryError> {
+        Self::new(raw.position, raw.pitch, raw.yaw)
     }
 }
 

@@ -13,11 +13,27 @@ const ROTATION_TOLERANCE: f32 = 1e-3;
 /// Name values after the frames they connect, e.g. `camera_from_world`, and compose right
 /// to left: `c_from_a = c_from_b.compose(&b_from_a)`.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(try_from = "RawRigidTransform")]
 pub struct RigidTransform {
     /// Rotation part, orthonormal with determinant +1.
     pub rotation: Mat3,
     /// Translation part, metres.
     pub translation: Vec3,
+}
+
+/// [`RigidTransform`] as read from a file, checked by [`RigidTransform::try_new`].
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct RawRigidTransform {
+    rotation: Mat3,
+    translation: Vec3,
+}
+
+impl TryFrom<RawRigidTransform> for RigidTransform {
+    type Error = GeometryError;
+    fn try_from(raw: RawRigidTransform) -> Result<Self, GeometryError> {
+        Self::try_new(raw.rotation, raw.translation)
+    }
 }
 
 impl RigidTransform {

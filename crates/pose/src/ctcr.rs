@@ -73,8 +73,9 @@ impl TriangulationGame {
     /// The game of `views` (one per camera) against the target's true joints.
     ///
     /// # Errors
-    /// Invalid configs, views that disagree on joints or with the ground truth, more than
-    /// 64 views, and a triangulation config asking for RANSAC ([`PoseError::Unsupported`]).
+    /// Invalid configs, views that disagree on joints or with the ground truth, a non-finite
+    /// ground truth, more than 64 views, and a triangulation config asking for RANSAC
+    /// ([`PoseError::Unsupported`]).
     pub fn new(
         views: &[View],
         ground_truth: &[Vec3],
@@ -120,6 +121,11 @@ impl TriangulationGame {
                 what: "views",
                 got: 0,
                 min: 1,
+            });
+        }
+        if let Some(joint) = ground_truth.iter().position(|p| !p.is_finite()) {
+            return Err(PoseError::NonFinite {
+                what: format!("ground truth of joint {joint}"),
             });
         }
         if ground_truth.len() != joints {

@@ -51,4 +51,10 @@ pub enum PoseError {
         /// What was asked for.
         what: &'static str,
     },
+    /// A number that must be finite was NaN or infinite.
+    #[error("{what} is not finite")]
+    NonFinite {
+        /// Which value.
+        what: String,
+    },
 }

@@ -68,6 +68,8 @@ fn alpha(cutoff_hz: f32, dt_s: f32) -> f32 {
 pub struct OneEuroFilter {
     config: OneEuroConfig,
     state: Option<(Vec3, Vec3)>,
+    /// Time since the last sample, seconds (grows while the joint is lost).
+    unseen_s: f32,
 }
 
 impl OneEuroFilter {
@@ -76,11 +78,14 @@ impl OneEuroFilter {
         Self {
             config,
             state: None,
+            unseen_s: 0.0,
         }
     }
 
-    /// Filters `x` observed `dt_s` seconds after the previous sample.
+    /// Filters `x` observed `dt_s` seconds after the previous sample (or the previous
+    /// [`OneEuroFilter::skip`]).
     pub fn filter(&mut self, x: Vec3, dt_s: f32) -> Vec3 {
+        let dt_s = dt_s + std::mem::take(&mut self.unseen_s);
         let Some((previous, previous_speed)) = self.state else {
             self.state = Some((x, Vec3::ZERO));
             return x;
@@ -99,14 +104,21 @@ impl OneEuroFilter {
         smoothed
     }
 
+    /// Lets `dt_s` seconds pass without a sample; returns the last output, if any.
+    pub fn skip(&mut self, dt_s: f32) -> Option<Vec3> {
+        self.unseen_s += dt_s;
+        self.last()
+    }
+
     /// The last output, if any.
     pub fn last(&self) -> Option<Vec3> {
         self.state.map(|(x, _)| x)
     }
 }
 
-/// Smooths a whole pose over time; a lost joint is filled with its last smoothed value (and
-/// stays lost until it has been seen once).
+/// Smooths a whole pose over time; a lost (or non-finite) joint is filled with its last
+/// smoothed value (and stays lost until it has been seen once). When it comes back, the time
+/// since it was last seen is used, so the gap does not look like a jump.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PoseSmoother {
     filters: Vec<OneEuroFilter>,
@@ -153,8 +165,9 @@ impl PoseSmoother {
             .iter_mut()
             .zip(frame)
             .map(|(filter, joint)| match joint {
-                Some(x) => Some(filter.filter(*x, dt_s)),
-                None => filter.last(),
+                // A non-finite position counts as lost, so it cannot poison the filter.
+                Some(x) if x.is_finite() => Some(filter.filter(*x, dt_s)),
+                _ => filter.skip(dt_s),
             })
             .collect())
     }
@@ -163,6 +176,7 @@ impl PoseSmoother {
     pub fn reset(&mut self) {
         for filter in &mut self.filters {
             filter.state = None;
+            filter.unseen_s = 0.0;
         }
     }
 }
@@ -191,6 +205,22 @@ mod tests {
             y = smoother.step(&[Some(Vec3::splat(3.0))], dt).unwrap()[0].unwrap();
         }
         assert!((y - Vec3::splat(3.0)).length() < 0.05, "{y}");
+        // A NaN is a lost joint, not a poison.
+        assert_eq!(smoother.step(&[Some(Vec3::NAN)], dt).unwrap()[0], Some(y));
+        let back = smoother.step(&[Some(Vec3::splat(3.0))], dt).unwrap()[0].unwrap();
+        assert!(back.is_finite());
+        // After a long gap the filter uses the whole gap: a slow drift is followed, not damped
+        // as a jump.
+        let mut filter = OneEuroFilter::new(OneEuroConfig::default());
+        filter.filter(Vec3::ZERO, dt);
+        for _ in 0..10 {
+            filter.skip(dt);
+        }
+        let after_gap = filter.filter(Vec3::X, dt);
+        let mut no_gap = OneEuroFilter::new(OneEuroConfig::default());
+        no_gap.filter(Vec3::ZERO, dt);
+        let immediate = no_gap.filter(Vec3::X, dt);
+        assert!(after_gap.x > immediate.x, "{after_gap} vs {immediate}");
         smoother.reset();
         assert_eq!(
             smoother.step(&[None], dt).unwrap()[0],

@@ -56,6 +56,10 @@ pub trait CoalitionGame {
     }
 
     /// Replaces `out` with `v(S)` for all `2^n` coalitions, indexed by their bits.
+    ///
+    /// # Panics
+    /// When `n >= 64` (the table could not be indexed, let alone stored); exact methods stop
+    /// at [`EXACT_LIMIT`].
     fn all_values(&mut self, out: &mut Vec<f64>) {
         let n = self.players();
         out.clear();
@@ -335,7 +339,8 @@ pub enum ShapleyMethod {
     Exact,
     /// [`sampled_shapley`].
     Sampled(SamplingConfig),
-    /// Exact up to `max_exact_players` players, sampled beyond. **Default**: exact up to 12.
+    /// Exact up to `max_exact_players` players (at most [`EXACT_LIMIT`]), sampled beyond.
+    /// **Default**: exact up to 12.
     Auto {
         /// Largest team computed exactly.
         max_exact_players: usize,
@@ -375,7 +380,7 @@ pub fn shapley(
             max_exact_players,
             sampling,
         } => {
-            if game.players() <= *max_exact_players {
+            if game.players() <= (*max_exact_players).min(EXACT_LIMIT) {
                 exact(game)
             } else {
                 sampled_shapley(game, sampling)

@@ -13,7 +13,7 @@ use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 
 use crate::skeleton::{JOINT_COUNT, rest_pose};
-use crate::triangulation::{Keypoint, View};
+use crate::triangulation::{Keypoint, View, views_of};
 
 /// Detector imperfections of [`ring_scene`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -56,14 +56,7 @@ pub struct SyntheticScene {
 impl SyntheticScene {
     /// The views, borrowing from the scene.
     pub fn views(&self) -> Vec<View<'_>> {
-        self.projections
-            .iter()
-            .zip(&self.keypoints)
-            .map(|(projection, keypoints)| View {
-                projection,
-                keypoints,
-            })
-            .collect()
+        views_of(&self.projections, &self.keypoints)
     }
 }
 

@@ -120,7 +120,9 @@ impl Drone {
     pub fn move_of(&self, action: &[usize], config: &DroneConfig) -> Vec3 {
         let step = config.move_step_m;
         let up = -self.pose.down();
-        step * (signed(action[0]) * self.pose.right() + signed(action[1]) * up + signed(action[2]) * self.pose.forward())
+        step * (signed(action[0]) * self.pose.right()
+            + signed(action[1]) * up
+            + signed(action[2]) * self.pose.forward())
     }
 
     /// Applies a move in the world frame, zeroing each world axis that would leave `bounds`
@@ -180,14 +182,21 @@ pub fn fixed_formation(cameras: usize, intrinsics: Intrinsics) -> Option<Vec<Dro
     let height = 3.0;
     let pitch = (-35f32).to_radians();
     let facing = |position: Vec2, yaw: f32| Drone {
-        pose: CameraPose { position: position.extend(height), pitch, yaw },
+        pose: CameraPose {
+            position: position.extend(height),
+            pitch,
+            yaw,
+        },
         intrinsics,
     };
     let toward_centre = |position: Vec2| facing(position, (-position.y).atan2(-position.x));
     let right_angle_pair = || {
         // Optical axes crossing at 90 degrees: each turned 45 degrees off the -y direction.
         let down_y = -std::f32::consts::FRAC_PI_2;
-        [facing(Vec2::new(1.5, 5.0), down_y - std::f32::consts::FRAC_PI_4), facing(Vec2::new(-1.5, 5.0), down_y + std::f32::consts::FRAC_PI_4)]
+        [
+            facing(Vec2::new(1.5, 5.0), down_y - std::f32::consts::FRAC_PI_4),
+            facing(Vec2::new(-1.5, 5.0), down_y + std::f32::consts::FRAC_PI_4),
+        ]
     };
     match cameras {
         2 => Some(right_angle_pair().to_vec()),
@@ -196,11 +205,16 @@ pub fn fixed_formation(cameras: usize, intrinsics: Intrinsics) -> Option<Vec<Dro
             drones.push(facing(Vec2::new(0.0, -3.0), std::f32::consts::FRAC_PI_2));
             Some(drones)
         }
-        4 => Some([(5.0, 5.0), (-5.0, 5.0), (-5.0, -5.0), (5.0, -5.0)].map(|(x, y)| toward_centre(Vec2::new(x, y))).to_vec()),
+        4 => Some(
+            [(5.0, 5.0), (-5.0, 5.0), (-5.0, -5.0), (5.0, -5.0)]
+                .map(|(x, y)| toward_centre(Vec2::new(x, y)))
+                .to_vec(),
+        ),
         5 => Some(
             (0..5)
                 .map(|k| {
-                    let angle = -std::f32::consts::FRAC_PI_2 + std::f32::consts::TAU * k as f32 / 5.0;
+                    let angle =
+                        -std::f32::consts::FRAC_PI_2 + std::f32::consts::TAU * k as f32 / 5.0;
                     toward_centre(5.0 * Vec2::new(angle.cos(), angle.sin()))
                 })
                 .collect(),
@@ -214,13 +228,19 @@ mod tests {
     use super::*;
 
     fn camera_box() -> BoxBounds {
-        BoxBounds { min: [-6.5, -6.5, 0.9], max: [6.5, 6.5, 3.0] }
+        BoxBounds {
+            min: [-6.5, -6.5, 0.9],
+            max: [6.5, 6.5, 3.0],
+        }
     }
 
     #[test]
     fn moves_follow_the_camera_axes_and_stop_at_the_air_wall() {
         let config = DroneConfig::default();
-        let mut drone = Drone { pose: CameraPose::new(Vec3::new(0.0, 0.0, 2.0), 0.0, 0.0).unwrap(), intrinsics: Intrinsics::default() };
+        let mut drone = Drone {
+            pose: CameraPose::new(Vec3::new(0.0, 0.0, 2.0), 0.0, 0.0).unwrap(),
+            intrinsics: Intrinsics::default(),
+        };
         // Forward along +x, right is -y, up is +z.
         assert!((drone.move_of(&[1, 1, 2], &config) - Vec3::new(0.3, 0.0, 0.0)).length() < 1e-6);
         assert!((drone.move_of(&[2, 1, 1], &config) - Vec3::new(0.0, -0.3, 0.0)).length() < 1e-6);
@@ -228,27 +248,46 @@ mod tests {
         assert_eq!(drone.move_of(&[1, 1, 1], &config), Vec3::ZERO);
         drone.pose.position = Vec3::new(6.4, 0.0, 2.9);
         drone.translate(Vec3::new(0.3, 0.3, 0.3), &camera_box());
-        assert_eq!(drone.pose.position, Vec3::new(6.4, 0.3, 2.9), "x and z would leave the box");
+        assert_eq!(
+            drone.pose.position,
+            Vec3::new(6.4, 0.3, 2.9),
+            "x and z would leave the box"
+        );
     }
 
     #[test]
     fn aiming_turns_towards_the_target_within_limits() {
         let config = DroneConfig::default();
-        let mut drone = Drone { pose: CameraPose::new(Vec3::new(-4.0, 0.0, 3.0), 0.0, 0.0).unwrap(), intrinsics: Intrinsics::default() };
+        let mut drone = Drone {
+            pose: CameraPose::new(Vec3::new(-4.0, 0.0, 3.0), 0.0, 0.0).unwrap(),
+            intrinsics: Intrinsics::default(),
+        };
         let target = Vec3::new(0.0, 2.0, 1.0);
         let before = drone.camera().to_camera(target);
         for _ in 0..20 {
             drone.aim_at(target, &config);
         }
         let after = drone.camera().to_camera(target);
-        assert!(after.x.abs() < 1e-3 && after.y.abs() < 1e-3, "centred: {after}");
+        assert!(
+            after.x.abs() < 1e-3 && after.y.abs() < 1e-3,
+            "centred: {after}"
+        );
         assert!(before.x.abs() > 0.5, "it had to turn");
         // One step turns at most 30 degrees.
-        let mut sharp = Drone { pose: CameraPose::new(Vec3::ZERO, 0.0, 0.0).unwrap(), intrinsics: Intrinsics::default() };
+        let mut sharp = Drone {
+            pose: CameraPose::new(Vec3::ZERO, 0.0, 0.0).unwrap(),
+            intrinsics: Intrinsics::default(),
+        };
         let (_, d_yaw) = sharp.aim_at(Vec3::new(0.0, 5.0, 0.0), &config);
-        assert!((d_yaw - 30f32.to_radians()).abs() < 1e-5, "left turn, clipped: {d_yaw}");
+        assert!(
+            (d_yaw - 30f32.to_radians()).abs() < 1e-5,
+            "left turn, clipped: {d_yaw}"
+        );
         sharp.turn(2.0, 0.0, &config);
-        assert!((sharp.pose.pitch - 85f32.to_radians()).abs() < 1e-6, "pitch limit");
+        assert!(
+            (sharp.pose.pitch - 85f32.to_radians()).abs() < 1e-6,
+            "pitch limit"
+        );
     }
 
     #[test]
@@ -258,12 +297,21 @@ mod tests {
             assert_eq!(drones.len(), cameras);
             for drone in &drones {
                 assert_eq!(drone.pose.position.z, 3.0);
-                assert!(drone.camera().sees(Vec3::new(0.0, 0.0, 1.0)).is_some(), "{cameras} cameras: centre in view");
+                assert!(
+                    drone.camera().sees(Vec3::new(0.0, 0.0, 1.0)).is_some(),
+                    "{cameras} cameras: centre in view"
+                );
             }
         }
         let pair = fixed_formation(2, Intrinsics::default()).unwrap();
-        let (a, b) = (pair[0].pose.forward().truncate().normalize(), pair[1].pose.forward().truncate().normalize());
-        assert!(a.dot(b).abs() < 1e-5, "the pair's axes cross at a right angle");
+        let (a, b) = (
+            pair[0].pose.forward().truncate().normalize(),
+            pair[1].pose.forward().truncate().normalize(),
+        );
+        assert!(
+            a.dot(b).abs() < 1e-5,
+            "the pair's axes cross at a right angle"
+        );
         assert!(fixed_formation(6, Intrinsics::default()).is_none());
     }
 }

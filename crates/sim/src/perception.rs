@@ -94,7 +94,11 @@ impl DetectorConfig {
             value,
             allowed: allowed.into(),
         };
-        for (field, value) in [("noise_scale", self.noise_scale), ("pixel_floor_px", self.pixel_floor_px), ("min_box_height_px", self.min_box_height_px)] {
+        for (field, value) in [
+            ("noise_scale", self.noise_scale),
+            ("pixel_floor_px", self.pixel_floor_px),
+            ("min_box_height_px", self.min_box_height_px),
+        ] {
             if !(value >= 0.0 && value.is_finite()) {
                 return Err(fail(field, value.to_string(), "[0, inf)"));
             }
@@ -122,7 +126,11 @@ impl DetectorConfig {
         }
         let [lo, hi] = self.outlier_displacement;
         if !(0.0 <= lo && lo <= hi && hi <= 2.0) {
-            return Err(fail("outlier_displacement", format!("[{lo}, {hi}]"), "0 <= lo <= hi <= 2"));
+            return Err(fail(
+                "outlier_displacement",
+                format!("[{lo}, {hi}]"),
+                "0 <= lo <= hi <= 2",
+            ));
         }
         Ok(())
     }
@@ -163,25 +171,40 @@ pub fn detect(
 ) -> Vec<Detection> {
     let centre = camera.center();
     let quality = scene.config.perception.quality;
-    let reid_error = (config.reid_base_error + config.reid_similarity_error * scene.config.perception.appearance_similarity).min(1.0);
+    let reid_error = (config.reid_base_error
+        + config.reid_similarity_error * scene.config.perception.appearance_similarity)
+        .min(1.0);
     let mut detections = Vec::new();
     for person in people {
-        let Some(projection) = project(camera, centre, person, people, scene, config) else { continue };
+        let Some(projection) = project(camera, centre, person, people, scene, config) else {
+            continue;
+        };
         let box_height = projection.bbox[3];
-        let visible_share = projection.visible.iter().filter(|v| **v).count() as f32 / JOINT_COUNT as f32;
+        let visible_share =
+            projection.visible.iter().filter(|v| **v).count() as f32 / JOINT_COUNT as f32;
         if box_height < config.min_box_height_px {
             continue;
         }
-        if visible_share < config.min_visible_share && rng.random::<f32>() < config.occluded_miss_probability {
+        if visible_share < config.min_visible_share
+            && rng.random::<f32>() < config.occluded_miss_probability
+        {
             continue;
         }
         let size = (projection.bbox[2] * projection.bbox[3]).sqrt();
         let mut keypoints = [Keypoint::MISSING; JOINT_COUNT];
         for joint in Joint::ALL {
             let j = joint.index();
-            let Some(uv) = projection.pixels[j] else { continue };
-            let sigma = quality * ((config.noise_scale * 2.0 * joint.coco_sigma() * size).powi(2) + config.pixel_floor_px.powi(2)).sqrt();
-            let noise = Vec2::new(rng.sample::<f32, _>(StandardNormal), rng.sample::<f32, _>(StandardNormal)) * sigma;
+            let Some(uv) = projection.pixels[j] else {
+                continue;
+            };
+            let sigma = quality
+                * ((config.noise_scale * 2.0 * joint.coco_sigma() * size).powi(2)
+                    + config.pixel_floor_px.powi(2))
+                .sqrt();
+            let noise = Vec2::new(
+                rng.sample::<f32, _>(StandardNormal),
+                rng.sample::<f32, _>(StandardNormal),
+            ) * sigma;
             keypoints[j] = if projection.visible[j] {
                 Keypoint::detected(uv + noise, uniform(rng, config.visible_confidence))
             } else if rng.random::<f32>() < config.occluded_drop_share {
@@ -189,7 +212,10 @@ pub fn detect(
             } else {
                 let angle = rng.random_range(0.0..std::f32::consts::TAU);
                 let shift = uniform(rng, config.outlier_displacement) * box_height;
-                Keypoint::detected(uv + shift * Vec2::new(angle.cos(), angle.sin()), uniform(rng, config.outlier_confidence))
+                Keypoint::detected(
+                    uv + shift * Vec2::new(angle.cos(), angle.sin()),
+                    uniform(rng, config.outlier_confidence),
+                )
             };
         }
         for left in (0..JOINT_COUNT).step_by(2) {
@@ -221,16 +247,31 @@ pub fn detect(
 }
 
 fn uniform(rng: &mut impl Rng, [lo, hi]: [f32; 2]) -> f32 {
-    if hi > lo { rng.random_range(lo..hi) } else { lo }
+    if hi > lo {
+        rng.random_range(lo..hi)
+    } else {
+        lo
+    }
 }
 
 /// Pixels, visibility and box of `person` in `camera`; `None` when no part of them is in the
 /// image.
-fn project(camera: &Camera, centre: Vec3, person: &Person, people: &[Person], scene: &Scene, config: &DetectorConfig) -> Option<Projection> {
+fn project(
+    camera: &Camera,
+    centre: Vec3,
+    person: &Person,
+    people: &[Person],
+    scene: &Scene,
+    config: &DetectorConfig,
+) -> Option<Projection> {
     let intrinsics = &camera.intrinsics;
     let pixels: [Option<Vec2>; JOINT_COUNT] = person.pose.joints.map(|p| camera.project(p));
     // The box covers the in-front parts of the body, clipped to the image.
-    let outline = pixels.iter().flatten().copied().chain(camera.project(person.pose.head_top));
+    let outline = pixels
+        .iter()
+        .flatten()
+        .copied()
+        .chain(camera.project(person.pose.head_top));
     let (mut lo, mut hi) = (Vec2::splat(f32::INFINITY), Vec2::splat(f32::NEG_INFINITY));
     for uv in outline {
         lo = lo.min(uv);
@@ -244,9 +285,17 @@ fn project(camera: &Camera, centre: Vec3, person: &Person, people: &[Person], sc
     let size = hi - lo;
     let bbox = [0.5 * (lo.x + hi.x), 0.5 * (lo.y + hi.y), size.x, size.y];
     // Other people whose bounding sphere the sight lines could cross.
-    let occluders: Vec<&Person> = people.iter().filter(|other| other.id != person.id).collect();
-    let spheres: Vec<_> = occluders.iter().map(|o| o.pose.bounding_sphere(&o.shape)).collect();
-    let own_torso = config.self_occlusion.then(|| person.pose.capsules(&person.shape)[1]);
+    let occluders: Vec<&Person> = people
+        .iter()
+        .filter(|other| other.id != person.id)
+        .collect();
+    let spheres: Vec<_> = occluders
+        .iter()
+        .map(|o| o.pose.bounding_sphere(&o.shape))
+        .collect();
+    let own_torso = config
+        .self_occlusion
+        .then(|| person.pose.capsules(&person.shape)[1]);
     let mut visible = [false; JOINT_COUNT];
     for joint in Joint::ALL {
         let j = joint.index();
@@ -255,16 +304,31 @@ fn project(camera: &Camera, centre: Vec3, person: &Person, people: &[Person], sc
             continue;
         }
         let target = person.pose.joints[j];
-        let Some((ray, length)) = activepose_geometry::Ray::between(centre, target) else { continue };
+        let Some((ray, length)) = activepose_geometry::Ray::between(centre, target) else {
+            continue;
+        };
         use activepose_geometry::RayCast;
         let by_people = occluders.iter().zip(&spheres).any(|(other, sphere)| {
-            sphere.intersects_ray(&ray, length) && other.pose.capsules(&other.shape).iter().any(|c| c.intersects_ray(&ray, length))
+            sphere.intersects_ray(&ray, length)
+                && other
+                    .pose
+                    .capsules(&other.shape)
+                    .iter()
+                    .any(|c| c.intersects_ray(&ray, length))
         });
-        let torso_joint = matches!(joint, Joint::LeftShoulder | Joint::RightShoulder | Joint::LeftHip | Joint::RightHip);
-        let by_self = !torso_joint && own_torso.is_some_and(|torso| torso.intersects_ray(&ray, length - 0.02));
+        let torso_joint = matches!(
+            joint,
+            Joint::LeftShoulder | Joint::RightShoulder | Joint::LeftHip | Joint::RightHip
+        );
+        let by_self = !torso_joint
+            && own_torso.is_some_and(|torso| torso.intersects_ray(&ray, length - 0.02));
         visible[j] = !by_people && !by_self && !scene.blocked(centre, target);
     }
-    Some(Projection { pixels, visible, bbox })
+    Some(Projection {
+        pixels,
+        visible,
+        bbox,
+    })
 }
 
 #[cfg(test)]

@@ -132,8 +132,16 @@ impl WorldConfig {
         self.drone.validate()?;
         self.crowd.validate()?;
         self.detector.validate()?;
-        self.triangulation.validate().map_err(|e| fail("triangulation", e.to_string(), "a valid triangulation config"))?;
-        self.reward.validate().map_err(|e| fail("reward", e.to_string(), "a valid reward config"))?;
+        self.triangulation.validate().map_err(|e| {
+            fail(
+                "triangulation",
+                e.to_string(),
+                "a valid triangulation config",
+            )
+        })?;
+        self.reward
+            .validate()
+            .map_err(|e| fail("reward", e.to_string(), "a valid reward config"))?;
         Ok(())
     }
 }
@@ -276,14 +284,26 @@ impl World {
             allowed,
         };
         if actions.len() != self.drones.len() {
-            return Err(fail("actions".into(), actions.len().to_string(), format!("one per camera ({})", self.drones.len())));
+            return Err(fail(
+                "actions".into(),
+                actions.len().to_string(),
+                format!("one per camera ({})", self.drones.len()),
+            ));
         }
         for (agent, action) in actions.iter().enumerate() {
             if action.len() != nvec.len() {
-                return Err(fail(format!("actions[{agent}]"), format!("{action:?}"), format!("{} components", nvec.len())));
+                return Err(fail(
+                    format!("actions[{agent}]"),
+                    format!("{action:?}"),
+                    format!("{} components", nvec.len()),
+                ));
             }
             if let Some((k, value)) = action.iter().enumerate().find(|(k, v)| **v >= nvec[*k]) {
-                return Err(fail(format!("actions[{agent}][{k}]"), value.to_string(), format!("0..{}", nvec[k])));
+                return Err(fail(
+                    format!("actions[{agent}][{k}]"),
+                    value.to_string(),
+                    format!("0..{}", nvec[k]),
+                ));
             }
         }
         Ok(())
@@ -295,20 +315,34 @@ impl World {
         let cameras: Vec<_> = self.drones.iter().map(Drone::camera).collect();
         let detections: Vec<Vec<Detection>> = cameras
             .iter()
-            .map(|camera| detect(camera, people, &self.scene, &self.config.detector, &mut self.detector_rng))
+            .map(|camera| {
+                detect(
+                    camera,
+                    people,
+                    &self.scene,
+                    &self.config.detector,
+                    &mut self.detector_rng,
+                )
+            })
             .collect();
-        let projections: Vec<ProjectionMatrix> = cameras.iter().map(|c| c.projection_matrix()).collect();
+        let projections: Vec<ProjectionMatrix> =
+            cameras.iter().map(|c| c.projection_matrix()).collect();
         // Each camera's keypoints for the person it labels as the target.
         let target_keypoints: Vec<[Keypoint; JOINT_COUNT]> = detections
             .iter()
             .map(|list| {
-                list.iter().find(|d| d.identity == HumanId(0)).map_or([Keypoint::MISSING; JOINT_COUNT], |d| d.keypoints)
+                list.iter()
+                    .find(|d| d.identity == HumanId(0))
+                    .map_or([Keypoint::MISSING; JOINT_COUNT], |d| d.keypoints)
             })
             .collect();
         let views: Vec<View> = projections
             .iter()
             .zip(&target_keypoints)
-            .map(|(projection, keypoints)| View { projection, keypoints })
+            .map(|(projection, keypoints)| View {
+                projection,
+                keypoints,
+            })
             .collect();
         let truth = self.crowd.target().pose.joints;
         let internal = |e: activepose_pose::PoseError| SimError::InvalidField {
@@ -317,26 +351,40 @@ impl World {
             value: e.to_string(),
             allowed: "consistent views".into(),
         };
-        let estimate = triangulate(&views, &self.config.triangulation).map_err(internal)?.positions();
+        let estimate = triangulate(&views, &self.config.triangulation)
+            .map_err(internal)?
+            .positions();
         let target_estimate: [Option<Vec3>; JOINT_COUNT] = std::array::from_fn(|j| estimate[j]);
         if let Some(centre) = human_center(&target_estimate) {
             self.target_centre_estimate = Some(centre);
         }
-        let joint_errors_mm = std::array::from_fn(|j| target_estimate[j].map(|p| 1000.0 * p.distance(truth[j])));
+        let joint_errors_mm =
+            std::array::from_fn(|j| target_estimate[j].map(|p| 1000.0 * p.distance(truth[j])));
         // The reward's subsets use the DLT (RANSAC is for the team's estimate).
-        let subset_config = TriangulationConfig { ransac: None, ..self.config.triangulation };
+        let subset_config = TriangulationConfig {
+            ransac: None,
+            ..self.config.triangulation
+        };
         let game = match &mut self.game {
             Some(game) => {
-                game.load(&views, &truth, &subset_config).map_err(internal)?;
+                game.load(&views, &truth, &subset_config)
+                    .map_err(internal)?;
                 game
             }
-            None => self.game.insert(TriangulationGame::new(&views, &truth, &subset_config, &self.config.reward).map_err(internal)?),
+            None => self.game.insert(
+                TriangulationGame::new(&views, &truth, &subset_config, &self.config.reward)
+                    .map_err(internal)?,
+            ),
         };
         let scores = ctcr(game, &self.config.shapley).map_err(internal)?;
         let min_camera_human_distance_m = self
             .drones
             .iter()
-            .flat_map(|d| people.iter().map(move |p| body_distance(d.pose.position, p)))
+            .flat_map(|d| {
+                people
+                    .iter()
+                    .map(move |p| body_distance(d.pose.position, p))
+            })
             .fold(f32::INFINITY, f32::min);
         Ok(StepReport {
             step: self.steps,
@@ -354,7 +402,9 @@ impl World {
 
 /// Distance from `point` to a person's vertical centre line (ground to head top), metres.
 fn body_distance(point: Vec3, person: &crate::crowd::Person) -> f32 {
-    let base = person.position.extend(person.pose.head_top.z - person.shape.height);
+    let base = person
+        .position
+        .extend(person.pose.head_top.z - person.shape.height);
     let top = base.with_z(person.pose.head_top.z);
     let t = ((point.z - base.z) / (top.z - base.z)).clamp(0.0, 1.0);
     point.distance(base.lerp(top, t))
@@ -364,9 +414,14 @@ fn body_distance(point: Vec3, person: &crate::crowd::Person) -> f32 {
 fn start_drones(scene: &Scene, config: &WorldConfig, rng: &mut ChaCha8Rng) -> Vec<Drone> {
     let intrinsics = Intrinsics::default();
     let area = &scene.config.area;
-    let centre = Vec3::new(0.5 * (area.min[0] + area.max[0]), 0.5 * (area.min[1] + area.max[1]), 1.0);
+    let centre = Vec3::new(
+        0.5 * (area.min[0] + area.max[0]),
+        0.5 * (area.min[1] + area.max[1]),
+        1.0,
+    );
     match config.placement {
-        Placement::Fixed => fixed_formation(config.cameras, intrinsics).unwrap_or_else(|| ring(config.cameras, centre, intrinsics)),
+        Placement::Fixed => fixed_formation(config.cameras, intrinsics)
+            .unwrap_or_else(|| ring(config.cameras, centre, intrinsics)),
         Placement::Random => {
             let b = &scene.config.camera_box;
             (0..config.cameras)
@@ -376,7 +431,11 @@ fn start_drones(scene: &Scene, config: &WorldConfig, rng: &mut ChaCha8Rng) -> Ve
                         rng.random_range(b.min[1]..b.max[1]),
                         rng.random_range(b.min[2]..b.max[2]),
                     );
-                    let pose = CameraPose::looking_at(position, centre).unwrap_or(CameraPose { position, pitch: 0.0, yaw: 0.0 });
+                    let pose = CameraPose::looking_at(position, centre).unwrap_or(CameraPose {
+                        position,
+                        pitch: 0.0,
+                        yaw: 0.0,
+                    });
                     Drone { pose, intrinsics }
                 })
                 .collect()
@@ -389,9 +448,20 @@ fn ring(n: usize, centre: Vec3, intrinsics: Intrinsics) -> Vec<Drone> {
     (0..n)
         .map(|k| {
             let angle = -std::f32::consts::FRAC_PI_2 + std::f32::consts::TAU * k as f32 / n as f32;
-            let position = Vec3::new(centre.x + 5.0 * angle.cos(), centre.y + 5.0 * angle.sin(), 3.0);
+            let position = Vec3::new(
+                centre.x + 5.0 * angle.cos(),
+                centre.y + 5.0 * angle.sin(),
+                3.0,
+            );
             let yaw = (centre.y - position.y).atan2(centre.x - position.x);
-            Drone { pose: CameraPose { position, pitch: (-35f32).to_radians(), yaw }, intrinsics }
+            Drone {
+                pose: CameraPose {
+                    position,
+                    pitch: (-35f32).to_radians(),
+                    yaw,
+                },
+                intrinsics,
+            }
         })
         .collect()
 }

@@ -140,7 +140,38 @@ fn ctcr_scores_add_up_to_the_team_reward() {
         "2",
     ]));
     assert_eq!(sampled["method"], "sampled");
-    assert_eq!(sampled["standard_error"].as_array().unwrap().len(), 14);
+    let errors: Vec<f64> = sampled["standard_error"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    assert_eq!(errors.len(), 14);
+    let phi_sum: f64 = sampled["shapley"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .sum();
+    let spread: f64 = errors.iter().map(|e| e * e).sum::<f64>().sqrt();
+    let team = sampled["team_reward"].as_f64().unwrap();
+    assert!(
+        (phi_sum - team).abs() < 5.0 * spread + 1e-9,
+        "sum {phi_sum} vs r(N) {team} (se {spread})"
+    );
+    // A tolerance stops early, within the order budget.
+    let early = json(&activepose(&[
+        "ctcr",
+        "--input",
+        big.to_str().unwrap(),
+        "--max-exact",
+        "8",
+        "--orders",
+        "300",
+        "--tolerance",
+        "0.3",
+    ]));
+    assert!(early["orders"].as_u64().unwrap() < 300, "{early}");
 }
 
 #[test]

@@ -93,6 +93,32 @@ fn bad_numbers_are_rejected_with_the_field_name() {
         })
     ));
     assert!(CameraPose::looking_at(Vec3::ONE, Vec3::ONE).is_err());
+    assert!(matches!(
+        CameraPose::looking_at(Vec3::ONE, Vec3::new(f32::INFINITY, 0.0, 0.0)),
+        Err(GeometryError::NonFinite {
+            field: "target.x",
+            ..
+        })
+    ));
+}
+
+#[test]
+fn general_intrinsics_round_trip() {
+    let k = Intrinsics::try_new(500.0, 450.0, 300.0, 200.0, 640, 400).unwrap();
+    let pose = CameraPose::new(Vec3::new(1.0, 2.0, 2.5), -0.3, 2.0).unwrap();
+    let camera = Camera::from_pose(k, &pose);
+    for (u, v) in [(10.0, 20.0), (320.5, 199.0), (630.0, 390.0)] {
+        let ray = camera.ray_through_pixel(glam::Vec2::new(u, v)).unwrap();
+        let uv = camera.project(ray.point_at(3.0)).unwrap();
+        assert!(
+            (uv - glam::Vec2::new(u, v)).length() < 1e-2,
+            "{uv} vs ({u}, {v})"
+        );
+    }
+    let r = camera.camera_from_world.rotation;
+    let expected =
+        f64::from(k.fx) * f64::from(r.row(0).x) + f64::from(k.cx) * f64::from(r.row(2).x);
+    assert!((camera.projection_matrix()[0][0] - expected).abs() < 1e-9);
 }
 
 #[test]
@@ -138,4 +164,29 @@ proptest! {
             None => prop_assert!(h[2] < 1e-4),
         }
     }
+}
+
+#[test]
+fn deserialising_checks_the_values() {
+    let pose: CameraPose =
+        serde_json::from_str(r#"{"position": [0, 0, 2], "pitch": -0.5, "yaw": 1}"#).unwrap();
+    assert_eq!(pose.pitch, -0.5);
+    let error =
+        serde_json::from_str::<CameraPose>(r#"{"position": [0, 0, 2], "pitch": 10, "yaw": 1}"#)
+            .unwrap_err();
+    assert!(error.to_string().contains("pitch"), "{error}");
+    let k = r#"{"fx": 0, "fy": 160, "cx": 160, "cy": 120, "width_px": 320, "height_px": 240}"#;
+    assert!(
+        serde_json::from_str::<Intrinsics>(k)
+            .unwrap_err()
+            .to_string()
+            .contains("fx")
+    );
+    let scaled = r#"{"rotation": [2, 0, 0, 0, 1, 0, 0, 0, 1], "translation": [0, 0, 0]}"#;
+    assert!(
+        serde_json::from_str::<RigidTransform>(scaled)
+            .unwrap_err()
+            .to_string()
+            .contains("rotation")
+    );
 }

@@ -261,7 +261,7 @@ pub(super) fn per_joint_shapley(
             ShapleyMethod::Sampled(_) => false,
             ShapleyMethod::Auto {
                 max_exact_players, ..
-            } => joint_game.members.len() <= *max_exact_players,
+            } => joint_game.members.len() <= (*max_exact_players).min(crate::shapley::EXACT_LIMIT),
         };
         if exact && joint_game.members.len() <= LOW_TABLE_BITS {
             joint_game.exact_into(scratch);

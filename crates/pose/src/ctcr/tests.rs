@@ -163,6 +163,17 @@ fn per_joint_decomposition_is_exact() {
 #[test]
 fn bad_game_input_is_an_error() {
     let scene = ring_scene(3, 4.0, SyntheticNoise::default(), 0);
+    let mut truth = scene.truth;
+    truth[4].y = f32::NAN;
+    assert!(matches!(
+        TriangulationGame::new(
+            &scene.views(),
+            &truth,
+            &TriangulationConfig::default(),
+            &RewardConfig::default()
+        ),
+        Err(PoseError::NonFinite { .. })
+    ));
     let ransac = TriangulationConfig::with_ransac();
     assert!(matches!(
         TriangulationGame::new(

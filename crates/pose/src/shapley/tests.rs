@@ -94,7 +94,7 @@ proptest! {
     }
 
     #[test]
-    fn null_players_get_zero(mut game in table_game(4)) {
+    fn null_players_get_zero(game in table_game(4)) {
         // Extend to 5 players where player 4 never changes the value.
         let n = 5;
         let values = (0..1usize << n).map(|s| game.values[s & 0b1111]).collect();
@@ -102,7 +102,6 @@ proptest! {
         prop_assert!(phi[4].abs() < 1e-12);
         let sampled = sampled_shapley(&mut TableGame { n, values: (0..1usize << n).map(|s| game.values[s & 0b1111]).collect() }, &SamplingConfig::default()).unwrap();
         prop_assert!(sampled.values[4].abs() < 1e-12, "a null player's marginals are all zero");
-        let _ = game.value(ViewSet::EMPTY);
     }
 }
 

@@ -24,8 +24,9 @@
 //! ```
 //!
 //! A joint is *lost* (`None`) when fewer than two views see it with confidence above the
-//! threshold, when those views are degenerate (rays on one line), or when the point lands
-//! behind every camera that saw it; it is never NaN.
+//! threshold, or when those views are degenerate (rays on one line); it is never NaN. A fit
+//! that lands behind the cameras is kept (the subset fits of the reward see the same point),
+//! with the large reprojection error it earns.
 
 mod normal;
 mod ransac;
@@ -150,7 +151,10 @@ impl TriangulationConfig {
     /// The DLT row weight of a keypoint, or `None` when it is not usable.
     #[inline]
     pub(crate) fn weight(&self, keypoint: &Keypoint) -> Option<f64> {
-        let usable = keypoint.confidence > self.min_confidence && keypoint.uv_px.is_finite();
+        // NaN confidences compare false: not usable.
+        let usable = keypoint.confidence > self.min_confidence
+            && keypoint.confidence.is_finite()
+            && keypoint.uv_px.is_finite();
         usable.then(|| match self.weighting {
             Weighting::Uniform => 1.0,
             Weighting::Confidence => f64::from(keypoint.confidence),
@@ -286,13 +290,12 @@ pub(crate) fn triangulate_views(
     config: &TriangulationConfig,
 ) -> Option<TriangulatedJoint> {
     let point = dlt(views, joint, subset, config)?;
-    // Views in which the point lies behind the camera have no reprojection error; a point
-    // behind every camera that saw it cannot be right and is lost.
     let errors: Vec<f64> = subset
         .iter()
         .filter_map(|i| {
-            reprojection_error_px(views[i].projection, point, views[i].keypoints[joint].uv_px)
+            projected_error(views[i].projection, point, views[i].keypoints[joint].uv_px)
         })
+        .map(|(_, error)| error)
         .collect();
     if errors.is_empty() {
         return None;
@@ -304,21 +307,45 @@ pub(crate) fn triangulate_views(
     })
 }
 
+/// The views (borrowing) of `projections` and their `keypoints`, camera by camera.
+pub fn views_of<'a>(
+    projections: &'a [ProjectionMatrix],
+    keypoints: &'a [impl AsRef<[Keypoint]>],
+) -> Vec<View<'a>> {
+    projections
+        .iter()
+        .zip(keypoints)
+        .map(|(projection, k)| View {
+            projection,
+            keypoints: k.as_ref(),
+        })
+        .collect()
+}
+
+/// `(depth, pixel distance)` between `uv_px` and the projection of `point`: the depth is the
+/// camera-frame `z` (negative behind the camera, where the projection is mirrored). `None`
+/// on the camera plane or for non-finite numbers.
+fn projected_error(projection: &ProjectionMatrix, point: DVec3, uv_px: Vec2) -> Option<(f64, f64)> {
+    let h = point.extend(1.0);
+    let row = |r: usize| h.dot(glam::DVec4::from_array(projection[r]));
+    let depth = row(2);
+    if depth.is_nan() || depth == 0.0 {
+        return None;
+    }
+    let du = row(0) / depth - f64::from(uv_px.x);
+    let dv = row(1) / depth - f64::from(uv_px.y);
+    let error = (du * du + dv * dv).sqrt();
+    error.is_finite().then_some((depth, error))
+}
+
 /// Pixel distance between `uv_px` and the projection of `point`; `None` when the point is
-/// behind the camera.
+/// not in front of the camera.
 #[inline]
 pub fn reprojection_error_px(
     projection: &ProjectionMatrix,
     point: DVec3,
     uv_px: Vec2,
 ) -> Option<f64> {
-    let h = point.extend(1.0);
-    let row = |r: usize| h.dot(glam::DVec4::from_array(projection[r]));
-    let depth = row(2);
-    if depth.is_nan() || depth <= 0.0 {
-        return None;
-    }
-    let du = row(0) / depth - f64::from(uv_px.x);
-    let dv = row(1) / depth - f64::from(uv_px.y);
-    Some((du * du + dv * dv).sqrt())
+    projected_error(projection, point, uv_px)
+        .and_then(|(depth, error)| (depth > 0.0).then_some(error))
 }

@@ -72,8 +72,9 @@ impl RansacConfig {
 
 /// RANSAC triangulation of one joint.
 ///
-/// When no pair reaches a consensus of two views, the plain DLT over every usable view is
-/// returned, so RANSAC never loses a joint that the DLT reconstructs.
+/// When no pair reaches a consensus of two views, or the refit on the inliers fails, the
+/// plain DLT over every usable view is returned, so RANSAC never loses a joint that the DLT
+/// reconstructs.
 pub(super) fn triangulate_joint(
     views: &[View],
     joint: usize,
@@ -132,6 +133,7 @@ pub(super) fn triangulate_joint(
     match best {
         Some((inliers, _)) if inliers.len() >= 2 => {
             triangulate_views(views, joint, inliers, config)
+                .or_else(|| triangulate_views(views, joint, usable, config))
         }
         _ => triangulate_views(views, joint, usable, config),
     }

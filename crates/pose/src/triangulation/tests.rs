@@ -84,11 +84,11 @@ proptest! {
         let result = triangulate(&views(&p, &k), &TriangulationConfig::default()).unwrap();
         // Two distinct cameras: lost only if degenerate (collinear with the point).
         if let Some(joint) = result.joints[0] {
-            prop_assert!((joint.position - point).length() < 2e-3, "{} vs {point}", joint.position);
-            prop_assert!(joint.reprojection_error_px < 0.05);
+            prop_assert!((joint.position - point).length() < 1e-4, "{} vs {point}", joint.position);
+            prop_assert!(joint.reprojection_error_px < 0.01);
         } else {
             let rays: Vec<Vec3> = positions.iter().map(|c| (point - *c).normalize()).collect();
-            prop_assert!(rays.iter().all(|r| r.cross(rays[0]).length() < 1e-2), "lost with a real baseline");
+            prop_assert!(rays.iter().all(|r| r.cross(rays[0]).length() < 1e-3), "lost with a real baseline");
         }
     }
 
@@ -371,4 +371,55 @@ proptest! {
             }
         }
     }
+}
+
+#[test]
+fn non_finite_keypoints_are_not_used() {
+    let point = Vec3::new(0.0, 0.0, 1.0);
+    let positions = [
+        Vec3::new(3.0, 0.0, 2.0),
+        Vec3::new(0.0, 3.0, 2.0),
+        Vec3::new(-3.0, 0.0, 2.0),
+    ];
+    let (p, mut k) = exact_views(&positions, point, point);
+    k[0][0].confidence = f32::NAN;
+    k[1][0].uv_px.x = f32::INFINITY;
+    for weighting in [Weighting::Uniform, Weighting::Confidence] {
+        let config = TriangulationConfig {
+            weighting,
+            ..TriangulationConfig::default()
+        };
+        let result = triangulate(&views(&p, &k), &config).unwrap();
+        assert_eq!(result.joints[0], None, "one usable view left");
+    }
+}
+
+#[test]
+fn a_fit_behind_the_cameras_is_kept_with_its_error() {
+    // Two cameras whose keypoints agree on a point behind both of them.
+    let behind = Vec3::new(0.0, 0.0, 1.0);
+    let cameras = [Vec3::new(3.0, 0.0, 1.0), Vec3::new(0.0, 3.0, 1.0)]
+        .map(|c| camera_at(c, c + 3.0 * (c - behind)));
+    let projections: Vec<_> = cameras.iter().map(Camera::projection_matrix).collect();
+    let keypoints: Vec<Vec<Keypoint>> = cameras
+        .iter()
+        .zip(&projections)
+        .map(|(camera, m)| {
+            // The mirrored pixel: where the projective formula puts the point.
+            let h = behind.as_dvec3().extend(1.0);
+            let row = |r: usize| h.dot(glam::DVec4::from_array(m[r]));
+            assert!(camera.project(behind).is_none(), "behind the camera");
+            vec![Keypoint::detected(
+                Vec2::new((row(0) / row(2)) as f32, (row(1) / row(2)) as f32),
+                0.9,
+            )]
+        })
+        .collect();
+    let result = triangulate(
+        &views(&projections, &keypoints),
+        &TriangulationConfig::default(),
+    )
+    .unwrap();
+    let joint = result.joints[0].expect("kept, as the subset fits of the reward keep it");
+    assert!((joint.position - behind).length() < 1e-3);
 }

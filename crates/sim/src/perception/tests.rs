@@ -7,12 +7,33 @@ use rand_chacha::ChaCha8Rng;
 
 fn person_at(id: usize, position: Vec2, scene: &Scene) -> Person {
     let shape = BodyShape::new(1.75);
-    let pose = walking_pose(&shape, &GaitConfig::default(), 0.0, 0.0, position, 0.0, &scene.terrain);
-    Person { id: HumanId(id), shape, position, velocity: Vec2::ZERO, heading: 0.0, goal: position, preferred_speed: 1.0, phase: 0.0, pose }
+    let pose = walking_pose(
+        &shape,
+        &GaitConfig::default(),
+        0.0,
+        0.0,
+        position,
+        0.0,
+        &scene.terrain,
+    );
+    Person {
+        id: HumanId(id),
+        shape,
+        position,
+        velocity: Vec2::ZERO,
+        heading: 0.0,
+        goal: position,
+        preferred_speed: 1.0,
+        phase: 0.0,
+        pose,
+    }
 }
 
 fn camera_at(position: Vec3, target: Vec3) -> Camera {
-    Camera::from_pose(Intrinsics::default(), &CameraPose::looking_at(position, target).unwrap())
+    Camera::from_pose(
+        Intrinsics::default(),
+        &CameraPose::looking_at(position, target).unwrap(),
+    )
 }
 
 #[test]
@@ -21,34 +42,67 @@ fn a_lone_person_in_view_is_seen_whole_with_small_noise() {
     let people = [person_at(0, Vec2::ZERO, &scene)];
     let camera = camera_at(Vec3::new(4.0, 0.0, 2.0), Vec3::new(0.0, 0.0, 1.0));
     let mut rng = ChaCha8Rng::seed_from_u64(0);
-    let detections = detect(&camera, &people, &scene, &DetectorConfig::default(), &mut rng);
+    let detections = detect(
+        &camera,
+        &people,
+        &scene,
+        &DetectorConfig::default(),
+        &mut rng,
+    );
     assert_eq!(detections.len(), 1);
     let d = &detections[0];
     assert!(d.visible.iter().all(|v| *v), "nothing hides anything");
     for (keypoint, joint) in d.keypoints.iter().zip(people[0].pose.joints) {
         let truth = camera.project(joint).unwrap();
         assert!(keypoint.confidence > 0.3);
-        assert!(keypoint.uv_px.distance(truth) < 12.0, "noise within a few sigma");
+        assert!(
+            keypoint.uv_px.distance(truth) < 12.0,
+            "noise within a few sigma"
+        );
     }
-    assert!(d.bbox[3] > 60.0 && d.bbox[3] < 240.0, "box height {}", d.bbox[3]);
+    assert!(
+        d.bbox[3] > 60.0 && d.bbox[3] < 240.0,
+        "box height {}",
+        d.bbox[3]
+    );
 }
 
 #[test]
 fn a_person_in_front_hides_the_one_behind() {
     let scene = Scene::builtin("blank").unwrap();
-    let people = [person_at(0, Vec2::ZERO, &scene), person_at(1, Vec2::new(2.0, 0.0), &scene)];
+    let people = [
+        person_at(0, Vec2::ZERO, &scene),
+        person_at(1, Vec2::new(2.0, 0.0), &scene),
+    ];
     let camera = camera_at(Vec3::new(5.0, 0.0, 1.2), Vec3::new(0.0, 0.0, 1.0));
     let mut rng = ChaCha8Rng::seed_from_u64(1);
-    let config = DetectorConfig { occluded_miss_probability: 0.0, ..DetectorConfig::default() };
+    let config = DetectorConfig {
+        occluded_miss_probability: 0.0,
+        ..DetectorConfig::default()
+    };
     let detections = detect(&camera, &people, &scene, &config, &mut rng);
-    let target = detections.iter().find(|d| d.true_identity == HumanId(0)).unwrap();
-    let front = detections.iter().find(|d| d.true_identity == HumanId(1)).unwrap();
+    let target = detections
+        .iter()
+        .find(|d| d.true_identity == HumanId(0))
+        .unwrap();
+    let front = detections
+        .iter()
+        .find(|d| d.true_identity == HumanId(1))
+        .unwrap();
     let hidden = target.visible.iter().filter(|v| !**v).count();
     assert!(hidden >= 8, "only {hidden} of 14 joints hidden");
     assert!(front.visible.iter().filter(|v| **v).count() >= 12);
     // Most hidden joints fall below the 0.3 threshold.
-    let dropped = target.keypoints.iter().zip(&target.visible).filter(|(k, v)| !**v && k.confidence < 0.3).count();
-    assert!(dropped * 2 >= hidden, "{dropped} of {hidden} hidden joints dropped");
+    let dropped = target
+        .keypoints
+        .iter()
+        .zip(&target.visible)
+        .filter(|(k, v)| !**v && k.confidence < 0.3)
+        .count();
+    assert!(
+        dropped * 2 >= hidden,
+        "{dropped} of {hidden} hidden joints dropped"
+    );
 }
 
 #[test]
@@ -58,9 +112,18 @@ fn obstacles_hide_joints_behind_them() {
     let people = [person_at(0, Vec2::new(2.5, -1.2), &scene)];
     let camera = camera_at(Vec3::new(2.5, -5.0, 1.0), Vec3::new(2.5, -1.2, 0.8));
     let mut rng = ChaCha8Rng::seed_from_u64(2);
-    let detections = detect(&camera, &people, &scene, &DetectorConfig::default(), &mut rng);
+    let detections = detect(
+        &camera,
+        &people,
+        &scene,
+        &DetectorConfig::default(),
+        &mut rng,
+    );
     let d = &detections[0];
-    assert!(!d.visible[Joint::LeftAnkle.index()] && !d.visible[Joint::RightKnee.index()], "legs behind the box");
+    assert!(
+        !d.visible[Joint::LeftAnkle.index()] && !d.visible[Joint::RightKnee.index()],
+        "legs behind the box"
+    );
     assert!(d.visible[Joint::LeftEye.index()], "the head is above it");
 }
 
@@ -74,10 +137,17 @@ fn error_grows_with_distance_and_tiny_people_are_missed() {
         let mut sum = 0.0;
         let mut count = 0.0;
         for _ in 0..200 {
-            for d in detect(&camera, &people, &scene, &DetectorConfig::default(), &mut rng) {
+            for d in detect(
+                &camera,
+                &people,
+                &scene,
+                &DetectorConfig::default(),
+                &mut rng,
+            ) {
                 for (k, joint) in d.keypoints.iter().zip(people[0].pose.joints) {
                     let depth = camera.to_camera(joint).z;
-                    sum += k.uv_px.distance(camera.project(joint).unwrap()) * depth / camera.intrinsics.fx;
+                    sum += k.uv_px.distance(camera.project(joint).unwrap()) * depth
+                        / camera.intrinsics.fx;
                     count += 1.0;
                 }
             }
@@ -85,24 +155,47 @@ fn error_grows_with_distance_and_tiny_people_are_missed() {
         sum / count
     };
     let (near, far) = (mean_error_m(2.5), mean_error_m(8.0));
-    assert!(far > 1.3 * near, "metric error must grow with distance: {near} m at 2.5 m, {far} m at 8 m");
+    assert!(
+        far > 1.3 * near,
+        "metric error must grow with distance: {near} m at 2.5 m, {far} m at 8 m"
+    );
     let far_camera = camera_at(Vec3::new(60.0, 0.0, 1.5), Vec3::new(0.0, 0.0, 1.0));
     let mut rng = ChaCha8Rng::seed_from_u64(4);
-    assert!(detect(&far_camera, &people, &scene, &DetectorConfig::default(), &mut rng).is_empty());
+    assert!(
+        detect(
+            &far_camera,
+            &people,
+            &scene,
+            &DetectorConfig::default(),
+            &mut rng
+        )
+        .is_empty()
+    );
 }
 
 #[test]
 fn reid_mislabels_more_when_people_look_alike() {
     let mut scene = Scene::builtin("blank").unwrap();
-    let people: Vec<Person> = (0..5).map(|i| person_at(i, Vec2::new(0.0, 1.2 * i as f32 - 2.4), &scene)).collect();
+    let people: Vec<Person> = (0..5)
+        .map(|i| person_at(i, Vec2::new(0.0, 1.2 * i as f32 - 2.4), &scene))
+        .collect();
     let camera = camera_at(Vec3::new(6.0, 0.0, 3.0), Vec3::new(0.0, 0.0, 1.0));
     let mut mislabelled = |similarity: f32| {
         scene.config.perception.appearance_similarity = similarity;
         let mut rng = ChaCha8Rng::seed_from_u64(5);
         let mut wrong = 0;
         for _ in 0..200 {
-            let detections = detect(&camera, &people, &scene, &DetectorConfig::default(), &mut rng);
-            wrong += detections.iter().filter(|d| d.identity != d.true_identity).count();
+            let detections = detect(
+                &camera,
+                &people,
+                &scene,
+                &DetectorConfig::default(),
+                &mut rng,
+            );
+            wrong += detections
+                .iter()
+                .filter(|d| d.identity != d.true_identity)
+                .count();
             let mut ids: Vec<_> = detections.iter().map(|d| d.identity).collect();
             ids.sort();
             ids.dedup();
@@ -111,6 +204,16 @@ fn reid_mislabels_more_when_people_look_alike() {
         wrong
     };
     let (distinct, alike) = (mislabelled(0.0), mislabelled(1.0));
-    assert!(alike > 3 * distinct.max(1), "{distinct} vs {alike} mislabelled");
-    assert!(DetectorConfig { swap_probability: 2.0, ..DetectorConfig::default() }.validate().is_err());
+    assert!(
+        alike > 3 * distinct.max(1),
+        "{distinct} vs {alike} mislabelled"
+    );
+    assert!(
+        DetectorConfig {
+            swap_probability: 2.0,
+            ..DetectorConfig::default()
+        }
+        .validate()
+        .is_err()
+    );
 }

@@ -2,7 +2,16 @@ use super::*;
 
 fn world(scene: &str, cameras: usize, humans: usize, seed: u64) -> World {
     let scene = Arc::new(Scene::builtin(scene).unwrap());
-    World::new(scene, WorldConfig { cameras, humans, ..WorldConfig::default() }, seed).unwrap()
+    World::new(
+        scene,
+        WorldConfig {
+            cameras,
+            humans,
+            ..WorldConfig::default()
+        },
+        seed,
+    )
+    .unwrap()
 }
 
 fn stay(cameras: usize) -> Vec<Vec<usize>> {
@@ -24,7 +33,10 @@ fn run(world: &mut World, steps: usize) -> (f64, f64) {
             }
         }
     }
-    (sum / count.max(1) as f64, lost as f64 / (steps * JOINT_COUNT) as f64)
+    (
+        sum / count.max(1) as f64,
+        lost as f64 / (steps * JOINT_COUNT) as f64,
+    )
 }
 
 #[test]
@@ -33,11 +45,20 @@ fn the_same_seed_gives_the_same_episode_bit_for_bit() {
         let mut w = world("urban_street", 4, 5, seed);
         let mut bits = Vec::new();
         for k in 0..40 {
-            let actions: Vec<Vec<usize>> = (0..4).map(|i| vec![(k + i) % 3, (k * 7 + i) % 3, (k * 3 + 2 * i) % 3]).collect();
+            let actions: Vec<Vec<usize>> = (0..4)
+                .map(|i| vec![(k + i) % 3, (k * 7 + i) % 3, (k * 3 + 2 * i) % 3])
+                .collect();
             let report = w.step(&actions).unwrap();
             bits.push(report.team_reward.to_bits());
             bits.extend(report.ctcr.iter().map(|c| c.to_bits()));
-            bits.extend(report.target_estimate.iter().flatten().flat_map(|p| p.to_array()).map(|x| u64::from(x.to_bits())));
+            bits.extend(
+                report
+                    .target_estimate
+                    .iter()
+                    .flatten()
+                    .flat_map(|p| p.to_array())
+                    .map(|x| u64::from(x.to_bits())),
+            );
         }
         bits
     };
@@ -49,14 +70,25 @@ fn the_same_seed_gives_the_same_episode_bit_for_bit() {
 fn more_fixed_cameras_see_the_target_better() {
     let (two, two_lost) = run(&mut world("blank", 2, 6, 1), 150);
     let (five, five_lost) = run(&mut world("blank", 5, 6, 1), 150);
-    assert!(five < two, "5 cameras {five:.1} mm vs 2 cameras {two:.1} mm");
-    assert!(five_lost <= two_lost, "lost joints: {five_lost} vs {two_lost}");
+    assert!(
+        five < two,
+        "5 cameras {five:.1} mm vs 2 cameras {two:.1} mm"
+    );
+    assert!(
+        five_lost <= two_lost,
+        "lost joints: {five_lost} vs {two_lost}"
+    );
 }
 
 #[test]
 fn cameras_stay_in_the_box_and_keep_the_target_in_view() {
     let scene = Arc::new(Scene::builtin("blank").unwrap());
-    let config = WorldConfig { cameras: 3, humans: 3, aim: AimSource::GroundTruth, ..WorldConfig::default() };
+    let config = WorldConfig {
+        cameras: 3,
+        humans: 3,
+        aim: AimSource::GroundTruth,
+        ..WorldConfig::default()
+    };
     let mut world = World::new(scene.clone(), config, 2).unwrap();
     let b = scene.config.camera_box;
     for k in 0..120 {
@@ -65,7 +97,10 @@ fn cameras_stay_in_the_box_and_keep_the_target_in_view() {
         for drone in world.drones() {
             let p = drone.pose.position;
             for axis in 0..3 {
-                assert!(p[axis] >= b.min[axis] - 1e-4 && p[axis] <= b.max[axis] + 1e-4, "left the box: {p}");
+                assert!(
+                    p[axis] >= b.min[axis] - 1e-4 && p[axis] <= b.max[axis] + 1e-4,
+                    "left the box: {p}"
+                );
             }
             assert!(drone.pose.pitch.abs() <= 85f32.to_radians() + 1e-6);
         }
@@ -73,7 +108,10 @@ fn cameras_stay_in_the_box_and_keep_the_target_in_view() {
     let target = world.crowd().target().pose.center();
     for drone in world.drones() {
         let uv = drone.camera().project(target);
-        assert!(uv.is_some_and(|uv| drone.intrinsics.contains(uv)), "target out of view: {uv:?}");
+        assert!(
+            uv.is_some_and(|uv| drone.intrinsics.contains(uv)),
+            "target out of view: {uv:?}"
+        );
     }
 }
 
@@ -92,10 +130,26 @@ fn rewards_are_consistent() {
 #[test]
 fn bad_actions_and_configs_are_errors() {
     let mut world = world("blank", 3, 2, 0);
-    assert!(matches!(world.step(&stay(2)), Err(SimError::InvalidField { .. })));
+    assert!(matches!(
+        world.step(&stay(2)),
+        Err(SimError::InvalidField { .. })
+    ));
     let bad = vec![vec![1, 1, 1], vec![1, 3, 1], vec![1, 1, 1]];
     let error = world.step(&bad).unwrap_err().to_string();
-    assert!(error.contains("actions[1][1]") && error.contains("0..3"), "{error}");
+    assert!(
+        error.contains("actions[1][1]") && error.contains("0..3"),
+        "{error}"
+    );
     let scene = Arc::new(Scene::builtin("blank").unwrap());
-    assert!(World::new(scene, WorldConfig { humans: 8, ..WorldConfig::default() }, 0).is_err());
+    assert!(
+        World::new(
+            scene,
+            WorldConfig {
+                humans: 8,
+                ..WorldConfig::default()
+            },
+            0
+        )
+        .is_err()
+    );
 }
