@@ -26,6 +26,38 @@ pub struct Args {
 pub enum Suite {
     /// Triangulation and CTCR per step (14 joints, synthetic ring of cameras).
     Core(CoreArgs),
+    /// Whole simulator steps: crowd, cameras, perception, team triangulation, exact CTCR.
+    Sim(SimArgs),
+}
+
+/// Options of `bench sim`.
+#[derive(Debug, clap::Args)]
+pub struct SimArgs {
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    pub json: bool,
+    /// Team sizes of the table.
+    #[arg(long, value_delimiter = ',', default_value = "2,3,5,8,12,16,24")]
+    pub cameras: Vec<usize>,
+    /// Crowd sizes of the table.
+    #[arg(long, value_delimiter = ',', default_value = "1,4,7")]
+    pub humans: Vec<usize>,
+    /// Shortest time each measurement runs for, milliseconds.
+    #[arg(long, default_value_t = 300)]
+    pub min_time_ms: u64,
+    /// The scene.
+    #[arg(long, default_value = "blank")]
+    pub scene: String,
+}
+
+#[derive(Debug, Serialize)]
+struct SimReport {
+    scene: String,
+    /// One thread, 5 cameras, 7 people, random actions, full perception, triangulation and
+    /// exact CTCR.
+    env_steps_per_s: f64,
+    /// `table[cameras][humans]`: environment steps per second.
+    table: BTreeMap<usize, BTreeMap<usize, f64>>,
 }
 
 /// Options of `bench core`.
@@ -96,6 +128,7 @@ struct CoreReport {
 pub fn run(args: &Args) -> anyhow::Result<()> {
     match &args.suite {
         Suite::Core(core) => run_core(core),
+        Suite::Sim(sim) => run_sim(sim),
     }
 }
 
@@ -257,6 +290,83 @@ fn run_core(args: &CoreArgs) -> anyhow::Result<()> {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
         print_table(&report, args.style);
+    }
+    Ok(())
+}
+
+/// Steps per second of a world with `cameras` and `humans` under random actions.
+fn sim_steps_per_s(
+    scene: &std::sync::Arc<activepose_sim::scene::Scene>,
+    cameras: usize,
+    humans: usize,
+    min_time: Duration,
+) -> anyhow::Result<f64> {
+    use activepose_sim::world::{World, WorldConfig};
+    use rand::{RngExt, SeedableRng};
+    let config = WorldConfig {
+        cameras,
+        humans,
+        ..WorldConfig::default()
+    };
+    let mut world = World::new(scene.clone(), config, 0)?;
+    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
+    let mut episode = 0;
+    let us = time_us(min_time, || {
+        if world.steps() >= 500 {
+            episode += 1;
+            world.reset(episode).expect("the crowd fits");
+        }
+        let actions: Vec<Vec<usize>> = (0..cameras)
+            .map(|_| (0..3).map(|_| rng.random_range(0..3)).collect())
+            .collect();
+        std::hint::black_box(world.step(&actions).expect("valid actions"));
+    });
+    Ok(1e6 / us)
+}
+
+fn run_sim(args: &SimArgs) -> anyhow::Result<()> {
+    let flag = |message: String| InputError {
+        location: "flags".into(),
+        message,
+    };
+    if args.cameras.iter().any(|&n| !(1..=24).contains(&n))
+        || args.humans.iter().any(|&n| !(1..=7).contains(&n))
+    {
+        return Err(flag("--cameras must be in 1..=24 and --humans in 1..=7".into()).into());
+    }
+    let scene = std::sync::Arc::new(
+        activepose_sim::scene::Scene::by_name_or_path(&args.scene)
+            .map_err(|e| flag(e.to_string()))?,
+    );
+    let min_time = Duration::from_millis(args.min_time_ms);
+    let env_steps_per_s = sim_steps_per_s(&scene, 5, 7, min_time)?;
+    let mut table = BTreeMap::new();
+    for &cameras in &args.cameras {
+        let mut row = BTreeMap::new();
+        for &humans in &args.humans {
+            row.insert(humans, sim_steps_per_s(&scene, cameras, humans, min_time)?);
+        }
+        table.insert(cameras, row);
+    }
+    let report = SimReport {
+        scene: scene.config.name.clone(),
+        env_steps_per_s,
+        table,
+    };
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        println!(
+            "scene {}: {:.0} env steps/s (one thread, 5 cameras, 7 people, random actions)",
+            report.scene, report.env_steps_per_s
+        );
+        let humans: Vec<String> = args.humans.iter().map(|h| format!("{h} people")).collect();
+        println!("| cameras | {} |", humans.join(" | "));
+        println!("|---:|{}", "---:|".repeat(args.humans.len()));
+        for (cameras, row) in &report.table {
+            let cells: Vec<String> = row.values().map(|v| format!("{v:.0}")).collect();
+            println!("| {cameras} | {} |", cells.join(" | "));
+        }
     }
     Ok(())
 }

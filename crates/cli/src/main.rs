@@ -7,6 +7,7 @@ mod bench;
 mod ctcr_command;
 mod input;
 mod output;
+mod simulate_command;
 mod synth_command;
 mod triangulate_command;
 
@@ -31,6 +32,8 @@ enum Command {
     /// Score each camera's contribution (Shapley value and CTCR) to a reconstruction.
     #[command(long_about = ctcr_command::LONG_ABOUT)]
     Ctcr(ctcr_command::Args),
+    /// Run scripted cameras in the simulated crowd and report the paper's metrics.
+    Simulate(simulate_command::Args),
     /// Write a synthetic multi-view input file (to try the other commands on).
     Synth(synth_command::Args),
     /// Measure the speed of the core computations.
@@ -42,6 +45,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Triangulate(args) => triangulate_command::run(&args),
         Command::Ctcr(args) => ctcr_command::run(&args),
+        Command::Simulate(args) => simulate_command::run(&args),
         Command::Synth(args) => synth_command::run(&args),
         Command::Bench(args) => bench::run(&args),
     };

@@ -41,6 +41,46 @@ fn quadratic_interval(a: f32, b: f32, c: f32) -> Option<(f32, f32)> {
     Some(((-b - root) / a, (-b + root) / a))
 }
 
+/// Squared distance between segments `p1 q1` and `p2 q2` (closest points by clamped
+/// parameters, after Ericson, *Real-Time Collision Detection*, 5.1.9).
+fn segment_distance_squared(p1: Vec3, q1: Vec3, p2: Vec3, q2: Vec3) -> f32 {
+    let d1 = q1 - p1;
+    let d2 = q2 - p2;
+    let r = p1 - p2;
+    let a = d1.length_squared();
+    let e = d2.length_squared();
+    let f = d2.dot(r);
+    const EPS: f32 = 1e-12;
+    let (s, t) = if a <= EPS && e <= EPS {
+        (0.0, 0.0)
+    } else if a <= EPS {
+        (0.0, (f / e).clamp(0.0, 1.0))
+    } else {
+        let c = d1.dot(r);
+        if e <= EPS {
+            ((-c / a).clamp(0.0, 1.0), 0.0)
+        } else {
+            let b = d1.dot(d2);
+            let denom = a * e - b * b;
+            let mut s = if denom > EPS * a * e {
+                ((b * f - c * e) / denom).clamp(0.0, 1.0)
+            } else {
+                0.0
+            };
+            let mut t = (b * s + f) / e;
+            if t < 0.0 {
+                t = 0.0;
+                s = (-c / a).clamp(0.0, 1.0);
+            } else if t > 1.0 {
+                t = 1.0;
+                s = ((b - c) / a).clamp(0.0, 1.0);
+            }
+            (s, t)
+        }
+    };
+    (p1 + d1 * s).distance_squared(p2 + d2 * t)
+}
+
 /// A ball.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 pub struct Sphere {
@@ -87,6 +127,13 @@ impl Capsule {
             0.0
         };
         p.distance(self.a + t * ab)
+    }
+
+    /// Whether the segment from `p` to `q` passes through the capsule: the distance between
+    /// it and the capsule's axis is at most the radius. The fast boolean test for occlusion
+    /// (no square root, no time of impact).
+    pub fn intersects_segment(&self, p: Vec3, q: Vec3) -> bool {
+        segment_distance_squared(p, q, self.a, self.b) <= self.radius * self.radius
     }
 
     /// The smallest sphere around the capsule (a cheap first test before the exact one).

@@ -154,25 +154,28 @@ impl BodyPose {
 
     /// A sphere holding every capsule (a cheap first test for occlusion).
     pub fn bounding_sphere(&self, shape: &BodyShape) -> Sphere {
-        let center = 0.5 * (self.head_top + self.lowest_point());
-        let radius = self
-            .capsules(shape)
-            .iter()
-            .map(|c| c.a.distance(center).max(c.b.distance(center)) + c.radius)
-            .fold(0.0, f32::max);
-        Sphere { center, radius }
-    }
-
-    /// The lower of the two ankles, metres.
-    fn lowest_point(&self) -> Vec3 {
-        let (l, r) = (self.joint(Joint::LeftAnkle), self.joint(Joint::RightAnkle));
-        if l.z < r.z { l } else { r }
+        enclosing_sphere(&self.capsules(shape))
     }
 
     /// Horizontal centre of the body (the pelvis projected down), metres.
     pub fn center(&self) -> Vec3 {
         self.pelvis
     }
+}
+
+/// A sphere holding every one of `capsules`, centred on the middle of their extent.
+pub fn enclosing_sphere(capsules: &[Capsule]) -> Sphere {
+    let (mut lo, mut hi) = (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY));
+    for c in capsules {
+        lo = lo.min(c.a.min(c.b));
+        hi = hi.max(c.a.max(c.b));
+    }
+    let center = 0.5 * (lo + hi);
+    let radius = capsules
+        .iter()
+        .map(|c| c.a.distance(center).max(c.b.distance(center)) + c.radius)
+        .fold(0.0, f32::max);
+    Sphere { center, radius }
 }
 
 #[cfg(test)]
@@ -187,6 +190,21 @@ mod tests {
             assert!(shape.shoulder_height() > shape.hip_height());
             assert!(shape.eye_height() < height);
             assert!(shape.capsule_radii().iter().all(|r| *r > 0.02 && *r < 0.2));
+            let pose = crate::gait::walking_pose(
+                &shape,
+                &crate::gait::GaitConfig::default(),
+                1.0,
+                1.2,
+                glam::Vec2::ZERO,
+                0.3,
+                &crate::terrain::Terrain::new(&crate::terrain::TerrainConfig::Flat),
+            );
+            let sphere = pose.bounding_sphere(&shape);
+            for capsule in pose.capsules(&shape) {
+                for end in [capsule.a, capsule.b] {
+                    assert!(end.distance(sphere.center) + capsule.radius <= sphere.radius + 1e-5);
+                }
+            }
         }
     }
 }

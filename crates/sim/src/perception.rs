@@ -76,8 +76,8 @@ impl Default for DetectorConfig {
             min_box_height_px: 12.0,
             min_visible_share: 0.2,
             occluded_miss_probability: 0.7,
-            reid_base_error: 0.005,
-            reid_similarity_error: 0.1,
+            reid_base_error: 0.001,
+            reid_similarity_error: 0.04,
         }
     }
 }
@@ -151,6 +151,13 @@ pub struct Detection {
     pub bbox: [f32; 4],
 }
 
+/// A person's capsules and the sphere around them, computed once per detection pass.
+struct Occluder {
+    id: HumanId,
+    capsules: [activepose_geometry::Capsule; crate::body::CAPSULE_COUNT],
+    sphere: activepose_geometry::Sphere,
+}
+
 /// The geometry of one person in one camera before any noise.
 struct Projection {
     pixels: [Option<Vec2>; JOINT_COUNT],
@@ -174,9 +181,20 @@ pub fn detect(
     let reid_error = (config.reid_base_error
         + config.reid_similarity_error * scene.config.perception.appearance_similarity)
         .min(1.0);
+    let bodies: Vec<Occluder> = people
+        .iter()
+        .map(|p| {
+            let capsules = p.pose.capsules(&p.shape);
+            Occluder {
+                id: p.id,
+                sphere: crate::body::enclosing_sphere(&capsules),
+                capsules,
+            }
+        })
+        .collect();
     let mut detections = Vec::new();
     for person in people {
-        let Some(projection) = project(camera, centre, person, people, scene, config) else {
+        let Some(projection) = project(&bodies, camera, centre, person, scene, config) else {
             continue;
         };
         let box_height = projection.bbox[3];
@@ -194,7 +212,8 @@ pub fn detect(
         let mut keypoints = [Keypoint::MISSING; JOINT_COUNT];
         for joint in Joint::ALL {
             let j = joint.index();
-            let Some(uv) = projection.pixels[j] else {
+            // A detector reports nothing outside its image (or behind the camera).
+            let Some(uv) = projection.pixels[j].filter(|uv| camera.intrinsics.contains(*uv)) else {
                 continue;
             };
             let sigma = quality
@@ -257,10 +276,10 @@ fn uniform(rng: &mut impl Rng, [lo, hi]: [f32; 2]) -> f32 {
 /// Pixels, visibility and box of `person` in `camera`; `None` when no part of them is in the
 /// image.
 fn project(
+    bodies: &[Occluder],
     camera: &Camera,
     centre: Vec3,
     person: &Person,
-    people: &[Person],
     scene: &Scene,
     config: &DetectorConfig,
 ) -> Option<Projection> {
@@ -285,14 +304,7 @@ fn project(
     let size = hi - lo;
     let bbox = [0.5 * (lo.x + hi.x), 0.5 * (lo.y + hi.y), size.x, size.y];
     // Other people whose bounding sphere the sight lines could cross.
-    let occluders: Vec<&Person> = people
-        .iter()
-        .filter(|other| other.id != person.id)
-        .collect();
-    let spheres: Vec<_> = occluders
-        .iter()
-        .map(|o| o.pose.bounding_sphere(&o.shape))
-        .collect();
+    let occluders: Vec<&Occluder> = bodies.iter().filter(|b| b.id != person.id).collect();
     let own_torso = config
         .self_occlusion
         .then(|| person.pose.capsules(&person.shape)[1]);
@@ -308,13 +320,12 @@ fn project(
             continue;
         };
         use activepose_geometry::RayCast;
-        let by_people = occluders.iter().zip(&spheres).any(|(other, sphere)| {
-            sphere.intersects_ray(&ray, length)
+        let by_people = occluders.iter().any(|other| {
+            other.sphere.intersects_ray(&ray, length)
                 && other
-                    .pose
-                    .capsules(&other.shape)
+                    .capsules
                     .iter()
-                    .any(|c| c.intersects_ray(&ray, length))
+                    .any(|c| c.intersects_segment(centre, target))
         });
         let torso_joint = matches!(
             joint,

@@ -249,3 +249,70 @@ fn bench_core_reports_every_key() {
     let out = activepose(&["bench", "core", "--exact-cameras", "1"]);
     assert_eq!(out.status.code(), Some(2));
 }
+
+#[test]
+fn simulate_reports_the_paper_metrics() {
+    let run = |cams: &str, policy: &str| {
+        json(&activepose(&[
+            "simulate",
+            "--scene",
+            "blank",
+            "--cams",
+            cams,
+            "--humans",
+            "4",
+            "--policy",
+            policy,
+            "--episodes",
+            "2",
+            "--steps",
+            "60",
+            "--seed",
+            "3",
+            "--json",
+        ]))
+    };
+    let fixed = run("4", "fixed");
+    for key in [
+        "mpjpe_mm",
+        "success_rate_200mm",
+        "pck3d_150mm",
+        "lost_joint_ratio",
+        "min_camera_human_distance_m",
+    ] {
+        assert!(fixed[key].as_f64().is_some(), "missing {key}: {fixed}");
+    }
+    assert_eq!(fixed["steps"], 120);
+    let success = fixed["success_rate_200mm"].as_f64().unwrap();
+    assert!((0.0..=1.0).contains(&success));
+    assert_eq!(
+        run("4", "fixed"),
+        fixed,
+        "the same seed gives the same numbers"
+    );
+    let random = run("3", "random");
+    assert_ne!(random["mpjpe_mm"], fixed["mpjpe_mm"]);
+    let out = activepose(&["simulate", "--scene", "moon"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        String::from_utf8_lossy(&out.stderr).contains("blank"),
+        "lists the known scenes"
+    );
+}
+
+#[test]
+fn bench_sim_reports_steps_per_second() {
+    let value = json(&activepose(&[
+        "bench",
+        "sim",
+        "--json",
+        "--cameras",
+        "2",
+        "--humans",
+        "1",
+        "--min-time-ms",
+        "5",
+    ]));
+    assert!(value["env_steps_per_s"].as_f64().unwrap() > 0.0);
+    assert!(value["table"]["2"]["1"].as_f64().unwrap() > 0.0);
+}

@@ -96,6 +96,27 @@ proptest! {
     }
 
     #[test]
+    fn segment_test_agrees_with_the_ray_cast(
+        a in prop::array::uniform3(-1.5f32..1.5),
+        b in prop::array::uniform3(-1.5f32..1.5),
+        radius in 0.05f32..0.6,
+        p in prop::array::uniform3(-3.0f32..3.0),
+        q in prop::array::uniform3(-3.0f32..3.0),
+    ) {
+        let capsule = Capsule { a: Vec3::from(a), b: Vec3::from(b), radius };
+        let (p, q) = (Vec3::from(p), Vec3::from(q));
+        if let Some((ray, length)) = Ray::between(p, q) {
+            let cast = capsule.intersects_ray(&ray, length);
+            let fast = capsule.intersects_segment(p, q);
+            if cast != fast {
+                // Only grazing contacts may disagree: the segment passes within a hair of the surface.
+                let near = (0..=2000).map(|i| p.lerp(q, i as f32 / 2000.0)).map(|x| capsule.distance_to_axis(x)).fold(f32::INFINITY, f32::min);
+                prop_assert!((near - radius).abs() < 2e-3, "cast {cast} fast {fast}, closest {near} vs radius {radius}");
+            }
+        }
+    }
+
+    #[test]
     fn bounding_sphere_contains_the_capsule(
         a in prop::array::uniform3(-1.5f32..1.5),
         b in prop::array::uniform3(-1.5f32..1.5),

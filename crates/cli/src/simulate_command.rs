@@ -1,0 +1,177 @@
+//! `activepose simulate`: scripted cameras in a simulated crowd, with the paper's metrics.
+
+use std::sync::Arc;
+
+use activepose_pose::metrics::{FrameMetrics, LostJoints, MetricAccumulator};
+use activepose_pose::triangulation::TriangulationConfig;
+use activepose_sim::scene::Scene;
+use activepose_sim::world::{AimSource, Placement, World, WorldConfig};
+use clap::ValueEnum;
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::Serialize;
+
+use crate::input::InputError;
+
+/// Run scripted cameras for whole episodes and report the paper's metrics for the target.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// A built-in scene (blank, school_gym, urban_street, wilderness) or a scene TOML file.
+    #[arg(long, default_value = "blank")]
+    pub scene: String,
+    /// Number of cameras (1..=24).
+    #[arg(long, default_value_t = 5)]
+    pub cams: usize,
+    /// Number of people, the target included (1..=7).
+    #[arg(long, default_value_t = 6)]
+    pub humans: usize,
+    /// The cameras' policy.
+    #[arg(long, value_enum, default_value_t = PolicyArg::Fixed)]
+    pub policy: PolicyArg,
+    /// Episodes to run (episode k is seeded with seed + k).
+    #[arg(long, default_value_t = 2)]
+    pub episodes: usize,
+    /// Steps per episode.
+    #[arg(long, default_value_t = 500)]
+    pub steps: usize,
+    /// Seed of the first episode.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Triangulate the team's estimate with RANSAC.
+    #[arg(long)]
+    pub ransac: bool,
+    /// Print one JSON object instead of a summary line.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// `--policy` values.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum PolicyArg {
+    /// The paper's fixed formation (a ring past 5 cameras); cameras never move or turn.
+    Fixed,
+    /// Uniformly random moves, aiming by the rule at the team's estimate of the target.
+    Random,
+}
+
+#[derive(Debug, Serialize)]
+struct Report {
+    scene: String,
+    cams: usize,
+    humans: usize,
+    policy: PolicyArg,
+    episodes: usize,
+    steps: usize,
+    seed: u64,
+    ransac: bool,
+    /// Mean per-frame MPJPE over frames with at least one reconstructed joint, mm.
+    mpjpe_mm: Option<f64>,
+    success_rate_200mm: f64,
+    pck3d_150mm: f64,
+    lost_joint_ratio: f64,
+    /// Smallest camera-to-person distance over the whole run, metres.
+    min_camera_human_distance_m: f32,
+    team_reward_mean: f64,
+}
+
+/// Runs the command.
+///
+/// # Errors
+/// Bad flags or scene files.
+pub fn run(args: &Args) -> anyhow::Result<()> {
+    let flag = |message: String| InputError {
+        location: "flags".into(),
+        message,
+    };
+    let scene = Arc::new(Scene::by_name_or_path(&args.scene).map_err(|e| flag(e.to_string()))?);
+    if args.episodes == 0 || args.steps == 0 {
+        return Err(flag("--episodes and --steps must be at least 1".into()).into());
+    }
+    let triangulation = if args.ransac {
+        TriangulationConfig::with_ransac()
+    } else {
+        TriangulationConfig::default()
+    };
+    let config = WorldConfig {
+        cameras: args.cams,
+        humans: args.humans,
+        placement: Placement::Fixed,
+        aim: if args.policy == PolicyArg::Fixed {
+            AimSource::Off
+        } else {
+            AimSource::Estimate
+        },
+        triangulation,
+        ..WorldConfig::default()
+    };
+    let mut world = World::new(scene, config, args.seed).map_err(|e| flag(e.to_string()))?;
+    let mut metrics = MetricAccumulator::default();
+    let mut closest = f32::INFINITY;
+    let mut reward_sum = 0.0;
+    let mut frames = 0usize;
+    for episode in 0..args.episodes {
+        let seed = args.seed + episode as u64;
+        world.reset(seed)?;
+        let mut policy_rng = ChaCha8Rng::seed_from_u64(seed);
+        policy_rng.set_stream(9);
+        for _ in 0..args.steps {
+            let actions: Vec<Vec<usize>> = (0..args.cams)
+                .map(|_| match args.policy {
+                    PolicyArg::Fixed => vec![1, 1, 1],
+                    PolicyArg::Random => (0..3).map(|_| policy_rng.random_range(0..3)).collect(),
+                })
+                .collect();
+            let report = world.step(&actions)?;
+            let frame = FrameMetrics::new(
+                &report.target_estimate,
+                &report.target_truth,
+                LostJoints::Exclude,
+            )?;
+            metrics.push(&frame);
+            closest = closest.min(report.min_camera_human_distance_m);
+            reward_sum += report.team_reward;
+            frames += 1;
+        }
+    }
+    let summary = metrics.summary();
+    let pck150 = summary
+        .pck3d
+        .iter()
+        .find(|(t, _)| *t == 150.0)
+        .map_or(0.0, |(_, v)| *v);
+    let report = Report {
+        scene: world.scene().config.name.clone(),
+        cams: args.cams,
+        humans: args.humans,
+        policy: args.policy,
+        episodes: args.episodes,
+        steps: frames,
+        seed: args.seed,
+        ransac: args.ransac,
+        mpjpe_mm: summary.mpjpe_mm,
+        success_rate_200mm: summary.success_rate,
+        pck3d_150mm: pck150,
+        lost_joint_ratio: summary.lost_joint_ratio,
+        min_camera_human_distance_m: closest,
+        team_reward_mean: reward_sum / frames as f64,
+    };
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+    } else {
+        println!(
+            "{} cams, {} humans, {:?} on {}: MPJPE {:.1} mm, success(200 mm) {:.3}, PCK3D(150 mm) {:.3}, lost joints {:.3}, closest camera {:.2} m ({} steps)",
+            report.cams,
+            report.humans,
+            report.policy,
+            report.scene,
+            report.mpjpe_mm.unwrap_or(f64::NAN),
+            report.success_rate_200mm,
+            report.pck3d_150mm,
+            report.lost_joint_ratio,
+            report.min_camera_human_distance_m,
+            report.steps
+        );
+    }
+    Ok(())
+}
