@@ -155,7 +155,98 @@ pub struct Detection {
 struct Occluder {
     id: HumanId,
     capsules: [activepose_geometry::Capsule; crate::body::CAPSULE_COUNT],
-    sphere: activepose_geometry::Sphere,
+    /// Per capsule, conservative image-space bounds `(lo, hi)` in pixels and the nearest
+    /// camera depth of any of its points, metres. `None` when part of the body is at or
+    /// behind the camera plane (then every sight line is tested exactly).
+    footprints: Option<[Footprint; crate::body::CAPSULE_COUNT]>,
+    /// The union of the footprints (checked first).
+    bounds: Option<Footprint>,
+}
+
+/// Image-space bounds of one capsule.
+#[derive(Clone, Copy)]
+struct Footprint {
+    lo: Vec2,
+    hi: Vec2,
+    nearest: f32,
+}
+
+impl Footprint {
+    #[inline]
+    fn may_hide(&self, uv: Vec2, depth: f32) -> bool {
+        self.nearest < depth && uv.cmpge(self.lo).all() && uv.cmple(self.hi).all()
+    }
+}
+
+impl Occluder {
+    fn new(person: &Person, camera: &Camera) -> Self {
+        let capsules = person.pose.capsules(&person.shape);
+        let footprints = capsules
+            .iter()
+            .map(|c| footprint(c, camera))
+            .collect::<Option<Vec<_>>>();
+        let bounds = footprints.as_ref().map(|f| Footprint {
+            lo: f
+                .iter()
+                .fold(Vec2::splat(f32::INFINITY), |lo, b| lo.min(b.lo)),
+            hi: f
+                .iter()
+                .fold(Vec2::splat(f32::NEG_INFINITY), |hi, b| hi.max(b.hi)),
+            nearest: f.iter().fold(f32::INFINITY, |n, b| n.min(b.nearest)),
+        });
+        Self {
+            id: person.id,
+            footprints: footprints.map(|f| std::array::from_fn(|k| f[k])),
+            bounds,
+            capsules,
+        }
+    }
+
+    /// Whether the body hides the point `target`, seen at pixel `uv` and camera depth `depth`
+    /// from `centre`.
+    #[inline]
+    fn hides(&self, centre: Vec3, target: Vec3, uv: Vec2, depth: f32) -> bool {
+        if self.bounds.is_some_and(|b| !b.may_hide(uv, depth)) {
+            return false;
+        }
+        match &self.footprints {
+            Some(footprints) => footprints
+                .iter()
+                .zip(&self.capsules)
+                .any(|(f, c)| f.may_hide(uv, depth) && c.intersects_segment(centre, target)),
+            None => self
+                .capsules
+                .iter()
+                .any(|c| c.intersects_segment(centre, target)),
+        }
+    }
+}
+
+/// Image-space bounds of a capsule: its projected axis ends, each grown by twice its radius's
+/// pixel size at the nearest depth it can have (twice: a sphere off the optical axis projects
+/// to an ellipse up to about twice as long in a 90 degree view). `None` when the capsule
+/// reaches the camera plane.
+fn footprint(capsule: &activepose_geometry::Capsule, camera: &Camera) -> Option<Footprint> {
+    let k = &camera.intrinsics;
+    let focal = k.fx.max(k.fy);
+    let (mut lo, mut hi, mut nearest) = (
+        Vec2::splat(f32::INFINITY),
+        Vec2::splat(f32::NEG_INFINITY),
+        f32::INFINITY,
+    );
+    for end in [capsule.a, capsule.b] {
+        let p = camera.to_camera(end);
+        let near = p.z - capsule.radius;
+        if near <= 0.05 {
+            return None;
+        }
+        let uv = k.project(p)?;
+        let margin = 2.0 * focal * capsule.radius / near;
+        lo = lo.min(uv - margin);
+        hi = hi.max(uv + margin);
+        nearest = nearest.min(near);
+    }
+    Some(Footprint { lo, hi, nearest })
 }
 
 /// The geometry of one person in one camera before any noise.
@@ -181,17 +272,7 @@ pub fn detect(
     let reid_error = (config.reid_base_error
         + config.reid_similarity_error * scene.config.perception.appearance_similarity)
         .min(1.0);
-    let bodies: Vec<Occluder> = people
-        .iter()
-        .map(|p| {
-            let capsules = p.pose.capsules(&p.shape);
-            Occluder {
-                id: p.id,
-                sphere: crate::body::enclosing_sphere(&capsules),
-                capsules,
-            }
-        })
-        .collect();
+    let bodies: Vec<Occluder> = people.iter().map(|p| Occluder::new(p, camera)).collect();
     let mut detections = Vec::new();
     for person in people {
         let Some(projection) = project(&bodies, camera, centre, person, scene, config) else {
@@ -316,23 +397,22 @@ fn project(
             continue;
         }
         let target = person.pose.joints[j];
-        let Some((ray, length)) = activepose_geometry::Ray::between(centre, target) else {
-            continue;
-        };
-        use activepose_geometry::RayCast;
-        let by_people = occluders.iter().any(|other| {
-            other.sphere.intersects_ray(&ray, length)
-                && other
-                    .capsules
-                    .iter()
-                    .any(|c| c.intersects_segment(centre, target))
-        });
+        let depth = camera.to_camera(target).z;
+        let by_people = occluders
+            .iter()
+            .any(|other| other.hides(centre, target, uv, depth));
         let torso_joint = matches!(
             joint,
             Joint::LeftShoulder | Joint::RightShoulder | Joint::LeftHip | Joint::RightHip
         );
+        // Stop 2 cm short of the joint, so the limb's own surface does not count.
         let by_self = !torso_joint
-            && own_torso.is_some_and(|torso| torso.intersects_ray(&ray, length - 0.02));
+            && own_torso.is_some_and(|torso| {
+                torso.intersects_segment(
+                    centre,
+                    target - 0.02 * (target - centre).normalize_or_zero(),
+                )
+            });
         visible[j] = !by_people && !by_self && !scene.blocked(centre, target);
     }
     Some(Projection {

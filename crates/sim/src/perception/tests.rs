@@ -217,3 +217,48 @@ fn reid_mislabels_more_when_people_look_alike() {
         .is_err()
     );
 }
+
+#[test]
+fn the_image_space_broadphase_changes_no_visibility() {
+    let scene = Scene::builtin("blank").unwrap();
+    let config = DetectorConfig {
+        min_box_height_px: 0.0,
+        min_visible_share: 0.0,
+        ..DetectorConfig::default()
+    };
+    for seed in 0..20 {
+        let mut crowd =
+            crate::crowd::Crowd::new(&scene, 7, &crate::crowd::CrowdConfig::default(), seed)
+                .unwrap();
+        for _ in 0..5 {
+            crowd.step(&scene, 0.2);
+        }
+        let people = crowd.people();
+        let angle = seed as f32;
+        let position = Vec3::new(
+            6.0 * angle.cos(),
+            6.0 * angle.sin(),
+            0.9 + 0.1 * seed as f32,
+        );
+        let camera = camera_at(position, Vec3::new(0.0, 0.0, 1.0));
+        let mut rng = ChaCha8Rng::seed_from_u64(seed);
+        for detection in detect(&camera, people, &scene, &config, &mut rng) {
+            let person = &people[detection.true_identity.0];
+            for joint in Joint::ALL {
+                let target = person.pose.joint(joint);
+                let in_view = camera.sees(target).is_some();
+                let hidden = people.iter().filter(|o| o.id != person.id).any(|o| {
+                    o.pose
+                        .capsules(&o.shape)
+                        .iter()
+                        .any(|c| c.intersects_segment(camera.center(), target))
+                });
+                assert_eq!(
+                    detection.visible[joint.index()],
+                    in_view && !hidden,
+                    "seed {seed}, {joint:?}"
+                );
+            }
+        }
+    }
+}
