@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# Regenerates docs/benchmarks.md from `activepose bench core` on this machine.
+# Regenerates docs/benchmarks.md from `activepose bench core` and `activepose bench sim` on this machine.
 # Usage: scripts/bench-core.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -14,6 +14,13 @@ out=docs/benchmarks.md
   echo "Times are medians per step; \`max rel. error\` is \`max_i |ctcr_i - exact_i| / max_i |exact_i|\`."
   echo
   target/release/activepose bench core --style markdown
+  echo
+  echo "## Simulator"
+  echo
+  echo "\`target/release/activepose bench sim\`: whole environment steps per second on one thread (crowd,"
+  echo "cameras, perception, team triangulation, exact CTCR up to 12 cameras, sampled beyond), random actions."
+  echo
+  target/release/activepose bench sim
 } > "$out.partial"
 mv "$out.partial" "$out"
 echo "wrote $out"
