@@ -309,6 +309,15 @@ impl World {
         Ok(())
     }
 
+    /// Detection, team triangulation and rewards of the current state, without moving
+    /// anything (the first observation of an episode). Draws from the detector's stream.
+    ///
+    /// # Errors
+    /// Only on internal inconsistencies (reported as [`SimError::InvalidField`]).
+    pub fn observe(&mut self) -> Result<StepReport, SimError> {
+        self.perceive()
+    }
+
     /// Detection, team triangulation and rewards of the current state.
     fn perceive(&mut self) -> Result<StepReport, SimError> {
         let people = self.crowd.people();

@@ -1,0 +1,388 @@
+//! `CrowdPoseEnv` (`crowd_pose_v0`): the parallel multi-agent environment.
+
+use std::sync::Arc;
+
+use activepose_sim::drone::{Drone, DroneConfig};
+use activepose_sim::scene::{BoxBounds, Scene};
+use activepose_sim::world::{StepReport, World, WorldConfig};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::observation::{self, MAX_HUMANS, team_estimates};
+use crate::{EnvError, Space};
+
+/// Which reward the agents receive (all are computed and reported in the infos).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum RewardKind {
+    /// Every camera gets the team reward `r(N)` (the MAPPO baseline).
+    Team,
+    /// Each camera gets its CTCR, `n * phi(i)` (the paper's method). **Default.**
+    #[default]
+    Ctcr,
+}
+
+/// Settings of the environment.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EnvConfig {
+    /// The world (cameras, people, detector, reward).
+    pub world: WorldConfig,
+    /// Steps after which an episode is truncated. Paper: 500.
+    pub max_episode_steps: usize,
+    /// A step is *bad* when the target's lost-joint share is at least this. Paper: 0.55.
+    pub lost_share_threshold: f32,
+    /// The episode terminates once the bad-step counter (+1 on a bad step, -1 on a good one,
+    /// floor 0) reaches this. Paper: 20.
+    pub lost_patience: usize,
+    /// The reward the agents receive.
+    pub reward: RewardKind,
+    /// Teammate slots of the observation (teams up to this size share one policy).
+    pub max_cameras: usize,
+    /// Masked actions would bring a camera closer than this to a person's centre line, metres.
+    pub human_safe_distance_m: f32,
+    /// Masked actions would bring two cameras closer than this, metres.
+    pub camera_safe_distance_m: f32,
+}
+
+impl Default for EnvConfig {
+    fn default() -> Self {
+        Self {
+            world: WorldConfig::default(),
+            max_episode_steps: 500,
+            lost_share_threshold: 0.55,
+            lost_patience: 20,
+            reward: RewardKind::Ctcr,
+            max_cameras: 8,
+            human_safe_distance_m: 0.8,
+            camera_safe_distance_m: 0.9,
+        }
+    }
+}
+
+/// Per-agent extra information of a step.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct AgentInfo {
+    /// The team reward `r(N)`.
+    pub team_reward: f64,
+    /// This camera's CTCR.
+    pub ctcr: f64,
+    /// Target MPJPE over reconstructed joints, mm (`None`: every joint lost).
+    pub mpjpe_mm: Option<f32>,
+    /// Lost joints of the target.
+    pub lost_joints: usize,
+    /// Per component and choice (`3 x 3`, row major), whether the choice is allowed.
+    pub action_mask: Vec<bool>,
+    /// Smallest camera-to-person distance this step, metres.
+    pub min_camera_human_distance_m: f32,
+}
+
+/// What `step` returns (PettingZoo's parallel API, one entry per agent).
+#[derive(Debug, Clone, PartialEq)]
+pub struct Step {
+    /// Each agent's observation.
+    pub observations: Vec<Vec<f32>>,
+    /// Each agent's reward.
+    pub rewards: Vec<f32>,
+    /// The episode ended for a reason inside the task (the target was lost too long).
+    pub terminations: Vec<bool>,
+    /// The episode was cut at the time limit.
+    pub truncations: Vec<bool>,
+    /// Each agent's extra information.
+    pub infos: Vec<AgentInfo>,
+}
+
+/// The environment.
+#[derive(Debug, Clone)]
+pub struct CrowdPoseEnv {
+    config: EnvConfig,
+    world: World,
+    seeds: ChaCha8Rng,
+    last_actions: Vec<Vec<usize>>,
+    bad_steps: usize,
+    running: bool,
+}
+
+impl CrowdPoseEnv {
+    /// The environment in `scene`.
+    ///
+    /// # Errors
+    /// An invalid config ([`EnvError::Sim`]).
+    pub fn new(scene: Arc<Scene>, config: EnvConfig, seed: u64) -> Result<Self, EnvError> {
+        let fail =
+            |field: &str, value: String, allowed: &str| activepose_sim::SimError::InvalidField {
+                source_name: "env config".into(),
+                field: field.into(),
+                value,
+                allowed: allowed.into(),
+            };
+        if config.max_cameras < config.world.cameras {
+            return Err(fail(
+                "max_cameras",
+                config.max_cameras.to_string(),
+                ">= world.cameras",
+            )
+            .into());
+        }
+        if config.max_episode_steps == 0 {
+            return Err(fail("max_episode_steps", "0".into(), ">= 1").into());
+        }
+        if !(0.0..=1.0).contains(&config.lost_share_threshold) {
+            return Err(fail(
+                "lost_share_threshold",
+                config.lost_share_threshold.to_string(),
+                "[0, 1]",
+            )
+            .into());
+        }
+        let world = World::new(scene, config.world.clone(), seed)?;
+        let cameras = config.world.cameras;
+        Ok(Self {
+            config,
+            world,
+            seeds: ChaCha8Rng::seed_from_u64(seed),
+            last_actions: vec![vec![1, 1, 1]; cameras],
+            bad_steps: 0,
+            running: false,
+        })
+    }
+
+    /// The environment id; bumped whenever a change could alter learning results.
+    pub fn id(&self) -> &'static str {
+        crate::ENV_ID
+    }
+
+    /// Every agent that can appear (all cameras).
+    pub fn possible_agents(&self) -> Vec<usize> {
+        (0..self.config.world.cameras).collect()
+    }
+
+    /// The agents of the running episode.
+    pub fn agents(&self) -> Vec<usize> {
+        if self.running {
+            self.possible_agents()
+        } else {
+            Vec::new()
+        }
+    }
+
+    /// The same for every agent: a Box of [`observation::observation_len`] values in `[-2, 2]`.
+    pub fn observation_space(&self, _agent: usize) -> Space {
+        let n = observation::observation_len(self.config.max_cameras);
+        Space::Box {
+            low: vec![-observation::BOUND; n],
+            high: vec![observation::BOUND; n],
+        }
+    }
+
+    /// The action space of the world's setting (`MultiDiscrete [3, 3, 3]` by default).
+    pub fn action_space(&self, _agent: usize) -> Space {
+        Space::MultiDiscrete {
+            nvec: self.config.world.action_space.nvec().to_vec(),
+        }
+    }
+
+    /// The config.
+    pub fn config(&self) -> &EnvConfig {
+        &self.config
+    }
+
+    /// The world (for viewers, planners and tests).
+    pub fn world(&self) -> &World {
+        &self.world
+    }
+
+    /// Starts an episode. `Some(seed)` reseeds; `None` continues with the next seed of the
+    /// environment's own stream. Returns each agent's observation and info.
+    ///
+    /// # Errors
+    /// A crowd that cannot be placed.
+    pub fn reset(
+        &mut self,
+        seed: Option<u64>,
+    ) -> Result<(Vec<Vec<f32>>, Vec<AgentInfo>), EnvError> {
+        if let Some(seed) = seed {
+            self.seeds = ChaCha8Rng::seed_from_u64(seed);
+        }
+        let episode_seed = self.seeds.random::<u64>();
+        self.world.reset(episode_seed)?;
+        self.last_actions =
+            vec![vec![1; self.config.world.action_space.nvec().len()]; self.config.world.cameras];
+        self.bad_steps = 0;
+        self.running = true;
+        let report = self.world.observe()?;
+        Ok((self.observations(&report), self.infos(&report)))
+    }
+
+    /// Advances every agent by one action (one index per component).
+    ///
+    /// # Errors
+    /// [`EnvError::NeedsReset`] outside an episode, [`EnvError::WrongShape`] and
+    /// [`EnvError::ActionOutOfRange`] for bad actions.
+    pub fn step(&mut self, actions: &[Vec<usize>]) -> Result<Step, EnvError> {
+        if !self.running {
+            return Err(EnvError::NeedsReset);
+        }
+        let nvec = self.config.world.action_space.nvec();
+        if actions.len() != self.config.world.cameras {
+            return Err(EnvError::WrongShape {
+                what: "actions".into(),
+                got: actions.len(),
+                expected: self.config.world.cameras,
+            });
+        }
+        for (agent, action) in actions.iter().enumerate() {
+            if action.len() != nvec.len() {
+                return Err(EnvError::WrongShape {
+                    what: format!("actions[{agent}]"),
+                    got: action.len(),
+                    expected: nvec.len(),
+                });
+            }
+            if let Some((component, &got)) =
+                action.iter().enumerate().find(|(k, v)| **v >= nvec[*k])
+            {
+                return Err(EnvError::ActionOutOfRange {
+                    agent,
+                    component,
+                    got,
+                    allowed: nvec[component],
+                });
+            }
+        }
+        let report = self.world.step(actions)?;
+        self.last_actions = actions.to_vec();
+        let lost = report
+            .joint_errors_mm
+            .iter()
+            .filter(|e| e.is_none())
+            .count();
+        let bad =
+            lost as f32 / report.joint_errors_mm.len() as f32 >= self.config.lost_share_threshold;
+        self.bad_steps = if bad {
+            self.bad_steps + 1
+        } else {
+            self.bad_steps.saturating_sub(1)
+        };
+        let terminated = self.bad_steps >= self.config.lost_patience;
+        let truncated = !terminated && self.world.steps() >= self.config.max_episode_steps;
+        self.running = !(terminated || truncated);
+        let n = self.config.world.cameras;
+        let rewards = match self.config.reward {
+            RewardKind::Team => vec![report.team_reward as f32; n],
+            RewardKind::Ctcr => report.ctcr.iter().map(|&c| c as f32).collect(),
+        };
+        Ok(Step {
+            observations: self.observations(&report),
+            rewards,
+            terminations: vec![terminated; n],
+            truncations: vec![truncated; n],
+            infos: self.infos(&report),
+        })
+    }
+
+    /// The centralised critic's state: every camera's true features, the last actions and
+    /// every person's true centre ([`observation::state_len`] values).
+    pub fn state(&self) -> Vec<f32> {
+        let mut out = vec![0.0; observation::state_len(self.config.max_cameras)];
+        let centres: Vec<_> = self
+            .world
+            .crowd()
+            .people()
+            .iter()
+            .take(MAX_HUMANS)
+            .map(|p| p.pose.center())
+            .collect();
+        observation::write_state(
+            &mut out,
+            self.world.drones(),
+            &self.last_actions,
+            &centres,
+            self.config.max_cameras,
+            self.world.scene(),
+        );
+        out
+    }
+
+    fn observations(&self, report: &StepReport) -> Vec<Vec<f32>> {
+        let drones = self.world.drones();
+        let cameras: Vec<_> = drones.iter().map(Drone::camera).collect();
+        let estimates = team_estimates(
+            &cameras,
+            &report.detections,
+            self.config.world.humans,
+            &self.config.world.triangulation,
+        );
+        let len = observation::observation_len(self.config.max_cameras);
+        (0..drones.len())
+            .map(|agent| {
+                let mut out = vec![0.0; len];
+                observation::write_observation(
+                    &mut out,
+                    agent,
+                    drones,
+                    &report.detections[agent],
+                    &estimates,
+                    self.config.max_cameras,
+                    self.world.scene(),
+                    &cameras[agent],
+                );
+                out
+            })
+            .collect()
+    }
+
+    fn infos(&self, report: &StepReport) -> Vec<AgentInfo> {
+        let found: Vec<f32> = report.joint_errors_mm.iter().flatten().copied().collect();
+        let mpjpe_mm = (!found.is_empty()).then(|| found.iter().sum::<f32>() / found.len() as f32);
+        let lost_joints = report.joint_errors_mm.len() - found.len();
+        (0..self.world.drones().len())
+            .map(|agent| AgentInfo {
+                team_reward: report.team_reward,
+                ctcr: report.ctcr[agent],
+                mpjpe_mm,
+                lost_joints,
+                action_mask: self.action_mask(agent),
+                min_camera_human_distance_m: report.min_camera_human_distance_m,
+            })
+            .collect()
+    }
+
+    /// Per component and choice, whether moving by that choice alone (other components at
+    /// rest) keeps the camera inside the box and at the safe distances. Resting is always
+    /// allowed.
+    pub fn action_mask(&self, agent: usize) -> Vec<bool> {
+        let drones = self.world.drones();
+        let drone = &drones[agent];
+        let nvec = self.config.world.action_space.nvec();
+        let drone_config: &DroneConfig = &self.config.world.drone;
+        let bounds: &BoxBounds = &self.world.scene().config.camera_box;
+        let mut mask = Vec::with_capacity(nvec.iter().sum());
+        for (component, &choices) in nvec.iter().enumerate() {
+            for choice in 0..choices {
+                let allowed = component >= 3 || choice == 1 || {
+                    let mut action = vec![1; nvec.len()];
+                    action[component] = choice;
+                    let next = drone.pose.position + drone.move_of(&action, drone_config);
+                    let inside =
+                        (0..3).all(|k| next[k] >= bounds.min[k] && next[k] <= bounds.max[k]);
+                    let clear_of_people = self.world.crowd().people().iter().all(|p| {
+                        let base = p.position.extend(p.pose.head_top.z - p.shape.height);
+                        let t = ((next.z - base.z) / p.shape.height).clamp(0.0, 1.0);
+                        next.distance(base + glam::Vec3::Z * (t * p.shape.height))
+                            >= self.config.human_safe_distance_m
+                    });
+                    let clear_of_cameras = drones.iter().enumerate().all(|(j, other)| {
+                        j == agent
+                            || next.distance(other.pose.position)
+                                >= self.config.camera_safe_distance_m
+                    });
+                    inside && clear_of_people && clear_of_cameras
+                };
+                mask.push(allowed);
+            }
+        }
+        mask
+    }
+}

@@ -1,0 +1,292 @@
+//! Per-agent observations and the centralised critic's state, normalised to about `[-1, 1]`.
+//!
+//! Layout of one agent's observation (all `f32`, values clamped to `[-2, 2]`):
+//! - own camera, 9 values: id, world position (3), unit optical axis (3), cos pitch, cos yaw;
+//! - [`MAX_HUMANS`] human slots of 18 values, slot `k` for the person the team labels `k`
+//!   (slot 0 is the target): world centre (3), world facing (3), centre in this camera's frame
+//!   (3), facing in this camera's frame (3), this camera's box `(xc, yc, w, h)` (4), depth of
+//!   the centre (1), IoT (1: the box's overlap with the target's box over the target box's
+//!   area). Centre and facing come from the team's triangulation, not the ground truth; a
+//!   person the team has not reconstructed is all zeros, and the box values are zero where
+//!   this camera did not detect them;
+//! - `max_cameras` teammate slots of 9 values (own camera first), zero-padded, so one policy
+//!   serves every team size.
+//!
+//! Normalisation maps a range `[lo, hi]` to `[-1, 1]`: `(x - lo) / ((hi - lo) / 2) - 1`, with
+//! the walking area (x, y), `[-1, 3]` m (z), the camera box, the image, `+-10` m sideways and
+//! `[0, 20]` m ahead in camera frames.
+
+use activepose_geometry::Camera;
+use activepose_pose::estimate::{facing, human_center};
+use activepose_pose::skeleton::JOINT_COUNT;
+use activepose_pose::triangulation::{Keypoint, TriangulationConfig, View, triangulate};
+use activepose_sim::crowd::HumanId;
+use activepose_sim::drone::Drone;
+use activepose_sim::perception::Detection;
+use activepose_sim::scene::Scene;
+use glam::Vec3;
+
+/// Most people an observation holds.
+pub const MAX_HUMANS: usize = 7;
+/// Values per camera.
+pub const CAMERA_FEATURES: usize = 9;
+/// Values per human slot.
+pub const HUMAN_FEATURES: usize = 18;
+/// Largest magnitude of a normalised value.
+pub const BOUND: f32 = 2.0;
+
+/// Observation length for a padding of `max_cameras`.
+pub fn observation_len(max_cameras: usize) -> usize {
+    CAMERA_FEATURES + MAX_HUMANS * HUMAN_FEATURES + CAMERA_FEATURES * max_cameras
+}
+
+/// State length for a padding of `max_cameras`: every camera's features, every camera's last
+/// action one-hot (3 components x 3 choices), every person's true centre.
+pub fn state_len(max_cameras: usize) -> usize {
+    2 * CAMERA_FEATURES * max_cameras + 3 * MAX_HUMANS
+}
+
+#[inline]
+fn normalise(x: f32, lo: f32, hi: f32) -> f32 {
+    ((x - lo) / ((hi - lo) / 2.0) - 1.0).clamp(-BOUND, BOUND)
+}
+
+/// The team's estimate of one person: centre and (when found) facing.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HumanEstimate {
+    /// Median of the triangulated joints, metres.
+    pub centre: Vec3,
+    /// Unit facing direction, when the shoulders or hips were reconstructed.
+    pub facing: Option<Vec3>,
+}
+
+/// The team's estimate of every labelled person from the broadcast detections.
+pub fn team_estimates(
+    cameras: &[Camera],
+    detections: &[Vec<Detection>],
+    humans: usize,
+    config: &TriangulationConfig,
+) -> Vec<Option<HumanEstimate>> {
+    let projections: Vec<_> = cameras.iter().map(Camera::projection_matrix).collect();
+    (0..humans)
+        .map(|h| {
+            let keypoints: Vec<[Keypoint; JOINT_COUNT]> = detections
+                .iter()
+                .map(|list| {
+                    list.iter()
+                        .find(|d| d.identity == HumanId(h))
+                        .map_or([Keypoint::MISSING; JOINT_COUNT], |d| d.keypoints)
+                })
+                .collect();
+            let views: Vec<View> = projections
+                .iter()
+                .zip(&keypoints)
+                .map(|(projection, k)| View {
+                    projection,
+                    keypoints: k,
+                })
+                .collect();
+            let joints = triangulate(&views, config).ok()?.positions();
+            Some(HumanEstimate {
+                centre: human_center(&joints)?,
+                facing: facing(&joints),
+            })
+        })
+        .collect()
+}
+
+/// The 9 features of a camera.
+pub fn camera_features(
+    drone: &Drone,
+    id: usize,
+    max_cameras: usize,
+    scene: &Scene,
+) -> [f32; CAMERA_FEATURES] {
+    let b = &scene.config.camera_box;
+    let p = drone.pose.position;
+    let axis = drone.pose.forward();
+    let id = if max_cameras > 1 {
+        2.0 * id as f32 / (max_cameras - 1) as f32 - 1.0
+    } else {
+        0.0
+    };
+    [
+        id,
+        normalise(p.x, b.min[0], b.max[0]),
+        normalise(p.y, b.min[1], b.max[1]),
+        normalise(p.z, b.min[2], b.max[2]),
+        axis.x,
+        axis.y,
+        axis.z,
+        drone.pose.pitch.cos(),
+        drone.pose.yaw.cos(),
+    ]
+}
+
+/// Writes one agent's observation into `out` (length [`observation_len`]).
+///
+/// # Panics
+/// When `out` has the wrong length.
+#[expect(
+    clippy::too_many_arguments,
+    reason = "one call site; the pieces are all distinct"
+)]
+pub fn write_observation(
+    out: &mut [f32],
+    agent: usize,
+    drones: &[Drone],
+    detections: &[Detection],
+    estimates: &[Option<HumanEstimate>],
+    max_cameras: usize,
+    scene: &Scene,
+    camera: &Camera,
+) {
+    assert_eq!(
+        out.len(),
+        observation_len(max_cameras),
+        "observation buffer length"
+    );
+    out.fill(0.0);
+    out[..CAMERA_FEATURES].copy_from_slice(&camera_features(
+        &drones[agent],
+        agent,
+        max_cameras,
+        scene,
+    ));
+    let area = &scene.config.area;
+    let image = (
+        camera.intrinsics.width_px as f32,
+        camera.intrinsics.height_px as f32,
+    );
+    let target_box = detections
+        .iter()
+        .find(|d| d.identity == HumanId(0))
+        .map(|d| d.bbox);
+    for (h, estimate) in estimates.iter().enumerate().take(MAX_HUMANS) {
+        let Some(estimate) = estimate else { continue };
+        let slot = &mut out
+            [CAMERA_FEATURES + h * HUMAN_FEATURES..CAMERA_FEATURES + (h + 1) * HUMAN_FEATURES];
+        let c = estimate.centre;
+        let f = estimate.facing.unwrap_or(Vec3::ZERO);
+        let c_cam = camera.to_camera(c);
+        let f_cam = camera.camera_from_world.transform_vector(f);
+        slot[..6].copy_from_slice(&[
+            normalise(c.x, area.min[0], area.max[0]),
+            normalise(c.y, area.min[1], area.max[1]),
+            normalise(c.z, -1.0, 3.0),
+            f.x,
+            f.y,
+            f.z,
+        ]);
+        slot[6..12].copy_from_slice(&[
+            normalise(c_cam.x, -10.0, 10.0),
+            normalise(c_cam.y, -10.0, 10.0),
+            normalise(c_cam.z, 0.0, 20.0),
+            f_cam.x,
+            f_cam.y,
+            f_cam.z,
+        ]);
+        if let Some(d) = detections.iter().find(|d| d.identity == HumanId(h)) {
+            let [xc, yc, w, hgt] = d.bbox;
+            slot[12..18].copy_from_slice(&[
+                normalise(xc, 0.0, image.0),
+                normalise(yc, 0.0, image.1),
+                normalise(w, 0.0, image.0),
+                normalise(hgt, 0.0, image.1),
+                normalise(c_cam.z, 0.0, 20.0),
+                target_box.map_or(0.0, |t| intersection_over_target(d.bbox, t)),
+            ]);
+        }
+    }
+    let teammates = CAMERA_FEATURES + MAX_HUMANS * HUMAN_FEATURES;
+    let order = std::iter::once(agent).chain((0..drones.len()).filter(|&j| j != agent));
+    for (slot, j) in order.take(max_cameras).enumerate() {
+        let start = teammates + slot * CAMERA_FEATURES;
+        out[start..start + CAMERA_FEATURES].copy_from_slice(&camera_features(
+            &drones[j],
+            j,
+            max_cameras,
+            scene,
+        ));
+    }
+}
+
+/// Area of the intersection of two `(xc, yc, w, h)` boxes over the area of `target`.
+pub fn intersection_over_target(bbox: [f32; 4], target: [f32; 4]) -> f32 {
+    let span = |b: [f32; 4]| {
+        (
+            b[0] - b[2] / 2.0,
+            b[1] - b[3] / 2.0,
+            b[0] + b[2] / 2.0,
+            b[1] + b[3] / 2.0,
+        )
+    };
+    let (a, t) = (span(bbox), span(target));
+    let w = (a.2.min(t.2) - a.0.max(t.0)).max(0.0);
+    let h = (a.3.min(t.3) - a.1.max(t.1)).max(0.0);
+    let area = target[2] * target[3];
+    if area > 0.0 {
+        (w * h / area).clamp(0.0, 1.0)
+    } else {
+        0.0
+    }
+}
+
+/// Writes the centralised critic's state into `out` (length [`state_len`]).
+///
+/// # Panics
+/// When `out` has the wrong length.
+pub fn write_state(
+    out: &mut [f32],
+    drones: &[Drone],
+    last_actions: &[Vec<usize>],
+    true_centres: &[Vec3],
+    max_cameras: usize,
+    scene: &Scene,
+) {
+    assert_eq!(out.len(), state_len(max_cameras), "state buffer length");
+    out.fill(0.0);
+    for (j, drone) in drones.iter().enumerate().take(max_cameras) {
+        out[j * CAMERA_FEATURES..(j + 1) * CAMERA_FEATURES].copy_from_slice(&camera_features(
+            drone,
+            j,
+            max_cameras,
+            scene,
+        ));
+    }
+    let actions = CAMERA_FEATURES * max_cameras;
+    for (j, action) in last_actions.iter().enumerate().take(max_cameras) {
+        for (k, &choice) in action.iter().take(3).enumerate() {
+            out[actions + j * 9 + k * 3 + choice.min(2)] = 1.0;
+        }
+    }
+    let humans = 2 * CAMERA_FEATURES * max_cameras;
+    let area = &scene.config.area;
+    for (h, c) in true_centres.iter().enumerate().take(MAX_HUMANS) {
+        out[humans + 3 * h..humans + 3 * h + 3].copy_from_slice(&[
+            normalise(c.x, area.min[0], area.max[0]),
+            normalise(c.y, area.min[1], area.max[1]),
+            normalise(c.z, -1.0, 3.0),
+        ]);
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn overlap_of_boxes() {
+        let target = [100.0, 100.0, 20.0, 40.0];
+        assert_eq!(intersection_over_target(target, target), 1.0);
+        assert_eq!(
+            intersection_over_target([200.0, 100.0, 20.0, 40.0], target),
+            0.0
+        );
+        let half = intersection_over_target([110.0, 100.0, 20.0, 40.0], target);
+        assert!((half - 0.5).abs() < 1e-6);
+        assert_eq!(normalise(5.0, -5.0, 5.0), 1.0);
+        assert_eq!(normalise(-5.0, -5.0, 5.0), -1.0);
+        assert_eq!(normalise(100.0, -5.0, 5.0), BOUND, "clamped");
+    }
+}

@@ -1,0 +1,132 @@
+//! Integration tests of the environment: the conformance kit, episode rules and rewards.
+
+use std::sync::Arc;
+
+use activepose_env::{CrowdPoseEnv, EnvConfig, RewardKind, conformance, observation};
+use activepose_sim::scene::Scene;
+use activepose_sim::world::WorldConfig;
+
+fn scene(name: &str) -> Arc<Scene> {
+    Arc::new(Scene::builtin(name).unwrap())
+}
+
+#[test]
+fn every_scene_passes_the_conformance_kit() {
+    for name in ["blank", "urban_street"] {
+        let config = EnvConfig {
+            max_episode_steps: 25,
+            ..EnvConfig::default()
+        };
+        let s = scene(name);
+        conformance::check(
+            || CrowdPoseEnv::new(s.clone(), config.clone(), 0).unwrap(),
+            40,
+        )
+        .unwrap();
+    }
+}
+
+#[test]
+fn the_time_limit_is_a_truncation() {
+    let config = EnvConfig {
+        max_episode_steps: 10,
+        ..EnvConfig::default()
+    };
+    let mut env = CrowdPoseEnv::new(scene("blank"), config, 1).unwrap();
+    env.reset(Some(1)).unwrap();
+    for k in 1..=10 {
+        let step = env.step(&vec![vec![1, 1, 1]; 3]).unwrap();
+        assert_eq!(step.truncations[0], k == 10);
+        assert!(!step.terminations[0]);
+    }
+}
+
+#[test]
+fn losing_the_target_terminates_the_episode() {
+    // One camera can never triangulate: every step is bad.
+    let world = WorldConfig {
+        cameras: 1,
+        humans: 2,
+        ..WorldConfig::default()
+    };
+    let config = EnvConfig {
+        world,
+        lost_patience: 5,
+        ..EnvConfig::default()
+    };
+    let mut env = CrowdPoseEnv::new(scene("blank"), config, 0).unwrap();
+    env.reset(Some(0)).unwrap();
+    let ends: Vec<bool> = (0..5)
+        .map(|_| env.step(&[vec![1, 1, 1]]).unwrap().terminations[0])
+        .collect();
+    assert_eq!(ends, vec![false, false, false, false, true]);
+}
+
+#[test]
+fn agents_receive_the_chosen_reward_and_observations_pad_to_the_maximum_team() {
+    for (kind, small) in [(RewardKind::Team, 2usize), (RewardKind::Ctcr, 4)] {
+        let world = WorldConfig {
+            cameras: small,
+            humans: 3,
+            ..WorldConfig::default()
+        };
+        let config = EnvConfig {
+            world,
+            reward: kind,
+            ..EnvConfig::default()
+        };
+        let mut env = CrowdPoseEnv::new(scene("blank"), config, 2).unwrap();
+        env.reset(Some(2)).unwrap();
+        let step = env.step(&vec![vec![1, 1, 1]; small]).unwrap();
+        for (reward, info) in step.rewards.iter().zip(&step.infos) {
+            let expected = match kind {
+                RewardKind::Team => info.team_reward,
+                RewardKind::Ctcr => info.ctcr,
+            };
+            assert!((f64::from(*reward) - expected).abs() < 1e-6);
+        }
+        // Whatever the team size, the observation has 8 teammate slots; the unused are zero.
+        assert_eq!(step.observations[0].len(), observation::observation_len(8));
+        let teammates = &step.observations[0][observation::CAMERA_FEATURES
+            + observation::MAX_HUMANS * observation::HUMAN_FEATURES..];
+        assert!(
+            teammates[small * observation::CAMERA_FEATURES..]
+                .iter()
+                .all(|x| *x == 0.0)
+        );
+        assert!(
+            teammates[..small * observation::CAMERA_FEATURES]
+                .iter()
+                .any(|x| *x != 0.0)
+        );
+        // Own camera first.
+        assert_eq!(
+            &teammates[..observation::CAMERA_FEATURES],
+            &step.observations[0][..observation::CAMERA_FEATURES]
+        );
+    }
+}
+
+#[test]
+fn the_action_mask_blocks_leaving_the_box() {
+    let mut env = CrowdPoseEnv::new(scene("blank"), EnvConfig::default(), 3).unwrap();
+    env.reset(Some(3)).unwrap();
+    // The fixed formation flies at the box's ceiling (3 m): moving up must be masked when the
+    // camera's up axis points into the ceiling.
+    let step = env.step(&vec![vec![1, 1, 1]; 3]).unwrap();
+    let mask = &step.infos[0].action_mask;
+    assert!(!mask[3 + 2], "up at the ceiling is masked: {mask:?}");
+    assert!(mask[3 + 1] && mask[1] && mask[7], "resting is allowed");
+}
+
+#[test]
+fn a_bad_config_is_an_error() {
+    let config = EnvConfig {
+        max_cameras: 2,
+        ..EnvConfig::default()
+    };
+    assert!(
+        CrowdPoseEnv::new(scene("blank"), config, 0).is_err(),
+        "3 cameras do not fit 2 slots"
+    );
+}
