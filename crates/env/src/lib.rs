@@ -28,6 +28,7 @@ mod spaces;
 
 pub mod conformance;
 pub mod observation;
+pub mod vector;
 
 pub use env::{AgentInfo, CrowdPoseEnv, EnvConfig, RewardKind, Step};
 pub use error::EnvError;

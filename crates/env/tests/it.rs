@@ -130,3 +130,74 @@ fn a_bad_config_is_an_error() {
         "3 cameras do not fit 2 slots"
     );
 }
+
+mod vector {
+    use super::*;
+    use activepose_env::vector::VecEnv;
+
+    fn run(threads: usize) -> activepose_env::vector::VecBuffers {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(threads)
+            .build()
+            .unwrap();
+        pool.install(|| {
+            let config = EnvConfig {
+                max_episode_steps: 7,
+                ..EnvConfig::default()
+            };
+            let mut envs = VecEnv::new(scene("blank"), &config, 6, true).unwrap();
+            let mut buffers = envs.buffers();
+            envs.reset(11, &mut buffers).unwrap();
+            let mut digest = buffers.clone();
+            for k in 0..16 {
+                let actions: Vec<usize> = (0..envs.instances() * envs.agents() * 3)
+                    .map(|i| (i * 7 + k) % 3)
+                    .collect();
+                envs.step(&actions, &mut buffers).unwrap();
+                digest.observations.extend_from_slice(&buffers.observations);
+                digest.rewards.extend_from_slice(&buffers.rewards);
+                digest.truncations.extend_from_slice(&buffers.truncations);
+            }
+            digest
+        })
+    }
+
+    #[test]
+    fn threads_change_nothing_and_episodes_auto_reset() {
+        let one = run(1);
+        let two = run(2);
+        let bits = |b: &activepose_env::vector::VecBuffers| {
+            b.observations
+                .iter()
+                .chain(&b.rewards)
+                .map(|x| x.to_bits())
+                .collect::<Vec<_>>()
+        };
+        assert_eq!(bits(&one), bits(&two), "bit-identical with 1 and 2 threads");
+        assert_eq!(one.truncations, two.truncations);
+        // Episodes of 7 steps: step 7 truncates, step 8 resets (flags false), step 15 truncates.
+        let per_step = 6 * 3;
+        let flags = |step: usize| &one.truncations[(step) * per_step..(step + 1) * per_step];
+        assert!(flags(7).iter().all(|t| *t), "step 7 truncates");
+        assert!(flags(8).iter().all(|t| !*t), "step 8 is the auto-reset");
+        assert!(flags(15).iter().all(|t| *t), "step 15 truncates again");
+    }
+
+    #[test]
+    fn the_training_mix_holds_one_to_six_people() {
+        let envs = VecEnv::new(scene("blank"), &EnvConfig::default(), 12, true).unwrap();
+        let humans: Vec<usize> = envs
+            .envs()
+            .iter()
+            .map(|e| e.config().world.humans)
+            .collect();
+        assert_eq!(humans, vec![1, 2, 3, 4, 5, 6, 1, 2, 3, 4, 5, 6]);
+        let mut buffers = envs.buffers();
+        buffers.rewards.pop();
+        let mut envs = envs;
+        assert!(
+            envs.reset(0, &mut buffers).is_err(),
+            "wrong buffer sizes are an error"
+        );
+    }
+}

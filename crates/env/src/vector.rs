@@ -1,0 +1,349 @@
+//! Many environments stepped in parallel (rayon), writing into contiguous buffers the caller
+//! owns, with Gymnasium's next-step auto-reset.
+//!
+//! ```
+//! use std::sync::Arc;
+//! use activepose_env::vector::{VecBuffers, VecEnv};
+//! use activepose_env::EnvConfig;
+//! use activepose_sim::scene::Scene;
+//!
+//! let scene = Arc::new(Scene::builtin("blank").unwrap());
+//! let mut envs = VecEnv::new(scene, &EnvConfig::default(), 4, true).unwrap();
+//! let mut buffers = envs.buffers();
+//! envs.reset(7, &mut buffers).unwrap();
+//! let stay = vec![1usize; envs.instances() * envs.agents() * 3];
+//! envs.step(&stay, &mut buffers).unwrap();
+//! assert_eq!(buffers.rewards.len(), 4 * 3);
+//! ```
+
+use std::sync::Arc;
+
+use rayon::prelude::*;
+
+use activepose_sim::scene::Scene;
+
+use crate::observation::{observation_len, state_len};
+use crate::{CrowdPoseEnv, EnvConfig, EnvError};
+
+/// Contiguous per-step outputs, instance-major then agent-major (`[instance][agent][...]`).
+#[derive(Debug, Clone, PartialEq)]
+pub struct VecBuffers {
+    /// `instances x agents x observation_len`.
+    pub observations: Vec<f32>,
+    /// `instances x state_len`.
+    pub states: Vec<f32>,
+    /// `instances x agents`.
+    pub rewards: Vec<f32>,
+    /// `instances x agents`.
+    pub terminations: Vec<bool>,
+    /// `instances x agents`.
+    pub truncations: Vec<bool>,
+    /// `instances x agents x (sum of the action space's choices)`.
+    pub action_masks: Vec<bool>,
+    /// `instances x agents`: the team reward (for logging whatever the agents receive).
+    pub team_rewards: Vec<f32>,
+    /// `instances`: the target's MPJPE this step, mm (NaN when every joint was lost).
+    pub mpjpe_mm: Vec<f32>,
+}
+
+/// A batch of environments.
+#[derive(Debug, Clone)]
+pub struct VecEnv {
+    envs: Vec<CrowdPoseEnv>,
+    /// Per instance: the last step ended its episode, so the next step resets it.
+    needs_reset: Vec<bool>,
+    agents: usize,
+    observation_len: usize,
+    state_len: usize,
+    mask_len: usize,
+}
+
+impl VecEnv {
+    /// `instances` environments of `config`. With `mix_humans`, instance `k` holds
+    /// `1 + k mod 6` people (the paper's training mix); otherwise all hold `config`'s.
+    ///
+    /// # Errors
+    /// An invalid config, or zero instances.
+    pub fn new(
+        scene: Arc<Scene>,
+        config: &EnvConfig,
+        instances: usize,
+        mix_humans: bool,
+    ) -> Result<Self, EnvError> {
+        if instances == 0 {
+            return Err(EnvError::WrongShape {
+                what: "instances".into(),
+                got: 0,
+                expected: 1,
+            });
+        }
+        let envs = (0..instances)
+            .map(|k| {
+                let mut config = config.clone();
+                if mix_humans {
+                    config.world.humans = 1 + k % 6;
+                }
+                CrowdPoseEnv::new(scene.clone(), config, k as u64)
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let agents = config.world.cameras;
+        Ok(Self {
+            needs_reset: vec![false; instances],
+            observation_len: observation_len(config.max_cameras),
+            state_len: state_len(config.max_cameras),
+            mask_len: config.world.action_space.nvec().iter().sum(),
+            agents,
+            envs,
+        })
+    }
+
+    /// Number of environments.
+    pub fn instances(&self) -> usize {
+        self.envs.len()
+    }
+
+    /// Agents per environment.
+    pub fn agents(&self) -> usize {
+        self.agents
+    }
+
+    /// The environments.
+    pub fn envs(&self) -> &[CrowdPoseEnv] {
+        &self.envs
+    }
+
+    /// Buffers of the right sizes, zeroed.
+    pub fn buffers(&self) -> VecBuffers {
+        let (n, a) = (self.instances(), self.agents);
+        VecBuffers {
+            observations: vec![0.0; n * a * self.observation_len],
+            states: vec![0.0; n * self.state_len],
+            rewards: vec![0.0; n * a],
+            terminations: vec![false; n * a],
+            truncations: vec![false; n * a],
+            action_masks: vec![false; n * a * self.mask_len],
+            team_rewards: vec![0.0; n * a],
+            mpjpe_mm: vec![f32::NAN; n],
+        }
+    }
+
+    /// Resets every instance; instance `k` is seeded from `seed` and `k`.
+    ///
+    /// # Errors
+    /// Buffers of the wrong size, or a crowd that cannot be placed.
+    pub fn reset(&mut self, seed: u64, buffers: &mut VecBuffers) -> Result<(), EnvError> {
+        self.check(buffers)?;
+        let layout = self.layout();
+        let results: Vec<Result<(), EnvError>> = self
+            .envs
+            .par_iter_mut()
+            .zip(split(buffers, &layout))
+            .enumerate()
+            .map(|(k, (env, mut out))| {
+                let (observations, infos) =
+                    env.reset(Some(seed.wrapping_mul(0x9E37_79B9).wrapping_add(k as u64)))?;
+                out.write_reset(env, &observations, &infos);
+                Ok(())
+            })
+            .collect();
+        self.needs_reset.fill(false);
+        results.into_iter().collect()
+    }
+
+    /// Steps every instance with its agents' actions (`instances x agents x components`,
+    /// flat). An instance whose previous step ended its episode is reset instead (its actions
+    /// are ignored, its reward is 0 and its flags are false), as Gymnasium's vector envs do.
+    ///
+    /// # Errors
+    /// Actions or buffers of the wrong size, or invalid actions.
+    pub fn step(&mut self, actions: &[usize], buffers: &mut VecBuffers) -> Result<(), EnvError> {
+        self.check(buffers)?;
+        let components = self.mask_len / 3;
+        let expected = self.instances() * self.agents * components;
+        if actions.len() != expected {
+            return Err(EnvError::WrongShape {
+                what: "actions".into(),
+                got: actions.len(),
+                expected,
+            });
+        }
+        let layout = self.layout();
+        let per_instance = self.agents * components;
+        let results: Vec<Result<bool, EnvError>> = self
+            .envs
+            .par_iter_mut()
+            .zip(self.needs_reset.par_iter())
+            .zip(split(buffers, &layout))
+            .zip(actions.par_chunks(per_instance))
+            .map(|(((env, &needs_reset), mut out), actions)| {
+                if needs_reset {
+                    let (observations, infos) = env.reset(None)?;
+                    out.write_reset(env, &observations, &infos);
+                    return Ok(false);
+                }
+                let actions: Vec<Vec<usize>> =
+                    actions.chunks(components).map(<[usize]>::to_vec).collect();
+                let step = env.step(&actions)?;
+                out.write_step(env, &step);
+                Ok(step.terminations[0] || step.truncations[0])
+            })
+            .collect();
+        for (flag, result) in self.needs_reset.iter_mut().zip(results) {
+            *flag = result?;
+        }
+        Ok(())
+    }
+
+    fn layout(&self) -> Layout {
+        Layout {
+            agents: self.agents,
+            observation_len: self.observation_len,
+            state_len: self.state_len,
+            mask_len: self.mask_len,
+        }
+    }
+
+    fn check(&self, buffers: &VecBuffers) -> Result<(), EnvError> {
+        let expected = self.buffers();
+        let sizes = [
+            (
+                "observations",
+                buffers.observations.len(),
+                expected.observations.len(),
+            ),
+            ("states", buffers.states.len(), expected.states.len()),
+            ("rewards", buffers.rewards.len(), expected.rewards.len()),
+            (
+                "terminations",
+                buffers.terminations.len(),
+                expected.terminations.len(),
+            ),
+            (
+                "truncations",
+                buffers.truncations.len(),
+                expected.truncations.len(),
+            ),
+            (
+                "action_masks",
+                buffers.action_masks.len(),
+                expected.action_masks.len(),
+            ),
+            (
+                "team_rewards",
+                buffers.team_rewards.len(),
+                expected.team_rewards.len(),
+            ),
+            ("mpjpe_mm", buffers.mpjpe_mm.len(), expected.mpjpe_mm.len()),
+        ];
+        for (what, got, expected) in sizes {
+            if got != expected {
+                return Err(EnvError::WrongShape {
+                    what: format!("buffers.{what}"),
+                    got,
+                    expected,
+                });
+            }
+        }
+        Ok(())
+    }
+}
+
+#[derive(Debug, Clone, Copy)]
+struct Layout {
+    agents: usize,
+    observation_len: usize,
+    state_len: usize,
+    mask_len: usize,
+}
+
+/// One instance's slices of the buffers.
+struct Slot<'a> {
+    observations: &'a mut [f32],
+    state: &'a mut [f32],
+    rewards: &'a mut [f32],
+    terminations: &'a mut [bool],
+    truncations: &'a mut [bool],
+    action_masks: &'a mut [bool],
+    team_rewards: &'a mut [f32],
+    mpjpe_mm: &'a mut f32,
+}
+
+fn split<'a>(
+    buffers: &'a mut VecBuffers,
+    layout: &Layout,
+) -> impl IndexedParallelIterator<Item = Slot<'a>> {
+    let a = layout.agents;
+    buffers
+        .observations
+        .par_chunks_mut(a * layout.observation_len)
+        .zip(buffers.states.par_chunks_mut(layout.state_len))
+        .zip(buffers.rewards.par_chunks_mut(a))
+        .zip(buffers.terminations.par_chunks_mut(a))
+        .zip(buffers.truncations.par_chunks_mut(a))
+        .zip(buffers.action_masks.par_chunks_mut(a * layout.mask_len))
+        .zip(buffers.team_rewards.par_chunks_mut(a))
+        .zip(buffers.mpjpe_mm.par_iter_mut())
+        .map(
+            |(
+                (
+                    (((((observations, state), rewards), terminations), truncations), action_masks),
+                    team_rewards,
+                ),
+                mpjpe_mm,
+            )| Slot {
+                observations,
+                state,
+                rewards,
+                terminations,
+                truncations,
+                action_masks,
+                team_rewards,
+                mpjpe_mm,
+            },
+        )
+}
+
+impl Slot<'_> {
+    fn write_common(
+        &mut self,
+        env: &CrowdPoseEnv,
+        observations: &[Vec<f32>],
+        infos: &[crate::AgentInfo],
+    ) {
+        for (out, observation) in self
+            .observations
+            .chunks_mut(observations[0].len())
+            .zip(observations)
+        {
+            out.copy_from_slice(observation);
+        }
+        self.state.copy_from_slice(&env.state());
+        let mask_len = infos[0].action_mask.len();
+        for (out, info) in self.action_masks.chunks_mut(mask_len).zip(infos) {
+            out.copy_from_slice(&info.action_mask);
+        }
+        for (out, info) in self.team_rewards.iter_mut().zip(infos) {
+            *out = info.team_reward as f32;
+        }
+        *self.mpjpe_mm = infos[0].mpjpe_mm.unwrap_or(f32::NAN);
+    }
+
+    fn write_reset(
+        &mut self,
+        env: &CrowdPoseEnv,
+        observations: &[Vec<f32>],
+        infos: &[crate::AgentInfo],
+    ) {
+        self.write_common(env, observations, infos);
+        self.rewards.fill(0.0);
+        self.terminations.fill(false);
+        self.truncations.fill(false);
+    }
+
+    fn write_step(&mut self, env: &CrowdPoseEnv, step: &crate::Step) {
+        self.write_common(env, &step.observations, &step.infos);
+        self.rewards.copy_from_slice(&step.rewards);
+        self.terminations.copy_from_slice(&step.terminations);
+        self.truncations.copy_from_slice(&step.truncations);
+    }
+}
