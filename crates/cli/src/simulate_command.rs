@@ -43,6 +43,66 @@ pub struct Args {
     /// Print one JSON object instead of a summary line.
     #[arg(long)]
     pub json: bool,
+    /// Write a recording of every step here (format: docs/recording.md).
+    #[arg(long)]
+    pub record: Option<std::path::PathBuf>,
+}
+
+/// A recording (docs/recording.md).
+#[derive(Debug, Serialize)]
+struct Recording {
+    format: &'static str,
+    scene: String,
+    command: String,
+    world: WorldConfig,
+    episodes: Vec<EpisodeRecord>,
+}
+
+#[derive(Debug, Serialize)]
+struct EpisodeRecord {
+    seed: u64,
+    steps: Vec<StepRecord>,
+}
+
+#[derive(Debug, Serialize)]
+struct StepRecord {
+    step: usize,
+    actions: Vec<Vec<usize>>,
+    cameras: Vec<crate::input::RawCamera>,
+    detections: Vec<Vec<DetectionRecord>>,
+    people: Vec<Vec<[f32; 3]>>,
+    target_estimate: Vec<Option<[f32; 3]>>,
+    team_reward: f64,
+    rewards: Vec<f64>,
+    shapley: Vec<f64>,
+    ctcr: Vec<f64>,
+}
+
+#[derive(Debug, Serialize)]
+struct DetectionRecord {
+    identity: usize,
+    true_identity: usize,
+    keypoints: Vec<[f32; 3]>,
+    visible: Vec<bool>,
+    bbox: [f32; 4],
+}
+
+fn camera_record(drone: &activepose_sim::drone::Drone) -> crate::input::RawCamera {
+    let camera = drone.camera();
+    let rows = |m: glam::Mat3| {
+        m.transpose()
+            .to_cols_array_2d()
+            .map(|row| row.map(f64::from))
+    };
+    crate::input::RawCamera {
+        k: rows(camera.intrinsics.image_from_camera()),
+        r: rows(camera.camera_from_world.rotation),
+        t: camera
+            .camera_from_world
+            .translation
+            .to_array()
+            .map(f64::from),
+    }
 }
 
 /// `--policy` values.
@@ -110,9 +170,22 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     let mut closest = f32::INFINITY;
     let mut reward_sum = 0.0;
     let mut frames = 0usize;
+    let mut recording = args.record.as_ref().map(|_| Recording {
+        format: "activepose-recording/1",
+        scene: world.scene().config.name.clone(),
+        command: std::env::args().collect::<Vec<_>>().join(" "),
+        world: world.config().clone(),
+        episodes: Vec::new(),
+    });
     for episode in 0..args.episodes {
         let seed = args.seed + episode as u64;
         world.reset(seed)?;
+        if let Some(recording) = &mut recording {
+            recording.episodes.push(EpisodeRecord {
+                seed,
+                steps: Vec::new(),
+            });
+        }
         let mut policy_rng = ChaCha8Rng::seed_from_u64(seed);
         policy_rng.set_stream(9);
         for _ in 0..args.steps {
@@ -123,6 +196,51 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
                 })
                 .collect();
             let report = world.step(&actions)?;
+            if let Some(recording) = &mut recording {
+                let record = StepRecord {
+                    step: report.step,
+                    cameras: world.drones().iter().map(camera_record).collect(),
+                    detections: report
+                        .detections
+                        .iter()
+                        .map(|list| {
+                            list.iter()
+                                .map(|d| DetectionRecord {
+                                    identity: d.identity.0,
+                                    true_identity: d.true_identity.0,
+                                    keypoints: d
+                                        .keypoints
+                                        .iter()
+                                        .map(|k| [k.uv_px.x, k.uv_px.y, k.confidence])
+                                        .collect(),
+                                    visible: d.visible.to_vec(),
+                                    bbox: d.bbox,
+                                })
+                                .collect()
+                        })
+                        .collect(),
+                    people: world
+                        .crowd()
+                        .people()
+                        .iter()
+                        .map(|p| p.pose.joints.iter().map(|j| j.to_array()).collect())
+                        .collect(),
+                    target_estimate: report
+                        .target_estimate
+                        .iter()
+                        .map(|p| p.map(|p| p.to_array()))
+                        .collect(),
+                    team_reward: report.team_reward,
+                    // Scripted runs report CTCR as each camera's reward.
+                    rewards: report.ctcr.clone(),
+                    shapley: report.shapley.clone(),
+                    ctcr: report.ctcr.clone(),
+                    actions: actions.clone(),
+                };
+                if let Some(episode) = recording.episodes.last_mut() {
+                    episode.steps.push(record);
+                }
+            }
             let frame = FrameMetrics::new(
                 &report.target_estimate,
                 &report.target_truth,
@@ -133,6 +251,9 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             reward_sum += report.team_reward;
             frames += 1;
         }
+    }
+    if let (Some(recording), Some(path)) = (&recording, &args.record) {
+        crate::output::write_json(recording, Some(path))?;
     }
     let summary = metrics.summary();
     let pck150 = summary

@@ -316,3 +316,70 @@ fn bench_sim_reports_steps_per_second() {
     assert!(value["env_steps_per_s"].as_f64().unwrap() > 0.0);
     assert!(value["table"]["2"]["1"].as_f64().unwrap() > 0.0);
 }
+
+#[test]
+fn recording_rechecks_with_ctcr() {
+    let dir = scratch("record");
+    let path = dir.join("run.json");
+    let out = activepose(&[
+        "simulate",
+        "--cams",
+        "3",
+        "--humans",
+        "4",
+        "--episodes",
+        "1",
+        "--steps",
+        "6",
+        "--seed",
+        "5",
+        "--record",
+        path.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let recording: Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    assert_eq!(recording["format"], "activepose-recording/1");
+    let steps = recording["episodes"][0]["steps"].as_array().unwrap();
+    assert_eq!(steps.len(), 6);
+    for step in steps {
+        // Rebuild the target's views from the recording and score them with `ctcr`.
+        let views: Vec<Value> = step["detections"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|list| {
+                let target = list.as_array().unwrap().iter().find(|d| d["identity"] == 0);
+                let keypoints = target.map_or_else(
+                    || Value::from(vec![vec![0.0; 3]; 14]),
+                    |d| d["keypoints"].clone(),
+                );
+                serde_json::json!({ "keypoints": keypoints })
+            })
+            .collect();
+        let input = serde_json::json!({ "cameras": step["cameras"], "views": views, "ground_truth": step["people"][0] });
+        let file = dir.join("step.json");
+        std::fs::write(&file, input.to_string()).unwrap();
+        let scored = json(&activepose(&["ctcr", "--input", file.to_str().unwrap()]));
+        let (a, b) = (
+            scored["team_reward"].as_f64().unwrap(),
+            step["team_reward"].as_f64().unwrap(),
+        );
+        assert!(
+            (a - b).abs() < 1e-6,
+            "step {}: ctcr says {a}, the recording {b}",
+            step["step"]
+        );
+        for (x, y) in scored["ctcr"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .zip(step["ctcr"].as_array().unwrap())
+        {
+            assert!((x.as_f64().unwrap() - y.as_f64().unwrap()).abs() < 1e-6);
+        }
+    }
+}
