@@ -37,6 +37,9 @@ pub struct Args {
     /// Seed of the first episode.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// Scale the fixed formation's distances from the area's centre (cameras re-aimed at it).
+    #[arg(long, default_value_t = 1.0)]
+    pub formation_scale: f32,
     /// Triangulate the team's estimate with RANSAC.
     #[arg(long)]
     pub ransac: bool,
@@ -157,6 +160,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         cameras: args.cams,
         humans: args.humans,
         placement: Placement::Fixed,
+        formation_scale: args.formation_scale,
         aim: if args.policy == PolicyArg::Fixed {
             AimSource::Off
         } else {

@@ -12,8 +12,8 @@
 //! - occluded joints still get a guess: mostly a low confidence (below the 0.3 threshold),
 //!   sometimes a confident point displaced by part of the box height; left/right swaps happen
 //!   with a small probability;
-//! - tiny or mostly hidden people are missed; ReID mislabels people more in scenes where they
-//!   look alike.
+//! - tiny or mostly hidden people are missed; ReID mislabels people who overlap in the image,
+//!   more in scenes where they look alike.
 
 use activepose_geometry::Camera;
 use activepose_pose::skeleton::{JOINT_COUNT, Joint};
@@ -55,7 +55,8 @@ pub struct DetectorConfig {
     pub min_visible_share: f32,
     /// Probability of missing a mostly hidden person.
     pub occluded_miss_probability: f32,
-    /// ReID error probability in a scene whose people look entirely different.
+    /// ReID error probability, for a detection overlapping another, in a scene whose people
+    /// look entirely different.
     pub reid_base_error: f32,
     /// Extra ReID error probability per unit of the scene's appearance similarity.
     pub reid_similarity_error: f32,
@@ -76,8 +77,8 @@ impl Default for DetectorConfig {
             min_box_height_px: 12.0,
             min_visible_share: 0.2,
             occluded_miss_probability: 0.7,
-            reid_base_error: 0.001,
-            reid_similarity_error: 0.04,
+            reid_base_error: 0.01,
+            reid_similarity_error: 0.1,
         }
     }
 }
@@ -331,19 +332,41 @@ pub fn detect(
             bbox: projection.bbox,
         });
     }
-    // ReID: each detection is mislabelled with the scene's error rate, taking the label of
-    // another detected person (labels swap, so identities stay unique).
-    if detections.len() >= 2 {
-        for i in 0..detections.len() {
-            if rng.random::<f32>() < reid_error {
-                let other = (i + rng.random_range(1..detections.len())) % detections.len();
-                let (a, b) = (detections[i].identity, detections[other].identity);
-                detections[i].identity = b;
-                detections[other].identity = a;
-            }
+    // ReID confuses people who overlap in the image: a detection whose box overlaps another's
+    // is mislabelled with the scene's error rate, swapping labels with the one it overlaps
+    // most (so identities stay unique). People apart in the image keep their labels.
+    for i in 0..detections.len() {
+        let partner = (0..detections.len())
+            .filter(|&j| j != i)
+            .map(|j| (j, box_overlap(detections[i].bbox, detections[j].bbox)))
+            .filter(|(_, overlap)| *overlap > 0.0)
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+            .map(|(j, _)| j);
+        if let Some(j) = partner
+            && rng.random::<f32>() < reid_error
+        {
+            let (a, b) = (detections[i].identity, detections[j].identity);
+            detections[i].identity = b;
+            detections[j].identity = a;
         }
     }
     detections
+}
+
+/// Intersection area of two `(xc, yc, w, h)` boxes over the smaller box's area, in `[0, 1]`.
+fn box_overlap(a: [f32; 4], b: [f32; 4]) -> f32 {
+    let w = ((a[0] + a[2] / 2.0).min(b[0] + b[2] / 2.0)
+        - (a[0] - a[2] / 2.0).max(b[0] - b[2] / 2.0))
+    .max(0.0);
+    let h = ((a[1] + a[3] / 2.0).min(b[1] + b[3] / 2.0)
+        - (a[1] - a[3] / 2.0).max(b[1] - b[3] / 2.0))
+    .max(0.0);
+    let smaller = (a[2] * a[3]).min(b[2] * b[3]);
+    if smaller > 0.0 {
+        (w * h / smaller).min(1.0)
+    } else {
+        0.0
+    }
 }
 
 fn uniform(rng: &mut impl Rng, [lo, hi]: [f32; 2]) -> f32 {

@@ -69,6 +69,9 @@ pub struct WorldConfig {
     pub cameras: usize,
     /// Where cameras start.
     pub placement: Placement,
+    /// The fixed formation's horizontal distances from the area's centre are multiplied by
+    /// this, cameras re-aimed at the centre (1: the paper's formations).
+    pub formation_scale: f32,
     /// The actions cameras take.
     pub action_space: ActionSpace,
     /// What the rule-based aiming follows (translation action space).
@@ -95,6 +98,7 @@ impl Default for WorldConfig {
             humans: 6,
             cameras: 3,
             placement: Placement::Fixed,
+            formation_scale: 1.0,
             action_space: ActionSpace::Translation,
             aim: AimSource::Estimate,
             dt_s: 0.2,
@@ -125,6 +129,13 @@ impl WorldConfig {
         }
         if !(1..=24).contains(&self.cameras) {
             return Err(fail("cameras", self.cameras.to_string(), "1..=24"));
+        }
+        if !(self.formation_scale > 0.0 && self.formation_scale <= 3.0) {
+            return Err(fail(
+                "formation_scale",
+                self.formation_scale.to_string(),
+                "(0, 3]",
+            ));
         }
         if !(self.dt_s > 0.0 && self.dt_s <= 2.0) {
             return Err(fail("dt_s", self.dt_s.to_string(), "(0, 2] s"));
@@ -429,8 +440,25 @@ fn start_drones(scene: &Scene, config: &WorldConfig, rng: &mut ChaCha8Rng) -> Ve
         1.0,
     );
     match config.placement {
-        Placement::Fixed => fixed_formation(config.cameras, intrinsics)
-            .unwrap_or_else(|| ring(config.cameras, centre, intrinsics)),
+        Placement::Fixed => {
+            let drones = fixed_formation(config.cameras, intrinsics)
+                .unwrap_or_else(|| ring(config.cameras, centre, intrinsics));
+            if config.formation_scale == 1.0 {
+                drones
+            } else {
+                drones
+                    .into_iter()
+                    .map(|mut drone| {
+                        let p = drone.pose.position;
+                        let scaled = (p.truncate() - centre.truncate()) * config.formation_scale
+                            + centre.truncate();
+                        let position = scaled.extend(p.z);
+                        drone.pose = CameraPose::looking_at(position, centre).unwrap_or(drone.pose);
+                        drone
+                    })
+                    .collect()
+            }
+        }
         Placement::Random => {
             let b = &scene.config.camera_box;
             (0..config.cameras)

@@ -177,7 +177,14 @@ fn error_grows_with_distance_and_tiny_people_are_missed() {
 fn reid_mislabels_more_when_people_look_alike() {
     let mut scene = Scene::builtin("blank").unwrap();
     let people: Vec<Person> = (0..5)
-        .map(|i| person_at(i, Vec2::new(0.0, 1.2 * i as f32 - 2.4), &scene))
+        // Staggered in depth, 30 cm apart sideways: their boxes overlap.
+        .map(|i| {
+            person_at(
+                i,
+                Vec2::new(1.0 * i as f32 - 2.0, 0.3 * i as f32 - 0.6),
+                &scene,
+            )
+        })
         .collect();
     let camera = camera_at(Vec3::new(6.0, 0.0, 3.0), Vec3::new(0.0, 0.0, 1.0));
     let mut mislabelled = |similarity: f32| {
@@ -185,13 +192,11 @@ fn reid_mislabels_more_when_people_look_alike() {
         let mut rng = ChaCha8Rng::seed_from_u64(5);
         let mut wrong = 0;
         for _ in 0..200 {
-            let detections = detect(
-                &camera,
-                &people,
-                &scene,
-                &DetectorConfig::default(),
-                &mut rng,
-            );
+            let config = DetectorConfig {
+                occluded_miss_probability: 0.0,
+                ..DetectorConfig::default()
+            };
+            let detections = detect(&camera, &people, &scene, &config, &mut rng);
             wrong += detections
                 .iter()
                 .filter(|d| d.identity != d.true_identity)

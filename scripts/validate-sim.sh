@@ -1,0 +1,76 @@
+#!/usr/bin/env bash
+# Regenerates docs/simulator-validation.md: runs `activepose simulate` over the settings that
+# show the phenomena the paper relies on, and writes the numbers into the report.
+# Usage: scripts/validate-sim.sh [EPISODES] [STEPS]   (defaults 10 episodes of 500 steps, seed 0)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+episodes="${1:-10}"
+steps="${2:-500}"
+cargo build --release --locked -p activepose-cli >&2
+bin=target/release/activepose
+out=docs/simulator-validation.md
+
+# One table row from one run: the settings and the metrics.
+row() {
+  local label="$1"; shift
+  "$bin" simulate --episodes "$episodes" --steps "$steps" --seed 0 --json "$@" | python3 -c '
+import json, sys
+r = json.load(sys.stdin)
+label = sys.argv[1]
+m = r["mpjpe_mm"]
+cells = [m, r["success_rate_200mm"], r["pck3d_150mm"], r["lost_joint_ratio"]]
+print("| %s | %.1f | %.3f | %.3f | %.3f |" % (label, *cells))
+' "$label"
+}
+
+header() {
+  echo "| $1 | MPJPE (mm) | success (200 mm) | PCK3D (150 mm) | lost joints |"
+  echo "|---|---:|---:|---:|---:|"
+}
+
+{
+  echo "# Simulator validation"
+  echo
+  echo "Made by \`scripts/validate-sim.sh $episodes $steps\`: every row is"
+  echo "\`activepose simulate --episodes $episodes --steps $steps --seed 0\` with the settings shown, on"
+  echo "$(date -u +%Y-%m-%d). MPJPE is the mean per-frame error of the target over its reconstructed joints"
+  echo "(lost joints left out, their share in the last column; see docs/metrics.md). Fixed cameras never"
+  echo "move or turn. Absolute numbers are this simulator's, not Unreal Engine's; what must hold is the"
+  echo "direction of each comparison."
+  echo
+  echo "## More fixed cameras, lower error (Blank, 6 people)"
+  echo
+  header "cameras"
+  for c in 2 3 4 5; do row "$c" --scene blank --cams "$c" --humans 6; done
+  echo
+  echo "## More people, more occlusion, higher error (Blank, 3 fixed cameras)"
+  echo
+  header "people"
+  for h in 1 3 5 7; do row "$h" --scene blank --cams 3 --humans "$h"; done
+  echo
+  echo "## Cameras closer to the person see a smaller error (Blank, the target alone, 4 fixed cameras)"
+  echo
+  echo "The square formation's distance from the centre scaled (cameras re-aimed at the centre, 3 m"
+  echo "high): 1.0 is the corners (+-5, +-5), about 7 m from the centre. The error falls as the"
+  echo "cameras come closer until, at the smallest scale, the target walking the whole 10 x 10 m area"
+  echo "leaves their views (lost joints) and is seen from steep angles; the per-camera effect is pinned"
+  echo "by the test perception::tests::error_grows_with_distance_and_tiny_people_are_missed."
+  echo
+  header "formation scale"
+  for f in 1.0 0.85 0.7 0.45; do row "$f" --scene blank --cams 4 --humans 1 --formation-scale "$f"; done
+  echo
+  echo "## RANSAC beats plain DLT when people occlude each other (Blank, 6 people)"
+  echo
+  header "triangulation"
+  for c in 3 5; do
+    row "$c cameras, DLT" --scene blank --cams "$c" --humans 6
+    row "$c cameras, RANSAC" --scene blank --cams "$c" --humans 6 --ransac
+  done
+  echo
+  echo "## The unseen scenes are harder than Blank (4 fixed cameras, 6 people)"
+  echo
+  header "scene"
+  for s in blank school_gym urban_street wilderness; do row "$s" --scene "$s" --cams 4 --humans 6; done
+} > "$out.partial"
+mv "$out.partial" "$out"
+echo "wrote $out" >&2
