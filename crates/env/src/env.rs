@@ -10,6 +10,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::observation::{self, MAX_HUMANS, team_estimates};
+use crate::shaped::{ShapedConfig, ShapedTerms, shaped_terms};
 use crate::{EnvError, Space};
 
 /// Which reward the agents receive (all are computed and reported in the infos).
@@ -21,6 +22,8 @@ pub enum RewardKind {
     /// Each camera gets its CTCR, `n * phi(i)` (the paper's method). **Default.**
     #[default]
     Ctcr,
+    /// Each camera gets its shaped reward (the AirCapRL-style baseline).
+    Shaped,
 }
 
 /// Settings of the environment.
@@ -44,6 +47,8 @@ pub struct EnvConfig {
     pub human_safe_distance_m: f32,
     /// Masked actions would bring two cameras closer than this, metres.
     pub camera_safe_distance_m: f32,
+    /// The shaped rewards' settings.
+    pub shaped: ShapedConfig,
 }
 
 impl Default for EnvConfig {
@@ -57,6 +62,7 @@ impl Default for EnvConfig {
             max_cameras: 8,
             human_safe_distance_m: 0.8,
             camera_safe_distance_m: 0.9,
+            shaped: ShapedConfig::default(),
         }
     }
 }
@@ -76,6 +82,8 @@ pub struct AgentInfo {
     pub action_mask: Vec<bool>,
     /// Smallest camera-to-person distance this step, metres.
     pub min_camera_human_distance_m: f32,
+    /// This camera's shaped reward, term by term.
+    pub shaped: ShapedTerms,
 }
 
 /// What `step` returns (PettingZoo's parallel API, one entry per agent).
@@ -269,16 +277,18 @@ impl CrowdPoseEnv {
         let truncated = !terminated && self.world.steps() >= self.config.max_episode_steps;
         self.running = !(terminated || truncated);
         let n = self.config.world.cameras;
+        let infos = self.infos(&report);
         let rewards = match self.config.reward {
             RewardKind::Team => vec![report.team_reward as f32; n],
             RewardKind::Ctcr => report.ctcr.iter().map(|&c| c as f32).collect(),
+            RewardKind::Shaped => infos.iter().map(|i| i.shaped.total).collect(),
         };
         Ok(Step {
             observations: self.observations(&report),
             rewards,
             terminations: vec![terminated; n],
             truncations: vec![truncated; n],
-            infos: self.infos(&report),
+            infos,
         })
     }
 
@@ -345,6 +355,14 @@ impl CrowdPoseEnv {
                 lost_joints,
                 action_mask: self.action_mask(agent),
                 min_camera_human_distance_m: report.min_camera_human_distance_m,
+                shaped: shaped_terms(
+                    &self.world.drones()[agent],
+                    self.world.crowd().people(),
+                    &report.detections[agent],
+                    report.box_overshoot_m.get(agent).copied().unwrap_or(0.0),
+                    &self.world.scene().config.camera_box,
+                    &self.config.shaped,
+                ),
             })
             .collect()
     }

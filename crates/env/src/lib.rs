@@ -28,6 +28,7 @@ mod spaces;
 
 pub mod conformance;
 pub mod observation;
+pub mod shaped;
 pub mod vector;
 
 pub use env::{AgentInfo, CrowdPoseEnv, EnvConfig, RewardKind, Step};

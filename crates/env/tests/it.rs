@@ -64,7 +64,11 @@ fn losing_the_target_terminates_the_episode() {
 
 #[test]
 fn agents_receive_the_chosen_reward_and_observations_pad_to_the_maximum_team() {
-    for (kind, small) in [(RewardKind::Team, 2usize), (RewardKind::Ctcr, 4)] {
+    for (kind, small) in [
+        (RewardKind::Team, 2usize),
+        (RewardKind::Ctcr, 4),
+        (RewardKind::Shaped, 3),
+    ] {
         let world = WorldConfig {
             cameras: small,
             humans: 3,
@@ -82,6 +86,7 @@ fn agents_receive_the_chosen_reward_and_observations_pad_to_the_maximum_team() {
             let expected = match kind {
                 RewardKind::Team => info.team_reward,
                 RewardKind::Ctcr => info.ctcr,
+                RewardKind::Shaped => f64::from(info.shaped.total),
             };
             assert!((f64::from(*reward) - expected).abs() < 1e-6);
         }

@@ -127,15 +127,21 @@ impl Drone {
 
     /// Applies a move in the world frame, zeroing each world axis that would leave `bounds`
     /// (the air wall).
-    pub fn translate(&mut self, step: Vec3, bounds: &BoxBounds) {
+    ///
+    /// Returns how far the attempted position lay outside the box, metres (0 inside).
+    pub fn translate(&mut self, step: Vec3, bounds: &BoxBounds) -> f32 {
         let next = self.pose.position + step;
         let mut applied = step;
+        let mut overshoot = Vec3::ZERO;
         for axis in 0..3 {
-            if next[axis] < bounds.min[axis] || next[axis] > bounds.max[axis] {
+            let outside = (bounds.min[axis] - next[axis]).max(next[axis] - bounds.max[axis]);
+            if outside > 0.0 {
                 applied[axis] = 0.0;
+                overshoot[axis] = outside;
             }
         }
         self.pose.position += applied;
+        overshoot.length()
     }
 
     /// Turns by `d_pitch` and `d_yaw` (radians), keeping the pitch within the limit.

@@ -178,6 +178,8 @@ pub struct StepReport {
     pub ctcr: Vec<f64>,
     /// Smallest distance between any camera and any person's body centre line, metres.
     pub min_camera_human_distance_m: f32,
+    /// Per camera, how far this step's attempted move would have left the camera box, metres.
+    pub box_overshoot_m: Vec<f32>,
 }
 
 /// The world.
@@ -269,9 +271,11 @@ impl World {
             AimSource::GroundTruth => Some(self.crowd.target().pose.center()),
             AimSource::Off => None,
         };
+        let mut overshoots = Vec::with_capacity(self.drones.len());
         for (drone, action) in self.drones.iter_mut().zip(actions) {
             let step = drone.move_of(action, &self.config.drone);
-            drone.translate(step, &self.scene.config.camera_box);
+            let overshoot = drone.translate(step, &self.scene.config.camera_box);
+            overshoots.push(overshoot);
             match self.config.action_space {
                 ActionSpace::Translation => {
                     if let Some(aim) = aim {
@@ -283,7 +287,9 @@ impl World {
         }
         self.crowd.step(&self.scene, self.config.dt_s);
         self.steps += 1;
-        self.perceive()
+        let mut report = self.perceive()?;
+        report.box_overshoot_m = overshoots;
+        Ok(report)
     }
 
     fn check_actions(&self, actions: &[Vec<usize>]) -> Result<(), SimError> {
@@ -416,6 +422,7 @@ impl World {
             shapley: scores.shapley,
             ctcr: scores.ctcr,
             min_camera_human_distance_m,
+            box_overshoot_m: vec![0.0; self.drones.len()],
         })
     }
 }

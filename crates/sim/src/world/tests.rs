@@ -153,3 +153,17 @@ fn bad_actions_and_configs_are_errors() {
         .is_err()
     );
 }
+
+#[test]
+fn a_cloned_world_can_try_actions_and_come_back() {
+    let mut world = world("blank", 3, 4, 8);
+    world.step(&stay(3)).unwrap();
+    let snapshot = world.clone();
+    let mut trial = world.clone();
+    let push = vec![vec![2, 0, 2]; 3];
+    let tried = trial.step(&push).unwrap();
+    // The original is untouched, and replaying the same action from it gives the same result.
+    assert_eq!(world.drones(), snapshot.drones());
+    let replayed = world.step(&push).unwrap();
+    assert_eq!(tried, replayed);
+}
