@@ -23,6 +23,7 @@ pub mod body;
 pub mod crowd;
 pub mod drone;
 pub mod gait;
+pub mod motion;
 pub mod perception;
 pub mod scene;
 pub mod terrain;

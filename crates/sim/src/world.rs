@@ -32,6 +32,7 @@ use serde::{Deserialize, Serialize};
 use crate::SimError;
 use crate::crowd::{Crowd, CrowdConfig, HumanId};
 use crate::drone::{ActionSpace, Drone, DroneConfig, fixed_formation};
+use crate::motion::{Motion, MotionConfig};
 use crate::perception::{Detection, DetectorConfig, detect};
 use crate::scene::Scene;
 
@@ -80,6 +81,8 @@ pub struct WorldConfig {
     pub dt_s: f32,
     /// Camera motion.
     pub drone: DroneConfig,
+    /// How commanded moves are executed (smoothing, noise, delay, OCA; all off by default).
+    pub motion: MotionConfig,
     /// The crowd.
     pub crowd: CrowdConfig,
     /// The detector model.
@@ -103,6 +106,7 @@ impl Default for WorldConfig {
             aim: AimSource::Estimate,
             dt_s: 0.2,
             drone: DroneConfig::default(),
+            motion: MotionConfig::default(),
             crowd: CrowdConfig::default(),
             detector: DetectorConfig::default(),
             triangulation: TriangulationConfig::default(),
@@ -141,6 +145,7 @@ impl WorldConfig {
             return Err(fail("dt_s", self.dt_s.to_string(), "(0, 2] s"));
         }
         self.drone.validate()?;
+        self.motion.validate()?;
         self.crowd.validate()?;
         self.detector.validate()?;
         self.triangulation.validate().map_err(|e| {
@@ -194,6 +199,7 @@ pub struct World {
     steps: usize,
     target_centre_estimate: Option<Vec3>,
     game: Option<TriangulationGame>,
+    motion: Motion,
 }
 
 impl World {
@@ -213,6 +219,7 @@ impl World {
             steps: 0,
             target_centre_estimate: None,
             game: None,
+            motion: Motion::new(MotionConfig::default(), 0, seed),
         };
         world.reset(seed)?;
         Ok(world)
@@ -229,6 +236,7 @@ impl World {
         self.detector_rng = ChaCha8Rng::seed_from_u64(seed);
         self.detector_rng.set_stream(4);
         self.drones = start_drones(&self.scene, &self.config, &mut placement);
+        self.motion = Motion::new(self.config.motion, self.config.cameras, seed);
         self.steps = 0;
         self.target_centre_estimate = None;
         Ok(())
@@ -271,9 +279,21 @@ impl World {
             AimSource::GroundTruth => Some(self.crowd.target().pose.center()),
             AimSource::Off => None,
         };
+        let commanded: Vec<Vec3> = self
+            .drones
+            .iter()
+            .zip(actions)
+            .map(|(d, a)| d.move_of(a, &self.config.drone))
+            .collect();
+        let positions: Vec<Vec3> = self.drones.iter().map(|d| d.pose.position).collect();
+        let executed = self.motion.execute(
+            &commanded,
+            &positions,
+            self.crowd.people(),
+            self.config.drone.move_step_m,
+        );
         let mut overshoots = Vec::with_capacity(self.drones.len());
-        for (drone, action) in self.drones.iter_mut().zip(actions) {
-            let step = drone.move_of(action, &self.config.drone);
+        for ((drone, action), step) in self.drones.iter_mut().zip(actions).zip(executed) {
             let overshoot = drone.translate(step, &self.scene.config.camera_box);
             overshoots.push(overshoot);
             match self.config.action_space {
