@@ -156,7 +156,7 @@ fn avoid(
     oca: &OcaConfig,
 ) -> Vec3 {
     let p = positions[i];
-    if !(p.z < oca.height_factor * highest) {
+    if p.z.is_nan() || p.z >= oca.height_factor * highest {
         return m;
     }
     let mut push = Vec3::ZERO;
