@@ -71,6 +71,20 @@ header() {
   echo
   header "scene"
   for s in blank school_gym urban_street wilderness; do row "$s" --scene "$s" --cams 4 --humans 6; done
+  echo
+  echo "## Keypoint AP of clean views (\`activepose calibrate --scene blank --seed 0\`)"
+  echo
+  echo "One person alone, cameras at 2.5 m height all around. HRNet-W32 scores about 0.75 AP on COCO's"
+  echo "medium and large people; at 320 x 240 px a person 5 m away is a COCO \"small\" object, where the"
+  echo "pixel floor of the noise model dominates."
+  echo
+  echo "| distance (m) | box height (px) | keypoint AP | mean OKS |"
+  echo "|---:|---:|---:|---:|"
+  "$bin" calibrate --scene blank --seed 0 | python3 -c '
+import json, sys
+for r in json.load(sys.stdin):
+    print("| %.0f | %.0f | %.3f | %.3f |" % (r["distance_m"], r["mean_box_height_px"], r["keypoint_ap"], r["mean_oks"]))
+'
 } > "$out.partial"
 mv "$out.partial" "$out"
 echo "wrote $out" >&2

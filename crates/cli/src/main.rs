@@ -4,6 +4,7 @@
 //! `activepose <command> --help` for each command's options and file formats.
 
 mod bench;
+mod calibrate_command;
 mod ctcr_command;
 mod input;
 mod output;
@@ -36,6 +37,8 @@ enum Command {
     Simulate(simulate_command::Args),
     /// Write a synthetic multi-view input file (to try the other commands on).
     Synth(synth_command::Args),
+    /// Keypoint AP of the detector model on clean views (COCO-style).
+    Calibrate(calibrate_command::Args),
     /// Measure the speed of the core computations.
     Bench(bench::Args),
 }
@@ -47,6 +50,7 @@ fn main() -> ExitCode {
         Command::Ctcr(args) => ctcr_command::run(&args),
         Command::Simulate(args) => simulate_command::run(&args),
         Command::Synth(args) => synth_command::run(&args),
+        Command::Calibrate(args) => calibrate_command::run(&args),
         Command::Bench(args) => bench::run(&args),
     };
     match result {

@@ -447,3 +447,44 @@ fn project(
 
 #[cfg(test)]
 mod tests;
+
+/// COCO object keypoint similarity of `keypoints` against the true pixels `truth` of a person
+/// whose box has area `area_px2`: the mean over joints of `exp(-d^2 / (2 s^2 k^2))`, `s^2` the
+/// area, `k = 2 sigma_j` the COCO constant. Keypoints at or below `min_confidence` count as
+/// misses (0); joints with no true pixel are skipped.
+pub fn object_keypoint_similarity(
+    keypoints: &[Keypoint; JOINT_COUNT],
+    truth: &[Option<Vec2>; JOINT_COUNT],
+    area_px2: f32,
+    min_confidence: f32,
+) -> f32 {
+    let mut sum = 0.0;
+    let mut count = 0;
+    for joint in Joint::ALL {
+        let j = joint.index();
+        let Some(t) = truth[j] else { continue };
+        count += 1;
+        if keypoints[j].confidence > min_confidence {
+            let k = 2.0 * joint.coco_sigma();
+            let d2 = keypoints[j].uv_px.distance_squared(t);
+            sum += (-d2 / (2.0 * area_px2 * k * k)).exp();
+        }
+    }
+    if count == 0 { 0.0 } else { sum / count as f32 }
+}
+
+/// COCO-style keypoint AP of one detection per image: the mean over OKS thresholds 0.50,
+/// 0.55, ..., 0.95 of the share of detections at or above the threshold (with one person per
+/// image and no false detections, precision equals that share).
+pub fn keypoint_ap(similarities: &[f32]) -> f32 {
+    if similarities.is_empty() {
+        return 0.0;
+    }
+    let thresholds = (0..10).map(|k| 0.5 + 0.05 * k as f32);
+    let shares: Vec<f32> = thresholds
+        .map(|t| {
+            similarities.iter().filter(|s| **s >= t).count() as f32 / similarities.len() as f32
+        })
+        .collect();
+    shares.iter().sum::<f32>() / shares.len() as f32
+}

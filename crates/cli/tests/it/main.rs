@@ -383,3 +383,26 @@ fn recording_rechecks_with_ctcr() {
         }
     }
 }
+
+#[test]
+fn calibrate_reports_ap_falling_with_distance() {
+    let value = json(&activepose(&[
+        "calibrate",
+        "--distances-m",
+        "3,8",
+        "--views",
+        "40",
+    ]));
+    let rows = value.as_array().unwrap();
+    let ap: Vec<f64> = rows
+        .iter()
+        .map(|r| r["keypoint_ap"].as_f64().unwrap())
+        .collect();
+    assert!(ap[0] > ap[1] && ap[0] <= 1.0 && ap[1] > 0.0, "{ap:?}");
+    assert_eq!(
+        activepose(&["calibrate", "--distances-m", "0"])
+            .status
+            .code(),
+        Some(2)
+    );
+}

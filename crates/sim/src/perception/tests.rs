@@ -267,3 +267,66 @@ fn the_image_space_broadphase_changes_no_visibility() {
         }
     }
 }
+
+#[test]
+fn keypoint_similarity_and_ap() {
+    let truth: [Option<Vec2>; JOINT_COUNT] =
+        std::array::from_fn(|j| Some(Vec2::new(10.0 * j as f32, 50.0)));
+    let exact: [Keypoint; JOINT_COUNT] =
+        std::array::from_fn(|j| Keypoint::detected(truth[j].unwrap(), 0.9));
+    assert!((object_keypoint_similarity(&exact, &truth, 5000.0, 0.3) - 1.0).abs() < 1e-6);
+    let missed: [Keypoint; JOINT_COUNT] =
+        std::array::from_fn(|j| Keypoint::detected(truth[j].unwrap(), 0.1));
+    assert_eq!(
+        object_keypoint_similarity(&missed, &truth, 5000.0, 0.3),
+        0.0
+    );
+    let off: [Keypoint; JOINT_COUNT] =
+        std::array::from_fn(|j| Keypoint::detected(truth[j].unwrap() + Vec2::new(20.0, 0.0), 0.9));
+    let oks = object_keypoint_similarity(&off, &truth, 5000.0, 0.3);
+    assert!(oks > 0.0 && oks < 1.0);
+    assert_eq!(keypoint_ap(&[1.0, 1.0]), 1.0);
+    assert!(
+        (keypoint_ap(&[0.72]) - 0.5).abs() < 1e-6,
+        "passes 0.50..0.70: 5 of 10 thresholds"
+    );
+}
+
+#[test]
+fn a_clean_view_scores_about_the_ap_of_a_real_detector() {
+    // One person, unoccluded, seen from 3 to 8 m. HRNet-W32 scores about 0.75 AP on COCO's
+    // medium and large people; at 320 x 240 px a person 5 m away is a COCO "small" object
+    // (under 32 x 32 px of area), where the pixel floor dominates, so the model lands lower.
+    let scene = Scene::builtin("blank").unwrap();
+    let people = [person_at(0, Vec2::ZERO, &scene)];
+    let mut rng = ChaCha8Rng::seed_from_u64(12);
+    let mut similarities = Vec::new();
+    for k in 0..200 {
+        let distance = 3.0 + 5.0 * (k as f32 / 200.0);
+        let angle = k as f32 * 0.7;
+        let camera = camera_at(
+            Vec3::new(distance * angle.cos(), distance * angle.sin(), 2.5),
+            Vec3::new(0.0, 0.0, 1.0),
+        );
+        for d in detect(
+            &camera,
+            &people,
+            &scene,
+            &DetectorConfig::default(),
+            &mut rng,
+        ) {
+            let truth = people[0].pose.joints.map(|p| camera.sees(p));
+            similarities.push(object_keypoint_similarity(
+                &d.keypoints,
+                &truth,
+                d.bbox[2] * d.bbox[3],
+                0.3,
+            ));
+        }
+    }
+    let ap = keypoint_ap(&similarities);
+    assert!(
+        (0.35..0.9).contains(&ap),
+        "keypoint AP of clean views: {ap}"
+    );
+}
