@@ -25,7 +25,7 @@ r(X) = 1 - mean over joints of GM(error), GM(e) = 2 (e/c)^2 / ((e/c)^2 + 4), a l
 scoring 2, and r = 0 for fewer than two cameras. MPJPE is over the joints all cameras
 reconstruct. Full description: docs/cli-formats.md."#;
 
-/// Score every camera: the team reward r(N) of all cameras, each camera's Shapley value phi
+/// Options of `ctcr` (its help text is [`LONG_ABOUT`]).
 #[derive(Debug, clap::Args)]
 pub struct Args {
     #[command(flatten)]

@@ -18,11 +18,10 @@
 
 use activepose_geometry::Camera;
 use activepose_pose::estimate::{facing, human_center};
-use activepose_pose::skeleton::JOINT_COUNT;
-use activepose_pose::triangulation::{Keypoint, TriangulationConfig, View, triangulate};
+use activepose_pose::triangulation::{TriangulationConfig, triangulate, views_of};
 use activepose_sim::crowd::HumanId;
 use activepose_sim::drone::Drone;
-use activepose_sim::perception::Detection;
+use activepose_sim::perception::{Detection, labelled_keypoints};
 use activepose_sim::scene::Scene;
 use glam::Vec3;
 
@@ -70,22 +69,8 @@ pub fn team_estimates(
     let projections: Vec<_> = cameras.iter().map(Camera::projection_matrix).collect();
     (0..humans)
         .map(|h| {
-            let keypoints: Vec<[Keypoint; JOINT_COUNT]> = detections
-                .iter()
-                .map(|list| {
-                    list.iter()
-                        .find(|d| d.identity == HumanId(h))
-                        .map_or([Keypoint::MISSING; JOINT_COUNT], |d| d.keypoints)
-                })
-                .collect();
-            let views: Vec<View> = projections
-                .iter()
-                .zip(&keypoints)
-                .map(|(projection, k)| View {
-                    projection,
-                    keypoints: k,
-                })
-                .collect();
+            let keypoints = labelled_keypoints(detections, HumanId(h));
+            let views = views_of(&projections, &keypoints);
             let joints = triangulate(&views, config).ok()?.positions();
             Some(HumanEstimate {
                 centre: human_center(&joints)?,

@@ -488,3 +488,19 @@ pub fn keypoint_ap(similarities: &[f32]) -> f32 {
         .collect();
     shares.iter().sum::<f32>() / shares.len() as f32
 }
+
+/// Each camera's keypoints of the person it labels `identity` (all missing where it has none):
+/// the views the team triangulates that person from.
+pub fn labelled_keypoints(
+    detections: &[Vec<Detection>],
+    identity: HumanId,
+) -> Vec<[Keypoint; JOINT_COUNT]> {
+    detections
+        .iter()
+        .map(|list| {
+            list.iter()
+                .find(|d| d.identity == identity)
+                .map_or([Keypoint::MISSING; JOINT_COUNT], |d| d.keypoints)
+        })
+        .collect()
+}

@@ -23,7 +23,7 @@ use activepose_pose::estimate::human_center;
 use activepose_pose::reward::RewardConfig;
 use activepose_pose::shapley::ShapleyMethod;
 use activepose_pose::skeleton::JOINT_COUNT;
-use activepose_pose::triangulation::{Keypoint, TriangulationConfig, View, triangulate};
+use activepose_pose::triangulation::{TriangulationConfig, triangulate, views_of};
 use glam::Vec3;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -33,7 +33,7 @@ use crate::SimError;
 use crate::crowd::{Crowd, CrowdConfig, HumanId};
 use crate::drone::{ActionSpace, Drone, DroneConfig, fixed_formation};
 use crate::motion::{Motion, MotionConfig};
-use crate::perception::{Detection, DetectorConfig, detect};
+use crate::perception::{Detection, DetectorConfig, detect, labelled_keypoints};
 use crate::scene::Scene;
 
 /// Where cameras start.
@@ -374,22 +374,8 @@ impl World {
         let projections: Vec<ProjectionMatrix> =
             cameras.iter().map(|c| c.projection_matrix()).collect();
         // Each camera's keypoints for the person it labels as the target.
-        let target_keypoints: Vec<[Keypoint; JOINT_COUNT]> = detections
-            .iter()
-            .map(|list| {
-                list.iter()
-                    .find(|d| d.identity == HumanId(0))
-                    .map_or([Keypoint::MISSING; JOINT_COUNT], |d| d.keypoints)
-            })
-            .collect();
-        let views: Vec<View> = projections
-            .iter()
-            .zip(&target_keypoints)
-            .map(|(projection, keypoints)| View {
-                projection,
-                keypoints,
-            })
-            .collect();
+        let target_keypoints = labelled_keypoints(&detections, HumanId(0));
+        let views = views_of(&projections, &target_keypoints);
         let truth = self.crowd.target().pose.joints;
         let internal = |e: activepose_pose::PoseError| SimError::InvalidField {
             source_name: "world".into(),
