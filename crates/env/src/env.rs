@@ -318,15 +318,27 @@ impl CrowdPoseEnv {
     fn observations(&self, report: &StepReport) -> Vec<Vec<f32>> {
         let drones = self.world.drones();
         let cameras: Vec<_> = drones.iter().map(Drone::camera).collect();
-        let estimates = team_estimates(
-            &cameras,
-            &report.detections,
-            self.config.world.humans,
-            &self.config.world.triangulation,
-        );
+        let humans = self.config.world.humans;
+        let triangulation = &self.config.world.triangulation;
+        // With perfect messages every agent holds the same broadcast, so one estimate serves all.
+        let shared = report.agent_messages.is_empty().then(|| {
+            let projections: Vec<_> = cameras.iter().map(|c| c.projection_matrix()).collect();
+            team_estimates(&projections, &report.detections, humans, triangulation)
+        });
         let len = observation::observation_len(self.config.max_cameras);
         (0..drones.len())
             .map(|agent| {
+                let estimates = shared.clone().unwrap_or_else(|| {
+                    let (projections, detections): (Vec<_>, Vec<_>) = report.agent_messages[agent]
+                        .iter()
+                        .map(|m| {
+                            m.as_ref().map_or(([[0.0; 4]; 3], Vec::new()), |m| {
+                                (m.projection, m.detections.clone())
+                            })
+                        })
+                        .unzip();
+                    team_estimates(&projections, &detections, humans, triangulation)
+                });
                 let mut out = vec![0.0; len];
                 observation::write_observation(
                     &mut out,

@@ -16,7 +16,7 @@
 //! the walking area (x, y), `[-1, 3]` m (z), the camera box, the image, `+-10` m sideways and
 //! `[0, 20]` m ahead in camera frames.
 
-use activepose_geometry::Camera;
+use activepose_geometry::{Camera, ProjectionMatrix};
 use activepose_pose::estimate::{facing, human_center};
 use activepose_pose::triangulation::{TriangulationConfig, triangulate, views_of};
 use activepose_sim::crowd::HumanId;
@@ -59,18 +59,18 @@ pub struct HumanEstimate {
     pub facing: Option<Vec3>,
 }
 
-/// The team's estimate of every labelled person from the broadcast detections.
+/// The team's estimate of every labelled person from the detections each camera sent (with
+/// the projection matrix it had when it detected).
 pub fn team_estimates(
-    cameras: &[Camera],
+    projections: &[ProjectionMatrix],
     detections: &[Vec<Detection>],
     humans: usize,
     config: &TriangulationConfig,
 ) -> Vec<Option<HumanEstimate>> {
-    let projections: Vec<_> = cameras.iter().map(Camera::projection_matrix).collect();
     (0..humans)
         .map(|h| {
             let keypoints = labelled_keypoints(detections, HumanId(h));
-            let views = views_of(&projections, &keypoints);
+            let views = views_of(projections, &keypoints);
             let joints = triangulate(&views, config).ok()?.positions();
             Some(HumanEstimate {
                 centre: human_center(&joints)?,

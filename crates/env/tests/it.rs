@@ -206,3 +206,25 @@ mod vector {
         );
     }
 }
+
+#[test]
+fn lossy_messages_keep_the_api_contract() {
+    let world = WorldConfig {
+        comms: activepose_sim::comms::CommsConfig {
+            loss_probability: 0.3,
+            delay_steps: 1,
+        },
+        ..WorldConfig::default()
+    };
+    let config = EnvConfig {
+        world,
+        max_episode_steps: 20,
+        ..EnvConfig::default()
+    };
+    let s = scene("blank");
+    conformance::check(
+        || CrowdPoseEnv::new(s.clone(), config.clone(), 0).unwrap(),
+        25,
+    )
+    .unwrap();
+}

@@ -30,6 +30,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::SimError;
+use crate::comms::{Comms, CommsConfig, Message};
 use crate::crowd::{Crowd, CrowdConfig, HumanId};
 use crate::drone::{ActionSpace, Drone, DroneConfig, fixed_formation};
 use crate::motion::{Motion, MotionConfig};
@@ -83,6 +84,8 @@ pub struct WorldConfig {
     pub drone: DroneConfig,
     /// How commanded moves are executed (smoothing, noise, delay, OCA; all off by default).
     pub motion: MotionConfig,
+    /// Message loss and delay between cameras (default: lossless and immediate).
+    pub comms: CommsConfig,
     /// The crowd.
     pub crowd: CrowdConfig,
     /// The detector model.
@@ -107,6 +110,7 @@ impl Default for WorldConfig {
             dt_s: 0.2,
             drone: DroneConfig::default(),
             motion: MotionConfig::default(),
+            comms: CommsConfig::default(),
             crowd: CrowdConfig::default(),
             detector: DetectorConfig::default(),
             triangulation: TriangulationConfig::default(),
@@ -146,6 +150,7 @@ impl WorldConfig {
         }
         self.drone.validate()?;
         self.motion.validate()?;
+        self.comms.validate()?;
         self.crowd.validate()?;
         self.detector.validate()?;
         self.triangulation.validate().map_err(|e| {
@@ -169,8 +174,12 @@ pub struct StepReport {
     pub step: usize,
     /// Each camera's detections.
     pub detections: Vec<Vec<Detection>>,
-    /// The team's triangulated target (what every agent computes locally from the broadcast).
+    /// The team's triangulated target: what every agent computes from the broadcast (with
+    /// lossy or late messages, agent 0's local estimate).
     pub target_estimate: [Option<Vec3>; JOINT_COUNT],
+    /// With imperfect messages, per agent and per camera the message it held this step
+    /// (`None`: lost or late); empty when every message arrives at once.
+    pub agent_messages: Vec<Vec<Option<Message>>>,
     /// The target's true joints.
     pub target_truth: [Vec3; JOINT_COUNT],
     /// Per-joint error of the estimate, millimetres (`None`: lost).
@@ -197,9 +206,11 @@ pub struct World {
     /// Detector noise stream (separate, so that switching noise off leaves the crowd alone).
     detector_rng: ChaCha8Rng,
     steps: usize,
-    target_centre_estimate: Option<Vec3>,
+    /// Per agent, its latest local estimate of the target's centre (the aiming point).
+    target_centre_estimate: Vec<Option<Vec3>>,
     game: Option<TriangulationGame>,
     motion: Motion,
+    comms: Comms,
 }
 
 impl World {
@@ -217,8 +228,9 @@ impl World {
             scene,
             config,
             steps: 0,
-            target_centre_estimate: None,
+            target_centre_estimate: Vec::new(),
             game: None,
+            comms: Comms::new(CommsConfig::default(), seed),
             motion: Motion::new(MotionConfig::default(), 0, seed),
         };
         world.reset(seed)?;
@@ -237,8 +249,9 @@ impl World {
         self.detector_rng.set_stream(4);
         self.drones = start_drones(&self.scene, &self.config, &mut placement);
         self.motion = Motion::new(self.config.motion, self.config.cameras, seed);
+        self.comms = Comms::new(self.config.comms, seed);
         self.steps = 0;
-        self.target_centre_estimate = None;
+        self.target_centre_estimate = vec![None; self.config.cameras];
         Ok(())
     }
 
@@ -274,11 +287,14 @@ impl World {
     /// [`SimError::InvalidField`] for a missing camera action or an out-of-range component.
     pub fn step(&mut self, actions: &[Vec<usize>]) -> Result<StepReport, SimError> {
         self.check_actions(actions)?;
-        let aim = match self.config.aim {
-            AimSource::Estimate => self.target_centre_estimate,
-            AimSource::GroundTruth => Some(self.crowd.target().pose.center()),
-            AimSource::Off => None,
-        };
+        let truth_centre = self.crowd.target().pose.center();
+        let aims: Vec<Option<Vec3>> = (0..self.drones.len())
+            .map(|agent| match self.config.aim {
+                AimSource::Estimate => self.target_centre_estimate[agent],
+                AimSource::GroundTruth => Some(truth_centre),
+                AimSource::Off => None,
+            })
+            .collect();
         let commanded: Vec<Vec3> = self
             .drones
             .iter()
@@ -293,7 +309,9 @@ impl World {
             self.config.drone.move_step_m,
         );
         let mut overshoots = Vec::with_capacity(self.drones.len());
-        for ((drone, action), step) in self.drones.iter_mut().zip(actions).zip(executed) {
+        for (((drone, action), step), aim) in
+            self.drones.iter_mut().zip(actions).zip(executed).zip(aims)
+        {
             let overshoot = drone.translate(step, &self.scene.config.camera_box);
             overshoots.push(overshoot);
             match self.config.action_space {
@@ -386,9 +404,55 @@ impl World {
         let estimate = triangulate(&views, &self.config.triangulation)
             .map_err(internal)?
             .positions();
-        let target_estimate: [Option<Vec3>; JOINT_COUNT] = std::array::from_fn(|j| estimate[j]);
-        if let Some(centre) = human_center(&target_estimate) {
-            self.target_centre_estimate = Some(centre);
+        let mut target_estimate: [Option<Vec3>; JOINT_COUNT] = std::array::from_fn(|j| estimate[j]);
+        // What each agent holds: everything at once with perfect messages, else what arrived.
+        let agent_messages = if self.config.comms.is_perfect() {
+            Vec::new()
+        } else {
+            let broadcast = projections
+                .iter()
+                .zip(&detections)
+                .map(|(projection, detections)| Message {
+                    projection: *projection,
+                    detections: detections.clone(),
+                })
+                .collect();
+            self.comms.deliver(broadcast)
+        };
+        let agent_estimates: Vec<[Option<Vec3>; JOINT_COUNT]> = if agent_messages.is_empty() {
+            vec![target_estimate; self.drones.len()]
+        } else {
+            agent_messages
+                .iter()
+                .map(|messages| {
+                    let (projections, detections): (Vec<ProjectionMatrix>, Vec<Vec<Detection>>) =
+                        messages
+                            .iter()
+                            .map(|m| {
+                                m.as_ref().map_or(([[0.0; 4]; 3], Vec::new()), |m| {
+                                    (m.projection, m.detections.clone())
+                                })
+                            })
+                            .unzip();
+                    let keypoints = labelled_keypoints(&detections, HumanId(0));
+                    let positions = triangulate(
+                        &views_of(&projections, &keypoints),
+                        &self.config.triangulation,
+                    )
+                    .map(|t| t.positions())
+                    .unwrap_or_else(|_| vec![None; JOINT_COUNT]);
+                    std::array::from_fn(|j| positions[j])
+                })
+                .collect()
+        };
+        for (aim, estimate) in self.target_centre_estimate.iter_mut().zip(&agent_estimates) {
+            if let Some(centre) = human_center(estimate) {
+                *aim = Some(centre);
+            }
+        }
+        if !agent_messages.is_empty() {
+            // With imperfect messages the reported estimate is agent 0's.
+            target_estimate = agent_estimates[0];
         }
         let joint_errors_mm =
             std::array::from_fn(|j| target_estimate[j].map(|p| 1000.0 * p.distance(truth[j])));
@@ -422,6 +486,7 @@ impl World {
             step: self.steps,
             detections,
             target_estimate,
+            agent_messages,
             target_truth: truth,
             joint_errors_mm,
             team_reward: scores.team_reward,

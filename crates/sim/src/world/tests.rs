@@ -167,3 +167,45 @@ fn a_cloned_world_can_try_actions_and_come_back() {
     let replayed = world.step(&push).unwrap();
     assert_eq!(tried, replayed);
 }
+
+#[test]
+fn lost_messages_leave_each_agent_with_its_own_view() {
+    let scene = Arc::new(Scene::builtin("blank").unwrap());
+    let run = |comms: crate::comms::CommsConfig| {
+        let config = WorldConfig {
+            cameras: 4,
+            humans: 1,
+            comms,
+            ..WorldConfig::default()
+        };
+        let mut world = World::new(scene.clone(), config, 4).unwrap();
+        (0..10)
+            .map(|_| world.step(&stay(4)).unwrap())
+            .collect::<Vec<_>>()
+    };
+    let lossless = run(crate::comms::CommsConfig::default());
+    assert!(lossless.iter().all(|r| r.agent_messages.is_empty()));
+    assert!(
+        lossless
+            .iter()
+            .any(|r| r.target_estimate.iter().any(Option::is_some))
+    );
+    // Every teammate's message lost: one view cannot triangulate anything.
+    let deaf = run(crate::comms::CommsConfig {
+        loss_probability: 1.0,
+        delay_steps: 0,
+    });
+    assert!(
+        deaf.iter()
+            .all(|r| r.target_estimate.iter().all(Option::is_none))
+    );
+    // The reward is the simulator's: it still sees every camera.
+    assert_eq!(deaf[0].team_reward, lossless[0].team_reward);
+    // Late messages: on the first step nothing from teammates has arrived yet.
+    let late = run(crate::comms::CommsConfig {
+        loss_probability: 0.0,
+        delay_steps: 2,
+    });
+    assert!(late[0].target_estimate.iter().all(Option::is_none));
+    assert!(late[5].target_estimate.iter().any(Option::is_some));
+}
