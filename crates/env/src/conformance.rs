@@ -200,15 +200,21 @@ pub fn check(make: impl Fn() -> CrowdPoseEnv, steps: usize) -> Result<(), Confor
             env.config().max_episode_steps
         )
     })?;
-    // reset(None) continues the seed stream: a new episode, not a replay.
-    let (first, _) = env
-        .reset(Some(3))
+    // reset(None) continues the seed stream: a new episode (new people), not a replay. The
+    // state holds where everyone is; first observations can coincide (fixed cameras that
+    // have seen nothing yet).
+    env.reset(Some(3))
         .map_err(|e| ConformanceError(e.to_string()))?;
-    let (second, _) = env
-        .reset(None)
+    let first = env.state();
+    env.reset(None)
         .map_err(|e| ConformanceError(e.to_string()))?;
-    ensure(first != second, || {
+    ensure(first != env.state(), || {
         "reset(None) must start a new episode, not replay the last one".into()
+    })?;
+    env.reset(Some(3))
+        .map_err(|e| ConformanceError(e.to_string()))?;
+    ensure(first == env.state(), || {
+        "reset(Some(seed)) must replay the same episode start".into()
     })?;
     Ok(())
 }
