@@ -10,6 +10,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::SimError;
 use crate::body::{BodyPose, BodyShape};
+use crate::clip::MotionClip;
 use crate::gait::{GaitConfig, walking_pose};
 use crate::scene::Scene;
 
@@ -45,6 +46,9 @@ pub struct CrowdConfig {
     pub turn_rate_deg_s: f32,
     /// The walking gait.
     pub gait: GaitConfig,
+    /// Share of people who, instead of walking, perform one of the shipped motion clips in
+    /// place (kicks, punches, spins, dances, ...; `clip::BUILTIN`).
+    pub clip_share: f32,
 }
 
 impl Default for CrowdConfig {
@@ -62,6 +66,7 @@ impl Default for CrowdConfig {
             obstacle_time_horizon_s: 1.0,
             turn_rate_deg_s: 360.0,
             gait: GaitConfig::default(),
+            clip_share: 0.2,
         }
     }
 }
@@ -92,6 +97,9 @@ impl CrowdConfig {
                 self.height_min,
                 "0.5 <= height_min <= height_max <= 2.5 m",
             ));
+        }
+        if !(0.0..=1.0).contains(&self.clip_share) {
+            return Err(fail("clip_share", self.clip_share, "[0, 1]"));
         }
         if !(self.spawn_shrink > 0.0 && self.spawn_shrink <= 1.0) {
             return Err(fail("spawn_shrink", self.spawn_shrink, "(0, 1]"));
@@ -131,8 +139,35 @@ pub struct Person {
     pub preferred_speed: f32,
     /// Gait phase, radians.
     pub phase: f32,
+    /// What the person is doing.
+    pub activity: Activity,
     /// The body this step.
     pub pose: BodyPose,
+}
+
+/// What a person does.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Activity {
+    /// Walking to goals with the gait model.
+    Walking,
+    /// Performing a motion clip in place.
+    Performing {
+        /// Index into `clip::BUILTIN`.
+        clip: usize,
+        /// Time into the clip, seconds.
+        time_s: f32,
+    },
+}
+
+/// The shipped clips, parsed once.
+fn clips() -> &'static [MotionClip] {
+    static CLIPS: std::sync::OnceLock<Vec<MotionClip>> = std::sync::OnceLock::new();
+    CLIPS.get_or_init(|| {
+        crate::clip::BUILTIN
+            .iter()
+            .map(|(name, _)| MotionClip::builtin(name).expect("shipped clips parse"))
+            .collect()
+    })
 }
 
 /// Everyone in the scene and the random streams that move them.
@@ -204,16 +239,17 @@ impl Crowd {
             let preferred_speed = spawn.random_range(config.speed_min..=config.speed_max);
             let phase = spawn.random_range(0.0..std::f32::consts::TAU);
             let goal = pick_goal(&mut goals, scene, config);
-            let pose = walking_pose(
-                &shape,
-                &config.gait,
-                phase,
-                0.0,
-                position,
-                heading,
-                &scene.terrain,
-            );
-            people.push(Person {
+            // The target always walks; others may perform a clip.
+            let activity = if id > 0 && spawn.random::<f32>() < config.clip_share {
+                let clip = spawn.random_range(0..clips().len());
+                Activity::Performing {
+                    clip,
+                    time_s: spawn.random_range(0.0..clips()[clip].duration()),
+                }
+            } else {
+                Activity::Walking
+            };
+            let mut person = Person {
                 id: HumanId(id),
                 shape,
                 position,
@@ -222,8 +258,19 @@ impl Crowd {
                 goal,
                 preferred_speed,
                 phase,
-                pose,
-            });
+                activity,
+                pose: walking_pose(
+                    &shape,
+                    &config.gait,
+                    phase,
+                    0.0,
+                    position,
+                    heading,
+                    &scene.terrain,
+                ),
+            };
+            person.pose = body_of(&person, 0.0, &config.gait, scene);
+            people.push(person);
         }
         let obstacles = scene
             .obstacles()
@@ -281,6 +328,9 @@ impl Crowd {
                     .filter(|(j, _)| *j != i)
                     .map(|(_, a)| Cow::Borrowed(a))
                     .collect();
+                if matches!(person.activity, Activity::Performing { .. }) {
+                    return Vec2::ZERO;
+                }
                 let to_goal = person.goal - person.position;
                 let preferred = to_goal.normalize_or_zero()
                     * person.preferred_speed.min(to_goal.length() / dt_s);
@@ -319,19 +369,35 @@ impl Crowd {
                     .gait
                     .phase_advance(moved.length(), person.shape.height))
             .rem_euclid(std::f32::consts::TAU);
-            if person.position.distance(person.goal) < self.config.goal_tolerance_m {
+            if let Activity::Performing { time_s, .. } = &mut person.activity {
+                *time_s += dt_s;
+            } else if person.position.distance(person.goal) < self.config.goal_tolerance_m {
                 person.goal = pick_goal(&mut self.goals, scene, &self.config);
             }
-            person.pose = walking_pose(
-                &person.shape,
-                &self.config.gait,
-                person.phase,
-                speed,
-                person.position,
-                person.heading,
-                &scene.terrain,
-            );
+            person.pose = body_of(person, speed, &self.config.gait, scene);
         }
+    }
+}
+
+/// The body of `person` now: the walking gait at `speed`, or their clip's current frame.
+fn body_of(person: &Person, speed: f32, gait: &GaitConfig, scene: &Scene) -> BodyPose {
+    match person.activity {
+        Activity::Walking => walking_pose(
+            &person.shape,
+            gait,
+            person.phase,
+            speed,
+            person.position,
+            person.heading,
+            &scene.terrain,
+        ),
+        Activity::Performing { clip, time_s } => clips()[clip].pose_at(
+            time_s,
+            person.shape.height,
+            person.position,
+            scene.terrain.height(person.position),
+            person.heading,
+        ),
     }
 }
 

@@ -20,6 +20,7 @@
 mod error;
 
 pub mod body;
+pub mod clip;
 pub mod comms;
 pub mod crowd;
 pub mod drone;

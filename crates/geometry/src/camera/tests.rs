@@ -158,8 +158,12 @@ proptest! {
         match camera.project(p) {
             Some(uv) => {
                 prop_assert!(h[2] > 0.0);
-                prop_assert!((h[0] / h[2] - uv.x as f64).abs() < 5e-2 * (1.0 + (uv.x as f64).abs() / 1e3));
-                prop_assert!((h[1] / h[2] - uv.y as f64).abs() < 5e-2 * (1.0 + (uv.y as f64).abs() / 1e3));
+                // f32 projection loses relative precision as the depth goes to zero (the
+                // depth itself carries ~1e-6 m of rounding): scale the tolerance with it.
+                let rounding = 4e-6 * (1.0 + f64::from(p.length()) + f64::from(pose.position.length())) / h[2];
+                let tolerance = |u: f64| 5e-2 * (1.0 + u.abs() / 1e3) + u.abs() * rounding;
+                prop_assert!((h[0] / h[2] - uv.x as f64).abs() < tolerance(uv.x as f64));
+                prop_assert!((h[1] / h[2] - uv.y as f64).abs() < tolerance(uv.y as f64));
             }
             None => prop_assert!(h[2] < 1e-4),
         }

@@ -150,13 +150,33 @@ impl NormalBlock {
         let inverse = adjugate.map(|i| i * inv_det);
         let a_inv_b = y * inv_det;
         let start = if x1.is_finite() { x1 } else { -a_inv_b };
-        Refinement {
+        match (Refinement {
             inverse,
             b,
             a_inv_b,
             inv_schur: det / schur_det,
-        }
+        })
         .finish(-a_inv_b, start, ratio)
+        {
+            Some((point, true)) => Some(point),
+            // Two nearly equal smallest eigenvalues (an inconsistent view pushing the point far
+            // away): inverse iteration crawls, so take the eigenvector directly.
+            _ => self.solve_by_eigen_decomposition(),
+        }
+    }
+
+    /// The smallest eigenvector of the block by a full symmetric eigen-decomposition
+    /// (nalgebra), de-homogenised: the slow but always exact fallback.
+    fn solve_by_eigen_decomposition(&self) -> Option<DVec3> {
+        let m = nalgebra::Matrix4::from_fn(|r, c| self.to_matrix()[r][c]);
+        let eigen = nalgebra::SymmetricEigen::new(m);
+        let smallest = eigen.eigenvalues.imin();
+        let v = eigen.eigenvectors.column(smallest);
+        if v[3].is_nan() || v[3].abs() <= 1e-12 * v.norm() {
+            return None;
+        }
+        let point = DVec3::new(v[0] / v[3], v[1] / v[3], v[2] / v[3]);
+        point.is_finite().then_some(point)
     }
 
     /// [`NormalBlock::solve_with`] of two blocks at once, bit for bit the same results.
@@ -319,14 +339,16 @@ impl Refinement {
     /// Inverse iteration from `x1` (one step past `x0`) until the distance left is bounded
     /// below [`REFINEMENT_TOLERANCE_M`]. Linear convergence: what is left is about the last
     /// step times `ratio / (1 - ratio)`; `ratio` starts at its bound and is then observed.
-    fn finish(&self, x0: DVec3, x1: DVec3, mut ratio: f64) -> Option<DVec3> {
+    fn finish(&self, x0: DVec3, x1: DVec3, mut ratio: f64) -> Option<(DVec3, bool)> {
         let tolerance_squared = REFINEMENT_TOLERANCE_M * REFINEMENT_TOLERANCE_M;
         let mut step = x1.distance_squared(x0);
         let mut point = x1;
+        let mut converged = false;
         for _ in 1..MAX_REFINEMENT_STEPS {
             if step.is_nan()
                 || step * ratio * ratio <= tolerance_squared * (1.0 - ratio) * (1.0 - ratio)
             {
+                converged = true;
                 break;
             }
             // Solve M [y; w] = [point; 1] by block elimination, then de-homogenise.
@@ -342,7 +364,7 @@ impl Refinement {
             step = next_step;
             point = next;
         }
-        point.is_finite().then_some(point)
+        point.is_finite().then_some((point, converged))
     }
 }
 

@@ -423,3 +423,24 @@ fn a_fit_behind_the_cameras_is_kept_with_its_error() {
     let joint = result.joints[0].expect("kept, as the subset fits of the reward keep it");
     assert!((joint.position - behind).length() < 1e-3);
 }
+
+#[test]
+fn an_outlier_pushing_the_point_far_away_still_matches_the_svd() {
+    // Two views, one an outlier: the two smallest singular values nearly coincide and the DLT
+    // point lies metres away, where inverse iteration crawls (found by proptest).
+    let noise = SyntheticNoise {
+        pixel_sigma: 3.0,
+        dropout: 0.0,
+        outlier_rate: 0.1,
+        outlier_px: 30.0,
+    };
+    let scene = ring_scene(2, 3.5, noise, 2587);
+    let views = scene.views();
+    let result = triangulate(&views, &TriangulationConfig::default()).unwrap();
+    let found = result.joints[10].unwrap().position.as_dvec3();
+    let reference = svd_dlt(&views, 10);
+    assert!(
+        (found - reference).length() < 1e-5 * (1.0 + reference.length()),
+        "{found} vs {reference}"
+    );
+}

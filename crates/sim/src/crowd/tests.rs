@@ -36,7 +36,16 @@ fn spawn_respects_the_area_the_gap_and_the_obstacles() {
 #[test]
 fn two_people_head_on_keep_their_distance() {
     let scene = Scene::builtin("blank").unwrap();
-    let mut crowd = Crowd::new(&scene, 2, &CrowdConfig::default(), 0).unwrap();
+    let mut crowd = Crowd::new(
+        &scene,
+        2,
+        &CrowdConfig {
+            clip_share: 0.0,
+            ..CrowdConfig::default()
+        },
+        0,
+    )
+    .unwrap();
     let people = &mut crowd.people;
     people[0].position = Vec2::new(-3.0, 0.0);
     people[0].goal = Vec2::new(3.0, 0.0);
@@ -58,7 +67,16 @@ fn two_people_head_on_keep_their_distance() {
 #[test]
 fn a_crowd_walks_without_collisions_or_leaving_the_area() {
     let scene = Scene::builtin("school_gym").unwrap();
-    let mut crowd = Crowd::new(&scene, 7, &CrowdConfig::default(), 3).unwrap();
+    let mut crowd = Crowd::new(
+        &scene,
+        7,
+        &CrowdConfig {
+            clip_share: 0.0,
+            ..CrowdConfig::default()
+        },
+        3,
+    )
+    .unwrap();
     let start: Vec<Vec2> = crowd.people().iter().map(|p| p.position).collect();
     let mut closest = f32::INFINITY;
     for _ in 0..300 {
@@ -126,4 +144,41 @@ fn bad_configs_are_refused() {
     };
     assert!(Crowd::new(&scene, 7, &tight, 0).is_err(), "no room");
     assert!((wrap_angle(3.0 * std::f32::consts::PI) - std::f32::consts::PI).abs() < 1e-5);
+}
+
+#[test]
+fn performers_act_in_place_and_the_target_walks() {
+    let scene = Scene::builtin("blank").unwrap();
+    let config = CrowdConfig {
+        clip_share: 1.0,
+        ..CrowdConfig::default()
+    };
+    let mut crowd = Crowd::new(&scene, 5, &config, 2).unwrap();
+    assert_eq!(crowd.target().activity, Activity::Walking);
+    assert!(
+        crowd.people()[1..]
+            .iter()
+            .all(|p| matches!(p.activity, Activity::Performing { .. }))
+    );
+    let start: Vec<_> = crowd
+        .people()
+        .iter()
+        .map(|p| (p.position, p.pose))
+        .collect();
+    for _ in 0..10 {
+        crowd.step(&scene, 0.2);
+    }
+    for (person, (position, pose)) in crowd.people()[1..].iter().zip(&start[1..]) {
+        assert_eq!(person.position, *position, "performers stay put");
+        assert_ne!(person.pose.joints, pose.joints, "and move their bodies");
+    }
+    assert!(crowd.target().position != start[0].0, "the target walks");
+    assert!(
+        CrowdConfig {
+            clip_share: 1.5,
+            ..CrowdConfig::default()
+        }
+        .validate()
+        .is_err()
+    );
 }

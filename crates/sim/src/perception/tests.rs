@@ -25,6 +25,7 @@ fn person_at(id: usize, position: Vec2, scene: &Scene) -> Person {
         goal: position,
         preferred_speed: 1.0,
         phase: 0.0,
+        activity: crate::crowd::Activity::Walking,
         pose,
     }
 }
