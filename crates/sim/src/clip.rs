@@ -30,7 +30,7 @@ mod offsets {
     pub const NECK: Vec3 = Vec3::new(0.0, 0.895576 * S, 0.0);
     pub const RIGHT_HIP: Vec3 = Vec3::new(0.0, 0.0, 0.339548 * S);
     pub const KNEE: Vec3 = Vec3::new(0.0, -1.686184 * S, 0.0);
-    pub const ANKLE: Vec3 = Vec3::new(0.0, -1.639480 * S, 0.0);
+    pub const ANKLE: Vec3 = Vec3::new(0.0, -1.63948 * S, 0.0);
     pub const RIGHT_SHOULDER: Vec3 = Vec3::new(-0.0962 * S, 0.974 * S, 0.73244 * S);
     pub const ELBOW: Vec3 = Vec3::new(0.0, -1.099152 * S, 0.0);
     pub const WRIST: Vec3 = Vec3::new(0.0, -1.035788 * S, 0.0);
