@@ -104,6 +104,39 @@ impl Joint {
     }
 }
 
+/// The evaluated joints of one side of the body.
+#[derive(Debug, Clone, Copy, PartialEq)]
+#[expect(missing_docs, reason = "the field names are the joint names")]
+pub struct Side<T> {
+    pub shoulder: T,
+    pub elbow: T,
+    pub wrist: T,
+    pub hip: T,
+    pub knee: T,
+    pub ankle: T,
+    pub eye: T,
+}
+
+/// The 14 joints in skeleton order from the person's left and right sides.
+pub fn from_sides<T: Copy>(left: Side<T>, right: Side<T>) -> [T; JOINT_COUNT] {
+    Joint::ALL.map(|joint| {
+        let side = if joint.index().is_multiple_of(2) {
+            &left
+        } else {
+            &right
+        };
+        match joint {
+            Joint::LeftShoulder | Joint::RightShoulder => side.shoulder,
+            Joint::LeftElbow | Joint::RightElbow => side.elbow,
+            Joint::LeftWrist | Joint::RightWrist => side.wrist,
+            Joint::LeftHip | Joint::RightHip => side.hip,
+            Joint::LeftKnee | Joint::RightKnee => side.knee,
+            Joint::LeftAnkle | Joint::RightAnkle => side.ankle,
+            Joint::LeftEye | Joint::RightEye => side.eye,
+        }
+    })
+}
+
 /// Joint positions of a person of `height_m` standing upright at the origin with the feet on
 /// `z = 0`, facing world `+x`, arms hanging slightly away from the body.
 ///
@@ -154,6 +187,24 @@ mod tests {
         assert_eq!(Joint::LeftShoulder.coco_index(), 5);
         assert_eq!(Joint::RightAnkle.coco_index(), 16);
         assert_eq!(Joint::RightEye.coco_index(), 2);
+    }
+
+    #[test]
+    fn sides_land_in_skeleton_order() {
+        let side = |base: usize| Side {
+            shoulder: base,
+            elbow: base + 1,
+            wrist: base + 2,
+            hip: base + 3,
+            knee: base + 4,
+            ankle: base + 5,
+            eye: base + 6,
+        };
+        let joints = from_sides(side(0), side(10));
+        assert_eq!(joints[Joint::LeftShoulder.index()], 0);
+        assert_eq!(joints[Joint::RightWrist.index()], 12);
+        assert_eq!(joints[Joint::LeftAnkle.index()], 5);
+        assert_eq!(joints[Joint::RightEye.index()], 16);
     }
 
     #[test]

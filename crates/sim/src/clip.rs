@@ -13,7 +13,7 @@
 use glam::{Mat3, Quat, Vec2, Vec3};
 use serde::Deserialize;
 
-use activepose_pose::skeleton::{JOINT_COUNT, Joint};
+use activepose_pose::skeleton::{JOINT_COUNT, Joint, Side, from_sides};
 
 use crate::SimError;
 use crate::body::BodyPose;
@@ -128,22 +128,26 @@ fn skeleton(frame: &[f32]) -> Skeleton {
         arm(offsets::RIGHT_SHOULDER * mirror, &frame[39..43], frame[43]);
     let right_eye = neck_at + neck * offsets::RIGHT_EYE;
     let left_eye = neck_at + neck * (offsets::RIGHT_EYE * mirror);
-    let joints = Joint::ALL.map(|joint| match joint {
-        Joint::LeftShoulder => left_shoulder,
-        Joint::RightShoulder => right_shoulder,
-        Joint::LeftElbow => left_elbow,
-        Joint::RightElbow => right_elbow,
-        Joint::LeftWrist => left_wrist,
-        Joint::RightWrist => right_wrist,
-        Joint::LeftHip => left_hip,
-        Joint::RightHip => right_hip,
-        Joint::LeftKnee => left_knee,
-        Joint::RightKnee => right_knee,
-        Joint::LeftAnkle => left_ankle,
-        Joint::RightAnkle => right_ankle,
-        Joint::LeftEye => left_eye,
-        Joint::RightEye => right_eye,
-    });
+    let joints = from_sides(
+        Side {
+            shoulder: left_shoulder,
+            elbow: left_elbow,
+            wrist: left_wrist,
+            hip: left_hip,
+            knee: left_knee,
+            ankle: left_ankle,
+            eye: left_eye,
+        },
+        Side {
+            shoulder: right_shoulder,
+            elbow: right_elbow,
+            wrist: right_wrist,
+            hip: right_hip,
+            knee: right_knee,
+            ankle: right_ankle,
+            eye: right_eye,
+        },
+    );
     Skeleton {
         joints,
         neck: neck_at,

@@ -4,7 +4,9 @@
 
 use std::f32::consts::{PI, TAU};
 
-use activepose_pose::skeleton::{JOINT_COUNT, Joint};
+#[cfg(test)]
+use activepose_pose::skeleton::Joint;
+use activepose_pose::skeleton::{JOINT_COUNT, Side, from_sides};
 use glam::{Mat3, Vec2, Vec3};
 use serde::{Deserialize, Serialize};
 
@@ -105,22 +107,27 @@ pub fn walking_pose(
     let (left_shoulder, left_elbow, left_wrist) = arm(1.0, phase + PI);
     let (right_shoulder, right_elbow, right_wrist) = arm(-1.0, phase);
     let face = neck + Vec3::new(0.05 * h, 0.0, shape.eye_height() - shape.shoulder_height());
-    let local: [Vec3; JOINT_COUNT] = Joint::ALL.map(|joint| match joint {
-        Joint::LeftShoulder => left_shoulder,
-        Joint::RightShoulder => right_shoulder,
-        Joint::LeftElbow => left_elbow,
-        Joint::RightElbow => right_elbow,
-        Joint::LeftWrist => left_wrist,
-        Joint::RightWrist => right_wrist,
-        Joint::LeftHip => left_hip,
-        Joint::RightHip => right_hip,
-        Joint::LeftKnee => left_knee,
-        Joint::RightKnee => right_knee,
-        Joint::LeftAnkle => left_ankle,
-        Joint::RightAnkle => right_ankle,
-        Joint::LeftEye => face + Vec3::new(0.0, 0.018 * h, 0.0),
-        Joint::RightEye => face + Vec3::new(0.0, -0.018 * h, 0.0),
-    });
+    let eye = |side: f32| face + Vec3::new(0.0, side * 0.018 * h, 0.0);
+    let local: [Vec3; JOINT_COUNT] = from_sides(
+        Side {
+            shoulder: left_shoulder,
+            elbow: left_elbow,
+            wrist: left_wrist,
+            hip: left_hip,
+            knee: left_knee,
+            ankle: left_ankle,
+            eye: eye(1.0),
+        },
+        Side {
+            shoulder: right_shoulder,
+            elbow: right_elbow,
+            wrist: right_wrist,
+            hip: right_hip,
+            knee: right_knee,
+            ankle: right_ankle,
+            eye: eye(-1.0),
+        },
+    );
     let head_top = neck + Vec3::new(0.02 * h, 0.0, h - shape.shoulder_height());
     // To the world: turn to the heading, then lift the pelvis until the lower foot stands on
     // the ground under it.
