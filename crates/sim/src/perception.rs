@@ -170,12 +170,32 @@ struct Footprint {
     lo: Vec2,
     hi: Vec2,
     nearest: f32,
+    /// The projected axis, pixels, and the pixel radius around it holding the capsule (zero
+    /// for the union of a body's footprints, which uses the box alone).
+    axis: (Vec2, Vec2),
+    radius_px: f32,
 }
 
 impl Footprint {
     #[inline]
     fn may_hide(&self, uv: Vec2, depth: f32) -> bool {
         self.nearest < depth && uv.cmpge(self.lo).all() && uv.cmple(self.hi).all()
+    }
+
+    /// [`Footprint::may_hide`] with the tighter test against the projected capsule.
+    #[inline]
+    fn may_hide_exactly(&self, uv: Vec2, depth: f32) -> bool {
+        if !self.may_hide(uv, depth) {
+            return false;
+        }
+        let (a, b) = self.axis;
+        let ab = b - a;
+        let t = if ab.length_squared() > 0.0 {
+            ((uv - a).dot(ab) / ab.length_squared()).clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+        uv.distance_squared(a + t * ab) <= self.radius_px * self.radius_px
     }
 }
 
@@ -194,6 +214,8 @@ impl Occluder {
                 .iter()
                 .fold(Vec2::splat(f32::NEG_INFINITY), |hi, b| hi.max(b.hi)),
             nearest: f.iter().fold(f32::INFINITY, |n, b| n.min(b.nearest)),
+            axis: (Vec2::ZERO, Vec2::ZERO),
+            radius_px: 0.0,
         });
         Self {
             id: person.id,
@@ -211,10 +233,9 @@ impl Occluder {
             return false;
         }
         match &self.footprints {
-            Some(footprints) => footprints
-                .iter()
-                .zip(&self.capsules)
-                .any(|(f, c)| f.may_hide(uv, depth) && c.intersects_segment(centre, target)),
+            Some(footprints) => footprints.iter().zip(&self.capsules).any(|(f, c)| {
+                f.may_hide_exactly(uv, depth) && c.intersects_segment(centre, target)
+            }),
             None => self
                 .capsules
                 .iter()
@@ -230,12 +251,14 @@ impl Occluder {
 fn footprint(capsule: &activepose_geometry::Capsule, camera: &Camera) -> Option<Footprint> {
     let k = &camera.intrinsics;
     let focal = k.fx.max(k.fy);
-    let (mut lo, mut hi, mut nearest) = (
+    let (mut lo, mut hi, mut nearest, mut radius_px) = (
         Vec2::splat(f32::INFINITY),
         Vec2::splat(f32::NEG_INFINITY),
         f32::INFINITY,
+        0.0f32,
     );
-    for end in [capsule.a, capsule.b] {
+    let mut ends = [Vec2::ZERO; 2];
+    for (slot, end) in ends.iter_mut().zip([capsule.a, capsule.b]) {
         let p = camera.to_camera(end);
         let near = p.z - capsule.radius;
         if near <= 0.05 {
@@ -246,8 +269,18 @@ fn footprint(capsule: &activepose_geometry::Capsule, camera: &Camera) -> Option<
         lo = lo.min(uv - margin);
         hi = hi.max(uv + margin);
         nearest = nearest.min(near);
+        radius_px = radius_px.max(margin);
+        *slot = uv;
     }
-    Some(Footprint { lo, hi, nearest })
+    // Points between the ends are no nearer than the nearer end, so the larger margin holds
+    // the whole projected capsule.
+    Some(Footprint {
+        lo,
+        hi,
+        nearest,
+        axis: (ends[0], ends[1]),
+        radius_px,
+    })
 }
 
 /// The geometry of one person in one camera before any noise.
