@@ -4,6 +4,7 @@ use std::sync::Arc;
 
 use activepose_pose::metrics::{FrameMetrics, LostJoints, MetricAccumulator};
 use activepose_pose::triangulation::TriangulationConfig;
+use activepose_sim::drone::Topology;
 use activepose_sim::scene::Scene;
 use activepose_sim::world::{AimSource, Placement, World, WorldConfig};
 use clap::ValueEnum;
@@ -37,6 +38,10 @@ pub struct Args {
     /// Seed of the first episode.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// A larger fixed topology of the paper (sets the camera count): two-rings6, octagon8,
+    /// double-octagon16, two-octagons16, high-outer-ring16, three-rings24.
+    #[arg(long, value_enum)]
+    pub topology: Option<TopologyArg>,
     /// Scale the fixed formation's distances from the area's centre (cameras re-aimed at it).
     #[arg(long, default_value_t = 1.0)]
     pub formation_scale: f32,
@@ -108,6 +113,36 @@ fn camera_record(drone: &activepose_sim::drone::Drone) -> crate::input::RawCamer
     }
 }
 
+/// `--topology` values.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
+pub enum TopologyArg {
+    /// 6 cameras.
+    TwoRings6,
+    /// 8 cameras.
+    Octagon8,
+    /// 16 cameras.
+    DoubleOctagon16,
+    /// 16 cameras.
+    TwoOctagons16,
+    /// 16 cameras.
+    HighOuterRing16,
+    /// 24 cameras.
+    ThreeRings24,
+}
+
+impl TopologyArg {
+    fn topology(self) -> Topology {
+        match self {
+            TopologyArg::TwoRings6 => Topology::TwoRings6,
+            TopologyArg::Octagon8 => Topology::Octagon8,
+            TopologyArg::DoubleOctagon16 => Topology::DoubleOctagon16,
+            TopologyArg::TwoOctagons16 => Topology::TwoOctagons16,
+            TopologyArg::HighOuterRing16 => Topology::HighOuterRing16,
+            TopologyArg::ThreeRings24 => Topology::ThreeRings24,
+        }
+    }
+}
+
 /// `--policy` values.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum, Serialize)]
 #[serde(rename_all = "snake_case")]
@@ -156,8 +191,14 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     } else {
         TriangulationConfig::default()
     };
+    let topology = args.topology.map(TopologyArg::topology);
+    let cams = topology.map_or(args.cams, |t| {
+        t.drones(glam::Vec2::ZERO, activepose_geometry::Intrinsics::default())
+            .len()
+    });
     let config = WorldConfig {
-        cameras: args.cams,
+        cameras: cams,
+        topology,
         humans: args.humans,
         placement: Placement::Fixed,
         formation_scale: args.formation_scale,
@@ -193,7 +234,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         let mut policy_rng = ChaCha8Rng::seed_from_u64(seed);
         policy_rng.set_stream(9);
         for _ in 0..args.steps {
-            let actions: Vec<Vec<usize>> = (0..args.cams)
+            let actions: Vec<Vec<usize>> = (0..cams)
                 .map(|_| match args.policy {
                     PolicyArg::Fixed => vec![1, 1, 1],
                     PolicyArg::Random => (0..3).map(|_| policy_rng.random_range(0..3)).collect(),
@@ -267,7 +308,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         .map_or(0.0, |(_, v)| *v);
     let report = Report {
         scene: world.scene().config.name.clone(),
-        cams: args.cams,
+        cams,
         humans: args.humans,
         policy: args.policy,
         episodes: args.episodes,

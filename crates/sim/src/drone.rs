@@ -229,6 +229,75 @@ pub fn fixed_formation(cameras: usize, intrinsics: Intrinsics) -> Option<Vec<Dro
     }
 }
 
+/// The larger fixed topologies of the paper's appendix (more passive cameras than the active
+/// team), all facing the area's centre. Ring radii the paper leaves out are 5 m (inner) and
+/// 7.19 m (outer); `pitch -35 deg at 3 m` is the standard ring.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Topology {
+    /// 6: two rings of 3, the outer at 1.5 m height and pitch 0, turned 60 deg.
+    TwoRings6,
+    /// 8: an octagon.
+    Octagon8,
+    /// 16: a double octagon, radius 5 m at 3 m (pitch -35 deg) and 7.19 m at 1.5 m (pitch 0).
+    DoubleOctagon16,
+    /// 16: two octagons, the second at 2.5 m, pitch -45 deg, turned 22.5 deg.
+    TwoOctagons16,
+    /// 16: an octagon and an outer octagon at 4 m, pitch -30 deg.
+    HighOuterRing16,
+    /// 24: the double octagon plus a third octagon at 4 m, pitch -50 deg.
+    ThreeRings24,
+}
+
+impl Topology {
+    /// Every topology.
+    pub const ALL: [Topology; 6] = [
+        Topology::TwoRings6,
+        Topology::Octagon8,
+        Topology::DoubleOctagon16,
+        Topology::TwoOctagons16,
+        Topology::HighOuterRing16,
+        Topology::ThreeRings24,
+    ];
+
+    /// The cameras, around `centre` (x, y).
+    pub fn drones(self, centre: Vec2, intrinsics: Intrinsics) -> Vec<Drone> {
+        // (count, radius m, height m, pitch deg, turn deg)
+        let rings: &[(usize, f32, f32, f32, f32)] = match self {
+            Topology::TwoRings6 => &[(3, 5.0, 3.0, -35.0, 0.0), (3, 7.19, 1.5, 0.0, 60.0)],
+            Topology::Octagon8 => &[(8, 5.0, 3.0, -35.0, 0.0)],
+            Topology::DoubleOctagon16 => &[(8, 5.0, 3.0, -35.0, 0.0), (8, 7.19, 1.5, 0.0, 22.5)],
+            Topology::TwoOctagons16 => &[(8, 5.0, 3.0, -35.0, 0.0), (8, 5.0, 2.5, -45.0, 22.5)],
+            Topology::HighOuterRing16 => &[(8, 5.0, 3.0, -35.0, 0.0), (8, 7.19, 4.0, -30.0, 22.5)],
+            Topology::ThreeRings24 => &[
+                (8, 5.0, 3.0, -35.0, 0.0),
+                (8, 7.19, 1.5, 0.0, 22.5),
+                (8, 7.19, 4.0, -50.0, 11.25),
+            ],
+        };
+        rings
+            .iter()
+            .flat_map(|&(count, radius, height, pitch, turn)| {
+                (0..count).map(move |k| {
+                    let angle = -std::f32::consts::FRAC_PI_2
+                        + (turn.to_radians())
+                        + std::f32::consts::TAU * k as f32 / count as f32;
+                    let position = centre + radius * Vec2::new(angle.cos(), angle.sin());
+                    let yaw = (centre.y - position.y).atan2(centre.x - position.x);
+                    Drone {
+                        pose: CameraPose {
+                            position: position.extend(height),
+                            pitch: pitch.to_radians(),
+                            yaw,
+                        },
+                        intrinsics,
+                    }
+                })
+            })
+            .collect()
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -319,5 +388,23 @@ mod tests {
             "the pair's axes cross at a right angle"
         );
         assert!(fixed_formation(6, Intrinsics::default()).is_none());
+    }
+
+    #[test]
+    fn the_larger_topologies_have_their_sizes_and_face_the_centre() {
+        let sizes: Vec<usize> = Topology::ALL
+            .iter()
+            .map(|t| t.drones(Vec2::ZERO, Intrinsics::default()).len())
+            .collect();
+        assert_eq!(sizes, vec![6, 8, 16, 16, 16, 24]);
+        for topology in Topology::ALL {
+            for drone in topology.drones(Vec2::ZERO, Intrinsics::default()) {
+                let towards = (-drone.pose.position.truncate()).normalize();
+                assert!(
+                    drone.pose.forward().truncate().normalize().dot(towards) > 0.999,
+                    "{topology:?}"
+                );
+            }
+        }
     }
 }

@@ -32,7 +32,7 @@ use serde::{Deserialize, Serialize};
 use crate::SimError;
 use crate::comms::{Comms, CommsConfig, Message};
 use crate::crowd::{Crowd, CrowdConfig, HumanId};
-use crate::drone::{ActionSpace, Drone, DroneConfig, fixed_formation};
+use crate::drone::{ActionSpace, Drone, DroneConfig, Topology, fixed_formation};
 use crate::motion::{Motion, MotionConfig};
 use crate::perception::{Detection, DetectorConfig, detect, labelled_keypoints};
 use crate::scene::Scene;
@@ -74,6 +74,8 @@ pub struct WorldConfig {
     /// The fixed formation's horizontal distances from the area's centre are multiplied by
     /// this, cameras re-aimed at the centre (1: the paper's formations).
     pub formation_scale: f32,
+    /// A larger fixed topology instead of the formation (its size must equal `cameras`).
+    pub topology: Option<Topology>,
     /// The actions cameras take.
     pub action_space: ActionSpace,
     /// What the rule-based aiming follows (translation action space).
@@ -105,6 +107,7 @@ impl Default for WorldConfig {
             cameras: 3,
             placement: Placement::Fixed,
             formation_scale: 1.0,
+            topology: None,
             action_space: ActionSpace::Translation,
             aim: AimSource::Estimate,
             dt_s: 0.2,
@@ -137,6 +140,18 @@ impl WorldConfig {
         }
         if !(1..=24).contains(&self.cameras) {
             return Err(fail("cameras", self.cameras.to_string(), "1..=24"));
+        }
+        if let Some(topology) = self.topology {
+            let size = topology
+                .drones(glam::Vec2::ZERO, Intrinsics::default())
+                .len();
+            if size != self.cameras {
+                return Err(fail(
+                    "topology",
+                    format!("{topology:?} ({size} cameras)"),
+                    "a topology of `cameras` cameras",
+                ));
+            }
         }
         if !(self.formation_scale > 0.0 && self.formation_scale <= 3.0) {
             return Err(fail(
@@ -518,6 +533,10 @@ fn start_drones(scene: &Scene, config: &WorldConfig, rng: &mut ChaCha8Rng) -> Ve
         1.0,
     );
     match config.placement {
+        Placement::Fixed if config.topology.is_some() => config
+            .topology
+            .map(|t| t.drones(centre.truncate(), intrinsics))
+            .unwrap_or_default(),
         Placement::Fixed => {
             let drones = fixed_formation(config.cameras, intrinsics)
                 .unwrap_or_else(|| ring(config.cameras, centre, intrinsics));

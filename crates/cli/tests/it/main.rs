@@ -406,3 +406,21 @@ fn calibrate_reports_ap_falling_with_distance() {
         Some(2)
     );
 }
+
+#[test]
+fn simulate_runs_the_larger_topologies() {
+    let value = json(&activepose(&[
+        "simulate",
+        "--topology",
+        "octagon8",
+        "--humans",
+        "3",
+        "--episodes",
+        "1",
+        "--steps",
+        "10",
+        "--json",
+    ]));
+    assert_eq!(value["cams"], 8);
+    assert_eq!(value["steps"], 10);
+}

@@ -209,3 +209,23 @@ fn lost_messages_leave_each_agent_with_its_own_view() {
     assert!(late[0].target_estimate.iter().all(Option::is_none));
     assert!(late[5].target_estimate.iter().any(Option::is_some));
 }
+
+#[test]
+fn a_topology_must_match_the_team_size() {
+    let scene = Arc::new(Scene::builtin("blank").unwrap());
+    let config = WorldConfig {
+        cameras: 5,
+        topology: Some(crate::drone::Topology::Octagon8),
+        ..WorldConfig::default()
+    };
+    let error = World::new(scene.clone(), config, 0)
+        .unwrap_err()
+        .to_string();
+    assert!(error.contains("topology"), "{error}");
+    let config = WorldConfig {
+        cameras: 8,
+        topology: Some(crate::drone::Topology::Octagon8),
+        ..WorldConfig::default()
+    };
+    assert_eq!(World::new(scene, config, 0).unwrap().drones().len(), 8);
+}
