@@ -295,6 +295,12 @@ impl World {
         self.steps
     }
 
+    /// Agent `agent`'s latest local estimate of the target's centre (what its rule-based
+    /// aiming follows); `None` before it first reconstructed the target.
+    pub fn target_centre_estimate(&self, agent: usize) -> Option<Vec3> {
+        self.target_centre_estimate.get(agent).copied().flatten()
+    }
+
     /// Advances the world by one step: each camera applies its action (one index per action
     /// component, `0..3`), the crowd walks `dt_s`, and the cameras perceive.
     ///
