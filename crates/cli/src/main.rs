@@ -6,6 +6,7 @@
 mod bench;
 mod calibrate_command;
 mod ctcr_command;
+mod eval_command;
 mod input;
 mod output;
 mod simulate_command;
@@ -33,6 +34,8 @@ enum Command {
     /// Score each camera's contribution (Shapley value and CTCR) to a reconstruction.
     #[command(long_about = ctcr_command::LONG_ABOUT)]
     Ctcr(ctcr_command::Args),
+    /// Run a sweep of methods x scenes x team sizes x people x seeds into tables.
+    Eval(eval_command::Args),
     /// Run scripted cameras in the simulated crowd and report the paper's metrics.
     Simulate(simulate_command::Args),
     /// Write a synthetic multi-view input file (to try the other commands on).
@@ -48,6 +51,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Triangulate(args) => triangulate_command::run(&args),
         Command::Ctcr(args) => ctcr_command::run(&args),
+        Command::Eval(args) => eval_command::run(&args),
         Command::Simulate(args) => simulate_command::run(&args),
         Command::Synth(args) => synth_command::run(&args),
         Command::Calibrate(args) => calibrate_command::run(&args),

@@ -99,6 +99,12 @@ pub struct Step {
     pub truncations: Vec<bool>,
     /// Each agent's extra information.
     pub infos: Vec<AgentInfo>,
+    /// The team's estimate of the target this step (for evaluation; agents see observations).
+    pub target_estimate: [Option<glam::Vec3>; activepose_pose::skeleton::JOINT_COUNT],
+    /// The target's true joints this step (for evaluation).
+    pub target_truth: [glam::Vec3; activepose_pose::skeleton::JOINT_COUNT],
+    /// Smallest camera-to-person distance this step, metres.
+    pub min_camera_human_distance_m: f32,
 }
 
 /// The environment.
@@ -289,6 +295,9 @@ impl CrowdPoseEnv {
             terminations: vec![terminated; n],
             truncations: vec![truncated; n],
             infos,
+            target_estimate: report.target_estimate,
+            target_truth: report.target_truth,
+            min_camera_human_distance_m: report.min_camera_human_distance_m,
         })
     }
 

@@ -424,3 +424,52 @@ fn simulate_runs_the_larger_topologies() {
     assert_eq!(value["cams"], 8);
     assert_eq!(value["steps"], 10);
 }
+
+#[test]
+fn eval_writes_every_table() {
+    let dir = scratch("eval");
+    let config = dir.join("sweep.toml");
+    std::fs::write(&config, "methods = [\"fixed\", \"rule_based\"]\nscenes = [\"blank\"]\ncameras = [2, 3]\nhumans = [3]\nepisodes = 2\nsteps = 8\n").unwrap();
+    let out = dir.join("out");
+    let run = activepose(&[
+        "eval",
+        "--config",
+        config.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ]);
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let episodes = std::fs::read_to_string(out.join("episodes.csv")).unwrap();
+    assert_eq!(
+        episodes.lines().count(),
+        1 + 2 * 2 * 2,
+        "header and one row per episode"
+    );
+    let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();
+    assert!(
+        summary.contains("| cameras | Fixed | Rule-based |"),
+        "{summary}"
+    );
+    assert!(
+        std::fs::read_to_string(out.join("command.txt"))
+            .unwrap()
+            .contains("eval --config")
+    );
+    let resolved = std::fs::read_to_string(out.join("config.toml")).unwrap();
+    assert!(resolved.contains("episodes = 2"));
+    std::fs::write(&config, "cameras = [99]\n").unwrap();
+    let bad = activepose(&[
+        "eval",
+        "--config",
+        config.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(bad.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&bad.stderr).contains("cameras"));
+}

@@ -1,0 +1,92 @@
+//! `activepose eval`: run a sweep from a config file and write its tables.
+
+use std::path::PathBuf;
+
+use activepose_eval::{
+    EvalConfig, episodes_csv, run_sweep, summarize, summary_csv, summary_markdown,
+};
+use anyhow::Context;
+use indicatif::{ProgressBar, ProgressStyle};
+
+use crate::input::InputError;
+
+/// Run every method x scene x team size x people x seed of a sweep (episodes in parallel) and
+/// write `episodes.csv`, `summary.csv`, `summary.md`, the resolved `config.toml` and the
+/// `command.txt` that made them into the output folder. Configs: `configs/eval/`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// The sweep (TOML; see `configs/eval/` and the `activepose_eval::EvalConfig` docs).
+    #[arg(long)]
+    pub config: PathBuf,
+    /// Output folder (created if missing).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Hide the progress bar.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// Runs the command.
+///
+/// # Errors
+/// A bad config (exit 2) or a failure writing the outputs.
+pub fn run(args: &Args) -> anyhow::Result<()> {
+    let name = args.config.display().to_string();
+    let text = std::fs::read_to_string(&args.config).map_err(|e| InputError {
+        location: name.clone(),
+        message: format!("cannot read the file: {e}"),
+    })?;
+    let config = EvalConfig::from_toml(&text, &name).map_err(|e| InputError {
+        location: name.clone(),
+        message: e.to_string(),
+    })?;
+    let total = config.methods.len()
+        * config.scenes.len()
+        * config.cameras.len()
+        * config.humans.len()
+        * config.episodes;
+    let bar = if args.quiet {
+        ProgressBar::hidden()
+    } else {
+        ProgressBar::new(total as u64)
+    };
+    bar.set_style(
+        ProgressStyle::with_template("{bar:40} {pos}/{len} episodes, {elapsed} elapsed, eta {eta}")
+            .expect("valid template"),
+    );
+    let rows = run_sweep(&config, |_| bar.inc(1)).map_err(|e| InputError {
+        location: name.clone(),
+        message: e.to_string(),
+    })?;
+    bar.finish_and_clear();
+    let summary = summarize(&rows);
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("creating {}", args.out.display()))?;
+    let command = std::env::args().collect::<Vec<_>>().join(" ");
+    let files = [
+        ("episodes.csv", episodes_csv(&rows)),
+        ("summary.csv", summary_csv(&summary)),
+        (
+            "summary.md",
+            format!(
+                "# Evaluation: {name}\n\nMade by `{command}`. Mean ± standard deviation over {} episodes of {} steps per setting (seeds {}..{}).\n\n{}",
+                config.episodes,
+                config.steps,
+                config.seed,
+                config.seed + config.episodes as u64,
+                summary_markdown(&summary, &config)
+            ),
+        ),
+        ("config.toml", toml::to_string(&config)?),
+        ("command.txt", format!("{command}\n")),
+    ];
+    for (file, content) in files {
+        let path = args.out.join(file);
+        let partial = args.out.join(format!(".{file}.partial"));
+        std::fs::write(&partial, content)
+            .with_context(|| format!("writing {}", partial.display()))?;
+        std::fs::rename(&partial, &path).with_context(|| format!("writing {}", path.display()))?;
+    }
+    println!("{} episodes written to {}", rows.len(), args.out.display());
+    Ok(())
+}
