@@ -208,7 +208,11 @@ impl Policy for OneStepOracle {
         let best = scores
             .iter()
             .enumerate()
-            .max_by(|a, b| a.1.total_cmp(b.1))
+            // The first of equal scores: standing still wins ties.
+            .fold(None::<(usize, &f64)>, |best, (i, score)| match best {
+                Some((_, top)) if score <= top => best,
+                _ => Some((i, score)),
+            })
             .map_or(0, |(i, _)| i);
         candidates.swap_remove(best)
     }

@@ -121,7 +121,8 @@ pub fn check(make: impl Fn() -> CrowdPoseEnv, steps: usize) -> Result<(), Confor
     }
     let state = env.state();
     ensure(
-        state.len() == state_len(env.config().max_cameras) && state.iter().all(|x| x.is_finite()),
+        state.len() == state_len(env.config().max_cameras, nvec.len())
+            && state.iter().all(|x| x.is_finite()),
         || "state() must have state_len(max_cameras) finite values".into(),
     )?;
     ensure(

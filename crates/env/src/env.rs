@@ -107,6 +107,15 @@ pub struct Step {
     pub min_camera_human_distance_m: f32,
 }
 
+/// The lost-target counter: +1 on a bad step, -1 on a good one, never below 0.
+fn next_bad_steps(count: usize, bad: bool) -> usize {
+    if bad {
+        count + 1
+    } else {
+        count.saturating_sub(1)
+    }
+}
+
 /// The environment.
 #[derive(Debug, Clone)]
 pub struct CrowdPoseEnv {
@@ -142,7 +151,11 @@ impl CrowdPoseEnv {
         if config.max_episode_steps == 0 {
             return Err(fail("max_episode_steps", "0".into(), ">= 1").into());
         }
-        if !(0.0..=1.0).contains(&config.lost_share_threshold) {
+        if config.lost_patience == 0 {
+            return Err(fail("lost_patience", "0".into(), ">= 1").into());
+        }
+        config.shaped.validate()?;
+        if !(config.lost_share_threshold > 0.0 && config.lost_share_threshold <= 1.0) {
             return Err(fail(
                 "lost_share_threshold",
                 config.lost_share_threshold.to_string(),
@@ -274,11 +287,7 @@ impl CrowdPoseEnv {
             .count();
         let bad =
             lost as f32 / report.joint_errors_mm.len() as f32 >= self.config.lost_share_threshold;
-        self.bad_steps = if bad {
-            self.bad_steps + 1
-        } else {
-            self.bad_steps.saturating_sub(1)
-        };
+        self.bad_steps = next_bad_steps(self.bad_steps, bad);
         let terminated = self.bad_steps >= self.config.lost_patience;
         let truncated = !terminated && self.world.steps() >= self.config.max_episode_steps;
         self.running = !(terminated || truncated);
@@ -304,7 +313,8 @@ impl CrowdPoseEnv {
     /// The centralised critic's state: every camera's true features, the last actions and
     /// every person's true centre ([`observation::state_len`] values).
     pub fn state(&self) -> Vec<f32> {
-        let mut out = vec![0.0; observation::state_len(self.config.max_cameras)];
+        let components = self.config.world.action_space.nvec().len();
+        let mut out = vec![0.0; observation::state_len(self.config.max_cameras, components)];
         let centres: Vec<_> = self
             .world
             .crowd()
@@ -319,6 +329,7 @@ impl CrowdPoseEnv {
             &self.last_actions,
             &centres,
             self.config.max_cameras,
+            components,
             self.world.scene(),
         );
         out
@@ -374,14 +385,14 @@ impl CrowdPoseEnv {
                 ctcr: report.ctcr[agent],
                 mpjpe_mm,
                 lost_joints,
-                action_mask: self.action_mask(agent),
+                action_mask: self.action_mask(agent).unwrap_or_default(),
                 min_camera_human_distance_m: report.min_camera_human_distance_m,
                 shaped: shaped_terms(
                     &self.world.drones()[agent],
                     self.world.crowd().people(),
                     &report.detections[agent],
                     report.box_overshoot_m.get(agent).copied().unwrap_or(0.0),
-                    &self.world.scene().config.camera_box,
+                    self.world.camera_box(),
                     &self.config.shaped,
                 ),
             })
@@ -391,12 +402,14 @@ impl CrowdPoseEnv {
     /// Per component and choice, whether moving by that choice alone (other components at
     /// rest) keeps the camera inside the box and at the safe distances. Resting is always
     /// allowed.
-    pub fn action_mask(&self, agent: usize) -> Vec<bool> {
+    ///
+    /// `None` for an agent that does not exist.
+    pub fn action_mask(&self, agent: usize) -> Option<Vec<bool>> {
         let drones = self.world.drones();
-        let drone = &drones[agent];
+        let drone = drones.get(agent)?;
         let nvec = self.config.world.action_space.nvec();
         let drone_config: &DroneConfig = &self.config.world.drone;
-        let bounds: &BoxBounds = &self.world.scene().config.camera_box;
+        let bounds: &BoxBounds = self.world.camera_box();
         let mut mask = Vec::with_capacity(nvec.iter().sum());
         for (component, &choices) in nvec.iter().enumerate() {
             for choice in 0..choices {
@@ -422,6 +435,24 @@ impl CrowdPoseEnv {
                 mask.push(allowed);
             }
         }
-        mask
+        Some(mask)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::next_bad_steps;
+
+    #[test]
+    fn the_lost_target_counter_rises_falls_and_stops_at_zero() {
+        let steps = [true, true, false, true, false, false, false, true];
+        let counts: Vec<usize> = steps
+            .iter()
+            .scan(0, |c, &bad| {
+                *c = next_bad_steps(*c, bad);
+                Some(*c)
+            })
+            .collect();
+        assert_eq!(counts, vec![1, 2, 1, 2, 1, 0, 0, 1]);
     }
 }

@@ -39,10 +39,11 @@ pub fn observation_len(max_cameras: usize) -> usize {
     CAMERA_FEATURES + MAX_HUMANS * HUMAN_FEATURES + CAMERA_FEATURES * max_cameras
 }
 
-/// State length for a padding of `max_cameras`: every camera's features, every camera's last
-/// action one-hot (3 components x 3 choices), every person's true centre.
-pub fn state_len(max_cameras: usize) -> usize {
-    2 * CAMERA_FEATURES * max_cameras + 3 * MAX_HUMANS
+/// State length for a padding of `max_cameras` and `components` action components: every
+/// camera's features, every camera's last action one-hot (`components x 3` choices), every
+/// person's true centre.
+pub fn state_len(max_cameras: usize, components: usize) -> usize {
+    (CAMERA_FEATURES + 3 * components) * max_cameras + 3 * MAX_HUMANS
 }
 
 #[inline]
@@ -217,7 +218,8 @@ pub fn intersection_over_target(bbox: [f32; 4], target: [f32; 4]) -> f32 {
     }
 }
 
-/// Writes the centralised critic's state into `out` (length [`state_len`]).
+/// Writes the centralised critic's state into `out` (length [`state_len`]): camera features,
+/// then each camera's last action one-hot, then the people's true centres.
 ///
 /// # Panics
 /// When `out` has the wrong length.
@@ -227,9 +229,14 @@ pub fn write_state(
     last_actions: &[Vec<usize>],
     true_centres: &[Vec3],
     max_cameras: usize,
+    components: usize,
     scene: &Scene,
 ) {
-    assert_eq!(out.len(), state_len(max_cameras), "state buffer length");
+    assert_eq!(
+        out.len(),
+        state_len(max_cameras, components),
+        "state buffer length"
+    );
     out.fill(0.0);
     for (j, drone) in drones.iter().enumerate().take(max_cameras) {
         out[j * CAMERA_FEATURES..(j + 1) * CAMERA_FEATURES].copy_from_slice(&camera_features(
@@ -241,11 +248,11 @@ pub fn write_state(
     }
     let actions = CAMERA_FEATURES * max_cameras;
     for (j, action) in last_actions.iter().enumerate().take(max_cameras) {
-        for (k, &choice) in action.iter().take(3).enumerate() {
-            out[actions + j * 9 + k * 3 + choice.min(2)] = 1.0;
+        for (k, &choice) in action.iter().take(components).enumerate() {
+            out[actions + j * 3 * components + k * 3 + choice.min(2)] = 1.0;
         }
     }
-    let humans = 2 * CAMERA_FEATURES * max_cameras;
+    let humans = (CAMERA_FEATURES + 3 * components) * max_cameras;
     let area = &scene.config.area;
     for (h, c) in true_centres.iter().enumerate().take(MAX_HUMANS) {
         out[humans + 3 * h..humans + 3 * h + 3].copy_from_slice(&[

@@ -49,6 +49,42 @@ impl Default for ShapedConfig {
     }
 }
 
+impl ShapedConfig {
+    /// Checks every field.
+    ///
+    /// # Errors
+    /// [`activepose_sim::SimError::InvalidField`] naming the first bad field.
+    pub fn validate(&self) -> Result<(), activepose_sim::SimError> {
+        let fail =
+            |field: &str, value: f32, allowed: &str| activepose_sim::SimError::InvalidField {
+                source_name: "shaped reward config".into(),
+                field: field.into(),
+                value: value.to_string(),
+                allowed: allowed.into(),
+            };
+        let [near, far] = self.distance_range_m;
+        if !(near > 0.0 && near <= far && far.is_finite()) {
+            return Err(fail("distance_range_m", near, "0 < near <= far"));
+        }
+        for (field, value) in [
+            ("obstruction_scale_m", self.obstruction_scale_m),
+            ("collision_radius_m", self.collision_radius_m),
+        ] {
+            if !(value > 0.0 && value.is_finite()) {
+                return Err(fail(field, value, "(0, inf) m"));
+            }
+        }
+        if !(0.0..90.0).contains(&self.centring_cone_deg) {
+            return Err(fail(
+                "centring_cone_deg",
+                self.centring_cone_deg,
+                "[0, 90) deg",
+            ));
+        }
+        Ok(())
+    }
+}
+
 /// One camera's shaped reward, term by term.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Serialize, Deserialize)]
 pub struct ShapedTerms {

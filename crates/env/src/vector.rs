@@ -90,7 +90,7 @@ impl VecEnv {
         Ok(Self {
             needs_reset: vec![false; instances],
             observation_len: observation_len(config.max_cameras),
-            state_len: state_len(config.max_cameras),
+            state_len: state_len(config.max_cameras, config.world.action_space.nvec().len()),
             mask_len: config.world.action_space.nvec().iter().sum(),
             agents,
             envs,
@@ -146,8 +146,14 @@ impl VecEnv {
                 Ok(())
             })
             .collect();
-        self.needs_reset.fill(false);
-        results.into_iter().collect()
+        let mut first_error = None;
+        for (flag, result) in self.needs_reset.iter_mut().zip(results) {
+            *flag = result.is_err();
+            if let Err(error) = result {
+                first_error.get_or_insert(error);
+            }
+        }
+        first_error.map_or(Ok(()), Err)
     }
 
     /// Steps every instance with its agents' actions (`instances x agents x components`,
@@ -166,6 +172,19 @@ impl VecEnv {
                 got: actions.len(),
                 expected,
             });
+        }
+        // Check every action before stepping anything, so a bad one moves no instance.
+        let nvec = self.envs[0].config().world.action_space.nvec();
+        for (i, chunk) in actions.chunks(components).enumerate() {
+            if let Some((component, &got)) = chunk.iter().enumerate().find(|(k, v)| **v >= nvec[*k])
+            {
+                return Err(EnvError::ActionOutOfRange {
+                    agent: i % self.agents,
+                    component,
+                    got,
+                    allowed: nvec[component],
+                });
+            }
         }
         let layout = self.layout();
         let per_instance = self.agents * components;
@@ -188,10 +207,19 @@ impl VecEnv {
                 Ok(step.terminations[0] || step.truncations[0])
             })
             .collect();
+        // Store every instance's flag before reporting the first error (an instance that
+        // failed is reset on the next step).
+        let mut first_error = None;
         for (flag, result) in self.needs_reset.iter_mut().zip(results) {
-            *flag = result?;
+            match result {
+                Ok(done) => *flag = done,
+                Err(error) => {
+                    *flag = true;
+                    first_error.get_or_insert(error);
+                }
+            }
         }
-        Ok(())
+        first_error.map_or(Ok(()), Err)
     }
 
     fn layout(&self) -> Layout {

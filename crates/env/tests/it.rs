@@ -228,3 +228,82 @@ fn lossy_messages_keep_the_api_contract() {
     )
     .unwrap();
 }
+
+#[test]
+fn bad_env_settings_and_agents_are_refused() {
+    assert!(
+        CrowdPoseEnv::new(
+            scene("blank"),
+            EnvConfig {
+                lost_patience: 0,
+                ..EnvConfig::default()
+            },
+            0
+        )
+        .is_err()
+    );
+    assert!(
+        CrowdPoseEnv::new(
+            scene("blank"),
+            EnvConfig {
+                lost_share_threshold: 0.0,
+                ..EnvConfig::default()
+            },
+            0
+        )
+        .is_err()
+    );
+    let shaped = activepose_env::shaped::ShapedConfig {
+        obstruction_scale_m: 0.0,
+        ..Default::default()
+    };
+    assert!(
+        CrowdPoseEnv::new(
+            scene("blank"),
+            EnvConfig {
+                shaped,
+                ..EnvConfig::default()
+            },
+            0
+        )
+        .is_err()
+    );
+    let mut env = CrowdPoseEnv::new(scene("blank"), EnvConfig::default(), 0).unwrap();
+    env.reset(Some(0)).unwrap();
+    assert!(env.action_mask(99).is_none());
+    assert_eq!(env.action_mask(0).unwrap().len(), 9);
+}
+
+#[test]
+fn a_bad_action_moves_no_instance_and_does_not_jam_the_vector_env() {
+    use activepose_env::vector::VecEnv;
+    let mut envs = VecEnv::new(
+        scene("blank"),
+        &EnvConfig {
+            max_episode_steps: 2,
+            ..EnvConfig::default()
+        },
+        3,
+        false,
+    )
+    .unwrap();
+    let mut buffers = envs.buffers();
+    envs.reset(0, &mut buffers).unwrap();
+    let stay = vec![1usize; 3 * 3 * 3];
+    envs.step(&stay, &mut buffers).unwrap();
+    let before: Vec<_> = envs.envs().iter().map(|e| e.world().steps()).collect();
+    let mut bad = stay.clone();
+    bad[3 * 3 * 2] = 7;
+    assert!(envs.step(&bad, &mut buffers).is_err());
+    assert_eq!(
+        envs.envs()
+            .iter()
+            .map(|e| e.world().steps())
+            .collect::<Vec<_>>(),
+        before,
+        "nothing moved"
+    );
+    for _ in 0..4 {
+        envs.step(&stay, &mut buffers).unwrap();
+    }
+}

@@ -157,9 +157,10 @@ impl BodyPose {
         enclosing_sphere(&self.capsules(shape))
     }
 
-    /// Horizontal centre of the body (the pelvis projected down), metres.
+    /// The body's centre: the per-axis median of its 14 joints (SPEC's definition, the same
+    /// the team computes from its estimate), metres.
     pub fn center(&self) -> Vec3 {
-        self.pelvis
+        activepose_pose::estimate::human_center(&self.joints.map(Some)).unwrap_or(self.pelvis)
     }
 }
 

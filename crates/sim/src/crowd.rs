@@ -98,6 +98,7 @@ impl CrowdConfig {
                 "0.5 <= height_min <= height_max <= 2.5 m",
             ));
         }
+        self.gait.validate()?;
         if !(0.0..=1.0).contains(&self.clip_share) {
             return Err(fail("clip_share", self.clip_share, "[0, 1]"));
         }
@@ -391,8 +392,9 @@ fn body_of(person: &Person, speed: f32, gait: &GaitConfig, scene: &Scene) -> Bod
             person.heading,
             &scene.terrain,
         ),
+        // Clips loop in the crowd (some files say "none": a kick, then standing frozen).
         Activity::Performing { clip, time_s } => clips()[clip].pose_at(
-            time_s,
+            time_s.rem_euclid(clips()[clip].duration().max(1e-3)),
             person.shape.height,
             person.position,
             scene.terrain.height(person.position),

@@ -181,9 +181,9 @@ fn wrap(angle: f32) -> f32 {
 }
 
 /// The paper's fixed formations (3 m high, pitch -35 deg): 2 cameras at (1.5, 5) and
-/// (-1.5, 5) with optical axes crossing at a right angle, 3 adds (0, -3) facing +y, 4 at the
-/// corners (+-5, +-5), 5 on a pentagon of radius 5 from (0, -5); all aimed at the area's
-/// centre. `None` for other team sizes (see the larger topologies).
+/// (-1.5, 5) with optical axes crossing at a right angle (over (0, 3.5)), 3 adds (0, -3)
+/// facing +y, 4 at the corners (+-5, +-5) and 5 on a pentagon of radius 5 from (0, -5), these
+/// aimed at the area's centre. `None` for other team sizes (see the larger topologies).
 pub fn fixed_formation(cameras: usize, intrinsics: Intrinsics) -> Option<Vec<Drone>> {
     let height = 3.0;
     let pitch = (-35f32).to_radians();
@@ -259,6 +259,15 @@ impl Topology {
         Topology::HighOuterRing16,
         Topology::ThreeRings24,
     ];
+
+    /// The camera box of the larger topologies (SPEC: x, y in `[-10, 10]` m around the
+    /// centre, z in `[0.9, 4.0]` m), wider than the scenes' own.
+    pub fn camera_box(self, centre: Vec2) -> BoxBounds {
+        BoxBounds {
+            min: [centre.x - 10.0, centre.y - 10.0, 0.9],
+            max: [centre.x + 10.0, centre.y + 10.0, 4.0],
+        }
+    }
 
     /// The cameras, around `centre` (x, y).
     pub fn drones(self, centre: Vec2, intrinsics: Intrinsics) -> Vec<Drone> {

@@ -54,6 +54,27 @@ impl Default for GaitConfig {
 }
 
 impl GaitConfig {
+    /// Checks every field.
+    ///
+    /// # Errors
+    /// [`SimError::InvalidField`] naming the first bad field.
+    pub fn validate(&self) -> Result<(), crate::SimError> {
+        for (field, value) in [
+            ("gait.stride_per_height", self.stride_per_height),
+            ("gait.reference_speed", self.reference_speed),
+        ] {
+            if !(value > 0.0 && value.is_finite()) {
+                return Err(crate::SimError::InvalidField {
+                    source_name: "crowd config".into(),
+                    field: field.into(),
+                    value: value.to_string(),
+                    allowed: "(0, inf)".into(),
+                });
+            }
+        }
+        Ok(())
+    }
+
     /// How much the gait phase advances (radians) for `distance_m` walked by a person of
     /// stature `height_m`.
     pub fn phase_advance(&self, distance_m: f32, height_m: f32) -> f32 {

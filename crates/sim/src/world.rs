@@ -21,7 +21,7 @@ use activepose_geometry::{CameraPose, Intrinsics, ProjectionMatrix};
 use activepose_pose::ctcr::{TriangulationGame, ctcr};
 use activepose_pose::estimate::human_center;
 use activepose_pose::reward::RewardConfig;
-use activepose_pose::shapley::ShapleyMethod;
+use activepose_pose::shapley::{SamplingConfig, ShapleyMethod};
 use activepose_pose::skeleton::JOINT_COUNT;
 use activepose_pose::triangulation::{TriangulationConfig, triangulate, views_of};
 use glam::Vec3;
@@ -35,7 +35,7 @@ use crate::crowd::{Crowd, CrowdConfig, HumanId};
 use crate::drone::{ActionSpace, Drone, DroneConfig, Topology, fixed_formation};
 use crate::motion::{Motion, MotionConfig};
 use crate::perception::{Detection, DetectorConfig, detect, labelled_keypoints};
-use crate::scene::Scene;
+use crate::scene::{BoxBounds, Scene};
 
 /// Where cameras start.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -226,6 +226,8 @@ pub struct World {
     game: Option<TriangulationGame>,
     motion: Motion,
     comms: Comms,
+    /// Where cameras may fly: the scene's box, or a larger topology's.
+    camera_box: BoxBounds,
 }
 
 impl World {
@@ -236,6 +238,7 @@ impl World {
     pub fn new(scene: Arc<Scene>, config: WorldConfig, seed: u64) -> Result<Self, SimError> {
         config.validate()?;
         let crowd = Crowd::new(&scene, config.humans, &config.crowd, seed)?;
+        let camera_box = config_box(&scene, &config);
         let mut world = Self {
             drones: Vec::new(),
             detector_rng: ChaCha8Rng::seed_from_u64(seed),
@@ -247,6 +250,7 @@ impl World {
             game: None,
             comms: Comms::new(CommsConfig::default(), seed),
             motion: Motion::new(MotionConfig::default(), 0, seed),
+            camera_box,
         };
         world.reset(seed)?;
         Ok(world)
@@ -268,6 +272,12 @@ impl World {
         self.steps = 0;
         self.target_centre_estimate = vec![None; self.config.cameras];
         Ok(())
+    }
+
+    /// Where cameras may fly (the air wall): the scene's camera box, or the larger
+    /// topologies' wider one.
+    pub fn camera_box(&self) -> &BoxBounds {
+        &self.camera_box
     }
 
     /// The scene.
@@ -333,7 +343,7 @@ impl World {
         for (((drone, action), step), aim) in
             self.drones.iter_mut().zip(actions).zip(executed).zip(aims)
         {
-            let overshoot = drone.translate(step, &self.scene.config.camera_box);
+            let overshoot = drone.translate(step, &self.camera_box);
             overshoots.push(overshoot);
             match self.config.action_space {
                 ActionSpace::Translation => {
@@ -493,7 +503,25 @@ impl World {
                     .map_err(internal)?,
             ),
         };
-        let scores = ctcr(game, &self.config.shapley).map_err(internal)?;
+        // Sampled Shapley values (large teams) draw fresh orders each step.
+        let method = match self.config.shapley {
+            ShapleyMethod::Sampled(s) => ShapleyMethod::Sampled(SamplingConfig {
+                seed: s.seed ^ self.steps as u64,
+                ..s
+            }),
+            ShapleyMethod::Auto {
+                max_exact_players,
+                sampling,
+            } => ShapleyMethod::Auto {
+                max_exact_players,
+                sampling: SamplingConfig {
+                    seed: sampling.seed ^ self.steps as u64,
+                    ..sampling
+                },
+            },
+            exact => exact,
+        };
+        let scores = ctcr(game, &method).map_err(internal)?;
         let min_camera_human_distance_m = self
             .drones
             .iter()
@@ -517,6 +545,18 @@ impl World {
             box_overshoot_m: vec![0.0; self.drones.len()],
         })
     }
+}
+
+/// The camera box a config flies in.
+fn config_box(scene: &Scene, config: &WorldConfig) -> BoxBounds {
+    let area = &scene.config.area;
+    let centre = glam::Vec2::new(
+        0.5 * (area.min[0] + area.max[0]),
+        0.5 * (area.min[1] + area.max[1]),
+    );
+    config
+        .topology
+        .map_or(scene.config.camera_box, |t| t.camera_box(centre))
 }
 
 /// Distance from `point` to a person's vertical centre line (ground to head top), metres.
@@ -571,11 +611,17 @@ fn start_drones(scene: &Scene, config: &WorldConfig, rng: &mut ChaCha8Rng) -> Ve
                         rng.random_range(b.min[1]..b.max[1]),
                         rng.random_range(b.min[2]..b.max[2]),
                     );
-                    let pose = CameraPose::looking_at(position, centre).unwrap_or(CameraPose {
-                        position,
-                        pitch: 0.0,
-                        yaw: 0.0,
-                    });
+                    let limit = config.drone.pitch_limit_deg.to_radians();
+                    let pose = CameraPose::looking_at(position, centre)
+                        .map(|p| CameraPose {
+                            pitch: p.pitch.clamp(-limit, limit),
+                            ..p
+                        })
+                        .unwrap_or(CameraPose {
+                            position,
+                            pitch: 0.0,
+                            yaw: 0.0,
+                        });
                     Drone { pose, intrinsics }
                 })
                 .collect()

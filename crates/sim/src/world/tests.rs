@@ -158,14 +158,17 @@ fn bad_actions_and_configs_are_errors() {
 fn a_cloned_world_can_try_actions_and_come_back() {
     let mut world = world("blank", 3, 4, 8);
     world.step(&stay(3)).unwrap();
-    let snapshot = world.clone();
     let mut trial = world.clone();
     let push = vec![vec![2, 0, 2]; 3];
     let tried = trial.step(&push).unwrap();
-    // The original is untouched, and replaying the same action from it gives the same result.
-    assert_eq!(world.drones(), snapshot.drones());
+    // The trial moved the clone's cameras, not the original's.
+    assert_ne!(world.drones(), trial.drones());
+    // Replaying the same action from the original gives the trial's result exactly, and then
+    // the two worlds agree again.
     let replayed = world.step(&push).unwrap();
     assert_eq!(tried, replayed);
+    assert_eq!(world.drones(), trial.drones());
+    assert_eq!(world.steps(), trial.steps());
 }
 
 #[test]
@@ -228,4 +231,50 @@ fn a_topology_must_match_the_team_size() {
         ..WorldConfig::default()
     };
     assert_eq!(World::new(scene, config, 0).unwrap().drones().len(), 8);
+}
+
+#[test]
+fn the_larger_topologies_fly_in_their_wider_box() {
+    let scene = Arc::new(Scene::builtin("blank").unwrap());
+    let config = WorldConfig {
+        cameras: 16,
+        topology: Some(crate::drone::Topology::HighOuterRing16),
+        ..WorldConfig::default()
+    };
+    let mut world = World::new(scene, config, 0).unwrap();
+    let b = *world.camera_box();
+    assert_eq!((b.min[0], b.max[2]), (-10.0, 4.0));
+    for drone in world.drones() {
+        let p = drone.pose.position;
+        assert!(
+            (0..3).all(|k| p[k] >= b.min[k] && p[k] <= b.max[k]),
+            "{p} outside"
+        );
+    }
+    let report = world.step(&stay(16)).unwrap();
+    assert!(report.box_overshoot_m.iter().all(|o| *o == 0.0));
+}
+
+#[test]
+fn a_bad_gait_is_refused() {
+    let scene = Arc::new(Scene::builtin("blank").unwrap());
+    let gait = crate::gait::GaitConfig {
+        stride_per_height: 0.0,
+        ..Default::default()
+    };
+    let crowd = crate::crowd::CrowdConfig {
+        gait,
+        ..Default::default()
+    };
+    let error = World::new(
+        scene,
+        WorldConfig {
+            crowd,
+            ..WorldConfig::default()
+        },
+        0,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(error.contains("stride_per_height"), "{error}");
 }
