@@ -57,7 +57,7 @@ impl GaitConfig {
     /// Checks every field.
     ///
     /// # Errors
-    /// [`SimError::InvalidField`] naming the first bad field.
+    /// [`crate::SimError::InvalidField`] naming the first bad field.
     pub fn validate(&self) -> Result<(), crate::SimError> {
         for (field, value) in [
             ("gait.stride_per_height", self.stride_per_height),
