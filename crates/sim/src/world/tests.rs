@@ -278,3 +278,62 @@ fn a_bad_gait_is_refused() {
     .to_string();
     assert!(error.contains("stride_per_height"), "{error}");
 }
+
+/// FNV-1a over 64-bit words.
+fn fnv(words: impl IntoIterator<Item = u64>) -> u64 {
+    words.into_iter().fold(0xcbf2_9ce4_8422_2325, |h, w| {
+        (h ^ w).wrapping_mul(0x0100_0000_01b3)
+    })
+}
+
+/// A golden digest of a fixed episode: it changes whenever anything alters the simulation
+/// (crowd, bodies, clips, cameras, detector, triangulation, rewards), which must then be a
+/// deliberate change (bump `crowd_pose_v0` if it affects learning). Regenerate with
+/// `GOLDEN_PRINT=1 cargo test -p activepose-sim golden -- --nocapture` and paste the printed
+/// value. It holds on one machine kind (libm's sin/cos/exp may round differently elsewhere).
+#[test]
+fn golden_episode_digest() {
+    let scene = Arc::new(Scene::builtin("urban_street").unwrap());
+    let config = WorldConfig {
+        cameras: 3,
+        humans: 4,
+        ..WorldConfig::default()
+    };
+    let mut world = World::new(scene, config, 7).unwrap();
+    let mut words = Vec::new();
+    for k in 0..25usize {
+        let actions: Vec<Vec<usize>> = (0..3)
+            .map(|i| vec![(k + i) % 3, (2 * k + i) % 3, (k / 2 + i) % 3])
+            .collect();
+        let report = world.step(&actions).unwrap();
+        words.push(report.team_reward.to_bits());
+        words.extend(report.ctcr.iter().map(|c| c.to_bits()));
+        words.extend(
+            report
+                .target_estimate
+                .iter()
+                .flatten()
+                .flat_map(|p| p.to_array())
+                .map(|x| u64::from(x.to_bits())),
+        );
+        words.extend(
+            world
+                .crowd()
+                .people()
+                .iter()
+                .flat_map(|p| p.pose.joints)
+                .flat_map(|j| j.to_array())
+                .map(|x| u64::from(x.to_bits())),
+        );
+    }
+    let digest = fnv(words);
+    if std::env::var_os("GOLDEN_PRINT").is_some() {
+        println!("golden digest: {digest:#018x}");
+    }
+    assert_eq!(
+        digest, GOLDEN,
+        "the simulation changed; if on purpose, regenerate (see the doc comment)"
+    );
+}
+
+const GOLDEN: u64 = 0xb050_5847_c962_ab85;
