@@ -349,14 +349,8 @@ impl CrowdPoseEnv {
         (0..drones.len())
             .map(|agent| {
                 let estimates = shared.clone().unwrap_or_else(|| {
-                    let (projections, detections): (Vec<_>, Vec<_>) = report.agent_messages[agent]
-                        .iter()
-                        .map(|m| {
-                            m.as_ref().map_or(([[0.0; 4]; 3], Vec::new()), |m| {
-                                (m.projection, m.detections.clone())
-                            })
-                        })
-                        .unzip();
+                    let (projections, detections) =
+                        activepose_sim::comms::received(&report.agent_messages[agent]);
                     team_estimates(&projections, &detections, humans, triangulation)
                 });
                 let mut out = vec![0.0; len];
@@ -419,12 +413,10 @@ impl CrowdPoseEnv {
                     let next = drone.pose.position + drone.move_of(&action, drone_config);
                     let inside =
                         (0..3).all(|k| next[k] >= bounds.min[k] && next[k] <= bounds.max[k]);
-                    let clear_of_people = self.world.crowd().people().iter().all(|p| {
-                        let base = p.position.extend(p.pose.head_top.z - p.shape.height);
-                        let t = ((next.z - base.z) / p.shape.height).clamp(0.0, 1.0);
-                        next.distance(base + glam::Vec3::Z * (t * p.shape.height))
-                            >= self.config.human_safe_distance_m
-                    });
+                    let clear_of_people =
+                        self.world.crowd().people().iter().all(|p| {
+                            p.body_axis_distance(next) >= self.config.human_safe_distance_m
+                        });
                     let clear_of_cameras = drones.iter().enumerate().all(|(j, other)| {
                         j == agent
                             || next.distance(other.pose.position)

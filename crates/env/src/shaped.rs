@@ -163,10 +163,7 @@ pub fn shaped_terms(
     });
     let too_close = people
         .iter()
-        .filter(|p| {
-            let foot = p.position.extend(p.pose.head_top.z - p.shape.height);
-            to_segment(camera, foot, foot.with_z(p.pose.head_top.z)).0 < config.collision_radius_m
-        })
+        .filter(|p| p.body_axis_distance(camera) < config.collision_radius_m)
         .count();
     let collision = -config.collision_penalty * too_close as f32;
     let (lo, hi) = (camera_box.min[2], camera_box.max[2]);

@@ -64,6 +64,19 @@ pub struct Message {
     pub detections: Vec<Detection>,
 }
 
+/// What one agent holds, as parallel lists: each camera's projection matrix and detections
+/// (a zero matrix and no detections where the message did not arrive).
+pub fn received(messages: &[Option<Message>]) -> (Vec<ProjectionMatrix>, Vec<Vec<Detection>>) {
+    messages
+        .iter()
+        .map(|m| {
+            m.as_ref().map_or(([[0.0; 4]; 3], Vec::new()), |m| {
+                (m.projection, m.detections.clone())
+            })
+        })
+        .unzip()
+}
+
 /// The message channel of a team.
 #[derive(Debug, Clone)]
 pub struct Comms {

@@ -171,6 +171,19 @@ fn clips() -> &'static [MotionClip] {
     })
 }
 
+impl Person {
+    /// Distance from `point` to the person's vertical centre line (from the ground under
+    /// them to the top of the head), metres: how close a camera is to them.
+    pub fn body_axis_distance(&self, point: glam::Vec3) -> f32 {
+        let base = self
+            .position
+            .extend(self.pose.head_top.z - self.shape.height);
+        let top = base.with_z(self.pose.head_top.z);
+        let t = ((point.z - base.z) / (top.z - base.z)).clamp(0.0, 1.0);
+        point.distance(base.lerp(top, t))
+    }
+}
+
 /// Everyone in the scene and the random streams that move them.
 #[derive(Debug, Clone)]
 pub struct Crowd {

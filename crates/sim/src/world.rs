@@ -456,15 +456,7 @@ impl World {
             agent_messages
                 .iter()
                 .map(|messages| {
-                    let (projections, detections): (Vec<ProjectionMatrix>, Vec<Vec<Detection>>) =
-                        messages
-                            .iter()
-                            .map(|m| {
-                                m.as_ref().map_or(([[0.0; 4]; 3], Vec::new()), |m| {
-                                    (m.projection, m.detections.clone())
-                                })
-                            })
-                            .unzip();
+                    let (projections, detections) = crate::comms::received(messages);
                     let keypoints = labelled_keypoints(&detections, HumanId(0));
                     let positions = triangulate(
                         &views_of(&projections, &keypoints),
@@ -528,7 +520,7 @@ impl World {
             .flat_map(|d| {
                 people
                     .iter()
-                    .map(move |p| body_distance(d.pose.position, p))
+                    .map(move |p| p.body_axis_distance(d.pose.position))
             })
             .fold(f32::INFINITY, f32::min);
         Ok(StepReport {
@@ -557,16 +549,6 @@ fn config_box(scene: &Scene, config: &WorldConfig) -> BoxBounds {
     config
         .topology
         .map_or(scene.config.camera_box, |t| t.camera_box(centre))
-}
-
-/// Distance from `point` to a person's vertical centre line (ground to head top), metres.
-fn body_distance(point: Vec3, person: &crate::crowd::Person) -> f32 {
-    let base = person
-        .position
-        .extend(person.pose.head_top.z - person.shape.height);
-    let top = base.with_z(person.pose.head_top.z);
-    let t = ((point.z - base.z) / (top.z - base.z)).clamp(0.0, 1.0);
-    point.distance(base.lerp(top, t))
 }
 
 /// The cameras at the start of an episode.
