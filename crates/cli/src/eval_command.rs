@@ -2,17 +2,20 @@
 
 use std::path::PathBuf;
 
+use activepose_eval::plots::write_figures;
 use activepose_eval::{
-    EvalConfig, episodes_csv, run_sweep, summarize, summary_csv, summary_markdown,
+    EvalConfig, episodes_csv, histograms_csv, pooled_behaviour, run_sweep, summarize, summary_csv,
+    summary_markdown,
 };
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::input::InputError;
 
-/// Run every method x scene x team size x people x seed of a sweep (episodes in parallel) and
-/// write `episodes.csv`, `summary.csv`, `summary.md`, the resolved `config.toml` and the
-/// `command.txt` that made them into the output folder. Configs: `configs/eval/`.
+/// Run every method x scene x team x people x seed of a sweep (episodes in parallel) and write
+/// `episodes.csv`, `summary.csv`, `summary.md`, `histograms.csv`, the figures (PNG and SVG),
+/// the resolved `config.toml` and the `command.txt` that made them into the output folder.
+/// Configs: `configs/eval/`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
     /// The sweep (TOML; see `configs/eval/` and the `activepose_eval::EvalConfig` docs).
@@ -40,11 +43,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         location: name.clone(),
         message: e.to_string(),
     })?;
-    let total = config.methods.len()
-        * config.scenes.len()
-        * config.cameras.len()
-        * config.humans.len()
-        * config.episodes;
+    let total = config.episode_count();
     let bar = if args.quiet {
         ProgressBar::hidden()
     } else {
@@ -54,12 +53,13 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         ProgressStyle::with_template("{bar:40} {pos}/{len} episodes, {elapsed} elapsed, eta {eta}")
             .expect("valid template"),
     );
-    let rows = run_sweep(&config, |_| bar.inc(1)).map_err(|e| InputError {
+    let rows = run_sweep(&config, None, |_| bar.inc(1)).map_err(|e| InputError {
         location: name.clone(),
         message: e.to_string(),
     })?;
     bar.finish_and_clear();
     let summary = summarize(&rows);
+    let pooled = pooled_behaviour(&rows);
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
     let command = std::env::args().collect::<Vec<_>>().join(" ");
@@ -74,9 +74,10 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
                 config.steps,
                 config.seed,
                 config.seed + config.episodes as u64,
-                summary_markdown(&summary, &config)
+                summary_markdown(&summary, &pooled, &config)
             ),
         ),
+        ("histograms.csv", histograms_csv(&pooled)),
         ("config.toml", toml::to_string(&config)?),
         ("command.txt", format!("{command}\n")),
     ];
@@ -87,6 +88,12 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             .with_context(|| format!("writing {}", partial.display()))?;
         std::fs::rename(&partial, &path).with_context(|| format!("writing {}", path.display()))?;
     }
-    println!("{} episodes written to {}", rows.len(), args.out.display());
+    let figures = write_figures(&args.out, &rows, &config)?;
+    println!(
+        "{} episodes and {} figures written to {}",
+        rows.len(),
+        figures.len(),
+        args.out.display()
+    );
     Ok(())
 }

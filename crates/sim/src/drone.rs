@@ -260,6 +260,16 @@ impl Topology {
         Topology::ThreeRings24,
     ];
 
+    /// Number of cameras.
+    pub fn cameras(self) -> usize {
+        match self {
+            Topology::TwoRings6 => 6,
+            Topology::Octagon8 => 8,
+            Topology::DoubleOctagon16 | Topology::TwoOctagons16 | Topology::HighOuterRing16 => 16,
+            Topology::ThreeRings24 => 24,
+        }
+    }
+
     /// The camera box of the larger topologies (SPEC: x, y in `[-10, 10]` m around the
     /// centre, z in `[0.9, 4.0]` m), wider than the scenes' own.
     pub fn camera_box(self, centre: Vec2) -> BoxBounds {
@@ -406,6 +416,8 @@ mod tests {
             .map(|t| t.drones(Vec2::ZERO, Intrinsics::default()).len())
             .collect();
         assert_eq!(sizes, vec![6, 8, 16, 16, 16, 24]);
+        let declared: Vec<usize> = Topology::ALL.iter().map(|t| t.cameras()).collect();
+        assert_eq!(declared, sizes);
         for topology in Topology::ALL {
             for drone in topology.drones(Vec2::ZERO, Intrinsics::default()) {
                 let towards = (-drone.pose.position.truncate()).normalize();

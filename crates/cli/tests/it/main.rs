@@ -462,6 +462,17 @@ fn eval_writes_every_table() {
     );
     let resolved = std::fs::read_to_string(out.join("config.toml")).unwrap();
     assert!(resolved.contains("episodes = 2"));
+    for figure in [
+        "figure4_blank.png",
+        "figure4_blank.svg",
+        "behaviour_min_camera_human_distance_m.png",
+        "behaviour_camera_target_distance_m.svg",
+    ] {
+        let bytes = std::fs::read(out.join(figure)).unwrap();
+        assert!(bytes.len() > 1000, "{figure} has content");
+    }
+    let histograms = std::fs::read_to_string(out.join("histograms.csv")).unwrap();
+    assert!(histograms.starts_with("method,team,metric,bin_low,bin_high,count\n"));
     std::fs::write(&config, "cameras = [99]\n").unwrap();
     let bad = activepose(&[
         "eval",

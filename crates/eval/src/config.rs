@@ -1,0 +1,223 @@
+//! What a sweep runs: methods, scenes, teams, crowd sizes and seeds, as written in a TOML
+//! file under `configs/eval/`.
+
+use std::path::PathBuf;
+
+use activepose_sim::drone::Topology;
+use serde::{Deserialize, Serialize};
+
+use crate::EvalError;
+
+/// A method of the paper's comparisons, or a learned policy loaded from a checkpoint.
+///
+/// In TOML a built-in method is a string (`"fixed"`, `"rule_based"`, ...) and a learned one a
+/// table: `{ learned = { name = "MAPPO+CTCR", checkpoint = "runs/ctcr/last.ckpt" } }`.
+#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Method {
+    /// Fixed cameras, plain DLT.
+    Fixed,
+    /// Fixed cameras, RANSAC triangulation.
+    FixedRansac,
+    /// Fixed cameras, RANSAC, then temporal smoothing (One Euro filter, lost joints filled).
+    FixedRansacTs,
+    /// The rule-based formation following the team's estimate.
+    RuleBased,
+    /// Random moves, aiming at the team's estimate.
+    Random,
+    /// The one-step-lookahead oracle (ground-truth access; an upper reference).
+    Oracle,
+    /// A learned policy, built by the [`crate::PolicyLoader`] the sweep is given.
+    Learned {
+        /// Name in tables and plots.
+        name: String,
+        /// The checkpoint the loader reads.
+        checkpoint: PathBuf,
+    },
+}
+
+impl Method {
+    /// Name in tables and plots.
+    pub fn name(&self) -> &str {
+        match self {
+            Method::Fixed => "Fixed",
+            Method::FixedRansac => "Fixed+RANSAC",
+            Method::FixedRansacTs => "Fixed+RANSAC+TS",
+            Method::RuleBased => "Rule-based",
+            Method::Random => "Random",
+            Method::Oracle => "Oracle",
+            Method::Learned { name, .. } => name,
+        }
+    }
+
+    /// Whether the cameras stay where they start (passive cameras do not aim either).
+    pub fn is_fixed(&self) -> bool {
+        matches!(
+            self,
+            Method::Fixed | Method::FixedRansac | Method::FixedRansacTs
+        )
+    }
+}
+
+/// A camera team: how many cameras and where they start.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Team {
+    /// `n` cameras in the paper's fixed formation for `n` (2..5); other sizes start evenly on
+    /// a ring around the area's centre.
+    Formation(usize),
+    /// One of the paper's larger fixed topologies.
+    Topology(Topology),
+}
+
+impl Team {
+    /// Number of cameras.
+    pub fn cameras(self) -> usize {
+        match self {
+            Team::Formation(n) => n,
+            Team::Topology(t) => t.cameras(),
+        }
+    }
+
+    /// Label in tables and plots: the camera count for a formation, the topology's config
+    /// name (`octagon8`, ...) otherwise.
+    pub fn label(self) -> String {
+        match self {
+            Team::Formation(n) => n.to_string(),
+            Team::Topology(t) => toml::Value::try_from(t)
+                .ok()
+                .and_then(|v| v.as_str().map(str::to_owned))
+                .unwrap_or_else(|| format!("{t:?}")),
+        }
+    }
+}
+
+/// A sweep, as written in a TOML file (`configs/eval/`). Every method runs on every scene x
+/// team x crowd size x seed.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct EvalConfig {
+    /// Methods compared.
+    pub methods: Vec<Method>,
+    /// Scenes (built-in names or TOML paths).
+    pub scenes: Vec<String>,
+    /// Team sizes in the paper's formations (1..=24 cameras).
+    pub cameras: Vec<usize>,
+    /// Larger fixed topologies (`two_rings6`, `octagon8`, `double_octagon16`,
+    /// `two_octagons16`, `high_outer_ring16`, `three_rings24`), run after `cameras`.
+    pub topologies: Vec<Topology>,
+    /// Numbers of people (target included, 1..=7).
+    pub humans: Vec<usize>,
+    /// Episodes per setting; episode `k` uses seed `seed + k`.
+    pub episodes: usize,
+    /// Steps per episode (the paper: 500). Episodes are not cut when the target is lost.
+    pub steps: usize,
+    /// First seed.
+    pub seed: u64,
+    /// Joint actions the oracle tries per step.
+    pub oracle_samples: usize,
+}
+
+impl Default for EvalConfig {
+    fn default() -> Self {
+        Self {
+            methods: vec![
+                Method::Fixed,
+                Method::FixedRansac,
+                Method::FixedRansacTs,
+                Method::RuleBased,
+            ],
+            scenes: vec!["blank".into()],
+            cameras: vec![3, 4, 5],
+            topologies: Vec::new(),
+            humans: vec![6],
+            episodes: 20,
+            steps: 500,
+            seed: 0,
+            oracle_samples: 16,
+        }
+    }
+}
+
+impl EvalConfig {
+    /// A config from TOML text; `source_name` is used in messages.
+    ///
+    /// # Errors
+    /// Parse errors and out-of-range fields.
+    pub fn from_toml(text: &str, source_name: &str) -> Result<Self, EvalError> {
+        let config: Self = toml::from_str(text).map_err(|e| EvalError::Parse {
+            source_name: source_name.into(),
+            message: e.to_string(),
+        })?;
+        config.validate(source_name)?;
+        Ok(config)
+    }
+
+    /// The teams of the sweep: the formations of `cameras`, then `topologies`.
+    pub fn teams(&self) -> Vec<Team> {
+        self.cameras
+            .iter()
+            .map(|&n| Team::Formation(n))
+            .chain(self.topologies.iter().map(|&t| Team::Topology(t)))
+            .collect()
+    }
+
+    /// Episodes the sweep runs.
+    pub fn episode_count(&self) -> usize {
+        self.methods.len()
+            * self.scenes.len()
+            * self.teams().len()
+            * self.humans.len()
+            * self.episodes
+    }
+
+    /// Checks every field.
+    ///
+    /// # Errors
+    /// [`EvalError::InvalidConfig`] naming the first bad field.
+    pub fn validate(&self, source_name: &str) -> Result<(), EvalError> {
+        let fail = |field: &str, value: String, allowed: &str| EvalError::InvalidConfig {
+            source_name: source_name.into(),
+            field: field.into(),
+            value,
+            allowed: allowed.into(),
+        };
+        if self.methods.is_empty()
+            || self.scenes.is_empty()
+            || self.teams().is_empty()
+            || self.humans.is_empty()
+        {
+            return Err(fail(
+                "methods/scenes/cameras+topologies/humans",
+                "an empty list".into(),
+                "at least one entry each",
+            ));
+        }
+        if let Some(c) = self.cameras.iter().find(|c| !(1..=24).contains(*c)) {
+            return Err(fail("cameras", c.to_string(), "1..=24"));
+        }
+        if let Some(h) = self.humans.iter().find(|h| !(1..=7).contains(*h)) {
+            return Err(fail("humans", h.to_string(), "1..=7"));
+        }
+        if self.episodes == 0 || self.steps == 0 {
+            return Err(fail(
+                "episodes/steps",
+                format!("{}/{}", self.episodes, self.steps),
+                ">= 1",
+            ));
+        }
+        if self.methods.contains(&Method::Oracle) && self.oracle_samples == 0 {
+            return Err(fail("oracle_samples", "0".into(), ">= 1"));
+        }
+        let mut names: Vec<&str> = self.methods.iter().map(Method::name).collect();
+        names.sort_unstable();
+        if let Some(pair) = names.windows(2).find(|w| w[0] == w[1]) {
+            return Err(fail(
+                "methods",
+                format!("`{}` twice", pair[0]),
+                "methods with distinct names",
+            ));
+        }
+        Ok(())
+    }
+}

@@ -1,0 +1,201 @@
+//! One evaluation episode: a method drives a team through 500 steps of one scene, and the
+//! episode is scored with the paper's metrics and the behaviour statistics.
+
+use std::sync::Arc;
+
+use activepose_baselines::{Fixed, OneStepOracle, Policy, RandomMoves, RuleBasedFormation};
+use activepose_env::{CrowdPoseEnv, EnvConfig};
+use activepose_pose::filter::{OneEuroConfig, PoseSmoother};
+use activepose_pose::metrics::{FrameMetrics, LostJoints, MetricAccumulator};
+use activepose_pose::skeleton::JOINT_COUNT;
+use activepose_pose::triangulation::TriangulationConfig;
+use activepose_sim::scene::Scene;
+use activepose_sim::world::{AimSource, WorldConfig};
+use serde::{Deserialize, Serialize};
+
+use crate::behaviour::{Behaviour, BehaviourHistograms, CameraSample};
+use crate::{EvalConfig, EvalError, Method, PolicyLoader, Team};
+
+/// One episode's result.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EpisodeRow {
+    /// Method.
+    pub method: Method,
+    /// Scene name.
+    pub scene: String,
+    /// The team.
+    pub team: Team,
+    /// Team size.
+    pub cameras: usize,
+    /// People in the scene.
+    pub humans: usize,
+    /// Episode seed.
+    pub seed: u64,
+    /// Steps run.
+    pub steps: usize,
+    /// Mean per-frame MPJPE over frames with a reconstructed joint, mm (NaN: none).
+    pub mpjpe_mm: f64,
+    /// Share of frames with every joint found and MPJPE <= 200 mm.
+    pub success_rate_200mm: f64,
+    /// PCK3D at 150 mm.
+    pub pck3d_150mm: f64,
+    /// Lost joints over all joints.
+    pub lost_joint_ratio: f64,
+    /// Smallest camera-to-person distance of the episode, metres.
+    pub min_camera_human_distance_m: f64,
+    /// Mean team reward.
+    pub team_reward_mean: f64,
+    /// Per-step behaviour statistics (see [`crate::behaviour`]).
+    pub behaviour: BehaviourHistograms,
+}
+
+impl EpisodeRow {
+    /// Mean of one behaviour statistic over the episode (NaN when it has no samples).
+    pub fn behaviour_mean(&self, behaviour: Behaviour) -> f64 {
+        self.behaviour.get(behaviour).mean()
+    }
+}
+
+/// Where one episode runs.
+pub(crate) struct Setting<'a> {
+    pub scene: &'a Arc<Scene>,
+    pub method: &'a Method,
+    pub team: Team,
+    pub humans: usize,
+    pub seed: u64,
+}
+
+fn policy_of(
+    method: &Method,
+    env: &CrowdPoseEnv,
+    config: &EvalConfig,
+    loader: Option<&dyn PolicyLoader>,
+) -> Result<Box<dyn Policy>, EvalError> {
+    Ok(match method {
+        Method::Fixed | Method::FixedRansac | Method::FixedRansacTs => Box::new(Fixed),
+        Method::RuleBased => Box::new(RuleBasedFormation::default()),
+        Method::Random => Box::new(RandomMoves::default()),
+        Method::Oracle => Box::new(OneStepOracle::new(config.oracle_samples)),
+        Method::Learned { name, checkpoint } => {
+            let loader = loader.ok_or_else(|| EvalError::Policy {
+                method: name.clone(),
+                message: "learned policies need a policy loader, and none was given".into(),
+            })?;
+            loader
+                .load(checkpoint, env)
+                .map_err(|message| EvalError::Policy {
+                    method: name.clone(),
+                    message: format!("{}: {message}", checkpoint.display()),
+                })?
+        }
+    })
+}
+
+/// The environment of one setting: passive cameras do not aim, RANSAC where the method says.
+fn env_config(setting: &Setting<'_>, config: &EvalConfig) -> EnvConfig {
+    let method = setting.method;
+    let cameras = setting.team.cameras();
+    let world = WorldConfig {
+        cameras,
+        humans: setting.humans,
+        topology: match setting.team {
+            Team::Topology(t) => Some(t),
+            Team::Formation(_) => None,
+        },
+        aim: if method.is_fixed() {
+            AimSource::Off
+        } else {
+            AimSource::Estimate
+        },
+        triangulation: if matches!(method, Method::FixedRansac | Method::FixedRansacTs) {
+            TriangulationConfig::with_ransac()
+        } else {
+            TriangulationConfig::default()
+        },
+        ..WorldConfig::default()
+    };
+    EnvConfig {
+        world,
+        max_episode_steps: config.steps,
+        lost_patience: config.steps + 1,
+        max_cameras: cameras.max(8),
+        ..EnvConfig::default()
+    }
+}
+
+/// Runs one episode.
+pub(crate) fn run_episode(
+    setting: &Setting<'_>,
+    config: &EvalConfig,
+    loader: Option<&dyn PolicyLoader>,
+) -> Result<EpisodeRow, EvalError> {
+    let seed = setting.seed;
+    let mut env = CrowdPoseEnv::new(setting.scene.clone(), env_config(setting, config), seed)?;
+    let mut policy = policy_of(setting.method, &env, config, loader)?;
+    policy.reset(seed);
+    let mut smoother = (*setting.method == Method::FixedRansacTs).then(|| {
+        PoseSmoother::new(JOINT_COUNT, OneEuroConfig::default()).expect("default filter is valid")
+    });
+    let dt = env.config().world.dt_s;
+    let (mut observations, _) = env.reset(Some(seed))?;
+    let mut metrics = MetricAccumulator::default();
+    let mut behaviour = BehaviourHistograms::default();
+    let (mut closest, mut reward, mut steps) = (f32::INFINITY, 0.0, 0);
+    loop {
+        let actions = policy.act(&env, &observations);
+        let step = env.step(&actions)?;
+        let estimate: Vec<_> = match &mut smoother {
+            Some(smoother) => smoother
+                .step(&step.target_estimate, dt)
+                .expect("14 joints, positive dt"),
+            None => step.target_estimate.to_vec(),
+        };
+        metrics.push(
+            &FrameMetrics::new(&estimate, &step.target_truth, LostJoints::Exclude)
+                .expect("14 joints"),
+        );
+        let cameras: Vec<CameraSample> = env
+            .world()
+            .drones()
+            .iter()
+            .map(|d| CameraSample {
+                position: d.pose.position,
+                forward: d.pose.forward(),
+                pitch_rad: d.pose.pitch,
+            })
+            .collect();
+        behaviour.push_step(
+            &cameras,
+            &step.target_truth,
+            step.min_camera_human_distance_m,
+        );
+        closest = closest.min(step.min_camera_human_distance_m);
+        reward += step.infos[0].team_reward;
+        steps += 1;
+        if step.terminations[0] || step.truncations[0] {
+            break;
+        }
+        observations = step.observations;
+    }
+    let summary = metrics.summary();
+    Ok(EpisodeRow {
+        method: setting.method.clone(),
+        scene: setting.scene.config.name.clone(),
+        team: setting.team,
+        cameras: setting.team.cameras(),
+        humans: setting.humans,
+        seed,
+        steps,
+        mpjpe_mm: summary.mpjpe_mm.unwrap_or(f64::NAN),
+        success_rate_200mm: summary.success_rate,
+        pck3d_150mm: summary
+            .pck3d
+            .iter()
+            .find(|(t, _)| *t == 150.0)
+            .map_or(0.0, |(_, v)| *v),
+        lost_joint_ratio: summary.lost_joint_ratio,
+        min_camera_human_distance_m: f64::from(closest),
+        team_reward_mean: reward / steps as f64,
+        behaviour,
+    })
+}

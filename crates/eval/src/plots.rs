@@ -1,0 +1,681 @@
+//! The paper's figures from a sweep, as PNG and SVG (plotters; text in the shipped DejaVu Sans):
+//!
+//! | file | what | paper |
+//! |---|---|---|
+//! | `figure4_<scene>` | MPJPE and success rate against the team and against the number of people (each point pooled over the other axis; bars: one standard deviation over episodes) | Figure 4 |
+//! | `figure7_scenes` | MPJPE per scene and method, one panel per team | Figure 7 |
+//! | `behaviour_<statistic>` | probability density of each [`Behaviour`] per method, one panel per team | appendix histograms |
+//!
+//! A figure is drawn only when its axis varies in the sweep (two teams or crowd sizes for
+//! Figure 4, two scenes for Figure 7).
+
+use std::ops::Range;
+use std::path::{Path, PathBuf};
+use std::sync::Once;
+
+use plotters::coord::Shift;
+use plotters::coord::ranged1d::{DefaultFormatting, KeyPointHint};
+use plotters::coord::types::RangedCoordf64;
+use plotters::prelude::*;
+use thiserror::Error;
+
+use crate::behaviour::Behaviour;
+use crate::summary::{group_by, pooled_behaviour, stat};
+use crate::{EpisodeRow, EvalConfig, Method};
+
+/// A figure that could not be drawn or written.
+#[derive(Debug, Error)]
+#[error("drawing {file}: {message}")]
+pub struct PlotError {
+    /// The file being written.
+    pub file: PathBuf,
+    /// What went wrong.
+    pub message: String,
+}
+
+/// Pixels of one panel.
+const PANEL_PX: (u32, u32) = (480, 340);
+
+/// Colours of the methods, in config order (colour-blind-safe Okabe-Ito, then extras).
+const PALETTE: [RGBColor; 10] = [
+    RGBColor(0, 114, 178),
+    RGBColor(213, 94, 0),
+    RGBColor(0, 158, 115),
+    RGBColor(204, 121, 167),
+    RGBColor(230, 159, 0),
+    RGBColor(86, 180, 233),
+    RGBColor(0, 0, 0),
+    RGBColor(240, 228, 66),
+    RGBColor(128, 128, 128),
+    RGBColor(153, 51, 51),
+];
+
+/// One point of a series: `y` with a spread of `spread` either side (0: no bar).
+#[derive(Debug, Clone, Copy)]
+struct Point {
+    x: f64,
+    y: f64,
+    spread: f64,
+}
+
+/// One method's points.
+#[derive(Debug, Clone)]
+struct Series {
+    name: String,
+    color: RGBColor,
+    points: Vec<Point>,
+}
+
+/// How a panel draws its series.
+#[derive(Debug, Clone, Copy, PartialEq)]
+enum Style {
+    /// Lines with markers and error bars.
+    Lines,
+    /// Lines only (densities).
+    Density,
+    /// Bars side by side per category, with error bars.
+    Bars,
+}
+
+/// One chart of a figure.
+#[derive(Debug, Clone)]
+struct Panel {
+    title: String,
+    x_title: String,
+    y_title: String,
+    /// Tick positions and their labels.
+    ticks: Vec<(f64, String)>,
+    style: Style,
+    series: Vec<Series>,
+    /// Largest value the data can take (success rates: 1); error bars stop there.
+    y_cap: Option<f64>,
+}
+
+/// A grid of panels saved under one name.
+#[derive(Debug, Clone)]
+struct Figure {
+    name: String,
+    columns: usize,
+    panels: Vec<Panel>,
+}
+
+fn register_font() {
+    static FONT: Once = Once::new();
+    FONT.call_once(|| {
+        let bytes: &'static [u8] = include_bytes!("../assets/DejaVuSans.ttf");
+        if plotters::style::register_font("sans-serif", FontStyle::Normal, bytes).is_err() {
+            unreachable!("the shipped font parses");
+        }
+    });
+}
+
+fn color_of(method: &Method, config: &EvalConfig) -> RGBColor {
+    let index = config.methods.iter().position(|m| m == method).unwrap_or(0);
+    PALETTE[index % PALETTE.len()]
+}
+
+/// MPJPE or success rate per method against one axis, each point pooled over the rest.
+fn metric_panel(
+    rows: &[&EpisodeRow],
+    config: &EvalConfig,
+    axis: Axis,
+    metric: Metric,
+    scene: &str,
+) -> Panel {
+    let categories: Vec<(f64, String)> = match axis {
+        Axis::Team => config
+            .teams()
+            .iter()
+            .enumerate()
+            .map(|(i, t)| (i as f64, t.label()))
+            .collect(),
+        Axis::People => config
+            .humans
+            .iter()
+            .map(|&h| (h as f64, h.to_string()))
+            .collect(),
+    };
+    let series = config
+        .methods
+        .iter()
+        .map(|method| Series {
+            name: method.name().to_owned(),
+            color: color_of(method, config),
+            points: categories
+                .iter()
+                .enumerate()
+                .filter_map(|(i, (x, _))| {
+                    let group: Vec<&EpisodeRow> = rows
+                        .iter()
+                        .copied()
+                        .filter(|r| {
+                            r.method == *method
+                                && match axis {
+                                    Axis::Team => r.team == config.teams()[i],
+                                    Axis::People => r.humans == config.humans[i],
+                                }
+                        })
+                        .collect();
+                    let (y, spread) = stat(&group, metric.value());
+                    y.is_finite().then_some(Point { x: *x, y, spread })
+                })
+                .collect(),
+        })
+        .collect();
+    Panel {
+        title: format!("{scene}: {} vs {}", metric.short(), axis.title()),
+        x_title: axis.title().into(),
+        y_title: metric.title().into(),
+        ticks: categories,
+        style: Style::Lines,
+        series,
+        y_cap: metric.cap(),
+    }
+}
+
+#[derive(Debug, Clone, Copy)]
+enum Axis {
+    Team,
+    People,
+}
+
+impl Axis {
+    fn title(self) -> &'static str {
+        match self {
+            Axis::Team => "cameras",
+            Axis::People => "people",
+        }
+    }
+}
+
+#[derive(Debug, Clone, Copy)]
+enum Metric {
+    Mpjpe,
+    Success,
+}
+
+impl Metric {
+    fn value(self) -> fn(&EpisodeRow) -> f64 {
+        match self {
+            Metric::Mpjpe => |r| r.mpjpe_mm,
+            Metric::Success => |r| r.success_rate_200mm,
+        }
+    }
+    fn cap(self) -> Option<f64> {
+        match self {
+            Metric::Mpjpe => None,
+            Metric::Success => Some(1.0),
+        }
+    }
+    fn short(self) -> &'static str {
+        match self {
+            Metric::Mpjpe => "MPJPE",
+            Metric::Success => "success rate",
+        }
+    }
+    fn title(self) -> &'static str {
+        match self {
+            Metric::Mpjpe => "MPJPE (mm)",
+            Metric::Success => "success rate (200 mm)",
+        }
+    }
+}
+
+/// Figure 4 of one scene: metrics (rows) against team and people (columns, where they vary).
+fn figure4(rows: &[&EpisodeRow], config: &EvalConfig, scene: &str) -> Option<Figure> {
+    let axes: Vec<Axis> = [
+        (Axis::Team, config.teams().len()),
+        (Axis::People, config.humans.len()),
+    ]
+    .into_iter()
+    .filter(|(_, n)| *n >= 2)
+    .map(|(a, _)| a)
+    .collect();
+    if axes.is_empty() {
+        return None;
+    }
+    let panels = [Metric::Mpjpe, Metric::Success]
+        .into_iter()
+        .flat_map(|metric| {
+            axes.iter()
+                .map(move |&axis| metric_panel(rows, config, axis, metric, scene))
+        })
+        .collect();
+    Some(Figure {
+        name: format!("figure4_{scene}"),
+        columns: axes.len(),
+        panels,
+    })
+}
+
+/// Figure 7: MPJPE per scene (bars per method), one panel per team.
+fn figure7(rows: &[EpisodeRow], config: &EvalConfig) -> Option<Figure> {
+    let scenes = group_by(rows, |r| r.scene.clone());
+    if scenes.len() < 2 {
+        return None;
+    }
+    let teams = config.teams();
+    let panels: Vec<Panel> = teams
+        .iter()
+        .map(|team| Panel {
+            title: format!("{} cameras, all scenes", team.label()),
+            x_title: "scene".into(),
+            y_title: Metric::Mpjpe.title().into(),
+            ticks: scenes
+                .iter()
+                .enumerate()
+                .map(|(i, (name, _))| (i as f64, name.clone()))
+                .collect(),
+            style: Style::Bars,
+            y_cap: None,
+            series: config
+                .methods
+                .iter()
+                .map(|method| Series {
+                    name: method.name().to_owned(),
+                    color: color_of(method, config),
+                    points: scenes
+                        .iter()
+                        .enumerate()
+                        .filter_map(|(i, (_, group))| {
+                            let members: Vec<&EpisodeRow> = group
+                                .iter()
+                                .copied()
+                                .filter(|r| r.method == *method && r.team == *team)
+                                .collect();
+                            let (y, spread) = stat(&members, |r| r.mpjpe_mm);
+                            y.is_finite().then_some(Point {
+                                x: i as f64,
+                                y,
+                                spread,
+                            })
+                        })
+                        .collect(),
+                })
+                .collect(),
+        })
+        .collect();
+    Some(Figure {
+        name: "figure7_scenes".into(),
+        columns: panels.len().min(3),
+        panels,
+    })
+}
+
+/// One behaviour statistic's densities, one panel per team.
+fn behaviour_figure(rows: &[EpisodeRow], config: &EvalConfig, behaviour: Behaviour) -> Figure {
+    let pooled = pooled_behaviour(rows);
+    let (low, high, _) = behaviour.bins();
+    let step = (high - low) / 6.0;
+    let ticks = (0..=6)
+        .map(|i| {
+            let x = low + step * f64::from(i);
+            (x, format!("{x:.0}"))
+        })
+        .collect::<Vec<_>>();
+    let panels: Vec<Panel> = config
+        .teams()
+        .iter()
+        .map(|team| Panel {
+            title: format!("{} cameras", team.label()),
+            x_title: behaviour.title().into(),
+            y_title: "density".into(),
+            ticks: ticks.clone(),
+            style: Style::Density,
+            y_cap: None,
+            series: pooled
+                .iter()
+                .filter(|((_, t), h)| t == team && h.get(behaviour).total() > 0)
+                .map(|((method, _), h)| Series {
+                    name: method.name().to_owned(),
+                    color: color_of(method, config),
+                    points: h
+                        .get(behaviour)
+                        .density()
+                        .into_iter()
+                        .map(|(x, y)| Point { x, y, spread: 0.0 })
+                        .collect(),
+                })
+                .collect(),
+        })
+        .collect();
+    Figure {
+        name: format!("behaviour_{}", behaviour.key()),
+        columns: panels.len().min(3),
+        panels,
+    }
+}
+
+/// Every figure of the sweep.
+fn figures(rows: &[EpisodeRow], config: &EvalConfig) -> Vec<Figure> {
+    let mut out: Vec<Figure> = group_by(rows, |r| r.scene.clone())
+        .into_iter()
+        .filter_map(|(scene, group)| figure4(&group, config, &scene))
+        .collect();
+    out.extend(figure7(rows, config));
+    out.extend(
+        Behaviour::ALL
+            .iter()
+            .map(|&b| behaviour_figure(rows, config, b)),
+    );
+    out
+}
+
+/// A linear axis with ticks exactly where a panel asks for them (categories, team sizes).
+struct TickedAxis {
+    range: Range<f64>,
+    ticks: Vec<f64>,
+}
+
+impl Ranged for TickedAxis {
+    type FormatOption = DefaultFormatting;
+    type ValueType = f64;
+
+    fn map(&self, value: &f64, limit: (i32, i32)) -> i32 {
+        RangedCoordf64::from(self.range.clone()).map(value, limit)
+    }
+
+    fn key_points<Hint: KeyPointHint>(&self, _hint: Hint) -> Vec<f64> {
+        self.ticks.clone()
+    }
+
+    fn range(&self) -> Range<f64> {
+        self.range.clone()
+    }
+}
+
+fn draw_error<E: std::fmt::Display>(file: &Path) -> impl Fn(E) -> PlotError + '_ {
+    move |e| PlotError {
+        file: file.to_owned(),
+        message: e.to_string(),
+    }
+}
+
+/// Draws one panel into `area`.
+fn draw_panel<DB: DrawingBackend>(
+    area: &DrawingArea<DB, Shift>,
+    panel: &Panel,
+    file: &Path,
+) -> Result<(), PlotError> {
+    let fail = draw_error(file);
+    let xs = panel.ticks.iter().map(|(x, _)| *x).chain(
+        panel
+            .series
+            .iter()
+            .flat_map(|s| s.points.iter().map(|p| p.x)),
+    );
+    let (x_min, x_max) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
+        (a.min(x), b.max(x))
+    });
+    let pad = match panel.style {
+        Style::Density => 0.0,
+        _ => 0.5,
+    };
+    let y_max = panel
+        .series
+        .iter()
+        .flat_map(|s| s.points.iter().map(|p| p.y + p.spread))
+        .fold(0.0_f64, f64::max);
+    let y_max = match panel.y_cap {
+        Some(cap) => y_max.min(cap),
+        None => y_max,
+    };
+    let y_max = if y_max > 0.0 { y_max * 1.08 } else { 1.0 };
+    let tick_values: Vec<f64> = panel.ticks.iter().map(|(x, _)| *x).collect();
+    let mut chart = ChartBuilder::on(area)
+        .caption(&panel.title, ("sans-serif", 17))
+        .margin(10)
+        .x_label_area_size(42)
+        .y_label_area_size(58)
+        .build_cartesian_2d(
+            TickedAxis {
+                range: (x_min - pad)..(x_max + pad),
+                ticks: tick_values,
+            },
+            0.0..y_max,
+        )
+        .map_err(&fail)?;
+    let label_of = |x: &f64| {
+        panel
+            .ticks
+            .iter()
+            .find(|(t, _)| (t - x).abs() < 1e-9)
+            .map(|(_, l)| l.clone())
+            .unwrap_or_default()
+    };
+    chart
+        .configure_mesh()
+        .x_desc(&panel.x_title)
+        .y_desc(&panel.y_title)
+        .x_label_formatter(&label_of)
+        .y_label_formatter(&|v: &f64| {
+            if y_max >= 10.0 {
+                format!("{v:.0}")
+            } else {
+                format!("{v:.2}")
+            }
+        })
+        .light_line_style(RGBColor(240, 240, 240))
+        .label_style(("sans-serif", 13))
+        .disable_x_mesh()
+        .draw()
+        .map_err(&fail)?;
+    let count = panel.series.len().max(1) as f64;
+    for (k, series) in panel.series.iter().enumerate() {
+        let color = series.color;
+        match panel.style {
+            Style::Lines | Style::Density => {
+                let width = if panel.style == Style::Lines { 2 } else { 1 };
+                chart
+                    .draw_series(LineSeries::new(
+                        series.points.iter().map(|p| (p.x, p.y)),
+                        color.stroke_width(width + 1),
+                    ))
+                    .map_err(&fail)?;
+                if panel.style == Style::Lines {
+                    chart
+                        .draw_series(
+                            series
+                                .points
+                                .iter()
+                                .map(|p| Circle::new((p.x, p.y), 4, color.filled())),
+                        )
+                        .map_err(&fail)?;
+                    chart
+                        .draw_series(series.points.iter().filter(|p| p.spread > 0.0).map(|p| {
+                            ErrorBar::new_vertical(
+                                p.x,
+                                (p.y - p.spread).max(0.0),
+                                p.y,
+                                (p.y + p.spread).min(panel.y_cap.unwrap_or(f64::INFINITY)),
+                                color.stroke_width(1),
+                                8,
+                            )
+                        }))
+                        .map_err(&fail)?;
+                }
+            }
+            Style::Bars => {
+                let width = 0.8 / count;
+                let offset = (k as f64 - (count - 1.0) / 2.0) * width;
+                chart
+                    .draw_series(series.points.iter().map(|p| {
+                        let x = p.x + offset;
+                        Rectangle::new(
+                            [(x - width * 0.45, 0.0), (x + width * 0.45, p.y)],
+                            color.filled(),
+                        )
+                    }))
+                    .map_err(&fail)?;
+                chart
+                    .draw_series(series.points.iter().filter(|p| p.spread > 0.0).map(|p| {
+                        ErrorBar::new_vertical(
+                            p.x + offset,
+                            (p.y - p.spread).max(0.0),
+                            p.y,
+                            p.y + p.spread,
+                            BLACK.stroke_width(1),
+                            4,
+                        )
+                    }))
+                    .map_err(&fail)?;
+            }
+        }
+    }
+    Ok(())
+}
+
+/// Height of the legend strip above a figure's panels, pixels.
+const LEGEND_PX: u32 = 30;
+
+/// One legend for the whole figure, in a strip along its top: every method's colour and name.
+fn draw_legend<DB: DrawingBackend>(
+    strip: &DrawingArea<DB, Shift>,
+    figure: &Figure,
+    file: &Path,
+) -> Result<(), PlotError> {
+    let fail = draw_error(file);
+    let mut entries: Vec<(&str, RGBColor)> = Vec::new();
+    for series in figure.panels.iter().flat_map(|p| &p.series) {
+        if !entries.iter().any(|(name, _)| *name == series.name) {
+            entries.push((&series.name, series.color));
+        }
+    }
+    let font: TextStyle = ("sans-serif", 15).into_font().into();
+    let mut x = 12;
+    for (name, color) in entries {
+        strip
+            .draw(&Rectangle::new([(x, 9), (x + 18, 21)], color.filled()))
+            .map_err(&fail)?;
+        strip
+            .draw(&Text::new(name.to_owned(), (x + 24, 7), font.clone()))
+            .map_err(&fail)?;
+        let (width, _) = strip.estimate_text_size(name, &font).map_err(&fail)?;
+        x += 24 + width as i32 + 24;
+    }
+    Ok(())
+}
+
+fn draw_figure<DB: DrawingBackend>(
+    root: DrawingArea<DB, Shift>,
+    figure: &Figure,
+    file: &Path,
+) -> Result<(), PlotError> {
+    let fail = draw_error(file);
+    root.fill(&WHITE).map_err(&fail)?;
+    let (strip, panels) = root.split_vertically(LEGEND_PX);
+    draw_legend(&strip, figure, file)?;
+    let rows = figure.panels.len().div_ceil(figure.columns);
+    for (area, panel) in panels
+        .split_evenly((rows, figure.columns))
+        .iter()
+        .zip(&figure.panels)
+    {
+        draw_panel(area, panel, file)?;
+    }
+    root.present().map_err(&fail)
+}
+
+/// Writes one figure as `<name>.png` and `<name>.svg` in `dir` (each first under a temporary
+/// name, then renamed, so an interrupted run leaves no half-written figure).
+fn write_figure(dir: &Path, figure: &Figure) -> Result<Vec<PathBuf>, PlotError> {
+    let rows = figure.panels.len().div_ceil(figure.columns) as u32;
+    let size = (
+        PANEL_PX.0 * figure.columns as u32,
+        PANEL_PX.1 * rows + LEGEND_PX,
+    );
+    let mut written = Vec::new();
+    for extension in ["png", "svg"] {
+        let path = dir.join(format!("{}.{extension}", figure.name));
+        let partial = dir.join(format!(".{}.partial.{extension}", figure.name));
+        if extension == "png" {
+            draw_figure(
+                BitMapBackend::new(&partial, size).into_drawing_area(),
+                figure,
+                &path,
+            )?;
+        } else {
+            draw_figure(
+                SVGBackend::new(&partial, size).into_drawing_area(),
+                figure,
+                &path,
+            )?;
+        }
+        std::fs::rename(&partial, &path).map_err(draw_error(&path))?;
+        written.push(path);
+    }
+    Ok(written)
+}
+
+/// Draws every figure of a sweep into `dir` (which must exist) and returns the files written.
+///
+/// # Errors
+/// A figure that cannot be drawn or written.
+pub fn write_figures(
+    dir: &Path,
+    rows: &[EpisodeRow],
+    config: &EvalConfig,
+) -> Result<Vec<PathBuf>, PlotError> {
+    register_font();
+    let mut written = Vec::new();
+    for figure in figures(rows, config) {
+        written.extend(write_figure(dir, &figure)?);
+    }
+    Ok(written)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::run_sweep;
+
+    #[test]
+    fn a_sweep_draws_its_figures_as_png_and_svg() {
+        let config = EvalConfig {
+            methods: vec![Method::Fixed, Method::RuleBased],
+            scenes: vec!["blank".into(), "school_gym".into()],
+            cameras: vec![2, 3],
+            humans: vec![1, 3],
+            episodes: 1,
+            steps: 6,
+            ..EvalConfig::default()
+        };
+        let rows = run_sweep(&config, None, |_| {}).unwrap();
+        let dir = std::env::temp_dir().join(format!("activepose-plots-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let files = write_figures(&dir, &rows, &config).unwrap();
+        let names: Vec<String> = files
+            .iter()
+            .map(|f| f.file_name().unwrap().to_string_lossy().into_owned())
+            .collect();
+        for expected in [
+            "figure4_blank.png",
+            "figure4_school_gym.svg",
+            "figure7_scenes.png",
+            "behaviour_pitch_deg.svg",
+            "behaviour_min_camera_angle_deg.png",
+        ] {
+            assert!(
+                names.iter().any(|n| n == expected),
+                "{expected} in {names:?}"
+            );
+        }
+        assert_eq!(files.len(), 2 * (2 + 1 + Behaviour::ALL.len()));
+        let png = std::fs::read(dir.join("figure7_scenes.png")).unwrap();
+        assert_eq!(&png[1..4], b"PNG");
+        let svg = std::fs::read_to_string(dir.join("figure4_blank.svg")).unwrap();
+        assert!(
+            svg.contains("<svg") && svg.contains("Rule-based"),
+            "legend text"
+        );
+        assert!(
+            std::fs::read_dir(&dir).unwrap().all(|e| !e
+                .unwrap()
+                .file_name()
+                .to_string_lossy()
+                .contains("partial")),
+            "no temporary files left"
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
+    }
+}

@@ -1,0 +1,269 @@
+//! Episodes into tables: mean and standard deviation per setting, the CSV files, the
+//! paper-style Markdown tables and the pooled behaviour histograms.
+
+use serde::{Deserialize, Serialize};
+
+use crate::behaviour::{Behaviour, BehaviourHistograms};
+use crate::{EpisodeRow, EvalConfig, Method, Team};
+
+/// One setting's mean and standard deviation over its episodes.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct SummaryRow {
+    /// Method.
+    pub method: Method,
+    /// Scene.
+    pub scene: String,
+    /// Team.
+    pub team: Team,
+    /// People.
+    pub humans: usize,
+    /// Episodes.
+    pub episodes: usize,
+    /// MPJPE mean and standard deviation over episodes, mm.
+    pub mpjpe_mm: (f64, f64),
+    /// Success rate mean and standard deviation.
+    pub success_rate_200mm: (f64, f64),
+    /// PCK3D(150 mm) mean and standard deviation.
+    pub pck3d_150mm: (f64, f64),
+    /// Lost-joint ratio mean and standard deviation.
+    pub lost_joint_ratio: (f64, f64),
+}
+
+/// Mean and sample standard deviation of the finite values (NaN, NaN when there are none;
+/// a standard deviation of 0 for one value).
+pub fn mean_std(values: &[f64]) -> (f64, f64) {
+    let finite: Vec<f64> = values.iter().copied().filter(|v| v.is_finite()).collect();
+    if finite.is_empty() {
+        return (f64::NAN, f64::NAN);
+    }
+    let n = finite.len() as f64;
+    let mean = finite.iter().sum::<f64>() / n;
+    let var = if finite.len() > 1 {
+        finite.iter().map(|v| (v - mean).powi(2)).sum::<f64>() / (n - 1.0)
+    } else {
+        0.0
+    };
+    (mean, var.sqrt())
+}
+
+/// Groups rows by a key, keeping the order in which keys first appear.
+pub(crate) fn group_by<K: PartialEq>(
+    rows: &[EpisodeRow],
+    key: impl Fn(&EpisodeRow) -> K,
+) -> Vec<(K, Vec<&EpisodeRow>)> {
+    let mut groups: Vec<(K, Vec<&EpisodeRow>)> = Vec::new();
+    for row in rows {
+        let k = key(row);
+        match groups.iter_mut().find(|(g, _)| *g == k) {
+            Some((_, members)) => members.push(row),
+            None => groups.push((k, vec![row])),
+        }
+    }
+    groups
+}
+
+/// Mean and standard deviation of one metric over a group of episodes.
+pub(crate) fn stat(group: &[&EpisodeRow], metric: impl Fn(&EpisodeRow) -> f64) -> (f64, f64) {
+    mean_std(&group.iter().map(|r| metric(r)).collect::<Vec<_>>())
+}
+
+/// Mean and standard deviation per setting, in the order settings first appear.
+pub fn summarize(rows: &[EpisodeRow]) -> Vec<SummaryRow> {
+    group_by(rows, |r| {
+        (r.method.clone(), r.scene.clone(), r.team, r.humans)
+    })
+    .into_iter()
+    .map(|((method, scene, team, humans), group)| SummaryRow {
+        method,
+        scene,
+        team,
+        humans,
+        episodes: group.len(),
+        mpjpe_mm: stat(&group, |r| r.mpjpe_mm),
+        success_rate_200mm: stat(&group, |r| r.success_rate_200mm),
+        pck3d_150mm: stat(&group, |r| r.pck3d_150mm),
+        lost_joint_ratio: stat(&group, |r| r.lost_joint_ratio),
+    })
+    .collect()
+}
+
+/// `episodes.csv`: one row per episode, every setting and metric, and the episode means of
+/// the behaviour statistics.
+pub fn episodes_csv(rows: &[EpisodeRow]) -> String {
+    let mut out = String::from(
+        "method,scene,team,cameras,humans,seed,steps,mpjpe_mm,success_rate_200mm,pck3d_150mm,lost_joint_ratio,min_camera_human_distance_m,team_reward_mean",
+    );
+    for b in Behaviour::ALL {
+        out.push_str(&format!(",mean_{}", b.key()));
+    }
+    out.push('\n');
+    for r in rows {
+        out.push_str(&format!(
+            "{},{},{},{},{},{},{},{:.3},{:.4},{:.4},{:.4},{:.3},{:.5}",
+            r.method.name(),
+            r.scene,
+            r.team.label(),
+            r.cameras,
+            r.humans,
+            r.seed,
+            r.steps,
+            r.mpjpe_mm,
+            r.success_rate_200mm,
+            r.pck3d_150mm,
+            r.lost_joint_ratio,
+            r.min_camera_human_distance_m,
+            r.team_reward_mean
+        ));
+        for b in Behaviour::ALL {
+            out.push_str(&format!(",{:.3}", r.behaviour_mean(b)));
+        }
+        out.push('\n');
+    }
+    out
+}
+
+/// `summary.csv`: mean and standard deviation per setting.
+pub fn summary_csv(summary: &[SummaryRow]) -> String {
+    let mut out = String::from(
+        "method,scene,team,cameras,humans,episodes,mpjpe_mm_mean,mpjpe_mm_std,success_rate_mean,success_rate_std,pck3d_150mm_mean,pck3d_150mm_std,lost_joint_ratio_mean,lost_joint_ratio_std\n",
+    );
+    for s in summary {
+        out.push_str(&format!(
+            "{},{},{},{},{},{},{:.3},{:.3},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4}\n",
+            s.method.name(),
+            s.scene,
+            s.team.label(),
+            s.team.cameras(),
+            s.humans,
+            s.episodes,
+            s.mpjpe_mm.0,
+            s.mpjpe_mm.1,
+            s.success_rate_200mm.0,
+            s.success_rate_200mm.1,
+            s.pck3d_150mm.0,
+            s.pck3d_150mm.1,
+            s.lost_joint_ratio.0,
+            s.lost_joint_ratio.1
+        ));
+    }
+    out
+}
+
+/// The behaviour histograms of each method and team, pooled over scenes, crowd sizes and
+/// seeds, in the order they first appear.
+pub fn pooled_behaviour(rows: &[EpisodeRow]) -> Vec<((Method, Team), BehaviourHistograms)> {
+    group_by(rows, |r| (r.method.clone(), r.team))
+        .into_iter()
+        .map(|(key, group)| {
+            let mut pooled = BehaviourHistograms::default();
+            for row in group {
+                pooled.merge(&row.behaviour);
+            }
+            (key, pooled)
+        })
+        .collect()
+}
+
+/// `histograms.csv`: per method, team and statistic, the count of every bin.
+pub fn histograms_csv(pooled: &[((Method, Team), BehaviourHistograms)]) -> String {
+    let mut out = String::from("method,team,metric,bin_low,bin_high,count\n");
+    for ((method, team), histograms) in pooled {
+        for b in Behaviour::ALL {
+            let h = histograms.get(b);
+            for (i, count) in h.counts.iter().enumerate() {
+                let low = h.low + i as f64 * h.width;
+                out.push_str(&format!(
+                    "{},{},{},{low},{},{count}\n",
+                    method.name(),
+                    team.label(),
+                    b.key(),
+                    low + h.width
+                ));
+            }
+        }
+    }
+    out
+}
+
+fn table_header(out: &mut String, title: &str, first: &str, columns: &[&str]) {
+    out.push_str(&format!("### {title}\n\n| {first} |"));
+    for c in columns {
+        out.push_str(&format!(" {c} |"));
+    }
+    out.push_str("\n|---:|");
+    out.push_str(&"---:|".repeat(columns.len()));
+    out.push('\n');
+}
+
+/// `summary.md`: per scene and number of people, MPJPE (mean ± std over episodes) and
+/// success rate tables with methods as columns and teams as rows, like the paper's; then the
+/// behaviour statistics per team and method.
+pub fn summary_markdown(
+    summary: &[SummaryRow],
+    pooled: &[((Method, Team), BehaviourHistograms)],
+    config: &EvalConfig,
+) -> String {
+    let mut out = String::new();
+    let method_names: Vec<&str> = config.methods.iter().map(Method::name).collect();
+    let mut scenes: Vec<&str> = summary.iter().map(|s| s.scene.as_str()).collect();
+    scenes.dedup();
+    type Pick = fn(&SummaryRow) -> (f64, f64);
+    let metrics: [(&str, Pick, usize); 2] = [
+        ("MPJPE (mm, lower is better)", |s| s.mpjpe_mm, 1),
+        ("Success rate (200 mm)", |s| s.success_rate_200mm, 3),
+    ];
+    for scene in scenes {
+        for &humans in &config.humans {
+            for (title, pick, decimals) in metrics {
+                table_header(
+                    &mut out,
+                    &format!("{scene}, {humans} people: {title}"),
+                    "cameras",
+                    &method_names,
+                );
+                for team in config.teams() {
+                    out.push_str(&format!("| {} |", team.label()));
+                    for method in &config.methods {
+                        match summary
+                            .iter()
+                            .find(|s| {
+                                s.scene == scene
+                                    && s.humans == humans
+                                    && s.team == team
+                                    && s.method == *method
+                            })
+                            .map(pick)
+                        {
+                            Some((mean, std)) => {
+                                out.push_str(&format!(" {mean:.decimals$} ± {std:.decimals$} |"))
+                            }
+                            None => out.push_str(" |"),
+                        }
+                    }
+                    out.push('\n');
+                }
+                out.push('\n');
+            }
+        }
+    }
+    let columns: Vec<String> = Behaviour::ALL
+        .iter()
+        .map(|b| format!("mean {}", b.title()))
+        .collect();
+    let mut header: Vec<&str> = vec!["method"];
+    header.extend(columns.iter().map(String::as_str));
+    table_header(
+        &mut out,
+        "Behaviour (all scenes and crowd sizes pooled; histograms in histograms.csv)",
+        "cameras",
+        &header,
+    );
+    for ((method, team), histograms) in pooled {
+        out.push_str(&format!("| {} | {} |", team.label(), method.name()));
+        for b in Behaviour::ALL {
+            out.push_str(&format!(" {:.2} |", histograms.get(b).mean()));
+        }
+        out.push('\n');
+    }
+    out
+}
