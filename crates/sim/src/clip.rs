@@ -1,6 +1,7 @@
-//! Motion clips in the DeepMimic format (the `pybullet` package's `humanoid3d_*` clips,
-//! shipped in `crates/sim/motions/` with credit in NOTICE): loading, forward kinematics of
-//! the DeepMimic humanoid, and poses for the 14 evaluated joints at any time.
+//! Motion clips in the DeepMimic format (all twenty of the `pybullet` package's humanoid
+//! clips, `humanoid3d_*` and `walker/*`, shipped in `crates/sim/motions/` with credit in
+//! NOTICE; see [`SHIPPED`]): loading, forward kinematics of the DeepMimic humanoid, and poses
+//! for the 14 evaluated joints at any time, scaled to a person's stature.
 //!
 //! A clip file is JSON: `{"Loop": "wrap" | "none", "Frames": [[duration, root position (3),
 //! root rotation (w, x, y, z), chest, neck, right hip, right knee angle, right ankle, right
@@ -40,10 +41,15 @@ mod offsets {
     pub const HEAD_TOP: Vec3 = Vec3::new(0.0, 0.275, 0.0);
     /// Ankle joint above the sole.
     pub const ANKLE_HEIGHT: f32 = 0.055;
+    /// The humanoid standing straight, sole to head top, metres: what a clip is scaled by to
+    /// a person's stature (the same for every clip, lying or upright).
+    pub const STATURE: f32 = ANKLE_HEIGHT - ANKLE.y - KNEE.y + CHEST.y + NECK.y + HEAD_TOP.y;
 }
 
-/// The clips shipped with activepose that an upright crowd can play, by name.
-pub const BUILTIN: [(&str, &str); 9] = [
+/// Every clip shipped with activepose (`crates/sim/motions/`, credited in NOTICE), by name:
+/// the fifteen `humanoid3d_*` clips and the five of pybullet's `walker/` folder (a forward walk
+/// and four turns, same skeleton and layout).
+pub const SHIPPED: [(&str, &str); 20] = [
     ("walk", include_str!("../motions/walk.json")),
     ("run", include_str!("../motions/run.json")),
     ("jump", include_str!("../motions/jump.json")),
@@ -53,6 +59,41 @@ pub const BUILTIN: [(&str, &str); 9] = [
     ("spinkick", include_str!("../motions/spinkick.json")),
     ("dance_a", include_str!("../motions/dance_a.json")),
     ("dance_b", include_str!("../motions/dance_b.json")),
+    ("backflip", include_str!("../motions/backflip.json")),
+    ("cartwheel", include_str!("../motions/cartwheel.json")),
+    ("crawl", include_str!("../motions/crawl.json")),
+    ("roll", include_str!("../motions/roll.json")),
+    (
+        "getup_facedown",
+        include_str!("../motions/getup_facedown.json"),
+    ),
+    ("getup_faceup", include_str!("../motions/getup_faceup.json")),
+    (
+        "walker_walk_forward",
+        include_str!("../motions/walker_walk_forward.json"),
+    ),
+    (
+        "walker_turn_left0",
+        include_str!("../motions/walker_turn_left0.json"),
+    ),
+    (
+        "walker_turn_left1",
+        include_str!("../motions/walker_turn_left1.json"),
+    ),
+    (
+        "walker_turn_right0",
+        include_str!("../motions/walker_turn_right0.json"),
+    ),
+    (
+        "walker_turn_right1",
+        include_str!("../motions/walker_turn_right1.json"),
+    ),
+];
+
+/// The shipped clips an upright crowd plays in place (the first nine of [`SHIPPED`]; the
+/// acrobatics, floor moves and walks are left out: people walk with the gait model).
+pub const BUILTIN: [&str; 9] = [
+    "walk", "run", "jump", "kick", "punch", "spin", "spinkick", "dance_a", "dance_b",
 ];
 
 #[derive(Deserialize)]
@@ -85,8 +126,6 @@ pub struct MotionClip {
     /// Per frame, the skeleton in place (root over the origin, starting yaw removed), in the
     /// world convention (`x` forward, `y` left, `z` up), with the sole at `z = 0`.
     skeletons: Vec<Skeleton>,
-    /// Stature of the clip's actor, metres (head top above the sole).
-    height: f32,
 }
 
 /// `w, x, y, z` from a frame.
@@ -163,20 +202,20 @@ fn to_world(p: Vec3) -> Vec3 {
 }
 
 impl MotionClip {
-    /// A shipped clip by name ([`BUILTIN`]).
+    /// A shipped clip by name ([`SHIPPED`]).
     ///
     /// # Errors
     /// [`SimError::UnknownScene`]-style error listing the known clips.
     pub fn builtin(name: &str) -> Result<Self, SimError> {
         let (_, text) =
-            BUILTIN
+            SHIPPED
                 .iter()
                 .find(|(n, _)| *n == name)
                 .ok_or_else(|| SimError::InvalidField {
                     source_name: "motion clips".into(),
                     field: "clip".into(),
                     value: name.into(),
-                    allowed: BUILTIN
+                    allowed: SHIPPED
                         .iter()
                         .map(|(n, _)| *n)
                         .collect::<Vec<_>>()
@@ -259,13 +298,11 @@ impl MotionClip {
                 }
             })
             .collect();
-        let height = skeletons[0].head_top.z;
         Ok(Self {
             name: name.into(),
             looping: file.looping == "wrap",
             times,
             skeletons,
-            height,
         })
     }
 
@@ -301,7 +338,7 @@ impl MotionClip {
             0.0
         };
         let (a, b) = (&self.skeletons[k - 1], &self.skeletons[k]);
-        let scale = height_m / self.height;
+        let scale = height_m / offsets::STATURE;
         let turn = Mat3::from_rotation_z(heading);
         let place = |p: Vec3, q: Vec3| turn * (p.lerp(q, w) * scale) + root.extend(ground_m);
         let joints = std::array::from_fn(|j| place(a.joints[j], b.joints[j]));
@@ -323,14 +360,16 @@ mod tests {
 
     #[test]
     fn every_shipped_clip_loads_and_keeps_its_bones() {
-        for (name, _) in BUILTIN {
+        assert!(
+            BUILTIN
+                .iter()
+                .zip(SHIPPED)
+                .all(|(crowd, (shipped, _))| *crowd == shipped),
+            "the crowd's clips lead SHIPPED"
+        );
+        for (name, _) in SHIPPED {
             let clip = MotionClip::builtin(name).unwrap();
             assert!(clip.duration() > 0.3, "{name}");
-            assert!(
-                (1.3..2.0).contains(&clip.height),
-                "{name}: actor {} m",
-                clip.height
-            );
             let first = clip.pose_at(0.0, 1.75, Vec2::ZERO, 0.0, 0.0);
             let thigh = first
                 .joint(Joint::LeftHip)
@@ -346,8 +385,12 @@ mod tests {
                 let now = pose
                     .joint(Joint::LeftHip)
                     .distance(pose.joint(Joint::LeftKnee));
+                // Poses between frames blend joint positions linearly, which shortens bones a
+                // little in fast rotations; the crowd's clips stay within 2 cm, the
+                // acrobatics (a backflip turns 40 deg a frame) within 5 cm.
+                let tolerance = if BUILTIN.contains(&name) { 0.02 } else { 0.05 };
                 assert!(
-                    (now - thigh).abs() < 0.02,
+                    (now - thigh).abs() < tolerance,
                     "{name}: bone length drifts {thigh} -> {now}"
                 );
                 assert!(pose.joints.iter().all(|p| p.is_finite()));
@@ -357,6 +400,52 @@ mod tests {
         assert!(
             MotionClip::from_deepmimic("x", r#"{"Loop": "wrap", "Frames": [[1, 2]]}"#).is_err()
         );
+    }
+
+    #[test]
+    fn clips_scale_by_the_humanoid_standing_not_by_their_first_frame() {
+        assert!(
+            (offsets::STATURE - 1.62).abs() < 0.01,
+            "{}",
+            offsets::STATURE
+        );
+        let lying = MotionClip::builtin("crawl").unwrap();
+        let pose = lying.pose_at(0.0, 1.75, Vec2::ZERO, 0.0, 0.0);
+        let shin = pose
+            .joint(Joint::LeftKnee)
+            .distance(pose.joint(Joint::LeftAnkle));
+        let expected = -offsets::ANKLE.y * 1.75 / offsets::STATURE;
+        assert!((shin - expected).abs() < 0.01, "{shin} vs {expected}");
+    }
+
+    #[test]
+    fn the_walker_turns_turn_their_way() {
+        let facing_at = |clip: &MotionClip, t: f32| {
+            let pose = clip.pose_at(t, 1.75, Vec2::ZERO, 0.0, 0.0);
+            activepose_pose::estimate::facing(&pose.joints.map(Some)).unwrap()
+        };
+        for (name, left) in [
+            ("walker_turn_left0", true),
+            ("walker_turn_left1", true),
+            ("walker_turn_right0", false),
+            ("walker_turn_right1", false),
+        ] {
+            let clip = MotionClip::builtin(name).unwrap();
+            // Looping clips wrap at their duration: look just before it.
+            let end_s = clip.duration() * 0.99;
+            let (start, end) = (facing_at(&clip, 0.0), facing_at(&clip, end_s));
+            let turned = start.x * end.y - start.y * end.x;
+            assert!(
+                if left { turned > 0.1 } else { turned < -0.1 },
+                "{name}: {start} -> {end}"
+            );
+        }
+        let straight = MotionClip::builtin("walker_walk_forward").unwrap();
+        let (start, end) = (
+            facing_at(&straight, 0.0),
+            facing_at(&straight, straight.duration() * 0.99),
+        );
+        assert!(start.dot(end) > 0.95, "{start} -> {end}");
     }
 
     #[test]

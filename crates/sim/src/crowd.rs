@@ -166,7 +166,7 @@ fn clips() -> &'static [MotionClip] {
     CLIPS.get_or_init(|| {
         crate::clip::BUILTIN
             .iter()
-            .map(|(name, _)| MotionClip::builtin(name).expect("shipped clips parse"))
+            .map(|name| MotionClip::builtin(name).expect("shipped clips parse"))
             .collect()
     })
 }
