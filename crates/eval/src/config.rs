@@ -116,6 +116,10 @@ pub struct EvalConfig {
     pub seed: u64,
     /// Joint actions the oracle tries per step.
     pub oracle_samples: usize,
+    /// The rule-based formation's distance from the target, metres (0.5..=10).
+    pub rule_based_radius_m: f32,
+    /// The rule-based formation's flying height, metres (0.5..=6).
+    pub rule_based_height_m: f32,
 }
 
 impl Default for EvalConfig {
@@ -135,6 +139,8 @@ impl Default for EvalConfig {
             steps: 500,
             seed: 0,
             oracle_samples: 16,
+            rule_based_radius_m: 2.5,
+            rule_based_height_m: 2.5,
         }
     }
 }
@@ -208,6 +214,20 @@ impl EvalConfig {
         }
         if self.methods.contains(&Method::Oracle) && self.oracle_samples == 0 {
             return Err(fail("oracle_samples", "0".into(), ">= 1"));
+        }
+        if !(0.5..=10.0).contains(&self.rule_based_radius_m) {
+            return Err(fail(
+                "rule_based_radius_m",
+                self.rule_based_radius_m.to_string(),
+                "0.5..=10",
+            ));
+        }
+        if !(0.5..=6.0).contains(&self.rule_based_height_m) {
+            return Err(fail(
+                "rule_based_height_m",
+                self.rule_based_height_m.to_string(),
+                "0.5..=6",
+            ));
         }
         let mut names: Vec<&str> = self.methods.iter().map(Method::name).collect();
         names.sort_unstable();

@@ -73,7 +73,10 @@ fn policy_of(
 ) -> Result<Box<dyn Policy>, EvalError> {
     Ok(match method {
         Method::Fixed | Method::FixedRansac | Method::FixedRansacTs => Box::new(Fixed),
-        Method::RuleBased => Box::new(RuleBasedFormation::default()),
+        Method::RuleBased => Box::new(RuleBasedFormation {
+            radius_m: config.rule_based_radius_m,
+            height_m: config.rule_based_height_m,
+        }),
         Method::Random => Box::new(RandomMoves::default()),
         Method::Oracle => Box::new(OneStepOracle::new(config.oracle_samples)),
         Method::Learned { name, checkpoint } => {

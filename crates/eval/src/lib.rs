@@ -212,6 +212,25 @@ mod tests {
     }
 
     #[test]
+    fn the_rule_based_formation_flies_at_the_configured_radius() {
+        let config = |radius: f32| EvalConfig {
+            methods: vec![Method::RuleBased],
+            cameras: vec![3],
+            humans: vec![1],
+            episodes: 1,
+            steps: 60,
+            rule_based_radius_m: radius,
+            ..EvalConfig::default()
+        };
+        let distance = |radius: f32| {
+            run_sweep(&config(radius), None, |_| {}).unwrap()[0]
+                .behaviour_mean(Behaviour::CameraTargetDistance)
+        };
+        let (near, far) = (distance(2.0), distance(4.0));
+        assert!(far > near + 1.0, "2 m: {near}, 4 m: {far}");
+    }
+
+    #[test]
     fn larger_topologies_run_as_teams_of_their_size() {
         let config = EvalConfig {
             methods: vec![Method::Fixed],
@@ -316,6 +335,13 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(error.contains("hexagon"), "{error}");
+        let error = EvalConfig::from_toml("rule_based_radius_m = 0.1", "my.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            error.contains("rule_based_radius_m") && error.contains("0.5..=10"),
+            "{error}"
+        );
         assert_eq!(mean_std(&[1.0, 3.0]), (2.0, 2f64.sqrt()));
     }
 }
