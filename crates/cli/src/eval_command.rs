@@ -62,18 +62,23 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     let pooled = pooled_behaviour(&rows);
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("creating {}", args.out.display()))?;
-    let command = std::env::args().collect::<Vec<_>>().join(" ");
+    // The program as `activepose`, not the path it ran from, so the line reads the same on
+    // every machine.
+    let command = std::iter::once("activepose".to_owned())
+        .chain(std::env::args().skip(1))
+        .collect::<Vec<_>>()
+        .join(" ");
     let files = [
         ("episodes.csv", episodes_csv(&rows)),
         ("summary.csv", summary_csv(&summary)),
         (
             "summary.md",
             format!(
-                "# Evaluation: {name}\n\nMade by `{command}`. Mean ± standard deviation over {} episodes of {} steps per setting (seeds {}..{}).\n\n{}",
+                "# Evaluation: {name}\n\nMade by `{command}`. Mean ± standard deviation over {} episodes of {} steps per setting (seeds {} to {}).\n\n{}",
                 config.episodes,
                 config.steps,
                 config.seed,
-                config.seed + config.episodes as u64,
+                config.seed + config.episodes as u64 - 1,
                 summary_markdown(&summary, &pooled, &config)
             ),
         ),

@@ -137,7 +137,9 @@ pub(crate) fn run_episode(
     let mut policy = policy_of(setting.method, &env, config, loader)?;
     policy.reset(seed);
     let mut smoother = (*setting.method == Method::FixedRansacTs).then(|| {
-        PoseSmoother::new(JOINT_COUNT, OneEuroConfig::default()).expect("default filter is valid")
+        PoseSmoother::new(JOINT_COUNT, OneEuroConfig::default())
+            .expect("default filter is valid")
+            .fill_limit(Some(config.ts_fill_frames))
     });
     let dt = env.config().world.dt_s;
     let (mut observations, _) = env.reset(Some(seed))?;

@@ -231,6 +231,24 @@ mod tests {
     }
 
     #[test]
+    fn temporal_fusion_fills_as_many_lost_frames_as_configured() {
+        let lost = |fill: usize| {
+            let config = EvalConfig {
+                methods: vec![Method::FixedRansacTs],
+                cameras: vec![2],
+                humans: vec![6],
+                episodes: 1,
+                steps: 80,
+                ts_fill_frames: fill,
+                ..EvalConfig::default()
+            };
+            run_sweep(&config, None, |_| {}).unwrap()[0].lost_joint_ratio
+        };
+        let (never, one, always) = (lost(0), lost(1), lost(80));
+        assert!(never > one && one > always, "{never} {one} {always}");
+    }
+
+    #[test]
     fn larger_topologies_run_as_teams_of_their_size() {
         let config = EvalConfig {
             methods: vec![Method::Fixed],

@@ -117,11 +117,16 @@ impl OneEuroFilter {
 }
 
 /// Smooths a whole pose over time; a lost (or non-finite) joint is filled with its last
-/// smoothed value (and stays lost until it has been seen once). When it comes back, the time
+/// smoothed value (and stays lost until it has been seen once), for at most
+/// [`PoseSmoother::fill_limit`] frames in a row if one is set. When it comes back, the time
 /// since it was last seen is used, so the gap does not look like a jump.
 #[derive(Debug, Clone, PartialEq)]
 pub struct PoseSmoother {
     filters: Vec<OneEuroFilter>,
+    /// Frames each joint has been lost in a row.
+    missed: Vec<usize>,
+    /// Longest run of lost frames that is filled (`None`: every run).
+    fill_limit: Option<usize>,
 }
 
 impl PoseSmoother {
@@ -133,7 +138,16 @@ impl PoseSmoother {
         config.validate()?;
         Ok(Self {
             filters: vec![OneEuroFilter::new(config); joints],
+            missed: vec![0; joints],
+            fill_limit: None,
         })
+    }
+
+    /// Fills a lost joint only for its first `frames` lost frames in a row (0: never; the
+    /// paper's temporal fusion fills from the last frame, i.e. 1); `None` fills every gap.
+    pub fn fill_limit(mut self, frames: Option<usize>) -> Self {
+        self.fill_limit = frames;
+        self
     }
 
     /// Filters one frame observed `dt_s` seconds after the previous one.
@@ -160,14 +174,22 @@ impl PoseSmoother {
                 allowed: "(0, inf) s",
             });
         }
+        let limit = self.fill_limit.unwrap_or(usize::MAX);
         Ok(self
             .filters
             .iter_mut()
+            .zip(&mut self.missed)
             .zip(frame)
-            .map(|(filter, joint)| match joint {
+            .map(|((filter, missed), joint)| match joint {
                 // A non-finite position counts as lost, so it cannot poison the filter.
-                Some(x) if x.is_finite() => Some(filter.filter(*x, dt_s)),
-                _ => filter.skip(dt_s),
+                Some(x) if x.is_finite() => {
+                    *missed = 0;
+                    Some(filter.filter(*x, dt_s))
+                }
+                _ => {
+                    *missed = missed.saturating_add(1);
+                    filter.skip(dt_s).filter(|_| *missed <= limit)
+                }
             })
             .collect())
     }
@@ -178,6 +200,7 @@ impl PoseSmoother {
             filter.state = None;
             filter.unseen_s = 0.0;
         }
+        self.missed.fill(0);
     }
 }
 
@@ -228,6 +251,23 @@ mod tests {
             "never seen since reset"
         );
         assert!(smoother.step(&[None, None], dt).is_err());
+        // With a fill limit, a joint is filled for that many lost frames in a row, then lost,
+        // and filled again after it is seen.
+        let mut limited = PoseSmoother::new(1, OneEuroConfig::default())
+            .unwrap()
+            .fill_limit(Some(2));
+        limited.step(&[Some(Vec3::ONE)], dt).unwrap();
+        let filled: Vec<bool> = (0..4)
+            .map(|_| limited.step(&[None], dt).unwrap()[0].is_some())
+            .collect();
+        assert_eq!(filled, [true, true, false, false]);
+        limited.step(&[Some(Vec3::ONE)], dt).unwrap();
+        assert!(limited.step(&[None], dt).unwrap()[0].is_some());
+        let mut never = PoseSmoother::new(1, OneEuroConfig::default())
+            .unwrap()
+            .fill_limit(Some(0));
+        never.step(&[Some(Vec3::ONE)], dt).unwrap();
+        assert_eq!(never.step(&[None], dt).unwrap()[0], None);
         assert!(
             PoseSmoother::new(
                 1,

@@ -458,7 +458,7 @@ fn eval_writes_every_table() {
     assert!(
         std::fs::read_to_string(out.join("command.txt"))
             .unwrap()
-            .contains("eval --config")
+            .starts_with("activepose eval --config")
     );
     let resolved = std::fs::read_to_string(out.join("config.toml")).unwrap();
     assert!(resolved.contains("episodes = 2"));
