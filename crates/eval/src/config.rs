@@ -120,10 +120,10 @@ pub struct EvalConfig {
     pub rule_based_radius_m: f32,
     /// The rule-based formation's flying height, metres (0.5..=6).
     pub rule_based_height_m: f32,
-    /// `fixed_ransac_ts`: how many lost frames in a row a joint is filled with its last value
-    /// (the paper fills "with the detected key points from the last frame": 1; 0 never fills;
-    /// `steps` or more fills every gap).
-    pub ts_fill_frames: usize,
+    /// `fixed_ransac_ts`: at most this many lost frames in a row are filled with a joint's
+    /// last value (0 never fills). Absent: every gap, as the authors' code does (it copies
+    /// the previous, already filled, estimate).
+    pub ts_fill_frames: Option<usize>,
 }
 
 impl Default for EvalConfig {
@@ -145,7 +145,7 @@ impl Default for EvalConfig {
             oracle_samples: 16,
             rule_based_radius_m: 2.5,
             rule_based_height_m: 2.5,
-            ts_fill_frames: 1,
+            ts_fill_frames: None,
         }
     }
 }

@@ -136,12 +136,12 @@ pub(crate) fn run_episode(
     let mut env = CrowdPoseEnv::new(setting.scene.clone(), env_config(setting, config), seed)?;
     let mut policy = policy_of(setting.method, &env, config, loader)?;
     policy.reset(seed);
-    let mut smoother = (*setting.method == Method::FixedRansacTs).then(|| {
-        PoseSmoother::new(JOINT_COUNT, OneEuroConfig::default())
-            .expect("default filter is valid")
-            .fill_limit(Some(config.ts_fill_frames))
-    });
     let dt = env.config().world.dt_s;
+    let mut smoother = (*setting.method == Method::FixedRansacTs).then(|| {
+        PoseSmoother::new(JOINT_COUNT, OneEuroConfig::authors_baseline(dt))
+            .expect("the authors' filter is valid for a positive step")
+            .fill_limit(config.ts_fill_frames)
+    });
     let (mut observations, _) = env.reset(Some(seed))?;
     let mut metrics = MetricAccumulator::default();
     let mut behaviour = BehaviourHistograms::default();

@@ -239,7 +239,7 @@ mod tests {
                 humans: vec![6],
                 episodes: 1,
                 steps: 80,
-                ts_fill_frames: fill,
+                ts_fill_frames: Some(fill),
                 ..EvalConfig::default()
             };
             run_sweep(&config, None, |_| {}).unwrap()[0].lost_joint_ratio

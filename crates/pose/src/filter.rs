@@ -6,7 +6,9 @@ use serde::{Deserialize, Serialize};
 
 use crate::PoseError;
 
-/// One Euro filter parameters. Defaults are the paper's baseline: 1.0, 1.0, 1.0.
+/// One Euro filter parameters. Defaults: 1.0, 1.0, 1.0, the numbers the authors' code
+/// gives; in that code they acted on centimetres at a nominal 120 Hz, which
+/// [`OneEuroConfig::authors_baseline`] converts to metres at the real step.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct OneEuroConfig {
@@ -29,6 +31,22 @@ impl Default for OneEuroConfig {
 }
 
 impl OneEuroConfig {
+    /// The authors' temporal-smoothing filter in this crate's units, for steps of `dt_s`
+    /// seconds. Their code ran `mincutoff = beta = dcutoff = 1` on Unreal's centimetres and
+    /// stamped step `k` at `k / 120` s whatever the real step. A low-pass factor depends only
+    /// on `cutoff * dt`, so the same filter here has `min_cutoff = d_cutoff = 1 / (120 dt)` Hz
+    /// and, since its speed term is `beta * |dx| / dt * dt`, `beta = 100` per metre (one per
+    /// centimetre). At 5 Hz that is 0.042 Hz: strong smoothing at rest, almost none at
+    /// walking speed.
+    pub fn authors_baseline(dt_s: f32) -> Self {
+        let cutoff_hz = 1.0 / (120.0 * dt_s);
+        Self {
+            min_cutoff_hz: cutoff_hz,
+            beta: 100.0,
+            derivative_cutoff_hz: cutoff_hz,
+        }
+    }
+
     /// Checks every field.
     ///
     /// # Errors
@@ -207,6 +225,37 @@ impl PoseSmoother {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The authors' filter on one axis: centimetres, step `k` stamped `k / 120` s, speed from
+    /// the previous smoothed value (as here).
+    fn authors_filter(samples_cm: &[f32]) -> Vec<f32> {
+        let te = 1.0 / 120.0;
+        let (mut x, mut dx) = (samples_cm[0], 0.0);
+        let mut out = vec![x];
+        for &v in &samples_cm[1..] {
+            dx += alpha(1.0, te) * ((v - x) / te - dx);
+            x += alpha(1.0 + dx.abs(), te) * (v - x);
+            out.push(x);
+        }
+        out
+    }
+
+    #[test]
+    fn the_authors_baseline_is_their_filter_in_metres_at_the_real_step() {
+        let dt = 0.2;
+        let samples_cm: Vec<f32> = (0..40)
+            .map(|k| 120.0 * k as f32 * dt + if k % 3 == 0 { 4.0 } else { -2.0 })
+            .collect();
+        let mut ours = OneEuroFilter::new(OneEuroConfig::authors_baseline(dt));
+        for (k, expected_cm) in authors_filter(&samples_cm).into_iter().enumerate() {
+            let got = ours.filter(Vec3::splat(samples_cm[k] / 100.0), dt);
+            assert!(
+                (got.x * 100.0 - expected_cm).abs() < 1e-3 * expected_cm.abs().max(1.0),
+                "step {k}: {} cm vs {expected_cm} cm",
+                got.x * 100.0
+            );
+        }
+    }
 
     #[test]
     fn smooths_noise_and_follows_a_step_and_fills_gaps() {
