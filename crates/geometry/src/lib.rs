@@ -30,12 +30,14 @@
 //! points behind the camera or non-finite coordinates, and constructors that take user
 //! numbers return a [`GeometryError`] naming the bad field.
 
+mod box_lanes;
 mod camera;
 mod error;
 mod ray;
 mod shapes;
 mod transform;
 
+pub use box_lanes::{Aabb8, LANES as AABB8_LANES};
 pub use camera::{Camera, CameraPose, Intrinsics, MAX_PITCH_RAD};
 pub use error::GeometryError;
 pub use ray::{Ray, RayCast};

@@ -136,6 +136,16 @@ impl Capsule {
         segment_distance_squared(p, q, self.a, self.b) <= self.radius * self.radius
     }
 
+    /// The axis-aligned box around the capsule, metres (a cheap first test before the exact
+    /// one).
+    pub fn bounding_box(&self) -> Aabb {
+        let r = Vec3::splat(self.radius);
+        Aabb {
+            min: self.a.min(self.b) - r,
+            max: self.a.max(self.b) + r,
+        }
+    }
+
     /// The smallest sphere around the capsule (a cheap first test before the exact one).
     pub fn bounding_sphere(&self) -> Sphere {
         Sphere {
@@ -196,6 +206,49 @@ pub struct Aabb {
     pub min: Vec3,
     /// Largest corner, metres.
     pub max: Vec3,
+}
+
+impl Aabb {
+    /// The smallest box holding both `self` and `other`.
+    pub fn union(&self, other: &Aabb) -> Aabb {
+        Aabb {
+            min: self.min.min(other.min),
+            max: self.max.max(other.max),
+        }
+    }
+
+    /// The box grown by `margin` metres on every side.
+    pub fn grown(&self, margin: f32) -> Aabb {
+        Aabb {
+            min: self.min - Vec3::splat(margin),
+            max: self.max + Vec3::splat(margin),
+        }
+    }
+
+    /// Whether the segment from `p` to `q` meets the box (touching counts): the separating
+    /// axis test of Ericson, *Real-Time Collision Detection*, 5.3.3, without divisions. Near
+    /// the boundary rounding decides (to about `1e-6` of the coordinates), so a broadphase
+    /// that must never miss tests a slightly [`Aabb::grown`] box.
+    #[inline]
+    pub fn intersects_segment(&self, p: Vec3, q: Vec3) -> bool {
+        let extent = self.max - self.min;
+        // Segment midpoint relative to the box centre, and the segment's half vector.
+        let m = (p + q) - (self.min + self.max);
+        let d = q - p;
+        let ad = d.abs();
+        // Doubled coordinates throughout: the box's and segment's axes.
+        if m.abs().cmpgt(extent + ad).any() {
+            return false;
+        }
+        // The axes of the segment crossed with the box's edges.
+        let cross = m.cross(d).abs();
+        let bound = Vec3::new(
+            extent.y * ad.z + extent.z * ad.y,
+            extent.x * ad.z + extent.z * ad.x,
+            extent.x * ad.y + extent.y * ad.x,
+        );
+        !cross.cmpgt(bound).any()
+    }
 }
 
 impl RayCast for Aabb {

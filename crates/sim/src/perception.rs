@@ -27,6 +27,10 @@ use crate::SimError;
 use crate::crowd::{HumanId, Person};
 use crate::scene::Scene;
 
+mod occluders;
+
+pub use occluders::Occluders;
+
 /// Detector model settings (calibrated starting values of SPEC.md).
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
@@ -152,137 +156,6 @@ pub struct Detection {
     pub bbox: [f32; 4],
 }
 
-/// A person's capsules and the sphere around them, computed once per detection pass.
-struct Occluder {
-    id: HumanId,
-    capsules: [activepose_geometry::Capsule; crate::body::CAPSULE_COUNT],
-    /// Per capsule, conservative image-space bounds `(lo, hi)` in pixels and the nearest
-    /// camera depth of any of its points, metres. `None` when part of the body is at or
-    /// behind the camera plane (then every sight line is tested exactly).
-    footprints: Option<[Footprint; crate::body::CAPSULE_COUNT]>,
-    /// The union of the footprints (checked first).
-    bounds: Option<Footprint>,
-}
-
-/// Image-space bounds of one capsule.
-#[derive(Clone, Copy)]
-struct Footprint {
-    lo: Vec2,
-    hi: Vec2,
-    nearest: f32,
-    /// The projected axis, pixels, and the pixel radius around it holding the capsule (zero
-    /// for the union of a body's footprints, which uses the box alone).
-    axis: (Vec2, Vec2),
-    radius_px: f32,
-}
-
-impl Footprint {
-    #[inline]
-    fn may_hide(&self, uv: Vec2, depth: f32) -> bool {
-        self.nearest < depth && uv.cmpge(self.lo).all() && uv.cmple(self.hi).all()
-    }
-
-    /// [`Footprint::may_hide`] with the tighter test against the projected capsule.
-    #[inline]
-    fn may_hide_exactly(&self, uv: Vec2, depth: f32) -> bool {
-        if !self.may_hide(uv, depth) {
-            return false;
-        }
-        let (a, b) = self.axis;
-        let ab = b - a;
-        let t = if ab.length_squared() > 0.0 {
-            ((uv - a).dot(ab) / ab.length_squared()).clamp(0.0, 1.0)
-        } else {
-            0.0
-        };
-        uv.distance_squared(a + t * ab) <= self.radius_px * self.radius_px
-    }
-}
-
-impl Occluder {
-    fn new(person: &Person, camera: &Camera) -> Self {
-        let capsules = person.pose.capsules(&person.shape);
-        let footprints = capsules
-            .iter()
-            .map(|c| footprint(c, camera))
-            .collect::<Option<Vec<_>>>();
-        let bounds = footprints.as_ref().map(|f| Footprint {
-            lo: f
-                .iter()
-                .fold(Vec2::splat(f32::INFINITY), |lo, b| lo.min(b.lo)),
-            hi: f
-                .iter()
-                .fold(Vec2::splat(f32::NEG_INFINITY), |hi, b| hi.max(b.hi)),
-            nearest: f.iter().fold(f32::INFINITY, |n, b| n.min(b.nearest)),
-            axis: (Vec2::ZERO, Vec2::ZERO),
-            radius_px: 0.0,
-        });
-        Self {
-            id: person.id,
-            footprints: footprints.map(|f| std::array::from_fn(|k| f[k])),
-            bounds,
-            capsules,
-        }
-    }
-
-    /// Whether the body hides the point `target`, seen at pixel `uv` and camera depth `depth`
-    /// from `centre`.
-    #[inline]
-    fn hides(&self, centre: Vec3, target: Vec3, uv: Vec2, depth: f32) -> bool {
-        if self.bounds.is_some_and(|b| !b.may_hide(uv, depth)) {
-            return false;
-        }
-        match &self.footprints {
-            Some(footprints) => footprints.iter().zip(&self.capsules).any(|(f, c)| {
-                f.may_hide_exactly(uv, depth) && c.intersects_segment(centre, target)
-            }),
-            None => self
-                .capsules
-                .iter()
-                .any(|c| c.intersects_segment(centre, target)),
-        }
-    }
-}
-
-/// Image-space bounds of a capsule: its projected axis ends, each grown by twice its radius's
-/// pixel size at the nearest depth it can have (twice: a sphere off the optical axis projects
-/// to an ellipse up to about twice as long in a 90 degree view). `None` when the capsule
-/// reaches the camera plane.
-fn footprint(capsule: &activepose_geometry::Capsule, camera: &Camera) -> Option<Footprint> {
-    let k = &camera.intrinsics;
-    let focal = k.fx.max(k.fy);
-    let (mut lo, mut hi, mut nearest, mut radius_px) = (
-        Vec2::splat(f32::INFINITY),
-        Vec2::splat(f32::NEG_INFINITY),
-        f32::INFINITY,
-        0.0f32,
-    );
-    let mut ends = [Vec2::ZERO; 2];
-    for (slot, end) in ends.iter_mut().zip([capsule.a, capsule.b]) {
-        let p = camera.to_camera(end);
-        let near = p.z - capsule.radius;
-        if near <= 0.05 {
-            return None;
-        }
-        let uv = k.project(p)?;
-        let margin = 2.0 * focal * capsule.radius / near;
-        lo = lo.min(uv - margin);
-        hi = hi.max(uv + margin);
-        nearest = nearest.min(near);
-        radius_px = radius_px.max(margin);
-        *slot = uv;
-    }
-    // Points between the ends are no nearer than the nearer end, so the larger margin holds
-    // the whole projected capsule.
-    Some(Footprint {
-        lo,
-        hi,
-        nearest,
-        axis: (ends[0], ends[1]),
-        radius_px,
-    })
-}
-
 /// The geometry of one person in one camera before any noise.
 struct Projection {
     pixels: [Option<Vec2>; JOINT_COUNT],
@@ -301,15 +174,27 @@ pub fn detect(
     config: &DetectorConfig,
     rng: &mut impl Rng,
 ) -> Vec<Detection> {
+    detect_among(camera, people, &Occluders::new(people), scene, config, rng)
+}
+
+/// [`detect`] with the bodies of `people` already built (one [`Occluders`] serves every
+/// camera of a step); `occluders` must be those of `people`.
+pub fn detect_among(
+    camera: &Camera,
+    people: &[Person],
+    occluders: &Occluders,
+    scene: &Scene,
+    config: &DetectorConfig,
+    rng: &mut impl Rng,
+) -> Vec<Detection> {
     let centre = camera.center();
     let quality = scene.config.perception.quality;
     let reid_error = (config.reid_base_error
         + config.reid_similarity_error * scene.config.perception.appearance_similarity)
         .min(1.0);
-    let bodies: Vec<Occluder> = people.iter().map(|p| Occluder::new(p, camera)).collect();
     let mut detections = Vec::new();
     for person in people {
-        let Some(projection) = project(&bodies, camera, centre, person, scene, config) else {
+        let Some(projection) = project(occluders, camera, centre, person, scene, config) else {
             continue;
         };
         let box_height = projection.bbox[3];
@@ -413,7 +298,7 @@ fn uniform(rng: &mut impl Rng, [lo, hi]: [f32; 2]) -> f32 {
 /// Pixels, visibility and box of `person` in `camera`; `None` when no part of them is in the
 /// image.
 fn project(
-    bodies: &[Occluder],
+    occluders: &Occluders,
     camera: &Camera,
     centre: Vec3,
     person: &Person,
@@ -440,8 +325,6 @@ fn project(
     }
     let size = hi - lo;
     let bbox = [0.5 * (lo.x + hi.x), 0.5 * (lo.y + hi.y), size.x, size.y];
-    // Other people whose bounding sphere the sight lines could cross.
-    let occluders: Vec<&Occluder> = bodies.iter().filter(|b| b.id != person.id).collect();
     let own_torso = config
         .self_occlusion
         .then(|| person.pose.capsules(&person.shape)[1]);
@@ -453,10 +336,7 @@ fn project(
             continue;
         }
         let target = person.pose.joints[j];
-        let depth = camera.to_camera(target).z;
-        let by_people = occluders
-            .iter()
-            .any(|other| other.hides(centre, target, uv, depth));
+        let by_people = occluders.blocked_except(person.id, centre, target);
         let torso_joint = matches!(
             joint,
             Joint::LeftShoulder | Joint::RightShoulder | Joint::LeftHip | Joint::RightHip

@@ -34,7 +34,7 @@ use crate::comms::{Comms, CommsConfig, Message};
 use crate::crowd::{Crowd, CrowdConfig, HumanId};
 use crate::drone::{ActionSpace, Drone, DroneConfig, Topology, fixed_formation};
 use crate::motion::{Motion, MotionConfig};
-use crate::perception::{Detection, DetectorConfig, detect, labelled_keypoints};
+use crate::perception::{Detection, DetectorConfig, Occluders, detect_among, labelled_keypoints};
 use crate::scene::{BoxBounds, Scene};
 
 /// Where cameras start.
@@ -408,12 +408,15 @@ impl World {
     fn perceive(&mut self) -> Result<StepReport, SimError> {
         let people = self.crowd.people();
         let cameras: Vec<_> = self.drones.iter().map(Drone::camera).collect();
+        // One set of bodies serves every camera's sight lines.
+        let occluders = Occluders::new(people);
         let detections: Vec<Vec<Detection>> = cameras
             .iter()
             .map(|camera| {
-                detect(
+                detect_among(
                     camera,
                     people,
+                    &occluders,
                     &self.scene,
                     &self.config.detector,
                     &mut self.detector_rng,

@@ -117,6 +117,44 @@ proptest! {
     }
 
     #[test]
+    fn box_segment_test_agrees_with_the_ray_cast(
+        c in prop::array::uniform3(-1.5f32..1.5),
+        h in prop::array::uniform3(0.0f32..1.0),
+        p in prop::array::uniform3(-3.0f32..3.0),
+        q in prop::array::uniform3(-3.0f32..3.0),
+    ) {
+        let (c, h) = (Vec3::from(c), Vec3::from(h));
+        let aabb = Aabb { min: c - h, max: c + h };
+        let (p, q) = (Vec3::from(p), Vec3::from(q));
+        if let Some((ray, length)) = Ray::between(p, q) {
+            let cast = aabb.intersects_ray(&ray, length);
+            let fast = aabb.intersects_segment(p, q);
+            if cast != fast {
+                // Only grazing contacts may disagree.
+                prop_assert!(
+                    aabb.grown(1e-4).intersects_ray(&ray, length) && !aabb.grown(-1e-4).intersects_ray(&ray, length),
+                    "cast {cast} fast {fast}"
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn bounding_box_contains_the_capsule(
+        a in prop::array::uniform3(-1.5f32..1.5),
+        b in prop::array::uniform3(-1.5f32..1.5),
+        radius in 0.05f32..0.6,
+        p in prop::array::uniform3(-3.0f32..3.0),
+        q in prop::array::uniform3(-3.0f32..3.0),
+    ) {
+        let capsule = Capsule { a: Vec3::from(a), b: Vec3::from(b), radius };
+        let (p, q) = (Vec3::from(p), Vec3::from(q));
+        if capsule.intersects_segment(p, q) {
+            prop_assert!(capsule.bounding_box().grown(1e-4).intersects_segment(p, q));
+        }
+    }
+
+    #[test]
     fn bounding_sphere_contains_the_capsule(
         a in prop::array::uniform3(-1.5f32..1.5),
         b in prop::array::uniform3(-1.5f32..1.5),
@@ -159,6 +197,37 @@ fn capsule_hits_from_the_side_along_the_axis_and_from_inside() {
         !capsule.intersects_ray(&segment, length),
         "passes over the top cap"
     );
+}
+
+#[test]
+fn segments_through_beside_and_along_a_box() {
+    let aabb = Aabb {
+        min: Vec3::ZERO,
+        max: Vec3::ONE,
+    };
+    let through = (Vec3::new(-1.0, 0.5, 0.5), Vec3::new(2.0, 0.5, 0.5));
+    assert!(aabb.intersects_segment(through.0, through.1));
+    assert!(
+        !aabb.intersects_segment(Vec3::new(-2.0, 0.5, 0.5), Vec3::new(-0.1, 0.5, 0.5)),
+        "stops short"
+    );
+    assert!(
+        !aabb.intersects_segment(Vec3::new(-1.0, -0.5, 0.5), Vec3::new(0.5, -1.5, 0.5)),
+        "passes by a corner (only a cross axis separates)"
+    );
+    assert!(
+        aabb.intersects_segment(Vec3::splat(0.2), Vec3::splat(0.3)),
+        "inside"
+    );
+    assert!(
+        aabb.intersects_segment(Vec3::new(1.0, 0.0, -1.0), Vec3::new(1.0, 0.0, 2.0)),
+        "along an edge"
+    );
+    let both = aabb.union(&Aabb {
+        min: Vec3::splat(2.0),
+        max: Vec3::splat(3.0),
+    });
+    assert_eq!((both.min, both.max), (Vec3::ZERO, Vec3::splat(3.0)));
 }
 
 #[test]

@@ -225,7 +225,7 @@ fn reid_mislabels_more_when_people_look_alike() {
 }
 
 #[test]
-fn the_image_space_broadphase_changes_no_visibility() {
+fn the_box_broadphase_changes_no_visibility() {
     let scene = Scene::builtin("blank").unwrap();
     let config = DetectorConfig {
         min_box_height_px: 0.0,
