@@ -205,7 +205,21 @@ impl NormalBlock {
         let adjugate = [i00, i01, i02, i11, i12, i22];
         let b = [m03, m13, m23];
         let y = a_inv_wide(&adjugate, &b);
-        let x0 = [-y[0] / det, -y[1] / det, -y[2] / det];
+        // The inhomogeneous point, lane `l`, as `solve_with` computes it.
+        let x0 = |l: usize| {
+            let (y, det) = (y.map(|c| c.to_array()[l]), det.to_array()[l]);
+            DVec3::new(-y[0] / det, -y[1] / det, -y[2] / det)
+        };
+        let regular = regular.to_bitmask();
+        let mut solutions = [None; 2];
+        if solver == DltSolver::LinearLeastSquares {
+            for (l, solution) in solutions.iter_mut().enumerate() {
+                *solution = (regular >> l & 1 == 1)
+                    .then(|| x0(l))
+                    .filter(|p| p.is_finite());
+            }
+            return solutions;
+        }
         let schur_det = m33 * det - dot_wide(&b, &y);
         let adj_y = a_inv_wide(&adjugate, &y);
         let q = det * det + dot_wide(&y, &y);
@@ -220,8 +234,32 @@ impl NormalBlock {
         let ratio = (schur_det * (i00 + i11 + i22) / (det * det)).min(f64x2::splat(0.999));
         let tolerance_squared = f64x2::splat(REFINEMENT_TOLERANCE_M * REFINEMENT_TOLERANCE_M);
         let slack = f64x2::ONE - ratio;
-        let converged_1 = (step_squared * ratio * ratio).simd_le(tolerance_squared * slack * slack);
+        let converged_1 = (step_squared * ratio * ratio)
+            .simd_le(tolerance_squared * slack * slack)
+            .to_bitmask();
+        let exact = (schur_det.is_nan() | schur_det.simd_le(f64x2::splat(1e-14) * m33.abs() * det))
+            .to_bitmask();
+        let x1_lanes = x1.map(f64x2::to_array);
+        let x1 = |l: usize| DVec3::new(x1_lanes[0][l], x1_lanes[1][l], x1_lanes[2][l]);
+        // Lanes the closed-form first step settles (most of them).
+        let mut open = 0;
+        for (l, solution) in solutions.iter_mut().enumerate() {
+            let set = |mask: u32| mask >> l & 1 == 1;
+            if !set(regular) {
+                *solution = None;
+            } else if set(exact) {
+                *solution = Some(x0(l)).filter(|p| p.is_finite());
+            } else if set(converged_1) && x1(l).is_finite() {
+                *solution = Some(x1(l));
+            } else {
+                open |= 1 << l;
+            }
+        }
+        if open == 0 {
+            return solutions;
+        }
         // The second step, as `second_step` does it.
+        let x1 = x1_lanes.map(f64x2::new);
         let start = [
             x1[0] + adj_y[0] * scaled,
             x1[1] + adj_y[1] * scaled,
@@ -238,23 +276,17 @@ impl NormalBlock {
         let second = distance_squared_wide(&x2, &x1);
         let observed = (second / first).sqrt().min(f64x2::splat(0.999));
         let slack_2 = f64x2::ONE - observed;
-        let converged_2 =
-            (second * observed * observed).simd_le(tolerance_squared * slack_2 * slack_2);
-        let exact = schur_det.is_nan() | schur_det.simd_le(f64x2::splat(1e-14) * m33.abs() * det);
-        let masks = [regular, exact, converged_1, converged_2].map(|m| m.to_bitmask());
-        let [x0, x1, x2] = [x0, x1, x2].map(|p| p.map(f64x2::to_array));
-        let mut solutions = [None; 2];
+        let converged_2 = (second * observed * observed)
+            .simd_le(tolerance_squared * slack_2 * slack_2)
+            .to_bitmask();
+        let x2 = x2.map(f64x2::to_array);
         for (l, solution) in solutions.iter_mut().enumerate() {
-            let set = |mask: u32| mask >> l & 1 == 1;
-            let point = |p: &[[f64; 2]; 3]| DVec3::new(p[0][l], p[1][l], p[2][l]);
-            *solution = if !set(masks[0]) {
-                None
-            } else if solver == DltSolver::LinearLeastSquares || set(masks[1]) {
-                Some(point(&x0)).filter(|p| p.is_finite())
-            } else if set(masks[2]) && point(&x1).is_finite() {
-                Some(point(&x1))
-            } else if set(masks[3]) && point(&x2).is_finite() {
-                Some(point(&x2))
+            if open >> l & 1 == 0 {
+                continue;
+            }
+            let point = DVec3::new(x2[0][l], x2[1][l], x2[2][l]);
+            *solution = if converged_2 >> l & 1 == 1 && point.is_finite() {
+                Some(point)
             } else {
                 blocks[l].solve_with(solver)
             };
