@@ -318,11 +318,12 @@ impl World {
     /// [`SimError::InvalidField`] for a missing camera action or an out-of-range component.
     pub fn step(&mut self, actions: &[Vec<usize>]) -> Result<StepReport, SimError> {
         self.check_actions(actions)?;
-        let truth_centre = self.crowd.target().pose.center();
+        let truth_centre =
+            (self.config.aim == AimSource::GroundTruth).then(|| self.crowd.target().pose.center());
         let aims: Vec<Option<Vec3>> = (0..self.drones.len())
             .map(|agent| match self.config.aim {
                 AimSource::Estimate => self.target_centre_estimate[agent],
-                AimSource::GroundTruth => Some(truth_centre),
+                AimSource::GroundTruth => truth_centre,
                 AimSource::Off => None,
             })
             .collect();
@@ -453,10 +454,13 @@ impl World {
                 .collect();
             self.comms.deliver(broadcast)
         };
-        let agent_estimates: Vec<[Option<Vec3>; JOINT_COUNT]> = if agent_messages.is_empty() {
-            vec![target_estimate; self.drones.len()]
+        if agent_messages.is_empty() {
+            // Every agent holds the same estimate: one centre serves them all.
+            if let Some(centre) = human_center(&target_estimate) {
+                self.target_centre_estimate.fill(Some(centre));
+            }
         } else {
-            agent_messages
+            let agent_estimates: Vec<[Option<Vec3>; JOINT_COUNT]> = agent_messages
                 .iter()
                 .map(|messages| {
                     let (projections, detections) = crate::comms::received(messages);
@@ -469,14 +473,12 @@ impl World {
                     .unwrap_or_else(|_| vec![None; JOINT_COUNT]);
                     std::array::from_fn(|j| positions[j])
                 })
-                .collect()
-        };
-        for (aim, estimate) in self.target_centre_estimate.iter_mut().zip(&agent_estimates) {
-            if let Some(centre) = human_center(estimate) {
-                *aim = Some(centre);
+                .collect();
+            for (aim, estimate) in self.target_centre_estimate.iter_mut().zip(&agent_estimates) {
+                if let Some(centre) = human_center(estimate) {
+                    *aim = Some(centre);
+                }
             }
-        }
-        if !agent_messages.is_empty() {
             // With imperfect messages the reported estimate is agent 0's.
             target_estimate = agent_estimates[0];
         }
