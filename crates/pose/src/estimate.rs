@@ -12,14 +12,22 @@ pub fn human_center(joints: &[Option<Vec3>]) -> Option<Vec3> {
     if found.is_empty() {
         return None;
     }
-    let median = |axis: usize| {
-        let mut values: Vec<f32> = found.iter().map(|p| p[axis]).collect();
-        values.sort_by(f32::total_cmp);
+    let mut values = Vec::with_capacity(found.len());
+    let mut median = |axis: usize| {
+        values.clear();
+        values.extend(found.iter().map(|p| p[axis]));
         let mid = values.len() / 2;
-        if values.len() % 2 == 1 {
-            values[mid]
+        // The order statistics a full sort would put at `mid` (and just below it).
+        let (lower, &mut upper, _) = values.select_nth_unstable_by(mid, f32::total_cmp);
+        if found.len() % 2 == 1 {
+            upper
         } else {
-            0.5 * (values[mid - 1] + values[mid])
+            let below = lower
+                .iter()
+                .copied()
+                .max_by(f32::total_cmp)
+                .unwrap_or(upper);
+            0.5 * (below + upper)
         }
     };
     Some(Vec3::new(median(0), median(1), median(2)))
@@ -70,6 +78,28 @@ mod tests {
         assert!((facing(&hips_only).unwrap() - facing_dir).length() < 1e-5);
         assert_eq!(facing(&[None; 14]), None);
         assert_eq!(human_center(&[None; 14]), None);
+    }
+
+    proptest::proptest! {
+        /// Selection gives exactly the medians of a full sort.
+        #[test]
+        fn median_is_that_of_the_sorted_values(
+            values in proptest::collection::vec(proptest::array::uniform3(-5.0f32..5.0), 1..20),
+        ) {
+            let joints: Vec<Option<Vec3>> = values.iter().map(|v| Some(Vec3::from(*v))).collect();
+            let sorted_median = |axis: usize| {
+                let mut axis_values: Vec<f32> = values.iter().map(|v| v[axis]).collect();
+                axis_values.sort_by(f32::total_cmp);
+                let mid = axis_values.len() / 2;
+                if axis_values.len() % 2 == 1 {
+                    axis_values[mid]
+                } else {
+                    0.5 * (axis_values[mid - 1] + axis_values[mid])
+                }
+            };
+            let expected = Vec3::new(sorted_median(0), sorted_median(1), sorted_median(2));
+            proptest::prop_assert_eq!(human_center(&joints).unwrap().to_array().map(f32::to_bits), expected.to_array().map(f32::to_bits));
+        }
     }
 
     #[test]

@@ -192,7 +192,7 @@ pub fn detect_among(
     let reid_error = (config.reid_base_error
         + config.reid_similarity_error * scene.config.perception.appearance_similarity)
         .min(1.0);
-    let mut detections = Vec::new();
+    let mut detections = Vec::with_capacity(people.len());
     for person in people {
         let Some(projection) = project(occluders, camera, centre, person, scene, config) else {
             continue;

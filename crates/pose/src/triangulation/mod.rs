@@ -290,20 +290,24 @@ pub(crate) fn triangulate_views(
     config: &TriangulationConfig,
 ) -> Option<TriangulatedJoint> {
     let point = dlt(views, joint, subset, config)?;
-    let errors: Vec<f64> = subset
+    let mut count = 0usize;
+    let sum: f64 = subset
         .iter()
         .filter_map(|i| {
             projected_error(views[i].projection, point, views[i].keypoints[joint].uv_px)
         })
-        .map(|(_, error)| error)
-        .collect();
-    if errors.is_empty() {
+        .map(|(_, error)| {
+            count += 1;
+            error
+        })
+        .sum();
+    if count == 0 {
         return None;
     }
     Some(TriangulatedJoint {
         position: point.as_vec3(),
         views: subset,
-        reprojection_error_px: (errors.iter().sum::<f64>() / errors.len() as f64) as f32,
+        reprojection_error_px: (sum / count as f64) as f32,
     })
 }
 
