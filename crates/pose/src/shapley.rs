@@ -99,9 +99,17 @@ pub(crate) fn shapley_from_values_into(values: &[f64], weights: &[f64], out: &mu
         let low = (1usize << i) - 1;
         // Every coalition without i: spread the bits of `rest` around a zero at bit i.
         *phi = (0..1usize << (n - 1))
-            .map(|rest| {
+            .scan(0usize, |size, rest| {
+                // `rest.count_ones()` from the previous one's (one bit more, less the carries),
+                // cheaper than counting on CPUs without a popcount instruction.
+                if rest > 0 {
+                    *size = *size + 1 - rest.trailing_zeros() as usize;
+                }
+                Some((rest, *size))
+            })
+            .map(|(rest, size)| {
                 let s = (rest & low) | ((rest & !low) << 1);
-                weights[rest.count_ones() as usize] * (values[s | 1 << i] - values[s])
+                weights[size] * (values[s | 1 << i] - values[s])
             })
             .sum();
     }
