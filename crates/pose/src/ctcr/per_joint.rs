@@ -151,15 +151,33 @@ impl JointGame<'_> {
         // Coalitions two at a time (s even, s + 1 = s plus player 0), solved side by side.
         scratch.sums[1] = self.block(0);
         scratch.values[1] = 0.0;
+        // A two-player coalition {player k, player 0} waiting for a partner to be solved with.
+        let mut pending: Option<usize> = None;
         for s in (2..size).step_by(2) {
             let even = scratch.sums[s & (s - 1)] + self.block(s.trailing_zeros() as usize);
             let odd = even + self.block(0);
             scratch.sums[s] = even;
             scratch.sums[s + 1] = odd;
+            if s.is_power_of_two() {
+                // One player is worth nothing: pair the two-player coalitions instead.
+                scratch.values[s] = 0.0;
+                match pending.take() {
+                    Some(other) => {
+                        let [a, b] = self.gm_of_pair([&scratch.sums[other], &odd], [2, 2]);
+                        scratch.values[other] = a;
+                        scratch.values[s + 1] = b;
+                    }
+                    None => pending = Some(s + 1),
+                }
+                continue;
+            }
             let players = s.count_ones() as usize;
             let [a, b] = self.gm_of_pair([&even, &odd], [players, players + 1]);
             scratch.values[s] = a;
             scratch.values[s + 1] = b;
+        }
+        if let Some(other) = pending {
+            scratch.values[other] = self.gm_of(&scratch.sums[other], 2);
         }
         if scratch.weights.len() <= u {
             scratch.weights.resize(u + 1, Vec::new());
