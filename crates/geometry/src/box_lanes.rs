@@ -27,22 +27,18 @@ pub struct Aabb8 {
 impl Aabb8 {
     /// The first [`LANES`] of `boxes` (more are ignored); lanes beyond them hold none.
     pub fn new(boxes: &[Aabb]) -> Self {
-        let used = boxes.len().min(LANES);
-        let lane = |f: &dyn Fn(&Aabb) -> f32, unused: f32| {
-            f32x8::new(std::array::from_fn(|k| boxes.get(k).map_or(unused, f)))
-        };
+        let mut centre2 = [[UNUSED_CENTRE_M; LANES]; 3];
+        let mut extent2 = [[0.0; LANES]; 3];
+        for (k, b) in boxes.iter().take(LANES).enumerate() {
+            for axis in 0..3 {
+                centre2[axis][k] = b.min[axis] + b.max[axis];
+                extent2[axis][k] = b.max[axis] - b.min[axis];
+            }
+        }
         Self {
-            centre2: [
-                lane(&|b| b.min.x + b.max.x, UNUSED_CENTRE_M),
-                lane(&|b| b.min.y + b.max.y, UNUSED_CENTRE_M),
-                lane(&|b| b.min.z + b.max.z, UNUSED_CENTRE_M),
-            ],
-            extent2: [
-                lane(&|b| b.max.x - b.min.x, 0.0),
-                lane(&|b| b.max.y - b.min.y, 0.0),
-                lane(&|b| b.max.z - b.min.z, 0.0),
-            ],
-            used: (1u32 << used) - 1,
+            centre2: centre2.map(f32x8::new),
+            extent2: extent2.map(f32x8::new),
+            used: (1u32 << boxes.len().min(LANES)) - 1,
         }
     }
 
