@@ -4,6 +4,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release --locked -p activepose-cli
+# The binary cargo just built (honours CARGO_TARGET_DIR, as cargo does).
+bin="${CARGO_TARGET_DIR:-target}/release/activepose"
 out=docs/benchmarks.md
 {
   echo "# Core benchmarks"
@@ -13,14 +15,14 @@ out=docs/benchmarks.md
   echo "one thread of: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //'), $(nproc) cores."
   echo "Times are medians per step; \`max rel. error\` is \`max_i |ctcr_i - exact_i| / max_i |exact_i|\`."
   echo
-  target/release/activepose bench core --style markdown
+  "$bin" bench core --style markdown
   echo
   echo "## Simulator"
   echo
   echo "\`target/release/activepose bench sim\`: whole environment steps per second on one thread (crowd,"
   echo "cameras, perception, team triangulation, exact CTCR up to 12 cameras, sampled beyond), random actions."
   echo
-  target/release/activepose bench sim
+  "$bin" bench sim
 } > "$out.partial"
 mv "$out.partial" "$out"
 echo "wrote $out"
