@@ -7,7 +7,8 @@ cd "$(dirname "$0")/.."
 episodes="${1:-10}"
 steps="${2:-500}"
 cargo build --release --locked -p activepose-cli >&2
-bin=target/release/activepose
+# The binary cargo just built (honours CARGO_TARGET_DIR, as cargo does).
+bin="${CARGO_TARGET_DIR:-target}/release/activepose"
 out=docs/simulator-validation.md
 
 # One table row from one run: the settings and the metrics.
