@@ -1,10 +1,10 @@
 #!/usr/bin/env bash
 # Regenerates docs/simulator-validation.md: runs `activepose simulate` over the settings that
 # show the phenomena the paper relies on, and writes the numbers into the report.
-# Usage: scripts/validate-sim.sh [EPISODES] [STEPS]   (defaults 10 episodes of 500 steps, seed 0)
+# Usage: scripts/validate-sim.sh [EPISODES] [STEPS]   (defaults 20 episodes of 500 steps, seed 0)
 set -euo pipefail
 cd "$(dirname "$0")/.."
-episodes="${1:-10}"
+episodes="${1:-20}"
 steps="${2:-500}"
 cargo build --release --locked -p activepose-cli >&2
 # The binary cargo just built (honours CARGO_TARGET_DIR, as cargo does).

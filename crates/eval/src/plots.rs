@@ -2,8 +2,8 @@
 //!
 //! | file | what | paper |
 //! |---|---|---|
-//! | `figure4_<scene>` | MPJPE and success rate against the team and against the number of people (each point pooled over the other axis; bars: one standard deviation over episodes) | Figure 4 |
-//! | `figure7_scenes` | MPJPE per scene and method, one panel per team | Figure 7 |
+//! | `figure4_<scene>` | MPJPE and success rate against the team and against the number of people (each point the mean over the episodes of the other axis's settings; bars: one standard error of that mean) | Figure 4 |
+//! | `figure7_scenes` | MPJPE per scene and method, one panel per team (bars: one standard error) | Figure 7 |
 //! | `behaviour_<statistic>` | probability density of each [`Behaviour`] per method, one panel per team | appendix histograms |
 //!
 //! A figure is drawn only when its axis varies in the sweep (two teams or crowd sizes for
@@ -114,6 +114,40 @@ fn color_of(method: &Method, config: &EvalConfig) -> RGBColor {
     PALETTE[index % PALETTE.len()]
 }
 
+/// One series per method: at tick `i`, the mean of `metric` over the method's rows that
+/// `in_tick(row, i)` accepts, with its standard error (ticks without any rows are left out).
+fn series_per_method(
+    rows: &[&EpisodeRow],
+    config: &EvalConfig,
+    ticks: &[(f64, String)],
+    in_tick: impl Fn(&EpisodeRow, usize) -> bool,
+    metric: fn(&EpisodeRow) -> f64,
+) -> Vec<Series> {
+    config
+        .methods
+        .iter()
+        .map(|method| Series {
+            name: method.name().to_owned(),
+            color: color_of(method, config),
+            points: ticks
+                .iter()
+                .enumerate()
+                .filter_map(|(i, (x, _))| {
+                    let group: Vec<&EpisodeRow> = rows
+                        .iter()
+                        .copied()
+                        .filter(|r| r.method == *method && in_tick(r, i))
+                        .collect();
+                    let (y, std) = stat(&group, metric);
+                    let finite = group.iter().filter(|r| metric(r).is_finite()).count();
+                    let spread = std / (finite.max(1) as f64).sqrt();
+                    y.is_finite().then_some(Point { x: *x, y, spread })
+                })
+                .collect(),
+        })
+        .collect()
+}
+
 /// MPJPE or success rate per method against one axis, each point pooled over the rest.
 fn metric_panel(
     rows: &[&EpisodeRow],
@@ -135,33 +169,17 @@ fn metric_panel(
             .map(|&h| (h as f64, h.to_string()))
             .collect(),
     };
-    let series = config
-        .methods
-        .iter()
-        .map(|method| Series {
-            name: method.name().to_owned(),
-            color: color_of(method, config),
-            points: categories
-                .iter()
-                .enumerate()
-                .filter_map(|(i, (x, _))| {
-                    let group: Vec<&EpisodeRow> = rows
-                        .iter()
-                        .copied()
-                        .filter(|r| {
-                            r.method == *method
-                                && match axis {
-                                    Axis::Team => r.team == config.teams()[i],
-                                    Axis::People => r.humans == config.humans[i],
-                                }
-                        })
-                        .collect();
-                    let (y, spread) = stat(&group, metric.value());
-                    y.is_finite().then_some(Point { x: *x, y, spread })
-                })
-                .collect(),
-        })
-        .collect();
+    let teams = config.teams();
+    let series = series_per_method(
+        rows,
+        config,
+        &categories,
+        |r, i| match axis {
+            Axis::Team => r.team == teams[i],
+            Axis::People => r.humans == config.humans[i],
+        },
+        metric.value(),
+    );
     Panel {
         title: format!("{scene}: {} vs {}", metric.short(), axis.title()),
         x_title: axis.title().into(),
@@ -254,45 +272,29 @@ fn figure7(rows: &[EpisodeRow], config: &EvalConfig) -> Option<Figure> {
     if scenes.len() < 2 {
         return None;
     }
-    let teams = config.teams();
-    let panels: Vec<Panel> = teams
+    let all: Vec<&EpisodeRow> = rows.iter().collect();
+    let ticks: Vec<(f64, String)> = scenes
+        .iter()
+        .enumerate()
+        .map(|(i, (name, _))| (i as f64, name.clone()))
+        .collect();
+    let panels: Vec<Panel> = config
+        .teams()
         .iter()
         .map(|team| Panel {
-            title: format!("{} cameras, all scenes", team.label()),
+            title: format!("{} cameras", team.label()),
             x_title: "scene".into(),
             y_title: Metric::Mpjpe.title().into(),
-            ticks: scenes
-                .iter()
-                .enumerate()
-                .map(|(i, (name, _))| (i as f64, name.clone()))
-                .collect(),
+            series: series_per_method(
+                &all,
+                config,
+                &ticks,
+                |r, i| r.scene == scenes[i].0 && r.team == *team,
+                Metric::Mpjpe.value(),
+            ),
+            ticks: ticks.clone(),
             style: Style::Bars,
             y_cap: None,
-            series: config
-                .methods
-                .iter()
-                .map(|method| Series {
-                    name: method.name().to_owned(),
-                    color: color_of(method, config),
-                    points: scenes
-                        .iter()
-                        .enumerate()
-                        .filter_map(|(i, (_, group))| {
-                            let members: Vec<&EpisodeRow> = group
-                                .iter()
-                                .copied()
-                                .filter(|r| r.method == *method && r.team == *team)
-                                .collect();
-                            let (y, spread) = stat(&members, |r| r.mpjpe_mm);
-                            y.is_finite().then_some(Point {
-                                x: i as f64,
-                                y,
-                                spread,
-                            })
-                        })
-                        .collect(),
-                })
-                .collect(),
         })
         .collect();
     Some(Figure {

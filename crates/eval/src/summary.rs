@@ -185,6 +185,15 @@ pub fn histograms_csv(pooled: &[((Method, Team), BehaviourHistograms)]) -> Strin
     out
 }
 
+/// "1 person", "6 people".
+fn people(n: usize) -> String {
+    if n == 1 {
+        "1 person".into()
+    } else {
+        format!("{n} people")
+    }
+}
+
 fn table_header(out: &mut String, title: &str, first: &str, columns: &[&str]) {
     out.push_str(&format!("### {title}\n\n| {first} |"));
     for c in columns {
@@ -217,7 +226,7 @@ pub fn summary_markdown(
             for (title, pick, decimals) in metrics {
                 table_header(
                     &mut out,
-                    &format!("{scene}, {humans} people: {title}"),
+                    &format!("{scene}, {}: {title}", people(humans)),
                     "cameras",
                     &method_names,
                 );
