@@ -44,10 +44,18 @@ header() {
   header "cameras"
   for c in 2 3 4 5; do row "$c" --scene blank --cams "$c" --humans 6; done
   echo
-  echo "## More people, more occlusion, higher error (Blank, 3 fixed cameras)"
+  echo "## More people, more occlusion, higher error (Blank, 3 and 4 fixed cameras)"
   echo
-  header "people"
+  echo "MPJPE leaves lost joints out. Three fixed cameras lose the target often, and more so in a"
+  echo "bigger crowd, so their MPJPE is averaged over the easier frames: success rate, PCK3D and the"
+  echo "lost-joint share are the measures to read there. Four cameras seldom lose the target, and"
+  echo "their MPJPE shows the error that occlusion adds."
+  echo
+  header "people, 3 cameras"
   for h in 1 3 5 7; do row "$h" --scene blank --cams 3 --humans "$h"; done
+  echo
+  header "people, 4 cameras"
+  for h in 1 3 5 7; do row "$h" --scene blank --cams 4 --humans "$h"; done
   echo
   echo "## Cameras closer to the person see a smaller error (Blank, the target alone, 4 fixed cameras)"
   echo
