@@ -3,6 +3,7 @@
 # timing each, writes results/baselines/README.md (what ran, on what machine, how long), and
 # copies the main table into README.md. Usage: scripts/run-baselines.sh [config names...]
 set -euo pipefail
+shopt -s nullglob
 cd "$(dirname "$0")/.."
 cargo build --release -p activepose-cli
 bin="${CARGO_TARGET_DIR:-target}/release/activepose"

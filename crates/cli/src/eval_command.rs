@@ -4,8 +4,8 @@ use std::path::PathBuf;
 
 use activepose_eval::plots::write_figures;
 use activepose_eval::{
-    EvalConfig, episodes_csv, histograms_csv, pooled_behaviour, run_sweep, summarize, summary_csv,
-    summary_markdown,
+    EvalConfig, EvalError, episodes_csv, histograms_csv, pooled_behaviour, run_sweep, summarize,
+    summary_csv, summary_markdown,
 };
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
@@ -53,9 +53,14 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         ProgressStyle::with_template("{bar:40} {pos}/{len} episodes, {elapsed} elapsed, eta {eta}")
             .expect("valid template"),
     );
-    let rows = run_sweep(&config, None, |_| bar.inc(1)).map_err(|e| InputError {
-        location: name.clone(),
-        message: e.to_string(),
+    let rows = run_sweep(&config, None, |_| bar.inc(1)).map_err(|e| match e {
+        // A failure while episodes run is the program's, not the config's (exit 1).
+        EvalError::Env(_) => anyhow::Error::new(e).context(format!("running {name}")),
+        _ => InputError {
+            location: name.clone(),
+            message: e.to_string(),
+        }
+        .into(),
     })?;
     bar.finish_and_clear();
     let summary = summarize(&rows);

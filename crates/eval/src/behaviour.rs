@@ -67,6 +67,15 @@ impl Behaviour {
         }
     }
 
+    /// Spacing of the axis ticks in plots (round numbers of the statistic's unit).
+    pub fn tick_step(self) -> f64 {
+        match self {
+            Behaviour::MinCameraHumanDistance => 1.0,
+            Behaviour::Pitch | Behaviour::MinCameraAngle => 30.0,
+            Behaviour::CameraTargetDistance => 2.0,
+        }
+    }
+
     /// An empty histogram with this statistic's bins.
     pub fn histogram(self) -> Histogram {
         let (low, high, width) = self.bins();

@@ -79,6 +79,14 @@ impl Team {
         }
     }
 
+    /// Title of a plot panel: `3 cameras`, `octagon8 (8 cameras)`.
+    pub fn title(self) -> String {
+        match self {
+            Team::Formation(n) => format!("{n} cameras"),
+            Team::Topology(_) => format!("{} ({} cameras)", self.label(), self.cameras()),
+        }
+    }
+
     /// Label in tables and plots: the camera count for a formation, the topology's config
     /// name (`octagon8`, ...) otherwise.
     pub fn label(self) -> String {
@@ -234,6 +242,39 @@ impl EvalConfig {
                 "0.5..=6",
             ));
         }
+        if let Some(name) = self
+            .methods
+            .iter()
+            .map(Method::name)
+            .find(|n| n.is_empty() || n.contains([',', '"', '|', '\n', '\r']))
+        {
+            return Err(fail(
+                "methods",
+                format!("name `{name}`"),
+                "a non-empty name without , \" | or line breaks",
+            ));
+        }
+        for (field, repeated) in [
+            ("scenes", has_repeats(&self.scenes)),
+            ("cameras", has_repeats(&self.cameras)),
+            ("topologies", has_repeats(&self.topologies)),
+            ("humans", has_repeats(&self.humans)),
+        ] {
+            if let Some(value) = repeated {
+                return Err(fail(
+                    field,
+                    format!("{value} twice"),
+                    "each entry once (a repeat would run the same seeds again)",
+                ));
+            }
+        }
+        if self.seed.checked_add(self.episodes as u64).is_none() {
+            return Err(fail(
+                "seed",
+                self.seed.to_string(),
+                "small enough that seed + episodes fits in 64 bits",
+            ));
+        }
         let mut names: Vec<&str> = self.methods.iter().map(Method::name).collect();
         names.sort_unstable();
         if let Some(pair) = names.windows(2).find(|w| w[0] == w[1]) {
@@ -245,4 +286,13 @@ impl EvalConfig {
         }
         Ok(())
     }
+}
+
+/// The first entry that appears twice, written out.
+fn has_repeats<T: PartialEq + std::fmt::Debug>(items: &[T]) -> Option<String> {
+    items
+        .iter()
+        .enumerate()
+        .find(|(i, item)| items[..*i].contains(item))
+        .map(|(_, item)| format!("{item:?}"))
 }

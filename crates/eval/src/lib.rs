@@ -109,6 +109,18 @@ pub fn run_sweep(
         .iter()
         .map(|s| Scene::by_name_or_path(s).map(Arc::new))
         .collect::<Result<Vec<_>, _>>()?;
+    if let Some((i, scene)) = scenes
+        .iter()
+        .enumerate()
+        .find(|(i, s)| scenes[..*i].iter().any(|o| o.config.name == s.config.name))
+    {
+        return Err(EvalError::InvalidConfig {
+            source_name: "eval config".into(),
+            field: format!("scenes[{i}]"),
+            value: format!("{} (named `{}`)", config.scenes[i], scene.config.name),
+            allowed: "scenes with distinct names (rows are keyed by the scene's name)".into(),
+        });
+    }
     let teams = config.teams();
     let mut jobs = Vec::new();
     for scene in &scenes {
@@ -353,6 +365,32 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(error.contains("hexagon"), "{error}");
+        let error = EvalConfig::from_toml("humans = [3, 3]", "my.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            error.contains("humans") && error.contains("twice"),
+            "{error}"
+        );
+        let error = EvalConfig::from_toml(
+            "methods = [{ learned = { name = \"a,b\", checkpoint = \"x\" } }]",
+            "my.toml",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(error.contains("a,b"), "{error}");
+        let same_scene = EvalConfig {
+            scenes: vec![
+                "blank".into(),
+                concat!(env!("CARGO_MANIFEST_DIR"), "/../sim/scenes/blank.toml").into(),
+            ],
+            ..EvalConfig::default()
+        };
+        let error = match run_sweep(&same_scene, None, |_| {}) {
+            Err(e) => e.to_string(),
+            Ok(_) => panic!("two scenes named blank"),
+        };
+        assert!(error.contains("distinct names"), "{error}");
         let error = EvalConfig::from_toml("rule_based_radius_m = 0.1", "my.toml")
             .unwrap_err()
             .to_string();

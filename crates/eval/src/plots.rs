@@ -2,8 +2,8 @@
 //!
 //! | file | what | paper |
 //! |---|---|---|
-//! | `figure4_<scene>` | MPJPE and success rate against the team and against the number of people (each point the mean over the episodes of the other axis's settings; bars: one standard error of that mean) | Figure 4 |
-//! | `figure7_scenes` | MPJPE per scene and method, one panel per team (bars: one standard error) | Figure 7 |
+//! | `figure4_<scene>` | MPJPE and success rate against the team and against the number of people (each point the mean over the episodes of the other axis's settings; bars: their standard deviation over the square root of their number, which includes the spread between the pooled settings) | Figure 4 |
+//! | `figure7_scenes` | MPJPE per scene and method, one panel per team (bars: standard deviation over the square root of the episodes) | Figure 7 |
 //! | `behaviour_<statistic>` | probability density of each [`Behaviour`] per method, one panel per team | appendix histograms |
 //!
 //! A figure is drawn only when its axis varies in the sweep (two teams or crowd sizes for
@@ -109,13 +109,31 @@ fn register_font() {
     });
 }
 
+/// A method's colour, the same in every figure: built-in methods have their own, learned ones
+/// take the rest in config order.
 fn color_of(method: &Method, config: &EvalConfig) -> RGBColor {
-    let index = config.methods.iter().position(|m| m == method).unwrap_or(0);
+    let index = match method {
+        Method::Fixed => 0,
+        Method::FixedRansac => 1,
+        Method::FixedRansacTs => 2,
+        Method::RuleBased => 3,
+        Method::Random => 4,
+        Method::Oracle => 5,
+        Method::Learned { .. } => {
+            6 + config
+                .methods
+                .iter()
+                .filter(|m| matches!(m, Method::Learned { .. }))
+                .position(|m| m == method)
+                .unwrap_or(0)
+        }
+    };
     PALETTE[index % PALETTE.len()]
 }
 
 /// One series per method: at tick `i`, the mean of `metric` over the method's rows that
-/// `in_tick(row, i)` accepts, with its standard error (ticks without any rows are left out).
+/// `in_tick(row, i)` accepts, with their standard deviation over the square root of their
+/// number (ticks without any rows are left out).
 fn series_per_method(
     rows: &[&EpisodeRow],
     config: &EvalConfig,
@@ -282,7 +300,7 @@ fn figure7(rows: &[EpisodeRow], config: &EvalConfig) -> Option<Figure> {
         .teams()
         .iter()
         .map(|team| Panel {
-            title: format!("{} cameras", team.label()),
+            title: team.title(),
             x_title: "scene".into(),
             y_title: Metric::Mpjpe.title().into(),
             series: series_per_method(
@@ -308,18 +326,17 @@ fn figure7(rows: &[EpisodeRow], config: &EvalConfig) -> Option<Figure> {
 fn behaviour_figure(rows: &[EpisodeRow], config: &EvalConfig, behaviour: Behaviour) -> Figure {
     let pooled = pooled_behaviour(rows);
     let (low, high, _) = behaviour.bins();
-    let step = (high - low) / 6.0;
-    let ticks = (0..=6)
-        .map(|i| {
-            let x = low + step * f64::from(i);
-            (x, format!("{x:.0}"))
-        })
+    let step = behaviour.tick_step();
+    let ticks = (0..)
+        .map(|i| low + step * f64::from(i))
+        .take_while(|x| *x <= high + 1e-9)
+        .map(|x| (x, format!("{x:.0}")))
         .collect::<Vec<_>>();
     let panels: Vec<Panel> = config
         .teams()
         .iter()
         .map(|team| Panel {
-            title: format!("{} cameras", team.label()),
+            title: team.title(),
             x_title: behaviour.title().into(),
             y_title: "density".into(),
             ticks: ticks.clone(),
@@ -527,33 +544,59 @@ fn draw_panel<DB: DrawingBackend>(
     Ok(())
 }
 
-/// Height of the legend strip above a figure's panels, pixels.
-const LEGEND_PX: u32 = 30;
+/// Height of one legend row, pixels.
+const LEGEND_ROW_PX: u32 = 26;
 
-/// One legend for the whole figure, in a strip along its top: every method's colour and name.
-fn draw_legend<DB: DrawingBackend>(
-    strip: &DrawingArea<DB, Shift>,
-    figure: &Figure,
-    file: &Path,
-) -> Result<(), PlotError> {
-    let fail = draw_error(file);
+/// Every method of a figure once, with its colour, in order of appearance.
+fn legend_entries(figure: &Figure) -> Vec<(&str, RGBColor)> {
     let mut entries: Vec<(&str, RGBColor)> = Vec::new();
     for series in figure.panels.iter().flat_map(|p| &p.series) {
         if !entries.iter().any(|(name, _)| *name == series.name) {
             entries.push((&series.name, series.color));
         }
     }
+    entries
+}
+
+/// Where each legend entry goes in a strip `width_px` wide (`(x, row)`), wrapping onto new
+/// rows as needed, and how many rows that takes. Widths are estimated from the name's length
+/// (the 15 px font is at most about 9 px a character), so the layout is known before drawing.
+fn legend_layout(entries: &[(&str, RGBColor)], width_px: u32) -> (Vec<(i32, i32)>, u32) {
+    let (mut x, mut row) = (12_i32, 0_i32);
+    let mut places = Vec::with_capacity(entries.len());
+    for (name, _) in entries {
+        let entry = 24 + 9 * name.chars().count() as i32 + 24;
+        if x > 12 && x + entry > width_px as i32 {
+            (x, row) = (12, row + 1);
+        }
+        places.push((x, row));
+        x += entry;
+    }
+    (places, row as u32 + 1)
+}
+
+/// One legend for the whole figure, in a strip along its top: every method's colour and name.
+fn draw_legend<DB: DrawingBackend>(
+    strip: &DrawingArea<DB, Shift>,
+    figure: &Figure,
+    width_px: u32,
+    file: &Path,
+) -> Result<(), PlotError> {
+    let fail = draw_error(file);
+    let entries = legend_entries(figure);
+    let (places, _) = legend_layout(&entries, width_px);
     let font: TextStyle = ("sans-serif", 15).into_font().into();
-    let mut x = 12;
-    for (name, color) in entries {
+    for ((name, color), (x, row)) in entries.iter().zip(places) {
+        let y = row * LEGEND_ROW_PX as i32;
         strip
-            .draw(&Rectangle::new([(x, 9), (x + 18, 21)], color.filled()))
+            .draw(&Rectangle::new(
+                [(x, y + 9), (x + 18, y + 21)],
+                color.filled(),
+            ))
             .map_err(&fail)?;
         strip
-            .draw(&Text::new(name.to_owned(), (x + 24, 7), font.clone()))
+            .draw(&Text::new(name.to_string(), (x + 24, y + 8), font.clone()))
             .map_err(&fail)?;
-        let (width, _) = strip.estimate_text_size(name, &font).map_err(&fail)?;
-        x += 24 + width as i32 + 24;
     }
     Ok(())
 }
@@ -565,8 +608,10 @@ fn draw_figure<DB: DrawingBackend>(
 ) -> Result<(), PlotError> {
     let fail = draw_error(file);
     root.fill(&WHITE).map_err(&fail)?;
-    let (strip, panels) = root.split_vertically(LEGEND_PX);
-    draw_legend(&strip, figure, file)?;
+    let width_px = root.dim_in_pixel().0;
+    let (_, legend_rows) = legend_layout(&legend_entries(figure), width_px);
+    let (strip, panels) = root.split_vertically(legend_rows * LEGEND_ROW_PX + 4);
+    draw_legend(&strip, figure, width_px, file)?;
     let rows = figure.panels.len().div_ceil(figure.columns);
     for (area, panel) in panels
         .split_evenly((rows, figure.columns))
@@ -582,28 +627,36 @@ fn draw_figure<DB: DrawingBackend>(
 /// name, then renamed, so an interrupted run leaves no half-written figure).
 fn write_figure(dir: &Path, figure: &Figure) -> Result<Vec<PathBuf>, PlotError> {
     let rows = figure.panels.len().div_ceil(figure.columns) as u32;
+    let width_px = PANEL_PX.0 * figure.columns as u32;
+    let (_, legend_rows) = legend_layout(&legend_entries(figure), width_px);
     let size = (
-        PANEL_PX.0 * figure.columns as u32,
-        PANEL_PX.1 * rows + LEGEND_PX,
+        width_px,
+        PANEL_PX.1 * rows + legend_rows * LEGEND_ROW_PX + 4,
     );
     let mut written = Vec::new();
     for extension in ["png", "svg"] {
         let path = dir.join(format!("{}.{extension}", figure.name));
         let partial = dir.join(format!(".{}.partial.{extension}", figure.name));
-        if extension == "png" {
+        let drawn = if extension == "png" {
             draw_figure(
                 BitMapBackend::new(&partial, size).into_drawing_area(),
                 figure,
                 &path,
-            )?;
+            )
         } else {
             draw_figure(
                 SVGBackend::new(&partial, size).into_drawing_area(),
                 figure,
                 &path,
-            )?;
+            )
+        };
+        let renamed =
+            drawn.and_then(|()| std::fs::rename(&partial, &path).map_err(draw_error(&path)));
+        if let Err(error) = renamed {
+            // Best effort: a failed figure leaves no temporary file behind.
+            let _ = std::fs::remove_file(&partial);
+            return Err(error);
         }
-        std::fs::rename(&partial, &path).map_err(draw_error(&path))?;
         written.push(path);
     }
     Ok(written)
@@ -630,6 +683,27 @@ pub fn write_figures(
 mod tests {
     use super::*;
     use crate::run_sweep;
+
+    #[test]
+    fn the_legend_wraps_to_fit_the_figure() {
+        let names = [
+            "Fixed",
+            "Fixed+RANSAC",
+            "Fixed+RANSAC+TS",
+            "Rule-based",
+            "Random",
+            "Oracle",
+        ];
+        let entries: Vec<(&str, RGBColor)> = names.iter().map(|n| (*n, BLACK)).collect();
+        let (places, rows) = legend_layout(&entries, 480);
+        assert!(rows >= 2, "six methods do not fit one 480 px row");
+        for ((name, _), (x, _)) in entries.iter().zip(&places) {
+            let end = x + 24 + 9 * name.len() as i32 + 24;
+            assert!(end <= 480 || *x == 12, "{name} ends at {end}");
+        }
+        let (_, wide) = legend_layout(&entries, 1440);
+        assert_eq!(wide, 1);
+    }
 
     #[test]
     fn a_sweep_draws_its_figures_as_png_and_svg() {

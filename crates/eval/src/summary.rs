@@ -19,8 +19,11 @@ pub struct SummaryRow {
     pub humans: usize,
     /// Episodes.
     pub episodes: usize,
-    /// MPJPE mean and standard deviation over episodes, mm.
+    /// MPJPE mean and standard deviation over episodes, mm (episodes that reconstructed
+    /// nothing have no MPJPE and are left out; see `mpjpe_episodes`).
     pub mpjpe_mm: (f64, f64),
+    /// Episodes with an MPJPE (a reconstructed joint in some frame).
+    pub mpjpe_episodes: usize,
     /// Success rate mean and standard deviation.
     pub success_rate_200mm: (f64, f64),
     /// PCK3D(150 mm) mean and standard deviation.
@@ -80,6 +83,7 @@ pub fn summarize(rows: &[EpisodeRow]) -> Vec<SummaryRow> {
         humans,
         episodes: group.len(),
         mpjpe_mm: stat(&group, |r| r.mpjpe_mm),
+        mpjpe_episodes: group.iter().filter(|r| r.mpjpe_mm.is_finite()).count(),
         success_rate_200mm: stat(&group, |r| r.success_rate_200mm),
         pck3d_150mm: stat(&group, |r| r.pck3d_150mm),
         lost_joint_ratio: stat(&group, |r| r.lost_joint_ratio),
@@ -125,17 +129,18 @@ pub fn episodes_csv(rows: &[EpisodeRow]) -> String {
 /// `summary.csv`: mean and standard deviation per setting.
 pub fn summary_csv(summary: &[SummaryRow]) -> String {
     let mut out = String::from(
-        "method,scene,team,cameras,humans,episodes,mpjpe_mm_mean,mpjpe_mm_std,success_rate_mean,success_rate_std,pck3d_150mm_mean,pck3d_150mm_std,lost_joint_ratio_mean,lost_joint_ratio_std\n",
+        "method,scene,team,cameras,humans,episodes,mpjpe_episodes,mpjpe_mm_mean,mpjpe_mm_std,success_rate_mean,success_rate_std,pck3d_150mm_mean,pck3d_150mm_std,lost_joint_ratio_mean,lost_joint_ratio_std\n",
     );
     for s in summary {
         out.push_str(&format!(
-            "{},{},{},{},{},{},{:.3},{:.3},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4}\n",
+            "{},{},{},{},{},{},{},{:.3},{:.3},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4}\n",
             s.method.name(),
             s.scene,
             s.team.label(),
             s.team.cameras(),
             s.humans,
             s.episodes,
+            s.mpjpe_episodes,
             s.mpjpe_mm.0,
             s.mpjpe_mm.1,
             s.success_rate_200mm.0,
@@ -217,9 +222,14 @@ pub fn summary_markdown(
     let mut scenes: Vec<&str> = summary.iter().map(|s| s.scene.as_str()).collect();
     scenes.dedup();
     type Pick = fn(&SummaryRow) -> (f64, f64);
-    let metrics: [(&str, Pick, usize); 2] = [
+    let metrics: [(&str, Pick, usize); 3] = [
         ("MPJPE (mm, lower is better)", |s| s.mpjpe_mm, 1),
         ("Success rate (200 mm)", |s| s.success_rate_200mm, 3),
+        (
+            "Lost-joint ratio (MPJPE leaves lost joints out; smoothing fills them)",
+            |s| s.lost_joint_ratio,
+            3,
+        ),
     ];
     for scene in scenes {
         for &humans in &config.humans {
@@ -233,18 +243,23 @@ pub fn summary_markdown(
                 for team in config.teams() {
                     out.push_str(&format!("| {} |", team.label()));
                     for method in &config.methods {
-                        match summary
-                            .iter()
-                            .find(|s| {
-                                s.scene == scene
-                                    && s.humans == humans
-                                    && s.team == team
-                                    && s.method == *method
-                            })
-                            .map(pick)
-                        {
-                            Some((mean, std)) => {
-                                out.push_str(&format!(" {mean:.decimals$} ± {std:.decimals$} |"))
+                        let row = summary.iter().find(|s| {
+                            s.scene == scene
+                                && s.humans == humans
+                                && s.team == team
+                                && s.method == *method
+                        });
+                        match row {
+                            Some(row) => {
+                                let (mean, std) = pick(row);
+                                out.push_str(&format!(" {mean:.decimals$} ± {std:.decimals$}"));
+                                if title.starts_with("MPJPE") && row.mpjpe_episodes < row.episodes {
+                                    out.push_str(&format!(
+                                        " (n = {} of {})",
+                                        row.mpjpe_episodes, row.episodes
+                                    ));
+                                }
+                                out.push_str(" |");
                             }
                             None => out.push_str(" |"),
                         }

@@ -37,7 +37,9 @@ impl OneEuroConfig {
     /// on `cutoff * dt`, so the same filter here has `min_cutoff = d_cutoff = 1 / (120 dt)` Hz
     /// and, since its speed term is `beta * |dx| / dt * dt`, `beta = 100` per metre (one per
     /// centimetre). At 5 Hz that is 0.042 Hz: strong smoothing at rest, almost none at
-    /// walking speed.
+    /// walking speed. One difference remains across gaps: their code feeds the copied last
+    /// value every step, so its speed estimate decays while a joint is lost, where
+    /// [`PoseSmoother`] lets the time pass and treats the gap as one long step.
     pub fn authors_baseline(dt_s: f32) -> Self {
         let cutoff_hz = 1.0 / (120.0 * dt_s);
         Self {
