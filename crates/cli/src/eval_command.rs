@@ -11,6 +11,7 @@ use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::input::InputError;
+use crate::output::write_atomically;
 
 /// Run every method x scene x team x people x seed of a sweep (episodes in parallel) and write
 /// `episodes.csv`, `summary.csv`, `summary.md`, `histograms.csv`, the figures (PNG and SVG),
@@ -92,11 +93,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         ("command.txt", format!("{command}\n")),
     ];
     for (file, content) in files {
-        let path = args.out.join(file);
-        let partial = args.out.join(format!(".{file}.partial"));
-        std::fs::write(&partial, content)
-            .with_context(|| format!("writing {}", partial.display()))?;
-        std::fs::rename(&partial, &path).with_context(|| format!("writing {}", path.display()))?;
+        write_atomically(&args.out.join(file), content)?;
     }
     let figures = write_figures(&args.out, &rows, &config)?;
     println!(

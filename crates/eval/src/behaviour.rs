@@ -183,12 +183,22 @@ pub struct CameraSample {
 }
 
 impl BehaviourHistograms {
-    /// The histogram of one statistic.
-    pub fn get(&self, behaviour: Behaviour) -> &Histogram {
-        &self.0[Behaviour::ALL
+    /// Where a statistic's histogram sits (its place in [`Behaviour::ALL`]).
+    fn slot(behaviour: Behaviour) -> usize {
+        Behaviour::ALL
             .iter()
             .position(|b| *b == behaviour)
-            .expect("every behaviour has a histogram")]
+            .expect("every behaviour is in ALL")
+    }
+
+    /// The histogram of one statistic.
+    pub fn get(&self, behaviour: Behaviour) -> &Histogram {
+        &self.0[Self::slot(behaviour)]
+    }
+
+    /// Adds one sample of a statistic.
+    fn push(&mut self, behaviour: Behaviour, value: f64) {
+        self.0[Self::slot(behaviour)].push(value);
     }
 
     /// Adds one step: the cameras, the target's true joints and the step's smallest
@@ -199,12 +209,18 @@ impl BehaviourHistograms {
         target_truth: &[Vec3],
         min_camera_human_distance_m: f32,
     ) {
-        self.0[0].push(f64::from(min_camera_human_distance_m));
+        self.push(
+            Behaviour::MinCameraHumanDistance,
+            f64::from(min_camera_human_distance_m),
+        );
         let centre = human_center(&target_truth.iter().copied().map(Some).collect::<Vec<_>>());
         for camera in cameras {
-            self.0[1].push(f64::from(camera.pitch_rad.to_degrees()));
+            self.push(Behaviour::Pitch, f64::from(camera.pitch_rad.to_degrees()));
             if let Some(centre) = centre {
-                self.0[2].push(f64::from(camera.position.distance(centre)));
+                self.push(
+                    Behaviour::CameraTargetDistance,
+                    f64::from(camera.position.distance(centre)),
+                );
             }
         }
         if cameras.len() >= 2 {
@@ -221,7 +237,7 @@ impl BehaviourHistograms {
                 })
                 .sum::<f64>()
                 / cameras.len() as f64;
-            self.0[3].push(mean_min_angle.to_degrees());
+            self.push(Behaviour::MinCameraAngle, mean_min_angle.to_degrees());
         }
     }
 

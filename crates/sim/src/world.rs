@@ -142,9 +142,7 @@ impl WorldConfig {
             return Err(fail("cameras", self.cameras.to_string(), "1..=24"));
         }
         if let Some(topology) = self.topology {
-            let size = topology
-                .drones(glam::Vec2::ZERO, Intrinsics::default())
-                .len();
+            let size = topology.cameras();
             if size != self.cameras {
                 return Err(fail(
                     "topology",
