@@ -19,9 +19,9 @@ use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use thiserror::Error;
 
-use crate::behaviour::Behaviour;
+use crate::behaviour::{Behaviour, BehaviourHistograms};
 use crate::summary::{group_by, pooled_behaviour, stat};
-use crate::{EpisodeRow, EvalConfig, Method};
+use crate::{EpisodeRow, EvalConfig, Method, Team};
 
 /// A figure that could not be drawn or written.
 #[derive(Debug, Error)]
@@ -323,8 +323,11 @@ fn figure7(rows: &[EpisodeRow], config: &EvalConfig) -> Option<Figure> {
 }
 
 /// One behaviour statistic's densities, one panel per team.
-fn behaviour_figure(rows: &[EpisodeRow], config: &EvalConfig, behaviour: Behaviour) -> Figure {
-    let pooled = pooled_behaviour(rows);
+fn behaviour_figure(
+    pooled: &[((Method, Team), BehaviourHistograms)],
+    config: &EvalConfig,
+    behaviour: Behaviour,
+) -> Figure {
     let (low, high, _) = behaviour.bins();
     let step = behaviour.tick_step();
     let ticks = (0..)
@@ -367,6 +370,7 @@ fn behaviour_figure(rows: &[EpisodeRow], config: &EvalConfig, behaviour: Behavio
 
 /// Every figure of the sweep.
 fn figures(rows: &[EpisodeRow], config: &EvalConfig) -> Vec<Figure> {
+    let pooled = pooled_behaviour(rows);
     let mut out: Vec<Figure> = group_by(rows, |r| r.scene.clone())
         .into_iter()
         .filter_map(|(scene, group)| figure4(&group, config, &scene))
@@ -375,7 +379,7 @@ fn figures(rows: &[EpisodeRow], config: &EvalConfig) -> Vec<Figure> {
     out.extend(
         Behaviour::ALL
             .iter()
-            .map(|&b| behaviour_figure(rows, config, b)),
+            .map(|&b| behaviour_figure(&pooled, config, b)),
     );
     out
 }
