@@ -42,6 +42,24 @@ impl Aabb8 {
         }
     }
 
+    /// Which boxes, each grown by `half` metres on both sides of every axis, the segment
+    /// from `p` to `q` meets (bit `k` for box `k`): the same test as
+    /// [`Aabb8::segment_hits`] on the grown boxes.
+    ///
+    /// A segment from `p` to any point of the box `c +- half` lies within `half` of the
+    /// segment from `p` to `c`, so this finds every box that a sight line from `p` into that
+    /// region could meet.
+    #[inline]
+    pub fn segment_hits_grown(&self, p: Vec3, q: Vec3, half: Vec3) -> u32 {
+        let grow = |k: usize, h: f32| self.extent2[k] + f32x8::splat(2.0 * h);
+        let grown = Self {
+            centre2: self.centre2,
+            extent2: [grow(0, half.x), grow(1, half.y), grow(2, half.z)],
+            used: self.used,
+        };
+        grown.segment_hits(p, q)
+    }
+
     /// Bit `k` set where the segment from `p` to `q` meets box `k`: lane by lane exactly
     /// [`Aabb::intersects_segment`] (the same operations in the same order).
     #[inline]

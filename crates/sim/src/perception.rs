@@ -15,7 +15,7 @@
 //! - tiny or mostly hidden people are missed; ReID mislabels people who overlap in the image,
 //!   more in scenes where they look alike.
 
-use activepose_geometry::Camera;
+use activepose_geometry::{Aabb, Camera};
 use activepose_pose::skeleton::{JOINT_COUNT, Joint};
 use activepose_pose::triangulation::Keypoint;
 use glam::{Vec2, Vec3};
@@ -193,8 +193,11 @@ pub fn detect_among(
         + config.reid_similarity_error * scene.config.perception.appearance_similarity)
         .min(1.0);
     let mut detections = Vec::with_capacity(people.len());
+    let mut masks = Vec::new();
     for person in people {
-        let Some(projection) = project(occluders, camera, centre, person, scene, config) else {
+        let Some(projection) =
+            project(occluders, &mut masks, camera, centre, person, scene, config)
+        else {
             continue;
         };
         let box_height = projection.bbox[3];
@@ -299,6 +302,7 @@ fn uniform(rng: &mut impl Rng, [lo, hi]: [f32; 2]) -> f32 {
 /// image.
 fn project(
     occluders: &Occluders,
+    masks: &mut Vec<u32>,
     camera: &Camera,
     centre: Vec3,
     person: &Person,
@@ -306,7 +310,11 @@ fn project(
     config: &DetectorConfig,
 ) -> Option<Projection> {
     let intrinsics = &camera.intrinsics;
-    let pixels: [Option<Vec2>; JOINT_COUNT] = person.pose.joints.map(|p| camera.project(p));
+    // A plain loop: `[T; N]::map` over `Option`s costs several times the projection itself.
+    let mut pixels: [Option<Vec2>; JOINT_COUNT] = [None; JOINT_COUNT];
+    for (pixel, joint) in pixels.iter_mut().zip(&person.pose.joints) {
+        *pixel = camera.project(*joint);
+    }
     // The box covers the in-front parts of the body, clipped to the image.
     let outline = pixels
         .iter()
@@ -328,6 +336,12 @@ fn project(
     let own_torso = config
         .self_occlusion
         .then(|| person.pose.capsules(&person.shape)[1]);
+    // The bodies that could hide any of this person's joints from the camera.
+    let (lo, hi) = person.pose.joints.iter().fold(
+        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
+        |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+    );
+    occluders.shadow_masks(person.id, centre, &Aabb { min: lo, max: hi }, masks);
     let mut visible = [false; JOINT_COUNT];
     for joint in Joint::ALL {
         let j = joint.index();
@@ -336,7 +350,7 @@ fn project(
             continue;
         }
         let target = person.pose.joints[j];
-        let by_people = occluders.blocked_except(person.id, centre, target);
+        let by_people = occluders.blocked_among(masks, centre, target);
         let torso_joint = matches!(
             joint,
             Joint::LeftShoulder | Joint::RightShoulder | Joint::LeftHip | Joint::RightHip

@@ -1,7 +1,7 @@
 //! Everyone's body as an occluder of sight lines: capsules and the boxes around them, built
 //! once per instant and shared by every camera.
 
-use activepose_geometry::{AABB8_LANES, Aabb8, Capsule};
+use activepose_geometry::{AABB8_LANES, Aabb, Aabb8, Capsule};
 use glam::Vec3;
 
 use crate::body::CAPSULE_COUNT;
@@ -10,6 +10,10 @@ use crate::crowd::{HumanId, Person};
 /// Boxes are grown by this, metres, so that rounding in the box test never rejects a sight
 /// line that the exact capsule test would call blocked (both round at about `1e-6` m).
 const BOX_MARGIN_M: f32 = 1e-3;
+
+/// Extra growth of the shadow test's region, metres: far above the rounding of either box
+/// test (about `1e-6` m), so the shadow never drops a body the per-joint test would meet.
+const SHADOW_MARGIN_M: f32 = 1e-2;
 
 /// Lane groups holding one body's capsule boxes.
 const CAPSULE_GROUPS: usize = CAPSULE_COUNT.div_ceil(AABB8_LANES);
@@ -71,6 +75,47 @@ impl Occluders {
     }
 }
 
+impl Occluders {
+    /// Per lane group, the bodies other than `except` that a sight line from `from` to any
+    /// point of the box `region` could pass through, into `masks` (one bit per body, as in
+    /// [`Occluders::blocked_among`]). A superset: every body that
+    /// [`Occluders::blocked_except`] would test for such a sight line is in it.
+    pub fn shadow_masks(&self, except: HumanId, from: Vec3, region: &Aabb, masks: &mut Vec<u32>) {
+        let centre = 0.5 * (region.min + region.max);
+        // The region's half size, with room for rounding in both tests.
+        let half = 0.5 * (region.max - region.min) + Vec3::splat(SHADOW_MARGIN_M);
+        masks.clear();
+        masks.extend(self.bounds.iter().enumerate().map(|(group, bounds)| {
+            let mut mask = bounds.segment_hits_grown(from, centre, half);
+            let bodies = &self.bodies[group * AABB8_LANES..];
+            for lane in bits(mask) {
+                if bodies[lane].id == except {
+                    mask &= !(1 << lane);
+                }
+            }
+            mask
+        }));
+    }
+
+    /// [`Occluders::blocked_except`] for a sight line into the region of `masks` (from
+    /// [`Occluders::shadow_masks`] with the same `from`): the same answer, testing only the
+    /// bodies in the masks.
+    #[inline]
+    pub fn blocked_among(&self, masks: &[u32], from: Vec3, to: Vec3) -> bool {
+        self.bounds
+            .iter()
+            .zip(masks)
+            .enumerate()
+            .any(|(group, (bounds, &mask))| {
+                mask != 0 && {
+                    let bodies = &self.bodies[group * AABB8_LANES..];
+                    bits(bounds.segment_hits(from, to) & mask)
+                        .any(|lane| bodies[lane].hides(from, to))
+                }
+            })
+    }
+}
+
 impl Body {
     #[inline]
     fn hides(&self, from: Vec3, to: Vec3) -> bool {
@@ -91,4 +136,63 @@ fn bits(mut mask: u32) -> impl Iterator<Item = usize> {
             k
         })
     })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::crowd::{Crowd, CrowdConfig};
+    use crate::scene::Scene;
+    use rand::{RngExt, SeedableRng};
+    use rand_chacha::ChaCha8Rng;
+
+    /// The shadow masks drop no body: from viewpoints all around and inside a crowd, every
+    /// sight line to every joint gets the same answer as testing everyone.
+    #[test]
+    fn shadow_masks_change_no_sight_line() {
+        let scene = Scene::builtin("blank").unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(11);
+        let (mut blocked, mut lines) = (0, 0);
+        let mut masks = Vec::new();
+        for seed in 0..10 {
+            let mut crowd = Crowd::new(&scene, 7, &CrowdConfig::default(), seed).unwrap();
+            for _ in 0..10 {
+                crowd.step(&scene, 0.2);
+            }
+            let people = crowd.people();
+            let occluders = Occluders::new(people);
+            for _ in 0..20 {
+                let from = Vec3::new(
+                    rng.random_range(-6.0..6.0),
+                    rng.random_range(-6.0..6.0),
+                    rng.random_range(0.2..4.0),
+                );
+                for person in people {
+                    let joints = &person.pose.joints;
+                    let region = joints.iter().fold(
+                        Aabb {
+                            min: Vec3::splat(f32::INFINITY),
+                            max: Vec3::splat(f32::NEG_INFINITY),
+                        },
+                        |b, p| Aabb {
+                            min: b.min.min(*p),
+                            max: b.max.max(*p),
+                        },
+                    );
+                    occluders.shadow_masks(person.id, from, &region, &mut masks);
+                    for &joint in joints {
+                        let expected = occluders.blocked_except(person.id, from, joint);
+                        assert_eq!(occluders.blocked_among(&masks, from, joint), expected);
+                        blocked += usize::from(expected);
+                        lines += 1;
+                    }
+                }
+            }
+        }
+        // The crowd hides a fair share of the sight lines, so both answers were exercised.
+        assert!(
+            blocked * 20 > lines && blocked * 2 < lines,
+            "{blocked} of {lines}"
+        );
+    }
 }
