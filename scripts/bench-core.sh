@@ -23,6 +23,10 @@ out=docs/benchmarks.md
   echo "cameras, perception, team triangulation, exact CTCR up to 12 cameras, sampled beyond), random actions."
   echo
   "$bin" bench sim
+  echo
+  echo "The simulator's speed varies by several per cent from run to run on shared machines;"
+  echo "\`scripts/bench-compare.sh REV\` compares a revision with the working tree in alternating"
+  echo "runs and by instructions per step."
 } > "$out.partial"
 mv "$out.partial" "$out"
 echo "wrote $out"

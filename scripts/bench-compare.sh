@@ -1,0 +1,77 @@
+#!/usr/bin/env bash
+# Compares the simulator's speed at a base revision with the working tree, on this machine.
+#
+# Usage: scripts/bench-compare.sh BASE_REV [ROUNDS]
+#
+# Builds BASE_REV in a temporary git worktree (its own target directory, kept between runs
+# under ${CARGO_TARGET_DIR:-target}-base) and the working tree, then
+# - runs `activepose bench sim --cameras 5 --humans 7 --json` ROUNDS times (default 5),
+#   alternating the two binaries so that both see the same machine load, and prints each
+#   one's median env steps/s and their ratio;
+# - when valgrind is installed, counts the instructions per env step of one fixed
+#   `activepose simulate` run (blank, 5 cameras, 7 people, random moves, 2 x 500 steps,
+#   seed 1) with callgrind: a measure that shared or throttled CPUs do not blur;
+# - checks that both binaries record the same episodes, byte for byte (a speed-up that
+#   changes results shows up here).
+set -euo pipefail
+cd "$(dirname "$0")/.."
+base_rev=${1:?usage: scripts/bench-compare.sh BASE_REV [ROUNDS]}
+rounds=${2:-5}
+target=${CARGO_TARGET_DIR:-$PWD/target}
+base_target="$target-base"
+work=$(mktemp -d)
+trap 'git worktree remove --force "$work/base" >/dev/null 2>&1 || true; rm -rf "$work"' EXIT
+
+git worktree add --detach "$work/base" "$base_rev" >/dev/null
+(cd "$work/base" && CARGO_TARGET_DIR="$base_target" cargo build --release --locked -q -p activepose-cli)
+cargo build --release --locked -q -p activepose-cli
+base="$base_target/release/activepose"
+new="$target/release/activepose"
+
+steps_per_s() {
+  "$1" bench sim --cameras 5 --humans 7 --min-time-ms 2000 --json |
+    python3 -c 'import json, sys; print(json.load(sys.stdin)["env_steps_per_s"])'
+}
+base_runs=()
+new_runs=()
+for _ in $(seq "$rounds"); do
+  base_runs+=("$(steps_per_s "$base")")
+  new_runs+=("$(steps_per_s "$new")")
+done
+python3 - "${base_runs[*]}" "${new_runs[*]}" "$base_rev" <<'EOF'
+import statistics, sys
+base = [float(x) for x in sys.argv[1].split()]
+new = [float(x) for x in sys.argv[2].split()]
+b, n = statistics.median(base), statistics.median(new)
+print(f"bench sim, 5 cameras, 7 people, one thread, median of {len(base)} alternating runs:")
+print(f"  {sys.argv[3]}: {b:.0f} env steps/s   (runs: {', '.join(f'{x:.0f}' for x in base)})")
+print(f"  working tree: {n:.0f} env steps/s   (runs: {', '.join(f'{x:.0f}' for x in new)})")
+print(f"  ratio: {n / b:.3f}")
+EOF
+
+simulate=(simulate --scene blank --cams 5 --humans 7 --policy random --episodes 2 --steps 500 --seed 1 --json)
+if command -v valgrind >/dev/null; then
+  for which in base new; do
+    bin=${!which}
+    valgrind --tool=callgrind --callgrind-out-file="$work/$which.cg" "$bin" "${simulate[@]}" \
+      >/dev/null 2>"$work/$which.err"
+    grep -o "Collected : [0-9]*" "$work/$which.err" |
+      awk -v w="$which" '{printf "  %s: %.0f instructions per env step (callgrind, startup included)\n", w, $3 / 1000}'
+  done
+fi
+
+same=yes
+for scene in blank school_gym urban_street wilderness; do
+  for cams in 3 5 8; do
+    args=(simulate --scene "$scene" --cams "$cams" --humans 7 --policy random --episodes 1 --steps 150 --seed 5 --json)
+    "$base" "${args[@]}" --record "$work/base.json" >"$work/base.out"
+    "$new" "${args[@]}" --record "$work/new.json" >"$work/new.out"
+    # The recordings name the binary that made them; nothing else may differ.
+    if ! cmp -s <(grep -v '"command"' "$work/base.json") <(grep -v '"command"' "$work/new.json") ||
+      ! cmp -s "$work/base.out" "$work/new.out"; then
+      echo "  episodes differ: $scene, $cams cameras"
+      same=no
+    fi
+  done
+done
+echo "  same episodes (4 scenes x 3 team sizes, 150 steps): $same"
