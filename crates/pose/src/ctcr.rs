@@ -37,7 +37,8 @@ use serde::{Deserialize, Serialize};
 use crate::reward::{RewardAggregation, RewardConfig};
 use crate::shapley::{CoalitionGame, ShapleyEstimate, ShapleyMethod, shapley};
 use crate::triangulation::{
-    DltSolver, NormalBlock, TriangulationConfig, View, joint_count, view_block,
+    DltSolver, NormalBlock, Triangulation, TriangulationConfig, View, joint_count,
+    triangulated_joint, view_block,
 };
 use crate::{PoseError, ViewSet};
 
@@ -63,6 +64,8 @@ pub struct TriangulationGame {
     solver: DltSolver,
     /// Scratch: per-joint error of the coalition being valued, millimetres.
     errors: Vec<Option<f64>>,
+    /// The whole team's DLT point per joint, once solved since the last load.
+    team: Option<Vec<Option<DVec3>>>,
     /// Scratch: per-joint running block sums.
     running: Vec<NormalBlock>,
     /// Scratch of the per-joint Shapley computation.
@@ -91,6 +94,7 @@ impl TriangulationGame {
             reward: *reward,
             solver: triangulation.solver,
             errors: Vec::new(),
+            team: None,
             running: Vec::new(),
             scratch: per_joint::Scratch::default(),
         };
@@ -155,6 +159,7 @@ impl TriangulationGame {
         self.ground_truth
             .extend(ground_truth.iter().map(|p| p.as_dvec3()));
         self.errors.resize(joints, None);
+        self.team = None;
         self.running.resize(joints, NormalBlock::default());
         Ok(())
     }
@@ -193,6 +198,16 @@ impl TriangulationGame {
     /// Per-joint errors (millimetres, `None` for lost) of the target triangulated from
     /// `coalition`.
     pub fn joint_errors_mm(&mut self, coalition: ViewSet) -> &[Option<f64>] {
+        if coalition == ViewSet::all(self.views) {
+            // The whole team: the points solved once (the same sums, so the same numbers).
+            self.solve_team();
+            let team = self.team.as_deref().unwrap_or_default();
+            for ((error, point), truth) in self.errors.iter_mut().zip(team).zip(&self.ground_truth)
+            {
+                *error = point.map(|p| 1000.0 * p.distance(*truth));
+            }
+            return &self.errors;
+        }
         for joint in 0..self.joints {
             let members = coalition.intersection(self.usable[joint]);
             let mut block = NormalBlock::default();
@@ -202,6 +217,49 @@ impl TriangulationGame {
             self.errors[joint] = self.joint_error_mm(joint, &block, members.len());
         }
         &self.errors
+    }
+}
+
+impl TriangulationGame {
+    /// Solves the whole team's DLT point of each joint (`None`: fewer than two usable views,
+    /// or degenerate) from the loaded blocks, once per load.
+    fn solve_team(&mut self) {
+        if self.team.is_some() {
+            return;
+        }
+        let points = (0..self.joints)
+            .map(|joint| {
+                let usable = self.usable[joint];
+                if usable.len() < 2 {
+                    return None;
+                }
+                let mut block = NormalBlock::default();
+                for view in usable.iter() {
+                    block += *self.block(joint, view);
+                }
+                block.solve_with(self.solver)
+            })
+            .collect();
+        self.team = Some(points);
+    }
+
+    /// The whole team's triangulation of the loaded views: bit for bit what
+    /// [`crate::triangulation::triangulate`] returns for `views` with the (DLT) config they
+    /// were loaded with, from the blocks already built. The whole team's reward then reuses
+    /// the same points. `views` must be the views last loaded.
+    pub fn team_triangulation(&mut self, views: &[View]) -> Triangulation {
+        self.solve_team();
+        let team = self.team.as_deref().unwrap_or_default();
+        Triangulation {
+            joints: team
+                .iter()
+                .zip(&self.usable)
+                .enumerate()
+                .map(|(joint, (point, usable))| {
+                    point.and_then(|p| triangulated_joint(views, joint, *usable, p))
+                })
+                .collect(),
+        }
     }
 }
 

@@ -434,9 +434,31 @@ impl World {
             value: e.to_string(),
             allowed: "consistent views".into(),
         };
-        let estimate = triangulate(&views, &self.config.triangulation)
-            .map_err(internal)?
-            .positions();
+        // The reward's subsets use the DLT (RANSAC is for the team's estimate).
+        let subset_config = TriangulationConfig {
+            ransac: None,
+            ..self.config.triangulation
+        };
+        let game = match &mut self.game {
+            Some(game) => {
+                game.load(&views, &truth, &subset_config)
+                    .map_err(internal)?;
+                game
+            }
+            None => self.game.insert(
+                TriangulationGame::new(&views, &truth, &subset_config, &self.config.reward)
+                    .map_err(internal)?,
+            ),
+        };
+        // Without RANSAC the team's estimate is the game's whole-team DLT: the same numbers
+        // as `triangulate`, from the blocks the game has built.
+        let estimate = if self.config.triangulation.ransac.is_none() {
+            game.team_triangulation(&views).positions()
+        } else {
+            triangulate(&views, &self.config.triangulation)
+                .map_err(internal)?
+                .positions()
+        };
         let mut target_estimate: [Option<Vec3>; JOINT_COUNT] = std::array::from_fn(|j| estimate[j]);
         // What each agent holds: everything at once with perfect messages, else what arrived.
         let agent_messages = if self.config.comms.is_perfect() {
@@ -482,22 +504,6 @@ impl World {
         }
         let joint_errors_mm =
             std::array::from_fn(|j| target_estimate[j].map(|p| 1000.0 * p.distance(truth[j])));
-        // The reward's subsets use the DLT (RANSAC is for the team's estimate).
-        let subset_config = TriangulationConfig {
-            ransac: None,
-            ..self.config.triangulation
-        };
-        let game = match &mut self.game {
-            Some(game) => {
-                game.load(&views, &truth, &subset_config)
-                    .map_err(internal)?;
-                game
-            }
-            None => self.game.insert(
-                TriangulationGame::new(&views, &truth, &subset_config, &self.config.reward)
-                    .map_err(internal)?,
-            ),
-        };
         // Sampled Shapley values (large teams) draw fresh orders each step.
         let method = match self.config.shapley {
             ShapleyMethod::Sampled(s) => ShapleyMethod::Sampled(SamplingConfig {

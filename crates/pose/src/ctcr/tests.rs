@@ -1,7 +1,7 @@
 use super::*;
 use crate::shapley::{SamplingConfig, exact_shapley};
 use crate::synthetic::{SyntheticNoise, ring_scene};
-use crate::triangulation::{Keypoint, triangulate};
+use crate::triangulation::{Keypoint, Weighting, triangulate};
 use proptest::prelude::*;
 
 fn game_of(scene: &crate::synthetic::SyntheticScene) -> TriangulationGame {
@@ -16,6 +16,39 @@ fn game_of(scene: &crate::synthetic::SyntheticScene) -> TriangulationGame {
 
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(24))]
+
+    /// The game's whole-team triangulation is `triangulate`'s, and the whole team's value
+    /// (from the points solved once) is what growing the team one camera at a time gives,
+    /// bit for bit.
+    #[test]
+    fn the_whole_team_is_solved_once_with_the_same_numbers(
+        seed in 0u64..1000,
+        cameras in 1usize..7,
+        weighting in prop_oneof![Just(Weighting::Uniform), Just(Weighting::Confidence)],
+    ) {
+        let noise = SyntheticNoise { pixel_sigma: 3.0, dropout: 0.3, outlier_rate: 0.1, outlier_px: 40.0 };
+        let scene = ring_scene(cameras, 4.0, noise, seed);
+        let config = TriangulationConfig { weighting, ..TriangulationConfig::default() };
+        let views = scene.views();
+        let mut game = TriangulationGame::new(&views, &scene.truth, &config, &RewardConfig::default()).unwrap();
+        let bits = |t: &Triangulation| -> Vec<Option<([u32; 3], u32)>> {
+            t.joints
+                .iter()
+                .map(|j| j.map(|j| (j.position.to_array().map(f32::to_bits), j.reprojection_error_px.to_bits())))
+                .collect()
+        };
+        let direct = triangulate(&views, &config).unwrap();
+        prop_assert_eq!(bits(&game.team_triangulation(&views)), bits(&direct));
+        let whole = game.value(ViewSet::all(cameras));
+        let mut grown = vec![0.0; cameras];
+        let order: Vec<usize> = (0..cameras).collect();
+        game.growing_values(ViewSet::EMPTY, &order, &mut grown);
+        prop_assert_eq!(whole.to_bits(), grown[cameras - 1].to_bits());
+        // A new load forgets the old team.
+        let other = ring_scene(cameras, 4.0, noise, seed + 1);
+        game.load(&other.views(), &other.truth, &config).unwrap();
+        prop_assert_eq!(bits(&game.team_triangulation(&other.views())), bits(&triangulate(&other.views(), &config).unwrap()));
+    }
 
     #[test]
     fn every_subset_matches_a_direct_triangulation(seed in 0u64..1000, cameras in 2usize..7) {

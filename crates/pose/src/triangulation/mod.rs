@@ -290,6 +290,17 @@ pub(crate) fn triangulate_views(
     config: &TriangulationConfig,
 ) -> Option<TriangulatedJoint> {
     let point = dlt(views, joint, subset, config)?;
+    triangulated_joint(views, joint, subset, point)
+}
+
+/// [`triangulate_views`] from the DLT `point` of `subset` (computed elsewhere): the point
+/// with its mean reprojection error, `None` where no view can measure one.
+pub(crate) fn triangulated_joint(
+    views: &[View],
+    joint: usize,
+    subset: ViewSet,
+    point: DVec3,
+) -> Option<TriangulatedJoint> {
     let mut count = 0usize;
     let sum: f64 = subset
         .iter()
