@@ -2,6 +2,10 @@
 # Compares the simulator's speed at a base revision with the working tree, on this machine.
 #
 # Usage: scripts/bench-compare.sh BASE_REV [ROUNDS]
+#        NEW_RUSTFLAGS="-C target-cpu=native" scripts/bench-compare.sh HEAD
+#
+# NEW_RUSTFLAGS, when set, builds the working tree with those flags (in a target directory
+# of its own), e.g. to see what a CPU-specific build gains and whether it changes results.
 #
 # Builds BASE_REV in a temporary git worktree (its own target directory, kept between runs
 # under ${CARGO_TARGET_DIR:-target}-base) and the working tree, then
@@ -24,9 +28,16 @@ trap 'git worktree remove --force "$work/base" >/dev/null 2>&1 || true; rm -rf "
 
 git worktree add --detach "$work/base" "$base_rev" >/dev/null
 (cd "$work/base" && CARGO_TARGET_DIR="$base_target" cargo build --release --locked -q -p activepose-cli)
-cargo build --release --locked -q -p activepose-cli
+if [ -n "${NEW_RUSTFLAGS:-}" ]; then
+  new_target="$target-flags"
+  CARGO_TARGET_DIR="$new_target" RUSTFLAGS="$NEW_RUSTFLAGS" cargo build --release --locked -q -p activepose-cli
+  echo "working tree built with RUSTFLAGS=\"$NEW_RUSTFLAGS\""
+else
+  new_target="$target"
+  cargo build --release --locked -q -p activepose-cli
+fi
 base="$base_target/release/activepose"
-new="$target/release/activepose"
+new="$new_target/release/activepose"
 
 steps_per_s() {
   "$1" bench sim --cameras 5 --humans 7 --min-time-ms 2000 --json |
