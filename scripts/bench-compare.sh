@@ -64,10 +64,14 @@ simulate=(simulate --scene blank --cams 5 --humans 7 --policy random --episodes 
 if command -v valgrind >/dev/null; then
   for which in base new; do
     bin=${!which}
-    valgrind --tool=callgrind --callgrind-out-file="$work/$which.cg" "$bin" "${simulate[@]}" \
-      >/dev/null 2>"$work/$which.err"
-    grep -o "Collected : [0-9]*" "$work/$which.err" |
-      awk -v w="$which" '{printf "  %s: %.0f instructions per env step (callgrind, startup included)\n", w, $3 / 1000}'
+    # valgrind does not know every instruction (AVX-512 among them): then say so and go on.
+    if valgrind --tool=callgrind --callgrind-out-file="$work/$which.cg" "$bin" "${simulate[@]}" \
+      >/dev/null 2>"$work/$which.err"; then
+      grep -o "Collected : [0-9]*" "$work/$which.err" |
+        awk -v w="$which" '{printf "  %s: %.0f instructions per env step (callgrind, startup included)\n", w, $3 / 1000}'
+    else
+      echo "  $which: valgrind could not run this binary"
+    fi
   done
 fi
 
