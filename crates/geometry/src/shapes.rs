@@ -209,6 +209,19 @@ pub struct Aabb {
 }
 
 impl Aabb {
+    /// The smallest box holding every one of `points` (inverted, `min > max`, when there are
+    /// none).
+    pub fn around(points: impl IntoIterator<Item = Vec3>) -> Aabb {
+        let empty = Aabb {
+            min: Vec3::splat(f32::INFINITY),
+            max: Vec3::splat(f32::NEG_INFINITY),
+        };
+        points.into_iter().fold(empty, |b, p| Aabb {
+            min: b.min.min(p),
+            max: b.max.max(p),
+        })
+    }
+
     /// The smallest box holding both `self` and `other`.
     pub fn union(&self, other: &Aabb) -> Aabb {
         Aabb {

@@ -198,49 +198,43 @@ impl TriangulationGame {
     /// Per-joint errors (millimetres, `None` for lost) of the target triangulated from
     /// `coalition`.
     pub fn joint_errors_mm(&mut self, coalition: ViewSet) -> &[Option<f64>] {
-        if coalition == ViewSet::all(self.views) {
-            // The whole team: the points solved once (the same sums, so the same numbers).
+        // The whole team's points are solved once per load (the same sums, so the same
+        // numbers) and shared with `team_triangulation`.
+        let whole_team = coalition == ViewSet::all(self.views);
+        if whole_team {
             self.solve_team();
-            let team = self.team.as_deref().unwrap_or_default();
-            for ((error, point), truth) in self.errors.iter_mut().zip(team).zip(&self.ground_truth)
-            {
-                *error = point.map(|p| 1000.0 * p.distance(*truth));
-            }
-            return &self.errors;
         }
         for joint in 0..self.joints {
-            let members = coalition.intersection(self.usable[joint]);
-            let mut block = NormalBlock::default();
-            for view in members.iter() {
-                block += *self.block(joint, view);
-            }
-            self.errors[joint] = self.joint_error_mm(joint, &block, members.len());
+            let point = match &self.team {
+                Some(team) if whole_team => team[joint],
+                _ => self.point_of(joint, coalition.intersection(self.usable[joint])),
+            };
+            self.errors[joint] = point.map(|p| 1000.0 * p.distance(self.ground_truth[joint]));
         }
         &self.errors
     }
-}
 
-impl TriangulationGame {
-    /// Solves the whole team's DLT point of each joint (`None`: fewer than two usable views,
-    /// or degenerate) from the loaded blocks, once per load.
-    fn solve_team(&mut self) {
-        if self.team.is_some() {
-            return;
+    /// The DLT point of `joint` from the views `members` (all usable): `None` for fewer than
+    /// two, or degenerate views.
+    fn point_of(&self, joint: usize, members: ViewSet) -> Option<DVec3> {
+        if members.len() < 2 {
+            return None;
         }
-        let points = (0..self.joints)
-            .map(|joint| {
-                let usable = self.usable[joint];
-                if usable.len() < 2 {
-                    return None;
-                }
-                let mut block = NormalBlock::default();
-                for view in usable.iter() {
-                    block += *self.block(joint, view);
-                }
-                block.solve_with(self.solver)
-            })
-            .collect();
-        self.team = Some(points);
+        let mut block = NormalBlock::default();
+        for view in members.iter() {
+            block += *self.block(joint, view);
+        }
+        block.solve_with(self.solver)
+    }
+
+    /// Solves the whole team's DLT point of each joint from the loaded blocks, once per load.
+    fn solve_team(&mut self) {
+        if self.team.is_none() {
+            let points = (0..self.joints)
+                .map(|joint| self.point_of(joint, self.usable[joint]))
+                .collect();
+            self.team = Some(points);
+        }
     }
 
     /// The whole team's triangulation of the loaded views: bit for bit what

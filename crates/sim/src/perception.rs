@@ -337,11 +337,12 @@ fn project(
         .self_occlusion
         .then(|| person.pose.capsules(&person.shape)[1]);
     // The bodies that could hide any of this person's joints from the camera.
-    let (lo, hi) = person.pose.joints.iter().fold(
-        (Vec3::splat(f32::INFINITY), Vec3::splat(f32::NEG_INFINITY)),
-        |(lo, hi), p| (lo.min(*p), hi.max(*p)),
+    occluders.shadow_masks(
+        person.id,
+        centre,
+        &Aabb::around(person.pose.joints.iter().copied()),
+        masks,
     );
-    occluders.shadow_masks(person.id, centre, &Aabb { min: lo, max: hi }, masks);
     let mut visible = [false; JOINT_COUNT];
     for joint in Joint::ALL {
         let j = joint.index();

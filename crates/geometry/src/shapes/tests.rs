@@ -140,6 +140,24 @@ proptest! {
     }
 
     #[test]
+    fn the_box_around_points_is_the_smallest_holding_them(
+        points in prop::collection::vec(prop::array::uniform3(-3.0f32..3.0), 1..20),
+    ) {
+        let points: Vec<Vec3> = points.into_iter().map(Vec3::from).collect();
+        let b = Aabb::around(points.iter().copied());
+        for p in &points {
+            prop_assert!(b.contains_point(*p));
+        }
+        let empty = Aabb::around(std::iter::empty());
+        prop_assert!(empty.min.cmpgt(empty.max).all(), "no points: an inverted box");
+        // Every face touches a point.
+        for axis in 0..3 {
+            prop_assert!(points.iter().any(|p| p[axis] == b.min[axis]));
+            prop_assert!(points.iter().any(|p| p[axis] == b.max[axis]));
+        }
+    }
+
+    #[test]
     fn bounding_box_contains_the_capsule(
         a in prop::array::uniform3(-1.5f32..1.5),
         b in prop::array::uniform3(-1.5f32..1.5),

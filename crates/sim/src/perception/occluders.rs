@@ -62,7 +62,8 @@ impl Occluders {
 
     /// Whether the segment from `from` to `to` passes through the body of anyone but `except`:
     /// exactly [`Capsule::intersects_segment`] on each capsule, the boxes only skipping
-    /// capsules that the segment cannot meet.
+    /// capsules that the segment cannot meet. (Detection asks [`Occluders::blocked_among`],
+    /// which gives the same answer with fewer tests.)
     #[inline]
     pub fn blocked_except(&self, except: HumanId, from: Vec3, to: Vec3) -> bool {
         self.bounds.iter().enumerate().any(|(group, bounds)| {
@@ -73,9 +74,7 @@ impl Occluders {
             })
         })
     }
-}
 
-impl Occluders {
     /// Per lane group, the bodies other than `except` that a sight line from `from` to any
     /// point of the box `region` could pass through, into `masks` (one bit per body, as in
     /// [`Occluders::blocked_among`]). A superset: every body that
@@ -168,19 +167,9 @@ mod tests {
                     rng.random_range(0.2..4.0),
                 );
                 for person in people {
-                    let joints = &person.pose.joints;
-                    let region = joints.iter().fold(
-                        Aabb {
-                            min: Vec3::splat(f32::INFINITY),
-                            max: Vec3::splat(f32::NEG_INFINITY),
-                        },
-                        |b, p| Aabb {
-                            min: b.min.min(*p),
-                            max: b.max.max(*p),
-                        },
-                    );
-                    occluders.shadow_masks(person.id, from, &region, &mut masks);
-                    for &joint in joints {
+                    let joints = person.pose.joints;
+                    occluders.shadow_masks(person.id, from, &Aabb::around(joints), &mut masks);
+                    for joint in joints {
                         let expected = occluders.blocked_except(person.id, from, joint);
                         assert_eq!(occluders.blocked_among(&masks, from, joint), expected);
                         blocked += usize::from(expected);

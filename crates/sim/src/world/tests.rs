@@ -39,6 +39,20 @@ fn run(world: &mut World, steps: usize) -> (f64, f64) {
     )
 }
 
+/// The bits of a step's team reward, CTCR and target estimate, appended to `bits`.
+fn push_report_bits(report: &StepReport, bits: &mut Vec<u64>) {
+    bits.push(report.team_reward.to_bits());
+    bits.extend(report.ctcr.iter().map(|c| c.to_bits()));
+    bits.extend(
+        report
+            .target_estimate
+            .iter()
+            .flatten()
+            .flat_map(|p| p.to_array())
+            .map(|x| u64::from(x.to_bits())),
+    );
+}
+
 #[test]
 fn the_same_seed_gives_the_same_episode_bit_for_bit() {
     let digest = |seed: u64| {
@@ -48,17 +62,7 @@ fn the_same_seed_gives_the_same_episode_bit_for_bit() {
             let actions: Vec<Vec<usize>> = (0..4)
                 .map(|i| vec![(k + i) % 3, (k * 7 + i) % 3, (k * 3 + 2 * i) % 3])
                 .collect();
-            let report = w.step(&actions).unwrap();
-            bits.push(report.team_reward.to_bits());
-            bits.extend(report.ctcr.iter().map(|c| c.to_bits()));
-            bits.extend(
-                report
-                    .target_estimate
-                    .iter()
-                    .flatten()
-                    .flat_map(|p| p.to_array())
-                    .map(|x| u64::from(x.to_bits())),
-            );
+            push_report_bits(&w.step(&actions).unwrap(), &mut bits);
         }
         bits
     };
@@ -305,17 +309,7 @@ fn golden_episode_digest() {
         let actions: Vec<Vec<usize>> = (0..3)
             .map(|i| vec![(k + i) % 3, (2 * k + i) % 3, (k / 2 + i) % 3])
             .collect();
-        let report = world.step(&actions).unwrap();
-        words.push(report.team_reward.to_bits());
-        words.extend(report.ctcr.iter().map(|c| c.to_bits()));
-        words.extend(
-            report
-                .target_estimate
-                .iter()
-                .flatten()
-                .flat_map(|p| p.to_array())
-                .map(|x| u64::from(x.to_bits())),
-        );
+        push_report_bits(&world.step(&actions).unwrap(), &mut words);
         words.extend(
             world
                 .crowd()
