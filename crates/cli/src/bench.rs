@@ -12,7 +12,7 @@ use anyhow::ensure;
 use clap::{Subcommand, ValueEnum};
 use serde::Serialize;
 
-use crate::input::InputError;
+use crate::flags;
 
 /// Measure how fast the core runs on this machine (one thread).
 #[derive(Debug, clap::Args)]
@@ -167,20 +167,14 @@ fn game(scene: &SyntheticScene) -> anyhow::Result<TriangulationGame> {
 }
 
 fn run_core(args: &CoreArgs) -> anyhow::Result<()> {
-    let flag = |message: &str| InputError {
-        location: "flags".into(),
-        message: message.into(),
-    };
-    if args
-        .exact_cameras
-        .iter()
-        .chain(&args.sampled_cameras)
-        .any(|&n| !(2..=24).contains(&n))
-    {
-        return Err(flag("team sizes must be in 2..=24").into());
-    }
-    if args.orders.contains(&0) {
-        return Err(flag("--orders values must be at least 1").into());
+    flags::check_range("exact-cameras", args.exact_cameras.iter().copied(), 2..=24)?;
+    flags::check_range(
+        "sampled-cameras",
+        args.sampled_cameras.iter().copied(),
+        2..=24,
+    )?;
+    if let Some(&orders) = args.orders.iter().find(|&&n| n == 0) {
+        return Err(flags::out_of_range("orders", orders, ">= 1").into());
     }
     let min_time = Duration::from_millis(args.min_time_ms);
     let five = scene(5, args.seed);
@@ -325,19 +319,9 @@ fn sim_steps_per_s(
 }
 
 fn run_sim(args: &SimArgs) -> anyhow::Result<()> {
-    let flag = |message: String| InputError {
-        location: "flags".into(),
-        message,
-    };
-    if args.cameras.iter().any(|&n| !(1..=24).contains(&n))
-        || args.humans.iter().any(|&n| !(1..=7).contains(&n))
-    {
-        return Err(flag("--cameras must be in 1..=24 and --humans in 1..=7".into()).into());
-    }
-    let scene = std::sync::Arc::new(
-        activepose_sim::scene::Scene::by_name_or_path(&args.scene)
-            .map_err(|e| flag(e.to_string()))?,
-    );
+    flags::check_range("cameras", args.cameras.iter().copied(), 1..=24)?;
+    flags::check_range("humans", args.humans.iter().copied(), 1..=7)?;
+    let scene = std::sync::Arc::new(flags::scene(&args.scene)?);
     let min_time = Duration::from_millis(args.min_time_ms);
     let env_steps_per_s = sim_steps_per_s(&scene, 5, 7, min_time)?;
     let mut table = BTreeMap::new();

@@ -3,13 +3,12 @@
 use activepose_geometry::{Camera, CameraPose, Intrinsics};
 use activepose_sim::crowd::{Crowd, CrowdConfig};
 use activepose_sim::perception::{DetectorConfig, detect, keypoint_ap, object_keypoint_similarity};
-use activepose_sim::scene::Scene;
 use glam::Vec3;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
-use crate::input::InputError;
+use crate::flags;
 
 /// Keypoint AP (COCO OKS, thresholds 0.50..0.95) of the detector model on clean views: one
 /// person, nobody else, cameras at 2.5 m height all around at the given distances.
@@ -42,16 +41,15 @@ struct Row {
 /// # Errors
 /// Bad flags.
 pub fn run(args: &Args) -> anyhow::Result<()> {
-    let flag = |message: String| InputError {
-        location: "flags".into(),
-        message,
-    };
-    let scene = Scene::by_name_or_path(&args.scene).map_err(|e| flag(e.to_string()))?;
-    if args.distances_m.iter().any(|d| !(*d > 0.5 && *d < 100.0)) || args.views == 0 {
-        return Err(
-            flag("--distances-m must be in (0.5, 100) m and --views at least 1".into()).into(),
-        );
+    let scene = flags::scene(&args.scene)?;
+    if let Some(d) = args
+        .distances_m
+        .iter()
+        .find(|d| !(**d > 0.5 && **d < 100.0))
+    {
+        return Err(flags::out_of_range("distances-m", d, "(0.5, 100) m").into());
     }
+    flags::check_at_least("views", args.views, 1)?;
     let crowd = Crowd::new(&scene, 1, &CrowdConfig::default(), args.seed)?;
     let person = crowd.target();
     let centre = person.pose.center();

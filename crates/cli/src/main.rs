@@ -7,6 +7,7 @@ mod bench;
 mod calibrate_command;
 mod ctcr_command;
 mod eval_command;
+mod flags;
 mod input;
 mod output;
 mod simulate_command;

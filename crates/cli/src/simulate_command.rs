@@ -5,13 +5,13 @@ use std::sync::Arc;
 use activepose_pose::metrics::{FrameMetrics, LostJoints, MetricAccumulator};
 use activepose_pose::triangulation::TriangulationConfig;
 use activepose_sim::drone::Topology;
-use activepose_sim::scene::Scene;
 use activepose_sim::world::{AimSource, Placement, World, WorldConfig};
 use clap::ValueEnum;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
+use crate::flags;
 use crate::input::InputError;
 
 /// Run scripted cameras for whole episodes and report the paper's metrics for the target.
@@ -20,9 +20,9 @@ pub struct Args {
     /// A built-in scene (blank, school_gym, urban_street, wilderness) or a scene TOML file.
     #[arg(long, default_value = "blank")]
     pub scene: String,
-    /// Number of cameras (1..=24).
-    #[arg(long, default_value_t = 5)]
-    pub cams: usize,
+    /// Number of cameras (1..=24; default 5, or the size of `--topology`).
+    #[arg(long)]
+    pub cams: Option<usize>,
     /// Number of people, the target included (1..=7).
     #[arg(long, default_value_t = 6)]
     pub humans: usize,
@@ -38,11 +38,13 @@ pub struct Args {
     /// Seed of the first episode.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-    /// A larger fixed topology of the paper (sets the camera count): two-rings6, octagon8,
-    /// double-octagon16, two-octagons16, high-outer-ring16, three-rings24.
+    /// A larger fixed topology of the paper (sets the camera count; `--cams`, if given, must
+    /// match it): two-rings6, octagon8, double-octagon16, two-octagons16, high-outer-ring16,
+    /// three-rings24.
     #[arg(long, value_enum)]
     pub topology: Option<TopologyArg>,
-    /// Scale the fixed formation's distances from the area's centre (cameras re-aimed at it).
+    /// Scale the fixed formation's distances from the area's centre (cameras re-aimed at it),
+    /// in (0, 3].
     #[arg(long, default_value_t = 1.0)]
     pub formation_scale: f32,
     /// Triangulate the team's estimate with RANSAC.
@@ -178,24 +180,39 @@ struct Report {
 /// # Errors
 /// Bad flags or scene files.
 pub fn run(args: &Args) -> anyhow::Result<()> {
-    let flag = |message: String| InputError {
-        location: "flags".into(),
-        message,
-    };
-    let scene = Arc::new(Scene::by_name_or_path(&args.scene).map_err(|e| flag(e.to_string()))?);
-    if args.episodes == 0 || args.steps == 0 {
-        return Err(flag("--episodes and --steps must be at least 1".into()).into());
-    }
+    let scene = Arc::new(flags::scene(&args.scene)?);
+    flags::check_range("humans", [args.humans], 1..=7)?;
+    flags::check_at_least("episodes", args.episodes, 1)?;
+    flags::check_at_least("steps", args.steps, 1)?;
+    flags::check_positive_at_most("formation-scale", args.formation_scale, 3.0)?;
     let triangulation = if args.ransac {
         TriangulationConfig::with_ransac()
     } else {
         TriangulationConfig::default()
     };
     let topology = args.topology.map(TopologyArg::topology);
-    let cams = topology.map_or(args.cams, |t| {
-        t.drones(glam::Vec2::ZERO, activepose_geometry::Intrinsics::default())
-            .len()
-    });
+    let cams = match (args.topology, args.cams) {
+        (None, cams) => cams.unwrap_or(5),
+        (Some(topology), cams) => {
+            let size = topology.topology().cameras();
+            if let Some(cams) = cams.filter(|&cams| cams != size) {
+                let name = topology
+                    .to_possible_value()
+                    .map(|v| v.get_name().to_owned());
+                return Err(flags::out_of_range(
+                    "cams",
+                    cams,
+                    format_args!(
+                        "{size}, the size of --topology {}",
+                        name.unwrap_or_default()
+                    ),
+                )
+                .into());
+            }
+            size
+        }
+    };
+    flags::check_range("cams", [cams], 1..=24)?;
     let config = WorldConfig {
         cameras: cams,
         topology,
@@ -210,7 +227,10 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         triangulation,
         ..WorldConfig::default()
     };
-    let mut world = World::new(scene, config, args.seed).map_err(|e| flag(e.to_string()))?;
+    let mut world = World::new(scene, config, args.seed).map_err(|e| InputError {
+        location: "flags".into(),
+        message: e.to_string(),
+    })?;
     let mut metrics = MetricAccumulator::default();
     let mut closest = f32::INFINITY;
     let mut reward_sum = 0.0;

@@ -47,6 +47,13 @@ pub struct EnvConfig {
     pub human_safe_distance_m: f32,
     /// Masked actions would bring two cameras closer than this, metres.
     pub camera_safe_distance_m: f32,
+    /// Action masking (AM, the paper's safety module): when on, the environment applies the
+    /// action mask to the actions it is given. A masked choice becomes resting (choice 1);
+    /// if the allowed choices together would still break the box or a safe distance (a
+    /// diagonal move past a person), moving components are set to rest, first to last, until
+    /// the move is safe. Off by default: the mask is then only reported in the infos, for a
+    /// policy to apply to its own distribution.
+    pub action_masking: bool,
     /// The shaped rewards' settings.
     pub shaped: ShapedConfig,
 }
@@ -62,6 +69,7 @@ impl Default for EnvConfig {
             max_cameras: 8,
             human_safe_distance_m: 0.8,
             camera_safe_distance_m: 0.9,
+            action_masking: false,
             shaped: ShapedConfig::default(),
         }
     }
@@ -159,7 +167,7 @@ impl CrowdPoseEnv {
             return Err(fail(
                 "lost_share_threshold",
                 config.lost_share_threshold.to_string(),
-                "[0, 1]",
+                "(0, 1]",
             )
             .into());
         }
@@ -278,8 +286,15 @@ impl CrowdPoseEnv {
                 });
             }
         }
-        let report = self.world.step(actions)?;
-        self.last_actions = actions.to_vec();
+        let actions: Vec<Vec<usize>> = if self.config.action_masking {
+            (0..actions.len())
+                .map(|agent| self.masked_action(agent, &actions[agent]))
+                .collect()
+        } else {
+            actions.to_vec()
+        };
+        let report = self.world.step(&actions)?;
+        self.last_actions = actions;
         let lost = report
             .joint_errors_mm
             .iter()
@@ -399,35 +414,68 @@ impl CrowdPoseEnv {
     ///
     /// `None` for an agent that does not exist.
     pub fn action_mask(&self, agent: usize) -> Option<Vec<bool>> {
-        let drones = self.world.drones();
-        let drone = drones.get(agent)?;
+        self.world.drones().get(agent)?;
         let nvec = self.config.world.action_space.nvec();
-        let drone_config: &DroneConfig = &self.config.world.drone;
-        let bounds: &BoxBounds = self.world.camera_box();
         let mut mask = Vec::with_capacity(nvec.iter().sum());
         for (component, &choices) in nvec.iter().enumerate() {
             for choice in 0..choices {
                 let allowed = component >= 3 || choice == 1 || {
                     let mut action = vec![1; nvec.len()];
                     action[component] = choice;
-                    let next = drone.pose.position + drone.move_of(&action, drone_config);
-                    let inside =
-                        (0..3).all(|k| next[k] >= bounds.min[k] && next[k] <= bounds.max[k]);
-                    let clear_of_people =
-                        self.world.crowd().people().iter().all(|p| {
-                            p.body_axis_distance(next) >= self.config.human_safe_distance_m
-                        });
-                    let clear_of_cameras = drones.iter().enumerate().all(|(j, other)| {
-                        j == agent
-                            || next.distance(other.pose.position)
-                                >= self.config.camera_safe_distance_m
-                    });
-                    inside && clear_of_people && clear_of_cameras
+                    self.move_is_safe(agent, &action)
                 };
                 mask.push(allowed);
             }
         }
         Some(mask)
+    }
+
+    /// What [`EnvConfig::action_masking`] makes of `action` for `agent` (an existing agent and
+    /// an action in range): masked choices rest, and then moving components rest, first to
+    /// last, until the whole move is safe. Rotation components are never changed.
+    pub fn masked_action(&self, agent: usize, action: &[usize]) -> Vec<usize> {
+        let mask = self.action_mask(agent).unwrap_or_default();
+        let nvec = self.config.world.action_space.nvec();
+        let mut offset = 0;
+        let mut masked: Vec<usize> = action
+            .iter()
+            .zip(nvec)
+            .map(|(&choice, &choices)| {
+                let allowed = mask.get(offset + choice).copied().unwrap_or(true);
+                offset += choices;
+                if allowed { choice } else { 1 }
+            })
+            .collect();
+        for component in 0..3 {
+            if self.move_is_safe(agent, &masked) {
+                break;
+            }
+            masked[component] = 1;
+        }
+        masked
+    }
+
+    /// Whether `agent`'s translation by `action` (the world's nominal move, before smoothing,
+    /// noise and avoidance) ends inside the camera box, at least
+    /// [`EnvConfig::human_safe_distance_m`] from every person's centre line and
+    /// [`EnvConfig::camera_safe_distance_m`] from every other camera as they stand now.
+    fn move_is_safe(&self, agent: usize, action: &[usize]) -> bool {
+        let drones = self.world.drones();
+        let drone = &drones[agent];
+        let drone_config: &DroneConfig = &self.config.world.drone;
+        let bounds: &BoxBounds = self.world.camera_box();
+        let next = drone.pose.position + drone.move_of(action, drone_config);
+        let inside = (0..3).all(|k| next[k] >= bounds.min[k] && next[k] <= bounds.max[k]);
+        let clear_of_people = self
+            .world
+            .crowd()
+            .people()
+            .iter()
+            .all(|p| p.body_axis_distance(next) >= self.config.human_safe_distance_m);
+        let clear_of_cameras = drones.iter().enumerate().all(|(j, other)| {
+            j == agent || next.distance(other.pose.position) >= self.config.camera_safe_distance_m
+        });
+        inside && clear_of_people && clear_of_cameras
     }
 }
 

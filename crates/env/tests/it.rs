@@ -3,8 +3,11 @@
 use std::sync::Arc;
 
 use activepose_env::{CrowdPoseEnv, EnvConfig, RewardKind, conformance, observation};
+use activepose_sim::drone::ActionSpace;
 use activepose_sim::scene::Scene;
-use activepose_sim::world::WorldConfig;
+use activepose_sim::world::{Placement, WorldConfig};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
 
 fn scene(name: &str) -> Arc<Scene> {
     Arc::new(Scene::builtin(name).unwrap())
@@ -122,6 +125,159 @@ fn the_action_mask_blocks_leaving_the_box() {
     let mask = &step.infos[0].action_mask;
     assert!(!mask[3 + 2], "up at the ceiling is masked: {mask:?}");
     assert!(mask[3 + 1] && mask[1] && mask[7], "resting is allowed");
+}
+
+/// With action masking on, every move the environment applies keeps the camera in the box
+/// and clear of every person (or rests), actions that are already safe pass unchanged, and
+/// random flying comes within the safe distance far less often than without masking (people
+/// still walk into resting cameras: the mask judges from where everyone stands now).
+#[test]
+fn action_masking_keeps_random_cameras_clear_of_people() {
+    let run = |masking: bool| {
+        let config = EnvConfig {
+            world: WorldConfig {
+                cameras: 4,
+                humans: 7,
+                ..WorldConfig::default()
+            },
+            action_masking: masking,
+            ..EnvConfig::default()
+        };
+        let mut env = CrowdPoseEnv::new(scene("blank"), config.clone(), 5).unwrap();
+        env.reset(Some(5)).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(5);
+        let (mut close_steps, mut changed) = (0, 0);
+        for _ in 0..400 {
+            let actions: Vec<Vec<usize>> = (0..4)
+                .map(|_| (0..3).map(|_| rng.random_range(0..3)).collect())
+                .collect();
+            for (agent, action) in actions.iter().enumerate() {
+                let drone = &env.world().drones()[agent];
+                let safe = |action: &[usize]| {
+                    let next = drone.pose.position + drone.move_of(action, &config.world.drone);
+                    let bounds = env.world().camera_box();
+                    (0..3).all(|k| next[k] >= bounds.min[k] && next[k] <= bounds.max[k])
+                        && env
+                            .world()
+                            .crowd()
+                            .people()
+                            .iter()
+                            .all(|p| p.body_axis_distance(next) >= config.human_safe_distance_m)
+                        && env.world().drones().iter().enumerate().all(|(j, other)| {
+                            j == agent
+                                || next.distance(other.pose.position)
+                                    >= config.camera_safe_distance_m
+                        })
+                };
+                let masked = env.masked_action(agent, action);
+                assert!(
+                    masked == [1, 1, 1] || safe(&masked),
+                    "{action:?} -> {masked:?}"
+                );
+                let mask = env.action_mask(agent).unwrap();
+                if (0..3).all(|k| mask[3 * k + action[k]]) && masked != *action {
+                    // Only a diagonal move that the single-axis mask lets through may change.
+                    assert!(!safe(action), "{action:?} -> {masked:?}");
+                }
+                changed += usize::from(masked != *action);
+            }
+            let step = env.step(&actions).unwrap();
+            close_steps += usize::from(step.min_camera_human_distance_m < 0.8);
+            if step.terminations[0] || step.truncations[0] {
+                env.reset(None).unwrap();
+            }
+        }
+        (close_steps, changed)
+    };
+    let (masked_close, changed) = run(true);
+    let (unmasked_close, _) = run(false);
+    assert!(changed > 0, "masking changed some actions");
+    assert!(
+        unmasked_close > 0 && masked_close * 2 < unmasked_close,
+        "steps within 0.8 m of a person: {masked_close} masked, {unmasked_close} unmasked"
+    );
+}
+
+/// Random placements put the cameras inside the camera box, differently for each seed and
+/// the same for the same seed, looking toward the area within the pitch limit.
+#[test]
+fn random_placements_are_seeded_and_inside_the_box() {
+    let config = EnvConfig {
+        world: WorldConfig {
+            placement: Placement::Random,
+            cameras: 5,
+            ..WorldConfig::default()
+        },
+        ..EnvConfig::default()
+    };
+    let positions = |seed: u64| {
+        let mut env = CrowdPoseEnv::new(scene("blank"), config.clone(), seed).unwrap();
+        env.reset(Some(seed)).unwrap();
+        let bounds = *env.world().camera_box();
+        let limit = config.world.drone.pitch_limit_deg.to_radians() + 1e-6;
+        env.world()
+            .drones()
+            .iter()
+            .map(|d| {
+                let p = d.pose.position;
+                assert!((0..3).all(|k| p[k] >= bounds.min[k] && p[k] <= bounds.max[k]));
+                assert!(d.pose.pitch.abs() <= limit);
+                p.to_array().map(f32::to_bits)
+            })
+            .collect::<Vec<_>>()
+    };
+    assert_eq!(positions(2), positions(2));
+    assert_ne!(positions(2), positions(3));
+    let fixed = CrowdPoseEnv::new(scene("blank"), EnvConfig::default(), 2).unwrap();
+    assert_ne!(
+        fixed.world().drones()[0]
+            .pose
+            .position
+            .to_array()
+            .map(f32::to_bits),
+        positions(2)[0]
+    );
+}
+
+/// In the full action space the agent turns its own camera: components 3 and 4 step the
+/// pitch and yaw by the configured steps (no rule-based aiming), and resting keeps them.
+#[test]
+fn the_full_action_space_turns_the_camera_by_its_steps() {
+    let config = EnvConfig {
+        world: WorldConfig {
+            action_space: ActionSpace::Full,
+            ..WorldConfig::default()
+        },
+        ..EnvConfig::default()
+    };
+    let mut env = CrowdPoseEnv::new(scene("blank"), config.clone(), 1).unwrap();
+    env.reset(Some(1)).unwrap();
+    assert_eq!(
+        env.action_space(0),
+        activepose_env::Space::MultiDiscrete {
+            nvec: vec![3, 3, 3, 3, 3]
+        }
+    );
+    assert_eq!(env.action_mask(0).unwrap().len(), 15);
+    let drone = config.world.drone;
+    let pose = |env: &CrowdPoseEnv| env.world().drones()[0].pose;
+    let before = pose(&env);
+    // Camera 0 pitches up one step; the others rest.
+    let mut actions = vec![vec![1; 5]; 3];
+    actions[0] = vec![1, 1, 1, 2, 1];
+    env.step(&actions).unwrap();
+    let pitched = pose(&env);
+    assert!((pitched.pitch - before.pitch - drone.pitch_step_deg.to_radians()).abs() < 1e-5);
+    assert_eq!(pitched.yaw, before.yaw);
+    actions[0] = vec![1, 1, 1, 1, 0];
+    env.step(&actions).unwrap();
+    let turned = pose(&env);
+    assert_eq!(turned.pitch, pitched.pitch);
+    let yaw_step = (turned.yaw - pitched.yaw + std::f32::consts::TAU) % std::f32::consts::TAU;
+    assert!((yaw_step - (std::f32::consts::TAU - drone.yaw_step_deg.to_radians())).abs() < 1e-4);
+    env.step(&vec![vec![1; 5]; 3]).unwrap();
+    assert_eq!(pose(&env).pitch, turned.pitch);
+    assert_eq!(pose(&env).yaw, turned.yaw);
 }
 
 #[test]

@@ -83,19 +83,25 @@ impl CrowdConfig {
             value: value.to_string(),
             allowed: allowed.into(),
         };
-        if !(self.speed_min > 0.0 && self.speed_min <= self.speed_max && self.speed_max <= 5.0) {
+        // Each bound on its own, so the message names the field that is wrong.
+        if !(self.speed_min > 0.0 && self.speed_min <= 5.0) {
+            return Err(fail("speed_min", self.speed_min, "(0, 5] m/s"));
+        }
+        if !(self.speed_max >= self.speed_min && self.speed_max <= 5.0) {
             return Err(fail(
-                "speed_min",
-                self.speed_min,
-                "0 < speed_min <= speed_max <= 5 m/s",
+                "speed_max",
+                self.speed_max,
+                &format!("[speed_min = {}, 5] m/s", self.speed_min),
             ));
         }
-        if !(self.height_min >= 0.5 && self.height_min <= self.height_max && self.height_max <= 2.5)
-        {
+        if !(self.height_min >= 0.5 && self.height_min <= 2.5) {
+            return Err(fail("height_min", self.height_min, "[0.5, 2.5] m"));
+        }
+        if !(self.height_max >= self.height_min && self.height_max <= 2.5) {
             return Err(fail(
-                "height_min",
-                self.height_min,
-                "0.5 <= height_min <= height_max <= 2.5 m",
+                "height_max",
+                self.height_max,
+                &format!("[height_min = {}, 2.5] m", self.height_min),
             ));
         }
         self.gait.validate()?;

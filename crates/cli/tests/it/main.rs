@@ -298,6 +298,27 @@ fn simulate_reports_the_paper_metrics() {
         String::from_utf8_lossy(&out.stderr).contains("blank"),
         "lists the known scenes"
     );
+    // Bad flags are named with their value and what is allowed.
+    for (flags, expected) in [
+        (
+            &["--cams", "30"][..],
+            "--cams: 30 is outside the allowed range 1..=24",
+        ),
+        (
+            &["--cams", "6", "--topology", "octagon8"][..],
+            "--cams: 6 is outside the allowed range 8, the size of --topology octagon8",
+        ),
+        (
+            &["--formation-scale", "5"][..],
+            "--formation-scale: 5 is outside the allowed range (0, 3]",
+        ),
+        (&["--scene", "missing.toml"][..], "--scene: missing.toml: "),
+    ] {
+        let out = activepose(&[&["simulate", "--steps", "1"][..], flags].concat());
+        assert_eq!(out.status.code(), Some(2), "{flags:?}");
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert!(stderr.contains(expected), "{flags:?}: {stderr}");
+    }
 }
 
 #[test]

@@ -128,15 +128,36 @@ fn the_same_seed_gives_the_same_crowd_bit_for_bit() {
 #[test]
 fn bad_configs_are_refused() {
     let scene = Scene::builtin("blank").unwrap();
-    let config = CrowdConfig {
-        speed_min: 2.0,
-        speed_max: 1.0,
-        ..CrowdConfig::default()
-    };
-    assert!(matches!(
-        Crowd::new(&scene, 3, &config, 0),
-        Err(SimError::InvalidField { .. })
-    ));
+    // The message names the bound that is wrong.
+    for (config, wrong) in [
+        (
+            CrowdConfig {
+                speed_min: 2.0,
+                speed_max: 1.0,
+                ..CrowdConfig::default()
+            },
+            "speed_max",
+        ),
+        (
+            CrowdConfig {
+                speed_min: 0.0,
+                ..CrowdConfig::default()
+            },
+            "speed_min",
+        ),
+        (
+            CrowdConfig {
+                height_max: 3.0,
+                ..CrowdConfig::default()
+            },
+            "height_max",
+        ),
+    ] {
+        match Crowd::new(&scene, 3, &config, 0) {
+            Err(SimError::InvalidField { field, .. }) => assert_eq!(field, wrong),
+            other => panic!("{wrong}: {other:?}"),
+        }
+    }
     assert!(Crowd::new(&scene, 0, &CrowdConfig::default(), 0).is_err());
     let tight = CrowdConfig {
         spawn_min_gap_m: 5.0,

@@ -106,6 +106,51 @@ fn a_person_in_front_hides_the_one_behind() {
     );
 }
 
+/// With self-occlusion on, a camera at a person's side loses some far-side limb joints behind
+/// their own torso, never a torso joint and never a near-side one; with it off (the default)
+/// it sees every joint.
+#[test]
+fn the_own_torso_hides_far_side_limbs_when_self_occlusion_is_on() {
+    let scene = Scene::builtin("blank").unwrap();
+    let people = [person_at(0, Vec2::ZERO, &scene)];
+    let mut hidden_on = 0;
+    for (side, camera_height) in [(4.0, 1.0), (-4.0, 1.0), (4.0, 1.4), (-4.0, 0.8)] {
+        let camera = camera_at(
+            Vec3::new(0.0, side, camera_height),
+            Vec3::new(0.0, 0.0, 1.0),
+        );
+        let visible = |self_occlusion: bool| {
+            let config = DetectorConfig {
+                self_occlusion,
+                ..DetectorConfig::default()
+            };
+            let mut rng = ChaCha8Rng::seed_from_u64(2);
+            detect(&camera, &people, &scene, &config, &mut rng)[0].visible
+        };
+        assert!(visible(false).iter().all(|v| *v), "off: every joint seen");
+        let on = visible(true);
+        for joint in Joint::ALL {
+            if on[joint.index()] {
+                continue;
+            }
+            hidden_on += 1;
+            assert!(
+                !matches!(
+                    joint,
+                    Joint::LeftShoulder | Joint::RightShoulder | Joint::LeftHip | Joint::RightHip
+                ),
+                "{joint:?}: a torso joint is never hidden by its own torso"
+            );
+            let y = people[0].pose.joints[joint.index()].y;
+            assert!(
+                y * side < 0.0,
+                "{joint:?} at y = {y} is on the camera's side"
+            );
+        }
+    }
+    assert!(hidden_on >= 4, "side views hide far limbs: {hidden_on}");
+}
+
 #[test]
 fn obstacles_hide_joints_behind_them() {
     let scene = Scene::builtin("school_gym").unwrap();
@@ -295,39 +340,46 @@ fn keypoint_similarity_and_ap() {
 
 #[test]
 fn a_clean_view_scores_about_the_ap_of_a_real_detector() {
-    // One person, unoccluded, seen from 3 to 8 m. HRNet-W32 scores about 0.75 AP on COCO's
-    // medium and large people; at 320 x 240 px a person 5 m away is a COCO "small" object
-    // (under 32 x 32 px of area), where the pixel floor dominates, so the model lands lower.
+    // One person, unoccluded, seen from all around. HRNet-W32 scores about 0.75 AP on COCO's
+    // medium and large people, which a person 3 m away is at 320 x 240 px; 5 m and 8 m away
+    // they are COCO "small" objects, where the pixel floor dominates and AP must fall.
     let scene = Scene::builtin("blank").unwrap();
     let people = [person_at(0, Vec2::ZERO, &scene)];
     let mut rng = ChaCha8Rng::seed_from_u64(12);
-    let mut similarities = Vec::new();
-    for k in 0..200 {
-        let distance = 3.0 + 5.0 * (k as f32 / 200.0);
-        let angle = k as f32 * 0.7;
-        let camera = camera_at(
-            Vec3::new(distance * angle.cos(), distance * angle.sin(), 2.5),
-            Vec3::new(0.0, 0.0, 1.0),
-        );
-        for d in detect(
-            &camera,
-            &people,
-            &scene,
-            &DetectorConfig::default(),
-            &mut rng,
-        ) {
-            let truth = people[0].pose.joints.map(|p| camera.sees(p));
-            similarities.push(object_keypoint_similarity(
-                &d.keypoints,
-                &truth,
-                d.bbox[2] * d.bbox[3],
-                0.3,
-            ));
+    let mut ap_at = |distance: f32| {
+        let mut similarities = Vec::new();
+        for k in 0..200 {
+            let angle = k as f32 * 0.7;
+            let camera = camera_at(
+                Vec3::new(distance * angle.cos(), distance * angle.sin(), 2.5),
+                Vec3::new(0.0, 0.0, 1.0),
+            );
+            for d in detect(
+                &camera,
+                &people,
+                &scene,
+                &DetectorConfig::default(),
+                &mut rng,
+            ) {
+                let truth = people[0].pose.joints.map(|p| camera.sees(p));
+                similarities.push(object_keypoint_similarity(
+                    &d.keypoints,
+                    &truth,
+                    d.bbox[2] * d.bbox[3],
+                    0.3,
+                ));
+            }
         }
-    }
-    let ap = keypoint_ap(&similarities);
+        assert_eq!(similarities.len(), 200, "a clean view is always detected");
+        keypoint_ap(&similarities)
+    };
+    let (near, middle, far) = (ap_at(3.0), ap_at(5.0), ap_at(8.0));
     assert!(
-        (0.35..0.9).contains(&ap),
-        "keypoint AP of clean views: {ap}"
+        (0.65..0.85).contains(&near),
+        "keypoint AP of clean views at 3 m: {near}"
+    );
+    assert!(
+        near > middle + 0.05 && middle > far + 0.05,
+        "AP falls with distance: {near}, {middle}, {far}"
     );
 }

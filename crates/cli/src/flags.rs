@@ -1,0 +1,108 @@
+//! Checks of command-line flags: every error names the flag, the value given and what is
+//! allowed (`error: --cams: 30 is outside the allowed range 1..=24`).
+
+use std::fmt::Display;
+use std::ops::RangeInclusive;
+
+use activepose_sim::scene::Scene;
+
+use crate::input::InputError;
+
+/// The error for flag `--name` holding `value`, which lies outside `allowed` (in words).
+pub fn out_of_range(name: &str, value: impl Display, allowed: impl Display) -> InputError {
+    InputError {
+        location: format!("--{name}"),
+        message: format!("{value} is outside the allowed range {allowed}"),
+    }
+}
+
+/// Checks that every value of the flag `--name` lies in `allowed`.
+///
+/// # Errors
+/// [`out_of_range`] for the first value outside.
+pub fn check_range<T: PartialOrd + Display>(
+    name: &str,
+    values: impl IntoIterator<Item = T>,
+    allowed: RangeInclusive<T>,
+) -> Result<(), InputError> {
+    match values.into_iter().find(|v| !allowed.contains(v)) {
+        Some(value) => Err(out_of_range(
+            name,
+            value,
+            format_args!("{}..={}", allowed.start(), allowed.end()),
+        )),
+        None => Ok(()),
+    }
+}
+
+/// Checks that the flag `--name` holds at least `min`.
+///
+/// # Errors
+/// [`out_of_range`] when it holds less.
+pub fn check_at_least(name: &str, value: usize, min: usize) -> Result<(), InputError> {
+    if value >= min {
+        Ok(())
+    } else {
+        Err(out_of_range(name, value, format_args!(">= {min}")))
+    }
+}
+
+/// Checks that the flag `--name` holds a number in `(0, max]`.
+///
+/// # Errors
+/// [`out_of_range`] when it does not (NaN included).
+pub fn check_positive_at_most(name: &str, value: f32, max: f32) -> Result<(), InputError> {
+    if value > 0.0 && value <= max {
+        Ok(())
+    } else {
+        Err(out_of_range(name, value, format_args!("(0, {max}]")))
+    }
+}
+
+/// The scene a `--scene` flag names: a built-in scene or a TOML file.
+///
+/// # Errors
+/// An [`InputError`] located at `--scene` whose message names the file and field at fault,
+/// or lists the built-in scenes.
+pub fn scene(value: &str) -> Result<Scene, InputError> {
+    Scene::by_name_or_path(value).map_err(|e| InputError {
+        location: "--scene".into(),
+        message: e.to_string(),
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn errors_name_the_flag_the_value_and_the_range() {
+        let error = check_range("cams", [3, 30], 1..=24).unwrap_err();
+        assert_eq!(
+            error.to_string(),
+            "--cams: 30 is outside the allowed range 1..=24"
+        );
+        assert!(check_range("cams", [1, 24], 1..=24).is_ok());
+        let error = check_at_least("steps", 0, 1).unwrap_err();
+        assert_eq!(
+            error.to_string(),
+            "--steps: 0 is outside the allowed range >= 1"
+        );
+        let error = check_positive_at_most("formation-scale", f32::NAN, 3.0).unwrap_err();
+        assert_eq!(
+            error.to_string(),
+            "--formation-scale: NaN is outside the allowed range (0, 3]"
+        );
+        assert!(check_positive_at_most("formation-scale", 3.0, 3.0).is_ok());
+        assert!(check_positive_at_most("formation-scale", 0.0, 3.0).is_err());
+    }
+
+    #[test]
+    fn a_missing_scene_file_is_named_with_the_flag() {
+        let error = scene("/nonexistent/gym.toml").unwrap_err();
+        assert_eq!(error.location, "--scene");
+        assert!(error.message.contains("/nonexistent/gym.toml"), "{error}");
+        let error = scene("moon").unwrap_err();
+        assert!(error.message.contains("blank"), "{error}");
+    }
+}
