@@ -340,12 +340,11 @@ impl CrowdPoseEnv {
             .collect();
         observation::write_state(
             &mut out,
-            self.world.drones(),
             &self.last_actions,
             &centres,
             self.config.max_cameras,
             components,
-            self.world.scene(),
+            &self.world,
         );
         out
     }
@@ -372,11 +371,10 @@ impl CrowdPoseEnv {
                 observation::write_observation(
                     &mut out,
                     agent,
-                    drones,
                     &report.detections[agent],
                     &estimates,
                     self.config.max_cameras,
-                    self.world.scene(),
+                    &self.world,
                     &cameras[agent],
                 );
                 out

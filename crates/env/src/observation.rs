@@ -13,7 +13,8 @@
 //!   serves every team size.
 //!
 //! Normalisation maps a range `[lo, hi]` to `[-1, 1]`: `(x - lo) / ((hi - lo) / 2) - 1`, with
-//! the walking area (x, y), `[-1, 3]` m (z), the camera box, the image, `+-10` m sideways and
+//! the walking area (x, y), `[-1, 3]` m (z), the camera box the world uses (a larger
+//! topology's wider one where there is one), the image, `+-10` m sideways and
 //! `[0, 20]` m ahead in camera frames.
 
 use activepose_geometry::{Camera, ProjectionMatrix};
@@ -22,7 +23,8 @@ use activepose_pose::triangulation::{TriangulationConfig, triangulate, views_of}
 use activepose_sim::crowd::HumanId;
 use activepose_sim::drone::Drone;
 use activepose_sim::perception::{Detection, labelled_keypoints};
-use activepose_sim::scene::Scene;
+use activepose_sim::scene::BoxBounds;
+use activepose_sim::world::World;
 use glam::Vec3;
 
 /// Most people an observation holds.
@@ -81,14 +83,15 @@ pub fn team_estimates(
         .collect()
 }
 
-/// The 9 features of a camera.
+/// The 9 features of a camera; its position is normalised by `camera_box`, the box the
+/// cameras fly in (the scene's, or a larger topology's wider one).
 pub fn camera_features(
     drone: &Drone,
     id: usize,
     max_cameras: usize,
-    scene: &Scene,
+    camera_box: &BoxBounds,
 ) -> [f32; CAMERA_FEATURES] {
-    let b = &scene.config.camera_box;
+    let b = camera_box;
     let p = drone.pose.position;
     let axis = drone.pose.forward();
     let id = if max_cameras > 1 {
@@ -113,20 +116,16 @@ pub fn camera_features(
 ///
 /// # Panics
 /// When `out` has the wrong length.
-#[expect(
-    clippy::too_many_arguments,
-    reason = "one call site; the pieces are all distinct"
-)]
 pub fn write_observation(
     out: &mut [f32],
     agent: usize,
-    drones: &[Drone],
     detections: &[Detection],
     estimates: &[Option<HumanEstimate>],
     max_cameras: usize,
-    scene: &Scene,
+    world: &World,
     camera: &Camera,
 ) {
+    let drones = world.drones();
     assert_eq!(
         out.len(),
         observation_len(max_cameras),
@@ -137,9 +136,9 @@ pub fn write_observation(
         &drones[agent],
         agent,
         max_cameras,
-        scene,
+        world.camera_box(),
     ));
-    let area = &scene.config.area;
+    let area = &world.scene().config.area;
     let image = (
         camera.intrinsics.width_px as f32,
         camera.intrinsics.height_px as f32,
@@ -192,7 +191,7 @@ pub fn write_observation(
             &drones[j],
             j,
             max_cameras,
-            scene,
+            world.camera_box(),
         ));
     }
 }
@@ -225,13 +224,13 @@ pub fn intersection_over_target(bbox: [f32; 4], target: [f32; 4]) -> f32 {
 /// When `out` has the wrong length.
 pub fn write_state(
     out: &mut [f32],
-    drones: &[Drone],
     last_actions: &[Vec<usize>],
     true_centres: &[Vec3],
     max_cameras: usize,
     components: usize,
-    scene: &Scene,
+    world: &World,
 ) {
+    let drones = world.drones();
     assert_eq!(
         out.len(),
         state_len(max_cameras, components),
@@ -243,7 +242,7 @@ pub fn write_state(
             drone,
             j,
             max_cameras,
-            scene,
+            world.camera_box(),
         ));
     }
     let actions = CAMERA_FEATURES * max_cameras;
@@ -253,7 +252,7 @@ pub fn write_state(
         }
     }
     let humans = (CAMERA_FEATURES + 3 * components) * max_cameras;
-    let area = &scene.config.area;
+    let area = &world.scene().config.area;
     for (h, c) in true_centres.iter().enumerate().take(MAX_HUMANS) {
         out[humans + 3 * h..humans + 3 * h + 3].copy_from_slice(&[
             normalise(c.x, area.min[0], area.max[0]),

@@ -280,6 +280,39 @@ fn the_full_action_space_turns_the_camera_by_its_steps() {
     assert_eq!(pose(&env).yaw, turned.yaw);
 }
 
+/// Camera positions are normalised by the box the cameras fly in: the 24-camera topology's
+/// outer rings (7.19 m out, 4 m up), beyond the scene's own box, stay inside `[-1, 1]` in
+/// the observation and the state instead of clipping.
+#[test]
+fn camera_features_use_the_topologys_wider_box() {
+    let config = EnvConfig {
+        world: WorldConfig {
+            cameras: 24,
+            topology: Some(activepose_sim::drone::Topology::ThreeRings24),
+            ..WorldConfig::default()
+        },
+        max_cameras: 24,
+        ..EnvConfig::default()
+    };
+    let mut env = CrowdPoseEnv::new(scene("blank"), config, 0).unwrap();
+    let (observations, _) = env.reset(Some(0)).unwrap();
+    let scene_box = env.world().scene().config.camera_box;
+    let outside_scene_box = env
+        .world()
+        .drones()
+        .iter()
+        .filter(|d| (0..3).any(|k| d.pose.position[k] > scene_box.max[k]))
+        .count();
+    assert!(outside_scene_box >= 8, "{outside_scene_box}");
+    let state = env.state();
+    for (agent, observation) in observations.iter().enumerate() {
+        let own = &observation[1..4];
+        assert!(own.iter().all(|v| v.abs() <= 1.0), "agent {agent}: {own:?}");
+        let in_state = &state[agent * observation::CAMERA_FEATURES..][1..4];
+        assert_eq!(own, in_state);
+    }
+}
+
 #[test]
 fn a_bad_config_is_an_error() {
     let config = EnvConfig {
