@@ -1,6 +1,11 @@
 //! Many environments stepped in parallel (rayon), writing into contiguous buffers the caller
 //! owns, with Gymnasium's next-step auto-reset.
 //!
+//! [`VecEnv::step`] writes into a [`VecBuffers`]; [`VecEnv::step_into`] and
+//! [`VecEnv::reset_into`] write into any memory of the right sizes ([`VecEnv::buffer_sizes`])
+//! lent as slices ([`VecBuffersMut`]), such as numpy arrays, so a reader in another runtime
+//! gets the outputs without a copy.
+//!
 //! ```
 //! use std::sync::Arc;
 //! use activepose_env::vector::{VecBuffers, VecEnv};
@@ -44,6 +49,46 @@ pub struct VecBuffers {
     pub team_rewards: Vec<f32>,
     /// `instances`: the target's MPJPE this step, mm (NaN when every joint was lost).
     pub mpjpe_mm: Vec<f32>,
+}
+
+/// The same outputs as [`VecBuffers`], borrowed: slices of memory the caller owns, e.g. a
+/// [`VecBuffers`] ([`VecBuffers::as_mut`]) or another runtime's arrays (numpy's, through the
+/// Python bindings) viewed as slices, so the outputs land where the reader wants them with no
+/// copy. Same layout and sizes as [`VecBuffers`].
+#[derive(Debug)]
+pub struct VecBuffersMut<'a> {
+    /// `instances x agents x observation_len`.
+    pub observations: &'a mut [f32],
+    /// `instances x state_len`.
+    pub states: &'a mut [f32],
+    /// `instances x agents`.
+    pub rewards: &'a mut [f32],
+    /// `instances x agents`.
+    pub terminations: &'a mut [bool],
+    /// `instances x agents`.
+    pub truncations: &'a mut [bool],
+    /// `instances x agents x (sum of the action space's choices)`.
+    pub action_masks: &'a mut [bool],
+    /// `instances x agents`.
+    pub team_rewards: &'a mut [f32],
+    /// `instances`.
+    pub mpjpe_mm: &'a mut [f32],
+}
+
+impl VecBuffers {
+    /// The buffers as borrowed slices.
+    pub fn as_mut(&mut self) -> VecBuffersMut<'_> {
+        VecBuffersMut {
+            observations: &mut self.observations,
+            states: &mut self.states,
+            rewards: &mut self.rewards,
+            terminations: &mut self.terminations,
+            truncations: &mut self.truncations,
+            action_masks: &mut self.action_masks,
+            team_rewards: &mut self.team_rewards,
+            mpjpe_mm: &mut self.mpjpe_mm,
+        }
+    }
 }
 
 /// A batch of environments.
@@ -114,16 +159,31 @@ impl VecEnv {
 
     /// Buffers of the right sizes, zeroed.
     pub fn buffers(&self) -> VecBuffers {
-        let (n, a) = (self.instances(), self.agents);
+        let sizes = self.buffer_sizes();
         VecBuffers {
-            observations: vec![0.0; n * a * self.observation_len],
-            states: vec![0.0; n * self.state_len],
-            rewards: vec![0.0; n * a],
-            terminations: vec![false; n * a],
-            truncations: vec![false; n * a],
-            action_masks: vec![false; n * a * self.mask_len],
-            team_rewards: vec![0.0; n * a],
-            mpjpe_mm: vec![f32::NAN; n],
+            observations: vec![0.0; sizes.observations],
+            states: vec![0.0; sizes.states],
+            rewards: vec![0.0; sizes.rewards],
+            terminations: vec![false; sizes.terminations],
+            truncations: vec![false; sizes.truncations],
+            action_masks: vec![false; sizes.action_masks],
+            team_rewards: vec![0.0; sizes.team_rewards],
+            mpjpe_mm: vec![f32::NAN; sizes.mpjpe_mm],
+        }
+    }
+
+    /// The length each buffer must have (for callers that bring their own memory).
+    pub fn buffer_sizes(&self) -> BufferSizes {
+        let (n, a) = (self.instances(), self.agents);
+        BufferSizes {
+            observations: n * a * self.observation_len,
+            states: n * self.state_len,
+            rewards: n * a,
+            terminations: n * a,
+            truncations: n * a,
+            action_masks: n * a * self.mask_len,
+            team_rewards: n * a,
+            mpjpe_mm: n,
         }
     }
 
@@ -132,7 +192,15 @@ impl VecEnv {
     /// # Errors
     /// Buffers of the wrong size, or a crowd that cannot be placed.
     pub fn reset(&mut self, seed: u64, buffers: &mut VecBuffers) -> Result<(), EnvError> {
-        self.check(buffers)?;
+        self.reset_into(seed, buffers.as_mut())
+    }
+
+    /// [`VecEnv::reset`] into borrowed buffers.
+    ///
+    /// # Errors
+    /// As [`VecEnv::reset`].
+    pub fn reset_into(&mut self, seed: u64, buffers: VecBuffersMut<'_>) -> Result<(), EnvError> {
+        self.check(&buffers)?;
         let layout = self.layout();
         let results: Vec<Result<(), EnvError>> = self
             .envs
@@ -163,7 +231,19 @@ impl VecEnv {
     /// # Errors
     /// Actions or buffers of the wrong size, or invalid actions.
     pub fn step(&mut self, actions: &[usize], buffers: &mut VecBuffers) -> Result<(), EnvError> {
-        self.check(buffers)?;
+        self.step_into(actions, buffers.as_mut())
+    }
+
+    /// [`VecEnv::step`] into borrowed buffers.
+    ///
+    /// # Errors
+    /// As [`VecEnv::step`].
+    pub fn step_into(
+        &mut self,
+        actions: &[usize],
+        buffers: VecBuffersMut<'_>,
+    ) -> Result<(), EnvError> {
+        self.check(&buffers)?;
         let components = self.mask_len / 3;
         let expected = self.instances() * self.agents * components;
         if actions.len() != expected {
@@ -231,37 +311,37 @@ impl VecEnv {
         }
     }
 
-    fn check(&self, buffers: &VecBuffers) -> Result<(), EnvError> {
-        let expected = self.buffers();
+    fn check(&self, buffers: &VecBuffersMut<'_>) -> Result<(), EnvError> {
+        let expected = self.buffer_sizes();
         let sizes = [
             (
                 "observations",
                 buffers.observations.len(),
-                expected.observations.len(),
+                expected.observations,
             ),
-            ("states", buffers.states.len(), expected.states.len()),
-            ("rewards", buffers.rewards.len(), expected.rewards.len()),
+            ("states", buffers.states.len(), expected.states),
+            ("rewards", buffers.rewards.len(), expected.rewards),
             (
                 "terminations",
                 buffers.terminations.len(),
-                expected.terminations.len(),
+                expected.terminations,
             ),
             (
                 "truncations",
                 buffers.truncations.len(),
-                expected.truncations.len(),
+                expected.truncations,
             ),
             (
                 "action_masks",
                 buffers.action_masks.len(),
-                expected.action_masks.len(),
+                expected.action_masks,
             ),
             (
                 "team_rewards",
                 buffers.team_rewards.len(),
-                expected.team_rewards.len(),
+                expected.team_rewards,
             ),
-            ("mpjpe_mm", buffers.mpjpe_mm.len(), expected.mpjpe_mm.len()),
+            ("mpjpe_mm", buffers.mpjpe_mm.len(), expected.mpjpe_mm),
         ];
         for (what, got, expected) in sizes {
             if got != expected {
@@ -274,6 +354,27 @@ impl VecEnv {
         }
         Ok(())
     }
+}
+
+/// The length of each of [`VecBuffers`]' buffers, in elements.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct BufferSizes {
+    /// `instances x agents x observation_len`.
+    pub observations: usize,
+    /// `instances x state_len`.
+    pub states: usize,
+    /// `instances x agents`.
+    pub rewards: usize,
+    /// `instances x agents`.
+    pub terminations: usize,
+    /// `instances x agents`.
+    pub truncations: usize,
+    /// `instances x agents x (sum of the action space's choices)`.
+    pub action_masks: usize,
+    /// `instances x agents`.
+    pub team_rewards: usize,
+    /// `instances`.
+    pub mpjpe_mm: usize,
 }
 
 #[derive(Debug, Clone, Copy)]
@@ -297,7 +398,7 @@ struct Slot<'a> {
 }
 
 fn split<'a>(
-    buffers: &'a mut VecBuffers,
+    buffers: VecBuffersMut<'a>,
     layout: &Layout,
 ) -> impl IndexedParallelIterator<Item = Slot<'a>> {
     let a = layout.agents;

@@ -496,3 +496,81 @@ fn a_bad_action_moves_no_instance_and_does_not_jam_the_vector_env() {
         envs.step(&stay, &mut buffers).unwrap();
     }
 }
+
+/// One arena of floats and one of flags cut into a vector env's buffers.
+fn arena_buffers<'a>(
+    sizes: &activepose_env::vector::BufferSizes,
+    floats: &'a mut [f32],
+    flags: &'a mut [bool],
+) -> activepose_env::vector::VecBuffersMut<'a> {
+    let (observations, rest) = floats.split_at_mut(sizes.observations);
+    let (states, rest) = rest.split_at_mut(sizes.states);
+    let (rewards, rest) = rest.split_at_mut(sizes.rewards);
+    let (team_rewards, mpjpe_mm) = rest.split_at_mut(sizes.team_rewards);
+    let (terminations, rest) = flags.split_at_mut(sizes.terminations);
+    let (truncations, action_masks) = rest.split_at_mut(sizes.truncations);
+    activepose_env::vector::VecBuffersMut {
+        observations,
+        states,
+        rewards,
+        terminations,
+        truncations,
+        action_masks,
+        team_rewards,
+        mpjpe_mm,
+    }
+}
+
+/// Buffers the caller brings (here carved out of one arena, as a Python caller's numpy arrays
+/// would be) receive exactly what the env's own buffers do, and wrong sizes are refused by
+/// name.
+#[test]
+fn the_vector_env_writes_into_memory_the_caller_brings() {
+    use activepose_env::vector::{VecBuffersMut, VecEnv};
+    let config = EnvConfig {
+        max_episode_steps: 3,
+        ..EnvConfig::default()
+    };
+    let mut own = VecEnv::new(scene("blank"), &config, 2, true).unwrap();
+    let mut borrowed = own.clone();
+    let mut buffers = own.buffers();
+    let sizes = borrowed.buffer_sizes();
+    let mut floats =
+        vec![
+            -1.0f32;
+            sizes.observations + sizes.states + sizes.rewards + sizes.team_rewards + sizes.mpjpe_mm
+        ];
+    let mut flags = vec![true; sizes.terminations + sizes.truncations + sizes.action_masks];
+    own.reset(4, &mut buffers).unwrap();
+    borrowed
+        .reset_into(4, arena_buffers(&sizes, &mut floats, &mut flags))
+        .unwrap();
+    let stay = vec![1usize; 2 * 3 * 3];
+    let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+    // Five steps of three-step episodes: auto-resets are written into the arena too.
+    for _ in 0..5 {
+        own.step(&stay, &mut buffers).unwrap();
+        borrowed
+            .step_into(&stay, arena_buffers(&sizes, &mut floats, &mut flags))
+            .unwrap();
+        let got = arena_buffers(&sizes, &mut floats, &mut flags);
+        assert_eq!(bits(got.observations), bits(&buffers.observations));
+        assert_eq!(bits(got.states), bits(&buffers.states));
+        assert_eq!(bits(got.rewards), bits(&buffers.rewards));
+        assert_eq!(bits(got.team_rewards), bits(&buffers.team_rewards));
+        assert_eq!(bits(got.mpjpe_mm), bits(&buffers.mpjpe_mm));
+        assert_eq!(got.terminations, &buffers.terminations[..]);
+        assert_eq!(got.truncations, &buffers.truncations[..]);
+        assert_eq!(got.action_masks, &buffers.action_masks[..]);
+    }
+    let whole = arena_buffers(&sizes, &mut floats, &mut flags);
+    let short = VecBuffersMut {
+        observations: &mut whole.observations[1..],
+        ..whole
+    };
+    let error = borrowed.step_into(&stay, short).unwrap_err();
+    assert!(
+        error.to_string().contains("buffers.observations"),
+        "{error}"
+    );
+}
