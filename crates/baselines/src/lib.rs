@@ -8,7 +8,7 @@
 //!
 //! let scene = Arc::new(Scene::builtin("blank").unwrap());
 //! let mut env = CrowdPoseEnv::new(scene, EnvConfig::default(), 0).unwrap();
-//! let (mut observations, _) = env.reset(Some(1)).unwrap();
+//! let (mut observations, _) = env.reset(Some(1), None).unwrap();
 //! let mut policy = RuleBasedFormation::default();
 //! policy.reset(1);
 //! for _ in 0..5 {

@@ -20,7 +20,7 @@ fn env(world: WorldConfig) -> CrowdPoseEnv {
 
 /// Mean team reward of `policy` over `steps` steps.
 fn run(policy: &mut dyn Policy, env: &mut CrowdPoseEnv, steps: usize) -> f64 {
-    let (mut observations, _) = env.reset(Some(9)).unwrap();
+    let (mut observations, _) = env.reset(Some(9), None).unwrap();
     policy.reset(9);
     let mut total = 0.0;
     for _ in 0..steps {
@@ -39,7 +39,7 @@ fn fixed_cameras_never_move() {
         humans: 3,
         ..WorldConfig::default()
     });
-    env.reset(Some(1)).unwrap();
+    env.reset(Some(1), None).unwrap();
     let start: Vec<_> = env.world().drones().to_vec();
     let mut fixed = Fixed;
     for _ in 0..10 {
@@ -57,7 +57,7 @@ fn the_formation_gathers_around_the_target() {
         ..WorldConfig::default()
     });
     let mut policy = RuleBasedFormation::default();
-    let (mut observations, _) = env.reset(Some(2)).unwrap();
+    let (mut observations, _) = env.reset(Some(2), None).unwrap();
     for _ in 0..80 {
         let actions = policy.act(&env, &observations);
         observations = env.step(&actions).unwrap().observations;

@@ -75,7 +75,7 @@ pub fn check(make: impl Fn() -> CrowdPoseEnv, steps: usize) -> Result<(), Confor
         "step before reset must return EnvError::NeedsReset, not run or panic".into()
     })?;
     let (observations, infos) = env
-        .reset(Some(7))
+        .reset(Some(7), None)
         .map_err(|e| ConformanceError(format!("reset failed: {e}")))?;
     let agents = env.agents();
     ensure(agents == env.possible_agents(), || {
@@ -148,7 +148,7 @@ pub fn check(make: impl Fn() -> CrowdPoseEnv, steps: usize) -> Result<(), Confor
     // Determinism: two fresh environments with the same seed and actions agree bit for bit.
     let mut other = make();
     let _ = other
-        .reset(Some(7))
+        .reset(Some(7), None)
         .map_err(|e| ConformanceError(format!("reset failed: {e}")))?;
     let mut rng = ChaCha8Rng::seed_from_u64(1);
     let mut ended = false;
@@ -204,15 +204,15 @@ pub fn check(make: impl Fn() -> CrowdPoseEnv, steps: usize) -> Result<(), Confor
     // reset(None) continues the seed stream: a new episode (new people), not a replay. The
     // state holds where everyone is; first observations can coincide (fixed cameras that
     // have seen nothing yet).
-    env.reset(Some(3))
+    env.reset(Some(3), None)
         .map_err(|e| ConformanceError(e.to_string()))?;
     let first = env.state();
-    env.reset(None)
+    env.reset(None, None)
         .map_err(|e| ConformanceError(e.to_string()))?;
     ensure(first != env.state(), || {
         "reset(None) must start a new episode, not replay the last one".into()
     })?;
-    env.reset(Some(3))
+    env.reset(Some(3), None)
         .map_err(|e| ConformanceError(e.to_string()))?;
     ensure(first == env.state(), || {
         "reset(Some(seed)) must replay the same episode start".into()

@@ -4,7 +4,7 @@ use std::sync::Arc;
 
 use activepose_sim::drone::{Drone, DroneConfig};
 use activepose_sim::scene::{BoxBounds, Scene};
-use activepose_sim::world::{StepReport, World, WorldConfig};
+use activepose_sim::world::{Placement, StepReport, World, WorldConfig};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
@@ -73,6 +73,17 @@ impl Default for EnvConfig {
             shaped: ShapedConfig::default(),
         }
     }
+}
+
+/// Per-episode settings of [`CrowdPoseEnv::reset`] (Gymnasium's `options`). They apply to
+/// the episode that reset starts; a later reset without them goes back to the config.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ResetOptions {
+    /// People in this episode, the target included (`1..=7`); `None`: the config's.
+    pub humans: Option<usize>,
+    /// How the cameras start this episode; `None`: the config's.
+    pub placement: Option<Placement>,
 }
 
 /// Per-agent extra information of a step.
@@ -229,14 +240,21 @@ impl CrowdPoseEnv {
     }
 
     /// Starts an episode. `Some(seed)` reseeds; `None` continues with the next seed of the
-    /// environment's own stream. Returns each agent's observation and info.
+    /// environment's own stream. `options` change the crowd size or the cameras' placement
+    /// for this episode only. Returns each agent's observation and info.
     ///
     /// # Errors
-    /// A crowd that cannot be placed.
+    /// A crowd size outside `1..=7`, or a crowd that cannot be placed.
     pub fn reset(
         &mut self,
         seed: Option<u64>,
+        options: Option<&ResetOptions>,
     ) -> Result<(Vec<Vec<f32>>, Vec<AgentInfo>), EnvError> {
+        let options = options.copied().unwrap_or_default();
+        self.world.set_episode_start(
+            options.humans.unwrap_or(self.config.world.humans),
+            options.placement.unwrap_or(self.config.world.placement),
+        )?;
         if let Some(seed) = seed {
             self.seeds = ChaCha8Rng::seed_from_u64(seed);
         }

@@ -8,7 +8,7 @@
 //!
 //! let scene = Arc::new(Scene::builtin("blank").unwrap());
 //! let mut env = CrowdPoseEnv::new(scene, EnvConfig::default(), 0).unwrap();
-//! let (observations, infos) = env.reset(Some(42)).unwrap();
+//! let (observations, infos) = env.reset(Some(42), None).unwrap();
 //! assert_eq!(observations.len(), env.possible_agents().len());
 //! let stay = vec![vec![1, 1, 1]; env.agents().len()];
 //! let step = env.step(&stay).unwrap();
@@ -31,7 +31,7 @@ pub mod observation;
 pub mod shaped;
 pub mod vector;
 
-pub use env::{AgentInfo, CrowdPoseEnv, EnvConfig, RewardKind, Step};
+pub use env::{AgentInfo, CrowdPoseEnv, EnvConfig, ResetOptions, RewardKind, Step};
 pub use error::EnvError;
 pub use spaces::Space;
 

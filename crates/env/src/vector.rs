@@ -208,8 +208,10 @@ impl VecEnv {
             .zip(split(buffers, &layout))
             .enumerate()
             .map(|(k, (env, mut out))| {
-                let (observations, infos) =
-                    env.reset(Some(seed.wrapping_mul(0x9E37_79B9).wrapping_add(k as u64)))?;
+                let (observations, infos) = env.reset(
+                    Some(seed.wrapping_mul(0x9E37_79B9).wrapping_add(k as u64)),
+                    None,
+                )?;
                 out.write_reset(env, &observations, &infos);
                 Ok(())
             })
@@ -276,7 +278,7 @@ impl VecEnv {
             .zip(actions.par_chunks(per_instance))
             .map(|(((env, &needs_reset), mut out), actions)| {
                 if needs_reset {
-                    let (observations, infos) = env.reset(None)?;
+                    let (observations, infos) = env.reset(None, None)?;
                     out.write_reset(env, &observations, &infos);
                     return Ok(false);
                 }

@@ -36,7 +36,7 @@ fn the_time_limit_is_a_truncation() {
         ..EnvConfig::default()
     };
     let mut env = CrowdPoseEnv::new(scene("blank"), config, 1).unwrap();
-    env.reset(Some(1)).unwrap();
+    env.reset(Some(1), None).unwrap();
     for k in 1..=10 {
         let step = env.step(&vec![vec![1, 1, 1]; 3]).unwrap();
         assert_eq!(step.truncations[0], k == 10);
@@ -58,7 +58,7 @@ fn losing_the_target_terminates_the_episode() {
         ..EnvConfig::default()
     };
     let mut env = CrowdPoseEnv::new(scene("blank"), config, 0).unwrap();
-    env.reset(Some(0)).unwrap();
+    env.reset(Some(0), None).unwrap();
     let ends: Vec<bool> = (0..5)
         .map(|_| env.step(&[vec![1, 1, 1]]).unwrap().terminations[0])
         .collect();
@@ -83,7 +83,7 @@ fn agents_receive_the_chosen_reward_and_observations_pad_to_the_maximum_team() {
             ..EnvConfig::default()
         };
         let mut env = CrowdPoseEnv::new(scene("blank"), config, 2).unwrap();
-        env.reset(Some(2)).unwrap();
+        env.reset(Some(2), None).unwrap();
         let step = env.step(&vec![vec![1, 1, 1]; small]).unwrap();
         for (reward, info) in step.rewards.iter().zip(&step.infos) {
             let expected = match kind {
@@ -118,7 +118,7 @@ fn agents_receive_the_chosen_reward_and_observations_pad_to_the_maximum_team() {
 #[test]
 fn the_action_mask_blocks_leaving_the_box() {
     let mut env = CrowdPoseEnv::new(scene("blank"), EnvConfig::default(), 3).unwrap();
-    env.reset(Some(3)).unwrap();
+    env.reset(Some(3), None).unwrap();
     // The fixed formation flies at the box's ceiling (3 m): moving up must be masked when the
     // camera's up axis points into the ceiling.
     let step = env.step(&vec![vec![1, 1, 1]; 3]).unwrap();
@@ -144,7 +144,7 @@ fn action_masking_keeps_random_cameras_clear_of_people() {
             ..EnvConfig::default()
         };
         let mut env = CrowdPoseEnv::new(scene("blank"), config.clone(), 5).unwrap();
-        env.reset(Some(5)).unwrap();
+        env.reset(Some(5), None).unwrap();
         let mut rng = ChaCha8Rng::seed_from_u64(5);
         let (mut close_steps, mut changed) = (0, 0);
         for _ in 0..400 {
@@ -184,7 +184,7 @@ fn action_masking_keeps_random_cameras_clear_of_people() {
             let step = env.step(&actions).unwrap();
             close_steps += usize::from(step.min_camera_human_distance_m < 0.8);
             if step.terminations[0] || step.truncations[0] {
-                env.reset(None).unwrap();
+                env.reset(None, None).unwrap();
             }
         }
         (close_steps, changed)
@@ -212,7 +212,7 @@ fn random_placements_are_seeded_and_inside_the_box() {
     };
     let positions = |seed: u64| {
         let mut env = CrowdPoseEnv::new(scene("blank"), config.clone(), seed).unwrap();
-        env.reset(Some(seed)).unwrap();
+        env.reset(Some(seed), None).unwrap();
         let bounds = *env.world().camera_box();
         let limit = config.world.drone.pitch_limit_deg.to_radians() + 1e-6;
         env.world()
@@ -251,7 +251,7 @@ fn the_full_action_space_turns_the_camera_by_its_steps() {
         ..EnvConfig::default()
     };
     let mut env = CrowdPoseEnv::new(scene("blank"), config.clone(), 1).unwrap();
-    env.reset(Some(1)).unwrap();
+    env.reset(Some(1), None).unwrap();
     assert_eq!(
         env.action_space(0),
         activepose_env::Space::MultiDiscrete {
@@ -295,7 +295,7 @@ fn camera_features_use_the_topologys_wider_box() {
         ..EnvConfig::default()
     };
     let mut env = CrowdPoseEnv::new(scene("blank"), config, 0).unwrap();
-    let (observations, _) = env.reset(Some(0)).unwrap();
+    let (observations, _) = env.reset(Some(0), None).unwrap();
     let scene_box = env.world().scene().config.camera_box;
     let outside_scene_box = env
         .world()
@@ -458,7 +458,7 @@ fn bad_env_settings_and_agents_are_refused() {
         .is_err()
     );
     let mut env = CrowdPoseEnv::new(scene("blank"), EnvConfig::default(), 0).unwrap();
-    env.reset(Some(0)).unwrap();
+    env.reset(Some(0), None).unwrap();
     assert!(env.action_mask(99).is_none());
     assert_eq!(env.action_mask(0).unwrap().len(), 9);
 }
@@ -573,4 +573,39 @@ fn the_vector_env_writes_into_memory_the_caller_brings() {
         error.to_string().contains("buffers.observations"),
         "{error}"
     );
+}
+
+/// Reset options change one episode's crowd size and camera placement; the next reset
+/// without them goes back to the config, and a bad size is refused before anything changes.
+#[test]
+fn reset_options_apply_to_their_episode_only() {
+    use activepose_env::ResetOptions;
+    let mut env = CrowdPoseEnv::new(scene("blank"), EnvConfig::default(), 0).unwrap();
+    let people = |env: &CrowdPoseEnv| env.world().crowd().people().len();
+    let positions = |env: &CrowdPoseEnv| {
+        env.world()
+            .drones()
+            .iter()
+            .map(|d| d.pose.position.to_array().map(f32::to_bits))
+            .collect::<Vec<_>>()
+    };
+    env.reset(Some(1), None).unwrap();
+    let (config_people, fixed) = (people(&env), positions(&env));
+    let options = ResetOptions {
+        humans: Some(2),
+        placement: Some(Placement::Random),
+    };
+    let (observations, _) = env.reset(Some(1), Some(&options)).unwrap();
+    assert_eq!(people(&env), 2);
+    assert_ne!(positions(&env), fixed);
+    assert_eq!(observations[0].len(), observation::observation_len(8));
+    env.step(&vec![vec![1, 1, 1]; 3]).unwrap();
+    env.reset(Some(1), None).unwrap();
+    assert_eq!((people(&env), positions(&env)), (config_people, fixed));
+    let bad = ResetOptions {
+        humans: Some(9),
+        ..ResetOptions::default()
+    };
+    let error = env.reset(Some(1), Some(&bad)).unwrap_err();
+    assert!(error.to_string().contains("humans"), "{error}");
 }

@@ -142,7 +142,7 @@ pub(crate) fn run_episode(
             .expect("the authors' filter is valid for a positive step")
             .fill_limit(config.ts_fill_frames)
     });
-    let (mut observations, _) = env.reset(Some(seed))?;
+    let (mut observations, _) = env.reset(Some(seed), None)?;
     let mut metrics = MetricAccumulator::default();
     let mut behaviour = BehaviourHistograms::default();
     let (mut closest, mut reward, mut steps) = (f32::INFINITY, 0.0, 0);

@@ -254,6 +254,29 @@ impl World {
         Ok(world)
     }
 
+    /// Sets the crowd size (the target included) and the cameras' placement that the next
+    /// [`World::reset`] starts from.
+    ///
+    /// # Errors
+    /// [`SimError::InvalidField`] for a size outside `1..=7`.
+    pub fn set_episode_start(
+        &mut self,
+        humans: usize,
+        placement: Placement,
+    ) -> Result<(), SimError> {
+        if !(1..=7).contains(&humans) {
+            return Err(SimError::InvalidField {
+                source_name: "world config".into(),
+                field: "humans".into(),
+                value: humans.to_string(),
+                allowed: "1..=7".into(),
+            });
+        }
+        self.config.humans = humans;
+        self.config.placement = placement;
+        Ok(())
+    }
+
     /// Starts a new episode from `seed`: a new crowd, cameras at their start.
     ///
     /// # Errors
