@@ -14,7 +14,7 @@ out=docs/simulator-validation.md
 # One table row from one run: the settings and the metrics.
 row() {
   local label="$1"; shift
-  "$bin" simulate --episodes "$episodes" --steps "$steps" --seed 0 --json "$@" | python3 -c '
+  "$bin" simulate --episodes "$episodes" --steps "$steps" --seed "${seed:-0}" --json "$@" | python3 -c '
 import json, sys
 r = json.load(sys.stdin)
 label = sys.argv[1]
@@ -46,16 +46,24 @@ header() {
   echo
   echo "## More people, more occlusion, higher error (Blank, 3 and 4 fixed cameras)"
   echo
-  echo "MPJPE leaves lost joints out. Three fixed cameras lose the target often, and more so in a"
-  echo "bigger crowd, so their MPJPE is averaged over the easier frames: success rate, PCK3D and the"
-  echo "lost-joint share are the measures to read there. Four cameras seldom lose the target, and"
-  echo "their MPJPE shows the error that occlusion adds."
+  echo "MPJPE leaves lost joints out. Three fixed cameras often see a joint from only two views, and"
+  echo "when one of the two is fooled (a confident guess on an occluder) the joint can land metres"
+  echo "off, so their MPJPE is heavy-tailed and moves with the seeds (next table): success rate,"
+  echo "PCK3D and the lost-joint share are the steady measures there. Four cameras seldom lose the"
+  echo "target, and their MPJPE shows the error that occlusion adds."
   echo
   header "people, 3 cameras"
   for h in 1 3 5 7; do row "$h" --scene blank --cams 3 --humans "$h"; done
   echo
   header "people, 4 cameras"
   for h in 1 3 5 7; do row "$h" --scene blank --cams 4 --humans "$h"; done
+  echo
+  echo "The same 3-camera runs from other seeds (\`--seed\` 100 and 200 instead of 0):"
+  echo
+  header "people, 3 cameras, seed"
+  for h in 5 7; do
+    for s in 100 200; do seed=$s row "$h, seed $s" --scene blank --cams 3 --humans "$h"; done
+  done
   echo
   echo "## Cameras closer to the person see a smaller error (Blank, the target alone, 4 fixed cameras)"
   echo
@@ -80,6 +88,20 @@ header() {
   echo
   header "scene"
   for s in blank school_gym urban_street wilderness; do row "$s" --scene "$s" --cams 4 --humans 6; done
+  echo
+  echo "## What was changed in the simulator to make these appear"
+  echo
+  echo "- The pixel floor of the noise (\`pixel_floor_px\`, SPEC's sigma0): with noise proportional to the"
+  echo "  box alone the 3D error does not grow with distance, and moving closer would not help."
+  echo "- ReID mislabels only people who overlap in the image (commit f37bb09), as a ReID network"
+  echo "  confuses people who stand together; random swaps between people far apart gave the team"
+  echo "  errors that had nothing to do with occlusion."
+  echo "- A detector reports nothing outside its image (commit 30aec2f): guesses for out-of-frame joints"
+  echo "  were outliers that no camera move could avoid."
+  echo "- Confident guesses for a joint another person hides land, half the time, on that person's same"
+  echo "  joint (\`occluder_outlier_share\`, SPEC's \"or on the occluder\"). With displaced points alone"
+  echo "  the 3-camera MPJPE fell from 5 to 7 people (this report as of commit a3dbe54) while the"
+  echo "  lost-joint share rose: a bigger crowd hid joints without corrupting them."
   echo
   echo "## Keypoint AP of clean views (\`activepose calibrate --scene blank --seed 0\`)"
   echo

@@ -10,8 +10,9 @@
 //!   `sigma_px = q * sqrt((c * 2 * k_j * s)^2 + sigma0^2)`, `s` the square root of the box
 //!   area, `k_j` the COCO sigma of the joint, `q` the scene's perception quality;
 //! - occluded joints still get a guess: mostly a low confidence (below the 0.3 threshold),
-//!   sometimes a confident point displaced by part of the box height; left/right swaps happen
-//!   with a small probability;
+//!   sometimes a confident wrong point: for a joint another person hides, often that person's
+//!   same joint (the detector locks onto the occluder's limb), otherwise a point displaced by
+//!   part of the box height; left/right swaps happen with a small probability;
 //! - tiny or mostly hidden people are missed; ReID mislabels people who overlap in the image,
 //!   more in scenes where they look alike.
 
@@ -49,6 +50,9 @@ pub struct DetectorConfig {
     pub outlier_confidence: [f32; 2],
     /// Displacement of a confident wrong guess, as a share of the box height (range).
     pub outlier_displacement: [f32; 2],
+    /// Share of the confident wrong guesses of a joint hidden by another person that land on
+    /// that person's same joint (where it is in the image) instead of a displaced point.
+    pub occluder_outlier_share: f32,
     /// Probability that a left/right joint pair is swapped in a detection.
     pub swap_probability: f32,
     /// Whether a person's own torso hides their limbs and face.
@@ -76,6 +80,7 @@ impl Default for DetectorConfig {
             occluded_low_confidence: [0.05, 0.3],
             outlier_confidence: [0.5, 0.9],
             outlier_displacement: [0.05, 0.3],
+            occluder_outlier_share: 0.5,
             swap_probability: 0.03,
             self_occlusion: false,
             min_box_height_px: 12.0,
@@ -110,6 +115,7 @@ impl DetectorConfig {
         }
         for (field, value) in [
             ("occluded_drop_share", self.occluded_drop_share),
+            ("occluder_outlier_share", self.occluder_outlier_share),
             ("swap_probability", self.swap_probability),
             ("min_visible_share", self.min_visible_share),
             ("occluded_miss_probability", self.occluded_miss_probability),
@@ -160,6 +166,8 @@ pub struct Detection {
 struct Projection {
     pixels: [Option<Vec2>; JOINT_COUNT],
     visible: [bool; JOINT_COUNT],
+    /// Per joint, the index of the person whose body hides it (if one does).
+    occluder: [Option<usize>; JOINT_COUNT],
     bbox: [f32; 4],
 }
 
@@ -232,12 +240,20 @@ pub fn detect_among(
             } else if rng.random::<f32>() < config.occluded_drop_share {
                 Keypoint::detected(uv + noise, uniform(rng, config.occluded_low_confidence))
             } else {
-                let angle = rng.random_range(0.0..std::f32::consts::TAU);
-                let shift = uniform(rng, config.outlier_displacement) * box_height;
-                Keypoint::detected(
-                    uv + shift * Vec2::new(angle.cos(), angle.sin()),
-                    uniform(rng, config.outlier_confidence),
-                )
+                // A confident wrong guess: on the occluder's same joint, or displaced.
+                let on_occluder = projection.occluder[j]
+                    .filter(|_| rng.random::<f32>() < config.occluder_outlier_share)
+                    .and_then(|k| camera.project(people[k].pose.joints[j]))
+                    .filter(|uv| camera.intrinsics.contains(*uv));
+                let guess = on_occluder.map_or_else(
+                    || {
+                        let angle = rng.random_range(0.0..std::f32::consts::TAU);
+                        let shift = uniform(rng, config.outlier_displacement) * box_height;
+                        uv + shift * Vec2::new(angle.cos(), angle.sin())
+                    },
+                    |occluder_uv| occluder_uv + noise,
+                );
+                Keypoint::detected(guess, uniform(rng, config.outlier_confidence))
             };
         }
         for left in (0..JOINT_COUNT).step_by(2) {
@@ -344,6 +360,7 @@ fn project(
         masks,
     );
     let mut visible = [false; JOINT_COUNT];
+    let mut occluder = [None; JOINT_COUNT];
     for joint in Joint::ALL {
         let j = joint.index();
         let Some(uv) = pixels[j] else { continue };
@@ -351,7 +368,8 @@ fn project(
             continue;
         }
         let target = person.pose.joints[j];
-        let by_people = occluders.blocked_among(masks, centre, target);
+        occluder[j] = occluders.occluder_among(masks, centre, target);
+        let by_people = occluder[j].is_some();
         let torso_joint = matches!(
             joint,
             Joint::LeftShoulder | Joint::RightShoulder | Joint::LeftHip | Joint::RightHip
@@ -369,6 +387,7 @@ fn project(
     Some(Projection {
         pixels,
         visible,
+        occluder,
         bbox,
     })
 }

@@ -101,16 +101,26 @@ impl Occluders {
     /// bodies in the masks.
     #[inline]
     pub fn blocked_among(&self, masks: &[u32], from: Vec3, to: Vec3) -> bool {
+        self.occluder_among(masks, from, to).is_some()
+    }
+
+    /// The body that [`Occluders::blocked_among`] finds in the way, as its index in the
+    /// people the occluders were built from (the lowest index when several are); `None`
+    /// when the sight line is clear.
+    #[inline]
+    pub fn occluder_among(&self, masks: &[u32], from: Vec3, to: Vec3) -> Option<usize> {
         self.bounds
             .iter()
             .zip(masks)
             .enumerate()
-            .any(|(group, (bounds, &mask))| {
-                mask != 0 && {
-                    let bodies = &self.bodies[group * AABB8_LANES..];
-                    bits(bounds.segment_hits(from, to) & mask)
-                        .any(|lane| bodies[lane].hides(from, to))
+            .find_map(|(group, (bounds, &mask))| {
+                if mask == 0 {
+                    return None;
                 }
+                let bodies = &self.bodies[group * AABB8_LANES..];
+                bits(bounds.segment_hits(from, to) & mask)
+                    .find(|&lane| bodies[lane].hides(from, to))
+                    .map(|lane| group * AABB8_LANES + lane)
             })
     }
 }
@@ -172,6 +182,12 @@ mod tests {
                     for joint in joints {
                         let expected = occluders.blocked_except(person.id, from, joint);
                         assert_eq!(occluders.blocked_among(&masks, from, joint), expected);
+                        if let Some(k) = occluders.occluder_among(&masks, from, joint) {
+                            // The body named is someone else's, and it is in the way.
+                            assert_ne!(people[k].id, person.id);
+                            let alone = Occluders::new(std::slice::from_ref(&people[k]));
+                            assert!(alone.blocked_except(person.id, from, joint));
+                        }
                         blocked += usize::from(expected);
                         lines += 1;
                     }

@@ -151,6 +151,61 @@ fn the_own_torso_hides_far_side_limbs_when_self_occlusion_is_on() {
     assert!(hidden_on >= 4, "side views hide far limbs: {hidden_on}");
 }
 
+/// A confident guess for a joint another person hides lands on that person's same joint
+/// when `occluder_outlier_share` is 1, and is displaced around the true pixel by the
+/// configured share of the box height when it is 0.
+#[test]
+fn confident_guesses_for_hidden_joints_land_on_the_occluder() {
+    let scene = Scene::builtin("blank").unwrap();
+    let people = [
+        person_at(0, Vec2::ZERO, &scene),
+        person_at(1, Vec2::new(2.0, 0.0), &scene),
+    ];
+    let camera = camera_at(Vec3::new(5.0, 0.0, 1.2), Vec3::new(0.0, 0.0, 1.0));
+    let guesses = |share: f32| {
+        let config = DetectorConfig {
+            occluded_miss_probability: 0.0,
+            occluded_drop_share: 0.0,
+            swap_probability: 0.0,
+            reid_base_error: 0.0,
+            reid_similarity_error: 0.0,
+            occluder_outlier_share: share,
+            ..DetectorConfig::default()
+        };
+        let mut rng = ChaCha8Rng::seed_from_u64(4);
+        let detections = detect(&camera, &people, &scene, &config, &mut rng);
+        let target = detections
+            .into_iter()
+            .find(|d| d.true_identity == HumanId(0))
+            .unwrap();
+        (0..JOINT_COUNT)
+            .filter(|&j| !target.visible[j])
+            .map(|j| {
+                let own = camera.project(people[0].pose.joints[j]).unwrap();
+                let occluder = camera.project(people[1].pose.joints[j]).unwrap();
+                let guess = target.keypoints[j];
+                assert!(guess.confidence >= 0.5, "confident: {guess:?}");
+                (guess.uv_px.distance(own), guess.uv_px.distance(occluder), target.bbox[3])
+            })
+            .collect::<Vec<_>>()
+    };
+    let on_occluder = guesses(1.0);
+    assert!(on_occluder.len() >= 8, "{} hidden joints", on_occluder.len());
+    for (_, to_occluder, _) in &on_occluder {
+        assert!(*to_occluder < 12.0, "{to_occluder} px from the occluder's joint");
+    }
+    // The two people's joints are far enough apart in the image to tell the guesses apart.
+    let to_own: f32 = on_occluder.iter().map(|g| g.0).sum();
+    let to_occluder: f32 = on_occluder.iter().map(|g| g.1).sum();
+    assert!(to_own > 3.0 * to_occluder, "{to_own} vs {to_occluder}");
+    for (to_own, _, box_height) in guesses(0.0) {
+        assert!(
+            (0.05 * box_height - 1e-3..=0.3 * box_height + 1e-3).contains(&to_own),
+            "displaced {to_own} px in a box {box_height} px high"
+        );
+    }
+}
+
 #[test]
 fn obstacles_hide_joints_behind_them() {
     let scene = Scene::builtin("school_gym").unwrap();

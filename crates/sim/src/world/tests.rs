@@ -330,4 +330,4 @@ fn golden_episode_digest() {
     );
 }
 
-const GOLDEN: u64 = 0xb050_5847_c962_ab85;
+const GOLDEN: u64 = 0x40dc_e40e_ab93_d057;
