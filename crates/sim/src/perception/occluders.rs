@@ -182,7 +182,9 @@ mod tests {
                     for joint in joints {
                         let expected = occluders.blocked_except(person.id, from, joint);
                         assert_eq!(occluders.blocked_among(&masks, from, joint), expected);
-                        if let Some(k) = occluders.occluder_among(&masks, from, joint) {
+                        let occluder = occluders.occluder_among(&masks, from, joint);
+                        assert_eq!(occluder.is_some(), expected);
+                        if let Some(k) = occluder {
                             // The body named is someone else's, and it is in the way.
                             assert_ne!(people[k].id, person.id);
                             let alone = Occluders::new(std::slice::from_ref(&people[k]));
