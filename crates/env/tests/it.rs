@@ -198,8 +198,9 @@ fn action_masking_keeps_random_cameras_clear_of_people() {
     );
 }
 
-/// Random placements put the cameras inside the camera box, differently for each seed and
-/// the same for the same seed, looking toward the area within the pitch limit.
+/// Random placements put the cameras inside the camera box, clear of people and of each
+/// other, differently for each seed and the same for the same seed, looking toward the area
+/// within the pitch limit.
 #[test]
 fn random_placements_are_seeded_and_inside_the_box() {
     let config = EnvConfig {
@@ -221,6 +222,15 @@ fn random_placements_are_seeded_and_inside_the_box() {
             .map(|d| {
                 let p = d.pose.position;
                 assert!((0..3).all(|k| p[k] >= bounds.min[k] && p[k] <= bounds.max[k]));
+                // Clear of every person and every other camera.
+                let people = env.world().crowd().people();
+                assert!(people.iter().all(|h| h.body_axis_distance(p) >= 1.0));
+                let others = env.world().drones().iter().filter(|o| o.pose.position != p);
+                assert!(
+                    others
+                        .into_iter()
+                        .all(|o| o.pose.position.distance(p) >= 1.0)
+                );
                 assert!(d.pose.pitch.abs() <= limit);
                 p.to_array().map(f32::to_bits)
             })
@@ -228,6 +238,9 @@ fn random_placements_are_seeded_and_inside_the_box() {
     };
     assert_eq!(positions(2), positions(2));
     assert_ne!(positions(2), positions(3));
+    for seed in 4..40 {
+        positions(seed);
+    }
     let fixed = CrowdPoseEnv::new(scene("blank"), EnvConfig::default(), 2).unwrap();
     assert_ne!(
         fixed.world().drones()[0]

@@ -31,7 +31,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::SimError;
 use crate::comms::{Comms, CommsConfig, Message};
-use crate::crowd::{Crowd, CrowdConfig, HumanId};
+use crate::crowd::{Crowd, CrowdConfig, HumanId, Person};
 use crate::drone::{ActionSpace, Drone, DroneConfig, Topology, fixed_formation};
 use crate::motion::{Motion, MotionConfig};
 use crate::perception::{Detection, DetectorConfig, Occluders, detect_among, labelled_keypoints};
@@ -44,9 +44,19 @@ pub enum Placement {
     /// The paper's fixed formation for 2..5 cameras, a ring for other sizes. **Default.**
     #[default]
     Fixed,
-    /// Uniformly in the camera box, looking at the centre of the area.
+    /// Uniformly in the camera box, looking at the centre of the area, at least
+    /// [`RANDOM_START_CLEARANCE_M`] from every person's centre line and from the cameras
+    /// placed before (a position is redrawn until it is, up to 100 draws).
     Random,
 }
+
+/// Clearance of a random start from people and other cameras, metres: above the env's safe
+/// distances (0.8 m to people, 0.9 m between cameras), so no episode starts inside them.
+pub const RANDOM_START_CLEARANCE_M: f32 = 1.0;
+
+/// Draws of a random start before the last one is kept whatever its clearance (a box too
+/// crowded to clear).
+const RANDOM_START_DRAWS: usize = 100;
 
 /// What the rule-based aiming points cameras at.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -287,7 +297,12 @@ impl World {
         placement.set_stream(3);
         self.detector_rng = ChaCha8Rng::seed_from_u64(seed);
         self.detector_rng.set_stream(4);
-        self.drones = start_drones(&self.scene, &self.config, &mut placement);
+        self.drones = start_drones(
+            &self.scene,
+            &self.config,
+            self.crowd.people(),
+            &mut placement,
+        );
         self.motion = Motion::new(self.config.motion, self.config.cameras, seed);
         self.comms = Comms::new(self.config.comms, seed);
         self.steps = 0;
@@ -584,7 +599,12 @@ fn config_box(scene: &Scene, config: &WorldConfig) -> BoxBounds {
 }
 
 /// The cameras at the start of an episode.
-fn start_drones(scene: &Scene, config: &WorldConfig, rng: &mut ChaCha8Rng) -> Vec<Drone> {
+fn start_drones(
+    scene: &Scene,
+    config: &WorldConfig,
+    people: &[Person],
+    rng: &mut ChaCha8Rng,
+) -> Vec<Drone> {
     let intrinsics = Intrinsics::default();
     let area = &scene.config.area;
     let centre = Vec3::new(
@@ -618,13 +638,32 @@ fn start_drones(scene: &Scene, config: &WorldConfig, rng: &mut ChaCha8Rng) -> Ve
         }
         Placement::Random => {
             let b = &scene.config.camera_box;
+            let mut placed: Vec<Vec3> = Vec::with_capacity(config.cameras);
             (0..config.cameras)
                 .map(|_| {
-                    let position = Vec3::new(
-                        rng.random_range(b.min[0]..b.max[0]),
-                        rng.random_range(b.min[1]..b.max[1]),
-                        rng.random_range(b.min[2]..b.max[2]),
-                    );
+                    let mut draw = || {
+                        Vec3::new(
+                            rng.random_range(b.min[0]..b.max[0]),
+                            rng.random_range(b.min[1]..b.max[1]),
+                            rng.random_range(b.min[2]..b.max[2]),
+                        )
+                    };
+                    let clear = |p: Vec3| {
+                        people
+                            .iter()
+                            .all(|h| h.body_axis_distance(p) >= RANDOM_START_CLEARANCE_M)
+                            && placed
+                                .iter()
+                                .all(|q| q.distance(p) >= RANDOM_START_CLEARANCE_M)
+                    };
+                    let mut position = draw();
+                    for _ in 1..RANDOM_START_DRAWS {
+                        if clear(position) {
+                            break;
+                        }
+                        position = draw();
+                    }
+                    placed.push(position);
                     let limit = config.drone.pitch_limit_deg.to_radians();
                     let pose = CameraPose::looking_at(position, centre)
                         .map(|p| CameraPose {

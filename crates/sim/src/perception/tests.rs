@@ -185,14 +185,25 @@ fn confident_guesses_for_hidden_joints_land_on_the_occluder() {
                 let occluder = camera.project(people[1].pose.joints[j]).unwrap();
                 let guess = target.keypoints[j];
                 assert!(guess.confidence >= 0.5, "confident: {guess:?}");
-                (guess.uv_px.distance(own), guess.uv_px.distance(occluder), target.bbox[3])
+                (
+                    guess.uv_px.distance(own),
+                    guess.uv_px.distance(occluder),
+                    target.bbox[3],
+                )
             })
             .collect::<Vec<_>>()
     };
     let on_occluder = guesses(1.0);
-    assert!(on_occluder.len() >= 8, "{} hidden joints", on_occluder.len());
+    assert!(
+        on_occluder.len() >= 8,
+        "{} hidden joints",
+        on_occluder.len()
+    );
     for (_, to_occluder, _) in &on_occluder {
-        assert!(*to_occluder < 12.0, "{to_occluder} px from the occluder's joint");
+        assert!(
+            *to_occluder < 12.0,
+            "{to_occluder} px from the occluder's joint"
+        );
     }
     // The two people's joints are far enough apart in the image to tell the guesses apart.
     let to_own: f32 = on_occluder.iter().map(|g| g.0).sum();
