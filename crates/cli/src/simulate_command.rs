@@ -318,7 +318,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         }
     }
     if let (Some(recording), Some(path)) = (&recording, &args.record) {
-        crate::output::write_json(recording, Some(path))?;
+        crate::output::write_json_compact(recording, path)?;
     }
     let summary = metrics.summary();
     let pck150 = summary
