@@ -32,7 +32,8 @@ pub struct Args {
     /// Episodes to run (episode k is seeded with seed + k).
     #[arg(long, default_value_t = 2)]
     pub episodes: usize,
-    /// Steps per episode.
+    /// Steps per episode. Every episode runs them all: `simulate` steps the world itself, with
+    /// no early end on a lost target (`eval` applies the environment's episode rules).
     #[arg(long, default_value_t = 500)]
     pub steps: usize,
     /// Seed of the first episode.

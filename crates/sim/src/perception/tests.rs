@@ -37,6 +37,17 @@ fn camera_at(position: Vec3, target: Vec3) -> Camera {
     )
 }
 
+/// The target at the origin, person 1 two metres in front of it, and a camera 5 m out at
+/// chest height looking through person 1 at the target.
+fn one_behind_the_other(scene: &Scene) -> ([Person; 2], Camera) {
+    let people = [
+        person_at(0, Vec2::ZERO, scene),
+        person_at(1, Vec2::new(2.0, 0.0), scene),
+    ];
+    let camera = camera_at(Vec3::new(5.0, 0.0, 1.2), Vec3::new(0.0, 0.0, 1.0));
+    (people, camera)
+}
+
 #[test]
 fn a_lone_person_in_view_is_seen_whole_with_small_noise() {
     let scene = Scene::builtin("blank").unwrap();
@@ -71,11 +82,7 @@ fn a_lone_person_in_view_is_seen_whole_with_small_noise() {
 #[test]
 fn a_person_in_front_hides_the_one_behind() {
     let scene = Scene::builtin("blank").unwrap();
-    let people = [
-        person_at(0, Vec2::ZERO, &scene),
-        person_at(1, Vec2::new(2.0, 0.0), &scene),
-    ];
-    let camera = camera_at(Vec3::new(5.0, 0.0, 1.2), Vec3::new(0.0, 0.0, 1.0));
+    let (people, camera) = one_behind_the_other(&scene);
     let mut rng = ChaCha8Rng::seed_from_u64(1);
     let config = DetectorConfig {
         occluded_miss_probability: 0.0,
@@ -157,11 +164,7 @@ fn the_own_torso_hides_far_side_limbs_when_self_occlusion_is_on() {
 #[test]
 fn confident_guesses_for_hidden_joints_land_on_the_occluder() {
     let scene = Scene::builtin("blank").unwrap();
-    let people = [
-        person_at(0, Vec2::ZERO, &scene),
-        person_at(1, Vec2::new(2.0, 0.0), &scene),
-    ];
-    let camera = camera_at(Vec3::new(5.0, 0.0, 1.2), Vec3::new(0.0, 0.0, 1.0));
+    let (people, camera) = one_behind_the_other(&scene);
     let guesses = |share: f32| {
         let config = DetectorConfig {
             occluded_miss_probability: 0.0,
