@@ -51,8 +51,9 @@ pub struct EnvConfig {
     /// action mask to the actions it is given. A masked choice becomes resting (choice 1);
     /// if the allowed choices together would still break the box or a safe distance (a
     /// diagonal move past a person), moving components are set to rest, first to last, until
-    /// the move is safe. Off by default: the mask is then only reported in the infos, for a
-    /// policy to apply to its own distribution.
+    /// the move is safe. The actions applied are what the critic's state shows as the last
+    /// actions. Off by default: the mask is then only reported in the infos, for a policy to
+    /// apply to its own distribution.
     pub action_masking: bool,
     /// The shaped rewards' settings.
     pub shaped: ShapedConfig,
@@ -277,7 +278,6 @@ impl CrowdPoseEnv {
         if !self.running {
             return Err(EnvError::NeedsReset);
         }
-        let nvec = self.config.world.action_space.nvec();
         if actions.len() != self.config.world.cameras {
             return Err(EnvError::WrongShape {
                 what: "actions".into(),
@@ -286,28 +286,12 @@ impl CrowdPoseEnv {
             });
         }
         for (agent, action) in actions.iter().enumerate() {
-            if action.len() != nvec.len() {
-                return Err(EnvError::WrongShape {
-                    what: format!("actions[{agent}]"),
-                    got: action.len(),
-                    expected: nvec.len(),
-                });
-            }
-            if let Some((component, &got)) =
-                action.iter().enumerate().find(|(k, v)| **v >= nvec[*k])
-            {
-                return Err(EnvError::ActionOutOfRange {
-                    agent,
-                    component,
-                    got,
-                    allowed: nvec[component],
-                });
-            }
+            self.check_action(agent, action)?;
         }
         let actions: Vec<Vec<usize>> = if self.config.action_masking {
             (0..actions.len())
                 .map(|agent| self.masked_action(agent, &actions[agent]))
-                .collect()
+                .collect::<Result<_, _>>()?
         } else {
             actions.to_vec()
         };
@@ -370,7 +354,8 @@ impl CrowdPoseEnv {
     fn observations(&self, report: &StepReport) -> Vec<Vec<f32>> {
         let drones = self.world.drones();
         let cameras: Vec<_> = drones.iter().map(Drone::camera).collect();
-        let humans = self.config.world.humans;
+        // The world's crowd size (a reset option may have changed the config's for this episode).
+        let humans = self.world.config().humans;
         let triangulation = &self.config.world.triangulation;
         // With perfect messages every agent holds the same broadcast, so one estimate serves all.
         let shared = report.agent_messages.is_empty().then(|| {
@@ -446,10 +431,15 @@ impl CrowdPoseEnv {
         Some(mask)
     }
 
-    /// What [`EnvConfig::action_masking`] makes of `action` for `agent` (an existing agent and
-    /// an action in range): masked choices rest, and then moving components rest, first to
-    /// last, until the whole move is safe. Rotation components are never changed.
-    pub fn masked_action(&self, agent: usize, action: &[usize]) -> Vec<usize> {
+    /// What [`EnvConfig::action_masking`] makes of `action` for `agent`: masked choices rest,
+    /// and then moving components rest, first to last, until the whole move is safe. Rotation
+    /// components are never changed.
+    ///
+    /// # Errors
+    /// [`EnvError::WrongShape`] for an agent that does not exist or an action of the wrong
+    /// length, [`EnvError::ActionOutOfRange`] for a choice out of range.
+    pub fn masked_action(&self, agent: usize, action: &[usize]) -> Result<Vec<usize>, EnvError> {
+        self.check_action(agent, action)?;
         let mask = self.action_mask(agent).unwrap_or_default();
         let nvec = self.config.world.action_space.nvec();
         let mut offset = 0;
@@ -457,7 +447,7 @@ impl CrowdPoseEnv {
             .iter()
             .zip(nvec)
             .map(|(&choice, &choices)| {
-                let allowed = mask.get(offset + choice).copied().unwrap_or(true);
+                let allowed = mask[offset + choice];
                 offset += choices;
                 if allowed { choice } else { 1 }
             })
@@ -468,7 +458,35 @@ impl CrowdPoseEnv {
             }
             masked[component] = 1;
         }
-        masked
+        Ok(masked)
+    }
+
+    /// Checks that `agent` exists and `action` has one choice in range per component.
+    fn check_action(&self, agent: usize, action: &[usize]) -> Result<(), EnvError> {
+        let nvec = self.config.world.action_space.nvec();
+        if agent >= self.config.world.cameras {
+            return Err(EnvError::WrongShape {
+                what: "agents".into(),
+                got: agent + 1,
+                expected: self.config.world.cameras,
+            });
+        }
+        if action.len() != nvec.len() {
+            return Err(EnvError::WrongShape {
+                what: format!("actions[{agent}]"),
+                got: action.len(),
+                expected: nvec.len(),
+            });
+        }
+        if let Some((component, &got)) = action.iter().enumerate().find(|(k, v)| **v >= nvec[*k]) {
+            return Err(EnvError::ActionOutOfRange {
+                agent,
+                component,
+                got,
+                allowed: nvec[component],
+            });
+        }
+        Ok(())
     }
 
     /// Whether `agent`'s translation by `action` (the world's nominal move, before smoothing,

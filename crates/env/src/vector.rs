@@ -3,8 +3,8 @@
 //!
 //! [`VecEnv::step`] writes into a [`VecBuffers`]; [`VecEnv::step_into`] and
 //! [`VecEnv::reset_into`] write into any memory of the right sizes ([`VecEnv::buffer_sizes`])
-//! lent as slices ([`VecBuffersMut`]), such as numpy arrays, so a reader in another runtime
-//! gets the outputs without a copy.
+//! lent as slices ([`VecBuffersMut`]), such as a numpy array's, so a reader in another
+//! runtime finds the outputs in its own memory with no copy out of the env's buffers.
 //!
 //! ```
 //! use std::sync::Arc;
@@ -52,9 +52,9 @@ pub struct VecBuffers {
 }
 
 /// The same outputs as [`VecBuffers`], borrowed: slices of memory the caller owns, e.g. a
-/// [`VecBuffers`] ([`VecBuffers::as_mut`]) or another runtime's arrays (numpy's, through the
-/// Python bindings) viewed as slices, so the outputs land where the reader wants them with no
-/// copy. Same layout and sizes as [`VecBuffers`].
+/// [`VecBuffers`] ([`VecBuffers::as_mut`]) or another runtime's arrays (numpy's, for Python
+/// bindings) viewed as slices, so the outputs land where the reader wants them with no copy
+/// out of the env's buffers. Same layout and sizes as [`VecBuffers`].
 #[derive(Debug)]
 pub struct VecBuffersMut<'a> {
     /// `instances x agents x observation_len`.

@@ -169,7 +169,7 @@ fn action_masking_keeps_random_cameras_clear_of_people() {
                                     >= config.camera_safe_distance_m
                         })
                 };
-                let masked = env.masked_action(agent, action);
+                let masked = env.masked_action(agent, action).unwrap();
                 assert!(
                     masked == [1, 1, 1] || safe(&masked),
                     "{action:?} -> {masked:?}"
@@ -189,6 +189,23 @@ fn action_masking_keeps_random_cameras_clear_of_people() {
         }
         (close_steps, changed)
     };
+    // Bad agents and actions are errors, in either action space.
+    let full = EnvConfig {
+        world: WorldConfig {
+            action_space: ActionSpace::Full,
+            ..WorldConfig::default()
+        },
+        action_masking: true,
+        ..EnvConfig::default()
+    };
+    let mut env = CrowdPoseEnv::new(scene("blank"), full, 3).unwrap();
+    env.reset(Some(3), None).unwrap();
+    assert!(env.masked_action(9, &[1; 5]).is_err());
+    assert!(env.masked_action(0, &[1; 3]).is_err());
+    assert!(env.masked_action(0, &[1, 1, 1, 3, 1]).is_err());
+    // The fixed formation flies at the ceiling: up is masked, the rotation is kept.
+    let up = env.masked_action(0, &[1, 2, 1, 2, 0]).unwrap();
+    assert_eq!(up, vec![1, 1, 1, 2, 0]);
     let (masked_close, changed) = run(true);
     let (unmasked_close, _) = run(false);
     assert!(changed > 0, "masking changed some actions");
@@ -621,4 +638,38 @@ fn reset_options_apply_to_their_episode_only() {
     };
     let error = env.reset(Some(1), Some(&bad)).unwrap_err();
     assert!(error.to_string().contains("humans"), "{error}");
+    assert_eq!(
+        people(&env),
+        config_people,
+        "refused before anything changed"
+    );
+
+    // More people than the config's: every one of them reaches the observations.
+    let config = EnvConfig {
+        world: WorldConfig {
+            humans: 2,
+            ..WorldConfig::default()
+        },
+        ..EnvConfig::default()
+    };
+    let mut env = CrowdPoseEnv::new(scene("blank"), config, 0).unwrap();
+    let more = ResetOptions {
+        humans: Some(7),
+        ..ResetOptions::default()
+    };
+    env.reset(Some(2), Some(&more)).unwrap();
+    let mut seen = [false; 7];
+    for _ in 0..20 {
+        let step = env.step(&vec![vec![1, 1, 1]; 3]).unwrap();
+        for observation in &step.observations {
+            for (slot, seen) in seen.iter_mut().enumerate() {
+                let start = observation::CAMERA_FEATURES + slot * observation::HUMAN_FEATURES;
+                *seen |= observation[start..start + 3].iter().any(|v| *v != 0.0);
+            }
+        }
+    }
+    assert!(
+        seen[2..].iter().any(|s| *s),
+        "people past the config's 2 observed: {seen:?}"
+    );
 }

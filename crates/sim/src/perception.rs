@@ -166,8 +166,6 @@ pub struct Detection {
 struct Projection {
     pixels: [Option<Vec2>; JOINT_COUNT],
     visible: [bool; JOINT_COUNT],
-    /// Per joint, the index of the person whose body hides it (if one does).
-    occluder: [Option<usize>; JOINT_COUNT],
     bbox: [f32; 4],
 }
 
@@ -240,10 +238,13 @@ pub fn detect_among(
             } else if rng.random::<f32>() < config.occluded_drop_share {
                 Keypoint::detected(uv + noise, uniform(rng, config.occluded_low_confidence))
             } else {
-                // A confident wrong guess: on the occluder's same joint, or displaced.
-                let on_occluder = projection.occluder[j]
+                // A confident wrong guess: on the occluder's same joint, or displaced. (The
+                // shadow masks are still this person's; the occluder is looked up only here,
+                // as few hidden joints get a confident guess.)
+                let on_occluder = occluders
+                    .occluder_among(&masks, centre, person.pose.joints[j])
                     .filter(|_| rng.random::<f32>() < config.occluder_outlier_share)
-                    .and_then(|k| camera.project(people[k].pose.joints[j]))
+                    .and_then(|k| camera.project(people.get(k)?.pose.joints[j]))
                     .filter(|uv| camera.intrinsics.contains(*uv));
                 let guess = on_occluder.map_or_else(
                     || {
@@ -360,7 +361,6 @@ fn project(
         masks,
     );
     let mut visible = [false; JOINT_COUNT];
-    let mut occluder = [None; JOINT_COUNT];
     for joint in Joint::ALL {
         let j = joint.index();
         let Some(uv) = pixels[j] else { continue };
@@ -368,8 +368,7 @@ fn project(
             continue;
         }
         let target = person.pose.joints[j];
-        occluder[j] = occluders.occluder_among(masks, centre, target);
-        let by_people = occluder[j].is_some();
+        let by_people = occluders.blocked_among(masks, centre, target);
         let torso_joint = matches!(
             joint,
             Joint::LeftShoulder | Joint::RightShoulder | Joint::LeftHip | Joint::RightHip
@@ -387,7 +386,6 @@ fn project(
     Some(Projection {
         pixels,
         visible,
-        occluder,
         bbox,
     })
 }

@@ -502,30 +502,33 @@ mod tests {
         );
     }
 
-    /// The gym's walls close the hall all around, outside the camera box: every way out of
-    /// the box is blocked, and no segment between two points of the box meets a wall.
+    /// The gym's walls close the hall all around, outside every box cameras fly in (the
+    /// scene's and the larger topologies' wider one): every way out is blocked, and no
+    /// segment from a corner of those boxes into the hall meets a wall.
     #[test]
     fn the_gym_is_walled_outside_the_camera_box() {
         let gym = Scene::builtin("school_gym").unwrap();
         let walls: Vec<Obstacle> = gym.obstacles()[5..].to_vec();
         assert_eq!(walls.len(), 4);
-        let b = gym.config.camera_box;
-        let corners = [
-            Vec3::new(b.min[0], b.min[1], b.min[2]),
-            Vec3::new(b.max[0], b.max[1], b.max[2]),
-            Vec3::new(b.min[0], b.max[1], b.max[2]),
-            Vec3::new(b.max[0], b.min[1], b.min[2]),
-        ];
-        for k in 0..32 {
-            let angle = std::f32::consts::TAU * k as f32 / 32.0;
-            let out = Vec3::new(12.0 * angle.cos(), 12.0 * angle.sin(), 1.5);
-            assert!(walls.iter().any(|w| w.blocks(Vec3::Z, out)), "way out {k}");
-            for (i, from) in corners.iter().enumerate() {
-                let to = Vec3::new(5.0 * angle.cos(), 5.0 * angle.sin(), 1.0);
-                assert!(
-                    !walls.iter().any(|w| w.blocks(*from, to)),
-                    "corner {i} to {to}"
-                );
+        let wide = crate::drone::Topology::ThreeRings24.camera_box(glam::Vec2::ZERO);
+        for b in [gym.config.camera_box, wide] {
+            let corners = [
+                Vec3::new(b.min[0], b.min[1], b.min[2]),
+                Vec3::new(b.max[0], b.max[1], b.max[2]),
+                Vec3::new(b.min[0], b.max[1], b.max[2]),
+                Vec3::new(b.max[0], b.min[1], b.min[2]),
+            ];
+            for k in 0..32 {
+                let angle = std::f32::consts::TAU * k as f32 / 32.0;
+                let out = Vec3::new(16.0 * angle.cos(), 16.0 * angle.sin(), 1.5);
+                assert!(walls.iter().any(|w| w.blocks(Vec3::Z, out)), "way out {k}");
+                for (i, from) in corners.iter().enumerate() {
+                    let to = Vec3::new(5.0 * angle.cos(), 5.0 * angle.sin(), 1.0);
+                    assert!(
+                        !walls.iter().any(|w| w.blocks(*from, to)),
+                        "corner {i} to {to}"
+                    );
+                }
             }
         }
     }

@@ -264,8 +264,8 @@ impl World {
         Ok(world)
     }
 
-    /// Sets the crowd size (the target included) and the cameras' placement that the next
-    /// [`World::reset`] starts from.
+    /// Sets the crowd size (the target included) and the cameras' placement that every
+    /// [`World::reset`] from now on starts from (until they are set again).
     ///
     /// # Errors
     /// [`SimError::InvalidField`] for a size outside `1..=7`.

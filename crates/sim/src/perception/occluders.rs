@@ -31,6 +31,8 @@ pub struct Occluders {
 #[derive(Debug, Clone)]
 struct Body {
     id: HumanId,
+    /// Centre of the body's box, metres (which of several occluders is nearest a camera).
+    centre: Vec3,
     capsules: [Capsule; CAPSULE_COUNT],
     /// The capsules' boxes grown by [`BOX_MARGIN_M`], capsule `k` in lane
     /// `k % AABB8_LANES` of group `k / AABB8_LANES`.
@@ -46,9 +48,11 @@ impl Occluders {
             .map(|person| {
                 let capsules = person.pose.capsules(&person.shape);
                 let boxes = capsules.map(|c| c.bounding_box().grown(BOX_MARGIN_M));
-                bounds.push(boxes[1..].iter().fold(boxes[0], |u, b| u.union(b)));
+                let union = boxes[1..].iter().fold(boxes[0], |u, b| u.union(b));
+                bounds.push(union);
                 Body {
                     id: person.id,
+                    centre: 0.5 * (union.min + union.max),
                     capsules,
                     boxes: std::array::from_fn(|g| Aabb8::new(&boxes[g * AABB8_LANES..])),
                 }
@@ -101,27 +105,41 @@ impl Occluders {
     /// bodies in the masks.
     #[inline]
     pub fn blocked_among(&self, masks: &[u32], from: Vec3, to: Vec3) -> bool {
-        self.occluder_among(masks, from, to).is_some()
-    }
-
-    /// The body that [`Occluders::blocked_among`] finds in the way, as its index in the
-    /// people the occluders were built from (the lowest index when several are); `None`
-    /// when the sight line is clear.
-    #[inline]
-    pub fn occluder_among(&self, masks: &[u32], from: Vec3, to: Vec3) -> Option<usize> {
         self.bounds
             .iter()
             .zip(masks)
             .enumerate()
-            .find_map(|(group, (bounds, &mask))| {
-                if mask == 0 {
-                    return None;
+            .any(|(group, (bounds, &mask))| {
+                mask != 0 && {
+                    let bodies = &self.bodies[group * AABB8_LANES..];
+                    bits(bounds.segment_hits(from, to) & mask)
+                        .any(|lane| bodies[lane].hides(from, to))
                 }
-                let bodies = &self.bodies[group * AABB8_LANES..];
-                bits(bounds.segment_hits(from, to) & mask)
-                    .find(|&lane| bodies[lane].hides(from, to))
-                    .map(|lane| group * AABB8_LANES + lane)
             })
+    }
+
+    /// The body in the way of a sight line that [`Occluders::blocked_among`] calls blocked,
+    /// as its index in the people the occluders were built from; when several are, the one
+    /// whose centre is nearest `from` (the camera sees that one in front). `None` when the
+    /// sight line is clear. (Slower than `blocked_among`, which stops at the first.)
+    pub fn occluder_among(&self, masks: &[u32], from: Vec3, to: Vec3) -> Option<usize> {
+        let mut nearest: Option<(f32, usize)> = None;
+        for (group, (bounds, &mask)) in self.bounds.iter().zip(masks).enumerate() {
+            if mask == 0 {
+                continue;
+            }
+            for lane in bits(bounds.segment_hits(from, to) & mask) {
+                let index = group * AABB8_LANES + lane;
+                let body = &self.bodies[index];
+                if body.hides(from, to) {
+                    let distance = body.centre.distance_squared(from);
+                    if nearest.is_none_or(|(best, _)| distance < best) {
+                        nearest = Some((distance, index));
+                    }
+                }
+            }
+        }
+        nearest.map(|(_, index)| index)
     }
 }
 
@@ -189,6 +207,14 @@ mod tests {
                             assert_ne!(people[k].id, person.id);
                             let alone = Occluders::new(std::slice::from_ref(&people[k]));
                             assert!(alone.blocked_except(person.id, from, joint));
+                            // No other body in the way is nearer the viewpoint.
+                            let distance = |i: usize| occluders.bodies[i].centre.distance(from);
+                            for (i, other) in people.iter().enumerate() {
+                                let hides = other.id != person.id
+                                    && Occluders::new(std::slice::from_ref(other))
+                                        .blocked_except(person.id, from, joint);
+                                assert!(!hides || distance(i) >= distance(k));
+                            }
                         }
                         blocked += usize::from(expected);
                         lines += 1;

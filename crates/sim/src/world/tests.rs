@@ -292,7 +292,7 @@ fn fnv(words: impl IntoIterator<Item = u64>) -> u64 {
 
 /// A golden digest of a fixed episode: it changes whenever anything alters the simulation
 /// (crowd, bodies, clips, cameras, detector, triangulation, rewards), which must then be a
-/// deliberate change (bump `crowd_pose_v0` if it affects learning). Regenerate with
+/// deliberate change (bump `activepose_env::ENV_ID` if it affects learning). Regenerate with
 /// `GOLDEN_PRINT=1 cargo test -p activepose-sim golden -- --nocapture` and paste the printed
 /// value. It holds on one machine kind (libm's sin/cos/exp may round differently elsewhere).
 #[test]
