@@ -173,9 +173,7 @@ fn run_core(args: &CoreArgs) -> anyhow::Result<()> {
         args.sampled_cameras.iter().copied(),
         2..=24,
     )?;
-    if let Some(&orders) = args.orders.iter().find(|&&n| n == 0) {
-        return Err(flags::out_of_range("orders", orders, ">= 1").into());
-    }
+    flags::check_at_least("orders", args.orders.iter().copied(), 1)?;
     let min_time = Duration::from_millis(args.min_time_ms);
     let five = scene(5, args.seed);
     let five_views = five.views();

@@ -49,7 +49,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     {
         return Err(flags::out_of_range("distances-m", d, "(0.5, 100) m").into());
     }
-    flags::check_at_least("views", args.views, 1)?;
+    flags::check_at_least("views", [args.views], 1)?;
     let crowd = Crowd::new(&scene, 1, &CrowdConfig::default(), args.seed)?;
     let person = crowd.target();
     let centre = person.pose.center();

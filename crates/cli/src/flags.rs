@@ -35,15 +35,18 @@ pub fn check_range<T: PartialOrd + Display>(
     }
 }
 
-/// Checks that the flag `--name` holds at least `min`.
+/// Checks that every value of the flag `--name` is at least `min`.
 ///
 /// # Errors
-/// [`out_of_range`] when it holds less.
-pub fn check_at_least(name: &str, value: usize, min: usize) -> Result<(), InputError> {
-    if value >= min {
-        Ok(())
-    } else {
-        Err(out_of_range(name, value, format_args!(">= {min}")))
+/// [`out_of_range`] for the first value below.
+pub fn check_at_least(
+    name: &str,
+    values: impl IntoIterator<Item = usize>,
+    min: usize,
+) -> Result<(), InputError> {
+    match values.into_iter().find(|&v| v < min) {
+        Some(value) => Err(out_of_range(name, value, format_args!(">= {min}"))),
+        None => Ok(()),
     }
 }
 
@@ -83,7 +86,7 @@ mod tests {
             "--cams: 30 is outside the allowed range 1..=24"
         );
         assert!(check_range("cams", [1, 24], 1..=24).is_ok());
-        let error = check_at_least("steps", 0, 1).unwrap_err();
+        let error = check_at_least("steps", [0], 1).unwrap_err();
         assert_eq!(
             error.to_string(),
             "--steps: 0 is outside the allowed range >= 1"

@@ -183,8 +183,8 @@ struct Report {
 pub fn run(args: &Args) -> anyhow::Result<()> {
     let scene = Arc::new(flags::scene(&args.scene)?);
     flags::check_range("humans", [args.humans], 1..=7)?;
-    flags::check_at_least("episodes", args.episodes, 1)?;
-    flags::check_at_least("steps", args.steps, 1)?;
+    flags::check_at_least("episodes", [args.episodes], 1)?;
+    flags::check_at_least("steps", [args.steps], 1)?;
     flags::check_positive_at_most("formation-scale", args.formation_scale, 3.0)?;
     let triangulation = if args.ransac {
         TriangulationConfig::with_ransac()

@@ -145,9 +145,7 @@ impl WorldConfig {
             value,
             allowed: allowed.into(),
         };
-        if !(1..=7).contains(&self.humans) {
-            return Err(fail("humans", self.humans.to_string(), "1..=7"));
-        }
+        check_humans(self.humans)?;
         if !(1..=24).contains(&self.cameras) {
             return Err(fail("cameras", self.cameras.to_string(), "1..=24"));
         }
@@ -187,6 +185,20 @@ impl WorldConfig {
             .validate()
             .map_err(|e| fail("reward", e.to_string(), "a valid reward config"))?;
         Ok(())
+    }
+}
+
+/// Checks a crowd size (the target included) against `1..=7`, as a world config field.
+fn check_humans(humans: usize) -> Result<(), SimError> {
+    if (1..=7).contains(&humans) {
+        Ok(())
+    } else {
+        Err(SimError::InvalidField {
+            source_name: "world config".into(),
+            field: "humans".into(),
+            value: humans.to_string(),
+            allowed: "1..=7".into(),
+        })
     }
 }
 
@@ -274,14 +286,7 @@ impl World {
         humans: usize,
         placement: Placement,
     ) -> Result<(), SimError> {
-        if !(1..=7).contains(&humans) {
-            return Err(SimError::InvalidField {
-                source_name: "world config".into(),
-                field: "humans".into(),
-                value: humans.to_string(),
-                allowed: "1..=7".into(),
-            });
-        }
+        check_humans(humans)?;
         self.config.humans = humans;
         self.config.placement = placement;
         Ok(())
