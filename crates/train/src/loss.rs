@@ -348,20 +348,17 @@ pub fn minibatch_loss(
     let head = |k: usize, out: Tensor<2>| {
         let targets = &batch.wdl[k];
         let slots = targets.slots.max(1);
-        let values = if targets.values.is_empty() {
-            vec![0.0; n * slots * 2]
-        } else {
-            targets.values.clone()
-        };
-        let w = if targets.weights.is_empty() {
-            vec![0.0; n * slots]
-        } else {
-            targets.weights.clone()
-        };
+        // A head without targets (none were recorded) scores nothing.
+        let zeros = |len: usize, v: &[f32]| v.is_empty().then(|| vec![0.0; len]);
+        let (no_values, no_weights) = (
+            zeros(n * slots * 2, &targets.values),
+            zeros(n * slots, &targets.weights),
+        );
         weighted_nll(
             out,
-            Tensor::from_data(TensorData::new(values, [n, slots, 2]), device),
-            Tensor::from_data(TensorData::new(w, [n, slots]), device),
+            no_values.as_deref().unwrap_or(&targets.values),
+            no_weights.as_deref().unwrap_or(&targets.weights),
+            slots,
             k != 2,
         )
     };
@@ -511,22 +508,19 @@ mod tests {
             .collect();
         let targets: Vec<f32> = vec![0.3, -0.2, 0.1, 0.4, -0.5, 0.2, 0.05, -0.1];
         let weights = vec![0.25, 0.25, 0.5, 0.0];
+        // Through the fused kernel (mdn_kernel), the path training takes.
         let loss = |values: &[f32], device: &Device| {
             weighted_nll(
                 Tensor::from_data(TensorData::new(values.to_vec(), [n, MDN_OUTPUTS]), device),
-                Tensor::from_data(TensorData::new(targets.clone(), [n, 2, 2]), device),
-                Tensor::from_data(TensorData::new(weights.clone(), [n, 2]), device),
+                &targets,
+                &weights,
+                2,
                 true,
             )
         };
         let x = Tensor::<2>::from_data(TensorData::new(out.clone(), [n, MDN_OUTPUTS]), &device)
             .require_grad();
-        let y = weighted_nll(
-            x.clone(),
-            Tensor::from_data(TensorData::new(targets.clone(), [n, 2, 2]), &device),
-            Tensor::from_data(TensorData::new(weights.clone(), [n, 2]), &device),
-            true,
-        );
+        let y = weighted_nll(x.clone(), &targets, &weights, 2, true);
         let grads = y.backward();
         let analytic = x
             .grad(&grads)

@@ -2,8 +2,8 @@
 //! log sigma_x, mu_y, log sigma_y)`, `sigma = exp(clamp(log sigma, -5, 2))`), their negative
 //! log-likelihood and the weighted-mean prediction.
 
-use burn::tensor::Tensor;
 use burn::tensor::activation::log_softmax;
+use burn::tensor::{Tensor, TensorData};
 
 /// Gaussian components per MDN.
 pub const MDN_COMPONENTS: usize = 16;
@@ -22,13 +22,39 @@ pub fn logsumexp_last<const D: usize>(x: Tensor<D>) -> Tensor<D> {
     (x - max.clone()).exp().sum_dim(D - 1).log() + max
 }
 
-/// The weighted negative log-likelihood of `targets` under the MDNs `out`.
+/// The weighted negative log-likelihood of `targets` under the MDNs `out`, as a `[1]` tensor.
 ///
-/// - `out`: `[N, 80]`; `targets`: `[N, P, 2]`, `P` targets per sample (teammates,
-///   pedestrians) sharing one mixture; `weights`: `[N, P]`, the loss is
-///   `-sum(weights * log p(target))`, so weights carry the masks and the normalisation.
+/// - `out`: `[N, 80]`; `targets`: `N * slots * 2` values (`[N, P, 2]`, `P = slots` targets per
+///   sample, e.g. teammates or pedestrians, sharing one mixture); `weights`: `N * slots`
+///   values, the loss is `-sum(weights * log p(target))`, so weights carry the masks and the
+///   normalisation.
 /// - `two_d`: with `false` only the `x` part is scored (a 1D mixture, for the team reward).
+///
+/// On burn's Flex backend this is [`crate::mdn_kernel`]'s single operation with its
+/// hand-written gradient; elsewhere [`weighted_nll_tensor_ops`].
 pub fn weighted_nll(
+    out: Tensor<2>,
+    targets: &[f32],
+    weights: &[f32],
+    slots: usize,
+    two_d: bool,
+) -> Tensor<1> {
+    if let Some(loss) = crate::mdn_kernel::weighted_nll(&out, targets, weights, slots, two_d) {
+        return loss;
+    }
+    let n = out.dims()[0];
+    let device = out.device();
+    weighted_nll_tensor_ops(
+        out,
+        Tensor::from_data(TensorData::new(targets.to_vec(), [n, slots, 2]), &device),
+        Tensor::from_data(TensorData::new(weights.to_vec(), [n, slots]), &device),
+        two_d,
+    )
+}
+
+/// [`weighted_nll`] written with burn's tensor operations (any backend): `targets` `[N, P, 2]`,
+/// `weights` `[N, P]`.
+pub fn weighted_nll_tensor_ops(
     out: Tensor<2>,
     targets: Tensor<3>,
     weights: Tensor<2>,
@@ -74,7 +100,7 @@ pub fn predict(out: &[f32]) -> [f32; 2] {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use burn::tensor::{Device, TensorData};
+    use burn::tensor::Device;
 
     /// The log-density of a 2D diagonal Gaussian mixture, written out directly.
     fn direct_log_p(out: &[f32], x: f32, y: f32, two_d: bool) -> f64 {
@@ -104,13 +130,19 @@ mod tests {
         // Two targets per sample; the last one of sample 2 is masked.
         let targets: Vec<f32> = (0..n * 2 * 2).map(|i| (i as f32 * 0.37).sin()).collect();
         let weights = vec![0.5, 0.5, 1.0, 0.25, 0.3, 0.0];
-        for two_d in [true, false] {
-            let got = weighted_nll(
-                Tensor::from_data(TensorData::new(out.clone(), [n, MDN_OUTPUTS]), &device),
-                Tensor::from_data(TensorData::new(targets.clone(), [n, 2, 2]), &device),
-                Tensor::from_data(TensorData::new(weights.clone(), [n, 2]), &device),
-                two_d,
-            )
+        for (two_d, fused) in [(true, false), (false, false), (true, true), (false, true)] {
+            let out_tensor =
+                Tensor::from_data(TensorData::new(out.clone(), [n, MDN_OUTPUTS]), &device);
+            let got = if fused {
+                weighted_nll(out_tensor, &targets, &weights, 2, two_d)
+            } else {
+                weighted_nll_tensor_ops(
+                    out_tensor,
+                    Tensor::from_data(TensorData::new(targets.clone(), [n, 2, 2]), &device),
+                    Tensor::from_data(TensorData::new(weights.clone(), [n, 2]), &device),
+                    two_d,
+                )
+            }
             .into_scalar::<f32>();
             let mut expected = 0.0;
             for s in 0..n {
@@ -127,7 +159,7 @@ mod tests {
             }
             assert!(
                 (got as f64 - expected).abs() < 1e-4 * expected.abs().max(1.0),
-                "two_d {two_d}: {got} vs {expected}"
+                "two_d {two_d}, fused {fused}: {got} vs {expected}"
             );
         }
     }

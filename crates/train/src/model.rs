@@ -91,16 +91,58 @@ impl Lstm {
     /// Runs `b` sequences of `t` steps; `x` is `[b * t, in]` (sequence-major), `keep` is
     /// `[b, t]`: 0 where an episode starts (the state is zeroed before that step), else 1.
     /// Returns the hidden states `[b * t, H]` and the final state.
+    ///
+    /// On burn's Flex backend the time loop is [`crate::lstm_kernel`]'s single operation with
+    /// its hand-written backward pass (the final state then carries no gradient); elsewhere it
+    /// is [`Lstm::forward_tensor_ops`]. Both give the same outputs to the bit.
     pub fn forward(
         &self,
         x: Tensor<2>,
         b: usize,
         t: usize,
         keep: Tensor<2>,
+        state: LstmState,
+    ) -> (Tensor<2>, LstmState) {
+        let projected = self.input.forward(x);
+        let keep_values = keep
+            .clone()
+            .into_data()
+            .try_into_vec::<f32>()
+            .expect("f32 tensor");
+        let recurrent = self.recurrent.val();
+        match crate::lstm_kernel::lstm_sequence(
+            &projected,
+            &recurrent,
+            &keep_values,
+            &state.h,
+            &state.c,
+            b,
+            t,
+        ) {
+            Some(out) => (
+                out.hidden,
+                LstmState {
+                    h: out.final_h,
+                    c: out.final_c,
+                },
+            ),
+            None => Self::forward_tensor_ops(projected, recurrent, b, t, keep, state),
+        }
+    }
+
+    /// The time loop written with burn's tensor operations (any backend): `projected` is the
+    /// input projection of every step `[b * t, 4H]`, `recurrent` the recurrent weights
+    /// `[H, 4H]`; the rest as [`Lstm::forward`].
+    pub fn forward_tensor_ops(
+        projected: Tensor<2>,
+        recurrent: Tensor<2>,
+        b: usize,
+        t: usize,
+        keep: Tensor<2>,
         mut state: LstmState,
     ) -> (Tensor<2>, LstmState) {
-        let hidden = self.recurrent.val().dims()[0];
-        let projected = self.input.forward(x).reshape([b, t, 4 * hidden]);
+        let hidden = recurrent.dims()[0];
+        let projected = projected.reshape([b, t, 4 * hidden]);
         // Each step's projection is cut out of a block of about sqrt(t) steps, not out of the
         // whole: a cut's backward pass writes a zero tensor of its parent's size, so this
         // costs 2 sqrt(t) parent sizes instead of t.
@@ -109,7 +151,6 @@ impl Lstm {
             .step_by(block)
             .map(|start| projected.clone().narrow(1, start, block.min(t - start)))
             .collect();
-        let recurrent = self.recurrent.val();
         // Steps where no sequence starts an episode skip the two multiplications by `keep`
         // (x * 1 = x exactly; most steps are such steps).
         let keep_values = keep

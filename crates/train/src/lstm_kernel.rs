@@ -1,0 +1,512 @@
+//! The LSTM's time loop as one operation with a hand-written backward pass (backpropagation
+//! through time), for burn's Flex CPU backend with and without autodiff.
+//!
+//! Written with burn's tensor operations, each of the 25 steps of a training sequence costs
+//! about fifteen autodiff nodes on `[B, H]` tensors, a zero tensor of the gates' size for each
+//! of the four gate cuts in the backward pass, and one `[H, B] x [B, 4H]` product per step for
+//! the recurrent weights' gradient. Here the forward pass keeps the gate activations in plain
+//! vectors, and the backward pass walks the steps once: one `[B, 4H] x [4H, H]` product per step
+//! for the hidden state's gradient, then the recurrent weights' gradient as one
+//! `[H, B T] x [B T, 4H]` product over all steps.
+//!
+//! The forward pass computes exactly what [`crate::model::Lstm`]'s tensor formulation computes,
+//! in the same order and with the same functions (burn-flex's sigmoid and libm's `tanh`), so
+//! its outputs are the same to the bit (tested). Only the order of the sums in the gradients
+//! differs.
+//!
+//! Tensors on other backends (or an autodiff device with gradient checkpointing) are not
+//! handled here: [`lstm_sequence`] returns `None` and the caller uses the tensor formulation.
+
+use std::sync::Arc;
+
+use burn::backend::autodiff::checkpoint::base::Checkpointer;
+use burn::backend::autodiff::checkpoint::strategy::NoCheckpointing;
+use burn::backend::autodiff::grads::Gradients;
+use burn::backend::autodiff::ops::{Backward, Ops, OpsKind};
+use burn::backend::flex::FlexTensor;
+use burn::backend::ops::FloatTensorOps;
+use burn::backend::{Autodiff, Flex};
+use burn::tensor::{Tensor, TensorData};
+
+/// The tracked backend this kernel serves: Flex under autodiff without checkpointing.
+type Tracked = Autodiff<Flex, NoCheckpointing>;
+
+/// A float tensor of [`Tracked`] (burn-autodiff's tensor type, not nameable directly).
+type TrackedTensor = <Tracked as burn::backend::BackendTypes>::FloatTensorPrimitive;
+
+/// Outputs of [`lstm_sequence`].
+#[derive(Debug)]
+pub struct SequenceOutput {
+    /// Hidden states of every step, `[b * t, H]`, sequence-major (carries the gradient).
+    pub hidden: Tensor<2>,
+    /// The hidden state after the last step, `[b, H]` (no gradient).
+    pub final_h: Tensor<2>,
+    /// The cell state after the last step, `[b, H]` (no gradient).
+    pub final_c: Tensor<2>,
+}
+
+/// Runs `b` sequences of `t` LSTM steps (PyTorch's gate order i, f, g, o).
+///
+/// - `projected`: the input projection of every step with both biases, `[b * t, 4H]`,
+///   sequence-major (row `s * t + step`);
+/// - `recurrent`: the recurrent weights `[H, 4H]`;
+/// - `keep`: `b * t` values, 0 where an episode starts (the state is zeroed before that step)
+///   and 1 elsewhere, in the same row order;
+/// - `h0`, `c0`: the initial state `[b, H]`.
+///
+/// Gradients flow to `projected`, `recurrent`, `h0` and `c0`, not through the final state.
+/// Returns `None` when the tensors are not on Flex (with or without autodiff, no
+/// checkpointing); nothing is consumed then except clones.
+pub fn lstm_sequence(
+    projected: &Tensor<2>,
+    recurrent: &Tensor<2>,
+    keep: &[f32],
+    h0: &Tensor<2>,
+    c0: &Tensor<2>,
+    b: usize,
+    t: usize,
+) -> Option<SequenceOutput> {
+    // A failed conversion formats an error message: try the device's own backend only.
+    if !projected.device().is_autodiff() {
+        return plain(projected, recurrent, keep, h0, c0, b, t);
+    }
+    if let (Ok(p), Ok(w), Ok(h), Ok(c)) = (
+        projected.clone().try_into_primitive::<Tracked>(),
+        recurrent.clone().try_into_primitive::<Tracked>(),
+        h0.clone().try_into_primitive::<Tracked>(),
+        c0.clone().try_into_primitive::<Tracked>(),
+    ) {
+        return Some(tracked(p, w, h, c, keep, b, t));
+    }
+    None
+}
+
+/// The untracked path (inference): the forward pass alone, on Flex tensors.
+fn plain(
+    projected: &Tensor<2>,
+    recurrent: &Tensor<2>,
+    keep: &[f32],
+    h0: &Tensor<2>,
+    c0: &Tensor<2>,
+    b: usize,
+    t: usize,
+) -> Option<SequenceOutput> {
+    if let (Ok(p), Ok(w), Ok(h), Ok(c)) = (
+        projected.clone().try_into_primitive::<Flex>(),
+        recurrent.clone().try_into_primitive::<Flex>(),
+        h0.clone().try_into_primitive::<Flex>(),
+        c0.clone().try_into_primitive::<Flex>(),
+    ) {
+        let (_, hidden, final_h, final_c) = forward(&p, w, &h, &c, keep, b, t, false);
+        return Some(SequenceOutput {
+            hidden: Tensor::from_primitive::<Flex>(hidden),
+            final_h: Tensor::from_primitive::<Flex>(final_h),
+            final_c: Tensor::from_primitive::<Flex>(final_c),
+        });
+    }
+    None
+}
+
+/// What the backward pass needs from the forward pass (shared, never copied).
+#[derive(Debug)]
+struct Saved {
+    /// Sequences and steps.
+    b: usize,
+    t: usize,
+    /// Hidden width `H`.
+    hidden: usize,
+    /// Gate activations `[b * t, 4H]`: sigmoid(i), sigmoid(f), tanh(g), sigmoid(o).
+    gates: Vec<f32>,
+    /// Each step's incoming hidden state after the episode-start cut, `[b * t, H]`.
+    h_in: Vec<f32>,
+    /// Each step's incoming cell state after the cut, `[b * t, H]`.
+    c_in: Vec<f32>,
+    /// `tanh(c)` of each step's new cell state, `[b * t, H]`.
+    tanh_c: Vec<f32>,
+    /// The episode-start mask, `[b * t]`.
+    keep: Vec<f32>,
+    /// The recurrent weights `[H, 4H]`.
+    recurrent: FlexTensor,
+}
+
+/// burn-flex's sigmoid (`activation.rs`), the same branches, so the bits agree.
+#[inline]
+fn sigmoid(x: f32) -> f32 {
+    if x >= 0.0 {
+        1.0 / (1.0 + (-x).exp())
+    } else {
+        let e = x.exp();
+        e / (1.0 + e)
+    }
+}
+
+/// A contiguous f32 view of a Flex tensor (copied only when the tensor is a strided view).
+fn values(tensor: &FlexTensor) -> std::borrow::Cow<'_, [f32]> {
+    match tensor.as_slice::<f32>() {
+        Some(slice) => std::borrow::Cow::Borrowed(slice),
+        None => std::borrow::Cow::Owned(
+            tensor
+                .to_contiguous()
+                .as_slice::<f32>()
+                .expect("a contiguous f32 tensor")
+                .to_vec(),
+        ),
+    }
+}
+
+/// A Flex tensor holding `values` in `shape`.
+fn flex(values: Vec<f32>, shape: [usize; 2]) -> FlexTensor {
+    FlexTensor::from_data(TensorData::new(values, shape.to_vec()))
+}
+
+/// The forward pass: returns what the backward pass needs (empty vectors without `save`), the
+/// hidden states `[b * t, H]` and the final `h` and `c`.
+#[allow(clippy::too_many_arguments)]
+fn forward(
+    projected: &FlexTensor,
+    recurrent: FlexTensor,
+    h0: &FlexTensor,
+    c0: &FlexTensor,
+    keep: &[f32],
+    b: usize,
+    t: usize,
+    save: bool,
+) -> (Saved, FlexTensor, FlexTensor, FlexTensor) {
+    let hidden = recurrent.layout().shape()[0];
+    let four = 4 * hidden;
+    let projected = values(projected);
+    assert_eq!(projected.len(), b * t * four, "projected is [b * t, 4H]");
+    assert_eq!(keep.len(), b * t, "keep is [b, t]");
+    let n = b * t;
+    let saved_len = |len: usize| if save { len } else { 0 };
+    let mut gates = vec![0.0f32; saved_len(n * four)];
+    let mut h_in = vec![0.0f32; saved_len(n * hidden)];
+    let mut c_in = vec![0.0f32; saved_len(n * hidden)];
+    let mut tanh_c = vec![0.0f32; saved_len(n * hidden)];
+    let mut outputs = vec![0.0f32; n * hidden];
+    let mut h = values(h0).into_owned();
+    let mut c = values(c0).into_owned();
+    for step in 0..t {
+        // The cut at episode starts, as the tensor formulation does it: skipped when no
+        // sequence starts (x * 1 = x), else a multiplication by 0 or 1.
+        if (0..b).any(|s| keep[s * t + step] != 1.0) {
+            for s in 0..b {
+                let k = keep[s * t + step];
+                h[s * hidden..(s + 1) * hidden]
+                    .iter_mut()
+                    .for_each(|x| *x *= k);
+                c[s * hidden..(s + 1) * hidden]
+                    .iter_mut()
+                    .for_each(|x| *x *= k);
+            }
+        }
+        let mixed = Flex::float_matmul(flex(h.clone(), [b, hidden]), recurrent.clone());
+        let mixed = values(&mixed);
+        for s in 0..b {
+            let row = s * t + step;
+            let pre = &projected[row * four..(row + 1) * four];
+            let rec = &mixed[s * four..(s + 1) * four];
+            let (hs, hr) = (
+                s * hidden..(s + 1) * hidden,
+                row * hidden..(row + 1) * hidden,
+            );
+            if save {
+                h_in[hr.clone()].copy_from_slice(&h[hs.clone()]);
+                c_in[hr.clone()].copy_from_slice(&c[hs.clone()]);
+            }
+            for j in 0..hidden {
+                let i = sigmoid(pre[j] + rec[j]);
+                let f = sigmoid(pre[hidden + j] + rec[hidden + j]);
+                let g = (pre[2 * hidden + j] + rec[2 * hidden + j]).tanh();
+                let o = sigmoid(pre[3 * hidden + j] + rec[3 * hidden + j]);
+                let cell = f * c[s * hidden + j] + i * g;
+                let tc = cell.tanh();
+                c[s * hidden + j] = cell;
+                h[s * hidden + j] = o * tc;
+                if save {
+                    let act = &mut gates[row * four..(row + 1) * four];
+                    act[j] = i;
+                    act[hidden + j] = f;
+                    act[2 * hidden + j] = g;
+                    act[3 * hidden + j] = o;
+                    tanh_c[row * hidden + j] = tc;
+                }
+            }
+            outputs[hr].copy_from_slice(&h[hs]);
+        }
+    }
+    let saved = Saved {
+        b,
+        t,
+        hidden,
+        gates,
+        h_in,
+        c_in,
+        tanh_c,
+        keep: keep.to_vec(),
+        recurrent,
+    };
+    (
+        saved,
+        flex(outputs, [n, hidden]),
+        flex(h, [b, hidden]),
+        flex(c, [b, hidden]),
+    )
+}
+
+/// Gradients of the four inputs given the hidden states' gradient `[b * t, H]`:
+/// `(projected [b * t, 4H], recurrent [H, 4H], h0 [b, H], c0 [b, H])`.
+fn backward(
+    saved: &Saved,
+    grad_hidden: &FlexTensor,
+) -> (FlexTensor, FlexTensor, FlexTensor, FlexTensor) {
+    let Saved { b, t, hidden, .. } = *saved;
+    let four = 4 * hidden;
+    let n = b * t;
+    let grad_hidden = values(grad_hidden);
+    let recurrent_t = Flex::float_transpose(saved.recurrent.clone());
+    let mut grad_gates = vec![0.0f32; n * four];
+    let mut step_gates = vec![0.0f32; b * four];
+    let mut grad_c_in = vec![0.0f32; b * hidden];
+    let mut dh_next = vec![0.0f32; b * hidden];
+    let mut dc_next = vec![0.0f32; b * hidden];
+    for step in (0..t).rev() {
+        for s in 0..b {
+            let row = s * t + step;
+            let act = &saved.gates[row * four..(row + 1) * four];
+            let out = &mut step_gates[s * four..(s + 1) * four];
+            for j in 0..hidden {
+                let (i, f, g, o) = (
+                    act[j],
+                    act[hidden + j],
+                    act[2 * hidden + j],
+                    act[3 * hidden + j],
+                );
+                let tc = saved.tanh_c[row * hidden + j];
+                let dh = grad_hidden[row * hidden + j] + dh_next[s * hidden + j];
+                let dc = dc_next[s * hidden + j] + dh * o * (1.0 - tc * tc);
+                out[j] = dc * g * i * (1.0 - i);
+                out[hidden + j] = dc * saved.c_in[row * hidden + j] * f * (1.0 - f);
+                out[2 * hidden + j] = dc * i * (1.0 - g * g);
+                out[3 * hidden + j] = dh * tc * o * (1.0 - o);
+                grad_c_in[s * hidden + j] = dc * f;
+            }
+            grad_gates[row * four..(row + 1) * four].copy_from_slice(out);
+        }
+        let dh_in = Flex::float_matmul(flex(step_gates.clone(), [b, four]), recurrent_t.clone());
+        let dh_in = values(&dh_in);
+        for s in 0..b {
+            let k = saved.keep[s * t + step];
+            for j in 0..hidden {
+                dh_next[s * hidden + j] = dh_in[s * hidden + j] * k;
+                dc_next[s * hidden + j] = grad_c_in[s * hidden + j] * k;
+            }
+        }
+    }
+    let grad_gates = flex(grad_gates, [n, four]);
+    let h_in_t = Flex::float_transpose(flex(saved.h_in.clone(), [n, hidden]));
+    let grad_recurrent = Flex::float_matmul(h_in_t, grad_gates.clone());
+    (
+        grad_gates,
+        grad_recurrent,
+        flex(dh_next, [b, hidden]),
+        flex(dc_next, [b, hidden]),
+    )
+}
+
+/// The autodiff node of one LSTM sequence.
+#[derive(Debug)]
+struct LstmBackward;
+
+impl Backward<Flex, 4> for LstmBackward {
+    type State = Arc<Saved>;
+
+    fn backward(self, ops: Ops<Self::State, 4>, grads: &mut Gradients, _: &mut Checkpointer) {
+        let grad_hidden = grads.consume::<Flex>(&ops.node);
+        let (projected, recurrent, h0, c0) = backward(&ops.state, &grad_hidden);
+        let [p, w, h, c] = ops.parents;
+        for (parent, grad) in [(p, projected), (w, recurrent), (h, h0), (c, c0)] {
+            if let Some(node) = parent {
+                grads.register::<Flex>(node.id, grad);
+            }
+        }
+    }
+}
+
+/// The tracked path: forward on the inner tensors, then one autodiff node for the sequence.
+fn tracked(
+    projected: TrackedTensor,
+    recurrent: TrackedTensor,
+    h0: TrackedTensor,
+    c0: TrackedTensor,
+    keep: &[f32],
+    b: usize,
+    t: usize,
+) -> SequenceOutput {
+    let nodes = [projected.node(), recurrent.node(), h0.node(), c0.node()];
+    let (saved, hidden, final_h, final_c) = forward(
+        projected.primitive(),
+        recurrent.primitive().clone(),
+        h0.primitive(),
+        c0.primitive(),
+        keep,
+        b,
+        t,
+        true,
+    );
+    let hidden = match LstmBackward
+        .prepare::<NoCheckpointing>(nodes)
+        .compute_bound()
+        .stateful()
+    {
+        OpsKind::Tracked(prep) => prep.finish(Arc::new(saved), hidden),
+        OpsKind::UnTracked(prep) => prep.finish(hidden),
+    };
+    SequenceOutput {
+        hidden: Tensor::from_primitive::<Tracked>(hidden),
+        final_h: Tensor::from_primitive::<Tracked>(TrackedTensor::new(final_h)),
+        final_c: Tensor::from_primitive::<Tracked>(TrackedTensor::new(final_c)),
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::model::{Lstm, LstmState};
+    use burn::tensor::Device;
+
+    /// Deterministic values in about [-scale, scale].
+    fn wave(n: usize, seed: usize, scale: f32) -> Vec<f32> {
+        (0..n)
+            .map(|i| ((((i + seed) * 7919) % 1000) as f32 / 500.0 - 1.0) * scale)
+            .collect()
+    }
+
+    fn tensor(values: Vec<f32>, shape: [usize; 2], device: &Device) -> Tensor<2> {
+        Tensor::from_data(TensorData::new(values, shape.to_vec()), device)
+    }
+
+    fn bits(tensor: Tensor<2>) -> Vec<u32> {
+        tensor
+            .into_data()
+            .try_into_vec::<f32>()
+            .unwrap()
+            .into_iter()
+            .map(f32::to_bits)
+            .collect()
+    }
+
+    fn vec(tensor: Tensor<2>) -> Vec<f32> {
+        tensor.into_data().try_into_vec::<f32>().unwrap()
+    }
+
+    /// Sequences, steps, width and a mask with episode starts at two places.
+    const B: usize = 3;
+    const T: usize = 5;
+    const H: usize = 8;
+
+    fn keep() -> Vec<f32> {
+        let mut keep = vec![1.0; B * T];
+        keep[2] = 0.0; // sequence 0, step 2
+        keep[T] = 0.0; // sequence 1, step 0
+        keep
+    }
+
+    struct Inputs {
+        projected: Tensor<2>,
+        recurrent: Tensor<2>,
+        h0: Tensor<2>,
+        c0: Tensor<2>,
+    }
+
+    fn inputs(device: &Device, track: bool) -> Inputs {
+        let t = |v, s| {
+            let x = tensor(v, s, device);
+            if track { x.require_grad() } else { x }
+        };
+        Inputs {
+            projected: t(wave(B * T * 4 * H, 1, 2.0), [B * T, 4 * H]),
+            recurrent: t(wave(H * 4 * H, 2, 0.6), [H, 4 * H]),
+            h0: t(wave(B * H, 3, 0.9), [B, H]),
+            c0: t(wave(B * H, 4, 1.5), [B, H]),
+        }
+    }
+
+    fn reference(x: &Inputs, device: &Device) -> (Tensor<2>, LstmState) {
+        Lstm::forward_tensor_ops(
+            x.projected.clone(),
+            x.recurrent.clone(),
+            B,
+            T,
+            tensor(keep(), [B, T], device),
+            LstmState {
+                h: x.h0.clone(),
+                c: x.c0.clone(),
+            },
+        )
+    }
+
+    fn kernel(x: &Inputs) -> SequenceOutput {
+        lstm_sequence(&x.projected, &x.recurrent, &keep(), &x.h0, &x.c0, B, T)
+            .expect("Flex tensors")
+    }
+
+    #[test]
+    fn the_forward_pass_equals_the_tensor_formulation_to_the_bit() {
+        for device in [Device::flex(), Device::flex().autodiff()] {
+            let x = inputs(&device, device.is_autodiff());
+            let (hidden, state) = reference(&x, &device);
+            let out = kernel(&x);
+            assert_eq!(bits(out.hidden), bits(hidden));
+            assert_eq!(bits(out.final_h), bits(state.h));
+            assert_eq!(bits(out.final_c), bits(state.c));
+        }
+    }
+
+    #[test]
+    fn the_backward_pass_equals_burns_autodiff_of_the_tensor_formulation() {
+        let device = Device::flex().autodiff();
+        // A loss that weighs every hidden state differently.
+        let weights = tensor(
+            wave(B * T * H, 5, 1.0),
+            [B * T, H],
+            &Device::flex().autodiff(),
+        );
+        let x = inputs(&device, true);
+        let (hidden, _) = reference(&x, &device);
+        let expected = (hidden * weights.clone()).sum().backward();
+        let y = inputs(&device, true);
+        let out = kernel(&y);
+        let got = (out.hidden * weights).sum().backward();
+        for (name, a, b) in [
+            ("projected", &x.projected, &y.projected),
+            ("recurrent", &x.recurrent, &y.recurrent),
+            ("h0", &x.h0, &y.h0),
+            ("c0", &x.c0, &y.c0),
+        ] {
+            let want = vec(a.grad(&expected).unwrap());
+            let have = vec(b.grad(&got).unwrap());
+            assert_eq!(want.len(), have.len());
+            for (k, (w, h)) in want.iter().zip(&have).enumerate() {
+                assert!(
+                    (w - h).abs() <= 1e-5 + 1e-5 * w.abs(),
+                    "d/d {name}[{k}]: kernel {h} vs autodiff {w}"
+                );
+            }
+            // The test would pass vacuously on all-zero gradients.
+            assert!(want.iter().any(|v| v.abs() > 1e-3), "{name} has a gradient");
+        }
+        // The episode start cuts sequence 1's initial state off entirely.
+        let dh0 = vec(y.h0.grad(&got).unwrap());
+        assert!(dh0[H..2 * H].iter().all(|&v| v == 0.0));
+    }
+
+    #[test]
+    fn untracked_inputs_give_no_autodiff_node_and_the_same_values() {
+        let device = Device::flex().autodiff();
+        let x = inputs(&device, false);
+        let out = kernel(&x);
+        let (hidden, _) = reference(&x, &device);
+        assert_eq!(bits(out.hidden), bits(hidden));
+    }
+}
