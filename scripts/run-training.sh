@@ -17,7 +17,14 @@ cargo build --release --locked -p activepose-cli
 bin="${CARGO_TARGET_DIR:-target}/release/activepose"
 resume=()
 if [ -f "$run/metrics.csv" ]; then resume=(--resume); fi
-"$bin" train --config "$config" --out "$run" "${resume[@]}"
+# A finished run is only published again: resuming it would record a no-op invocation as the
+# run's command and wall time.
+finished="$(python3 -c 'import json, sys; print(json.load(open(sys.argv[1])).get("finished", False))' "$run/summary.json" 2>/dev/null || echo False)"
+if [ "$finished" = True ]; then
+  echo "$run is finished: publishing it" >&2
+else
+  "$bin" train --config "$config" --out "$run" "${resume[@]}"
+fi
 
 mkdir -p "$out/checkpoint"
 checkpoint="$run/checkpoints/$(cat "$run/checkpoints/latest")"
@@ -45,6 +52,20 @@ for m in methods:
     mean = lambda key: sum(float(r[key]) for r in found if math.isfinite(float(r[key]))) / max(1, sum(1 for r in found if math.isfinite(float(r[key]))))
     lines.append(f"| {m} | {len(mine)} | {len(never)} | {mean('mpjpe_mm'):.1f} | {mean('success_rate_200mm'):.3f} |")
 acquisition = "\n".join(lines)
+
+# Where the learned methods stand against the rule-based formation: the ratio of their MPJPEs
+# (each the mean over the people counts of the per-count means, as the table above), against
+# the paper's 0.81 for its method.
+summary = list(csv.DictReader(open(f"{out}/eval/summary.csv")))
+def mean_mpjpe(method):
+    values = [float(r["mpjpe_mm_mean"]) for r in summary if r["method"] == method]
+    return sum(values) / len(values) if values else math.nan
+scripted = {"Fixed", "Rule-based", "Random", "Oracle"}
+learned = [m for m in dict.fromkeys(r["method"] for r in summary) if m not in scripted]
+standing = " ".join(
+    f"{m}: {mean_mpjpe(m) / mean_mpjpe('Rule-based'):.2f} of the rule-based formation's MPJPE (the paper: 0.81 for its method)."
+    for m in learned
+)
 command = open(f"{out}/command.txt").read().strip()
 text = f"""# Training run `{name}`
 
@@ -72,6 +93,8 @@ and figures).
 {brief}
 ```
 
+{standing}
+
 Full tables: [`eval/summary.md`](eval/summary.md).
 
 Episodes in which the target was never reconstructed (no two cameras saw it at once for the
@@ -89,7 +112,7 @@ if start in readme and end in readme:
     _, tail = rest.split(end, 1)
     block = (f"{start}\n{s['env_steps']:,} env steps, seed {s['seed']}, "
              f"{s['total_train_time_s'] / 60:.0f} minutes of training on {s['threads']} threads of {s['machine']}; "
-             f"evaluated with `{eval_config}` (greedy actions, formation starts):\n\n```text\n{brief}\n```\n{end}")
+             f"evaluated with `{eval_config}` (greedy actions, formation starts):\n\n```text\n{brief}\n```\n\n{standing}\n{end}")
     open("README.md", "w").write(head + block + tail)
 PY
 echo "wrote $out"
