@@ -39,6 +39,13 @@ pub trait Policy {
     /// The actions for the current step, from the environment (scripted policies read its
     /// world; learned ones read `observations`).
     fn act(&mut self, env: &CrowdPoseEnv, observations: &[Vec<f32>]) -> Vec<Vec<usize>>;
+    /// Each camera's prediction, made by the last [`Policy::act`], of where the target's
+    /// centre will be after the step those actions start: `(x, y)` in the world frame,
+    /// metres, one per agent. `None` for policies that do not predict (every scripted one);
+    /// learned policies answer from their target-MDN head.
+    fn predicted_target(&self) -> Option<Vec<[f32; 2]>> {
+        None
+    }
 }
 
 fn components(env: &CrowdPoseEnv) -> usize {

@@ -4,14 +4,16 @@ use std::path::PathBuf;
 
 use activepose_eval::plots::write_figures;
 use activepose_eval::{
-    EvalConfig, EvalError, episodes_csv, histograms_csv, pooled_behaviour, run_sweep, summarize,
-    summary_csv, summary_markdown,
+    EpisodeRow, EvalConfig, EvalError, PolicyLoader, Rank, Team, best_and_worst, episodes_csv,
+    histograms_csv, pooled_behaviour, replay_episode, run_sweep, summarize, summary_csv,
+    summary_markdown,
 };
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::input::InputError;
 use crate::output::write_atomically;
+use crate::recording::{EpisodeRecord, Recording, StepRecord};
 
 /// Run every method x scene x team x people x seed of a sweep (episodes in parallel) and write
 /// `episodes.csv`, `summary.csv`, `summary.md`, `histograms.csv`, the figures (PNG and SVG),
@@ -32,6 +34,12 @@ pub struct Args {
     /// component) or `sampled` (from the policy's distribution, seeded per episode).
     #[arg(long, value_enum, default_value_t = LearnedActions::Greedy)]
     pub learned_actions: LearnedActions,
+    /// Keep recordings of each method's N best and N worst episodes (by target MPJPE; an
+    /// episode that never reconstructed a joint is the worst): they are run again, recorded
+    /// and written to `OUT/recordings/<method>-<best|worst>-<scene>-<team>-<people>h-seed<S>.json`
+    /// (docs/recording.md), for `activepose view`.
+    #[arg(long, value_name = "N", default_value_t = 0)]
+    pub keep_recordings: usize,
 }
 
 /// `--learned-actions` values.
@@ -159,6 +167,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         write_atomically(&args.out.join(file), content)?;
     }
     let figures = write_figures(&args.out, &rows, &config)?;
+    let kept = keep_recordings(args, &config, &loader, &rows, &command)?;
     print!("{}", brief_table(&summary, &config));
     println!(
         "{} episodes and {} figures written to {}",
@@ -166,5 +175,140 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         figures.len(),
         args.out.display()
     );
+    if kept > 0 {
+        println!(
+            "{kept} recordings written to {} (view one with `activepose view FILE`)",
+            args.out.join("recordings").display()
+        );
+    }
     Ok(())
+}
+
+/// The file name of a kept recording (without `.json`): lower-case letters, digits and `-`.
+fn recording_name(rank: Rank, row: &EpisodeRow) -> String {
+    let slug = |text: &str| {
+        let mut out = String::new();
+        for c in text.chars() {
+            if c.is_ascii_alphanumeric() {
+                out.push(c.to_ascii_lowercase());
+            } else if !out.ends_with('-') {
+                out.push('-');
+            }
+        }
+        out.trim_matches('-').to_owned()
+    };
+    let team = match row.team {
+        Team::Formation(n) => format!("{n}cams"),
+        Team::Topology(_) => row.team.label(),
+    };
+    format!(
+        "{}-{}-{}-{team}-{}h-seed{}",
+        slug(row.method.name()),
+        rank.key(),
+        slug(&row.scene),
+        row.humans,
+        row.seed
+    )
+}
+
+/// Runs each method's `--keep-recordings` best and worst episodes again with a recorder and
+/// writes their recordings; returns how many.
+fn keep_recordings(
+    args: &Args,
+    config: &EvalConfig,
+    loader: &dyn PolicyLoader,
+    rows: &[EpisodeRow],
+    command: &str,
+) -> anyhow::Result<usize> {
+    let chosen = best_and_worst(rows, args.keep_recordings);
+    if chosen.is_empty() {
+        return Ok(0);
+    }
+    let folder = args.out.join("recordings");
+    std::fs::create_dir_all(&folder).with_context(|| format!("creating {}", folder.display()))?;
+    for (rank, row) in &chosen {
+        let mut recording: Option<Recording> = None;
+        let mut failure = None;
+        replay_episode(config, Some(loader), row, &mut |step| {
+            if failure.is_some() {
+                return;
+            }
+            if recording.is_none() {
+                match Recording::new(step.world, command.to_owned(), row.method.name().to_owned()) {
+                    Ok(mut fresh) => {
+                        fresh.episodes.push(EpisodeRecord {
+                            seed: row.seed,
+                            steps: Vec::new(),
+                        });
+                        recording = Some(fresh);
+                    }
+                    Err(e) => {
+                        failure = Some(e);
+                        return;
+                    }
+                }
+            }
+            if let Some(episode) = recording.as_mut().and_then(|r| r.episodes.last_mut()) {
+                episode.steps.push(StepRecord::new(
+                    step.world,
+                    step.report,
+                    step.actions,
+                    step.rewards.iter().map(|&r| f64::from(r)).collect(),
+                    step.scored_estimate,
+                    step.predicted_target.clone(),
+                ));
+            }
+        })
+        .with_context(|| format!("running {} seed {} again", row.method.name(), row.seed))?;
+        if let Some(e) = failure {
+            return Err(e);
+        }
+        let recording = recording.context("the episode ran no step")?;
+        let path = folder.join(format!("{}.json", recording_name(*rank, row)));
+        crate::output::write_json_compact(&recording, &path)?;
+    }
+    Ok(chosen.len())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use activepose_eval::Method;
+    use activepose_eval::behaviour::BehaviourHistograms;
+
+    #[test]
+    fn kept_recordings_have_plain_file_names() {
+        let row = EpisodeRow {
+            method: Method::FixedRansacTs,
+            scene: "school_gym".into(),
+            team: Team::Formation(5),
+            cameras: 5,
+            humans: 6,
+            seed: 3,
+            steps: 10,
+            mpjpe_mm: 50.0,
+            success_rate_200mm: 1.0,
+            pck3d_150mm: 1.0,
+            lost_joint_ratio: 0.0,
+            min_camera_human_distance_m: 2.0,
+            team_reward_mean: 0.5,
+            behaviour: BehaviourHistograms::default(),
+        };
+        assert_eq!(
+            recording_name(Rank::Worst, &row),
+            "fixed-ransac-ts-worst-school-gym-5cams-6h-seed3"
+        );
+        let learned = EpisodeRow {
+            method: Method::Learned {
+                name: "MAPPO+CTCR (ours)".into(),
+                checkpoint: "x".into(),
+            },
+            team: Team::Topology(activepose_sim::drone::Topology::Octagon8),
+            ..row
+        };
+        assert_eq!(
+            recording_name(Rank::Best, &learned),
+            "mappo-ctcr-ours-best-school-gym-octagon8-6h-seed3"
+        );
+    }
 }

@@ -50,7 +50,7 @@ pub struct RawInput {
 }
 
 /// One camera: `x_cam = R x_world + t`, pixel `= K x_cam / z`.
-#[derive(Debug, Serialize, Deserialize)]
+#[derive(Debug, Clone, Serialize, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RawCamera {
     /// Intrinsics, row major, pixels.

@@ -10,10 +10,13 @@ mod eval_command;
 mod flags;
 mod input;
 mod output;
+mod recording;
 mod simulate_command;
 mod synth_command;
 mod train_command;
 mod triangulate_command;
+mod view_command;
+mod viewer;
 
 use std::process::ExitCode;
 
@@ -54,6 +57,9 @@ enum Command {
     Calibrate(calibrate_command::Args),
     /// Measure the speed of the core computations.
     Bench(bench::Args),
+    /// Show a recording in the Rerun viewer (builds with the `viewer` feature).
+    #[command(long_about = view_command::LONG_ABOUT)]
+    View(view_command::Args),
 }
 
 fn main() -> ExitCode {
@@ -67,6 +73,7 @@ fn main() -> ExitCode {
         Command::Train(args) => train_command::run(&args),
         Command::Calibrate(args) => calibrate_command::run(&args),
         Command::Bench(args) => bench::run(&args),
+        Command::View(args) => view_command::run(&args),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -11,6 +11,8 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
+use crate::recording::{EpisodeRecord, Recording, StepRecord};
+
 use crate::calibrate_command::DetectorModel;
 use activepose_baselines::Policy;
 use activepose_env::{CrowdPoseEnv, EnvConfig};
@@ -69,63 +71,14 @@ pub struct Args {
     /// Write a recording of every step here (format: docs/recording.md).
     #[arg(long)]
     pub record: Option<std::path::PathBuf>,
-}
-
-/// A recording (docs/recording.md).
-#[derive(Debug, Serialize)]
-struct Recording {
-    format: &'static str,
-    scene: String,
-    command: String,
-    world: WorldConfig,
-    episodes: Vec<EpisodeRecord>,
-}
-
-#[derive(Debug, Serialize)]
-struct EpisodeRecord {
-    seed: u64,
-    steps: Vec<StepRecord>,
-}
-
-#[derive(Debug, Serialize)]
-struct StepRecord {
-    step: usize,
-    actions: Vec<Vec<usize>>,
-    cameras: Vec<crate::input::RawCamera>,
-    detections: Vec<Vec<DetectionRecord>>,
-    people: Vec<Vec<[f32; 3]>>,
-    target_estimate: Vec<Option<[f32; 3]>>,
-    team_reward: f64,
-    rewards: Vec<f64>,
-    shapley: Vec<f64>,
-    ctcr: Vec<f64>,
-}
-
-#[derive(Debug, Serialize)]
-struct DetectionRecord {
-    identity: usize,
-    true_identity: usize,
-    keypoints: Vec<[f32; 3]>,
-    visible: Vec<bool>,
-    bbox: [f32; 4],
-}
-
-fn camera_record(drone: &activepose_sim::drone::Drone) -> crate::input::RawCamera {
-    let camera = drone.camera();
-    let rows = |m: glam::Mat3| {
-        m.transpose()
-            .to_cols_array_2d()
-            .map(|row| row.map(f64::from))
-    };
-    crate::input::RawCamera {
-        k: rows(camera.intrinsics.image_from_camera()),
-        r: rows(camera.camera_from_world.rotation),
-        t: camera
-            .camera_from_world
-            .translation
-            .to_array()
-            .map(f64::from),
-    }
+    /// Open the first episode in the Rerun viewer when the run ends (as `activepose view`
+    /// would open the recording; needs a build with the `viewer` feature). The viewer flags
+    /// below apply only with `--view`.
+    #[arg(long)]
+    pub view: bool,
+    /// With `--view`: how to show it.
+    #[command(flatten)]
+    pub viewer: crate::view_command::ViewerFlags,
 }
 
 /// `--topology` values.
@@ -200,6 +153,14 @@ struct Report {
     team_reward_mean: f64,
 }
 
+/// One step as driven: the actions taken, the world's report, and the policy's prediction of
+/// the target's centre after the step (learned policies only).
+struct Stepped {
+    actions: Vec<Vec<usize>>,
+    report: activepose_sim::world::StepReport,
+    predicted: Option<Vec<[f32; 2]>>,
+}
+
 /// What steps the world: scripted cameras on the world itself, or a learned policy through
 /// the environment (which builds its observations).
 enum Driver {
@@ -234,12 +195,13 @@ impl Driver {
         Ok(())
     }
 
+    /// Steps the world.
     fn step(
         &mut self,
         choice: &PolicyArg,
         cams: usize,
         rng: &mut ChaCha8Rng,
-    ) -> anyhow::Result<(Vec<Vec<usize>>, activepose_sim::world::StepReport)> {
+    ) -> anyhow::Result<Stepped> {
         match self {
             Driver::Scripted(world) => {
                 let actions: Vec<Vec<usize>> = (0..cams)
@@ -249,7 +211,11 @@ impl Driver {
                     })
                     .collect();
                 let report = world.step(&actions)?;
-                Ok((actions, report))
+                Ok(Stepped {
+                    actions,
+                    report,
+                    predicted: None,
+                })
             }
             Driver::Learned {
                 env,
@@ -257,9 +223,14 @@ impl Driver {
                 observations,
             } => {
                 let actions = policy.act(env, observations);
+                let predicted = policy.predicted_target();
                 let (step, report) = env.step_with_report(&actions)?;
                 *observations = step.observations;
-                Ok((actions, report))
+                Ok(Stepped {
+                    actions,
+                    report,
+                    predicted,
+                })
             }
         }
     }
@@ -273,6 +244,12 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     let scene = Arc::new(flags::scene(&args.scene)?);
     let policy = PolicyArg::parse(&args.policy);
     flags::check_range("humans", [args.humans], 1..=7)?;
+    if args.view {
+        // Before the run, not after it: a build without the viewer says so at once.
+        crate::view_command::check_available()?;
+    } else {
+        args.viewer.check_unused("--view")?;
+    }
     flags::check_at_least("episodes", [args.episodes], 1)?;
     flags::check_at_least("steps", [args.steps], 1)?;
     flags::check_positive_at_most("formation-scale", args.formation_scale, 3.0)?;
@@ -363,13 +340,15 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     let mut closest = f32::INFINITY;
     let mut reward_sum = 0.0;
     let mut frames = 0usize;
-    let mut recording = args.record.as_ref().map(|_| Recording {
-        format: "activepose-recording/1",
-        scene: driver.world().scene().config.name.clone(),
-        command: std::env::args().collect::<Vec<_>>().join(" "),
-        world: driver.world().config().clone(),
-        episodes: Vec::new(),
-    });
+    let mut recording = if args.record.is_some() || args.view {
+        Some(Recording::new(
+            driver.world(),
+            std::env::args().collect::<Vec<_>>().join(" "),
+            args.policy.clone(),
+        )?)
+    } else {
+        None
+    };
     for episode in 0..args.episodes {
         let seed = args.seed + episode as u64;
         driver.reset(seed)?;
@@ -382,49 +361,21 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         let mut policy_rng = ChaCha8Rng::seed_from_u64(seed);
         policy_rng.set_stream(9);
         for _ in 0..args.steps {
-            let (actions, report) = driver.step(&policy, cams, &mut policy_rng)?;
-            let world = driver.world();
+            let Stepped {
+                actions,
+                report,
+                predicted,
+            } = driver.step(&policy, cams, &mut policy_rng)?;
             if let Some(recording) = &mut recording {
-                let record = StepRecord {
-                    step: report.step,
-                    cameras: world.drones().iter().map(camera_record).collect(),
-                    detections: report
-                        .detections
-                        .iter()
-                        .map(|list| {
-                            list.iter()
-                                .map(|d| DetectionRecord {
-                                    identity: d.identity.0,
-                                    true_identity: d.true_identity.0,
-                                    keypoints: d
-                                        .keypoints
-                                        .iter()
-                                        .map(|k| [k.uv_px.x, k.uv_px.y, k.confidence])
-                                        .collect(),
-                                    visible: d.visible.to_vec(),
-                                    bbox: d.bbox,
-                                })
-                                .collect()
-                        })
-                        .collect(),
-                    people: world
-                        .crowd()
-                        .people()
-                        .iter()
-                        .map(|p| p.pose.joints.iter().map(|j| j.to_array()).collect())
-                        .collect(),
-                    target_estimate: report
-                        .target_estimate
-                        .iter()
-                        .map(|p| p.map(|p| p.to_array()))
-                        .collect(),
-                    team_reward: report.team_reward,
-                    // Scripted runs report CTCR as each camera's reward.
-                    rewards: report.ctcr.clone(),
-                    shapley: report.shapley.clone(),
-                    ctcr: report.ctcr.clone(),
-                    actions: actions.clone(),
-                };
+                // Scripted runs report CTCR as each camera's reward.
+                let record = StepRecord::new(
+                    driver.world(),
+                    &report,
+                    &actions,
+                    report.ctcr.clone(),
+                    &report.target_estimate,
+                    predicted,
+                );
                 if let Some(episode) = recording.episodes.last_mut() {
                     episode.steps.push(record);
                 }
@@ -443,6 +394,10 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     if let (Some(recording), Some(path)) = (&recording, &args.record) {
         crate::output::write_json_compact(recording, path)?;
     }
+    let viewer = match (&recording, args.view) {
+        (Some(recording), true) => Some(recording),
+        _ => None,
+    };
     let summary = metrics.summary();
     let pck150 = summary
         .pck3d
@@ -481,6 +436,9 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             report.min_camera_human_distance_m,
             report.steps
         );
+    }
+    if let Some(recording) = viewer {
+        crate::view_command::show(recording, 0, &args.viewer)?;
     }
     Ok(())
 }

@@ -10,7 +10,8 @@ use activepose_pose::metrics::{FrameMetrics, LostJoints, MetricAccumulator};
 use activepose_pose::skeleton::JOINT_COUNT;
 use activepose_pose::triangulation::TriangulationConfig;
 use activepose_sim::scene::Scene;
-use activepose_sim::world::{AimSource, WorldConfig};
+use activepose_sim::world::{AimSource, StepReport, World, WorldConfig};
+use glam::Vec3;
 use serde::{Deserialize, Serialize};
 
 use crate::behaviour::{Behaviour, BehaviourHistograms, CameraSample};
@@ -54,6 +55,26 @@ impl EpisodeRow {
     pub fn behaviour_mean(&self, behaviour: Behaviour) -> f64 {
         self.behaviour.get(behaviour).mean()
     }
+}
+
+/// One step of an episode as it ran, handed to an observer (see [`crate::replay_episode`]):
+/// enough to record it.
+#[derive(Debug)]
+pub struct ObservedStep<'a> {
+    /// The world after the step.
+    pub world: &'a World,
+    /// The world's full report of the step (detections, rewards, ...).
+    pub report: &'a StepReport,
+    /// Each camera's action this step, one index per component.
+    pub actions: &'a [Vec<usize>],
+    /// What each camera received as its reward.
+    pub rewards: &'a [f32],
+    /// The target estimate the episode is scored on, metres (`None`: lost): the report's,
+    /// or its temporally smoothed version for [`Method::FixedRansacTs`].
+    pub scored_estimate: &'a [Option<Vec3>],
+    /// The policy's prediction of the target's centre after this step, per camera, made when
+    /// it chose `actions` (see [`activepose_baselines::Policy::predicted_target`]).
+    pub predicted_target: Option<Vec<[f32; 2]>>,
 }
 
 /// Where one episode runs.
@@ -126,11 +147,12 @@ fn env_config(setting: &Setting<'_>, config: &EvalConfig) -> EnvConfig {
     }
 }
 
-/// Runs one episode.
+/// Runs one episode, showing each step to `observe` when given.
 pub(crate) fn run_episode(
     setting: &Setting<'_>,
     config: &EvalConfig,
     loader: Option<&dyn PolicyLoader>,
+    mut observe: Option<&mut dyn FnMut(&ObservedStep<'_>)>,
 ) -> Result<EpisodeRow, EvalError> {
     let seed = setting.seed;
     let mut env = CrowdPoseEnv::new(setting.scene.clone(), env_config(setting, config), seed)?;
@@ -148,7 +170,7 @@ pub(crate) fn run_episode(
     let (mut closest, mut reward, mut steps) = (f32::INFINITY, 0.0, 0);
     loop {
         let actions = policy.act(&env, &observations);
-        let step = env.step(&actions)?;
+        let (step, report) = env.step_with_report(&actions)?;
         let estimate: Vec<_> = match &mut smoother {
             Some(smoother) => smoother
                 .step(&step.target_estimate, dt)
@@ -159,6 +181,16 @@ pub(crate) fn run_episode(
             &FrameMetrics::new(&estimate, &step.target_truth, LostJoints::Exclude)
                 .expect("14 joints"),
         );
+        if let Some(observe) = observe.as_mut() {
+            observe(&ObservedStep {
+                world: env.world(),
+                report: &report,
+                actions: &actions,
+                rewards: &step.rewards,
+                scored_estimate: &estimate,
+                predicted_target: policy.predicted_target(),
+            });
+        }
         let cameras: Vec<CameraSample> = env
             .world()
             .drones()

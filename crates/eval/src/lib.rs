@@ -24,6 +24,7 @@ pub mod behaviour;
 mod config;
 mod episode;
 pub mod plots;
+mod replay;
 mod summary;
 
 use std::path::Path;
@@ -36,7 +37,8 @@ use rayon::prelude::*;
 use thiserror::Error;
 
 pub use config::{EvalConfig, Method, Team};
-pub use episode::EpisodeRow;
+pub use episode::{EpisodeRow, ObservedStep};
+pub use replay::{Rank, best_and_worst, replay_episode};
 pub use summary::{
     SummaryRow, episodes_csv, histograms_csv, mean_std, pooled_behaviour, summarize, summary_csv,
     summary_markdown,
@@ -142,7 +144,7 @@ pub fn run_sweep(
     }
     jobs.par_iter()
         .map(|setting| {
-            let row = episode::run_episode(setting, config, loader)?;
+            let row = episode::run_episode(setting, config, loader, None)?;
             progress(&row);
             Ok(row)
         })

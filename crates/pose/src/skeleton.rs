@@ -104,6 +104,36 @@ impl Joint {
     }
 }
 
+/// The skeleton's bones as pairs of joint indices (for drawing): shoulders, arms, torso
+/// sides, hips, legs, eyes, and each shoulder to the eye on its side.
+pub const BONES: [(usize, usize); 15] = {
+    use Joint::*;
+    let pairs = [
+        (LeftShoulder, RightShoulder),
+        (LeftShoulder, LeftElbow),
+        (LeftElbow, LeftWrist),
+        (RightShoulder, RightElbow),
+        (RightElbow, RightWrist),
+        (LeftShoulder, LeftHip),
+        (RightShoulder, RightHip),
+        (LeftHip, RightHip),
+        (LeftHip, LeftKnee),
+        (LeftKnee, LeftAnkle),
+        (RightHip, RightKnee),
+        (RightKnee, RightAnkle),
+        (LeftEye, RightEye),
+        (LeftShoulder, LeftEye),
+        (RightShoulder, RightEye),
+    ];
+    let mut out = [(0, 0); 15];
+    let mut i = 0;
+    while i < pairs.len() {
+        out[i] = (pairs[i].0 as usize, pairs[i].1 as usize);
+        i += 1;
+    }
+    out
+};
+
 /// The evaluated joints of one side of the body.
 #[derive(Debug, Clone, Copy, PartialEq)]
 #[expect(missing_docs, reason = "the field names are the joint names")]
@@ -187,6 +217,32 @@ mod tests {
         assert_eq!(Joint::LeftShoulder.coco_index(), 5);
         assert_eq!(Joint::RightAnkle.coco_index(), 16);
         assert_eq!(Joint::RightEye.coco_index(), 2);
+    }
+
+    #[test]
+    fn bones_connect_every_joint_and_mirror_onto_each_other() {
+        let mut reached = [false; JOINT_COUNT];
+        reached[0] = true;
+        for _ in 0..JOINT_COUNT {
+            for &(a, b) in &BONES {
+                if reached[a] || reached[b] {
+                    reached[a] = true;
+                    reached[b] = true;
+                }
+            }
+        }
+        assert!(reached.iter().all(|&r| r), "one connected skeleton");
+        for &(a, b) in &BONES {
+            assert_ne!(a, b);
+            let (ma, mb) = (
+                Joint::ALL[a].mirrored().index(),
+                Joint::ALL[b].mirrored().index(),
+            );
+            assert!(
+                BONES.contains(&(ma, mb)) || BONES.contains(&(mb, ma)),
+                "the mirror of bone ({a}, {b})"
+            );
+        }
     }
 
     #[test]

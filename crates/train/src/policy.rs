@@ -40,6 +40,8 @@ pub struct LearnedPolicy {
     c: Vec<f32>,
     first_step: bool,
     predictions: Vec<[f32; 2]>,
+    /// `predictions` in the world frame, metres.
+    predictions_m: Vec<[f32; 2]>,
 }
 
 impl LearnedPolicy {
@@ -60,6 +62,7 @@ impl LearnedPolicy {
             c: Vec::new(),
             first_step: true,
             predictions: Vec::new(),
+            predictions_m: Vec::new(),
         })
     }
 
@@ -98,6 +101,16 @@ impl LearnedPolicy {
     }
 }
 
+/// A normalised position back in metres: the inverse of the state's normalisation
+/// (`activepose_env::observation`), `x = lo + (p + 1) (hi - lo) / 2` per axis of the walking
+/// area `area`.
+fn area_from_normalised(p: [f32; 2], area: &activepose_sim::scene::Rect) -> [f32; 2] {
+    [0, 1].map(|axis| {
+        let (lo, hi) = (area.min[axis], area.max[axis]);
+        lo + (p[axis] + 1.0) * (hi - lo) / 2.0
+    })
+}
+
 impl Policy for LearnedPolicy {
     fn name(&self) -> &str {
         &self.name
@@ -108,6 +121,8 @@ impl Policy for LearnedPolicy {
         self.h.clear();
         self.c.clear();
         self.first_step = true;
+        self.predictions.clear();
+        self.predictions_m.clear();
     }
 
     fn act(&mut self, env: &CrowdPoseEnv, observations: &[Vec<f32>]) -> Vec<Vec<usize>> {
@@ -133,6 +148,12 @@ impl Policy for LearnedPolicy {
             .chunks(crate::mdn::MDN_OUTPUTS)
             .map(predict)
             .collect();
+        let area = &env.world().scene().config.area;
+        self.predictions_m = self
+            .predictions
+            .iter()
+            .map(|&p| area_from_normalised(p, area))
+            .collect();
         (0..agents)
             .map(|agent| {
                 let mut logits = out.logits[agent * logits_len..(agent + 1) * logits_len].to_vec();
@@ -151,6 +172,10 @@ impl Policy for LearnedPolicy {
             })
             .collect()
     }
+
+    fn predicted_target(&self) -> Option<Vec<[f32; 2]>> {
+        (!self.predictions_m.is_empty()).then(|| self.predictions_m.clone())
+    }
 }
 
 /// Builds [`LearnedPolicy`]s for `activepose eval` (`Method::Learned`).
@@ -167,5 +192,26 @@ impl PolicyLoader for CheckpointLoader {
             LearnedPolicy::load(checkpoint, &name, self.choice).map_err(|e| e.to_string())?;
         policy.check_fits(env)?;
         Ok(Box::new(policy))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use activepose_sim::scene::Rect;
+
+    #[test]
+    fn normalised_predictions_land_back_in_the_walking_area() {
+        let area = Rect {
+            min: [-4.0, -2.0],
+            max: [6.0, 2.0],
+        };
+        assert_eq!(area_from_normalised([-1.0, -1.0], &area), [-4.0, -2.0]);
+        assert_eq!(area_from_normalised([1.0, 1.0], &area), [6.0, 2.0]);
+        assert_eq!(area_from_normalised([0.0, 0.5], &area), [1.0, 1.0]);
+        // The inverse of the state's normalisation, (x - lo) / ((hi - lo) / 2) - 1.
+        let x = 2.5f32;
+        let p = (x - area.min[0]) / ((area.max[0] - area.min[0]) / 2.0) - 1.0;
+        assert!((area_from_normalised([p, 0.0], &area)[0] - x).abs() < 1e-6);
     }
 }

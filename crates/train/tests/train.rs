@@ -167,6 +167,28 @@ fn a_smoke_run_writes_its_files_with_finite_losses() {
         obs = env.step(&actions).unwrap().observations;
     }
     assert_eq!(policy.target_predictions().len(), 2);
+    // The same predictions in metres, for the viewer: one per camera, finite, the inverse of
+    // the state's normalisation over the walking area.
+    let area = &env.world().scene().config.area;
+    let metres = policy
+        .predicted_target()
+        .expect("a learned policy predicts");
+    assert_eq!(metres.len(), 2);
+    for (m, p) in metres.iter().zip(policy.target_predictions()) {
+        for axis in 0..2 {
+            let (lo, hi) = (area.min[axis], area.max[axis]);
+            let back = (m[axis] - lo) / ((hi - lo) / 2.0) - 1.0;
+            assert!(
+                m[axis].is_finite() && (back - p[axis]).abs() < 1e-4,
+                "{m:?} vs {p:?}"
+            );
+        }
+    }
+    policy.reset(5);
+    assert!(
+        policy.predicted_target().is_none(),
+        "a reset forgets the last prediction"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

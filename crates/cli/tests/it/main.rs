@@ -6,6 +6,9 @@ use std::process::{Command, Output};
 
 use serde_json::Value;
 
+#[cfg(feature = "viewer")]
+mod viewer;
+
 fn activepose(args: &[&str]) -> Output {
     Command::new(env!("CARGO_BIN_EXE_activepose"))
         .args(args)
@@ -364,8 +367,16 @@ fn recording_rechecks_with_ctcr() {
     );
     let recording: Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
     assert_eq!(recording["format"], "activepose-recording/1");
+    assert_eq!(recording["scene_config"]["name"], "blank");
+    assert_eq!(recording["image_sizes"][2], serde_json::json!([320, 240]));
+    assert_eq!(recording["policy"], "fixed");
     let steps = recording["episodes"][0]["steps"].as_array().unwrap();
     assert_eq!(steps.len(), 6);
+    assert!(steps[0]["min_camera_human_distance_m"].as_f64().unwrap() > 0.0);
+    assert!(
+        steps[0].get("predicted_target").is_none(),
+        "fixed cameras predict nothing"
+    );
     for step in steps {
         // Rebuild the target's views from the recording and score them with `ctcr`.
         let views: Vec<Value> = step["detections"]
@@ -483,11 +494,36 @@ fn eval_writes_every_table() {
         "--out",
         out.to_str().unwrap(),
         "--quiet",
+        "--keep-recordings",
+        "1",
     ]);
     assert!(
         run.status.success(),
         "{}",
         String::from_utf8_lossy(&run.stderr)
+    );
+    // Each method's best and worst of its 4 episodes, recorded.
+    let mut kept: Vec<String> = std::fs::read_dir(out.join("recordings"))
+        .unwrap()
+        .map(|e| e.unwrap().file_name().to_string_lossy().into_owned())
+        .collect();
+    kept.sort();
+    assert_eq!(kept.len(), 4, "{kept:?}");
+    assert!(
+        kept[0].starts_with("fixed-best-blank-") && kept[0].ends_with(".json"),
+        "{kept:?}"
+    );
+    assert!(
+        kept.iter()
+            .any(|k| k.starts_with("rule-based-worst-blank-")),
+        "{kept:?}"
+    );
+    let text = std::fs::read_to_string(out.join("recordings").join(&kept[0])).unwrap();
+    let recording: Value = serde_json::from_str(&text).unwrap();
+    assert_eq!(recording["policy"], "Fixed");
+    assert_eq!(
+        recording["episodes"][0]["steps"].as_array().unwrap().len(),
+        8
     );
     let episodes = std::fs::read_to_string(out.join("episodes.csv")).unwrap();
     assert_eq!(
@@ -629,6 +665,7 @@ fn train_then_fly_and_evaluate_the_checkpoint() {
     ]));
     assert_eq!(flown["steps"], 8);
     assert_eq!(flown["cams"], 2);
+    let recorded = dir.join("learned.json");
     let out = activepose(&[
         "simulate",
         "--policy",
@@ -639,8 +676,21 @@ fn train_then_fly_and_evaluate_the_checkpoint() {
         "3",
         "--episodes",
         "1",
+        "--record",
+        recorded.to_str().unwrap(),
     ]);
     assert!(out.status.success());
+    // The learned policy's target-MDN predictions, in metres near the walking area.
+    let recording: Value =
+        serde_json::from_str(&std::fs::read_to_string(&recorded).unwrap()).unwrap();
+    for step in recording["episodes"][0]["steps"].as_array().unwrap() {
+        let predicted = step["predicted_target"].as_array().unwrap();
+        assert_eq!(predicted.len(), 2);
+        for xy in predicted {
+            let [x, y] = [0, 1].map(|a| xy[a].as_f64().unwrap());
+            assert!(x.abs() < 50.0 && y.abs() < 50.0, "{xy}");
+        }
+    }
 
     let eval = dir.join("eval.toml");
     std::fs::write(
@@ -688,4 +738,30 @@ fn bench_train_reports_the_trainer_figures() {
             "{key}: {report}"
         );
     }
+}
+
+#[cfg(not(feature = "viewer"))]
+#[test]
+fn view_says_how_to_build_the_viewer() {
+    let dir = scratch("no-viewer");
+    let out = activepose(&["view", dir.join("rec.json").to_str().unwrap()]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("without the `viewer` feature") && stderr.contains("--features viewer"),
+        "{stderr}"
+    );
+    let out = activepose(&["simulate", "--steps", "1", "--episodes", "1", "--view"]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && stderr.contains("`viewer` feature"),
+        "{stderr}"
+    );
+    let out = activepose(&["simulate", "--steps", "1", "--episodes", "1", "--at-end"]);
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    assert!(
+        stderr.contains("--at-end") && stderr.contains("--view"),
+        "{stderr}"
+    );
 }
