@@ -26,7 +26,8 @@ fi
 if command -v apt-get >/dev/null && ! dpkg -s mesa-vulkan-drivers >/dev/null 2>&1; then
   echo "== installing mesa-vulkan-drivers (software Vulkan for headless rendering)" >&2
   sudo_cmd=""
-  [ "$(id -u)" -eq 0 ] || sudo_cmd="sudo"
+  # -n: never wait for a password (fails instead).
+  [ "$(id -u)" -eq 0 ] || sudo_cmd="sudo -n"
   $sudo_cmd apt-get update -qq
   DEBIAN_FRONTEND=noninteractive $sudo_cmd apt-get install -y -qq --no-install-recommends mesa-vulkan-drivers >/dev/null
 fi

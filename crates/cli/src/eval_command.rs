@@ -229,7 +229,7 @@ fn keep_recordings(
     for (rank, row) in &chosen {
         let mut recording: Option<Recording> = None;
         let mut failure = None;
-        replay_episode(config, Some(loader), row, &mut |step| {
+        let replayed = replay_episode(config, Some(loader), row, &mut |step| {
             if failure.is_some() {
                 return;
             }
@@ -263,6 +263,18 @@ fn keep_recordings(
         if let Some(e) = failure {
             return Err(e);
         }
+        // Episodes are seeded, so the replay is the sweep's episode; a difference would file
+        // another episode under this one's rank.
+        anyhow::ensure!(
+            replayed.steps == row.steps && replayed.mpjpe_mm.to_bits() == row.mpjpe_mm.to_bits(),
+            "{} seed {} ran differently again ({} steps, MPJPE {} mm, against {} steps, {} mm in the sweep): the episode is not reproducible",
+            row.method.name(),
+            row.seed,
+            replayed.steps,
+            replayed.mpjpe_mm,
+            row.steps,
+            row.mpjpe_mm
+        );
         let recording = recording.context("the episode ran no step")?;
         let path = folder.join(format!("{}.json", recording_name(*rank, row)));
         crate::output::write_json_compact(&recording, &path)?;

@@ -132,6 +132,21 @@ impl Recording {
         })
     }
 
+    /// The confidence above which triangulation used a keypoint in this run
+    /// (`world.triangulation.min_confidence`; the default, the paper's 0.3, for worlds that do
+    /// not say).
+    #[cfg_attr(not(feature = "viewer"), allow(dead_code))]
+    pub fn triangulation_threshold(&self) -> f32 {
+        self.world
+            .get("triangulation")
+            .and_then(|t| t.get("min_confidence"))
+            .and_then(serde_json::Value::as_f64)
+            .map_or(
+                activepose_pose::triangulation::TriangulationConfig::default().min_confidence,
+                |v| v as f32,
+            )
+    }
+
     /// Camera `i`'s image size `[width, height]`, pixels: the recorded one, or for
     /// recordings without `image_sizes` twice the principal point (the drones' intrinsics
     /// are centred).
@@ -435,6 +450,17 @@ mod tests {
         assert!(step.min_camera_human_distance_m.is_none() && step.predicted_target.is_none());
         assert!(recording.scene_config.is_none());
         assert_eq!(recording.image_size(0, &step.cameras[0]), [320, 240]);
+        assert_eq!(recording.triangulation_threshold(), 0.3);
+        let stricter = v1().replace(
+            r#""world":{}"#,
+            r#""world":{"triangulation":{"min_confidence":0.5}}"#,
+        );
+        assert_eq!(
+            parse("r.json", &stricter)
+                .unwrap()
+                .triangulation_threshold(),
+            0.5
+        );
     }
 
     #[test]

@@ -39,8 +39,8 @@ pub struct ViewerFlags {
     /// Start at the last step with the plots complete (instead of paused at the first).
     #[arg(long)]
     pub at_end: bool,
-    /// The `rerun` viewer binary [default: $ACTIVEPOSE_RERUN, else `rerun` on the PATH,
-    /// else the one scripts/install-viewer.sh installs].
+    /// The `rerun` viewer binary [default: $ACTIVEPOSE_RERUN, else the one
+    /// scripts/install-viewer.sh installs, else `rerun` on the PATH].
     #[arg(long, value_name = "PATH")]
     pub rerun: Option<PathBuf>,
 }
@@ -120,6 +120,9 @@ pub fn show(recording: &Recording, episode: usize, flags: &ViewerFlags) -> anyho
     let opens = flags.web || flags.save.is_none();
     // Find the viewer before converting, so that a missing one fails at once.
     let rerun = if opens {
+        if !flags.web {
+            launch::check_display()?;
+        }
         let rerun = launch::find(flags.rerun.as_deref())?;
         launch::check_version(&rerun)?;
         Some(rerun)

@@ -13,8 +13,8 @@ pub const VERSION: &str = "0.36.3";
 /// Where scripts/install-viewer.sh puts the viewer, under `$HOME`.
 const INSTALLED: &str = ".cache/activepose/rerun-0.36.3/bin/rerun";
 
-/// The viewer binary: `explicit` (`--rerun`), else `$ACTIVEPOSE_RERUN`, else `rerun` on the
-/// `PATH`, else the one scripts/install-viewer.sh installs.
+/// The viewer binary: `explicit` (`--rerun`), else `$ACTIVEPOSE_RERUN`, else the one
+/// scripts/install-viewer.sh installs (the pinned version), else `rerun` on the `PATH`.
 ///
 /// # Errors
 /// None of them exists; the message says how to install it.
@@ -44,13 +44,13 @@ pub fn find(explicit: Option<&Path>) -> anyhow::Result<PathBuf> {
         })
         .unwrap_or_default();
     let installed = std::env::var_os("HOME").map(|home| PathBuf::from(home).join(INSTALLED));
-    on_path
+    installed
         .into_iter()
-        .chain(installed)
+        .chain(on_path)
         .find(|p| p.is_file())
         .with_context(|| {
             format!(
-                "no `rerun` viewer found (tried --rerun, $ACTIVEPOSE_RERUN, the PATH and ~/{INSTALLED}): run scripts/install-viewer.sh (it installs rerun-sdk=={VERSION}), or pass --rerun PATH"
+                "no `rerun` viewer found (tried --rerun, $ACTIVEPOSE_RERUN, ~/{INSTALLED} and the PATH): run scripts/install-viewer.sh (it installs rerun-sdk=={VERSION}), or pass --rerun PATH"
             )
         })
 }
@@ -101,11 +101,11 @@ pub fn disable_analytics(rerun: &Path) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Opens `file` in the native viewer and waits until it is closed.
+/// Checks that there is a display for the native viewer.
 ///
 /// # Errors
-/// No display to open a window on, or the viewer fails.
-pub fn open_native(rerun: &Path, file: &Path) -> anyhow::Result<()> {
+/// Neither `DISPLAY` nor `WAYLAND_DISPLAY` is set; the message names the alternatives.
+pub fn check_display() -> anyhow::Result<()> {
     let display = ["DISPLAY", "WAYLAND_DISPLAY"]
         .iter()
         .any(|v| std::env::var_os(v).is_some_and(|s| !s.is_empty()));
@@ -113,6 +113,15 @@ pub fn open_native(rerun: &Path, file: &Path) -> anyhow::Result<()> {
         display,
         "no display to open the viewer on (neither DISPLAY nor WAYLAND_DISPLAY is set): use --web to view it in a browser, or --save OUT.rrd and open the file elsewhere with `rerun OUT.rrd`"
     );
+    Ok(())
+}
+
+/// Opens `file` in the native viewer and waits until it is closed.
+///
+/// # Errors
+/// No display to open a window on, or the viewer fails.
+pub fn open_native(rerun: &Path, file: &Path) -> anyhow::Result<()> {
+    check_display()?;
     let status = Command::new(rerun)
         .args(["--port", "auto", "--bind", "127.0.0.1"])
         .arg(file)

@@ -8,21 +8,26 @@ use glam::{Vec2, Vec3};
 use super::palette::{self, Rgb};
 use crate::recording::DetectionRecord;
 
-/// How a detection reported one joint.
+/// How a detection reported one joint, as triangulation sees it: a keypoint counts only when
+/// its confidence is above the triangulation threshold (`TriangulationConfig::min_confidence`,
+/// the paper's 0.3).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Mark {
-    /// Reported and really visible.
+    /// Used (confident) and really visible.
     Seen,
-    /// Reported although the camera did not really see it (occluded, guessed).
+    /// Used although the camera did not really see the joint: a confident guess through an
+    /// occluder, which triangulation takes as it comes.
     Occluded,
-    /// Nothing reported (confidence 0): e.g. outside the image or dropped by the detector.
+    /// Not used: a low-confidence guess (most occluded joints) or nothing at all (confidence
+    /// 0: outside the image or behind the camera).
     Dropped,
 }
 
 impl Mark {
-    /// The mark of a joint with confidence `confidence` and true visibility `visible`.
-    pub fn of(confidence: f32, visible: bool) -> Self {
-        match (confidence > 0.0, visible) {
+    /// The mark of a joint with confidence `confidence` and true visibility `visible` when
+    /// triangulation uses keypoints above `threshold`.
+    pub fn of(confidence: f32, visible: bool, threshold: f32) -> Self {
+        match (confidence > threshold, visible) {
             (false, _) => Mark::Dropped,
             (true, true) => Mark::Seen,
             (true, false) => Mark::Occluded,
@@ -36,32 +41,35 @@ impl Mark {
 pub struct ImageMarks {
     /// Seen keypoints and their identity colours.
     pub seen: Vec<(Vec2, Rgb)>,
-    /// Occluded but reported keypoints.
+    /// Confident keypoints of joints the camera did not really see.
     pub occluded: Vec<Vec2>,
-    /// Where the dropped joints really were (their true projection, when inside the image).
+    /// Joints triangulation does not use: where the detector put its low-confidence guess, or,
+    /// when it reported nothing, where the joint really was (when that is inside the image).
     pub dropped: Vec<Vec2>,
-    /// Bones between two reported joints, in the identity colour.
+    /// Bones between two used joints, in the identity colour.
     pub bones: Vec<([Vec2; 2], Rgb)>,
     /// Boxes: centre, size, label, colour (red when the identity is wrong).
     pub boxes: Vec<([f32; 2], [f32; 2], String, Rgb)>,
 }
 
-/// The marks of `detections` in `camera`; `people` are the true joints (for where dropped
-/// joints really were).
+/// The marks of `detections` in `camera` when triangulation uses keypoints above
+/// `threshold`; `people` are the true joints (for where unreported joints really were).
 pub fn image_marks(
     camera: &Camera,
     detections: &[DetectionRecord],
     people: &[Vec<Vec3>],
+    threshold: f32,
 ) -> ImageMarks {
     let mut marks = ImageMarks::default();
     for d in detections {
         let colour = palette::person(d.identity);
         let uv = |j: usize| Vec2::new(d.keypoints[j][0], d.keypoints[j][1]);
-        let reported = |j: usize| d.keypoints[j][2] > 0.0;
+        let used = |j: usize| d.keypoints[j][2] > threshold;
         for (j, (keypoint, &visible)) in d.keypoints.iter().zip(&d.visible).enumerate() {
-            match Mark::of(keypoint[2], visible) {
+            match Mark::of(keypoint[2], visible, threshold) {
                 Mark::Seen => marks.seen.push((uv(j), colour)),
                 Mark::Occluded => marks.occluded.push(uv(j)),
+                Mark::Dropped if keypoint[2] > 0.0 => marks.dropped.push(uv(j)),
                 Mark::Dropped => {
                     let truth = people.get(d.true_identity).and_then(|p| p.get(j));
                     if let Some(uv) = truth.and_then(|&p| camera.sees(p)) {
@@ -73,7 +81,7 @@ pub fn image_marks(
         marks.bones.extend(
             BONES
                 .iter()
-                .filter(|&&(a, b)| reported(a) && reported(b))
+                .filter(|&&(a, b)| used(a) && used(b))
                 .map(|&(a, b)| ([uv(a), uv(b)], colour)),
         );
         let [xc, yc, w, h] = d.bbox;
@@ -113,11 +121,13 @@ mod tests {
     }
 
     #[test]
-    fn joints_are_marked_by_confidence_then_visibility() {
-        assert_eq!(Mark::of(0.8, true), Mark::Seen);
-        assert_eq!(Mark::of(0.3, false), Mark::Occluded);
-        assert_eq!(Mark::of(0.0, true), Mark::Dropped);
-        assert_eq!(Mark::of(0.0, false), Mark::Dropped);
+    fn joints_are_marked_by_the_triangulation_threshold_then_visibility() {
+        assert_eq!(Mark::of(0.8, true, 0.3), Mark::Seen);
+        assert_eq!(Mark::of(0.6, false, 0.3), Mark::Occluded);
+        // At the threshold a keypoint is not used (triangulation takes those strictly above).
+        assert_eq!(Mark::of(0.3, false, 0.3), Mark::Dropped);
+        assert_eq!(Mark::of(0.2, true, 0.3), Mark::Dropped);
+        assert_eq!(Mark::of(0.0, false, 0.3), Mark::Dropped);
     }
 
     #[test]
@@ -132,8 +142,10 @@ mod tests {
             })
             .collect();
         let mut visible = vec![true; 14];
-        visible[3] = false; // right elbow occluded but reported
-        keypoints[4][2] = 0.0; // left wrist dropped
+        visible[3] = false; // right elbow occluded but guessed confidently
+        keypoints[4][2] = 0.0; // left wrist not reported at all
+        visible[6] = false; // left hip occluded, a low-confidence guess beside it
+        keypoints[6] = [keypoints[6][0] + 5.0, keypoints[6][1], 0.1];
         let detection = DetectionRecord {
             identity: 0,
             true_identity: 0,
@@ -145,19 +157,26 @@ mod tests {
             &cam,
             std::slice::from_ref(&detection),
             std::slice::from_ref(&person),
+            0.3,
         );
-        assert_eq!(marks.seen.len(), 12);
+        assert_eq!(marks.seen.len(), 11);
         assert!(marks.seen.iter().all(|(_, c)| *c == palette::TARGET));
         assert_eq!(
             marks.occluded,
             vec![Vec2::new(keypoints[3][0], keypoints[3][1])]
         );
-        // The dropped wrist is drawn where it really was.
+        // The unreported wrist is drawn where it really was, the hip's weak guess where the
+        // detector put it.
         let truth = cam.project(person[4]).unwrap();
-        assert_eq!(marks.dropped.len(), 1);
+        assert_eq!(marks.dropped.len(), 2);
         assert!(marks.dropped[0].distance(truth) < 1e-3);
-        // The left elbow-wrist bone goes; the other 14 stay.
-        assert_eq!(marks.bones.len(), BONES.len() - 1);
+        assert_eq!(
+            marks.dropped[1],
+            Vec2::new(keypoints[6][0], keypoints[6][1])
+        );
+        // The bones of unused joints go: left elbow-wrist, and the left hip's three
+        // (shoulder, other hip, knee); the other 11 stay.
+        assert_eq!(marks.bones.len(), BONES.len() - 4);
         assert_eq!(marks.boxes[0].2, "id 0");
 
         let wrong = DetectionRecord {
@@ -165,9 +184,48 @@ mod tests {
             true_identity: 1,
             ..detection
         };
-        let marks = image_marks(&cam, &[wrong], &[person.clone(), person]);
+        let marks = image_marks(&cam, &[wrong], &[person.clone(), person], 0.3);
         assert_eq!(marks.boxes[0].2, "id 0 (is 1)");
         assert_eq!(marks.boxes[0].3, palette::DROPPED);
+    }
+
+    #[test]
+    fn a_simulated_crowd_gives_every_kind_of_mark() {
+        // The detector's own output, not made-up keypoints: over a crowded episode every kind
+        // of mark occurs (occluded joints mostly get low-confidence guesses, some confident
+        // wrong ones).
+        use crate::recording::{StepRecord, camera_of};
+        use activepose_sim::scene::Scene;
+        use activepose_sim::world::{World, WorldConfig};
+        let scene = std::sync::Arc::new(Scene::builtin("blank").unwrap());
+        let config = WorldConfig {
+            cameras: 3,
+            humans: 7,
+            ..WorldConfig::default()
+        };
+        let mut world = World::new(scene, config, 2).unwrap();
+        let (mut seen, mut occluded, mut dropped) = (0, 0, 0);
+        for _ in 0..40 {
+            let actions = vec![vec![1; 3]; 3];
+            let report = world.step(&actions).unwrap();
+            let record = StepRecord::new(&world, &report, &actions, vec![], &[], None);
+            let people: Vec<Vec<Vec3>> = record
+                .people
+                .iter()
+                .map(|p| p.iter().map(|&j| Vec3::from(j)).collect())
+                .collect();
+            for (raw, detections) in record.cameras.iter().zip(&record.detections) {
+                let size = [raw.k[0][2], raw.k[1][2]].map(|c| (2.0 * c).round() as u32);
+                let marks = image_marks(&camera_of(raw, size).unwrap(), detections, &people, 0.3);
+                seen += marks.seen.len();
+                occluded += marks.occluded.len();
+                dropped += marks.dropped.len();
+            }
+        }
+        assert!(
+            seen > 0 && occluded > 0 && dropped > 0,
+            "{seen} {occluded} {dropped}"
+        );
     }
 
     #[test]

@@ -98,6 +98,7 @@ fn log_episode(
     let first = record.steps.first().context("the episode has no step")?;
     let first_cameras = cameras_of(recording, first)?;
     log_static(stream, recording, &first_cameras)?;
+    let threshold = recording.triangulation_threshold();
     for (k, step) in record.steps.iter().enumerate() {
         stream.set_time_sequence("step", step.step as i64);
         // The prediction made when the next step's actions were chosen, from what the cameras
@@ -107,7 +108,7 @@ fn log_episode(
             .get(k + 1)
             .and_then(|s| s.predicted_target.as_deref());
         let cameras = cameras_of(recording, step)?;
-        log_step(stream, step, &cameras, next)?;
+        log_step(stream, step, &cameras, next, threshold)?;
     }
     Ok(())
 }
@@ -251,6 +252,7 @@ fn log_step(
     step: &StepRecord,
     cameras: &[Camera],
     predicted_next: Option<&[[f32; 2]]>,
+    threshold: f32,
 ) -> anyhow::Result<()> {
     let people: Vec<Vec<Vec3>> = step
         .people
@@ -352,7 +354,7 @@ fn log_step(
             .with_radii([0.08]),
     )?;
     for (i, camera) in cameras.iter().enumerate() {
-        log_image(stream, i, camera, step, &people)?;
+        log_image(stream, i, camera, step, &people, threshold)?;
     }
     let mpjpe = FrameMetrics::new(&estimate, target, LostJoints::Exclude)?.mpjpe_mm;
     stream.log(
@@ -372,13 +374,15 @@ fn log_step(
     Ok(())
 }
 
-/// Camera `i`'s image at one step: the truth faint underneath, then the detections.
+/// Camera `i`'s image at one step: the truth faint underneath, then the detections (marked by
+/// how triangulation, using keypoints above `threshold`, treats them).
 fn log_image(
     stream: &RecordingStream,
     i: usize,
     camera: &Camera,
     step: &StepRecord,
     people: &[Vec<Vec3>],
+    threshold: f32,
 ) -> anyhow::Result<()> {
     let image = paths::image(i);
     let (mut truth, mut truth_colours) = (Vec::new(), Vec::new());
@@ -400,7 +404,7 @@ fn log_image(
             .with_radii([Radius::new_ui_points(1.0)])
             .with_draw_order(1.0),
     )?;
-    let marks = image_marks(camera, &step.detections[i], people);
+    let marks = image_marks(camera, &step.detections[i], people, threshold);
     let (bones_px, bone_colours): (Vec<_>, Vec<_>) =
         marks.bones.iter().map(|(s, c)| (*s, colour(*c))).unzip();
     stream.log(

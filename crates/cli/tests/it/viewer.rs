@@ -90,29 +90,30 @@ fn episode_rrd(dir: &Path, steps: usize) -> PathBuf {
     rrd
 }
 
-/// Runs `command` for at most `limit`, killing it (by its pid) past that.
-fn run_with_timeout(mut command: Command, limit: Duration) -> (bool, String) {
+/// Runs `command` for at most `limit`, killing it (by its pid) past that; its stderr goes to
+/// `log` (a file, so a talkative viewer never blocks on a full pipe) and comes back as text.
+fn run_with_timeout(mut command: Command, limit: Duration, log: &Path) -> (bool, String) {
     let mut child = command
         .stdout(Stdio::null())
-        .stderr(Stdio::piped())
+        .stderr(std::fs::File::create(log).expect("the log file"))
         .spawn()
         .expect("the viewer starts");
     let start = Instant::now();
-    loop {
+    let status = loop {
         if let Some(status) = child.try_wait().unwrap() {
-            let mut stderr = String::new();
-            if let Some(mut pipe) = child.stderr.take() {
-                use std::io::Read;
-                let _ = pipe.read_to_string(&mut stderr);
-            }
-            return (status.success(), stderr);
+            break Some(status);
         }
         if start.elapsed() > limit {
             let _ = child.kill();
             let _ = child.wait();
-            return (false, format!("killed after {limit:?}"));
+            break None;
         }
         std::thread::sleep(Duration::from_millis(200));
+    };
+    let stderr = std::fs::read_to_string(log).unwrap_or_default();
+    match status {
+        Some(status) => (status.success(), stderr),
+        None => (false, format!("killed after {limit:?}; stderr: {stderr}")),
     }
 }
 
@@ -239,6 +240,12 @@ fn a_recorded_episode_verifies_and_renders_in_every_view() {
     let version = Command::new(&rerun).arg("--version").output().unwrap();
     let version = String::from_utf8_lossy(&version.stdout).into_owned();
     assert!(version.contains("0.36.3"), "{}: {version}", rerun.display());
+    // Whichever binary this is, its usage analytics go off before it shows anything.
+    let analytics = Command::new(&rerun)
+        .args(["analytics", "disable"])
+        .output()
+        .unwrap();
+    assert!(analytics.status.success(), "rerun analytics disable failed");
 
     let verify = Command::new(&rerun)
         .args(["rrd", "verify"])
@@ -267,7 +274,12 @@ fn a_recorded_episode_verifies_and_renders_in_every_view() {
             // no log notifications over the views.
             .env("XDG_DATA_HOME", dir.join("xdg-data"))
             .env("RUST_LOG", "error");
-        let (ok, stderr) = run_with_timeout(command, Duration::from_secs(120));
+        if std::env::var_os("XDG_RUNTIME_DIR").is_none() {
+            // The viewer wants one; a private one where the environment has none.
+            command.env("XDG_RUNTIME_DIR", &dir);
+        }
+        let log = dir.join(format!("viewer-{attempt}.log"));
+        let (ok, stderr) = run_with_timeout(command, Duration::from_secs(120), &log);
         assert!(
             ok && shot_path.is_file(),
             "headless screenshot (attempt {attempt}): {stderr}"
@@ -372,13 +384,25 @@ fn bad_requests_name_the_problem() {
 
     // Viewing (no --save) needs the viewer binary; a wrong one is named with the fix.
     let out = Command::new(env!("CARGO_BIN_EXE_activepose"))
-        .args(["view", recording.to_str().unwrap()])
+        .args(["view", recording.to_str().unwrap(), "--web"])
         .env("ACTIVEPOSE_RERUN", dir.join("no-rerun-here"))
         .output()
         .unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert!(
         !out.status.success() && stderr.contains("no-rerun-here"),
+        "{stderr}"
+    );
+    // The native viewer needs a display: without one it fails before converting anything.
+    let out = Command::new(env!("CARGO_BIN_EXE_activepose"))
+        .args(["view", recording.to_str().unwrap()])
+        .env_remove("DISPLAY")
+        .env_remove("WAYLAND_DISPLAY")
+        .output()
+        .unwrap();
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && stderr.contains("DISPLAY") && stderr.contains("--web"),
         "{stderr}"
     );
     let out = activepose(&["simulate", "--steps", "1", "--episodes", "1", "--web"]);
