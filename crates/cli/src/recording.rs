@@ -154,10 +154,14 @@ impl Recording {
         self.image_sizes
             .as_ref()
             .and_then(|sizes| sizes.get(camera).copied())
-            .unwrap_or_else(|| {
-                [raw.k[0][2], raw.k[1][2]].map(|c| (2.0 * c).round().max(1.0) as u32)
-            })
+            .unwrap_or_else(|| centred_image_size(raw))
     }
+}
+
+/// The image size `[width, height]` (pixels) of a camera whose principal point is the image
+/// centre, as the drones' intrinsics are: twice the principal point.
+pub fn centred_image_size(raw: &RawCamera) -> [u32; 2] {
+    [raw.k[0][2], raw.k[1][2]].map(|c| (2.0 * c).round().max(1.0) as u32)
 }
 
 /// `camera_from_world` as the recording's `K`, `R`, `t` (row major).

@@ -14,6 +14,7 @@ pub mod adam;
 pub mod bench;
 pub mod checkpoint;
 pub mod config;
+mod flex_kernel;
 pub mod gae;
 pub mod learner;
 pub mod loss;

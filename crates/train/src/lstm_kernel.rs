@@ -19,20 +19,16 @@
 
 use std::sync::Arc;
 
+use burn::backend::Flex;
 use burn::backend::autodiff::checkpoint::base::Checkpointer;
 use burn::backend::autodiff::checkpoint::strategy::NoCheckpointing;
 use burn::backend::autodiff::grads::Gradients;
 use burn::backend::autodiff::ops::{Backward, Ops, OpsKind};
 use burn::backend::flex::FlexTensor;
 use burn::backend::ops::FloatTensorOps;
-use burn::backend::{Autodiff, Flex};
-use burn::tensor::{Tensor, TensorData};
+use burn::tensor::Tensor;
 
-/// The tracked backend this kernel serves: Flex under autodiff without checkpointing.
-type Tracked = Autodiff<Flex, NoCheckpointing>;
-
-/// A float tensor of [`Tracked`] (burn-autodiff's tensor type, not nameable directly).
-type TrackedTensor = <Tracked as burn::backend::BackendTypes>::FloatTensorPrimitive;
+use crate::flex_kernel::{Tracked, TrackedTensor, flex, values};
 
 /// Outputs of [`lstm_sequence`].
 #[derive(Debug)]
@@ -140,25 +136,6 @@ fn sigmoid(x: f32) -> f32 {
     }
 }
 
-/// A contiguous f32 view of a Flex tensor (copied only when the tensor is a strided view).
-fn values(tensor: &FlexTensor) -> std::borrow::Cow<'_, [f32]> {
-    match tensor.as_slice::<f32>() {
-        Some(slice) => std::borrow::Cow::Borrowed(slice),
-        None => std::borrow::Cow::Owned(
-            tensor
-                .to_contiguous()
-                .as_slice::<f32>()
-                .expect("a contiguous f32 tensor")
-                .to_vec(),
-        ),
-    }
-}
-
-/// A Flex tensor holding `values` in `shape`.
-fn flex(values: Vec<f32>, shape: [usize; 2]) -> FlexTensor {
-    FlexTensor::from_data(TensorData::new(values, shape.to_vec()))
-}
-
 /// The forward pass: returns what the backward pass needs (empty vectors without `save`), the
 /// hidden states `[b * t, H]` and the final `h` and `c`.
 #[allow(clippy::too_many_arguments)]
@@ -200,7 +177,7 @@ fn forward(
                     .for_each(|x| *x *= k);
             }
         }
-        let mixed = Flex::float_matmul(flex(h.clone(), [b, hidden]), recurrent.clone());
+        let mixed = Flex::float_matmul(flex(h.clone(), &[b, hidden]), recurrent.clone());
         let mixed = values(&mixed);
         for s in 0..b {
             let row = s * t + step;
@@ -248,9 +225,9 @@ fn forward(
     };
     (
         saved,
-        flex(outputs, [n, hidden]),
-        flex(h, [b, hidden]),
-        flex(c, [b, hidden]),
+        flex(outputs, &[n, hidden]),
+        flex(h, &[b, hidden]),
+        flex(c, &[b, hidden]),
     )
 }
 
@@ -293,7 +270,7 @@ fn backward(
             }
             grad_gates[row * four..(row + 1) * four].copy_from_slice(out);
         }
-        let dh_in = Flex::float_matmul(flex(step_gates.clone(), [b, four]), recurrent_t.clone());
+        let dh_in = Flex::float_matmul(flex(step_gates.clone(), &[b, four]), recurrent_t.clone());
         let dh_in = values(&dh_in);
         for s in 0..b {
             let k = saved.keep[s * t + step];
@@ -303,14 +280,14 @@ fn backward(
             }
         }
     }
-    let grad_gates = flex(grad_gates, [n, four]);
-    let h_in_t = Flex::float_transpose(flex(saved.h_in.clone(), [n, hidden]));
+    let grad_gates = flex(grad_gates, &[n, four]);
+    let h_in_t = Flex::float_transpose(flex(saved.h_in.clone(), &[n, hidden]));
     let grad_recurrent = Flex::float_matmul(h_in_t, grad_gates.clone());
     (
         grad_gates,
         grad_recurrent,
-        flex(dh_next, [b, hidden]),
-        flex(dc_next, [b, hidden]),
+        flex(dh_next, &[b, hidden]),
+        flex(dc_next, &[b, hidden]),
     )
 }
 
@@ -372,15 +349,10 @@ fn tracked(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::flex_kernel::wave;
     use crate::model::{Lstm, LstmState};
     use burn::tensor::Device;
-
-    /// Deterministic values in about [-scale, scale].
-    fn wave(n: usize, seed: usize, scale: f32) -> Vec<f32> {
-        (0..n)
-            .map(|i| ((((i + seed) * 7919) % 1000) as f32 / 500.0 - 1.0) * scale)
-            .collect()
-    }
+    use burn::tensor::TensorData;
 
     fn tensor(values: Vec<f32>, shape: [usize; 2], device: &Device) -> Tensor<2> {
         Tensor::from_data(TensorData::new(values, shape.to_vec()), device)

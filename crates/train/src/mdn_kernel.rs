@@ -16,18 +16,16 @@
 
 use std::sync::Arc;
 
+use burn::backend::Flex;
 use burn::backend::autodiff::checkpoint::base::Checkpointer;
 use burn::backend::autodiff::checkpoint::strategy::NoCheckpointing;
 use burn::backend::autodiff::grads::Gradients;
 use burn::backend::autodiff::ops::{Backward, Ops, OpsKind};
 use burn::backend::flex::FlexTensor;
-use burn::backend::{Autodiff, Flex};
-use burn::tensor::{Tensor, TensorData};
+use burn::tensor::Tensor;
 
+use crate::flex_kernel::{Tracked, flex, values};
 use crate::mdn::{COMPONENT_VALUES, LOG_SIGMA_RANGE, MDN_COMPONENTS, MDN_OUTPUTS};
-
-/// The tracked backend this kernel serves: Flex under autodiff without checkpointing.
-type Tracked = Autodiff<Flex, NoCheckpointing>;
 
 const HALF_LOG_2PI: f64 = 0.918_938_533_204_672_7;
 
@@ -46,7 +44,7 @@ pub fn weighted_nll(
     if !out.device().is_autodiff() {
         let plain = out.clone().try_into_primitive::<Flex>().ok()?;
         let (loss, _) = loss_and_gradient(&values(&plain), targets, weights, slots, two_d);
-        let loss = FlexTensor::from_data(TensorData::new(vec![loss], [1]));
+        let loss = flex(vec![loss], &[1]);
         return Some(Tensor::from_primitive::<Flex>(loss));
     }
     if let Ok(tracked_out) = out.clone().try_into_primitive::<Tracked>() {
@@ -57,7 +55,7 @@ pub fn weighted_nll(
             slots,
             two_d,
         );
-        let loss = FlexTensor::from_data(TensorData::new(vec![loss], [1]));
+        let loss = flex(vec![loss], &[1]);
         let loss = match NllBackward
             .prepare::<NoCheckpointing>([tracked_out.node()])
             .compute_bound()
@@ -69,18 +67,6 @@ pub fn weighted_nll(
         return Some(Tensor::from_primitive::<Tracked>(loss));
     }
     None
-}
-
-/// The f32 values of a Flex tensor, contiguous.
-fn values(tensor: &FlexTensor) -> Vec<f32> {
-    match tensor.as_slice::<f32>() {
-        Some(slice) => slice.to_vec(),
-        None => tensor
-            .to_contiguous()
-            .as_slice::<f32>()
-            .expect("a contiguous f32 tensor")
-            .to_vec(),
-    }
 }
 
 /// The loss and its gradient with respect to `out` (`[n, 80]`, as a Flex tensor).
@@ -162,7 +148,7 @@ fn loss_and_gradient(
             g[k * COMPONENT_VALUES] += weight_sum * lp.exp();
         }
     }
-    let gradient = FlexTensor::from_data(TensorData::new(gradient, [n, MDN_OUTPUTS]));
+    let gradient = flex(gradient, &[n, MDN_OUTPUTS]);
     (total as f32, gradient)
 }
 
@@ -188,13 +174,9 @@ impl Backward<Flex, 1> for NllBackward {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::flex_kernel::wave;
     use burn::tensor::Device;
-
-    fn wave(n: usize, seed: usize, scale: f32) -> Vec<f32> {
-        (0..n)
-            .map(|i| ((((i + seed) * 7919) % 1000) as f32 / 500.0 - 1.0) * scale)
-            .collect()
-    }
+    use burn::tensor::TensorData;
 
     fn case(n: usize, slots: usize) -> (Vec<f32>, Vec<f32>, Vec<f32>) {
         let mut out = wave(n * MDN_OUTPUTS, 1, 3.0);

@@ -110,12 +110,13 @@ pub fn min_camera_person_distance(centres: &[Vec3], people: &[Vec<Vec3>]) -> Opt
 }
 
 #[cfg(test)]
-mod tests {
+pub(crate) mod tests {
     use super::*;
     use activepose_geometry::{CameraPose, Intrinsics};
 
-    /// A 320x240 camera at `(-5, 0, 1)` looking along `+x` at the origin.
-    fn camera() -> Camera {
+    /// A 320x240 camera at `(-5, 0, 1)` looking along `+x` at the origin (shared with the
+    /// other viewer modules' tests).
+    pub(crate) fn camera() -> Camera {
         let pose =
             CameraPose::looking_at(Vec3::new(-5.0, 0.0, 1.0), Vec3::new(0.0, 0.0, 1.0)).unwrap();
         Camera::from_pose(Intrinsics::default(), &pose)

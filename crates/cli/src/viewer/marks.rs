@@ -112,13 +112,7 @@ pub fn cross(p: Vec2, half_px: f32) -> [[Vec2; 2]; 2] {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use activepose_geometry::{CameraPose, Intrinsics};
-
-    fn camera() -> Camera {
-        let pose =
-            CameraPose::looking_at(Vec3::new(-5.0, 0.0, 1.0), Vec3::new(0.0, 0.0, 1.0)).unwrap();
-        Camera::from_pose(Intrinsics::default(), &pose)
-    }
+    use crate::viewer::geometry::tests::camera;
 
     #[test]
     fn joints_are_marked_by_the_triangulation_threshold_then_visibility() {
@@ -194,7 +188,7 @@ mod tests {
         // The detector's own output, not made-up keypoints: over a crowded episode every kind
         // of mark occurs (occluded joints mostly get low-confidence guesses, some confident
         // wrong ones).
-        use crate::recording::{StepRecord, camera_of};
+        use crate::recording::{StepRecord, camera_of, centred_image_size};
         use activepose_sim::scene::Scene;
         use activepose_sim::world::{World, WorldConfig};
         let scene = std::sync::Arc::new(Scene::builtin("blank").unwrap());
@@ -215,8 +209,8 @@ mod tests {
                 .map(|p| p.iter().map(|&j| Vec3::from(j)).collect())
                 .collect();
             for (raw, detections) in record.cameras.iter().zip(&record.detections) {
-                let size = [raw.k[0][2], raw.k[1][2]].map(|c| (2.0 * c).round() as u32);
-                let marks = image_marks(&camera_of(raw, size).unwrap(), detections, &people, 0.3);
+                let camera = camera_of(raw, centred_image_size(raw)).unwrap();
+                let marks = image_marks(&camera, detections, &people, 0.3);
                 seen += marks.seen.len();
                 occluded += marks.occluded.len();
                 dropped += marks.dropped.len();

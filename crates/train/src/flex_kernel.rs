@@ -1,0 +1,42 @@
+//! What the hand-written operations ([`crate::lstm_kernel`], [`crate::mdn_kernel`]) share: the
+//! tracked backend they serve and the moves between burn-flex tensors and plain `f32` slices.
+
+use std::borrow::Cow;
+
+use burn::backend::autodiff::checkpoint::strategy::NoCheckpointing;
+use burn::backend::flex::FlexTensor;
+use burn::backend::{Autodiff, Flex};
+use burn::tensor::TensorData;
+
+/// The tracked backend the kernels serve: Flex under autodiff without checkpointing.
+pub(crate) type Tracked = Autodiff<Flex, NoCheckpointing>;
+
+/// A float tensor of [`Tracked`] (burn-autodiff's tensor type, not nameable directly).
+pub(crate) type TrackedTensor = <Tracked as burn::backend::BackendTypes>::FloatTensorPrimitive;
+
+/// A contiguous f32 view of a Flex tensor (copied only when the tensor is a strided view).
+pub(crate) fn values(tensor: &FlexTensor) -> Cow<'_, [f32]> {
+    match tensor.as_slice::<f32>() {
+        Some(slice) => Cow::Borrowed(slice),
+        None => Cow::Owned(
+            tensor
+                .to_contiguous()
+                .as_slice::<f32>()
+                .expect("a contiguous f32 tensor")
+                .to_vec(),
+        ),
+    }
+}
+
+/// A Flex tensor holding `values` in `shape`.
+pub(crate) fn flex(values: Vec<f32>, shape: &[usize]) -> FlexTensor {
+    FlexTensor::from_data(TensorData::new(values, shape.to_vec()))
+}
+
+/// Deterministic test values in about `[-scale, scale]`.
+#[cfg(test)]
+pub(crate) fn wave(n: usize, seed: usize, scale: f32) -> Vec<f32> {
+    (0..n)
+        .map(|i| ((((i + seed) * 7919) % 1000) as f32 / 500.0 - 1.0) * scale)
+        .collect()
+}
