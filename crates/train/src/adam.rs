@@ -81,20 +81,45 @@ struct Slot {
 /// Values per parallel piece of the update.
 const CHUNK: usize = 16_384;
 
-/// Reads every parameter that has a gradient in some part (a parameter without one is left
-/// as it is, as burn's optimizers do).
-struct Gather<'a> {
-    parts: &'a mut [GradientsParams],
-    slots: Vec<(ParamId, Tensor<1>, Vec<Tensor<1>>)>,
+/// One minibatch part's gradients, taken out parameter by parameter: burn's
+/// [`GradientsParams`], or plain vectors by id ([`PlainGradients`], from
+/// [`crate::net_kernel`]).
+pub trait PartGradients {
+    /// Takes the gradient of parameter `id` (a `D`-dimensional tensor) out, flat in row-major
+    /// order; `None` when this part has none.
+    fn take<const D: usize>(&mut self, id: ParamId) -> Option<Vec<f32>>;
 }
 
-impl ModuleVisitor for Gather<'_> {
+impl PartGradients for GradientsParams {
+    fn take<const D: usize>(&mut self, id: ParamId) -> Option<Vec<f32>> {
+        // Taken out, not cloned: a tensor nobody else holds reads out without a copy.
+        self.remove::<D>(id).map(|g| read(g.flatten(0, D - 1)))
+    }
+}
+
+/// Gradients as plain vectors by parameter id.
+#[derive(Debug, Clone, Default)]
+pub struct PlainGradients(pub HashMap<ParamId, Vec<f32>>);
+
+impl PartGradients for PlainGradients {
+    fn take<const D: usize>(&mut self, id: ParamId) -> Option<Vec<f32>> {
+        self.0.remove(&id)
+    }
+}
+
+/// Reads every parameter that has a gradient in some part (a parameter without one is left
+/// as it is, as burn's optimizers do).
+struct Gather<'a, G> {
+    parts: &'a mut [G],
+    slots: Vec<(ParamId, Tensor<1>, Vec<Vec<f32>>)>,
+}
+
+impl<G: PartGradients> ModuleVisitor for Gather<'_, G> {
     fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
-        let grads: Vec<Tensor<1>> = self
+        let grads: Vec<Vec<f32>> = self
             .parts
             .iter_mut()
-            // Taken out, not cloned: a tensor nobody else holds reads out without a copy.
-            .filter_map(|part| part.remove::<D>(param.id).map(|g| g.flatten(0, D - 1)))
+            .filter_map(|part| part.take::<D>(param.id))
             .collect();
         if !grads.is_empty() {
             let values = param.val().inner().flatten(0, D - 1);
@@ -156,10 +181,10 @@ impl Adam {
     ///
     /// # Errors
     /// A non-finite gradient norm, or saved moments that do not fit a parameter.
-    pub fn step<M: Module>(
+    pub fn step<M: Module, G: PartGradients>(
         &mut self,
         module: &M,
-        mut parts: Vec<GradientsParams>,
+        mut parts: Vec<G>,
         learning_rate: f64,
         max_grad_norm: f32,
     ) -> Result<(M, f32), TrainError> {
@@ -172,7 +197,7 @@ impl Adam {
             .slots
             .into_par_iter()
             .map(|(id, values, grads)| {
-                let mut grads = grads.into_iter().map(read);
+                let mut grads = grads.into_iter();
                 let mut grad = grads.next().unwrap_or_default();
                 for other in grads {
                     for (g, o) in grad.iter_mut().zip(other) {

@@ -2,28 +2,25 @@
 //! on a minibatch, save and load), so another burn backend can be added without touching the
 //! training loop.
 //!
-//! One minibatch step: the minibatch's sequences are split over the threads; each thread runs
-//! its part on a fork of the module (its own autodiff graph with the same parameter ids),
+//! One minibatch step: the minibatch's sequences are split over the threads; each thread
+//! computes its part's loss and every parameter's gradient by hand ([`crate::net_kernel`]),
 //! with loss terms weighted by the *whole* minibatch's counts; [`crate::adam::Adam`] adds the
-//! parts' gradients in a fixed order, clips them by their global norm and steps the original
-//! module once.
-//! Two threads never share one graph (burn-autodiff can deadlock on that).
-//!
-//! A fork is made by [`fork`], not burn's `Module::fork`: that one records a `to_device` node on
-//! each of the learner's own parameters before detaching, and on a parameter that gets no
-//! gradient (a switched-off head's) those nodes pile up for the whole run and slow every later
-//! backward pass (docs/training.md, "Why training with WDL off slowed down").
+//! parts' gradients in a fixed order, clips them by their global norm and steps the network
+//! once. The learner's parameters are plain burn-flex tensors: nothing of a step is recorded
+//! in an autodiff graph, so nothing can pile up over a run (docs/training.md, "Why training
+//! with WDL off slowed down"; `tests/graph_growth.rs`).
 
-use burn::module::{Module, ModuleMapper, Param};
-use burn::optim::GradientsParams;
+use burn::module::Module;
 use burn::store::ModuleRecord;
-use burn::tensor::{Device, Tensor};
+use burn::tensor::Device;
 
 use crate::TrainError;
-use crate::adam::Adam;
 pub use crate::adam::AdamSettings;
-use crate::loss::{LossCoefficients, LossStats, Minibatch, minibatch_loss, tensor2};
-use crate::model::{LstmState, NetShape, PolicyNet, TargetOutput};
+use crate::adam::{Adam, PlainGradients};
+use crate::loss::{LossCoefficients, LossStats, Minibatch};
+use crate::model::{NetShape, PolicyNet};
+use crate::net_kernel::{self, NetParts};
+use burn::backend::flex::FlexTensor;
 
 /// What acting needs from one step: logits, values and the target prediction per agent.
 #[derive(Debug, Clone, PartialEq)]
@@ -86,11 +83,10 @@ pub trait Network {
 /// The policy network with its optimizer, on burn's flex CPU backend.
 pub struct Learner {
     shape: NetShape,
-    device: Device,
     net: PolicyNet,
     optimizer: Adam,
-    /// A copy of the network without autodiff, for acting (refreshed after every update).
-    acting: PolicyNet,
+    /// The parameters acting reads (refreshed by [`Network::sync_acting`] after every update).
+    acting: NetParts<FlexTensor>,
 }
 
 impl std::fmt::Debug for Learner {
@@ -104,13 +100,13 @@ impl std::fmt::Debug for Learner {
 impl Learner {
     /// A fresh network (initialised from `seed`) and optimizer on burn's flex CPU backend.
     pub fn new(shape: NetShape, seed: u64, adam: AdamSettings) -> Self {
-        let device = Device::flex().autodiff();
-        let net = PolicyNet::new(&shape, seed, &device);
-        let acting = net.valid();
+        // Plain tensors: the step is differentiated by hand (`net_kernel`), so the learner's
+        // parameters carry no autodiff state at all.
+        let net = PolicyNet::new(&shape, seed, &Device::flex());
+        let acting = acting_parts(&net);
         Self {
             shape,
             optimizer: Adam::new(adam),
-            device,
             net,
             acting,
         }
@@ -119,10 +115,6 @@ impl Learner {
     /// Parameters in the network.
     pub fn parameters(&self) -> usize {
         self.net.num_params()
-    }
-
-    fn acting_device(&self) -> Device {
-        Device::flex()
     }
 
     /// A learner of `shape` with the parameters (and, when given, optimizer state) saved by
@@ -165,30 +157,13 @@ impl Network for Learner {
         h: &mut Vec<f32>,
         c: &mut Vec<f32>,
     ) -> ActOutput {
-        let agents = keep.len();
-        let device = self.acting_device();
-        let t2 = |v: &[f32]| tensor2(v, agents, &device);
-        let out = self.acting.forward(
-            t2(observations),
-            t2(states),
-            t2(keep),
-            None,
-            TargetOutput::Differentiable,
-            LstmState { h: t2(h), c: t2(c) },
-            agents,
-            1,
-        );
-        let read = |t: Tensor<2>| t.into_data().try_into_vec::<f32>().expect("f32 tensor");
-        *h = read(out.state.h);
-        *c = read(out.state.c);
+        let out = net_kernel::act(&self.acting, &self.shape, observations, states, keep, h, c);
+        *h = out.h;
+        *c = out.c;
         ActOutput {
-            logits: read(out.logits),
-            values: out
-                .value
-                .into_data()
-                .try_into_vec::<f32>()
-                .expect("f32 tensor"),
-            target_mdn: read(out.target),
+            logits: out.logits,
+            values: out.values,
+            target_mdn: out.target_mdn,
         }
     }
 
@@ -204,15 +179,23 @@ impl Network for Learner {
         let bounds: Vec<std::ops::Range<usize>> = (0..parts)
             .map(|p| p * batch.sequences / parts..(p + 1) * batch.sequences / parts)
             .collect();
+        let (tensors, ids) = self
+            .net
+            .kernel_parts()
+            .expect("the learner's network is on burn's Flex backend");
+        let ids = ids.into_list();
         let run = |range: std::ops::Range<usize>| {
             let part = batch.sequences_range(range);
-            let net = fork(&self.net);
-            let (loss, stats) =
-                minibatch_loss(&net, &self.shape, &part, coefficients, &self.device);
-            let grads = GradientsParams::from_grads(loss.backward(), &net);
-            (grads, stats)
+            let (stats, grads) =
+                net_kernel::loss_and_gradients(&tensors, &self.shape, &part, coefficients);
+            let grads = ids
+                .iter()
+                .zip(grads.into_list())
+                .filter_map(|(id, g)| Some((*id, g?)))
+                .collect();
+            (PlainGradients(grads), stats)
         };
-        let results: Vec<(GradientsParams, LossStats)> = if parts == 1 {
+        let results: Vec<(PlainGradients, LossStats)> = if parts == 1 {
             vec![run(bounds[0].clone())]
         } else {
             run_parts(&bounds, &run)
@@ -227,7 +210,7 @@ impl Network for Learner {
                 value: stats.total,
             });
         }
-        let grads: Vec<GradientsParams> = results.into_iter().map(|(g, _)| g).collect();
+        let grads: Vec<PlainGradients> = results.into_iter().map(|(g, _)| g).collect();
         let (net, norm) = self
             .optimizer
             .step(&self.net, grads, learning_rate, max_grad_norm)?;
@@ -236,7 +219,7 @@ impl Network for Learner {
     }
 
     fn sync_acting(&mut self) {
-        self.acting = self.net.valid();
+        self.acting = acting_parts(&self.net);
     }
 
     fn model_bytes(&self) -> Result<Vec<u8>, TrainError> {
@@ -254,33 +237,17 @@ impl Network for Learner {
     }
 }
 
-/// A copy of `net` whose parameters are fresh autodiff leaves over the same values and ids, with
-/// nothing recorded on `net`'s own parameters: each forked parameter is built from the plain
-/// tensor under the original (`without_autodiff`, then `require_grad`), so its graph starts
-/// empty and nothing outlives the minibatch step that uses it.
-pub fn fork<M: Module>(net: &M) -> M {
-    net.clone().map(&mut ForkParameters)
-}
-
-/// The mapper behind [`fork`].
-struct ForkParameters;
-
-impl ModuleMapper for ForkParameters {
-    fn map_float<const D: usize>(&mut self, param: Param<Tensor<D>>) -> Param<Tensor<D>> {
-        let (id, tensor, mapper) = param.consume();
-        let require_grad = tensor.is_require_grad();
-        let mut leaf = Tensor::from_inner(tensor.without_autodiff());
-        if require_grad {
-            leaf = leaf.require_grad();
-        }
-        Param::from_mapped_value(id, leaf, mapper)
-    }
+/// The network's parameters as acting reads them (shared with it, not copied).
+fn acting_parts(net: &PolicyNet) -> NetParts<FlexTensor> {
+    net.kernel_parts()
+        .expect("the learner's network is on burn's Flex backend")
+        .0
 }
 
 /// Runs `run` on every range, one thread each (rayon's pool), results in range order.
-fn run_parts<F>(bounds: &[std::ops::Range<usize>], run: &F) -> Vec<(GradientsParams, LossStats)>
+fn run_parts<F>(bounds: &[std::ops::Range<usize>], run: &F) -> Vec<(PlainGradients, LossStats)>
 where
-    F: Fn(std::ops::Range<usize>) -> (GradientsParams, LossStats) + Sync,
+    F: Fn(std::ops::Range<usize>) -> (PlainGradients, LossStats) + Sync,
 {
     match bounds {
         [] => Vec::new(),
@@ -300,32 +267,6 @@ where
 mod tests {
     use super::*;
     use crate::bench::{reference_coefficients, synthetic_minibatch};
-
-    #[test]
-    fn a_forked_network_runs_the_hand_written_lstm_kernel() {
-        let shape = NetShape {
-            observation: 5,
-            state: 3,
-            components: 3,
-            hidden: 4,
-        };
-        let learner = Learner::new(shape, 1, AdamSettings::default());
-        let net = fork(&learner.net);
-        let device = &learner.device;
-        let (b, t, h) = (2, 3, 4);
-        let projected = Tensor::<2>::zeros([b * t, 4 * h], device).require_grad();
-        let zeros = Tensor::<2>::zeros([b, h], device);
-        let out = crate::lstm_kernel::lstm_sequence(
-            &projected,
-            &net.lstm_recurrent(),
-            &[1.0; 6],
-            &zeros,
-            &zeros,
-            b,
-            t,
-        );
-        assert!(out.is_some(), "the kernel declined a forked parameter");
-    }
 
     #[test]
     fn splitting_the_minibatch_over_threads_gives_the_same_step() {
@@ -392,6 +333,36 @@ mod tests {
         assert!(
             Learner::from_bytes(shape, AdamSettings::default(), b"not a record", None).is_err()
         );
+    }
+}
+
+#[cfg(test)]
+mod record_tests {
+    use super::*;
+
+    #[test]
+    fn the_committed_checkpoint_loads_and_saves_back_to_the_same_bytes() {
+        // Written by a learner whose parameters were autodiff tensors; this one holds plain
+        // tensors with the same ids, and its records must be the same.
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../results/train/ctcr_wdl_3cams/checkpoint");
+        let (learner, _) = crate::checkpoint::load_policy(&dir).expect("the committed policy");
+        let saved = std::fs::read(dir.join("model.bpk")).unwrap();
+        assert!(learner.model_bytes().unwrap() == saved, "same record bytes");
+    }
+
+    #[test]
+    fn a_fresh_learners_record_does_not_depend_on_the_device_of_its_parameters() {
+        let shape = NetShape {
+            observation: 6,
+            state: 4,
+            components: 3,
+            hidden: 8,
+        };
+        let plain = Learner::new(shape, 9, AdamSettings::default());
+        let autodiff = PolicyNet::new(&shape, 9, &Device::flex().autodiff());
+        let bytes = autodiff.into_record().into_bytes().unwrap().to_vec();
+        assert!(plain.model_bytes().unwrap() == bytes);
     }
 }
 

@@ -5,8 +5,8 @@
 //! Read in the paper's order: [`config`] (the TOML config, SPEC's values as defaults),
 //! [`model`] (encoder, LSTM, target MDN, actor, critic, WDL heads), [`mdn`] (mixture
 //! likelihood and prediction), [`loss`] (PPO's losses and the WDL NLLs of a minibatch),
-//! [`learner`] (the network behind a small interface: act, step, save, load; global-norm
-//! clipping), [`adam`] (Adam with its moments kept out of the subnormal range), [`rollout`] (sequences from the vector env), [`gae`], [`trainer`] (the
+//! [`net_kernel`] (a minibatch's loss and gradients by hand), [`learner`] (the network behind a
+//! small interface: act, step, save, load; global-norm clipping), [`adam`] (Adam with its moments kept out of the subnormal range), [`rollout`] (sequences from the vector env), [`gae`], [`trainer`] (the
 //! loop), [`checkpoint`] (atomic save and resume), [`run`] (a run's directory: metrics,
 //! plots, checkpoints), [`policy`] (a checkpoint as a `baselines::Policy`), [`mod@bench`].
 
@@ -22,6 +22,7 @@ pub mod lstm_kernel;
 pub mod mdn;
 pub mod mdn_kernel;
 pub mod model;
+pub mod net_kernel;
 pub mod policy;
 pub mod rollout;
 pub mod run;

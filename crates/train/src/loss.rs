@@ -311,7 +311,9 @@ pub struct PpoTerms {
     pub clip_fraction: f32,
 }
 
-/// The loss of `batch` under `net`, as a tensor to differentiate, and its terms.
+/// The loss of `batch` under `net`, as a tensor to differentiate, and its terms: the tensor
+/// formulation, which training computes by hand ([`crate::net_kernel`], tested against this
+/// one under burn's autodiff).
 pub fn minibatch_loss(
     net: &PolicyNet,
     shape: &NetShape,

@@ -9,10 +9,13 @@
 //! for the hidden state's gradient, then the recurrent weights' gradient as one
 //! `[H, B T] x [B T, 4H]` product over all steps.
 //!
-//! The forward pass computes exactly what [`crate::model::Lstm`]'s tensor formulation computes,
-//! in the same order and with the same functions (burn-flex's sigmoid and libm's `tanh`), so
-//! its outputs are the same to the bit (tested). Only the order of the sums in the gradients
-//! differs.
+//! The forward pass computes what [`crate::model::Lstm`]'s tensor formulation computes, in the
+//! same order, with burn-flex's sigmoid and a `tanh` of its own (within 3 units in the last
+//! place of the exact value, four times faster than libm's), so its outputs equal the tensor
+//! formulation's to float tolerance (tested: relative 1e-6). Training and acting both run this
+//! kernel, so they agree to the bit.
+//!
+//! [`crate::net_kernel`]'s training step calls its `forward` and `backward` functions directly.
 //!
 //! Tensors on other backends (or an autodiff device with gradient checkpointing) are not
 //! handled here: [`lstm_sequence`] returns `None` and the caller uses the tensor formulation.
@@ -105,7 +108,7 @@ fn plain(
 
 /// What the backward pass needs from the forward pass (shared, never copied).
 #[derive(Debug)]
-struct Saved {
+pub(crate) struct Saved {
     /// Sequences and steps.
     b: usize,
     t: usize,
@@ -136,10 +139,30 @@ fn sigmoid(x: f32) -> f32 {
     }
 }
 
+/// `tanh(x)` to within 3 units in the last place (relative error below 4e-7, checked against
+/// f64 in a test), about four times faster here than libm's `tanhf`, which took a tenth of a
+/// minibatch step (docs/training.md, "Where a minibatch step's time goes"): a Taylor series
+/// below 0.1 in magnitude, `(e^2x - 1) / (e^2x + 1)` from there, 1 beyond 9.
+#[inline]
+pub(crate) fn tanh(x: f32) -> f32 {
+    let a = x.abs();
+    if a < 0.1 {
+        // Odd series to x^9; the next term is below 1e-13 relative at 0.1.
+        let x2 = x * x;
+        x * (1.0
+            + x2 * (-1.0 / 3.0 + x2 * (2.0 / 15.0 + x2 * (-17.0 / 315.0 + x2 * (62.0 / 2835.0)))))
+    } else if a > 9.0 {
+        1.0f32.copysign(x)
+    } else {
+        let e = (2.0 * a).exp();
+        ((e - 1.0) / (e + 1.0)).copysign(x)
+    }
+}
+
 /// The forward pass: returns what the backward pass needs (empty vectors without `save`), the
 /// hidden states `[b * t, H]` and the final `h` and `c`.
 #[allow(clippy::too_many_arguments)]
-fn forward(
+pub(crate) fn forward(
     projected: &FlexTensor,
     recurrent: FlexTensor,
     h0: &FlexTensor,
@@ -194,10 +217,10 @@ fn forward(
             for j in 0..hidden {
                 let i = sigmoid(pre[j] + rec[j]);
                 let f = sigmoid(pre[hidden + j] + rec[hidden + j]);
-                let g = (pre[2 * hidden + j] + rec[2 * hidden + j]).tanh();
+                let g = tanh(pre[2 * hidden + j] + rec[2 * hidden + j]);
                 let o = sigmoid(pre[3 * hidden + j] + rec[3 * hidden + j]);
                 let cell = f * c[s * hidden + j] + i * g;
-                let tc = cell.tanh();
+                let tc = tanh(cell);
                 c[s * hidden + j] = cell;
                 h[s * hidden + j] = o * tc;
                 if save {
@@ -233,7 +256,7 @@ fn forward(
 
 /// Gradients of the four inputs given the hidden states' gradient `[b * t, H]`:
 /// `(projected [b * t, 4H], recurrent [H, 4H], h0 [b, H], c0 [b, H])`.
-fn backward(
+pub(crate) fn backward(
     saved: &Saved,
     grad_hidden: &FlexTensor,
 ) -> (FlexTensor, FlexTensor, FlexTensor, FlexTensor) {
@@ -241,7 +264,10 @@ fn backward(
     let four = 4 * hidden;
     let n = b * t;
     let grad_hidden = values(grad_hidden);
-    let recurrent_t = Flex::float_transpose(saved.recurrent.clone());
+    // Transposed into a buffer of its own: a transposed view as the right operand of the 25
+    // small `[B, 4H] x [4H, H]` products made each of them about 5x slower (gemm repacks a
+    // strided operand on every call).
+    let recurrent_t = Flex::float_transpose(saved.recurrent.clone()).to_contiguous();
     let mut grad_gates = vec![0.0f32; n * four];
     let mut step_gates = vec![0.0f32; b * four];
     let mut grad_c_in = vec![0.0f32; b * hidden];
@@ -358,16 +384,6 @@ mod tests {
         Tensor::from_data(TensorData::new(values, shape.to_vec()), device)
     }
 
-    fn bits(tensor: Tensor<2>) -> Vec<u32> {
-        tensor
-            .into_data()
-            .try_into_vec::<f32>()
-            .unwrap()
-            .into_iter()
-            .map(f32::to_bits)
-            .collect()
-    }
-
     fn vec(tensor: Tensor<2>) -> Vec<f32> {
         tensor.into_data().try_into_vec::<f32>().unwrap()
     }
@@ -423,15 +439,44 @@ mod tests {
             .expect("Flex tensors")
     }
 
+    /// Equal to float tolerance (the kernel's `tanh` is not libm's).
+    fn assert_close(a: Tensor<2>, b: Tensor<2>) {
+        for (x, y) in vec(a).iter().zip(vec(b)) {
+            assert!((x - y).abs() <= 1e-6 * (1.0 + y.abs()), "{x} vs {y}");
+        }
+    }
+
     #[test]
-    fn the_forward_pass_equals_the_tensor_formulation_to_the_bit() {
+    fn the_forward_pass_equals_the_tensor_formulation() {
         for device in [Device::flex(), Device::flex().autodiff()] {
             let x = inputs(&device, device.is_autodiff());
             let (hidden, state) = reference(&x, &device);
             let out = kernel(&x);
-            assert_eq!(bits(out.hidden), bits(hidden));
-            assert_eq!(bits(out.final_h), bits(state.h));
-            assert_eq!(bits(out.final_c), bits(state.c));
+            assert_close(out.hidden, hidden);
+            assert_close(out.final_h, state.h);
+            assert_close(out.final_c, state.c);
+        }
+    }
+
+    #[test]
+    fn tanh_is_within_3_ulp_of_the_exact_value() {
+        let mut worst = 0.0f64;
+        for i in -2_000_000..=2_000_000 {
+            let x = i as f32 * 6e-6;
+            let exact = f64::from(x).tanh();
+            let mine = f64::from(tanh(x));
+            if exact != 0.0 {
+                worst = worst.max(((mine - exact) / exact).abs());
+            }
+        }
+        assert!(worst < 4e-7, "worst relative error {worst:e}");
+        assert_eq!(tanh(0.0), 0.0);
+        assert_eq!(tanh(20.0), 1.0);
+        assert_eq!(tanh(-f32::INFINITY), -1.0);
+        assert!(tanh(f32::NAN).is_nan());
+        // Odd.
+        for x in [0.05f32, 0.3, 2.5, 9.5] {
+            assert_eq!(tanh(-x), -tanh(x));
         }
     }
 
@@ -479,6 +524,6 @@ mod tests {
         let x = inputs(&device, false);
         let out = kernel(&x);
         let (hidden, _) = reference(&x, &device);
-        assert_eq!(bits(out.hidden), bits(hidden));
+        assert_close(out.hidden, hidden);
     }
 }

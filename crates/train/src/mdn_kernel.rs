@@ -13,6 +13,8 @@
 //! - `d/d logit_k = -sum_p w_p (r_pk - pi_k)`,
 //! - `d/d mu_k = -sum_p w_p r_pk z_pk / sigma_k`,
 //! - `d/d log sigma_k = -sum_p w_p r_pk (z_pk^2 - 1)` inside the clamp range (0 outside it).
+//!
+//! [`crate::net_kernel`]'s training step calls its `loss_and_gradient` directly.
 
 use std::sync::Arc;
 
@@ -70,7 +72,7 @@ pub fn weighted_nll(
 }
 
 /// The loss and its gradient with respect to `out` (`[n, 80]`, as a Flex tensor).
-fn loss_and_gradient(
+pub(crate) fn loss_and_gradient(
     out: &[f32],
     targets: &[f32],
     weights: &[f32],

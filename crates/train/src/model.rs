@@ -23,7 +23,11 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
+use burn::backend::Flex;
+use burn::backend::flex::FlexTensor;
+
 use crate::mdn::MDN_OUTPUTS;
+use crate::net_kernel::{Layer, NetParts};
 
 /// Number of world-dynamics heads besides the target MDN (own, peers, reward, pedestrians).
 pub const WDL_HEADS: usize = 4;
@@ -370,14 +374,15 @@ impl Init<'_> {
     fn param<const D: usize>(&mut self, shape: [usize; D], fan_in: usize) -> Param<Tensor<D>> {
         let data = self.uniform(&shape, fan_in);
         let tensor = Tensor::<D>::from_data(data, self.device);
-        if self.device.is_autodiff() {
-            // Sequential ids, so two networks of one seed are identical to the byte in their
-            // records too.
-            self.next_id += 1;
-            Param::initialized(ParamId::from(self.next_id), tensor.require_grad())
+        // Sequential ids, so two networks of one seed are identical to the byte in their
+        // records too, on any device.
+        self.next_id += 1;
+        let tensor = if self.device.is_autodiff() {
+            tensor.require_grad()
         } else {
-            Param::from_tensor(tensor)
-        }
+            tensor
+        };
+        Param::initialized(ParamId::from(self.next_id), tensor)
     }
 
     fn dense(&mut self, input: usize, output: usize) -> Dense {
@@ -455,10 +460,64 @@ impl PolicyNet {
         }
     }
 
-    /// The LSTM's recurrent weights `[H, 4H]` (as the forward pass reads them; for tests).
-    #[cfg(test)]
-    pub(crate) fn lstm_recurrent(&self) -> Tensor<2> {
-        self.lstm.recurrent.val()
+    /// The parameters as plain burn-flex tensors (shared, not copied) and their ids, for
+    /// [`crate::net_kernel`]; `None` when the network is not on burn's Flex backend.
+    pub fn kernel_parts(&self) -> Option<(NetParts<FlexTensor>, NetParts<ParamId>)> {
+        fn plain<const D: usize>(p: &Param<Tensor<D>>) -> Option<FlexTensor> {
+            p.val().without_autodiff().try_into_primitive::<Flex>().ok()
+        }
+        fn layer(d: &Dense) -> Option<Layer<FlexTensor>> {
+            Some(Layer {
+                weight: plain(&d.weight)?,
+                bias: plain(&d.bias)?,
+            })
+        }
+        fn layers(ds: &[Dense]) -> Option<Vec<Layer<FlexTensor>>> {
+            ds.iter().map(layer).collect()
+        }
+        let id = |d: &Dense| Layer {
+            weight: d.weight.id,
+            bias: d.bias.id,
+        };
+        let ids = |ds: &[Dense]| ds.iter().map(id).collect();
+        let w = &self.wdl;
+        let tensors = NetParts {
+            encoder: layers(&self.encoder)?,
+            lstm_input: layer(&self.lstm.input)?,
+            lstm_recurrent: plain(&self.lstm.recurrent)?,
+            target_mdn: layers(&self.target_mdn)?,
+            mdn_embed: layer(&self.mdn_embed)?,
+            actor: layers(&self.actor)?,
+            critic: layers(&self.critic)?,
+            wdl: [
+                plain(&w.first_embedding)?,
+                plain(&w.first_action)?,
+                plain(&w.first_bias)?,
+                plain(&w.second)?,
+                plain(&w.second_bias)?,
+                plain(&w.output)?,
+                plain(&w.output_bias)?,
+            ],
+        };
+        let param_ids = NetParts {
+            encoder: ids(&self.encoder),
+            lstm_input: id(&self.lstm.input),
+            lstm_recurrent: self.lstm.recurrent.id,
+            target_mdn: ids(&self.target_mdn),
+            mdn_embed: id(&self.mdn_embed),
+            actor: ids(&self.actor),
+            critic: ids(&self.critic),
+            wdl: [
+                w.first_embedding.id,
+                w.first_action.id,
+                w.first_bias.id,
+                w.second.id,
+                w.second_bias.id,
+                w.output.id,
+                w.output_bias.id,
+            ],
+        };
+        Some((tensors, param_ids))
     }
 
     /// Hidden width (LSTM cells).

@@ -4,7 +4,11 @@
 //! watches what it lives in, the heap: a counting global allocator measures the bytes still
 //! allocated after the 5th and after the 50th step. Before the fix, every step left about a
 //! dozen graph nodes behind on the parameters that get no gradient (with the target head off:
-//! the target MDN's six tensors, once per thread), a few hundred kilobytes over 45 steps.
+//! the target MDN's six tensors, once per thread), a few hundred kilobytes over 45 steps. The
+//! hand-written step (`net_kernel`) run on autodiff parameters kept the values of every
+//! parameter that gets no gradient once per step instead (937 kB over 45 steps with WDL off;
+//! burn frees them only after a backward pass, and none runs any more): the learner's
+//! parameters are plain tensors since.
 //!
 //! One test per binary and process: the allocator counts every thread, so nothing else may run
 //! beside it.
