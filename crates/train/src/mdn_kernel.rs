@@ -104,6 +104,10 @@ pub(crate) fn loss_and_gradient(
         }
         let ls_x = |k: usize| part(k, 2).clamp(lo, hi);
         let ls_y = |k: usize| part(k, 4).clamp(lo, hi);
+        // Each component's sigmas, once per sample (not once per target and pass: the same
+        // values, so the same bits).
+        let sigma_x: [f32; MDN_COMPONENTS] = std::array::from_fn(|k| ls_x(k).exp());
+        let sigma_y: [f32; MDN_COMPONENTS] = std::array::from_fn(|k| ls_y(k).exp());
         let mut weight_sum = 0.0f32;
         for slot in 0..slots {
             let w = weights[sample * slots + slot];
@@ -112,11 +116,15 @@ pub(crate) fn loss_and_gradient(
             }
             let x = targets[(sample * slots + slot) * 2];
             let y = targets[(sample * slots + slot) * 2 + 1];
+            let mut z_x = [0.0f32; MDN_COMPONENTS];
+            let mut z_y = [0.0f32; MDN_COMPONENTS];
             for k in 0..k_count {
-                let zx = (x - part(k, 1)) / ls_x(k).exp();
+                let zx = (x - part(k, 1)) / sigma_x[k];
+                z_x[k] = zx;
                 let mut l = log_pi[k] - 0.5 * zx * zx - ls_x(k) - HALF_LOG_2PI as f32;
                 if two_d {
-                    let zy = (y - part(k, 3)) / ls_y(k).exp();
+                    let zy = (y - part(k, 3)) / sigma_y[k];
+                    z_y[k] = zy;
                     l += -0.5 * zy * zy - ls_y(k) - HALF_LOG_2PI as f32;
                 }
                 log_p[k] = l;
@@ -129,15 +137,13 @@ pub(crate) fn loss_and_gradient(
                 let r = (lp - max).exp() / sum;
                 let base = k * COMPONENT_VALUES;
                 g[base] -= w * r;
-                let sx = ls_x(k).exp();
-                let zx = (x - part(k, 1)) / sx;
+                let (sx, zx) = (sigma_x[k], z_x[k]);
                 g[base + 1] -= w * r * zx / sx;
                 if (lo..=hi).contains(&part(k, 2)) {
                     g[base + 2] -= w * r * (zx * zx - 1.0);
                 }
                 if two_d {
-                    let sy = ls_y(k).exp();
-                    let zy = (y - part(k, 3)) / sy;
+                    let (sy, zy) = (sigma_y[k], z_y[k]);
                     g[base + 3] -= w * r * zy / sy;
                     if (lo..=hi).contains(&part(k, 4)) {
                         g[base + 4] -= w * r * (zy * zy - 1.0);
