@@ -5,6 +5,8 @@
 //! samples weigh 0), so the losses of the halves that two threads compute add up to the loss
 //! of the whole minibatch.
 
+use std::borrow::Cow;
+
 use burn::tensor::activation::log_softmax;
 use burn::tensor::{Device, Tensor, TensorData};
 use serde::{Deserialize, Serialize};
@@ -43,6 +45,26 @@ pub struct WdlTargets {
     pub values: Vec<f32>,
     /// `n * slots` weights.
     pub weights: Vec<f32>,
+}
+
+impl WdlTargets {
+    /// Slots (at least 1), values and weights of this head for `n` samples; a head without
+    /// recorded targets gets zeros (it scores nothing).
+    pub(crate) fn or_zeros(&self, n: usize) -> (usize, Cow<'_, [f32]>, Cow<'_, [f32]>) {
+        let slots = self.slots.max(1);
+        fn filled(v: &[f32], len: usize) -> Cow<'_, [f32]> {
+            if v.is_empty() {
+                Cow::Owned(vec![0.0; len])
+            } else {
+                Cow::Borrowed(v)
+            }
+        }
+        (
+            slots,
+            filled(&self.values, n * slots * 2),
+            filled(&self.weights, n * slots),
+        )
+    }
 }
 
 /// A minibatch of `sequences` sequences of `steps` steps, as flat row-major arrays.
@@ -356,21 +378,8 @@ pub fn minibatch_loss(
     );
     let mut wdl_terms: Vec<Option<Tensor<1>>> = vec![None; 5];
     let head = |k: usize, out: Tensor<2>| {
-        let targets = &batch.wdl[k];
-        let slots = targets.slots.max(1);
-        // A head without targets (none were recorded) scores nothing.
-        let zeros = |len: usize, v: &[f32]| v.is_empty().then(|| vec![0.0; len]);
-        let (no_values, no_weights) = (
-            zeros(n * slots * 2, &targets.values),
-            zeros(n * slots, &targets.weights),
-        );
-        weighted_nll(
-            out,
-            no_values.as_deref().unwrap_or(&targets.values),
-            no_weights.as_deref().unwrap_or(&targets.weights),
-            slots,
-            k != 2,
-        )
+        let (slots, targets, weights) = batch.wdl[k].or_zeros(n);
+        weighted_nll(out, &targets, &weights, slots, k != 2)
     };
     if coefficients.wdl[3] != 0.0 {
         wdl_terms[3] = Some(head(3, forward.target));

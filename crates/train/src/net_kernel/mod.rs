@@ -416,18 +416,11 @@ impl Forward {
         let mut total = ppo.policy + c.kl * ppo.kl + c.value * ppo.value - c.entropy * ppo.entropy;
         // One head's NLL and its gradient scaled by the head's coefficient.
         let mut nll = |k: usize, out: &FlexTensor| {
-            let targets = &batch.wdl[k];
-            let slots = targets.slots.max(1);
-            // A head without targets (none were recorded) scores nothing.
-            let zeros = |len: usize, v: &[f32]| v.is_empty().then(|| vec![0.0; len]);
-            let (no_values, no_weights) = (
-                zeros(n * slots * 2, &targets.values),
-                zeros(n * slots, &targets.weights),
-            );
+            let (slots, targets, weights) = batch.wdl[k].or_zeros(n);
             let (loss, mut grad) = crate::mdn_kernel::loss_and_gradient(
                 &values(out),
-                no_values.as_deref().unwrap_or(&targets.values),
-                no_weights.as_deref().unwrap_or(&targets.weights),
+                &targets,
+                &weights,
                 slots,
                 k != 2,
             );
