@@ -1,18 +1,41 @@
 #!/usr/bin/env bash
-# Trains configs/train/NAME.toml into runs/NAME (continuing it when it is there: the run is
+# Trains configs/train/NAME.toml into runs/ID (continuing it when it is there: the run is
 # resumable, so this script can be called again after an interruption), then publishes the
-# result in results/train/NAME/: metrics.csv, the curves, the resolved config, the command,
+# result in results/train/ID/: metrics.csv, the curves, the resolved config, the command,
 # summary.json, the final checkpoint's policy (model.bpk, policy.json, config.toml) and an
-# evaluation against fixed, rule-based and random cameras (configs/eval/learned_3cams.toml for
-# the 3-camera run), with a README naming what made them.
-# Usage: scripts/run-training.sh NAME [EVAL_CONFIG]
+# evaluation against fixed, rule-based and random cameras, with a README naming what made
+# them. ID is NAME for the config's own seed (0 in every committed config) and NAME-seedK for
+# `--seed K` with another K.
+# The evaluation is EVAL_CONFIG when given; otherwise results/train/ID/eval.toml, written here:
+# the run's policy (greedy) beside fixed, rule-based and random cameras, Blank, the run's
+# camera count, 1..6 people, 10 episodes each of 500 steps from seed 0 (the evaluation seeds
+# of every learned method, never trained on: training seeds its environments otherwise).
+# Usage: scripts/run-training.sh NAME [--seed K] [--eval EVAL_CONFIG]
 set -euo pipefail
 cd "$(dirname "$0")/.."
-name="${1:?usage: scripts/run-training.sh NAME [EVAL_CONFIG]}"
-eval_config="${2:-configs/eval/learned_3cams.toml}"
+usage="usage: scripts/run-training.sh NAME [--seed K] [--eval EVAL_CONFIG]"
+invocation="scripts/run-training.sh $*"
+name="${1:?$usage}"
+shift
+seed="" eval_config=""
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --seed) seed="${2:?$usage}"; shift 2 ;;
+    --eval) eval_config="${2:?$usage}"; shift 2 ;;
+    *) echo "$usage" >&2; exit 2 ;;
+  esac
+done
 config="configs/train/$name.toml"
-run="runs/$name"
-out="results/train/$name"
+[ -f "$config" ] || { echo "no $config (configs/train/ holds: $(ls configs/train | tr '\n' ' '))" >&2; exit 2; }
+config_seed="$(python3 -c 'import sys, tomllib; print(tomllib.load(open(sys.argv[1], "rb")).get("seed", 0))' "$config")"
+id="$name" seed_args=()
+if [ -n "$seed" ]; then
+  [[ "$seed" =~ ^[0-9]+$ ]] || { echo "--seed: $seed is not a non-negative integer" >&2; exit 2; }
+  seed_args=(--seed "$seed")
+  if [ "$seed" != "$config_seed" ]; then id="$name-seed$seed"; fi
+fi
+run="runs/$id"
+out="results/train/$id"
 cargo build --release --locked -p activepose-cli
 bin="${CARGO_TARGET_DIR:-target}/release/activepose"
 resume=()
@@ -23,7 +46,33 @@ finished="$(python3 -c 'import json, sys; print(json.load(open(sys.argv[1])).get
 if [ "$finished" = True ]; then
   echo "$run is finished: publishing it" >&2
 else
-  "$bin" train --config "$config" --out "$run" "${resume[@]}"
+  "$bin" train --config "$config" --out "$run" "${seed_args[@]}" "${resume[@]}"
+fi
+
+if [ -z "$eval_config" ]; then
+  eval_config="$out/eval.toml"
+  mkdir -p "$out"
+  python3 - "$run/config.toml" "$id" "$out" "$eval_config" <<'PY'
+import sys, tomllib
+resolved, run_id, out, path = sys.argv[1:5]
+cameras = tomllib.load(open(resolved, "rb"))["env"]["world"]["cameras"]
+open(path, "w").write(f"""# Written by scripts/run-training.sh: the policy of run `{run_id}` (greedy actions) against
+# fixed, rule-based and random cameras on the same seeds, Blank, {cameras} cameras, 1..6 people,
+# 10 episodes each; episodes start in the paper's formation.
+methods = [
+  "fixed",
+  "rule_based",
+  "random",
+  {{ learned = {{ name = "{run_id}", checkpoint = "{out}/checkpoint" }} }},
+]
+scenes = ["blank"]
+cameras = [{cameras}]
+humans = [1, 2, 3, 4, 5, 6]
+episodes = 10
+steps = 500
+seed = 0
+""")
+PY
 fi
 
 mkdir -p "$out/checkpoint"
@@ -33,9 +82,9 @@ for f in metrics.csv curves.png curves.svg config.toml command.txt summary.json;
 mkdir -p "$out/eval"
 "$bin" eval --config "$eval_config" --out "$out/eval" --quiet | tee "$out/eval/brief.txt"
 
-python3 - "$out" "$name" "$eval_config" <<'PY'
+python3 - "$out" "$name" "$eval_config" "$id" "$invocation" <<'PY'
 import json, sys
-out, name, eval_config = sys.argv[1:4]
+out, name, eval_config, run_id, invocation = sys.argv[1:6]
 s = json.load(open(f"{out}/summary.json"))
 brief = open(f"{out}/eval/brief.txt").read().rstrip()
 
@@ -67,9 +116,9 @@ standing = " ".join(
     for m in learned
 )
 command = open(f"{out}/command.txt").read().strip()
-text = f"""# Training run `{name}`
+text = f"""# Training run `{run_id}`
 
-Made by `scripts/run-training.sh {name}`: `{command}` (resumed as needed from its
+Made by `{invocation}`: `{command}` (resumed as needed from its
 checkpoints), then `activepose eval --config {eval_config} --out {out}/eval`.
 
 | what | value |
@@ -106,7 +155,7 @@ open(f"{out}/README.md", "w").write(text)
 
 # The README's block for this run, when it has one.
 readme = open("README.md").read()
-start, end = f"<!-- train:{name}:start -->", f"<!-- train:{name}:end -->"
+start, end = f"<!-- train:{run_id}:start -->", f"<!-- train:{run_id}:end -->"
 if start in readme and end in readme:
     head, rest = readme.split(start, 1)
     _, tail = rest.split(end, 1)

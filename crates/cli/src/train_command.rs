@@ -31,6 +31,11 @@ pub struct Args {
     /// `--resume`).
     #[arg(long)]
     pub iterations: Option<u64>,
+    /// Train with this seed instead of the config's `seed` (how one config gives several
+    /// training seeds; the run's resolved `config.toml` records it). A resumed run must be
+    /// given the same seed it started with.
+    #[arg(long)]
+    pub seed: Option<u64>,
     /// Hide the progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -44,10 +49,13 @@ pub struct Args {
 pub fn run(args: &Args) -> anyhow::Result<()> {
     let name = args.config.display().to_string();
     let text = crate::input::read_text(&args.config, false)?;
-    let config = TrainConfig::from_toml(&text, &name).map_err(|e| InputError {
+    let mut config = TrainConfig::from_toml(&text, &name).map_err(|e| InputError {
         location: name.clone(),
         message: e.to_string(),
     })?;
+    if let Some(seed) = args.seed {
+        config.seed = seed;
+    }
     if let Some(0) = args.iterations {
         return Err(flags::out_of_range("iterations", 0, ">= 1").into());
     }

@@ -95,6 +95,7 @@ impl TriangulationArgs {
             weighting,
             solver,
             ransac: None,
+            ..TriangulationConfig::default()
         }
     }
 }

@@ -1,4 +1,4 @@
-//! `CrowdPoseEnv` (`crowd_pose_v3`): the parallel multi-agent environment.
+//! `CrowdPoseEnv` (`crowd_pose_v4`): the parallel multi-agent environment.
 
 use std::sync::Arc;
 

@@ -1,4 +1,4 @@
-//! The multi-agent environment `crowd_pose_v3`: camera drones capturing a target walking in a
+//! The multi-agent environment `crowd_pose_v4`: camera drones capturing a target walking in a
 //! crowd, with the parallel API of PettingZoo.
 //!
 //! ```
@@ -40,4 +40,7 @@ pub use spaces::Space;
 pub use stream::StreamState;
 
 /// The environment id; the version is bumped whenever a change could alter learning results.
-pub const ENV_ID: &str = "crowd_pose_v3";
+/// v4: the team's estimate drops joints no person could have (behind a camera that saw them,
+/// or metres outside the scene: `WorldConfig::reject_implausible_joints`); v3: the detector
+/// refitted to the corrected evidence; v2: the detector's fit of issue 12.
+pub const ENV_ID: &str = "crowd_pose_v4";

@@ -62,6 +62,8 @@ pub struct TriangulationGame {
     ground_truth: Vec<DVec3>,
     reward: RewardConfig,
     solver: DltSolver,
+    /// [`TriangulationConfig::reject_behind_cameras`] of the loaded views.
+    reject_behind_cameras: bool,
     /// Scratch: per-joint error of the coalition being valued, millimetres.
     errors: Vec<Option<f64>>,
     /// The whole team's DLT point per joint, once solved since the last load.
@@ -93,6 +95,7 @@ impl TriangulationGame {
             ground_truth: Vec::new(),
             reward: *reward,
             solver: triangulation.solver,
+            reject_behind_cameras: triangulation.reject_behind_cameras,
             errors: Vec::new(),
             team: None,
             running: Vec::new(),
@@ -142,6 +145,7 @@ impl TriangulationGame {
         self.views = views.len();
         self.joints = joints;
         self.solver = triangulation.solver;
+        self.reject_behind_cameras = triangulation.reject_behind_cameras;
         self.blocks.clear();
         self.usable.clear();
         for joint in 0..joints {
@@ -250,7 +254,9 @@ impl TriangulationGame {
                 .zip(&self.usable)
                 .enumerate()
                 .map(|(joint, (point, usable))| {
-                    point.and_then(|p| triangulated_joint(views, joint, *usable, p))
+                    point.and_then(|p| {
+                        triangulated_joint(views, joint, *usable, p, self.reject_behind_cameras)
+                    })
                 })
                 .collect(),
         }

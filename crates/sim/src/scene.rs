@@ -291,6 +291,32 @@ impl Scene {
         })
     }
 
+    /// Whether a person in this scene could have a joint at `p` (world frame, metres): at most
+    /// [`Scene::JOINT_AREA_MARGIN_M`] outside the area people walk in, and between
+    /// [`Scene::JOINT_BELOW_GROUND_M`] below and [`Scene::JOINT_ABOVE_GROUND_M`] above the
+    /// ground there. A triangulated point outside (two views that disagree, their rays meeting
+    /// metres away) is no one's joint.
+    pub fn could_hold_joint(&self, p: Vec3) -> bool {
+        let area = &self.config.area;
+        let margin = Vec2::splat(Self::JOINT_AREA_MARGIN_M);
+        let xy = p.truncate();
+        let inside = xy.cmpge(Vec2::from(area.min) - margin).all()
+            && xy.cmple(Vec2::from(area.max) + margin).all();
+        let above_ground = p.z - self.terrain.height(xy);
+        inside
+            && (-Self::JOINT_BELOW_GROUND_M..=Self::JOINT_ABOVE_GROUND_M).contains(&above_ground)
+    }
+
+    /// How far outside the walking area a joint may lie, metres (a person at the edge
+    /// stretches past it).
+    pub const JOINT_AREA_MARGIN_M: f32 = 1.0;
+    /// How far below the ground a reconstructed joint may lie, metres (the detector's noise
+    /// on a foot).
+    pub const JOINT_BELOW_GROUND_M: f32 = 0.5;
+    /// How far above the ground a reconstructed joint may lie, metres (the tallest person a
+    /// crowd config allows, 2.5 m, with room for noise).
+    pub const JOINT_ABOVE_GROUND_M: f32 = 3.0;
+
     /// The static obstacles in the world frame.
     pub fn obstacles(&self) -> &[Obstacle] {
         &self.obstacles
@@ -420,6 +446,42 @@ fn validate(config: &SceneConfig, source_name: &str) -> Result<(), SimError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn joints_are_plausible_near_the_area_and_above_its_ground() {
+        let blank = Scene::builtin("blank").unwrap();
+        for p in [
+            Vec3::new(0.0, 0.0, 1.0),
+            Vec3::new(5.9, -5.9, 0.0),
+            Vec3::new(0.0, 0.0, -0.4),
+            Vec3::new(0.0, 0.0, 2.9),
+        ] {
+            assert!(blank.could_hold_joint(p), "{p}");
+        }
+        for p in [
+            Vec3::new(0.0, -9.4, 1.0),
+            Vec3::new(6.1, 0.0, 1.0),
+            Vec3::new(0.0, 0.0, -0.6),
+            Vec3::new(0.0, 0.0, 3.1),
+            Vec3::new(0.3, -28.3, -14.6),
+        ] {
+            assert!(!blank.could_hold_joint(p), "{p}");
+        }
+        // On hills, the height counts from the ground below the point.
+        let wilderness = Scene::builtin("wilderness").unwrap();
+        let hill = (-40..40)
+            .map(|i| Vec2::new(0.1 * i as f32, 0.0))
+            .max_by(|a, b| {
+                let h = |p: &Vec2| wilderness.terrain.height(*p);
+                h(a).total_cmp(&h(b))
+            })
+            .unwrap();
+        let ground = wilderness.terrain.height(hill);
+        assert!(ground > 0.1, "a hill in wilderness ({ground} m)");
+        assert!(!wilderness.could_hold_joint(hill.extend(-0.55 + ground - 0.1)));
+        assert!(wilderness.could_hold_joint(hill.extend(ground + 2.8)));
+        assert!(!wilderness.could_hold_joint(hill.extend(ground - 0.6)));
+    }
 
     #[test]
     fn every_builtin_scene_loads_and_the_unseen_ones_are_harder() {

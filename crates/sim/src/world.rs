@@ -104,6 +104,13 @@ pub struct WorldConfig {
     pub detector: DetectorConfig,
     /// The team's triangulation.
     pub triangulation: TriangulationConfig,
+    /// Whether a triangulated joint that no person could have (see
+    /// [`Scene::could_hold_joint`]: metres outside the area or under the ground, where two
+    /// disagreeing views put it) is lost in the team's estimate: what is scored, what cameras
+    /// aim at and what they observe. **Default: true**; false keeps every point, as the paper's
+    /// pipeline does. The reward's subset fits keep such points: their error saturates the
+    /// Geman-McClure term at a lost joint's value.
+    pub reject_implausible_joints: bool,
     /// The team reward.
     pub reward: RewardConfig,
     /// How CTCR is computed.
@@ -127,6 +134,7 @@ impl Default for WorldConfig {
             crowd: CrowdConfig::default(),
             detector: DetectorConfig::default(),
             triangulation: TriangulationConfig::default(),
+            reject_implausible_joints: true,
             reward: RewardConfig::default(),
             shapley: ShapleyMethod::default(),
         }
@@ -134,6 +142,15 @@ impl Default for WorldConfig {
 }
 
 impl WorldConfig {
+    /// This config with the team's estimate made as crowd_pose_v1..v3 made it: every DLT point
+    /// kept, behind a camera or outside the scene (with the detector of its version, this
+    /// replays those versions' episodes bit for bit).
+    pub fn keeping_implausible_joints(mut self) -> Self {
+        self.triangulation.reject_behind_cameras = false;
+        self.reject_implausible_joints = false;
+        self
+    }
+
     /// Checks every field.
     ///
     /// # Errors
@@ -502,7 +519,14 @@ impl World {
                 .map_err(internal)?
                 .positions()
         };
-        let mut target_estimate: [Option<Vec3>; JOINT_COUNT] = std::array::from_fn(|j| estimate[j]);
+        let plausible = |estimate: &[Option<Vec3>]| -> [Option<Vec3>; JOINT_COUNT] {
+            std::array::from_fn(|j| {
+                estimate[j].filter(|&p| {
+                    !self.config.reject_implausible_joints || self.scene.could_hold_joint(p)
+                })
+            })
+        };
+        let mut target_estimate = plausible(&estimate);
         // What each agent holds: everything at once with perfect messages, else what arrived.
         let agent_messages = if self.config.comms.is_perfect() {
             Vec::new()
@@ -534,7 +558,7 @@ impl World {
                     )
                     .map(|t| t.positions())
                     .unwrap_or_else(|_| vec![None; JOINT_COUNT]);
-                    std::array::from_fn(|j| positions[j])
+                    plausible(&positions)
                 })
                 .collect();
             for (aim, estimate) in self.target_centre_estimate.iter_mut().zip(&agent_estimates) {

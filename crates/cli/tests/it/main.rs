@@ -737,6 +737,52 @@ fn train_then_fly_and_evaluate_the_checkpoint() {
 }
 
 #[test]
+fn train_seed_flag_overrides_the_configs_seed_and_is_recorded() {
+    let dir = scratch("train-seed");
+    let config = dir.join("tiny.toml");
+    std::fs::write(&config, TINY_TRAIN).unwrap();
+    let train = |run: &str, extra: &[&str]| {
+        let run = dir.join(run);
+        let mut args = vec![
+            "train",
+            "--config",
+            config.to_str().unwrap(),
+            "--out",
+            run.to_str().unwrap(),
+            "--quiet",
+        ];
+        args.extend_from_slice(extra);
+        let out = activepose(&args);
+        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        let resolved = std::fs::read_to_string(run.join("config.toml")).unwrap();
+        let metrics = std::fs::read_to_string(run.join("metrics.csv")).unwrap();
+        (resolved, metrics)
+    };
+    let (config_5, metrics_5) = train("from-config", &[]);
+    let (config_7, metrics_7) = train("seed-7", &["--seed", "7"]);
+    assert!(config_5.lines().any(|l| l == "seed = 5"), "{config_5}");
+    assert!(config_7.lines().any(|l| l == "seed = 7"), "{config_7}");
+    // The columns before the timings (SPS and the time/ columns differ run to run).
+    let learned = |metrics: &str| -> Vec<String> {
+        metrics
+            .lines()
+            .skip(1)
+            .map(|row| {
+                let cells: Vec<&str> = row.split(',').collect();
+                format!("{},{}", cells[2], cells[11])
+            })
+            .collect()
+    };
+    assert_ne!(
+        learned(&metrics_5),
+        learned(&metrics_7),
+        "another seed gives another run (return, loss)"
+    );
+    let (again_7, _) = train("seed-7-again", &["--seed", "7"]);
+    assert_eq!(config_7, again_7);
+}
+
+#[test]
 fn bench_train_reports_the_trainer_figures() {
     let report = json(&activepose(&[
         "bench",

@@ -24,9 +24,12 @@
 //! ```
 //!
 //! A joint is *lost* (`None`) when fewer than two views see it with confidence above the
-//! threshold, or when those views are degenerate (rays on one line); it is never NaN. A fit
-//! that lands behind the cameras is kept (the subset fits of the reward see the same point),
-//! with the large reprojection error it earns.
+//! threshold, when those views are degenerate (rays on one line), or when the fit lands
+//! behind a camera it used (no camera sees a point behind it: the keypoints disagree, as when
+//! one view holds another person's joint; [`TriangulationConfig::reject_behind_cameras`]);
+//! it is never NaN. The reward's subset fits
+//! ([`crate::ctcr::TriangulationGame`]) keep such a point: its error of metres saturates the
+//! Geman-McClure term at a lost joint's value, so rejecting it there changes nothing.
 
 mod normal;
 mod ransac;
@@ -111,6 +114,10 @@ pub struct TriangulationConfig {
     pub solver: DltSolver,
     /// RANSAC over view pairs; `None` runs a single DLT over every usable view.
     pub ransac: Option<RansacConfig>,
+    /// Whether a fit that lands behind a camera it used is lost (cheirality). **Default:
+    /// true**; false keeps it with the mirrored projection's large reprojection error, as
+    /// crowd_pose_v1..v3 did.
+    pub reject_behind_cameras: bool,
 }
 
 impl Default for TriangulationConfig {
@@ -120,6 +127,7 @@ impl Default for TriangulationConfig {
             weighting: Weighting::Uniform,
             solver: DltSolver::Svd,
             ransac: None,
+            reject_behind_cameras: true,
         }
     }
 }
@@ -290,28 +298,33 @@ pub(crate) fn triangulate_views(
     config: &TriangulationConfig,
 ) -> Option<TriangulatedJoint> {
     let point = dlt(views, joint, subset, config)?;
-    triangulated_joint(views, joint, subset, point)
+    triangulated_joint(views, joint, subset, point, config.reject_behind_cameras)
 }
 
 /// [`triangulate_views`] from the DLT `point` of `subset` (computed elsewhere): the point
-/// with its mean reprojection error, `None` where no view can measure one.
+/// with its mean reprojection error; `None` where no view can measure one, or, with
+/// `reject_behind_cameras`, where the point lies behind one of the cameras of `subset`.
 pub(crate) fn triangulated_joint(
     views: &[View],
     joint: usize,
     subset: ViewSet,
     point: DVec3,
+    reject_behind_cameras: bool,
 ) -> Option<TriangulatedJoint> {
     let mut count = 0usize;
-    let sum: f64 = subset
-        .iter()
-        .filter_map(|i| {
+    let mut sum = 0.0;
+    for i in subset.iter() {
+        let Some((depth, error)) =
             projected_error(views[i].projection, point, views[i].keypoints[joint].uv_px)
-        })
-        .map(|(_, error)| {
-            count += 1;
-            error
-        })
-        .sum();
+        else {
+            continue;
+        };
+        if reject_behind_cameras && depth < 0.0 {
+            return None;
+        }
+        count += 1;
+        sum += error;
+    }
     if count == 0 {
         return None;
     }

@@ -97,10 +97,13 @@ proptest! {
         let noise = SyntheticNoise { pixel_sigma: 3.0, dropout: 0.0, outlier_rate: 0.1, outlier_px: 30.0 };
         let scene = ring_scene(cameras, 3.5, noise, scene_seed);
         let views = scene.views();
-        let result = triangulate(&views, &TriangulationConfig::default()).unwrap();
-        for (joint, found) in result.joints.iter().enumerate() {
+        // The solver's point itself (`triangulate` then drops the fits an outlier puts behind
+        // a camera).
+        let config = TriangulationConfig::default();
+        for joint in 0..views[0].keypoints.len() {
             let reference = svd_dlt(&views, joint);
-            let found = found.expect("a ring of cameras reconstructs every joint").position.as_dvec3();
+            let usable = usable_views(&views, joint, &config);
+            let found = dlt(&views, joint, usable, &config).expect("a ring of cameras reconstructs every joint");
             prop_assert!((found - reference).length() < 1e-5 * (1.0 + reference.length()), "joint {joint}: {found} vs {reference}");
         }
     }
@@ -395,7 +398,7 @@ fn non_finite_keypoints_are_not_used() {
 }
 
 #[test]
-fn a_fit_behind_the_cameras_is_kept_with_its_error() {
+fn a_fit_behind_the_cameras_is_lost() {
     // Two cameras whose keypoints agree on a point behind both of them.
     let behind = Vec3::new(0.0, 0.0, 1.0);
     let cameras = [Vec3::new(3.0, 0.0, 1.0), Vec3::new(0.0, 3.0, 1.0)]
@@ -420,7 +423,34 @@ fn a_fit_behind_the_cameras_is_kept_with_its_error() {
         &TriangulationConfig::default(),
     )
     .unwrap();
-    let joint = result.joints[0].expect("kept, as the subset fits of the reward keep it");
+    assert_eq!(result.joints[0], None, "no camera sees a point behind it");
+    let kept = triangulate(
+        &views(&projections, &keypoints),
+        &TriangulationConfig {
+            reject_behind_cameras: false,
+            ..TriangulationConfig::default()
+        },
+    )
+    .unwrap();
+    let joint = kept.joints[0].expect("kept when cheirality is off (crowd_pose_v1..v3)");
+    assert!((joint.position - behind).length() < 1e-3);
+    // The same keypoints with the cameras turned round: the point is in front, and found.
+    let cameras = cameras.map(|c| {
+        let centre = c.center();
+        camera_at(centre, behind)
+    });
+    let projections: Vec<_> = cameras.iter().map(Camera::projection_matrix).collect();
+    let keypoints: Vec<Vec<Keypoint>> = cameras
+        .iter()
+        .map(|camera| vec![Keypoint::detected(camera.project(behind).unwrap(), 0.9)])
+        .collect();
+    let joint = triangulate(
+        &views(&projections, &keypoints),
+        &TriangulationConfig::default(),
+    )
+    .unwrap()
+    .joints[0]
+        .expect("in front of both cameras");
     assert!((joint.position - behind).length() < 1e-3);
 }
 
@@ -436,8 +466,8 @@ fn an_outlier_pushing_the_point_far_away_still_matches_the_svd() {
     };
     let scene = ring_scene(2, 3.5, noise, 2587);
     let views = scene.views();
-    let result = triangulate(&views, &TriangulationConfig::default()).unwrap();
-    let found = result.joints[10].unwrap().position.as_dvec3();
+    let config = TriangulationConfig::default();
+    let found = dlt(&views, 10, usable_views(&views, 10, &config), &config).unwrap();
     let reference = svd_dlt(&views, 10);
     assert!(
         (found - reference).length() < 1e-5 * (1.0 + reference.length()),

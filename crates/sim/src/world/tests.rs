@@ -291,15 +291,19 @@ fn fnv(words: impl IntoIterator<Item = u64>) -> u64 {
 }
 
 /// The digest of one fixed episode (urban_street, 3 cameras, 4 people, seed 7, 25 steps of
-/// fixed actions) with the detector `detector`.
-fn episode_digest(detector: DetectorConfig) -> u64 {
+/// fixed actions) with the detector `detector`, the team's estimate made as crowd_pose_v1..v3
+/// made it when `keep_implausible`.
+fn episode_digest(detector: DetectorConfig, keep_implausible: bool) -> u64 {
     let scene = Arc::new(Scene::builtin("urban_street").unwrap());
-    let config = WorldConfig {
+    let mut config = WorldConfig {
         cameras: 3,
         humans: 4,
         detector,
         ..WorldConfig::default()
     };
+    if keep_implausible {
+        config = config.keeping_implausible_joints();
+    }
     let mut world = World::new(scene, config, 7).unwrap();
     let mut words = Vec::new();
     for k in 0..25usize {
@@ -327,7 +331,7 @@ fn episode_digest(detector: DetectorConfig) -> u64 {
 /// value. It holds on one machine kind (libm's sin/cos/exp may round differently elsewhere).
 #[test]
 fn golden_episode_digest() {
-    let digest = episode_digest(DetectorConfig::default());
+    let digest = episode_digest(DetectorConfig::default(), false);
     if std::env::var_os("GOLDEN_PRINT").is_some() {
         println!("golden digest: {digest:#018x}");
     }
@@ -337,14 +341,69 @@ fn golden_episode_digest() {
     );
 }
 
-/// `DetectorConfig::crowd_pose_v2()` replays crowd_pose_v2's episodes bit for bit: the same
-/// episode gives crowd_pose_v2's golden digest (the value `GOLDEN` had before issue 18).
+/// `DetectorConfig::crowd_pose_v2()` with the estimate of crowd_pose_v1..v3
+/// ([`WorldConfig::keeping_implausible_joints`]) replays crowd_pose_v2's episodes bit for bit:
+/// the same episode gives crowd_pose_v2's golden digest (the value `GOLDEN` had before issue
+/// 18). The default detector so gives crowd_pose_v3's, which this episode shares with v4 (none
+/// of its joints is implausible).
 #[test]
-fn golden_digest_of_the_crowd_pose_v2_detector() {
+fn golden_digests_of_earlier_versions() {
     assert_eq!(
-        episode_digest(DetectorConfig::crowd_pose_v2()),
+        episode_digest(DetectorConfig::crowd_pose_v2(), true),
         GOLDEN_CROWD_POSE_V2
     );
+    assert_eq!(episode_digest(DetectorConfig::default(), true), GOLDEN);
+}
+
+/// Fixed cameras, Blank, 3 cameras, 6 people: two views that disagree (one holds a
+/// neighbour's joint, or a guess at an occluded one) put joints metres away, behind cameras
+/// or under the ground. The team's estimate drops exactly those and keeps every other joint.
+#[test]
+fn implausible_joints_are_lost_and_the_others_kept() {
+    let scene = Arc::new(Scene::builtin("blank").unwrap());
+    let config = WorldConfig {
+        cameras: 3,
+        humans: 6,
+        aim: AimSource::Off,
+        ..WorldConfig::default()
+    };
+    let (mut dropped, mut kept) = (0, 0);
+    for seed in 0..6 {
+        let mut checked = World::new(scene.clone(), config.clone(), seed).unwrap();
+        let mut unchecked = World::new(
+            scene.clone(),
+            config.clone().keeping_implausible_joints(),
+            seed,
+        )
+        .unwrap();
+        for _ in 0..150 {
+            let a = checked.step(&stay(3)).unwrap();
+            let b = unchecked.step(&stay(3)).unwrap();
+            assert_eq!(a.team_reward.to_bits(), b.team_reward.to_bits(), "the reward is unchanged");
+            for (x, y) in a.target_estimate.iter().zip(&b.target_estimate) {
+                match (x, y) {
+                    (Some(x), Some(y)) => {
+                        assert_eq!(x, y);
+                        assert!(scene.could_hold_joint(*x), "{x}");
+                        kept += 1;
+                    }
+                    (None, Some(y)) => {
+                        assert!(!scene.could_hold_joint(*y) || !in_front_of_all(&unchecked, *y), "{y} dropped");
+                        dropped += 1;
+                    }
+                    (Some(x), None) => panic!("{x} found only by the checked world"),
+                    (None, None) => {}
+                }
+            }
+        }
+    }
+    assert!(dropped > 0, "these episodes hold implausible joints ({kept} kept)");
+    assert!(dropped * 100 < kept, "{dropped} dropped, {kept} kept");
+}
+
+/// Whether `p` is in front of every camera of `world`.
+fn in_front_of_all(world: &World, p: Vec3) -> bool {
+    world.drones().iter().all(|d| d.camera().to_camera(p).z > 0.0)
 }
 
 const GOLDEN: u64 = 0x574b_56d3_8570_ac18;
