@@ -1,12 +1,18 @@
 #!/usr/bin/env bash
 # Runs every committed evaluation sweep of configs/eval/ into results/baselines/<name>/,
 # timing each, writes results/baselines/README.md (what ran, on what machine, how long), and
-# copies the main table into README.md. Usage: scripts/run-baselines.sh [config names...]
+# copies the main table into README.md. Usage: [ACTIVEPOSE_BIN=path] scripts/run-baselines.sh [config names...]
 set -euo pipefail
 shopt -s nullglob
 cd "$(dirname "$0")/.."
-cargo build --release -p activepose-cli
-bin="${CARGO_TARGET_DIR:-target}/release/activepose"
+# ACTIVEPOSE_BIN names a built binary to use as it is; otherwise the release build of this
+# checkout.
+if [ -n "${ACTIVEPOSE_BIN:-}" ]; then
+  bin="$ACTIVEPOSE_BIN"
+else
+  cargo build --release --locked -p activepose-cli
+  bin="${CARGO_TARGET_DIR:-target}/release/activepose"
+fi
 names=("$@")
 if [ ${#names[@]} -eq 0 ]; then
   names=(fixed_cameras topologies team_and_crowd)

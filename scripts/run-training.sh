@@ -10,7 +10,7 @@
 # the run's policy (greedy) beside fixed, rule-based and random cameras, Blank, the run's
 # camera count, 1..6 people, 10 episodes each of 500 steps from seed 0 (the evaluation seeds
 # of every learned method, never trained on: training seeds its environments otherwise).
-# Usage: scripts/run-training.sh NAME [--seed K] [--eval EVAL_CONFIG]
+# Usage: [ACTIVEPOSE_BIN=path] scripts/run-training.sh NAME [--seed K] [--eval EVAL_CONFIG]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 usage="usage: scripts/run-training.sh NAME [--seed K] [--eval EVAL_CONFIG]"
@@ -36,8 +36,14 @@ if [ -n "$seed" ]; then
 fi
 run="runs/$id"
 out="results/train/$id"
-cargo build --release --locked -p activepose-cli
-bin="${CARGO_TARGET_DIR:-target}/release/activepose"
+# ACTIVEPOSE_BIN names a built binary to use as it is (a queue of runs keeps one binary while
+# the tree changes); otherwise the release build of this checkout.
+if [ -n "${ACTIVEPOSE_BIN:-}" ]; then
+  bin="$ACTIVEPOSE_BIN"
+else
+  cargo build --release --locked -p activepose-cli
+  bin="${CARGO_TARGET_DIR:-target}/release/activepose"
+fi
 resume=()
 if [ -f "$run/metrics.csv" ]; then resume=(--resume); fi
 # A finished run is only published again: resuming it would record a no-op invocation as the

@@ -6,6 +6,7 @@
 mod bench;
 mod calibrate_command;
 mod ctcr_command;
+mod curves_command;
 mod eval_command;
 mod flags;
 mod input;
@@ -53,6 +54,8 @@ enum Command {
     Synth(synth_command::Args),
     /// Train the camera policy (MAPPO with CTCR and world-dynamics learning) from a config.
     Train(train_command::Args),
+    /// Draw learning curves of several methods over their training seeds.
+    Curves(curves_command::Args),
     /// Keypoint AP of the detector model on clean views (COCO-style).
     Calibrate(calibrate_command::Args),
     /// Measure the speed of the core computations.
@@ -71,6 +74,7 @@ fn main() -> ExitCode {
         Command::Simulate(args) => simulate_command::run(&args),
         Command::Synth(args) => synth_command::run(&args),
         Command::Train(args) => train_command::run(&args),
+        Command::Curves(args) => curves_command::run(&args),
         Command::Calibrate(args) => calibrate_command::run(&args),
         Command::Bench(args) => bench::run(&args),
         Command::View(args) => view_command::run(&args),

@@ -10,9 +10,11 @@ use crate::EvalError;
 
 /// A method of the paper's comparisons, or a learned policy loaded from a checkpoint.
 ///
-/// In TOML a built-in method is a string (`"fixed"`, `"rule_based"`, ...) and a learned one a
-/// table: `{ learned = { name = "MAPPO+CTCR", checkpoint = "runs/ctcr/last.ckpt" } }`.
-#[derive(Debug, Clone, PartialEq, Eq, Serialize, Deserialize)]
+/// In TOML a built-in method is a string (`"fixed"`, `"rule_based"`, ...), the formation at
+/// another distance and height a table (`{ rule_based_at = { name = "Rule-based (tuned)",
+/// radius_m = 1.5, height_m = 1.5 } }`) and a learned one a table:
+/// `{ learned = { name = "MAPPO+CTCR", checkpoint = "runs/ctcr/last.ckpt" } }`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Method {
     /// Fixed cameras, plain DLT.
@@ -21,8 +23,19 @@ pub enum Method {
     FixedRansac,
     /// Fixed cameras, RANSAC, then temporal smoothing (One Euro filter, lost joints filled).
     FixedRansacTs,
-    /// The rule-based formation following the team's estimate.
+    /// The rule-based formation following the team's estimate, at the sweep's
+    /// `rule_based_radius_m` and `rule_based_height_m` (the paper's: 2.5 m and 2.5 m).
     RuleBased,
+    /// The rule-based formation at its own distance and height (a tuned formation beside the
+    /// paper's in one sweep).
+    RuleBasedAt {
+        /// Name in tables and plots.
+        name: String,
+        /// Distance from the target, metres (0.5..=10).
+        radius_m: f32,
+        /// Flying height, metres (0.5..=6).
+        height_m: f32,
+    },
     /// Random moves, aiming at the team's estimate.
     Random,
     /// The one-step-lookahead oracle (ground-truth access; an upper reference).
@@ -46,7 +59,7 @@ impl Method {
             Method::RuleBased => "Rule-based",
             Method::Random => "Random",
             Method::Oracle => "Oracle",
-            Method::Learned { name, .. } => name,
+            Method::RuleBasedAt { name, .. } | Method::Learned { name, .. } => name,
         }
     }
 
@@ -228,19 +241,30 @@ impl EvalConfig {
         if self.methods.contains(&Method::Oracle) && self.oracle_samples == 0 {
             return Err(fail("oracle_samples", "0".into(), ">= 1"));
         }
-        if !(0.5..=10.0).contains(&self.rule_based_radius_m) {
-            return Err(fail(
-                "rule_based_radius_m",
-                self.rule_based_radius_m.to_string(),
-                "0.5..=10",
-            ));
-        }
-        if !(0.5..=6.0).contains(&self.rule_based_height_m) {
-            return Err(fail(
-                "rule_based_height_m",
-                self.rule_based_height_m.to_string(),
-                "0.5..=6",
-            ));
+        let formations = std::iter::once((
+            "rule_based_radius_m",
+            "rule_based_height_m",
+            self.rule_based_radius_m,
+            self.rule_based_height_m,
+        ))
+        .chain(self.methods.iter().filter_map(|m| match m {
+            Method::RuleBasedAt {
+                radius_m, height_m, ..
+            } => Some((
+                "methods.rule_based_at.radius_m",
+                "methods.rule_based_at.height_m",
+                *radius_m,
+                *height_m,
+            )),
+            _ => None,
+        }));
+        for (radius_field, height_field, radius, height) in formations {
+            if !(0.5..=10.0).contains(&radius) {
+                return Err(fail(radius_field, radius.to_string(), "0.5..=10"));
+            }
+            if !(0.5..=6.0).contains(&height) {
+                return Err(fail(height_field, height.to_string(), "0.5..=6"));
+            }
         }
         if let Some(name) = self
             .methods

@@ -98,6 +98,12 @@ fn policy_of(
             radius_m: config.rule_based_radius_m,
             height_m: config.rule_based_height_m,
         }),
+        Method::RuleBasedAt {
+            radius_m, height_m, ..
+        } => Box::new(RuleBasedFormation {
+            radius_m: *radius_m,
+            height_m: *height_m,
+        }),
         Method::Random => Box::new(RandomMoves::default()),
         Method::Oracle => Box::new(OneStepOracle::new(config.oracle_samples)),
         Method::Learned { name, checkpoint } => {

@@ -226,6 +226,49 @@ mod tests {
     }
 
     #[test]
+    fn every_committed_sweep_is_valid_and_its_tuned_formation_is_the_tuned_one() {
+        let root = Path::new(env!("CARGO_MANIFEST_DIR")).join("../..");
+        let choice: toml::Table = toml::from_str(
+            &std::fs::read_to_string(root.join("results/baselines/tuned_rule_based/choice.toml"))
+                .unwrap(),
+        )
+        .unwrap();
+        let tuned = |key: &str| choice[key].as_float().unwrap() as f32;
+        let (mut sweeps, mut with_tuned) = (0, 0);
+        for entry in std::fs::read_dir(root.join("configs/eval")).unwrap() {
+            let path = entry.unwrap().path();
+            if path.extension().is_none_or(|e| e != "toml") {
+                continue;
+            }
+            let text = std::fs::read_to_string(&path).unwrap();
+            let config = EvalConfig::from_toml(&text, &path.display().to_string())
+                .unwrap_or_else(|e| panic!("{e}"));
+            sweeps += 1;
+            for method in &config.methods {
+                if let Method::RuleBasedAt {
+                    name,
+                    radius_m,
+                    height_m,
+                } = method
+                    && name == "Rule-based (tuned)"
+                {
+                    assert_eq!(
+                        (*radius_m, *height_m),
+                        (tuned("radius_m"), tuned("height_m")),
+                        "{}: the tuned formation differs from choice.toml",
+                        path.display()
+                    );
+                    with_tuned += 1;
+                }
+            }
+        }
+        assert!(
+            sweeps >= 6 && with_tuned >= 2,
+            "{sweeps} sweeps, {with_tuned} with the tuned formation"
+        );
+    }
+
+    #[test]
     fn the_rule_based_formation_flies_at_the_configured_radius() {
         let config = |radius: f32| EvalConfig {
             methods: vec![Method::RuleBased],
@@ -242,6 +285,37 @@ mod tests {
         };
         let (near, far) = (distance(2.0), distance(4.0));
         assert!(far > near + 1.0, "2 m: {near}, 4 m: {far}");
+
+        // A formation of its own beside the sweep's flies the same episodes as the sweep's
+        // formation set to its distance and height.
+        let own = Method::RuleBasedAt {
+            name: "Rule-based (4 m)".into(),
+            radius_m: 4.0,
+            height_m: 1.5,
+        };
+        let both = EvalConfig {
+            methods: vec![Method::RuleBased, own.clone()],
+            ..config(2.0)
+        };
+        let rows = run_sweep(&both, None, |_| {}).unwrap();
+        let alone = EvalConfig {
+            rule_based_height_m: 1.5,
+            ..config(4.0)
+        };
+        let reference = &run_sweep(&alone, None, |_| {}).unwrap()[0];
+        let mine = rows.iter().find(|r| r.method == own).unwrap();
+        assert_eq!(mine.mpjpe_mm.to_bits(), reference.mpjpe_mm.to_bits());
+        assert_eq!(mine.method.name(), "Rule-based (4 m)");
+        let error = EvalConfig::from_toml(
+            "methods = [{ rule_based_at = { name = \"close\", radius_m = 0.2, height_m = 1.5 } }]",
+            "my.toml",
+        )
+        .unwrap_err()
+        .to_string();
+        assert!(
+            error.contains("methods.rule_based_at.radius_m") && error.contains("0.5..=10"),
+            "{error}"
+        );
     }
 
     #[test]

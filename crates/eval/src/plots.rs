@@ -64,6 +64,8 @@ struct Series {
     name: String,
     color: RGBColor,
     points: Vec<Point>,
+    /// `(x, low, high)` of a shaded band under the line (density panels; empty: none).
+    band: Vec<(f64, f64, f64)>,
 }
 
 /// How a panel draws its series.
@@ -119,11 +121,11 @@ fn color_of(method: &Method, config: &EvalConfig) -> RGBColor {
         Method::RuleBased => 3,
         Method::Random => 4,
         Method::Oracle => 5,
-        Method::Learned { .. } => {
+        Method::RuleBasedAt { .. } | Method::Learned { .. } => {
             6 + config
                 .methods
                 .iter()
-                .filter(|m| matches!(m, Method::Learned { .. }))
+                .filter(|m| matches!(m, Method::RuleBasedAt { .. } | Method::Learned { .. }))
                 .position(|m| m == method)
                 .unwrap_or(0)
         }
@@ -146,6 +148,7 @@ fn series_per_method(
         .iter()
         .map(|method| Series {
             name: method.name().to_owned(),
+            band: Vec::new(),
             color: color_of(method, config),
             points: ticks
                 .iter()
@@ -350,6 +353,7 @@ fn behaviour_figure(
                 .filter(|((_, t), h)| t == team && h.get(behaviour).total() > 0)
                 .map(|((method, _), h)| Series {
                     name: method.name().to_owned(),
+                    band: Vec::new(),
                     color: color_of(method, config),
                     points: h
                         .get(behaviour)
@@ -437,13 +441,31 @@ fn draw_panel<DB: DrawingBackend>(
     let y_max = panel
         .series
         .iter()
-        .flat_map(|s| s.points.iter().map(|p| p.y + p.spread))
+        .flat_map(|s| {
+            let band = s.band.iter().map(|b| b.2);
+            s.points.iter().map(|p| p.y + p.spread).chain(band)
+        })
         .fold(0.0_f64, f64::max);
     let y_max = match panel.y_cap {
         Some(cap) => y_max.min(cap),
         None => y_max,
     };
     let y_max = if y_max > 0.0 { y_max * 1.08 } else { 1.0 };
+    // Axes start at 0 unless the data go below it (a continuous NLL can be negative).
+    let y_min = panel
+        .series
+        .iter()
+        .flat_map(|s| {
+            let band = s.band.iter().map(|b| b.1);
+            s.points.iter().map(|p| p.y - p.spread).chain(band)
+        })
+        .filter(|y| y.is_finite())
+        .fold(0.0_f64, f64::min);
+    let y_min = if y_min < 0.0 {
+        y_min - 0.08 * (y_max - y_min)
+    } else {
+        0.0
+    };
     let tick_values: Vec<f64> = panel.ticks.iter().map(|(x, _)| *x).collect();
     let mut chart = ChartBuilder::on(area)
         .caption(&panel.title, ("sans-serif", 17))
@@ -455,7 +477,7 @@ fn draw_panel<DB: DrawingBackend>(
                 range: (x_min - pad)..(x_max + pad),
                 ticks: tick_values,
             },
-            0.0..y_max,
+            y_min..y_max,
         )
         .map_err(&fail)?;
     let label_of = |x: &f64| {
@@ -472,10 +494,13 @@ fn draw_panel<DB: DrawingBackend>(
         .y_desc(&panel.y_title)
         .x_label_formatter(&label_of)
         .y_label_formatter(&|v: &f64| {
-            if y_max >= 10.0 {
+            let range = y_max - y_min;
+            if range >= 10.0 {
                 format!("{v:.0}")
-            } else {
+            } else if range >= 0.1 {
                 format!("{v:.2}")
+            } else {
+                format!("{v:.3}")
             }
         })
         .light_line_style(RGBColor(240, 240, 240))
@@ -484,14 +509,30 @@ fn draw_panel<DB: DrawingBackend>(
         .draw()
         .map_err(&fail)?;
     let count = panel.series.len().max(1) as f64;
+    // Values above a capped axis are drawn on its top edge: a line never leaves the plot.
+    let clip = |y: f64| y.clamp(y_min, y_max);
     for (k, series) in panel.series.iter().enumerate() {
         let color = series.color;
         match panel.style {
             Style::Lines | Style::Density => {
                 let width = if panel.style == Style::Lines { 2 } else { 1 };
+                if !series.band.is_empty() {
+                    let outline: Vec<(f64, f64)> = series
+                        .band
+                        .iter()
+                        .map(|(x, _, hi)| (*x, clip(*hi)))
+                        .chain(series.band.iter().rev().map(|(x, lo, _)| (*x, clip(*lo))))
+                        .collect();
+                    chart
+                        .draw_series(std::iter::once(Polygon::new(
+                            outline,
+                            color.mix(0.18).filled(),
+                        )))
+                        .map_err(&fail)?;
+                }
                 chart
                     .draw_series(LineSeries::new(
-                        series.points.iter().map(|p| (p.x, p.y)),
+                        series.points.iter().map(|p| (p.x, clip(p.y))),
                         color.stroke_width(width + 1),
                     ))
                     .map_err(&fail)?;
@@ -501,16 +542,16 @@ fn draw_panel<DB: DrawingBackend>(
                             series
                                 .points
                                 .iter()
-                                .map(|p| Circle::new((p.x, p.y), 4, color.filled())),
+                                .map(|p| Circle::new((p.x, clip(p.y)), 4, color.filled())),
                         )
                         .map_err(&fail)?;
                     chart
                         .draw_series(series.points.iter().filter(|p| p.spread > 0.0).map(|p| {
                             ErrorBar::new_vertical(
                                 p.x,
-                                (p.y - p.spread).max(0.0),
-                                p.y,
-                                (p.y + p.spread).min(panel.y_cap.unwrap_or(f64::INFINITY)),
+                                clip(p.y - p.spread),
+                                clip(p.y),
+                                clip(p.y + p.spread),
                                 color.stroke_width(1),
                                 8,
                             )
@@ -525,7 +566,7 @@ fn draw_panel<DB: DrawingBackend>(
                     .draw_series(series.points.iter().map(|p| {
                         let x = p.x + offset;
                         Rectangle::new(
-                            [(x - width * 0.45, 0.0), (x + width * 0.45, p.y)],
+                            [(x - width * 0.45, 0.0), (x + width * 0.45, clip(p.y))],
                             color.filled(),
                         )
                     }))
@@ -534,9 +575,9 @@ fn draw_panel<DB: DrawingBackend>(
                     .draw_series(series.points.iter().filter(|p| p.spread > 0.0).map(|p| {
                         ErrorBar::new_vertical(
                             p.x + offset,
-                            (p.y - p.spread).max(0.0),
-                            p.y,
-                            p.y + p.spread,
+                            clip(p.y - p.spread),
+                            clip(p.y),
+                            clip(p.y + p.spread),
                             BLACK.stroke_width(1),
                             4,
                         )
@@ -690,6 +731,9 @@ pub struct Curve {
     pub name: String,
     /// Points (non-finite `y` values are left out).
     pub points: Vec<(f64, f64)>,
+    /// `(x, low, high)` in order of `x`: a band shaded in the curve's colour (the spread
+    /// over seeds, say); empty for none.
+    pub band: Vec<(f64, f64, f64)>,
 }
 
 /// A chart of curves over a continuous axis (training curves), drawn in the figures' style.
@@ -749,6 +793,19 @@ pub fn write_curves(
     name: &str,
     panels: &[CurvePanel],
 ) -> Result<Vec<PathBuf>, PlotError> {
+    write_curve_grid(dir, name, panels, panels.len())
+}
+
+/// [`write_curves`] with the panels in rows of `columns`.
+///
+/// # Errors
+/// A figure that cannot be drawn or written.
+pub fn write_curve_grid(
+    dir: &Path,
+    name: &str,
+    panels: &[CurvePanel],
+    columns: usize,
+) -> Result<Vec<PathBuf>, PlotError> {
     register_font();
     let panels = panels
         .iter()
@@ -772,6 +829,12 @@ pub fn write_curves(
                     .map(|(i, c)| Series {
                         name: c.name.clone(),
                         color: PALETTE[i % PALETTE.len()],
+                        band: c
+                            .band
+                            .iter()
+                            .copied()
+                            .filter(|(x, lo, hi)| x.is_finite() && lo.is_finite() && hi.is_finite())
+                            .collect(),
                         points: c
                             .points
                             .iter()
@@ -785,7 +848,7 @@ pub fn write_curves(
         .collect::<Vec<_>>();
     let figure = Figure {
         name: name.to_owned(),
-        columns: panels.len().max(1),
+        columns: columns.clamp(1, panels.len().max(1)),
         panels,
     };
     write_figure(dir, &figure)
@@ -816,6 +879,9 @@ mod tests {
                 points: (0..20)
                     .map(|i| (i as f64 * 700.0, 300.0 - i as f64))
                     .collect(),
+                band: (0..20)
+                    .map(|i| (i as f64 * 700.0, 290.0 - i as f64, 310.0 - i as f64))
+                    .collect(),
             }],
             y_cap: None,
         };
@@ -825,6 +891,77 @@ mod tests {
             assert!(std::fs::metadata(f).unwrap().len() > 1000, "{f:?}");
         }
         std::fs::remove_dir_all(&dir).unwrap();
+    }
+
+    #[test]
+    fn values_above_a_capped_axis_stay_inside_the_plot() {
+        let dir = std::env::temp_dir().join(format!("activepose-clip-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let panel = CurvePanel {
+            title: "MPJPE".into(),
+            x_title: "env steps".into(),
+            y_title: "mm".into(),
+            curves: vec![Curve {
+                name: "run".into(),
+                // One iteration metres off, as a lost step makes it.
+                points: (0..20)
+                    .map(|i| (i as f64 * 700.0, if i == 7 { 3.5e6 } else { 80.0 }))
+                    .collect(),
+                band: Vec::new(),
+            }],
+            y_cap: Some(200.0),
+        };
+        write_curves(&dir, "clipped", &[panel]).unwrap();
+        let svg = std::fs::read_to_string(dir.join("clipped.svg")).unwrap();
+        std::fs::remove_dir_all(&dir).unwrap();
+        let height: f64 = svg
+            .split("height=\"")
+            .nth(1)
+            .and_then(|rest| rest.split('"').next())
+            .and_then(|h| h.parse().ok())
+            .unwrap();
+        let ys: Vec<f64> = svg
+            .split("<polyline")
+            .skip(1)
+            .filter_map(|line| line.split("points=\"").nth(1)?.split('"').next())
+            .flat_map(|points| points.split_whitespace())
+            .filter_map(|xy| xy.split(',').nth(1)?.parse().ok())
+            .collect();
+        assert!(ys.len() >= 20, "the curve is drawn ({} points)", ys.len());
+        let top = ys.iter().copied().fold(f64::INFINITY, f64::min);
+        assert!(top >= 0.0 && ys.iter().all(|y| *y <= height), "{ys:?}");
+        // The outlier sits on the axis's top edge, above every other point.
+        let others = ys.iter().filter(|y| **y > top + 1.0).count();
+        assert!(others >= ys.len() - 2, "{ys:?}");
+    }
+
+    #[test]
+    fn negative_values_extend_the_axis_below_zero() {
+        let dir = std::env::temp_dir().join(format!("activepose-negative-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let panel = CurvePanel {
+            title: "NLL".into(),
+            x_title: "env steps".into(),
+            y_title: "NLL".into(),
+            curves: vec![Curve {
+                name: "run".into(),
+                points: (0..20)
+                    .map(|i| (f64::from(i), 1.0 - f64::from(i) * 0.4))
+                    .collect(),
+                band: Vec::new(),
+            }],
+            y_cap: None,
+        };
+        write_curve_grid(&dir, "negative", &[panel.clone(), panel], 1).unwrap();
+        let svg = std::fs::read_to_string(dir.join("negative.svg")).unwrap();
+        std::fs::remove_dir_all(&dir).unwrap();
+        let texts: Vec<&str> = svg
+            .split("<text")
+            .skip(1)
+            .filter_map(|t| t.split('>').nth(1)?.split('<').next())
+            .collect();
+        let negative = texts.iter().filter(|t| t.trim().starts_with('-')).count();
+        assert!(negative >= 2, "tick labels below zero: {texts:?}");
     }
 
     #[test]

@@ -303,8 +303,7 @@ impl Scene {
         let inside = xy.cmpge(Vec2::from(area.min) - margin).all()
             && xy.cmple(Vec2::from(area.max) + margin).all();
         let above_ground = p.z - self.terrain.height(xy);
-        inside
-            && (-Self::JOINT_BELOW_GROUND_M..=Self::JOINT_ABOVE_GROUND_M).contains(&above_ground)
+        inside && (-Self::JOINT_BELOW_GROUND_M..=Self::JOINT_ABOVE_GROUND_M).contains(&above_ground)
     }
 
     /// How far outside the walking area a joint may lie, metres (a person at the edge

@@ -26,6 +26,7 @@ pub mod net_kernel;
 pub mod policy;
 pub mod rollout;
 pub mod run;
+pub mod seed_curves;
 pub mod trainer;
 
 /// What can go wrong while training or loading a policy.

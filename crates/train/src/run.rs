@@ -137,7 +137,7 @@ fn curve_points(rows: &[String]) -> Vec<[f64; 5]> {
 }
 
 /// The `q` quantile (0..=1) of the finite values.
-fn quantile(values: impl Iterator<Item = f64>, q: f64) -> Option<f64> {
+pub(crate) fn quantile(values: impl Iterator<Item = f64>, q: f64) -> Option<f64> {
     let mut v: Vec<f64> = values.filter(|y| y.is_finite()).collect();
     if v.is_empty() {
         return None;
@@ -148,7 +148,7 @@ fn quantile(values: impl Iterator<Item = f64>, q: f64) -> Option<f64> {
 
 /// A running median over `window` points, so the curves show the trend (MPJPE is
 /// heavy-tailed: one lost step can put an iteration's mean metres off).
-fn smoothed(points: &[(f64, f64)], window: usize) -> Vec<(f64, f64)> {
+pub(crate) fn smoothed(points: &[(f64, f64)], window: usize) -> Vec<(f64, f64)> {
     (0..points.len())
         .map(|i| {
             let lo = i.saturating_sub(window - 1);
@@ -177,10 +177,12 @@ pub fn write_training_curves(dir: &Path, rows: &[String], name: &str) -> Result<
             Curve {
                 name: format!("{name} (per iteration)"),
                 points: series(k),
+                band: Vec::new(),
             },
             Curve {
                 name: format!("{name} (median of {window})"),
                 points: smoothed(&series(k), window),
+                band: Vec::new(),
             },
         ],
         y_cap: cap,

@@ -753,7 +753,11 @@ fn train_seed_flag_overrides_the_configs_seed_and_is_recorded() {
         ];
         args.extend_from_slice(extra);
         let out = activepose(&args);
-        assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
         let resolved = std::fs::read_to_string(run.join("config.toml")).unwrap();
         let metrics = std::fs::read_to_string(run.join("metrics.csv")).unwrap();
         (resolved, metrics)
@@ -780,6 +784,41 @@ fn train_seed_flag_overrides_the_configs_seed_and_is_recorded() {
     );
     let (again_7, _) = train("seed-7-again", &["--seed", "7"]);
     assert_eq!(config_7, again_7);
+
+    // The two seeds as one method's learning curves, beside a second method.
+    let runs = |names: &[&str]| {
+        names
+            .iter()
+            .map(|n| dir.join(n).display().to_string())
+            .collect::<Vec<_>>()
+            .join(",")
+    };
+    let figure = dir.join("figure");
+    let out = activepose(&[
+        "curves",
+        "--method",
+        &format!("Tiny={}", runs(&["from-config", "seed-7"])),
+        "--method",
+        &format!("Again={}", runs(&["seed-7-again"])),
+        "--out",
+        figure.to_str().unwrap(),
+    ]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let svg = std::fs::read_to_string(figure.join("learning_curves.svg")).unwrap();
+    assert!(svg.contains("Tiny (2 seeds)") && svg.contains("Again (1 seed)"));
+    let out = activepose(&[
+        "curves",
+        "--method",
+        "no-runs",
+        "--out",
+        figure.to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("NAME=RUN_DIR"));
 }
 
 #[test]

@@ -379,7 +379,11 @@ fn implausible_joints_are_lost_and_the_others_kept() {
         for _ in 0..150 {
             let a = checked.step(&stay(3)).unwrap();
             let b = unchecked.step(&stay(3)).unwrap();
-            assert_eq!(a.team_reward.to_bits(), b.team_reward.to_bits(), "the reward is unchanged");
+            assert_eq!(
+                a.team_reward.to_bits(),
+                b.team_reward.to_bits(),
+                "the reward is unchanged"
+            );
             for (x, y) in a.target_estimate.iter().zip(&b.target_estimate) {
                 match (x, y) {
                     (Some(x), Some(y)) => {
@@ -388,7 +392,10 @@ fn implausible_joints_are_lost_and_the_others_kept() {
                         kept += 1;
                     }
                     (None, Some(y)) => {
-                        assert!(!scene.could_hold_joint(*y) || !in_front_of_all(&unchecked, *y), "{y} dropped");
+                        assert!(
+                            !scene.could_hold_joint(*y) || !in_front_of_all(&unchecked, *y),
+                            "{y} dropped"
+                        );
                         dropped += 1;
                     }
                     (Some(x), None) => panic!("{x} found only by the checked world"),
@@ -397,13 +404,19 @@ fn implausible_joints_are_lost_and_the_others_kept() {
             }
         }
     }
-    assert!(dropped > 0, "these episodes hold implausible joints ({kept} kept)");
+    assert!(
+        dropped > 0,
+        "these episodes hold implausible joints ({kept} kept)"
+    );
     assert!(dropped * 100 < kept, "{dropped} dropped, {kept} kept");
 }
 
 /// Whether `p` is in front of every camera of `world`.
 fn in_front_of_all(world: &World, p: Vec3) -> bool {
-    world.drones().iter().all(|d| d.camera().to_camera(p).z > 0.0)
+    world
+        .drones()
+        .iter()
+        .all(|d| d.camera().to_camera(p).z > 0.0)
 }
 
 const GOLDEN: u64 = 0x574b_56d3_8570_ac18;

@@ -1,0 +1,60 @@
+"""scripts/table1.py: Table 1 over training seeds, with bootstrap intervals of differences."""
+import csv
+import pathlib
+import subprocess
+import sys
+
+SCRIPT = pathlib.Path(__file__).resolve().parents[2] / "scripts" / "table1.py"
+FIELDS = ["method", "humans", "seed", "mpjpe_mm", "success_rate_200mm", "pck3d_150mm"]
+
+
+def write_sweep(path, methods):
+    """methods: name -> function (humans, episode) -> MPJPE."""
+    with open(path / "episodes.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=FIELDS)
+        w.writeheader()
+        for name, mpjpe in methods.items():
+            for humans in (1, 2):
+                for episode in range(6):
+                    value = mpjpe(humans, episode)
+                    w.writerow({"method": name, "humans": humans, "seed": episode, "mpjpe_mm": value,
+                                "success_rate_200mm": 0.5, "pck3d_150mm": 0.5})
+
+
+def run(path):
+    out = subprocess.run([sys.executable, str(SCRIPT), str(path), "Ours", "--resamples", "400"],
+                         capture_output=True, text=True, check=True)
+    rows = {r["method"]: r for r in csv.DictReader(open(path / "table1.csv"))}
+    return out.stdout, rows
+
+
+def test_differences_to_ours_and_seed_means(tmp_path):
+    methods = {}
+    for seed in range(3):
+        methods[f"Ours seed {seed}"] = lambda h, e, s=seed: 60.0 + 2 * s + h + (e % 3)
+        methods[f"Copy seed {seed}"] = lambda h, e, s=seed: 60.0 + 2 * s + h + (e % 3)
+        methods[f"MAPPO seed {seed}"] = lambda h, e, s=seed: 90.0 + 2 * s + h + (e % 3)
+    methods["Fixed"] = lambda h, e: 150.0 + 10 * h
+    write_sweep(tmp_path, methods)
+    text, rows = run(tmp_path)
+    # Seed s of ours: mean over counts (1, 2) of 60 + 2 s + h + 1 = 62.5 + 2 s; over seeds: 64.5.
+    assert abs(float(rows["Ours"]["mpjpe_mm_mean"]) - 64.5) < 1e-9
+    assert abs(float(rows["Ours"]["mpjpe_mm_seed_std"]) - 2.0) < 1e-9
+    assert rows["Ours"]["seeds"] == "3" and rows["Fixed"]["seeds"] == "0"
+    assert abs(float(rows["Fixed"]["mpjpe_mm_mean"]) - 165.0) < 1e-9
+    # MAPPO is 30 mm worse in every episode: its interval holds 30 and not 0.
+    lo, hi = float(rows["MAPPO"]["mpjpe_mm_diff_lo"]), float(rows["MAPPO"]["mpjpe_mm_diff_hi"])
+    assert 0 < lo <= 30 <= hi
+    # A copy of ours differs only by resampling: its interval holds 0.
+    lo, hi = float(rows["Copy"]["mpjpe_mm_diff_lo"]), float(rows["Copy"]["mpjpe_mm_diff_hi"])
+    assert lo < 0 < hi
+    assert "| MAPPO | 3 | 36 |" in text
+    # Seeded: the same files give the same table.
+    again, _ = run(tmp_path)
+    assert again == text
+
+
+def test_an_unknown_reference_method_is_named(tmp_path):
+    write_sweep(tmp_path, {"Fixed": lambda h, e: 100.0})
+    out = subprocess.run([sys.executable, str(SCRIPT), str(tmp_path), "Ours"], capture_output=True, text=True)
+    assert out.returncode != 0 and "no method `Ours`" in out.stderr and "Fixed" in out.stderr

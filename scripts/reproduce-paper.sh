@@ -1,0 +1,114 @@
+#!/usr/bin/env bash
+# The paper's results from trained policies, one command: trains every run of RUNS that is not
+# finished (a finished run is only published again, an interrupted one resumes from its last
+# checkpoint: scripts/run-training.sh), tunes the rule-based formation on the tuning seeds
+# (scripts/tune-rule-based.sh, once), then evaluates Table 1 (results/table1/): every method
+# on the same evaluation seeds, the learned ones over their training seeds, with
+# scripts/table1.py's bootstrap intervals and the learning curves over seeds.
+#
+# Usage: [ACTIVEPOSE_BIN=path] scripts/reproduce-paper.sh [--skip-training]
+#   --skip-training: evaluate what is already in results/train/ (runs not there are left out
+#   of the tables, and the tables say which).
+# About 35-55 minutes per 700k-step run on 2 cores (results/train/*/README.md gives each
+# run's time); the evaluations take a few minutes.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+skip_training=false
+[ "${1:-}" = --skip-training ] && skip_training=true
+
+# Table 1's learned methods: legend name, config, training seeds. Seed 0 is each config's own
+# (results/train/NAME), seeds 1 and 2 results/train/NAME-seedK.
+TABLE1=(
+  "MAPPO|mappo_3cams"
+  "AirCapRL-style (shaped)|shaped_3cams"
+  "MAPPO+CTCR|mappo_ctcr_3cams"
+  "Ours (CTCR+WDL)|ctcr_wdl_3cams"
+)
+SEEDS=(0 1 2)
+OURS="Ours (CTCR+WDL)"
+
+if [ -n "${ACTIVEPOSE_BIN:-}" ]; then
+  bin="$ACTIVEPOSE_BIN"
+else
+  cargo build --release --locked -p activepose-cli
+  bin="${CARGO_TARGET_DIR:-target}/release/activepose"
+  export ACTIVEPOSE_BIN="$bin"
+fi
+
+run_dir() { # CONFIG SEED -> results/train/ folder of that run
+  if [ "$2" = 0 ]; then echo "results/train/$1"; else echo "results/train/$1-seed$2"; fi
+}
+
+if ! $skip_training; then
+  for seed in "${SEEDS[@]}"; do
+    for entry in "${TABLE1[@]}"; do
+      config="${entry#*|}"
+      if [ "$seed" = 0 ]; then scripts/run-training.sh "$config"; else scripts/run-training.sh "$config" --seed "$seed"; fi
+    done
+  done
+fi
+
+[ -f results/baselines/tuned_rule_based/choice.toml ] || scripts/tune-rule-based.sh
+tuned="$(python3 -c 'import sys, tomllib; print(tomllib.load(open(sys.argv[1], "rb"))["method"])' results/baselines/tuned_rule_based/choice.toml)"
+
+# Table 1's sweep: the scripted methods and every finished learned policy, on evaluation seeds
+# 0..9 of every people count (the seeds of each run's own evaluation; tuning used 1000..).
+out=results/table1
+mkdir -p "$out"
+methods=('"fixed"' '"rule_based"' "$tuned")
+curve_args=()
+missing=()
+for entry in "${TABLE1[@]}"; do
+  name="${entry%%|*}" config="${entry#*|}" runs=()
+  for seed in "${SEEDS[@]}"; do
+    dir="$(run_dir "$config" "$seed")"
+    if [ -f "$dir/checkpoint/model.bpk" ] && python3 -c 'import json, sys; sys.exit(0 if json.load(open(sys.argv[1]))["finished"] else 1)' "$dir/summary.json"; then
+      methods+=("{ learned = { name = \"$name seed $seed\", checkpoint = \"$dir/checkpoint\" } }")
+      runs+=("$dir")
+    else
+      missing+=("$name seed $seed ($dir)")
+    fi
+  done
+  if [ ${#runs[@]} -gt 0 ]; then
+    curve_args+=(--method "$name=$(IFS=,; echo "${runs[*]}")")
+  fi
+done
+{
+  echo "# Table 1 (written by scripts/reproduce-paper.sh): Blank, 3 cameras, 1..6 people, 10"
+  echo "# episodes of 500 steps each from seed 0; learned policies act greedily."
+  echo "methods = ["
+  for m in "${methods[@]}"; do echo "  $m,"; done
+  echo "]"
+  echo 'scenes = ["blank"]'
+  echo "cameras = [3]"
+  echo "humans = [1, 2, 3, 4, 5, 6]"
+  echo "episodes = 10"
+  echo "steps = 500"
+  echo "seed = 0"
+} > "$out/eval.toml"
+"$bin" eval --config "$out/eval.toml" --out "$out/eval" --quiet > /dev/null
+python3 scripts/table1.py "$out/eval" "$OURS" > /dev/null
+if [ ${#curve_args[@]} -gt 0 ]; then
+  "$bin" curves "${curve_args[@]}" --out "$out" --figure learning_curves > /dev/null
+fi
+{
+  echo "# Table 1: 3 cameras, Blank, mean over 1..6 people"
+  echo
+  echo "Made by \`scripts/reproduce-paper.sh\`: \`activepose eval --config $out/eval.toml --out $out/eval\`,"
+  echo "then \`scripts/table1.py $out/eval \"$OURS\"\` and \`activepose curves\` over the runs' metrics."
+  echo "Each learned policy is the final checkpoint of its run in \`results/train/\` (700k env steps"
+  echo "unless its README says otherwise); the tuned formation is \`results/baselines/tuned_rule_based/choice.toml\`."
+  echo
+  cat "$out/eval/table1.md"
+  echo
+  if [ ${#missing[@]} -gt 0 ]; then
+    echo "Not yet trained, so not in the table (a method with one seed has no spread over seeds, and"
+    echo "its interval resamples episodes only):"
+    echo
+    for m in "${missing[@]}"; do echo "- $m"; done
+    echo
+  fi
+  echo "![Learning curves over seeds](learning_curves.png)"
+} > "$out/README.md"
+echo "wrote $out/README.md"
+python3 scripts/results-index.py

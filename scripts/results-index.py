@@ -1,0 +1,95 @@
+#!/usr/bin/env python3
+"""Writes results/README.md: every table and figure under results/ with the command, config,
+seeds, env steps, wall time and machine that made it, read from the files the commands left
+(command.txt, config.toml, summary.json, .timings, choice.toml). Run by
+scripts/reproduce-paper.sh; run it alone after any script that writes into results/.
+
+Usage: scripts/results-index.py
+"""
+import json
+import pathlib
+import tomllib
+
+ROOT = pathlib.Path(__file__).resolve().parent.parent
+RESULTS = ROOT / "results"
+
+
+def read(path):
+    return path.read_text().strip() if path.exists() else ""
+
+
+def figures(folder):
+    return " ".join(f"[{p.stem}]({p.relative_to(RESULTS)})" for p in sorted(folder.glob("*.png")))
+
+
+def sweep_seeds(config_path):
+    config = tomllib.load(open(config_path, "rb"))
+    seed, episodes = config.get("seed", 0), config.get("episodes", 1)
+    return f"{seed}..{seed + episodes - 1}"
+
+
+def main():
+    lines = [
+        "# Results",
+        "",
+        "Every table and figure here, with what made it. Each folder also holds the command",
+        "(`command.txt`) and the resolved config (`config.toml`) of its run; scripts/results-index.py",
+        "writes this page from those files.",
+        "",
+        "## Evaluation sweeps of scripted methods (`scripts/run-baselines.sh`)",
+        "",
+        "| sweep | command | evaluation seeds | episodes of 500 steps | wall time (s) | tables | figures |",
+        "|---|---|---|---:|---:|---|---|",
+    ]
+    timings = {}
+    for line in read(RESULTS / "baselines/.timings").splitlines():
+        name, episodes, seconds = line.split()
+        timings[name] = (episodes, seconds)
+    for folder in sorted(p for p in (RESULTS / "baselines").iterdir() if p.is_dir()):
+        if not (folder / "command.txt").exists():
+            continue
+        episodes, seconds = timings.get(folder.name, ("", ""))
+        lines.append(
+            f"| {folder.name} | `{read(folder / 'command.txt')}` | {sweep_seeds(folder / 'config.toml')} | {episodes} | {seconds} | "
+            f"[summary.md]({folder.relative_to(RESULTS)}/summary.md) | {figures(folder)} |"
+        )
+    choice = RESULTS / "baselines/tuned_rule_based/choice.toml"
+    if choice.exists():
+        tuned = tomllib.load(open(choice, "rb"))
+        lines += [
+            "",
+            f"The tuned rule-based formation (`scripts/tune-rule-based.sh`, tuning seeds only): "
+            f"{tuned['radius_m']} m from the target, {tuned['height_m']} m high; the grid is "
+            f"[tuned_rule_based/grid.csv](baselines/tuned_rule_based/grid.csv).",
+        ]
+    lines += [
+        "",
+        "## Training runs (`scripts/run-training.sh NAME [--seed K]`)",
+        "",
+        "| run | config | seed | env steps | finished | training time (min) | threads | machine | evaluation |",
+        "|---|---|---:|---:|---|---:|---:|---|---|",
+    ]
+    for folder in sorted(p for p in (RESULTS / "train").iterdir() if (p / "summary.json").exists()):
+        s = json.load(open(folder / "summary.json"))
+        config = read(folder / "command.txt").split("--config ")[-1].split()[0]
+        lines.append(
+            f"| [{folder.name}]({folder.relative_to(RESULTS)}/README.md) | `{config}` | {s['seed']} | {s['env_steps']:,} | "
+            f"{'yes' if s['finished'] else 'no'} | {s['total_train_time_s'] / 60:.1f} | {s['threads']} | {s['machine']} | "
+            f"[eval/summary.md]({folder.relative_to(RESULTS)}/eval/summary.md) |"
+        )
+    table1 = RESULTS / "table1"
+    if (table1 / "README.md").exists():
+        lines += [
+            "",
+            "## The paper's tables from trained policies (`scripts/reproduce-paper.sh`)",
+            "",
+            f"- [Table 1](table1/README.md): `{read(table1 / 'eval/command.txt')}`, evaluation seeds "
+            f"{sweep_seeds(table1 / 'eval.toml')} per people count; learning curves over seeds: "
+            f"[learning_curves.png](table1/learning_curves.png).",
+        ]
+    (RESULTS / "README.md").write_text("\n".join(lines) + "\n")
+    print(f"wrote {RESULTS / 'README.md'}")
+
+
+if __name__ == "__main__":
+    main()
