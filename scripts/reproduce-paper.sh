@@ -112,3 +112,4 @@ fi
 } > "$out/README.md"
 echo "wrote $out/README.md"
 python3 scripts/results-index.py
+python3 scripts/paper-comparison.py > /dev/null
