@@ -88,6 +88,11 @@ done
 } > "$out/eval.toml"
 "$bin" eval --config "$out/eval.toml" --out "$out/eval" --quiet > /dev/null
 python3 scripts/table1.py "$out/eval" "$OURS" > /dev/null
+# The same sweep at equal safety: obstacle-collision avoidance on for every method (the paper's
+# OCA settings), so flying closer cannot buy accuracy with near misses.
+{ cat "$out/eval.toml"; echo; echo "[motion.oca]"; } > "$out/eval_oca.toml"
+"$bin" eval --config "$out/eval_oca.toml" --out "$out/eval_oca" --quiet > /dev/null
+python3 scripts/table1.py "$out/eval_oca" "$OURS" > /dev/null
 if [ ${#curve_args[@]} -gt 0 ]; then
   "$bin" curves "${curve_args[@]}" --out "$out" --figure learning_curves > /dev/null
 fi
@@ -100,6 +105,19 @@ fi
   echo "unless its README says otherwise); the tuned formation is \`results/baselines/tuned_rule_based/choice.toml\`."
   echo
   cat "$out/eval/table1.md"
+  echo
+  echo "## At equal safety: obstacle-collision avoidance on for every method"
+  echo
+  echo "\`activepose eval --config $out/eval_oca.toml --out $out/eval_oca\` (the sweep above with"
+  echo "\`[motion.oca]\` at its defaults: people within 1.5 m horizontally push a camera away and up while"
+  echo "it flies below 1.5 times anyone's highest joint; cameras within 0.9 m push each other apart)."
+  echo
+  cat "$out/eval_oca/table1.md"
+  echo
+  echo "Safety (mean over episodes of each episode's closest camera-to-person approach, and the share"
+  echo "of steps with a camera within 0.5 m of someone), without and with avoidance:"
+  echo
+  python3 scripts/safety-table.py "$out/eval" "$out/eval_oca"
   echo
   if [ ${#missing[@]} -gt 0 ]; then
     echo "Not yet trained, so not in the table (a method with one seed has no spread over seeds, and"

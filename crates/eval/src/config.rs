@@ -4,6 +4,7 @@
 use std::path::PathBuf;
 
 use activepose_sim::drone::Topology;
+use activepose_sim::motion::MotionConfig;
 use serde::{Deserialize, Serialize};
 
 use crate::EvalError;
@@ -145,6 +146,10 @@ pub struct EvalConfig {
     /// last value (0 never fills). Absent: every gap, as the authors' code does (it copies
     /// the previous, already filled, estimate).
     pub ts_fill_frames: Option<usize>,
+    /// How every method's moves are executed: EMA smoothing, action noise, delay and
+    /// obstacle-collision avoidance (`[motion.oca]`), the same for all methods, to compare
+    /// them at equal safety or under the same disturbances. Default: moves as chosen.
+    pub motion: MotionConfig,
 }
 
 impl Default for EvalConfig {
@@ -167,6 +172,7 @@ impl Default for EvalConfig {
             rule_based_radius_m: 2.5,
             rule_based_height_m: 2.5,
             ts_fill_frames: None,
+            motion: MotionConfig::default(),
         }
     }
 }
@@ -266,6 +272,9 @@ impl EvalConfig {
                 return Err(fail(height_field, height.to_string(), "0.5..=6"));
             }
         }
+        self.motion
+            .validate()
+            .map_err(|e| fail("motion", e.to_string(), "a valid motion config"))?;
         if let Some(name) = self
             .methods
             .iter()

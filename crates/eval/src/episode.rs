@@ -142,6 +142,7 @@ fn env_config(setting: &Setting<'_>, config: &EvalConfig) -> EnvConfig {
         } else {
             TriangulationConfig::default()
         },
+        motion: config.motion,
         ..WorldConfig::default()
     };
     EnvConfig {

@@ -319,6 +319,53 @@ mod tests {
     }
 
     #[test]
+    fn collision_avoidance_keeps_every_method_farther_from_people() {
+        let close = Method::RuleBasedAt {
+            name: "close".into(),
+            radius_m: 1.0,
+            height_m: 1.0,
+        };
+        let closest = |motion: activepose_sim::motion::MotionConfig| {
+            let config = EvalConfig {
+                methods: vec![close.clone(), Method::Random],
+                cameras: vec![3],
+                humans: vec![6],
+                episodes: 2,
+                steps: 60,
+                motion,
+                ..EvalConfig::default()
+            };
+            let rows = run_sweep(&config, None, |_| {}).unwrap();
+            let mean = |m: &Method| {
+                let mine: Vec<f64> = rows
+                    .iter()
+                    .filter(|r| r.method == *m)
+                    .map(|r| r.behaviour_mean(Behaviour::MinCameraHumanDistance))
+                    .collect();
+                mine.iter().sum::<f64>() / mine.len() as f64
+            };
+            (mean(&close), mean(&Method::Random))
+        };
+        let free = closest(Default::default());
+        let avoided = closest(activepose_sim::motion::MotionConfig {
+            oca: Some(Default::default()),
+            ..Default::default()
+        });
+        assert!(
+            avoided.0 > free.0 + 0.05,
+            "formation: {free:?} -> {avoided:?}"
+        );
+        assert!(avoided.1 > free.1, "random: {free:?} -> {avoided:?}");
+        let error = EvalConfig::from_toml("[motion]\nema_eta = 2.0", "my.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            error.contains("motion") && error.contains("ema_eta"),
+            "{error}"
+        );
+    }
+
+    #[test]
     fn temporal_fusion_fills_as_many_lost_frames_as_configured() {
         let lost = |fill: usize| {
             let config = EvalConfig {
