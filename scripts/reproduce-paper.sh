@@ -119,6 +119,11 @@ fi
   echo
   python3 scripts/safety-table.py "$out/eval" "$out/eval_oca"
   echo
+  echo "How each method flies (histograms over every camera and step of the sweep above):"
+  echo "[camera-to-target distance](eval/behaviour_camera_target_distance_m.png),"
+  echo "[pitch](eval/behaviour_pitch_deg.png), [min-camera angle](eval/behaviour_min_camera_angle_deg.png),"
+  echo "[closest camera-to-person approach](eval/behaviour_min_camera_human_distance_m.png)."
+  echo
   if [ ${#missing[@]} -gt 0 ]; then
     echo "Not yet trained, so not in the table (a method with one seed has no spread over seeds, and"
     echo "its interval resamples episodes only):"

@@ -60,7 +60,10 @@ proptest! {
         for bits in 0..1u64 << cameras {
             let subset = ViewSet(bits);
             let views: Vec<_> = subset.iter().map(|i| all_views[i]).collect();
-            let direct = triangulate(&views, &TriangulationConfig::default()).unwrap();
+            // The reward's subset fits keep a point behind a camera (its error saturates the
+            // Geman-McClure term, within 1e-3 of a lost joint's value): so does this DLT.
+            let dlt = TriangulationConfig { reject_behind_cameras: false, ..TriangulationConfig::default() };
+            let direct = triangulate(&views, &dlt).unwrap();
             let errors: Vec<Option<f64>> = direct
                 .positions()
                 .iter()
