@@ -27,13 +27,9 @@ TABLE1=(
 SEEDS=(0 1 2)
 OURS="Ours (CTCR+WDL)"
 
-if [ -n "${ACTIVEPOSE_BIN:-}" ]; then
-  bin="$ACTIVEPOSE_BIN"
-else
-  cargo build --release --locked -p activepose-cli
-  bin="${CARGO_TARGET_DIR:-target}/release/activepose"
-  export ACTIVEPOSE_BIN="$bin"
-fi
+source scripts/lib/activepose-bin.sh  # ACTIVEPOSE_BIN, or this checkout's release build
+# The runs and sweeps below use the same binary.
+export ACTIVEPOSE_BIN="$bin"
 
 run_dir() { # CONFIG SEED -> results/train/ folder of that run
   if [ "$2" = 0 ]; then echo "results/train/$1"; else echo "results/train/$1-seed$2"; fi

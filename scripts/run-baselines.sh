@@ -5,14 +5,7 @@
 set -euo pipefail
 shopt -s nullglob
 cd "$(dirname "$0")/.."
-# ACTIVEPOSE_BIN names a built binary to use as it is; otherwise the release build of this
-# checkout.
-if [ -n "${ACTIVEPOSE_BIN:-}" ]; then
-  bin="$ACTIVEPOSE_BIN"
-else
-  cargo build --release --locked -p activepose-cli
-  bin="${CARGO_TARGET_DIR:-target}/release/activepose"
-fi
+source scripts/lib/activepose-bin.sh  # ACTIVEPOSE_BIN, or this checkout's release build
 names=("$@")
 if [ ${#names[@]} -eq 0 ]; then
   names=(fixed_cameras topologies team_and_crowd)

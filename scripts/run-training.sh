@@ -36,14 +36,7 @@ if [ -n "$seed" ]; then
 fi
 run="runs/$id"
 out="results/train/$id"
-# ACTIVEPOSE_BIN names a built binary to use as it is (a queue of runs keeps one binary while
-# the tree changes); otherwise the release build of this checkout.
-if [ -n "${ACTIVEPOSE_BIN:-}" ]; then
-  bin="$ACTIVEPOSE_BIN"
-else
-  cargo build --release --locked -p activepose-cli
-  bin="${CARGO_TARGET_DIR:-target}/release/activepose"
-fi
+source scripts/lib/activepose-bin.sh  # ACTIVEPOSE_BIN, or this checkout's release build
 resume=()
 if [ -f "$run/metrics.csv" ]; then resume=(--resume); fi
 # A finished run is only published again: resuming it would record a no-op invocation as the

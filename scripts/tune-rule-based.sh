@@ -9,12 +9,7 @@
 # Usage: [ACTIVEPOSE_BIN=path] scripts/tune-rule-based.sh
 set -euo pipefail
 cd "$(dirname "$0")/.."
-if [ -n "${ACTIVEPOSE_BIN:-}" ]; then
-  bin="$ACTIVEPOSE_BIN"
-else
-  cargo build --release --locked -p activepose-cli
-  bin="${CARGO_TARGET_DIR:-target}/release/activepose"
-fi
+source scripts/lib/activepose-bin.sh  # ACTIVEPOSE_BIN, or this checkout's release build
 out=results/baselines/tuned_rule_based
 start=$SECONDS
 "$bin" eval --config configs/eval/tune_rule_based.toml --out "$out" --quiet > /dev/null

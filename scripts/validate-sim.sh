@@ -10,12 +10,7 @@ steps="${2:-500}"
 # ACTIVEPOSE_BIN: an already built CLI to use instead (e.g. a copy that no concurrent build in the
 # same target directory can replace while the runs go on); otherwise the one cargo builds here
 # (honours CARGO_TARGET_DIR, as cargo does).
-if [ -n "${ACTIVEPOSE_BIN:-}" ]; then
-  bin="$ACTIVEPOSE_BIN"
-else
-  cargo build --release --locked -p activepose-cli >&2
-  bin="${CARGO_TARGET_DIR:-target}/release/activepose"
-fi
+source scripts/lib/activepose-bin.sh
 out=docs/simulator-validation.md
 
 # One table row from two runs of the same settings, with the detector of crowd_pose_v2
