@@ -45,11 +45,12 @@ const PANELS: [(&str, &str, &str); 8] = [
 /// Running-median window, iterations.
 const WINDOW: usize = 10;
 
-/// A column of one run: `(global_step, value)` for each row where the value is finite.
+/// Every panel's column of one run, in [`PANELS`] order: `(global_step, value)` for each row
+/// where the value is finite. The file is read once.
 ///
 /// # Errors
-/// [`TrainError::Io`] for a missing or unreadable `metrics.csv`, or one without the column.
-fn column(run: &Path, name: &str) -> Result<Vec<(f64, f64)>, TrainError> {
+/// [`TrainError::Io`] for a missing or unreadable `metrics.csv`, or one without a column.
+fn panel_columns(run: &Path) -> Result<Vec<Vec<(f64, f64)>>, TrainError> {
     let path = run.join("metrics.csv");
     let io = |message: String| TrainError::Io {
         path: path.display().to_string(),
@@ -66,15 +67,25 @@ fn column(run: &Path, name: &str) -> Result<Vec<(f64, f64)>, TrainError> {
             ))
         })
     };
-    let (steps, values) = (position("global_step")?, position(name)?);
-    Ok(lines
-        .filter_map(|line| {
-            let cells: Vec<&str> = line.split(',').collect();
-            let get = |i: usize| cells.get(i).and_then(|c| c.parse::<f64>().ok());
-            Some((get(steps)?, get(values)?))
-        })
-        .filter(|(x, y)| x.is_finite() && y.is_finite())
-        .collect())
+    let steps = position("global_step")?;
+    let values = PANELS
+        .iter()
+        .map(|(key, _, _)| position(key))
+        .collect::<Result<Vec<_>, _>>()?;
+    let mut columns = vec![Vec::new(); values.len()];
+    for line in lines {
+        let cells: Vec<&str> = line.split(',').collect();
+        let get = |i: usize| cells.get(i).and_then(|c| c.parse::<f64>().ok());
+        let Some(x) = get(steps).filter(|x| x.is_finite()) else {
+            continue;
+        };
+        for (column, &i) in columns.iter_mut().zip(&values) {
+            if let Some(y) = get(i).filter(|y| y.is_finite()) {
+                column.push((x, y));
+            }
+        }
+    }
+    Ok(columns)
 }
 
 /// The method's curve: the mean over runs of each run's running median, with its band from
@@ -135,16 +146,20 @@ pub fn write_seed_curves(
             message: format!("method `{}` has no runs", empty.name),
         });
     }
+    // Per method, per run, per panel.
+    let columns = methods
+        .iter()
+        .map(|m| m.runs.iter().map(|run| panel_columns(run)).collect())
+        .collect::<Result<Vec<Vec<_>>, _>>()?;
     let mut panels = Vec::new();
-    for (key, title, y_title) in PANELS {
+    for (panel, (key, title, y_title)) in PANELS.into_iter().enumerate() {
         let mut curves = Vec::new();
         let mut all = Vec::new();
-        for method in methods {
-            let runs = method
-                .runs
+        for (method, method_columns) in methods.iter().zip(&columns) {
+            let runs: Vec<Vec<(f64, f64)>> = method_columns
                 .iter()
-                .map(|run| column(run, key))
-                .collect::<Result<Vec<_>, _>>()?;
+                .map(|run| run[panel].clone())
+                .collect();
             all.extend(runs.iter().flatten().map(|p| p.1));
             // An empty curve keeps the method's place, so its colour is the same in every panel.
             curves.push(method_curve(&method.name, &runs).unwrap_or_else(|| Curve {
