@@ -23,7 +23,7 @@ OURS = "Ours (CTCR+WDL)"
 PAPER_TABLE1 = {
     "Fixed": 122.4,
     "MAPPO": 71.6,
-    "AirCapRL-style (shaped)": 70.2,
+    "AirCapRL-style": 70.2,
     "Rule-based": 70.0,
     OURS: 56.7,
 }
@@ -48,7 +48,9 @@ def table1_claims(rows):
         "|---|---:|---:|---:|---:|---|",
     ]
     ours = rows.get(OURS)
-    for method in ["Fixed", "Rule-based", "MAPPO", "AirCapRL-style (shaped)", "MAPPO+CTCR", "Rule-based (tuned)"]:
+    for method in [
+        "Fixed", "Rule-based", "MAPPO", "AirCapRL-style", "Shaped terms alone", "MAPPO+CTCR", "Rule-based (tuned)"
+    ]:
         paper = PAPER_TABLE1.get(method)
         paper_text = f"{PAPER_TABLE1[OURS] / paper:.2f}" if paper else "(no number in the paper)"
         row = rows.get(method)

@@ -17,28 +17,33 @@ skip_training=false
 [ "${1:-}" = --skip-training ] && skip_training=true
 
 # Table 1's learned methods: legend name, config, training seeds. Seed 0 is each config's own
-# (results/train/NAME), seeds 1 and 2 results/train/NAME-seedK.
+# (results/train/NAME), seeds 1 and 2 results/train/NAME-seedK. The shaped terms alone (no
+# term for accuracy) are one seed's record of why AirCapRL needs the team reward beside them.
 TABLE1=(
-  "MAPPO|mappo_3cams"
-  "AirCapRL-style (shaped)|shaped_3cams"
-  "MAPPO+CTCR|mappo_ctcr_3cams"
-  "Ours (CTCR+WDL)|ctcr_wdl_3cams"
+  "MAPPO|mappo_3cams|0 1 2"
+  "AirCapRL-style|aircaprl_3cams|0 1 2"
+  "Shaped terms alone|shaped_3cams|0"
+  "MAPPO+CTCR|mappo_ctcr_3cams|0 1 2"
+  "Ours (CTCR+WDL)|ctcr_wdl_3cams|0 1 2"
 )
-SEEDS=(0 1 2)
 OURS="Ours (CTCR+WDL)"
 
 source scripts/lib/activepose-bin.sh  # ACTIVEPOSE_BIN, or this checkout's release build
 # The runs and sweeps below use the same binary.
 export ACTIVEPOSE_BIN="$bin"
 
+entry_name() { echo "${1%%|*}"; }
+entry_config() { local rest="${1#*|}"; echo "${rest%%|*}"; }
+entry_seeds() { echo "${1##*|}"; }
 run_dir() { # CONFIG SEED -> results/train/ folder of that run
   if [ "$2" = 0 ]; then echo "results/train/$1"; else echo "results/train/$1-seed$2"; fi
 }
 
 if ! $skip_training; then
-  for seed in "${SEEDS[@]}"; do
+  for seed in 0 1 2; do
     for entry in "${TABLE1[@]}"; do
-      config="${entry#*|}"
+      config="$(entry_config "$entry")"
+      [[ " $(entry_seeds "$entry") " == *" $seed "* ]] || continue
       if [ "$seed" = 0 ]; then scripts/run-training.sh "$config"; else scripts/run-training.sh "$config" --seed "$seed"; fi
     done
   done
@@ -55,8 +60,8 @@ methods=('"fixed"' '"rule_based"' "$tuned")
 curve_args=()
 missing=()
 for entry in "${TABLE1[@]}"; do
-  name="${entry%%|*}" config="${entry#*|}" runs=()
-  for seed in "${SEEDS[@]}"; do
+  name="$(entry_name "$entry")" config="$(entry_config "$entry")" runs=()
+  for seed in $(entry_seeds "$entry"); do
     dir="$(run_dir "$config" "$seed")"
     if [ -f "$dir/checkpoint/model.bpk" ] && python3 -c 'import json, sys; sys.exit(0 if json.load(open(sys.argv[1]))["finished"] else 1)' "$dir/summary.json"; then
       methods+=("{ learned = { name = \"$name seed $seed\", checkpoint = \"$dir/checkpoint\" } }")

@@ -27,7 +27,7 @@ def main() -> None:
     parser.add_argument("--cams", type=int, default=3)
     parser.add_argument("--humans", type=int, default=6)
     parser.add_argument("--scene", default="blank")
-    parser.add_argument("--reward", default="ctcr", choices=["ctcr", "team", "shaped"])
+    parser.add_argument("--reward", default="ctcr", choices=["ctcr", "team", "shaped", "team_and_shaped"])
     parser.add_argument("--max-episode-steps", type=int, default=500)
     parser.add_argument("--action-masking", action="store_true", help="the env enforces the safety mask")
     parser.add_argument("--train-batch-size", type=int, default=4000, help="agent steps per PPO batch")

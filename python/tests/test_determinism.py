@@ -129,11 +129,16 @@ def test_the_default_config_round_trips():
     assert activepose.default_env_config() == json.loads(text)
 
 
-@pytest.mark.parametrize("reward", ["team", "ctcr", "shaped"])
+@pytest.mark.parametrize("reward", ["team", "ctcr", "shaped", "team_and_shaped"])
 def test_the_reward_choice_picks_what_the_agents_receive(reward):
     env = activepose.parallel_env(humans=3, reward=reward, seed=0)
     env.reset(seed=0)
     _, rewards, _, _, infos = env.step({a: np.array([2, 1, 0]) for a in env.agents})
     for a in env.agents:
-        expected = {"team": infos[a]["team_reward"], "ctcr": infos[a]["ctcr"], "shaped": infos[a]["shaped"]["total"]}[reward]
+        expected = {
+            "team": infos[a]["team_reward"],
+            "ctcr": infos[a]["ctcr"],
+            "shaped": infos[a]["shaped"]["total"],
+            "team_and_shaped": infos[a]["team_reward"] + infos[a]["shaped"]["total"],
+        }[reward]
         assert rewards[a] == pytest.approx(expected, rel=1e-6, abs=1e-6)

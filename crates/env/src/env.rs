@@ -22,8 +22,14 @@ pub enum RewardKind {
     /// Each camera gets its CTCR, `n * phi(i)` (the paper's method). **Default.**
     #[default]
     Ctcr,
-    /// Each camera gets its shaped reward (the AirCapRL-style baseline).
+    /// Each camera gets its shaped reward alone: centring, distance, obstruction, overlap,
+    /// anti-collision, height and the air wall, with no term for the reconstruction's
+    /// accuracy.
     Shaped,
+    /// Each camera gets the team reward `r(N)` plus its shaped reward: the AirCapRL-style
+    /// baseline as the paper describes it, which "additionally employs" the shaped rewards
+    /// on top of MAPPO's team reward.
+    TeamAndShaped,
 }
 
 /// Settings of the environment.
@@ -451,6 +457,10 @@ impl CrowdPoseEnv {
             RewardKind::Team => vec![report.team_reward as f32; n],
             RewardKind::Ctcr => report.ctcr.iter().map(|&c| c as f32).collect(),
             RewardKind::Shaped => infos.iter().map(|i| i.shaped.total).collect(),
+            RewardKind::TeamAndShaped => infos
+                .iter()
+                .map(|i| report.team_reward as f32 + i.shaped.total)
+                .collect(),
         };
         let step = Step {
             observations: self.observations(&report),

@@ -71,6 +71,7 @@ fn agents_receive_the_chosen_reward_and_observations_pad_to_the_maximum_team() {
         (RewardKind::Team, 2usize),
         (RewardKind::Ctcr, 4),
         (RewardKind::Shaped, 3),
+        (RewardKind::TeamAndShaped, 3),
     ] {
         let world = WorldConfig {
             cameras: small,
@@ -90,6 +91,11 @@ fn agents_receive_the_chosen_reward_and_observations_pad_to_the_maximum_team() {
                 RewardKind::Team => info.team_reward,
                 RewardKind::Ctcr => info.ctcr,
                 RewardKind::Shaped => f64::from(info.shaped.total),
+                RewardKind::TeamAndShaped => {
+                    // The team term is there: the sum is not the shaped reward alone.
+                    assert!(info.team_reward.abs() > 1e-3);
+                    info.team_reward + f64::from(info.shaped.total)
+                }
             };
             assert!((f64::from(*reward) - expected).abs() < 1e-6);
         }

@@ -257,7 +257,7 @@ fn every_committed_config_is_valid() {
             count += 1;
         }
     }
-    assert!(count >= 11, "{count} configs");
+    assert!(count >= 12, "{count} configs");
 }
 
 #[test]

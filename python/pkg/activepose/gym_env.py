@@ -33,9 +33,9 @@ class CrowdPoseSingleAgentEnv(gymnasium.Env[np.ndarray, np.ndarray]):
     (`teammates`: `"rule_based"`, `"fixed"`, `"random"` or `"oracle"`).
 
     Observation: the learner's float32 observation in `[-2, 2]`; action: its
-    `MultiDiscrete([3, 3, 3])` move; reward: what the learner receives (`reward=`: CTCR, team
-    or shaped). The info dict is the learner's PettingZoo info (`action_mask`, `team_reward`,
-    `ctcr`, `mpjpe_mm`, ...). The teammates' randomness follows `np_random`, so
+    `MultiDiscrete([3, 3, 3])` move; reward: what the learner receives (`reward=`: CTCR, team,
+    team and shaped, or shaped). The info dict is the learner's PettingZoo info (`action_mask`,
+    `team_reward`, `ctcr`, `mpjpe_mm`, ...). The teammates' randomness follows `np_random`, so
     `reset(seed=s)` fixes the whole episode.
 
     Args:

@@ -82,7 +82,9 @@ class CrowdPoseParallelEnv(ParallelEnv[AgentID, np.ndarray, np.ndarray]):
         cams: cameras (1..=24; observations are padded to `max_cameras`, default 8).
         humans: people, target included (1..=7).
         reward: what each camera receives: `"ctcr"` (its Shapley share of the team reward,
-            the paper's method), `"team"` (the team reward) or `"shaped"` (AirCapRL-style).
+            the paper's method), `"team"` (the team reward), `"team_and_shaped"` (the team
+            reward plus the shaped terms: the paper's AirCapRL-style baseline) or `"shaped"`
+            (the shaped terms alone).
         render_mode: only `None` (there is no renderer; `activepose simulate --record`
             writes recordings for viewers).
         seed: the construction seed; `None` draws one at random.
