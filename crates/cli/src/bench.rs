@@ -31,6 +31,45 @@ pub enum Suite {
     /// The trainer: one PPO + WDL minibatch step on the shapes of
     /// shared/reference/torch_minibatch.py, one 5-agent policy step, whole iterations.
     Train(TrainArgs),
+    /// One step of the whole pipeline split into its stages, as the paper's real-time table:
+    /// a learned policy flies the team (detector model, ReID, triangulation, CTCR, observations,
+    /// policy).
+    Step(StepArgs),
+}
+
+/// Options of `bench step`.
+#[derive(Debug, clap::Args)]
+pub struct StepArgs {
+    /// Print one JSON object instead of a table.
+    #[arg(long)]
+    pub json: bool,
+    /// The policy's checkpoint (a run's `checkpoint/` folder). Observations are padded, so a
+    /// policy trained with 3 cameras flies 5 with the same network.
+    #[arg(long, default_value = "results/train/ctcr_wdl_3cams/checkpoint")]
+    pub checkpoint: std::path::PathBuf,
+    /// Cameras (the paper times its 5-camera model).
+    #[arg(long, default_value_t = 5)]
+    pub cameras: usize,
+    /// People, the target included.
+    #[arg(long, default_value_t = 6)]
+    pub humans: usize,
+    /// Steps timed (the paper: 2,500).
+    #[arg(long, default_value_t = 2500)]
+    pub steps: u64,
+    /// The scene.
+    #[arg(long, default_value = "blank")]
+    pub scene: String,
+    /// Seed of the first episode (episode k uses seed + k).
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+}
+
+#[derive(Debug, Serialize)]
+struct StepReport {
+    scene: String,
+    checkpoint: String,
+    #[serde(flatten)]
+    timing: activepose_train::step_timing::StepTiming,
 }
 
 /// Options of `bench train`.
@@ -164,7 +203,76 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         Suite::Core(core) => run_core(core),
         Suite::Sim(sim) => run_sim(sim),
         Suite::Train(train) => run_train(train),
+        Suite::Step(step) => run_step(step),
     }
+}
+
+fn run_step(args: &StepArgs) -> anyhow::Result<()> {
+    use activepose_train::policy::{ActionChoice, LearnedPolicy};
+    flags::check_range("cameras", [args.cameras], 1..=8)?;
+    flags::check_range("humans", [args.humans], 1..=7)?;
+    flags::check_at_least("steps", [args.steps as usize], 1)?;
+    // Acting runs on rayon's global pool: one thread, as every other stage.
+    let _ = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build_global();
+    let scene = std::sync::Arc::new(flags::scene(&args.scene)?);
+    let mut policy = LearnedPolicy::load(&args.checkpoint, "learned", ActionChoice::Greedy)
+        .map_err(|e| anyhow::anyhow!("--checkpoint {}: {e}", args.checkpoint.display()))?;
+    let timing = activepose_train::step_timing::time_steps(
+        &mut policy,
+        scene.clone(),
+        args.cameras,
+        args.humans,
+        args.steps,
+        args.seed,
+    )?;
+    let report = StepReport {
+        scene: scene.config.name.clone(),
+        checkpoint: args.checkpoint.display().to_string(),
+        timing,
+    };
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&report)?);
+        return Ok(());
+    }
+    let t = &report.timing;
+    println!(
+        "scene {}, {} cameras, {} people: {} steps over {} episodes, one thread (ms per step)",
+        report.scene, t.cameras, t.humans, t.steps, t.episodes
+    );
+    println!("| stage | here | the paper |");
+    println!("|---|---:|---:|");
+    let rows = [
+        (
+            "detector model (the paper's human detection + 2D pose)",
+            t.detection_ms,
+            "20.05 + 31.16",
+        ),
+        ("ReID", t.reid_ms, "28.88"),
+        ("triangulation", t.triangulation_ms, "1.43"),
+        (
+            "observation processing (observations, state, masks, shaped terms, infos)",
+            t.env_ms,
+            "3.97",
+        ),
+        ("policy inference, every agent", t.policy_ms, "40.76"),
+        (
+            "camera moves and the crowd's walk (simulator only)",
+            t.motion_ms,
+            "-",
+        ),
+        (
+            "reward: every coalition and CTCR (training only)",
+            t.reward_ms,
+            "-",
+        ),
+    ];
+    for (stage, ms, paper) in rows {
+        println!("| {stage} | {ms:.3} | {paper} |");
+    }
+    println!("| **total** | **{:.3}** | **126.25** |", t.total_ms);
+    Ok(())
 }
 
 fn run_train(args: &TrainArgs) -> anyhow::Result<()> {

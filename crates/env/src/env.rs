@@ -345,6 +345,12 @@ impl CrowdPoseEnv {
         Ok(())
     }
 
+    /// Switches the timing of the world's step stages on (from zero) or off
+    /// ([`World::time_stages`]; read them with `world().stage_times()`). Changes no output.
+    pub fn time_stages(&mut self, on: bool) {
+        self.world.time_stages(on);
+    }
+
     /// The env's state as an [`EnvSnapshot`] (for training checkpoints).
     pub fn snapshot(&self) -> EnvSnapshot {
         EnvSnapshot {

@@ -82,8 +82,25 @@ pub fn detect(
 }
 
 /// [`detect`] with the bodies of `people` already built (one [`Occluders`] serves every
-/// camera of a step); `occluders` must be those of `people`.
+/// camera of a step); `occluders` must be those of `people`: [`detect_people`], then
+/// [`reid_relabel`].
 pub fn detect_among<R: Rng>(
+    camera: &Camera,
+    people: &[Person],
+    occluders: &Occluders,
+    scene: &Scene,
+    config: &DetectorConfig,
+    rng: &mut R,
+) -> Vec<Detection> {
+    let mut detections = detect_people(camera, people, occluders, scene, config, rng);
+    reid_relabel(&mut detections, scene, config, rng);
+    detections
+}
+
+/// The detector model before ReID: every person the camera sees, with its box, visibility
+/// and noisy 2D keypoints, each labelled with its true identity (the human detector and the
+/// 2D pose estimator of a real pipeline).
+pub fn detect_people<R: Rng>(
     camera: &Camera,
     people: &[Person],
     occluders: &Occluders,
@@ -93,9 +110,6 @@ pub fn detect_among<R: Rng>(
 ) -> Vec<Detection> {
     let centre = camera.center();
     let quality = scene.config.perception.quality;
-    let reid_error = (config.reid_base_error
-        + config.reid_similarity_error * scene.config.perception.appearance_similarity)
-        .min(1.0);
     let mut detections = Vec::with_capacity(people.len());
     let mut masks = Vec::new();
     for person in people {
@@ -185,6 +199,19 @@ pub fn detect_among<R: Rng>(
             bbox: projection.bbox,
         });
     }
+    detections
+}
+
+/// The ReID model: relabels one camera's detections ([`detect_people`]'s, in its order).
+pub fn reid_relabel<R: Rng>(
+    detections: &mut [Detection],
+    scene: &Scene,
+    config: &DetectorConfig,
+    rng: &mut R,
+) {
+    let reid_error = (config.reid_base_error
+        + config.reid_similarity_error * scene.config.perception.appearance_similarity)
+        .min(1.0);
     // ReID confuses people who overlap in the image: a detection whose box overlaps another's
     // is mislabelled with the scene's error rate, swapping labels with the one it overlaps
     // most (so identities stay unique). People apart in the image keep their labels.
@@ -203,7 +230,6 @@ pub fn detect_among<R: Rng>(
             detections[j].identity = a;
         }
     }
-    detections
 }
 
 /// Intersection area of two `(xc, yc, w, h)` boxes over the smaller box's area, in `[0, 1]`.

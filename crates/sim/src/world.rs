@@ -34,8 +34,14 @@ use crate::comms::{Comms, CommsConfig, Message};
 use crate::crowd::{Crowd, CrowdConfig, HumanId, Person};
 use crate::drone::{ActionSpace, Drone, DroneConfig, Topology, fixed_formation};
 use crate::motion::{Motion, MotionConfig};
-use crate::perception::{Detection, DetectorConfig, Occluders, detect_among, labelled_keypoints};
+use crate::perception::{
+    Detection, DetectorConfig, Occluders, detect_people, labelled_keypoints, reid_relabel,
+};
 use crate::scene::{BoxBounds, Scene};
+
+mod stages;
+pub use stages::StageTimes;
+use stages::Stopwatch;
 
 /// Where cameras start.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -265,6 +271,8 @@ pub struct World {
     comms: Comms,
     /// Where cameras may fly: the scene's box, or a larger topology's.
     camera_box: BoxBounds,
+    /// Each stage's time summed over the steps since timing was switched on (`None`: off).
+    stage_times: Option<StageTimes>,
 }
 
 impl World {
@@ -288,6 +296,7 @@ impl World {
             comms: Comms::new(CommsConfig::default(), seed),
             motion: Motion::new(MotionConfig::default(), 0, seed),
             camera_box,
+            stage_times: None,
         };
         world.reset(seed)?;
         Ok(world)
@@ -369,6 +378,18 @@ impl World {
         self.target_centre_estimate.get(agent).copied().flatten()
     }
 
+    /// Switches the timing of [`World::step`]'s stages on (from zero) or off. Timing changes
+    /// no output of a step.
+    pub fn time_stages(&mut self, on: bool) {
+        self.stage_times = on.then(StageTimes::default);
+    }
+
+    /// Each stage's time summed over the steps since [`World::time_stages`] switched timing
+    /// on; `None` while it is off.
+    pub fn stage_times(&self) -> Option<&StageTimes> {
+        self.stage_times.as_ref()
+    }
+
     /// Advances the world by one step: each camera applies its action (one index per action
     /// component, `0..3`), the crowd walks `dt_s`, and the cameras perceive.
     ///
@@ -376,6 +397,7 @@ impl World {
     /// [`SimError::InvalidField`] for a missing camera action or an out-of-range component.
     pub fn step(&mut self, actions: &[Vec<usize>]) -> Result<StepReport, SimError> {
         self.check_actions(actions)?;
+        let mut watch = Stopwatch::start(self.stage_times.is_some());
         let truth_centre =
             (self.config.aim == AimSource::GroundTruth).then(|| self.crowd.target().pose.center());
         let aims: Vec<Option<Vec3>> = (0..self.drones.len())
@@ -415,7 +437,12 @@ impl World {
         }
         self.crowd.step(&self.scene, self.config.dt_s);
         self.steps += 1;
-        let mut report = self.perceive()?;
+        let motion_s = watch.lap();
+        if let Some(times) = &mut self.stage_times {
+            times.motion_s += motion_s;
+            times.steps += 1;
+        }
+        let mut report = self.perceive(&mut watch)?;
         report.box_overshoot_m = overshoots;
         Ok(report)
     }
@@ -460,26 +487,37 @@ impl World {
     /// # Errors
     /// Only on internal inconsistencies (reported as [`SimError::InvalidField`]).
     pub fn observe(&mut self) -> Result<StepReport, SimError> {
-        self.perceive()
+        self.perceive(&mut Stopwatch::start(false))
     }
 
-    /// Detection, team triangulation and rewards of the current state.
-    fn perceive(&mut self) -> Result<StepReport, SimError> {
+    /// Detection, team triangulation and rewards of the current state; with timing on, the
+    /// stages' times (read from `watch`) are added to [`World::stage_times`].
+    fn perceive(&mut self, watch: &mut Stopwatch) -> Result<StepReport, SimError> {
         let people = self.crowd.people();
         let cameras: Vec<_> = self.drones.iter().map(Drone::camera).collect();
         // One set of bodies serves every camera's sight lines.
         let occluders = Occluders::new(people);
+        let (mut detection_s, mut reid_s) = (0.0, 0.0);
         let detections: Vec<Vec<Detection>> = cameras
             .iter()
             .map(|camera| {
-                detect_among(
+                let mut detections = detect_people(
                     camera,
                     people,
                     &occluders,
                     &self.scene,
                     &self.config.detector,
                     &mut self.detector_rng,
-                )
+                );
+                detection_s += watch.lap();
+                reid_relabel(
+                    &mut detections,
+                    &self.scene,
+                    &self.config.detector,
+                    &mut self.detector_rng,
+                );
+                reid_s += watch.lap();
+                detections
             })
             .collect();
         let projections: Vec<ProjectionMatrix> =
@@ -589,7 +627,15 @@ impl World {
             },
             exact => exact,
         };
+        let triangulation_s = watch.lap();
         let scores = ctcr(game, &method).map_err(internal)?;
+        let reward_s = watch.lap();
+        if let Some(times) = &mut self.stage_times {
+            times.detection_s += detection_s;
+            times.reid_s += reid_s;
+            times.triangulation_s += triangulation_s;
+            times.reward_s += reward_s;
+        }
         let min_camera_human_distance_m = self
             .drones
             .iter()

@@ -8,7 +8,8 @@
 //! [`net_kernel`] (a minibatch's loss and gradients by hand), [`learner`] (the network behind a
 //! small interface: act, step, save, load; global-norm clipping), [`adam`] (Adam with its moments kept out of the subnormal range), [`rollout`] (sequences from the vector env), [`gae`], [`trainer`] (the
 //! loop), [`checkpoint`] (atomic save and resume), [`run`] (a run's directory: metrics,
-//! plots, checkpoints), [`policy`] (a checkpoint as a `baselines::Policy`), [`mod@bench`].
+//! plots, checkpoints), [`policy`] (a checkpoint as a `baselines::Policy`), [`mod@bench`], [`step_timing`] (where a
+//! deployed step's time goes).
 
 pub mod adam;
 pub mod bench;
@@ -27,6 +28,7 @@ pub mod policy;
 pub mod rollout;
 pub mod run;
 pub mod seed_curves;
+pub mod step_timing;
 pub mod trainer;
 
 /// What can go wrong while training or loading a policy.

@@ -840,6 +840,45 @@ fn bench_train_reports_the_trainer_figures() {
     }
 }
 
+#[test]
+fn bench_step_splits_a_step_into_its_stages() {
+    let checkpoint = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../results/train/ctcr_wdl_3cams/checkpoint"
+    );
+    let report = json(&activepose(&[
+        "bench",
+        "step",
+        "--json",
+        "--steps",
+        "40",
+        "--checkpoint",
+        checkpoint,
+    ]));
+    assert_eq!(report["cameras"], 5, "{report}");
+    assert_eq!(report["steps"], 40, "{report}");
+    let stages = [
+        "motion_ms",
+        "detection_ms",
+        "reid_ms",
+        "triangulation_ms",
+        "reward_ms",
+        "env_ms",
+        "policy_ms",
+    ];
+    let mut sum = 0.0;
+    for key in stages {
+        let ms = report[key].as_f64().unwrap_or(-1.0);
+        assert!(ms > 0.0, "{key}: {report}");
+        sum += ms;
+    }
+    let total = report["total_ms"].as_f64().unwrap();
+    assert!((sum - total).abs() < 1e-6 * total.max(1.0), "{sum} against {total}");
+    let out = activepose(&["bench", "step", "--checkpoint", "no/such/checkpoint"]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("no/such/checkpoint"));
+}
+
 #[cfg(not(feature = "viewer"))]
 #[test]
 fn view_says_how_to_build_the_viewer() {

@@ -423,3 +423,38 @@ const GOLDEN: u64 = 0x574b_56d3_8570_ac18;
 
 /// crowd_pose_v2's golden digest (commit 3f49980).
 const GOLDEN_CROWD_POSE_V2: u64 = 0x0630_5ad0_6818_7780;
+
+#[test]
+fn timing_the_stages_changes_no_step_and_counts_every_stage() {
+    let steps = |timed: bool| {
+        let mut w = world("urban_street", 4, 6, 5);
+        w.time_stages(timed);
+        let reports: Vec<StepReport> = (0..30).map(|_| w.step(&stay(4)).unwrap()).collect();
+        (reports, w.stage_times().copied())
+    };
+    let (plain, none) = steps(false);
+    let (timed, times) = steps(true);
+    assert_eq!(plain, timed);
+    assert!(none.is_none());
+    let times = times.unwrap();
+    assert_eq!(times.steps, 30);
+    for (stage, seconds) in [
+        ("motion", times.motion_s),
+        ("detection", times.detection_s),
+        ("reid", times.reid_s),
+        ("triangulation", times.triangulation_s),
+        ("reward", times.reward_s),
+    ] {
+        assert!(seconds > 0.0, "{stage}: {seconds}");
+    }
+    assert!(
+        (times.total_s()
+            - (times.motion_s
+                + times.detection_s
+                + times.reid_s
+                + times.triangulation_s
+                + times.reward_s))
+            .abs()
+            < 1e-12
+    );
+}
