@@ -14,7 +14,9 @@ use crate::EvalError;
 /// In TOML a built-in method is a string (`"fixed"`, `"rule_based"`, ...), the formation at
 /// another distance and height a table (`{ rule_based_at = { name = "Rule-based (tuned)",
 /// radius_m = 1.5, height_m = 1.5 } }`) and a learned one a table:
-/// `{ learned = { name = "MAPPO+CTCR", checkpoint = "runs/ctcr/last.ckpt" } }`.
+/// `{ learned = { name = "MAPPO+CTCR", checkpoint = "runs/ctcr/last.ckpt" } }`; one policy per
+/// team size: `{ learned_per_team = { name = "Ours", checkpoints = [{ cameras = 2, checkpoint =
+/// "..." }, { cameras = 3, checkpoint = "..." }] } }`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum Method {
@@ -48,6 +50,24 @@ pub enum Method {
         /// The checkpoint the loader reads.
         checkpoint: PathBuf,
     },
+    /// One learned method made of one policy per team size (the paper trains one model per
+    /// size). It runs only on the team sizes it has a policy for.
+    LearnedPerTeam {
+        /// Name in tables and plots.
+        name: String,
+        /// Each team size's policy.
+        checkpoints: Vec<TeamCheckpoint>,
+    },
+}
+
+/// The policy a [`Method::LearnedPerTeam`] flies a team of `cameras` cameras with.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TeamCheckpoint {
+    /// Team size (cameras).
+    pub cameras: usize,
+    /// The checkpoint the loader reads for that size.
+    pub checkpoint: PathBuf,
 }
 
 impl Method {
@@ -60,8 +80,26 @@ impl Method {
             Method::RuleBased => "Rule-based",
             Method::Random => "Random",
             Method::Oracle => "Oracle",
-            Method::RuleBasedAt { name, .. } | Method::Learned { name, .. } => name,
+            Method::RuleBasedAt { name, .. }
+            | Method::Learned { name, .. }
+            | Method::LearnedPerTeam { name, .. } => name,
         }
+    }
+
+    /// Whether the method runs on `team`: every method does, but a per-team learned one only
+    /// on the sizes it has a policy for.
+    pub fn runs_on(&self, team: Team) -> bool {
+        match self {
+            Method::LearnedPerTeam { checkpoints, .. } => {
+                checkpoints.iter().any(|c| c.cameras == team.cameras())
+            }
+            _ => true,
+        }
+    }
+
+    /// Whether the method is a learned policy (loaded from a checkpoint).
+    pub fn is_learned(&self) -> bool {
+        matches!(self, Method::Learned { .. } | Method::LearnedPerTeam { .. })
     }
 
     /// Whether the cameras stay where they start (passive cameras do not aim either).
@@ -202,11 +240,13 @@ impl EvalConfig {
 
     /// Episodes the sweep runs.
     pub fn episode_count(&self) -> usize {
-        self.methods.len()
-            * self.scenes.len()
-            * self.teams().len()
-            * self.humans.len()
-            * self.episodes
+        let teams = self.teams();
+        let method_teams: usize = self
+            .methods
+            .iter()
+            .map(|m| teams.iter().filter(|&&t| m.runs_on(t)).count())
+            .sum();
+        method_teams * self.scenes.len() * self.humans.len() * self.episodes
     }
 
     /// Checks every field.
@@ -243,6 +283,25 @@ impl EvalConfig {
                 format!("{}/{}", self.episodes, self.steps),
                 ">= 1",
             ));
+        }
+        for method in &self.methods {
+            if let Method::LearnedPerTeam { name, checkpoints } = method {
+                let sizes: Vec<usize> = checkpoints.iter().map(|c| c.cameras).collect();
+                if sizes.is_empty() || sizes.iter().any(|&c| !(1..=24).contains(&c)) {
+                    return Err(fail(
+                        "methods.learned_per_team.checkpoints",
+                        format!("`{name}`: team sizes {sizes:?}"),
+                        "at least one, each 1..=24 cameras",
+                    ));
+                }
+                if let Some(size) = has_repeats(&sizes) {
+                    return Err(fail(
+                        "methods.learned_per_team.checkpoints",
+                        format!("`{name}`: {size} cameras twice"),
+                        "one policy per team size",
+                    ));
+                }
+            }
         }
         if self.methods.contains(&Method::Oracle) && self.oracle_samples == 0 {
             return Err(fail("oracle_samples", "0".into(), ">= 1"));

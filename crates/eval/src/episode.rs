@@ -106,19 +106,38 @@ fn policy_of(
         }),
         Method::Random => Box::new(RandomMoves::default()),
         Method::Oracle => Box::new(OneStepOracle::new(config.oracle_samples)),
-        Method::Learned { name, checkpoint } => {
-            let loader = loader.ok_or_else(|| EvalError::Policy {
-                method: name.clone(),
-                message: "learned policies need a policy loader, and none was given".into(),
-            })?;
-            loader
-                .load(checkpoint, env)
-                .map_err(|message| EvalError::Policy {
+        Method::Learned { name, checkpoint } => load_learned(name, checkpoint, env, loader)?,
+        Method::LearnedPerTeam { name, checkpoints } => {
+            let cameras = env.config().world.cameras;
+            let team = checkpoints
+                .iter()
+                .find(|c| c.cameras == cameras)
+                .ok_or_else(|| EvalError::Policy {
                     method: name.clone(),
-                    message: format!("{}: {message}", checkpoint.display()),
-                })?
+                    message: format!("no policy for {cameras} cameras"),
+                })?;
+            load_learned(name, &team.checkpoint, env, loader)?
         }
     })
+}
+
+/// The learned policy `name` stored at `checkpoint`, for the team of `env`.
+fn load_learned(
+    name: &str,
+    checkpoint: &std::path::Path,
+    env: &CrowdPoseEnv,
+    loader: Option<&dyn PolicyLoader>,
+) -> Result<Box<dyn Policy>, EvalError> {
+    let loader = loader.ok_or_else(|| EvalError::Policy {
+        method: name.to_owned(),
+        message: "learned policies need a policy loader, and none was given".into(),
+    })?;
+    loader
+        .load(checkpoint, env)
+        .map_err(|message| EvalError::Policy {
+            method: name.to_owned(),
+            message: format!("{}: {message}", checkpoint.display()),
+        })
 }
 
 /// The environment of one setting: passive cameras do not aim, RANSAC where the method says.

@@ -36,7 +36,7 @@ use activepose_sim::scene::Scene;
 use rayon::prelude::*;
 use thiserror::Error;
 
-pub use config::{EvalConfig, Method, Team};
+pub use config::{EvalConfig, Method, Team, TeamCheckpoint};
 pub use episode::{EpisodeRow, ObservedStep};
 pub use replay::{Rank, best_and_worst, replay_episode};
 pub use summary::{
@@ -127,7 +127,7 @@ pub fn run_sweep(
     let mut jobs = Vec::new();
     for scene in &scenes {
         for method in &config.methods {
-            for &team in &teams {
+            for &team in teams.iter().filter(|&&t| method.runs_on(t)) {
                 for &humans in &config.humans {
                     for k in 0..config.episodes {
                         jobs.push(episode::Setting {
@@ -414,9 +414,70 @@ mod tests {
         fn load(&self, checkpoint: &Path, _env: &CrowdPoseEnv) -> Result<Box<dyn Policy>, String> {
             match checkpoint.to_str() {
                 Some("rule_based.ckpt") => Ok(Box::new(RuleBasedFormation::default())),
+                Some("fixed.ckpt") => Ok(Box::new(activepose_baselines::Fixed)),
                 other => Err(format!("no policy stored in {other:?}")),
             }
         }
+    }
+
+    #[test]
+    fn a_per_team_method_flies_each_size_with_its_own_policy_and_skips_the_others() {
+        let per_team = Method::LearnedPerTeam {
+            name: "Per team".into(),
+            checkpoints: vec![
+                TeamCheckpoint {
+                    cameras: 2,
+                    checkpoint: "fixed.ckpt".into(),
+                },
+                TeamCheckpoint {
+                    cameras: 3,
+                    checkpoint: "rule_based.ckpt".into(),
+                },
+            ],
+        };
+        let config = EvalConfig {
+            methods: vec![Method::Fixed, Method::RuleBased, per_team.clone()],
+            cameras: vec![2, 3, 4],
+            humans: vec![3],
+            episodes: 1,
+            steps: 10,
+            ..EvalConfig::default()
+        };
+        let rows = run_sweep(&config, Some(&ScriptedLoader), |_| {}).unwrap();
+        assert_eq!(rows.len(), 3 + 3 + 2);
+        assert_eq!(rows.len(), config.episode_count());
+        let find = |method: &Method, cameras: usize| {
+            rows.iter()
+                .find(|r| r.method == *method && r.cameras == cameras)
+        };
+        assert!(find(&per_team, 4).is_none(), "no policy for 4 cameras");
+        // Size 3 flies the formation's policy, size 2 one that never moves.
+        assert_eq!(
+            find(&per_team, 3).unwrap().behaviour,
+            find(&Method::RuleBased, 3).unwrap().behaviour
+        );
+        assert_ne!(
+            find(&per_team, 2).unwrap().behaviour,
+            find(&Method::RuleBased, 2).unwrap().behaviour
+        );
+        let summary = summarize(&rows);
+        let md = summary_markdown(&summary, &pooled_behaviour(&rows), &config);
+        assert!(md.contains("| Fixed | Rule-based | Per team |"), "{md}");
+        let text = r#"methods = [{ learned_per_team = { name = "Ours", checkpoints = [{ cameras = 2, checkpoint = "a" }, { cameras = 3, checkpoint = "b" }] } }]"#;
+        let parsed = EvalConfig::from_toml(text, "p.toml").unwrap();
+        assert_eq!(parsed.methods[0].name(), "Ours");
+        assert!(parsed.methods[0].runs_on(Team::Formation(3)));
+        assert!(!parsed.methods[0].runs_on(Team::Formation(5)));
+        let resolved = toml::to_string(&parsed).unwrap();
+        assert_eq!(
+            EvalConfig::from_toml(&resolved, "resolved").unwrap(),
+            parsed
+        );
+        let twice = r#"methods = [{ learned_per_team = { name = "Ours", checkpoints = [{ cameras = 2, checkpoint = "a" }, { cameras = 2, checkpoint = "b" }] } }]"#;
+        let error = EvalConfig::from_toml(twice, "p.toml")
+            .unwrap_err()
+            .to_string();
+        assert!(error.contains("2 cameras twice"), "{error}");
     }
 
     #[test]

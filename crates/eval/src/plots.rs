@@ -121,11 +121,11 @@ fn color_of(method: &Method, config: &EvalConfig) -> RGBColor {
         Method::RuleBased => 3,
         Method::Random => 4,
         Method::Oracle => 5,
-        Method::RuleBasedAt { .. } | Method::Learned { .. } => {
+        Method::RuleBasedAt { .. } | Method::Learned { .. } | Method::LearnedPerTeam { .. } => {
             6 + config
                 .methods
                 .iter()
-                .filter(|m| matches!(m, Method::RuleBasedAt { .. } | Method::Learned { .. }))
+                .filter(|m| matches!(m, Method::RuleBasedAt { .. }) || m.is_learned())
                 .position(|m| m == method)
                 .unwrap_or(0)
         }

@@ -261,7 +261,7 @@ pub fn summary_markdown(
                                 }
                                 out.push_str(" |");
                             }
-                            None => out.push_str(" |"),
+                            None => out.push_str(" - |"),
                         }
                     }
                     out.push('\n');
