@@ -27,6 +27,8 @@ TABLE1=(
   "Ours (CTCR+WDL)|ctcr_wdl_3cams|0 1 2"
 )
 OURS="Ours (CTCR+WDL)"
+# Ours for the other team sizes (one model per size, seed 0), for Figure 4 and the scenes.
+TEAM_RUNS=(ctcr_wdl_2cams ctcr_wdl_4cams ctcr_wdl_5cams)
 
 source scripts/lib/activepose-bin.sh  # ACTIVEPOSE_BIN, or this checkout's release build
 # The runs and sweeps below use the same binary.
@@ -47,7 +49,12 @@ if ! $skip_training; then
       if [ "$seed" = 0 ]; then scripts/run-training.sh "$config"; else scripts/run-training.sh "$config" --seed "$seed"; fi
     done
   done
+  for config in "${TEAM_RUNS[@]}"; do scripts/run-training.sh "$config"; done
 fi
+finished() { # RUN_DIR -> whether it holds a finished run's final policy
+  [ -f "$1/checkpoint/model.bpk" ] &&
+    python3 -c 'import json, sys; sys.exit(0 if json.load(open(sys.argv[1]))["finished"] else 1)' "$1/summary.json"
+}
 
 [ -f results/baselines/tuned_rule_based/choice.toml ] || scripts/tune-rule-based.sh
 tuned="$(python3 -c 'import sys, tomllib; print(tomllib.load(open(sys.argv[1], "rb"))["method"])' results/baselines/tuned_rule_based/choice.toml)"
@@ -63,7 +70,7 @@ for entry in "${TABLE1[@]}"; do
   name="$(entry_name "$entry")" config="$(entry_config "$entry")" runs=()
   for seed in $(entry_seeds "$entry"); do
     dir="$(run_dir "$config" "$seed")"
-    if [ -f "$dir/checkpoint/model.bpk" ] && python3 -c 'import json, sys; sys.exit(0 if json.load(open(sys.argv[1]))["finished"] else 1)' "$dir/summary.json"; then
+    if finished "$dir"; then
       methods+=("{ learned = { name = \"$name seed $seed\", checkpoint = \"$dir/checkpoint\" } }")
       runs+=("$dir")
     else
@@ -135,5 +142,86 @@ fi
   echo "![Learning curves over seeds](learning_curves.png)"
 } > "$out/README.md"
 echo "wrote $out/README.md"
+
+# Ours on every team size: one model per size where its run is finished ("one model per
+# size", as the paper trains them), and the 3-camera model flying every size (its observation
+# is padded to 8 cameras, so one network serves them all).
+per_team=() ours_sizes=()
+for cameras in 2 3 4 5; do
+  dir="results/train/ctcr_wdl_${cameras}cams"
+  if finished "$dir"; then
+    per_team+=("{ cameras = $cameras, checkpoint = \"$dir/checkpoint\" }")
+    ours_sizes+=("$cameras")
+  fi
+done
+ours_methods=()
+if [ ${#per_team[@]} -gt 0 ]; then
+  ours_methods+=("{ learned_per_team = { name = \"$OURS\", checkpoints = [$(IFS=,; echo "${per_team[*]}")] } }")
+fi
+if finished results/train/ctcr_wdl_3cams; then
+  ours_methods+=('{ learned = { name = "Ours, the 3-camera model", checkpoint = "results/train/ctcr_wdl_3cams/checkpoint" } }')
+fi
+write_sweep() { # OUT HEADER METHODS... -> OUT/eval.toml (the sweep's settings come on stdin)
+  local dir="$1" header="$2"
+  shift 2
+  mkdir -p "$dir"
+  {
+    echo "$header"
+    echo "methods = ["
+    for m in "$@"; do echo "  $m,"; done
+    echo "]"
+    cat
+  } > "$dir/eval.toml"
+}
+sweep_readme() { # OUT TITLE TEXT -> OUT/README.md around the sweep's summary
+  {
+    echo "# $2"
+    echo
+    echo "Made by \`scripts/reproduce-paper.sh\`: \`activepose eval --config $1/eval.toml --out $1/eval\`."
+    echo "$3"
+    echo "Ours is the final policy of each size's run in \`results/train/ctcr_wdl_<n>cams\` (seed 0,"
+    echo "700k env steps unless its README says otherwise); sizes trained so far: ${ours_sizes[*]:-none}."
+    echo "\"Ours, the 3-camera model\" is \`results/train/ctcr_wdl_3cams\` flying every size."
+    echo
+    cat "$1/eval/summary.md"
+  } > "$1/README.md"
+  echo "wrote $1/README.md"
+}
+
+# Figure 4: team size (2..5 cameras) and crowd size (1..6 people), Blank.
+out=results/figure4
+write_sweep "$out" "# Figure 4 (written by scripts/reproduce-paper.sh): Blank, 2..5 cameras, 1..6 people, 10
+# episodes of 500 steps each from seed 0; learned policies act greedily." \
+  '"fixed"' '"fixed_ransac"' '"rule_based"' "$tuned" "${ours_methods[@]}" <<'TOML'
+scenes = ["blank"]
+cameras = [2, 3, 4, 5]
+humans = [1, 2, 3, 4, 5, 6]
+episodes = 10
+steps = 500
+seed = 0
+TOML
+"$bin" eval --config "$out/eval.toml" --out "$out/eval" --quiet > /dev/null
+sweep_readme "$out" "Figure 4: accuracy against team size and crowd size" \
+  "The figure: [figure4_blank.png](eval/figure4_blank.png) (each point pooled over the other axis)."
+
+# The paper's per-scene tables: the three scenes the policy never saw (it trained in Blank
+# only) beside Blank, 6 people, 3..5 cameras, and Figure 7.
+out=results/scenes
+write_sweep "$out" "# Per-scene tables (written by scripts/reproduce-paper.sh): four scenes, 3..5 cameras, 6 people,
+# 20 episodes of 500 steps each from seed 0 (the fixed-camera sweep's seeds); learned policies
+# trained in Blank only, acting greedily." \
+  '"fixed"' '"fixed_ransac"' '"fixed_ransac_ts"' '"rule_based"' "$tuned" "${ours_methods[@]}" <<'TOML'
+scenes = ["blank", "school_gym", "urban_street", "wilderness"]
+cameras = [3, 4, 5]
+humans = [6]
+episodes = 20
+steps = 500
+seed = 0
+TOML
+"$bin" eval --config "$out/eval.toml" --out "$out/eval" --quiet > /dev/null
+sweep_readme "$out" "Scenes the policy never saw" \
+  "Figure 7: [figure7_scenes.png](eval/figure7_scenes.png). The larger fixed topologies (6..24 passive cameras) against these 5 active ones: [topologies.md](topologies.md)."
+python3 scripts/topologies-table.py results/baselines/topologies/summary.csv "$out/eval/summary.csv" > "$out/topologies.md"
+
 python3 scripts/results-index.py
 python3 scripts/paper-comparison.py > /dev/null
