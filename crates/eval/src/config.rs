@@ -188,6 +188,11 @@ pub struct EvalConfig {
     /// obstacle-collision avoidance (`[motion.oca]`), the same for all methods, to compare
     /// them at equal safety or under the same disturbances. Default: moves as chosen.
     pub motion: MotionConfig,
+    /// Action masking (AM, the paper's safety module) for every method: the env turns each
+    /// choice that would bring a camera within the safe distance of a person or another
+    /// camera, or out of the box, into rest before executing it; learned policies also mask
+    /// their own logits. Default: off.
+    pub action_masking: bool,
 }
 
 impl Default for EvalConfig {
@@ -211,6 +216,7 @@ impl Default for EvalConfig {
             rule_based_height_m: 2.5,
             ts_fill_frames: None,
             motion: MotionConfig::default(),
+            action_masking: false,
         }
     }
 }

@@ -141,7 +141,7 @@ fn load_learned(
 }
 
 /// The environment of one setting: passive cameras do not aim, RANSAC where the method says.
-fn env_config(setting: &Setting<'_>, config: &EvalConfig) -> EnvConfig {
+pub(crate) fn env_config(setting: &Setting<'_>, config: &EvalConfig) -> EnvConfig {
     let method = setting.method;
     let cameras = setting.team.cameras();
     let world = WorldConfig {
@@ -169,6 +169,7 @@ fn env_config(setting: &Setting<'_>, config: &EvalConfig) -> EnvConfig {
         max_episode_steps: config.steps,
         lost_patience: config.steps + 1,
         max_cameras: cameras.max(8),
+        action_masking: config.action_masking,
         ..EnvConfig::default()
     }
 }

@@ -481,6 +481,49 @@ mod tests {
     }
 
     #[test]
+    fn action_masking_reaches_every_method_and_keeps_a_close_formation_further_away() {
+        let close = Method::RuleBasedAt {
+            name: "Close".into(),
+            radius_m: 0.5,
+            height_m: 1.0,
+        };
+        let config = EvalConfig {
+            methods: vec![close.clone()],
+            cameras: vec![3],
+            humans: vec![6],
+            episodes: 3,
+            steps: 60,
+            ..EvalConfig::default()
+        };
+        let masked = EvalConfig {
+            action_masking: true,
+            ..config.clone()
+        };
+        let scene = Arc::new(Scene::builtin("blank").unwrap());
+        let setting = episode::Setting {
+            scene: &scene,
+            method: &close,
+            team: Team::Formation(3),
+            humans: 6,
+            seed: 0,
+        };
+        assert!(!episode::env_config(&setting, &config).action_masking);
+        assert!(episode::env_config(&setting, &masked).action_masking);
+        let closest = |config: &EvalConfig| -> f64 {
+            let rows = run_sweep(config, None, |_| {}).unwrap();
+            rows.iter()
+                .map(|r| r.min_camera_human_distance_m)
+                .sum::<f64>()
+                / rows.len() as f64
+        };
+        let (free, safe) = (closest(&config), closest(&masked));
+        assert!(
+            safe > free,
+            "closest approach {safe} m masked against {free} m"
+        );
+    }
+
+    #[test]
     fn learned_policies_plug_in_through_a_loader() {
         let learned = Method::Learned {
             name: "Learned".into(),

@@ -873,7 +873,10 @@ fn bench_step_splits_a_step_into_its_stages() {
         sum += ms;
     }
     let total = report["total_ms"].as_f64().unwrap();
-    assert!((sum - total).abs() < 1e-6 * total.max(1.0), "{sum} against {total}");
+    assert!(
+        (sum - total).abs() < 1e-6 * total.max(1.0),
+        "{sum} against {total}"
+    );
     let out = activepose(&["bench", "step", "--checkpoint", "no/such/checkpoint"]);
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("no/such/checkpoint"));
