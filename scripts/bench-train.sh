@@ -1,17 +1,17 @@
 #!/usr/bin/env bash
 # Measures the trainer against the PyTorch reference of the same network
-# (shared/reference/torch_minibatch.py) in alternating rounds on this machine, then whole
+# (scripts/torch_minibatch.py) in alternating rounds on this machine, then whole
 # training iterations, and writes the "## Trainer" section of docs/benchmarks.md.
 #
 # Usage: PYTHON=/path/to/venv/bin/python scripts/bench-train.sh [ROUNDS]
 #   PYTHON            a Python with torch and numpy (python -m venv v && v/bin/pip install torch numpy)
-#   TORCH_REFERENCE   the reference script (default ../shared/reference/torch_minibatch.py)
+#   TORCH_REFERENCE   the reference script (default scripts/torch_minibatch.py)
 #   ROUNDS            alternating rounds of reference and `activepose bench train` (default 3)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 rounds="${1:-3}"
 python="${PYTHON:-python3}"
-reference="${TORCH_REFERENCE:-../shared/reference/torch_minibatch.py}"
+reference="${TORCH_REFERENCE:-scripts/torch_minibatch.py}"
 cargo build --release --locked -p activepose-cli
 bin="${CARGO_TARGET_DIR:-target}/release/activepose"
 work="$(mktemp -d)"
@@ -47,7 +47,7 @@ print(f"| median | {med(torch_ms):.2f} | {med(ours_ms):.2f} | **{med(torch_ms) /
 print()
 print(f"Parameters: {ours['parameters']} (the reference has 512 more: PyTorch's LSTM keeps two bias vectors, this network one).")
 print()
-print(f"End to end (`activepose bench train --steps 5 --iterations 5`: 3 cameras, CTCR, WDL, SPEC's batch of 28 x 25 steps, 16 passes of 14-sequence minibatches, 2 threads): "
+print(f"End to end (`activepose bench train --steps 5 --iterations 5`: 3 cameras, CTCR, WDL, the paper's batch of 28 x 25 steps, 16 passes of 14-sequence minibatches, 2 threads): "
       f"**{e2e['end_to_end_env_steps_per_s']:.0f} env steps/s**, a projected **{e2e['projected_minutes_700k']:.1f} minutes** for 700k env steps.")
 EOF
 )"
@@ -64,7 +64,7 @@ fi
   echo "## Trainer"
   echo
   echo "Made by \`scripts/bench-train.sh $rounds\` on $(date -u +%Y-%m-%d), on $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //'), $(nproc) cores:"
-  echo "$rounds alternating rounds of the PyTorch reference (\`shared/reference/torch_minibatch.py --threads 2\`, $("$python" -c 'import torch; print("torch", torch.__version__)'))"
+  echo "$rounds alternating rounds of the PyTorch reference (\`scripts/torch_minibatch.py --threads 2\`, $("$python" -c 'import torch; print("torch", torch.__version__)'))"
   echo "and \`activepose bench train --threads 2\` (burn 0.22.1, flex backend), each the median of 30 minibatch steps"
   echo "(forward, backward, global-norm clipping, Adam) of 14 x 25 samples after 5 warm-ups, and of 500 policy steps for 5 agents."
   echo

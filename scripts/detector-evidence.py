@@ -44,7 +44,8 @@ COCO_LARGE_SEGMENT_SIDE = 96
 SIZE_REFERENCE_PX, SIZE_EXPONENT = 30.0, 2.0
 # The model's confident wrong guesses: displaced by this share of the height (range).
 OUTLIER_DISPLACEMENT = (0.05, 0.3)
-# The model's left/right swap probability per joint pair (SPEC's value, kept).
+# The model's left/right swap probability per joint pair (the starting value of docs/paper.md,
+# kept).
 SWAP_PROBABILITY = 0.03
 # MPII's head length (0.6 of the head box diagonal) as a share of the person's height: an
 # assumption, used only to compare MPII's Gaussian core with the COCO fit.

@@ -99,7 +99,7 @@ header() {
   echo
   echo "## What was changed in the simulator to make these appear"
   echo
-  echo "- The pixel floor of the noise (\`pixel_floor_px\`, SPEC's sigma0): with noise proportional to the"
+  echo "- The pixel floor of the noise (\`pixel_floor_px\`, sigma0 in docs/paper.md): with noise proportional to the"
   echo "  box alone the 3D error does not grow with distance, and moving closer would not help."
   echo "- ReID mislabels only people who overlap in the image (commit f37bb09), as a ReID network"
   echo "  confuses people who stand together; random swaps between people far apart gave the team"
@@ -107,7 +107,7 @@ header() {
   echo "- A detector reports nothing outside its image (commit 30aec2f): guesses for out-of-frame joints"
   echo "  were outliers that no camera move could avoid."
   echo "- Confident guesses for a joint another person hides land, half the time, on that person's same"
-  echo "  joint (\`occluder_outlier_share\`, SPEC's \"or on the occluder\"). With displaced points alone"
+  echo "  joint (\`occluder_outlier_share\`, the starting model's \"on the occluder\" in docs/paper.md). With displaced points alone"
   echo "  the 3-camera MPJPE fell from 5 to 7 people (this report as of commit a3dbe54) while the"
   echo "  lost-joint share rose: a bigger crowd hid joints without corrupting them."
   echo "- Issue 12 (crowd_pose_v2, the *before* columns): the detector's relative noise, confident outliers for"

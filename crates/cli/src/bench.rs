@@ -29,7 +29,7 @@ pub enum Suite {
     /// Whole simulator steps: crowd, cameras, perception, team triangulation, exact CTCR.
     Sim(SimArgs),
     /// The trainer: one PPO + WDL minibatch step on the shapes of
-    /// shared/reference/torch_minibatch.py, one 5-agent policy step, whole iterations.
+    /// scripts/torch_minibatch.py, one 5-agent policy step, whole iterations.
     Train(TrainArgs),
     /// One step of the whole pipeline split into its stages, as the paper's real-time table:
     /// a learned policy flies the team (detector model, ReID, triangulation, CTCR, observations,
@@ -311,7 +311,7 @@ fn run_train(args: &TrainArgs) -> anyhow::Result<()> {
         println!("parameters: {}", n.parameters);
         if let Some(e) = &report.end_to_end {
             println!(
-                "end to end (3 cameras, SPEC's batch): {:.0} env steps/s, {:.1} minutes for 700k steps",
+                "end to end (3 cameras, the paper's batch): {:.0} env steps/s, {:.1} minutes for 700k steps",
                 e.end_to_end_env_steps_per_s, e.projected_minutes_700k
             );
         }

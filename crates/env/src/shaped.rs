@@ -11,7 +11,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::observation::intersection_over_target;
 
-/// Shaped-reward settings (SPEC's values).
+/// Shaped-reward settings (defaults: the values of docs/paper.md, "Rewards").
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct ShapedConfig {

@@ -157,8 +157,8 @@ impl BodyPose {
         enclosing_sphere(&self.capsules(shape))
     }
 
-    /// The body's centre: the per-axis median of its 14 joints (SPEC's definition, the same
-    /// the team computes from its estimate), metres.
+    /// The body's centre: the per-axis median of its 14 joints (the paper's definition, see
+    /// docs/paper.md; the same the team computes from its estimate), metres.
     pub fn center(&self) -> Vec3 {
         activepose_pose::estimate::human_center(&self.joints.map(Some)).unwrap_or(self.pelvis)
     }

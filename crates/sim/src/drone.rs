@@ -270,7 +270,7 @@ impl Topology {
         }
     }
 
-    /// The camera box of the larger topologies (SPEC: x, y in `[-10, 10]` m around the
+    /// The camera box of the larger topologies (docs/paper.md: x, y in `[-10, 10]` m around the
     /// centre, z in `[0.9, 4.0]` m), wider than the scenes' own.
     pub fn camera_box(self, centre: Vec2) -> BoxBounds {
         BoxBounds {

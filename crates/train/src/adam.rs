@@ -30,7 +30,7 @@ use crate::TrainError;
 /// 1.2e-38).
 pub const FLUSH_BELOW: f32 = 1e-30;
 
-/// Adam's settings (SPEC: the paper's RLlib defaults).
+/// Adam's settings (the paper's RLlib defaults, docs/paper.md).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AdamSettings {
     /// `beta_1`.

@@ -1,5 +1,5 @@
 //! Speed measurements of the trainer (`activepose bench train`): one PPO + WDL minibatch step
-//! on the shapes of `shared/reference/torch_minibatch.py`, one acting step for 5 agents.
+//! on the shapes of `scripts/torch_minibatch.py`, one acting step for 5 agents.
 
 use std::time::Instant;
 
@@ -81,7 +81,8 @@ pub fn synthetic_minibatch(
     }
 }
 
-/// The reference's loss coefficients (SPEC's defaults, the KL coefficient at its start).
+/// The reference's loss coefficients (the defaults of docs/paper.md, the KL coefficient at its
+/// start).
 pub fn reference_coefficients() -> LossCoefficients {
     LossCoefficients {
         clip: 0.3,
@@ -172,7 +173,7 @@ pub fn minibatch_and_inference(
 /// Results of [`end_to_end`].
 #[derive(Debug, Clone, Serialize)]
 pub struct EndToEnd {
-    /// Env steps per second of whole iterations (rollout and update), 3 cameras, SPEC's
+    /// Env steps per second of whole iterations (rollout and update), 3 cameras, the paper's
     /// batch (28 instances x 25 steps, 16 passes of 14-sequence minibatches).
     pub end_to_end_env_steps_per_s: f64,
     /// Minutes a 700k-step run would take at that rate.

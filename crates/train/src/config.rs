@@ -1,5 +1,5 @@
 //! What a training run does (`configs/train/*.toml`): the environment, PPO's and WDL's
-//! hyper-parameters (SPEC.md, "Controller and training", as defaults) and the run's length,
+//! hyper-parameters (docs/paper.md, "Training", as defaults) and the run's length,
 //! threads and checkpoints.
 
 use activepose_env::{EnvConfig, RewardKind};
@@ -12,35 +12,35 @@ use crate::loss::LossCoefficients;
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct PpoConfig {
-    /// Parallel env instances (SPEC: 28). Instance `k` holds `1 + k mod 6` people.
+    /// Parallel env instances (paper: 28). Instance `k` holds `1 + k mod 6` people.
     pub instances: usize,
-    /// Steps per rollout fragment and training sequence (SPEC: 25).
+    /// Steps per rollout fragment and training sequence (paper: 25).
     pub fragment_steps: usize,
-    /// Sequences per minibatch (14 x 25 = SPEC's 350 samples).
+    /// Sequences per minibatch (14 x 25 = the paper's 350 samples).
     pub minibatch_sequences: usize,
-    /// Passes over each batch (SPEC: 16).
+    /// Passes over each batch (paper: 16).
     pub epochs: usize,
-    /// Discount (SPEC: 0.99).
+    /// Discount (paper: 0.99).
     pub gamma: f32,
-    /// GAE's lambda (SPEC: 1.0).
+    /// GAE's lambda (paper: 1.0).
     pub gae_lambda: f32,
-    /// The surrogate's clip (SPEC: 0.3).
+    /// The surrogate's clip (the authors' code: 0.3).
     pub clip: f32,
-    /// The KL penalty's first coefficient (SPEC: 0.2).
+    /// The KL penalty's first coefficient (paper: 0.2).
     pub kl_initial: f32,
-    /// The KL the adaptive coefficient aims at (SPEC: 0.01): x1.5 above twice this, x0.5 below
+    /// The KL the adaptive coefficient aims at (paper: 0.01): x1.5 above twice this, x0.5 below
     /// half of it (RLlib's rule), after every iteration.
     pub kl_target: f32,
-    /// Entropy bonus (SPEC: 0).
+    /// Entropy bonus (paper: 0).
     pub entropy: f32,
-    /// Value-loss coefficient (SPEC: 0.1).
+    /// Value-loss coefficient (paper: 0.1).
     pub value_coefficient: f32,
-    /// Value clip (SPEC: 1000).
+    /// Value clip (paper: 1000).
     pub value_clip: f32,
-    /// Global gradient-norm clip (SPEC: 50).
+    /// Global gradient-norm clip (paper: 50).
     pub max_grad_norm: f32,
     /// Learning-rate schedule: `[env_steps, rate]` points, linear in between, the last rate
-    /// after the last point (SPEC: 5e-4 to 200k, 1e-4 to 400k, down to 5e-5 at 600k).
+    /// after the last point (paper: 5e-4 to 200k, 1e-4 to 400k, down to 5e-5 at 600k).
     pub learning_rate: Vec<[f64; 2]>,
     /// Adam's epsilon (PyTorch's 1e-8).
     pub adam_epsilon: f32,
@@ -92,7 +92,7 @@ pub struct WdlConfig {
     pub reward: f32,
     /// The target's next position.
     pub target: f32,
-    /// Pedestrians' next positions (SPEC: 0.1).
+    /// Pedestrians' next positions (paper: 0.1).
     pub pedestrians: f32,
 }
 
@@ -155,7 +155,7 @@ pub struct TrainConfig {
     /// with `placements[(k / 6) mod len]`, so every crowd size of the mix meets every
     /// placement. Empty: every instance uses `env.world.placement`.
     pub placements: Vec<activepose_sim::world::Placement>,
-    /// Hidden width (SPEC: 128).
+    /// Hidden width (paper: 128).
     pub hidden: usize,
     /// The environment (cameras, reward, action space, masking, triangulation, ...).
     pub env: EnvConfig,

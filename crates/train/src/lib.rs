@@ -2,7 +2,7 @@
 //! centralised critic, paid by CTCR (or the team or shaped reward), with the five
 //! world-dynamics (WDL) auxiliary losses, on burn's flex CPU backend.
 //!
-//! Read in the paper's order: [`config`] (the TOML config, SPEC's values as defaults),
+//! Read in the paper's order: [`config`] (the TOML config, docs/paper.md's values as defaults),
 //! [`model`] (encoder, LSTM, target MDN, actor, critic, WDL heads), [`mdn`] (mixture
 //! likelihood and prediction), [`loss`] (PPO's losses and the WDL NLLs of a minibatch),
 //! [`net_kernel`] (a minibatch's loss and gradients by hand), [`learner`] (the network behind a

@@ -1,5 +1,5 @@
 //! The training loss of one minibatch: PPO's clipped surrogate, the KL penalty, the clipped
-//! value loss and the world-dynamics NLLs (SPEC.md, "Controller and training").
+//! value loss and the world-dynamics NLLs (docs/paper.md, "Training").
 //!
 //! Every per-sample term is weighted by the sample's share of the *whole* minibatch (invalid
 //! samples weigh 0), so the losses of the halves that two threads compute add up to the loss
@@ -17,15 +17,15 @@ use crate::model::{Forward, LstmState, NetShape, PolicyNet, TargetOutput, WDL_HE
 /// The coefficients of the loss terms.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct LossCoefficients {
-    /// PPO's clip parameter (SPEC: 0.3).
+    /// PPO's clip parameter (the authors' code: 0.3).
     pub clip: f32,
     /// The KL penalty's current coefficient (adaptive).
     pub kl: f32,
-    /// Value-loss coefficient (SPEC: 0.1).
+    /// Value-loss coefficient (paper: 0.1).
     pub value: f32,
-    /// Value clipping (SPEC: 1000).
+    /// Value clipping (paper: 1000).
     pub value_clip: f32,
-    /// Entropy bonus (SPEC: 0).
+    /// Entropy bonus (paper: 0).
     pub entropy: f32,
     /// `lambda_WDL` times each head's coefficient, `[own, peers, reward, target, pedestrians]`
     /// (0 switches a head off).

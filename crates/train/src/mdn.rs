@@ -1,4 +1,4 @@
-//! Mixture density networks over 2D positions (SPEC: 16 components of `(weight, mu_x,
+//! Mixture density networks over 2D positions (docs/paper.md: 16 components of `(weight, mu_x,
 //! log sigma_x, mu_y, log sigma_y)`, `sigma = exp(clamp(log sigma, -5, 2))`), their negative
 //! log-likelihood and the weighted-mean prediction.
 

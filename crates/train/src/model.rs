@@ -1,4 +1,4 @@
-//! The camera policy network of SPEC.md ("Controller and training"), shared by every camera:
+//! The camera policy network of the paper (docs/paper.md, "Controller"), shared by every camera:
 //! an encoder MLP, an LSTM, the target-prediction MDN whose output (gradient stopped) is fed
 //! back into the embedding, the actor's categorical heads, the centralised critic, and the
 //! four other world-dynamics MDN heads.
@@ -42,7 +42,7 @@ pub struct NetShape {
     pub state: usize,
     /// Action components (3 in the trained setting, 5 in the full one), each of 3 choices.
     pub components: usize,
-    /// Hidden width of every layer and LSTM cells (SPEC: 128).
+    /// Hidden width of every layer and LSTM cells (paper: 128).
     pub hidden: usize,
 }
 

@@ -115,7 +115,7 @@ pub struct IterationMetrics {
 }
 
 impl IterationMetrics {
-    /// The CSV header (cleanrl-style keys, STYLE.md).
+    /// The CSV header (the keys cleanrl logs, so that its users know them at a glance).
     pub fn csv_header() -> String {
         let mut cols = vec![
             "iteration",

@@ -4,10 +4,10 @@ use serde::{Deserialize, Serialize};
 
 use crate::SimError;
 
-/// Detector model settings. The defaults are SPEC.md's starting values, with the size
-/// dependence (noise, confident outliers, confidence, misses) fitted to the published figures
-/// gathered in `docs/detector-model.md`; `activepose calibrate` prints the fit per band of
-/// person height beside those figures.
+/// Detector model settings. The defaults are the starting values of docs/paper.md
+/// ("Perception"), with the size dependence (noise, confident outliers, confidence, misses)
+/// fitted to the published figures gathered in `docs/detector-model.md`;
+/// `activepose calibrate` prints the fit per band of person height beside those figures.
 ///
 /// Size enters through the person's box height `h` in pixels and one ratio
 /// `r(h) = (size_reference_px / h)^size_exponent`: the relative noise is
