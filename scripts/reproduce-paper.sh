@@ -64,6 +64,7 @@ tuned="$(python3 -c 'import sys, tomllib; print(tomllib.load(open(sys.argv[1], "
 out=results/table1
 mkdir -p "$out"
 methods=('"fixed"' '"rule_based"' "$tuned")
+ours_seeds=()
 curve_args=()
 missing=()
 for entry in "${TABLE1[@]}"; do
@@ -72,6 +73,7 @@ for entry in "${TABLE1[@]}"; do
     dir="$(run_dir "$config" "$seed")"
     if finished "$dir"; then
       methods+=("{ learned = { name = \"$name seed $seed\", checkpoint = \"$dir/checkpoint\" } }")
+      if [ "$name" = "$OURS" ]; then ours_seeds+=("${methods[-1]}"); fi
       runs+=("$dir")
     else
       missing+=("$name seed $seed ($dir)")
@@ -222,6 +224,56 @@ TOML
 sweep_readme "$out" "Scenes the policy never saw" \
   "Figure 7: [figure7_scenes.png](eval/figure7_scenes.png). The larger fixed topologies (6..24 passive cameras) against these 5 active ones: [topologies.md](topologies.md)."
 python3 scripts/topologies-table.py results/baselines/topologies/summary.csv "$out/eval/summary.csv" > "$out/topologies.md"
+
+# The safety and robustness table: the formations and ours (every trained seed) under each of
+# the paper's settings, Blank, 3 cameras, 1..6 people, Table 1's seeds.
+out=results/robustness
+settings=()
+for setting in plain ema noise ema_noise oca action_masking; do
+  case "$setting" in
+    plain) extra="" ;;
+    ema) extra=$'[motion]\nema_eta = 0.5' ;;
+    noise) extra=$'[motion]\nnoise_range = [0.8, 1.2]' ;;
+    ema_noise) extra=$'[motion]\nema_eta = 0.5\nnoise_range = [0.8, 1.2]' ;;
+    oca) extra=$'[motion.oca]' ;;
+    action_masking) extra="action_masking = true" ;;
+  esac
+  # A top-level key must come before the first table.
+  if [ "$setting" = action_masking ]; then top="$extra" tables=""; else top="" tables="$extra"; fi
+  write_sweep "$out/$setting" "# Robustness, setting $setting (written by scripts/reproduce-paper.sh): Blank, 3 cameras,
+# 1..6 people, 10 episodes of 500 steps each from seed 0; learned policies act greedily." \
+    '"rule_based"' "$tuned" "${ours_seeds[@]}" <<TOML
+scenes = ["blank"]
+cameras = [3]
+humans = [1, 2, 3, 4, 5, 6]
+episodes = 10
+steps = 500
+seed = 0
+$top
+$tables
+TOML
+  "$bin" eval --config "$out/$setting/eval.toml" --out "$out/$setting/eval" --quiet > /dev/null
+  settings+=("$setting=$out/$setting/eval")
+done
+{
+  echo "# Safety and robustness: 3 cameras, Blank, mean over 1..6 people"
+  echo
+  echo "Made by \`scripts/reproduce-paper.sh\`: one \`activepose eval\` sweep per setting"
+  echo "(\`$out/<setting>/eval.toml\`), then \`scripts/robustness-table.py\`. Settings: plain moves; EMA"
+  echo "smoothing of the moves (eta 0.5, the paper's delay); moves scaled by U[0.8, 1.2) (the paper's"
+  echo "action noise); both; obstacle-collision avoidance (\`[motion.oca]\` at the paper's values); action"
+  echo "masking (the env rests every choice that would come within 0.8 m of a person, 0.9 m of a camera or"
+  echo "leave the box). Ours is every trained seed of \`results/train/ctcr_wdl_3cams*\`, pooled."
+  echo
+  python3 scripts/robustness-table.py "${settings[@]}"
+  echo
+  echo "The closest camera-to-person approach per step, per setting:"
+  for setting in "${settings[@]}"; do
+    name="${setting%%=*}"
+    echo "[$name]($name/eval/behaviour_min_camera_human_distance_m.png)"
+  done
+} > "$out/README.md"
+echo "wrote $out/README.md"
 
 python3 scripts/results-index.py
 python3 scripts/paper-comparison.py > /dev/null
