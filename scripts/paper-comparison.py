@@ -13,6 +13,7 @@ fewer than 3 training seeds.
 Usage: scripts/paper-comparison.py
 """
 import csv
+import importlib.util
 import pathlib
 
 ROOT = pathlib.Path(__file__).resolve().parent.parent
@@ -33,6 +34,122 @@ PAPER_FIXED = {
     4: (122.3, 116.6, 106.0),
     5: (87.0, 72.3, 77.7),
 }
+
+
+# The paper's per-scene tables, 6 people, 3/4/5 cameras: ours, and the best fixed baseline
+# (the lowest of Fixed, Fixed+RANSAC and Fixed+RANSAC+TS).
+PAPER_SCENES = {
+    "blank": ((73.3, 54.7, 51.6), (123.5, 106.0, 72.3)),
+    "school_gym": ((99.4, 67.7, 64.6), (132.6, 120.3, 76.8)),
+    "urban_street": ((103.6, 66.4, 61.9), (160.3, 154.5, 94.1)),
+    "wilderness": ((72.6, 71.3, 54.3), (139.2, 129.5, 74.9)),
+}
+FIXED_METHODS = ["Fixed", "Fixed+RANSAC", "Fixed+RANSAC+TS"]
+# The larger fixed topologies (plain DLT, Blank, 6 people) against 5 active cameras (ours).
+PAPER_TOPOLOGIES_BEST_MM = 78.5  # octagon8, the best of the six
+PAPER_OURS_5_MM = 51.6
+# Ours' MPJPE change under each disturbance (3 cameras, mm).
+PAPER_ROBUSTNESS = {"ema": 0.8, "noise": 2.1, "ema_noise": 3.9}
+# A disturbance "keeps ours robust" when its MPJPE rises by less than this share of the plain
+# setting's (the paper's largest change, both at once, is 7.6 % of its 51.6 mm).
+ROBUST_SHARE = 0.10
+
+
+def summary_rows(path):
+    """(method, scene, team, humans) -> row of an eval sweep's summary.csv ({} when absent)."""
+    path = ROOT / path
+    if not path.exists():
+        return {}
+    return {(r["method"], r["scene"], r["team"], r["humans"]): r for r in csv.DictReader(open(path))}
+
+
+def scene_claims():
+    rows = summary_rows("results/scenes/eval/summary.csv")
+    lines = [
+        "",
+        "### Scenes, 6 people: ours against the best fixed baseline (`results/scenes`)",
+        "",
+        "| scene | cameras | the paper: ours / best fixed | ours / best fixed | ours (mm) | best fixed (mm) | status |",
+        "|---|---:|---:|---:|---:|---:|---|",
+    ]
+    if not rows:
+        return lines + ["| - | - | - | - | - | - | not yet evaluated (scripts/reproduce-paper.sh) |"]
+    for scene, (paper_ours, paper_fixed) in PAPER_SCENES.items():
+        for k, cameras in enumerate((3, 4, 5)):
+            key = lambda m: (m, scene, str(cameras), "6")
+            ours, which = rows.get(key(OURS)), OURS
+            if ours is None:
+                ours, which = rows.get(key("Ours, the 3-camera model")), "the 3-camera model"
+            fixed = [rows[key(m)] for m in FIXED_METHODS if key(m) in rows]
+            paper_ratio = paper_ours[k] / paper_fixed[k]
+            if ours is None or not fixed:
+                lines.append(f"| {scene} | {cameras} | {paper_ratio:.2f} | - | - | - | not yet evaluated |")
+                continue
+            best = min(fixed, key=lambda r: float(r["mpjpe_mm_mean"]))
+            o, b = float(ours["mpjpe_mm_mean"]), float(best["mpjpe_mm_mean"])
+            status = ("reproduced" if o < b else "not reproduced") + (
+                "" if which == OURS else " (with the 3-camera model: this size is not trained yet)"
+            )
+            lines.append(
+                f"| {scene} | {cameras} | {paper_ratio:.2f} | {o / b:.2f} | {o:.1f} | "
+                f"{b:.1f} ({best['method']}) | {status} |"
+            )
+    return lines
+
+
+def topology_claims():
+    topo = summary_rows("results/baselines/topologies/summary.csv")
+    scenes = summary_rows("results/scenes/eval/summary.csv")
+    lines = [
+        "",
+        "### More fixed cameras against 5 active ones, Blank, 6 people (`results/scenes/topologies.md`)",
+        "",
+        "| claim | the paper (mm) | ours (mm) | status |",
+        "|---|---:|---:|---|",
+    ]
+    fixed = [(r["team"], float(r["mpjpe_mm_mean"])) for (m, _, team, _), r in topo.items()
+             if m == "Fixed" and not team.isdigit()]
+    ours = scenes.get((OURS, "blank", "5", "6")) or scenes.get(("Ours, the 3-camera model", "blank", "5", "6"))
+    if not fixed or ours is None:
+        return lines + ["| 5 active cameras beat every larger fixed topology | - | - | not yet evaluated |"]
+    team, best = min(fixed, key=lambda t: t[1])
+    o = float(ours["mpjpe_mm_mean"])
+    which = "" if ours["method"] == OURS else " (the 3-camera model flying 5)"
+    lines.append(
+        f"| 5 active cameras (ours{which}) beat every larger fixed topology (plain DLT) | "
+        f"{PAPER_OURS_5_MM} vs {PAPER_TOPOLOGIES_BEST_MM} | {o:.1f} vs {best:.1f} ({team}) | "
+        f"{'reproduced' if o < best else 'not reproduced'} |"
+    )
+    return lines
+
+
+def robustness_claims():
+    lines = [
+        "",
+        "### Robustness, 3 cameras, Blank, 1..6 people (`results/robustness`)",
+        "",
+        f"A disturbance leaves ours robust when its MPJPE rises by less than {ROBUST_SHARE:.0%} of the plain setting's.",
+        "",
+        "| setting | the paper: change (mm) | ours: change (mm) | status |",
+        "|---|---:|---:|---|",
+    ]
+    base = ROOT / "results/robustness"
+    if not (base / "plain/eval/episodes.csv").exists():
+        return lines + ["| - | - | - | not yet evaluated (scripts/reproduce-paper.sh) |"]
+    spec = importlib.util.spec_from_file_location("robustness_table", ROOT / "scripts/robustness-table.py")
+    table = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(table)
+    plain = table.accuracy(base / "plain/eval").get(OURS)
+    for setting, paper in PAPER_ROBUSTNESS.items():
+        path = base / setting / "eval"
+        now = table.accuracy(path).get(OURS) if (path / "episodes.csv").exists() else None
+        if plain is None or now is None:
+            lines.append(f"| {setting} | +{paper} | - | not yet evaluated |")
+            continue
+        change = now[0] - plain[0]
+        status = "reproduced" if change < ROBUST_SHARE * plain[0] else "not reproduced"
+        lines.append(f"| {setting} | +{paper} | {change:+.1f} (of {plain[0]:.1f}) | {status} |")
+    return lines
 
 
 def table1_rows():
@@ -108,7 +225,7 @@ def fixed_claims():
 
 
 def main():
-    lines = table1_claims(table1_rows()) + fixed_claims()
+    lines = table1_claims(table1_rows()) + fixed_claims() + scene_claims() + topology_claims() + robustness_claims()
     block = "<!-- claims:start -->\n" + "\n".join(lines) + "\n<!-- claims:end -->"
     text = PAGE.read_text()
     head, rest = text.split("<!-- claims:start -->", 1)
