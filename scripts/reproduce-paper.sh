@@ -29,6 +29,15 @@ TABLE1=(
 OURS="Ours (CTCR+WDL)"
 # Ours for the other team sizes (one model per size, seed 0), for Figure 4 and the scenes.
 TEAM_RUNS=(ctcr_wdl_2cams ctcr_wdl_4cams ctcr_wdl_5cams)
+# The WDL ablation at 2 cameras (with ctcr_wdl_2cams: every loss), then ours trained with
+# RANSAC triangulation (seed 0).
+ABLATION=(
+  "CTCR, no WDL|mappo_ctcr_2cams"
+  "CTCR + WDL without agent dynamics|ctcr_wdl_no_agent_dynamics_2cams"
+  "CTCR + WDL without human prediction|ctcr_wdl_no_human_prediction_2cams"
+  "CTCR + WDL (ours)|ctcr_wdl_2cams"
+)
+RANSAC_RUN=ctcr_wdl_ransac_3cams
 
 source scripts/lib/activepose-bin.sh  # ACTIVEPOSE_BIN, or this checkout's release build
 # The runs and sweeps below use the same binary.
@@ -50,6 +59,8 @@ if ! $skip_training; then
     done
   done
   for config in "${TEAM_RUNS[@]}"; do scripts/run-training.sh "$config"; done
+  for entry in "${ABLATION[@]}"; do scripts/run-training.sh "${entry#*|}"; done
+  scripts/run-training.sh "$RANSAC_RUN"
 fi
 finished() { # RUN_DIR -> whether it holds a finished run's final policy
   [ -f "$1/checkpoint/model.bpk" ] &&
@@ -224,6 +235,77 @@ TOML
 sweep_readme "$out" "Scenes the policy never saw" \
   "Figure 7: [figure7_scenes.png](eval/figure7_scenes.png). The larger fixed topologies (6..24 passive cameras) against these 5 active ones: [topologies.md](topologies.md)."
 python3 scripts/topologies-table.py results/baselines/topologies/summary.csv "$out/eval/summary.csv" > "$out/topologies.md"
+
+# The WDL ablation: 2 cameras, each scene (Blank, where the runs trained, and the three unseen
+# ones), 1..6 people.
+out=results/wdl_ablation
+ablation_methods=()
+for entry in "${ABLATION[@]}"; do
+  dir="results/train/${entry#*|}"
+  if finished "$dir"; then
+    ablation_methods+=("{ learned = { name = \"${entry%%|*}\", checkpoint = \"$dir/checkpoint\" } }")
+  fi
+done
+mkdir -p "$out"
+if [ ${#ablation_methods[@]} -gt 0 ]; then
+  write_sweep "$out" "# The WDL ablation (written by scripts/reproduce-paper.sh): 2 cameras, four scenes, 1..6 people,
+# 10 episodes of 500 steps each from seed 0; policies trained in Blank, acting greedily." \
+    '"rule_based"' "$tuned" "${ablation_methods[@]}" <<'TOML'
+scenes = ["blank", "school_gym", "urban_street", "wilderness"]
+cameras = [2]
+humans = [1, 2, 3, 4, 5, 6]
+episodes = 10
+steps = 500
+seed = 0
+TOML
+  "$bin" eval --config "$out/eval.toml" --out "$out/eval" --quiet > /dev/null
+  {
+    echo "# The WDL ablation: 2 cameras, four scenes, 1..6 people"
+    echo
+    echo "Made by \`scripts/reproduce-paper.sh\`: \`activepose eval --config $out/eval.toml --out $out/eval\`."
+    echo "Each learned method is the final policy of its run (seed 0, trained in Blank): $(IFS=' '; for e in "${ABLATION[@]}"; do printf '`%s` ' "${e#*|}"; done)."
+    echo "Figure 7 of the ablation: [figure7_scenes.png](eval/figure7_scenes.png)."
+    echo
+    cat "$out/eval/summary.md"
+  } > "$out/README.md"
+else
+  echo "# The WDL ablation: no 2-camera run is trained yet (scripts/reproduce-paper.sh trains them)." > "$out/README.md"
+fi
+echo "wrote $out/README.md"
+
+# Ours trained with RANSAC triangulation against ours trained with the DLT (every seed), and
+# the DLT-trained policy flown with RANSAC (is it the training or the triangulation?), Blank,
+# 3 cameras, 1..6 people.
+out=results/ransac
+mkdir -p "$out"
+if finished "results/train/$RANSAC_RUN"; then
+  write_sweep "$out" "# RANSAC (written by scripts/reproduce-paper.sh): Blank, 3 cameras, 1..6 people, 10 episodes of
+# 500 steps each from seed 0; learned policies act greedily." \
+    '"fixed_ransac"' "${ours_seeds[@]}" \
+    '{ learned = { name = "Ours, flown with RANSAC", checkpoint = "results/train/ctcr_wdl_3cams/checkpoint", ransac = true } }' \
+    "{ learned = { name = \"Ours trained with RANSAC\", checkpoint = \"results/train/$RANSAC_RUN/checkpoint\", ransac = true } }" <<'TOML'
+scenes = ["blank"]
+cameras = [3]
+humans = [1, 2, 3, 4, 5, 6]
+episodes = 10
+steps = 500
+seed = 0
+TOML
+  "$bin" eval --config "$out/eval.toml" --out "$out/eval" --quiet > /dev/null
+  python3 scripts/table1.py "$out/eval" "$OURS" > /dev/null
+  {
+    echo "# Ours trained with RANSAC triangulation: 3 cameras, Blank, mean over 1..6 people"
+    echo
+    echo "Made by \`scripts/reproduce-paper.sh\`: \`activepose eval --config $out/eval.toml --out $out/eval\`, then"
+    echo "\`scripts/table1.py $out/eval \"$OURS\"\`. The paper makes this comparison at 5 cameras (46.7 against"
+    echo "35.0 mm); here it is made at 3, where ours has three training seeds to compare with."
+    echo
+    cat "$out/eval/table1.md"
+  } > "$out/README.md"
+else
+  echo "# RANSAC: \`results/train/$RANSAC_RUN\` is not trained yet (scripts/reproduce-paper.sh trains it)." > "$out/README.md"
+fi
+echo "wrote $out/README.md"
 
 # The safety and robustness table: the formations and ours (every trained seed) under each of
 # the paper's settings, Blank, 3 cameras, 1..6 people, Table 1's seeds.

@@ -314,6 +314,7 @@ mod tests {
             method: Method::Learned {
                 name: "MAPPO+CTCR (ours)".into(),
                 checkpoint: "x".into(),
+                ransac: false,
             },
             team: Team::Topology(activepose_sim::drone::Topology::Octagon8),
             ..row

@@ -14,7 +14,8 @@ use crate::EvalError;
 /// In TOML a built-in method is a string (`"fixed"`, `"rule_based"`, ...), the formation at
 /// another distance and height a table (`{ rule_based_at = { name = "Rule-based (tuned)",
 /// radius_m = 1.5, height_m = 1.5 } }`) and a learned one a table:
-/// `{ learned = { name = "MAPPO+CTCR", checkpoint = "runs/ctcr/last.ckpt" } }`; one policy per
+/// `{ learned = { name = "MAPPO+CTCR", checkpoint = "runs/ctcr/last.ckpt" } }` (add
+/// `ransac = true` for a policy trained with RANSAC triangulation); one policy per
 /// team size: `{ learned_per_team = { name = "Ours", checkpoints = [{ cameras = 2, checkpoint =
 /// "..." }, { cameras = 3, checkpoint = "..." }] } }`.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -49,6 +50,9 @@ pub enum Method {
         name: String,
         /// The checkpoint the loader reads.
         checkpoint: PathBuf,
+        /// The team triangulates with RANSAC (for a policy trained with it). Default: the DLT.
+        #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+        ransac: bool,
     },
     /// One learned method made of one policy per team size (the paper trains one model per
     /// size). It runs only on the team sizes it has a policy for.
@@ -95,6 +99,15 @@ impl Method {
             }
             _ => true,
         }
+    }
+
+    /// Whether the team triangulates with RANSAC: the fixed RANSAC baselines and learned
+    /// policies that ask for it.
+    pub fn uses_ransac(&self) -> bool {
+        matches!(
+            self,
+            Method::FixedRansac | Method::FixedRansacTs | Method::Learned { ransac: true, .. }
+        )
     }
 
     /// Whether the method is a learned policy (loaded from a checkpoint).

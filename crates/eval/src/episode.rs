@@ -106,7 +106,9 @@ fn policy_of(
         }),
         Method::Random => Box::new(RandomMoves::default()),
         Method::Oracle => Box::new(OneStepOracle::new(config.oracle_samples)),
-        Method::Learned { name, checkpoint } => load_learned(name, checkpoint, env, loader)?,
+        Method::Learned {
+            name, checkpoint, ..
+        } => load_learned(name, checkpoint, env, loader)?,
         Method::LearnedPerTeam { name, checkpoints } => {
             let cameras = env.config().world.cameras;
             let team = checkpoints
@@ -156,7 +158,7 @@ pub(crate) fn env_config(setting: &Setting<'_>, config: &EvalConfig) -> EnvConfi
         } else {
             AimSource::Estimate
         },
-        triangulation: if matches!(method, Method::FixedRansac | Method::FixedRansacTs) {
+        triangulation: if method.uses_ransac() {
             TriangulationConfig::with_ransac()
         } else {
             TriangulationConfig::default()

@@ -528,6 +528,7 @@ mod tests {
         let learned = Method::Learned {
             name: "Learned".into(),
             checkpoint: "rule_based.ckpt".into(),
+            ransac: false,
         };
         let config = EvalConfig {
             methods: vec![Method::RuleBased, learned.clone()],
@@ -553,6 +554,7 @@ mod tests {
             methods: vec![Method::Learned {
                 name: "Other".into(),
                 checkpoint: "missing.ckpt".into(),
+                ransac: false,
             }],
             ..config.clone()
         };
@@ -563,6 +565,23 @@ mod tests {
         let text = "methods = [\"fixed\", { learned = { name = \"CTCR\", checkpoint = \"runs/a.ckpt\" } }]";
         let parsed = EvalConfig::from_toml(text, "l.toml").unwrap();
         assert_eq!(parsed.methods[1].name(), "CTCR");
+        assert!(!parsed.methods[1].uses_ransac());
+        let text = "methods = [{ learned = { name = \"R\", checkpoint = \"a\", ransac = true } }]";
+        let with_ransac = EvalConfig::from_toml(text, "r.toml").unwrap();
+        assert!(with_ransac.methods[0].uses_ransac());
+        let scene = Arc::new(Scene::builtin("blank").unwrap());
+        let setting = episode::Setting {
+            scene: &scene,
+            method: &with_ransac.methods[0],
+            team: Team::Formation(3),
+            humans: 3,
+            seed: 0,
+        };
+        let env = episode::env_config(&setting, &with_ransac);
+        assert!(
+            env.world.triangulation.ransac.is_some(),
+            "the team triangulates with RANSAC"
+        );
         let resolved = toml::to_string(&parsed).unwrap();
         assert_eq!(
             EvalConfig::from_toml(&resolved, "resolved").unwrap(),
