@@ -79,7 +79,7 @@ def scene_claims():
             key = lambda m: (m, scene, str(cameras), "6")
             ours, which = rows.get(key(OURS)), OURS
             if ours is None:
-                ours, which = rows.get(key("Ours, the 3-camera model")), "the 3-camera model"
+                ours, which = rows.get(key("Ours (3-camera model)")), "the 3-camera model"
             fixed = [rows[key(m)] for m in FIXED_METHODS if key(m) in rows]
             paper_ratio = paper_ours[k] / paper_fixed[k]
             if ours is None or not fixed:
@@ -109,7 +109,7 @@ def topology_claims():
     ]
     fixed = [(r["team"], float(r["mpjpe_mm_mean"])) for (m, _, team, _), r in topo.items()
              if m == "Fixed" and not team.isdigit()]
-    ours = scenes.get((OURS, "blank", "5", "6")) or scenes.get(("Ours, the 3-camera model", "blank", "5", "6"))
+    ours = scenes.get((OURS, "blank", "5", "6")) or scenes.get(("Ours (3-camera model)", "blank", "5", "6"))
     if not fixed or ours is None:
         return lines + ["| 5 active cameras beat every larger fixed topology | - | - | not yet evaluated |"]
     team, best = min(fixed, key=lambda t: t[1])

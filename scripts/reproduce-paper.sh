@@ -6,15 +6,32 @@
 # on the same evaluation seeds, the learned ones over their training seeds, with
 # scripts/table1.py's bootstrap intervals and the learning curves over seeds.
 #
-# Usage: [ACTIVEPOSE_BIN=path] scripts/reproduce-paper.sh [--skip-training]
+# It then evaluates, each into results/SECTION/: Figure 4 (figure4), the per-scene tables
+# (scenes), the WDL ablation (wdl_ablation), RANSAC (ransac) and the safety and robustness
+# table (robustness), and refreshes results/README.md and docs/paper-comparison.md.
+#
+# Usage: [ACTIVEPOSE_BIN=path] scripts/reproduce-paper.sh [--skip-training] [--sections LIST]
 #   --skip-training: evaluate what is already in results/train/ (runs not there are left out
 #   of the tables, and the tables say which).
-# About 35-55 minutes per 700k-step run on 2 cores (results/train/*/README.md gives each
-# run's time); the evaluations take a few minutes.
+#   --sections LIST: only these evaluations, comma-separated (default: table1, figure4,
+#   scenes, wdl_ablation, ransac, robustness).
+# About 25-45 minutes per 700k-step run on 2 cores (results/train/*/README.md gives each
+# run's time); the evaluations take about 20 minutes in all.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-skip_training=false
-[ "${1:-}" = --skip-training ] && skip_training=true
+usage="usage: scripts/reproduce-paper.sh [--skip-training] [--sections table1,figure4,scenes,wdl_ablation,ransac,robustness]"
+ALL_SECTIONS="table1,figure4,scenes,wdl_ablation,ransac,robustness"
+skip_training=false sections="$ALL_SECTIONS"
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --skip-training) skip_training=true; shift ;;
+    --sections) sections="${2:?$usage}"; shift 2 ;;
+    *) echo "$usage" >&2; exit 2 ;;
+  esac
+done
+for section in ${sections//,/ }; do
+  [[ ",$ALL_SECTIONS," == *",$section,"* ]] || { echo "--sections: unknown section $section ($usage)" >&2; exit 2; }
+done
 
 # Table 1's learned methods: legend name, config, training seeds. Seed 0 is each config's own
 # (results/train/NAME), seeds 1 and 2 results/train/NAME-seedK. The shaped terms alone (no
@@ -70,10 +87,7 @@ finished() { # RUN_DIR -> whether it holds a finished run's final policy
 [ -f results/baselines/tuned_rule_based/choice.toml ] || scripts/tune-rule-based.sh
 tuned="$(python3 -c 'import sys, tomllib; print(tomllib.load(open(sys.argv[1], "rb"))["method"])' results/baselines/tuned_rule_based/choice.toml)"
 
-# Table 1's sweep: the scripted methods and every finished learned policy, on evaluation seeds
-# 0..9 of every people count (the seeds of each run's own evaluation; tuning used 1000..).
-out=results/table1
-mkdir -p "$out"
+# Table 1's methods: the scripted ones and every finished learned policy.
 methods=('"fixed"' '"rule_based"' "$tuned")
 ours_seeds=()
 curve_args=()
@@ -94,6 +108,12 @@ for entry in "${TABLE1[@]}"; do
     curve_args+=(--method "$name=$(IFS=,; echo "${runs[*]}")")
   fi
 done
+
+# Table 1's sweep, on evaluation seeds 0..9 of every people count (the seeds of each run's own
+# evaluation; tuning used 1000..).
+section_table1() {
+out=results/table1
+mkdir -p "$out"
 {
   echo "# Table 1 (written by scripts/reproduce-paper.sh): Blank, 3 cameras, 1..6 people, 10"
   echo "# episodes of 500 steps each from seed 0; learned policies act greedily."
@@ -155,6 +175,7 @@ fi
   echo "![Learning curves over seeds](learning_curves.png)"
 } > "$out/README.md"
 echo "wrote $out/README.md"
+}
 
 # Ours on every team size: one model per size where its run is finished ("one model per
 # size", as the paper trains them), and the 3-camera model flying every size (its observation
@@ -172,7 +193,7 @@ if [ ${#per_team[@]} -gt 0 ]; then
   ours_methods+=("{ learned_per_team = { name = \"$OURS\", checkpoints = [$(IFS=,; echo "${per_team[*]}")] } }")
 fi
 if finished results/train/ctcr_wdl_3cams; then
-  ours_methods+=('{ learned = { name = "Ours, the 3-camera model", checkpoint = "results/train/ctcr_wdl_3cams/checkpoint" } }')
+  ours_methods+=('{ learned = { name = "Ours (3-camera model)", checkpoint = "results/train/ctcr_wdl_3cams/checkpoint" } }')
 fi
 write_sweep() { # OUT HEADER METHODS... -> OUT/eval.toml (the sweep's settings come on stdin)
   local dir="$1" header="$2"
@@ -194,7 +215,7 @@ sweep_readme() { # OUT TITLE TEXT -> OUT/README.md around the sweep's summary
     echo "$3"
     echo "Ours is the final policy of each size's run in \`results/train/ctcr_wdl_<n>cams\` (seed 0,"
     echo "700k env steps unless its README says otherwise); sizes trained so far: ${ours_sizes[*]:-none}."
-    echo "\"Ours, the 3-camera model\" is \`results/train/ctcr_wdl_3cams\` flying every size."
+    echo "\"Ours (3-camera model)\" is \`results/train/ctcr_wdl_3cams\` flying every size."
     echo
     cat "$1/eval/summary.md"
   } > "$1/README.md"
@@ -202,6 +223,7 @@ sweep_readme() { # OUT TITLE TEXT -> OUT/README.md around the sweep's summary
 }
 
 # Figure 4: team size (2..5 cameras) and crowd size (1..6 people), Blank.
+section_figure4() {
 out=results/figure4
 write_sweep "$out" "# Figure 4 (written by scripts/reproduce-paper.sh): Blank, 2..5 cameras, 1..6 people, 10
 # episodes of 500 steps each from seed 0; learned policies act greedily." \
@@ -216,9 +238,11 @@ TOML
 "$bin" eval --config "$out/eval.toml" --out "$out/eval" --quiet > /dev/null
 sweep_readme "$out" "Figure 4: accuracy against team size and crowd size" \
   "The figure: [figure4_blank.png](eval/figure4_blank.png) (each point pooled over the other axis)."
+}
 
 # The paper's per-scene tables: the three scenes the policy never saw (it trained in Blank
 # only) beside Blank, 6 people, 3..5 cameras, and Figure 7.
+section_scenes() {
 out=results/scenes
 write_sweep "$out" "# Per-scene tables (written by scripts/reproduce-paper.sh): four scenes, 3..5 cameras, 6 people,
 # 20 episodes of 500 steps each from seed 0 (the fixed-camera sweep's seeds); learned policies
@@ -235,9 +259,11 @@ TOML
 sweep_readme "$out" "Scenes the policy never saw" \
   "Figure 7: [figure7_scenes.png](eval/figure7_scenes.png). The larger fixed topologies (6..24 passive cameras) against these 5 active ones: [topologies.md](topologies.md)."
 python3 scripts/topologies-table.py results/baselines/topologies/summary.csv "$out/eval/summary.csv" > "$out/topologies.md"
+}
 
 # The WDL ablation: 2 cameras, each scene (Blank, where the runs trained, and the three unseen
 # ones), 1..6 people.
+section_wdl_ablation() {
 out=results/wdl_ablation
 ablation_methods=()
 for entry in "${ABLATION[@]}"; do
@@ -272,17 +298,19 @@ else
   echo "# The WDL ablation: no 2-camera run is trained yet (scripts/reproduce-paper.sh trains them)." > "$out/README.md"
 fi
 echo "wrote $out/README.md"
+}
 
 # Ours trained with RANSAC triangulation against ours trained with the DLT (every seed), and
 # the DLT-trained policy flown with RANSAC (is it the training or the triangulation?), Blank,
 # 3 cameras, 1..6 people.
+section_ransac() {
 out=results/ransac
 mkdir -p "$out"
 if finished "results/train/$RANSAC_RUN"; then
   write_sweep "$out" "# RANSAC (written by scripts/reproduce-paper.sh): Blank, 3 cameras, 1..6 people, 10 episodes of
 # 500 steps each from seed 0; learned policies act greedily." \
     '"fixed_ransac"' "${ours_seeds[@]}" \
-    '{ learned = { name = "Ours, flown with RANSAC", checkpoint = "results/train/ctcr_wdl_3cams/checkpoint", ransac = true } }' \
+    '{ learned = { name = "Ours flown with RANSAC", checkpoint = "results/train/ctcr_wdl_3cams/checkpoint", ransac = true } }' \
     "{ learned = { name = \"Ours trained with RANSAC\", checkpoint = \"results/train/$RANSAC_RUN/checkpoint\", ransac = true } }" <<'TOML'
 scenes = ["blank"]
 cameras = [3]
@@ -306,9 +334,11 @@ else
   echo "# RANSAC: \`results/train/$RANSAC_RUN\` is not trained yet (scripts/reproduce-paper.sh trains it)." > "$out/README.md"
 fi
 echo "wrote $out/README.md"
+}
 
 # The safety and robustness table: the formations and ours (every trained seed) under each of
 # the paper's settings, Blank, 3 cameras, 1..6 people, Table 1's seeds.
+section_robustness() {
 out=results/robustness
 settings=()
 for setting in plain ema noise ema_noise oca action_masking; do
@@ -356,6 +386,8 @@ done
   done
 } > "$out/README.md"
 echo "wrote $out/README.md"
+}
 
+for section in ${sections//,/ }; do "section_$section"; done
 python3 scripts/results-index.py
 python3 scripts/paper-comparison.py > /dev/null
