@@ -347,6 +347,9 @@ pub enum ShapleyMethod {
     Exact,
     /// [`sampled_shapley`].
     Sampled(SamplingConfig),
+    /// [`stratified::stratified_shapley`]: the small coalitions exactly, the rest sampled,
+    /// made efficient (for large teams).
+    Stratified(stratified::StratifiedConfig),
     /// Exact up to `max_exact_players` players (at most [`EXACT_LIMIT`]), sampled beyond.
     /// **Default**: exact up to 12.
     Auto {
@@ -384,6 +387,7 @@ pub fn shapley(
     match method {
         ShapleyMethod::Exact => exact(game),
         ShapleyMethod::Sampled(config) => sampled_shapley(game, config),
+        ShapleyMethod::Stratified(config) => stratified::stratified_shapley(game, config),
         ShapleyMethod::Auto {
             max_exact_players,
             sampling,
@@ -396,6 +400,8 @@ pub fn shapley(
         }
     }
 }
+
+pub mod stratified;
 
 #[cfg(test)]
 mod tests;

@@ -21,6 +21,7 @@ use activepose_geometry::{CameraPose, Intrinsics, ProjectionMatrix};
 use activepose_pose::ctcr::{TriangulationGame, ctcr};
 use activepose_pose::estimate::human_center;
 use activepose_pose::reward::RewardConfig;
+use activepose_pose::shapley::stratified::StratifiedConfig;
 use activepose_pose::shapley::{SamplingConfig, ShapleyMethod};
 use activepose_pose::skeleton::JOINT_COUNT;
 use activepose_pose::triangulation::{TriangulationConfig, triangulate, views_of};
@@ -625,6 +626,10 @@ impl World {
                     ..sampling
                 },
             },
+            ShapleyMethod::Stratified(s) => ShapleyMethod::Stratified(StratifiedConfig {
+                seed: s.seed ^ self.steps as u64,
+                ..s
+            }),
             exact => exact,
         };
         let triangulation_s = watch.lap();

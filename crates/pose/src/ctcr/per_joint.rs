@@ -20,6 +20,7 @@
 
 use super::{LOW_TABLE_BITS, SplitSums, TriangulationGame};
 use crate::reward::LOST_JOINT_GM;
+use crate::shapley::stratified::StratifiedConfig;
 use crate::shapley::{
     CoalitionGame, SamplingConfig, ShapleyEstimate, ShapleyMethod, shapley,
     shapley_from_values_into, shapley_weights,
@@ -277,6 +278,9 @@ pub(super) fn per_joint_shapley(
         let exact = match method {
             ShapleyMethod::Exact => true,
             ShapleyMethod::Sampled(_) => false,
+            ShapleyMethod::Stratified(config) => {
+                joint_game.members.len() <= config.max_exact_players
+            }
             ShapleyMethod::Auto {
                 max_exact_players, ..
             } => joint_game.members.len() <= (*max_exact_players).min(crate::shapley::EXACT_LIMIT),
@@ -318,6 +322,10 @@ fn reseeded(method: &ShapleyMethod, joint: usize) -> ShapleyMethod {
     match method {
         ShapleyMethod::Exact => ShapleyMethod::Exact,
         ShapleyMethod::Sampled(sampling) => ShapleyMethod::Sampled(reseed(sampling)),
+        ShapleyMethod::Stratified(config) => ShapleyMethod::Stratified(StratifiedConfig {
+            seed: config.seed ^ (joint as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15),
+            ..*config
+        }),
         ShapleyMethod::Auto {
             max_exact_players,
             sampling,

@@ -247,3 +247,54 @@ fn sampled_ctcr_is_bit_identical_for_a_seed() {
     assert_eq!(run(5), run(5));
     assert_ne!(run(5), run(6));
 }
+
+#[test]
+fn stratified_ctcr_is_exact_on_small_joint_games_and_unbiased_and_efficient_on_large_ones() {
+    use crate::shapley::stratified::StratifiedConfig;
+    let scene = ring_scene(8, 4.0, SyntheticNoise::default(), 2);
+    let exact = ctcr(&mut game_of(&scene), &ShapleyMethod::Exact).unwrap();
+    let small = ctcr(
+        &mut game_of(&scene),
+        &ShapleyMethod::Stratified(StratifiedConfig::default()),
+    )
+    .unwrap();
+    assert_eq!(
+        small.shapley, exact.shapley,
+        "8 views: every joint game is exact"
+    );
+    let scene = ring_scene(11, 4.0, SyntheticNoise::default(), 4);
+    let mut game = game_of(&scene);
+    let exact = ctcr(&mut game, &ShapleyMethod::Exact).unwrap();
+    let runs = 200;
+    let mut sum = [0.0; 11];
+    let mut sum_squares = [0.0; 11];
+    for seed in 0..runs {
+        let config = StratifiedConfig {
+            max_exact_players: 0,
+            orders: 1,
+            seed,
+            ..StratifiedConfig::default()
+        };
+        let estimate = ctcr(&mut game, &ShapleyMethod::Stratified(config)).unwrap();
+        let total: f64 = estimate.shapley.iter().sum();
+        assert!(
+            (total - exact.team_reward).abs() < 1e-9,
+            "efficient: {total}"
+        );
+        for (i, v) in estimate.shapley.iter().enumerate() {
+            sum[i] += v;
+            sum_squares[i] += v * v;
+        }
+    }
+    for i in 0..11 {
+        let mean = sum[i] / runs as f64;
+        let variance =
+            (sum_squares[i] / runs as f64 - mean * mean) * runs as f64 / (runs - 1) as f64;
+        let standard_error = (variance.max(0.0) / runs as f64).sqrt();
+        let x = exact.shapley[i];
+        assert!(
+            (mean - x).abs() <= 4.5 * standard_error,
+            "view {i}: mean {mean} against exact {x} (standard error {standard_error})"
+        );
+    }
+}

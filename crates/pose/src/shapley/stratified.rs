@@ -1,0 +1,348 @@
+//! Shapley values of large teams: the small coalitions exactly, the rest by permutation
+//! sampling, then made efficient.
+//!
+//! `phi(i) = (1/n) sum_k mu(i, k)`, with `mu(i, k)` the mean marginal contribution of `i` to
+//! the `k`-subsets of the other players (the stratum `k`). In the team-reward game a
+//! coalition of fewer than two cameras triangulates nothing and the reward saturates as
+//! cameras join, so the marginal contributions vary most in the first strata and little in
+//! the last. [`stratified_shapley`] computes the strata `k < exact_below` and `k = n - 1`
+//! from every coalition they hold (`C(n, k + 1)` values for stratum `k`), samples the strata
+//! between with random orders read as circles (one sample of every sampled stratum per player
+//! and order, `n (n - 2)` values an order), optionally paired with their reverse (antithetic
+//! orders), and finally adds an equal share of `v(N) - v(empty) - sum_i phi(i)` to every
+//! player. Every step is unbiased (the correction is linear in estimates whose sum has the
+//! right mean), so the result is: the mean of many estimates converges to the exact value.
+
+use std::collections::HashMap;
+
+use rand::SeedableRng;
+use rand::seq::SliceRandom;
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use super::{CoalitionGame, EXACT_LIMIT, ShapleyEstimate, exact_shapley, standard_errors};
+use crate::{PoseError, ViewSet};
+
+/// Budget of [`stratified_shapley`].
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct StratifiedConfig {
+    /// Games of at most this many players are computed exactly (every coalition); at most
+    /// [`EXACT_LIMIT`].
+    pub max_exact_players: usize,
+    /// Strata `k < exact_below` (coalitions of up to `exact_below` players) are computed from
+    /// all their coalitions; 3 (the default) makes pairs and triples exact. At most 6.
+    pub exact_below: usize,
+    /// Random orders for the strata between (each costs about `n (n - 2)` coalition values;
+    /// twice that when antithetic).
+    pub orders: usize,
+    /// Pair each order with its reverse.
+    pub antithetic: bool,
+    /// Seed of the orders.
+    pub seed: u64,
+}
+
+impl Default for StratifiedConfig {
+    fn default() -> Self {
+        Self {
+            max_exact_players: 10,
+            exact_below: 3,
+            orders: 4,
+            antithetic: false,
+            seed: 0,
+        }
+    }
+}
+
+impl StratifiedConfig {
+    /// Checks every field.
+    ///
+    /// # Errors
+    /// [`PoseError::InvalidConfig`] naming the first bad field.
+    pub fn validate(&self) -> Result<(), PoseError> {
+        if self.max_exact_players > EXACT_LIMIT {
+            return Err(PoseError::InvalidConfig {
+                field: "max_exact_players",
+                value: self.max_exact_players as f64,
+                allowed: "0..=24",
+            });
+        }
+        if !(1..=6).contains(&self.exact_below) {
+            return Err(PoseError::InvalidConfig {
+                field: "exact_below",
+                value: self.exact_below as f64,
+                allowed: "1..=6",
+            });
+        }
+        if self.orders == 0 {
+            return Err(PoseError::InvalidConfig {
+                field: "orders",
+                value: 0.0,
+                allowed: ">= 1",
+            });
+        }
+        Ok(())
+    }
+}
+
+/// Unbiased and efficient Shapley values of `game` (see the module docs).
+///
+/// # Errors
+/// An invalid `config`, or a game with more than 64 players.
+pub fn stratified_shapley(
+    game: &mut impl CoalitionGame,
+    config: &StratifiedConfig,
+) -> Result<ShapleyEstimate, PoseError> {
+    config.validate()?;
+    let n = game.players();
+    if n > ViewSet::MAX_VIEWS {
+        return Err(PoseError::TooMany {
+            what: "players",
+            got: n,
+            max: ViewSet::MAX_VIEWS,
+        });
+    }
+    if n == 0 || n <= config.max_exact_players {
+        return Ok(ShapleyEstimate {
+            values: exact_shapley(game, EXACT_LIMIT)?,
+            standard_error: None,
+            orders: 0,
+        });
+    }
+    // Strata 0..exact_end and n - 1 are exact; sampled_range the rest.
+    let exact_end = config.exact_below.min(n);
+    let mut exact = low_strata(game, exact_end);
+    let grand = game.value(ViewSet::all(n));
+    let empty = game.value(ViewSet::EMPTY);
+    if n > exact_end {
+        let all = ViewSet::all(n);
+        for (i, stratum) in exact.iter_mut().enumerate() {
+            *stratum += grand - game.value(all.without(i));
+        }
+    }
+    let sampled = exact_end..n.saturating_sub(1);
+    if sampled.is_empty() {
+        return Ok(ShapleyEstimate {
+            values: efficient(exact.iter().map(|s| s / n as f64).collect(), grand - empty),
+            standard_error: None,
+            orders: 0,
+        });
+    }
+    let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
+    let mut order: Vec<usize> = (0..n).collect();
+    let mut circle = vec![0usize; 2 * n];
+    let mut grown = vec![0.0; n];
+    let mut sample = vec![0.0; n];
+    let mut sum = vec![0.0; n];
+    let mut sum_squares = vec![0.0; n];
+    let passes = if config.antithetic { 2 } else { 1 };
+    for _ in 0..config.orders {
+        order.shuffle(&mut rng);
+        sample.fill(0.0);
+        for pass in 0..passes {
+            if pass == 1 {
+                order.reverse();
+            }
+            for (k, slot) in circle.iter_mut().enumerate() {
+                *slot = order[k % n];
+            }
+            for start in 0..n {
+                // grown[k - 1] = v(circle[start..=start + k]) for k = 1..n-1.
+                let arc = &circle[start + 1..start + n - 1];
+                game.growing_values(ViewSet::single(circle[start]), arc, &mut grown);
+                for k in sampled.clone() {
+                    // The player at start + k joins the k players before it on the circle.
+                    let before = if k == 1 {
+                        game.value(ViewSet::single(circle[start]))
+                    } else {
+                        grown[k - 2]
+                    };
+                    sample[circle[start + k]] += grown[k - 1] - before;
+                }
+            }
+        }
+        for i in 0..n {
+            let estimate = (exact[i] + sample[i] / passes as f64) / n as f64;
+            sum[i] += estimate;
+            sum_squares[i] += estimate * estimate;
+        }
+    }
+    let orders = config.orders;
+    let values = sum.iter().map(|s| s / orders as f64).collect();
+    Ok(ShapleyEstimate {
+        values: efficient(values, grand - empty),
+        standard_error: (orders >= 2).then(|| standard_errors(&sum, &sum_squares, orders)),
+        orders,
+    })
+}
+
+/// Adds an equal share of what `values` miss of `total` to each.
+fn efficient(mut values: Vec<f64>, total: f64) -> Vec<f64> {
+    let share = (total - values.iter().sum::<f64>()) / values.len() as f64;
+    for v in &mut values {
+        *v += share;
+    }
+    values
+}
+
+/// Per player, `sum over k < end of mu(i, k)` from every coalition of at most `end` players.
+fn low_strata(game: &mut impl CoalitionGame, end: usize) -> Vec<f64> {
+    let n = game.players();
+    let mut strata = vec![0.0; n];
+    let mut below: HashMap<u64, f64> = HashMap::from([(0, game.value(ViewSet::EMPTY))]);
+    for k in 0..end {
+        // Stratum k: every (k + 1)-coalition T gives each member x the marginal v(T) - v(T - x),
+        // averaged over the C(n - 1, k) coalitions of k others.
+        let others = binomial(n - 1, k);
+        let mut level = HashMap::new();
+        for bits in subsets_of_size(n, k + 1) {
+            let coalition = ViewSet(bits);
+            let value = game.value(coalition);
+            for x in coalition.iter() {
+                strata[x] += (value - below[&coalition.without(x).0]) / others;
+            }
+            level.insert(bits, value);
+        }
+        below = level;
+    }
+    strata
+}
+
+/// `C(n, k)` as a float.
+fn binomial(n: usize, k: usize) -> f64 {
+    (0..k).fold(1.0, |c, j| c * (n - j) as f64 / (j + 1) as f64)
+}
+
+/// Every subset of `0..n` with `k` members, as bits, in increasing order (Gosper's hack).
+fn subsets_of_size(n: usize, k: usize) -> impl Iterator<Item = u64> {
+    let limit = if n >= 64 { u64::MAX } else { (1u64 << n) - 1 };
+    let first = if k == 0 {
+        Some(0)
+    } else if k <= n {
+        Some(u64::MAX >> (64 - k))
+    } else {
+        None
+    };
+    std::iter::successors(first, move |&bits| {
+        if bits == 0 {
+            return None;
+        }
+        let lowest = bits & bits.wrapping_neg();
+        let ripple = bits.checked_add(lowest)?;
+        let next = (((ripple ^ bits) >> 2) / lowest) | ripple;
+        (next <= limit).then_some(next)
+    })
+    .take_while(move |&bits| bits <= limit)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::ctcr::TriangulationGame;
+    use crate::reward::RewardConfig;
+    use crate::shapley::exact_shapley;
+    use crate::synthetic::{SyntheticNoise, ring_scene};
+    use crate::triangulation::TriangulationConfig;
+
+    fn ring_game(cameras: usize, seed: u64) -> TriangulationGame {
+        let noise = SyntheticNoise {
+            pixel_sigma: 3.0,
+            dropout: 0.3,
+            outlier_rate: 0.1,
+            outlier_px: 40.0,
+        };
+        let scene = ring_scene(cameras, 4.0, noise, seed);
+        TriangulationGame::new(
+            &scene.views(),
+            &scene.truth,
+            &TriangulationConfig::default(),
+            &RewardConfig::default(),
+        )
+        .unwrap()
+    }
+
+    #[test]
+    fn the_mean_of_many_estimates_converges_to_the_exact_value() {
+        for (cameras, antithetic) in [(8, false), (10, true), (12, false)] {
+            let mut game = ring_game(cameras, 3);
+            let exact = exact_shapley(&mut game, 12).unwrap();
+            let runs = 300;
+            let mut sum = vec![0.0; cameras];
+            let mut sum_squares = vec![0.0; cameras];
+            for seed in 0..runs {
+                let config = StratifiedConfig {
+                    max_exact_players: 0,
+                    exact_below: 3,
+                    orders: 1,
+                    antithetic,
+                    seed,
+                };
+                let estimate = stratified_shapley(&mut game, &config).unwrap();
+                for (i, v) in estimate.values.iter().enumerate() {
+                    sum[i] += v;
+                    sum_squares[i] += v * v;
+                }
+            }
+            let se = standard_errors(&sum, &sum_squares, runs as usize);
+            for i in 0..cameras {
+                let mean = sum[i] / runs as f64;
+                // Within 4.5 standard errors (every player of three teams: a false alarm is
+                // rarer than 1 in 10^4), or exactly where the estimate has no spread.
+                assert!(
+                    (mean - exact[i]).abs() <= 4.5 * se[i] + 1e-12,
+                    "{cameras} cameras, player {i}: mean {mean} against exact {} (se {})",
+                    exact[i],
+                    se[i]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn estimates_are_efficient_and_exact_when_every_stratum_is() {
+        let mut game = ring_game(9, 5);
+        let all = game.value(ViewSet::all(9)) - game.value(ViewSet::EMPTY);
+        let sampled = StratifiedConfig {
+            max_exact_players: 0,
+            ..StratifiedConfig::default()
+        };
+        let estimate = stratified_shapley(&mut game, &sampled).unwrap();
+        assert!(estimate.orders > 0);
+        assert!((estimate.values.iter().sum::<f64>() - all).abs() < 1e-12);
+        let mut small = ring_game(5, 5);
+        let exact = exact_shapley(&mut small, 12).unwrap();
+        let config = StratifiedConfig {
+            exact_below: 4,
+            ..sampled
+        };
+        let estimate = stratified_shapley(&mut small, &config).unwrap();
+        assert_eq!(
+            estimate.orders, 0,
+            "strata 0..=3 and 4 are all of a 5-player game"
+        );
+        for (e, x) in estimate.values.iter().zip(&exact) {
+            assert!((e - x).abs() < 1e-12, "{e} against {x}");
+        }
+        let bad = StratifiedConfig {
+            orders: 0,
+            ..StratifiedConfig::default()
+        };
+        assert!(stratified_shapley(&mut small, &bad).is_err());
+    }
+
+    #[test]
+    fn subsets_of_each_size_are_all_there_once() {
+        for n in 0..=7 {
+            for k in 0..=n {
+                let subsets: Vec<u64> = subsets_of_size(n, k).collect();
+                assert_eq!(subsets.len() as f64, binomial(n, k), "n {n} k {k}");
+                assert!(
+                    subsets
+                        .iter()
+                        .all(|b| b.count_ones() as usize == k && *b < 1 << n)
+                );
+                assert!(subsets.windows(2).all(|w| w[0] < w[1]));
+            }
+        }
+    }
+}
