@@ -79,6 +79,12 @@ if ! $skip_training; then
   for entry in "${ABLATION[@]}"; do scripts/run-training.sh "${entry#*|}"; done
   scripts/run-training.sh "$RANSAC_RUN"
 fi
+machine="$(lscpu 2>/dev/null | sed -n 's/^Model name: *//p' | head -1), $(nproc) logical cores"
+run_eval() { # CONFIG OUT -> activepose eval, its wall time and machine in OUT/wall_time.txt
+  local start=$SECONDS
+  "$bin" eval --config "$1" --out "$2" --quiet > /dev/null
+  echo "$((SECONDS - start)) s on $machine" > "$2/wall_time.txt"
+}
 finished() { # RUN_DIR -> whether it holds a finished run's final policy
   [ -f "$1/checkpoint/model.bpk" ] &&
     python3 -c 'import json, sys; sys.exit(0 if json.load(open(sys.argv[1]))["finished"] else 1)' "$1/summary.json"
@@ -127,12 +133,12 @@ mkdir -p "$out"
   echo "steps = 500"
   echo "seed = 0"
 } > "$out/eval.toml"
-"$bin" eval --config "$out/eval.toml" --out "$out/eval" --quiet > /dev/null
+run_eval "$out/eval.toml" "$out/eval"
 python3 scripts/table1.py "$out/eval" "$OURS" > /dev/null
 # The same sweep at equal safety: obstacle-collision avoidance on for every method (the paper's
 # OCA settings), so flying closer cannot buy accuracy with near misses.
 { cat "$out/eval.toml"; echo; echo "[motion.oca]"; } > "$out/eval_oca.toml"
-"$bin" eval --config "$out/eval_oca.toml" --out "$out/eval_oca" --quiet > /dev/null
+run_eval "$out/eval_oca.toml" "$out/eval_oca"
 python3 scripts/table1.py "$out/eval_oca" "$OURS" > /dev/null
 if [ ${#curve_args[@]} -gt 0 ]; then
   "$bin" curves "${curve_args[@]}" --out "$out" --figure learning_curves > /dev/null
@@ -235,7 +241,7 @@ episodes = 10
 steps = 500
 seed = 0
 TOML
-"$bin" eval --config "$out/eval.toml" --out "$out/eval" --quiet > /dev/null
+run_eval "$out/eval.toml" "$out/eval"
 sweep_readme "$out" "Figure 4: accuracy against team size and crowd size" \
   "The figure: [figure4_blank.png](eval/figure4_blank.png) (each point pooled over the other axis)."
 }
@@ -255,7 +261,7 @@ episodes = 20
 steps = 500
 seed = 0
 TOML
-"$bin" eval --config "$out/eval.toml" --out "$out/eval" --quiet > /dev/null
+run_eval "$out/eval.toml" "$out/eval"
 sweep_readme "$out" "Scenes the policy never saw" \
   "Figure 7: [figure7_scenes.png](eval/figure7_scenes.png). The larger fixed topologies (6..24 passive cameras) against these 5 active ones: [topologies.md](topologies.md)."
 python3 scripts/topologies-table.py results/baselines/topologies/summary.csv "$out/eval/summary.csv" > "$out/topologies.md"
@@ -284,7 +290,7 @@ episodes = 10
 steps = 500
 seed = 0
 TOML
-  "$bin" eval --config "$out/eval.toml" --out "$out/eval" --quiet > /dev/null
+  run_eval "$out/eval.toml" "$out/eval"
   {
     echo "# The WDL ablation: 2 cameras, four scenes, 1..6 people"
     echo
@@ -319,7 +325,7 @@ episodes = 10
 steps = 500
 seed = 0
 TOML
-  "$bin" eval --config "$out/eval.toml" --out "$out/eval" --quiet > /dev/null
+  run_eval "$out/eval.toml" "$out/eval"
   python3 scripts/table1.py "$out/eval" "$OURS" > /dev/null
   {
     echo "# Ours trained with RANSAC triangulation: 3 cameras, Blank, mean over 1..6 people"
@@ -364,7 +370,7 @@ seed = 0
 $top
 $tables
 TOML
-  "$bin" eval --config "$out/$setting/eval.toml" --out "$out/$setting/eval" --quiet > /dev/null
+  run_eval "$out/$setting/eval.toml" "$out/$setting/eval"
   settings+=("$setting=$out/$setting/eval")
 done
 {

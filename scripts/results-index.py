@@ -28,6 +28,29 @@ def sweep_seeds(config_path):
     return f"{seed}..{seed + episodes - 1}"
 
 
+def paper_sweeps():
+    """(name, README, eval folder, config) of every sweep scripts/reproduce-paper.sh made."""
+    found = []
+    for section, title in [
+        ("table1", "Table 1"),
+        ("figure4", "Figure 4"),
+        ("scenes", "Scenes"),
+        ("wdl_ablation", "WDL ablation"),
+        ("ransac", "RANSAC"),
+        ("robustness", "Robustness"),
+    ]:
+        folder = RESULTS / section
+        for config in sorted(folder.glob("**/eval*.toml")):
+            eval_dir = config.parent / config.stem
+            if (eval_dir / "command.txt").exists():
+                label = config.parent.relative_to(folder).as_posix()
+                name = title if label == "." else f"{title}: {label}"
+                if config.stem != "eval":
+                    name += f" ({config.stem.removeprefix('eval_')})"
+                found.append((name, folder / "README.md", eval_dir, config))
+    return found
+
+
 def main():
     lines = [
         "# Results",
@@ -77,16 +100,27 @@ def main():
             f"{'yes' if s['finished'] else 'no'} | {s['total_train_time_s'] / 60:.1f} | {s['threads']} | {s['machine']} | "
             f"[eval/summary.md]({folder.relative_to(RESULTS)}/eval/summary.md) |"
         )
-    table1 = RESULTS / "table1"
-    if (table1 / "README.md").exists():
+    sweeps = paper_sweeps()
+    if sweeps:
         lines += [
             "",
             "## The paper's tables from trained policies (`scripts/reproduce-paper.sh`)",
             "",
-            f"- [Table 1](table1/README.md): `{read(table1 / 'eval/command.txt')}`, evaluation seeds "
-            f"{sweep_seeds(table1 / 'eval.toml')} per people count; learning curves over seeds: "
-            f"[learning_curves.png](table1/learning_curves.png).",
+            "Each learned policy is the final checkpoint of its run above (the runs' rows give their env",
+            "steps, seeds and training time).",
+            "",
+            "| result | command | evaluation seeds | episodes of 500 steps | wall time | figures |",
+            "|---|---|---|---:|---|---|",
         ]
+        for name, readme, eval_dir, config in sweeps:
+            episodes = max(len(read(eval_dir / "episodes.csv").splitlines()) - 1, 0)
+            wall = read(eval_dir / "wall_time.txt") or "not recorded"
+            lines.append(
+                f"| [{name}]({readme.relative_to(RESULTS)}) | `{read(eval_dir / 'command.txt')}` | "
+                f"{sweep_seeds(config)} | {episodes} | {wall} | {figures(eval_dir)} |"
+            )
+        if (RESULTS / "table1/learning_curves.png").exists():
+            lines += ["", "Learning curves over seeds: [learning_curves.png](table1/learning_curves.png)."]
     (RESULTS / "README.md").write_text("\n".join(lines) + "\n")
     print(f"wrote {RESULTS / 'README.md'}")
 
