@@ -359,7 +359,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             });
         }
         let mut policy_rng = ChaCha8Rng::seed_from_u64(seed);
-        policy_rng.set_stream(9);
+        policy_rng.set_stream(activepose_sim::streams::SIMULATE_MOVES);
         for _ in 0..args.steps {
             let Stepped {
                 actions,

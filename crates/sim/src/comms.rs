@@ -90,7 +90,7 @@ impl Comms {
     /// A channel with its own random stream from `seed`.
     pub fn new(config: CommsConfig, seed: u64) -> Self {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        rng.set_stream(6);
+        rng.set_stream(crate::streams::COMMS);
         Self {
             config,
             history: VecDeque::new(),

@@ -228,9 +228,9 @@ impl Crowd {
         }
         // Separate streams: changing how goals are drawn leaves the spawn unchanged.
         let mut spawn = ChaCha8Rng::seed_from_u64(seed);
-        spawn.set_stream(1);
+        spawn.set_stream(crate::streams::CROWD_SPAWN);
         let mut goals = ChaCha8Rng::seed_from_u64(seed);
-        goals.set_stream(2);
+        goals.set_stream(crate::streams::CROWD_GOALS);
         let region = scene.config.area.scaled(config.spawn_shrink);
         let clear = |p: Vec2| {
             scene

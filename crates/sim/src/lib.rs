@@ -28,6 +28,7 @@ pub mod gait;
 pub mod motion;
 pub mod perception;
 pub mod scene;
+pub mod streams;
 pub mod terrain;
 pub mod world;
 

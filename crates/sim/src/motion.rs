@@ -94,7 +94,7 @@ impl Motion {
     /// The motion state of `cameras` cameras, noise drawn from `seed`.
     pub fn new(config: MotionConfig, cameras: usize, seed: u64) -> Self {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
-        rng.set_stream(5);
+        rng.set_stream(crate::streams::MOTION);
         Self {
             config,
             smoothed: vec![Vec3::ZERO; cameras],

@@ -326,9 +326,9 @@ impl World {
     pub fn reset(&mut self, seed: u64) -> Result<(), SimError> {
         self.crowd = Crowd::new(&self.scene, self.config.humans, &self.config.crowd, seed)?;
         let mut placement = ChaCha8Rng::seed_from_u64(seed);
-        placement.set_stream(3);
+        placement.set_stream(crate::streams::CAMERA_PLACEMENT);
         self.detector_rng = ChaCha8Rng::seed_from_u64(seed);
-        self.detector_rng.set_stream(4);
+        self.detector_rng.set_stream(crate::streams::DETECTOR);
         self.drones = start_drones(
             &self.scene,
             &self.config,

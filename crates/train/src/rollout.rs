@@ -190,7 +190,7 @@ impl Collector {
         let agents = envs.agents();
         let mask_actions = envs.envs()[0].config().action_masking;
         let mut sampler = ChaCha8Rng::seed_from_u64(seed);
-        sampler.set_stream(7);
+        sampler.set_stream(activepose_sim::streams::ROLLOUT_ACTIONS);
         Ok(Self {
             h: vec![0.0; instances * agents * shape.hidden],
             c: vec![0.0; instances * agents * shape.hidden],

@@ -267,7 +267,7 @@ impl Trainer {
         let collector =
             Collector::new(envs, shape, config.seed).map_err(|e| TrainError::Env(e.to_string()))?;
         let mut shuffler = ChaCha8Rng::seed_from_u64(config.seed);
-        shuffler.set_stream(9);
+        shuffler.set_stream(activepose_sim::streams::MINIBATCH_SHUFFLE);
         Ok(Self {
             kl_coeff: config.ppo.kl_initial,
             config,
