@@ -17,13 +17,18 @@ pub struct Args {
     /// folder).
     #[arg(
         long = "method",
-        required = true,
+        required_unless_present = "redraw",
+        requires = "out",
         value_name = "NAME=RUN_DIR[,RUN_DIR...]"
     )]
     pub methods: Vec<String>,
     /// Folder to write the figure into (created if missing).
     #[arg(long)]
-    pub out: PathBuf,
+    pub out: Option<PathBuf>,
+    /// Instead: draw a run folder's own `curves.png` / `curves.svg` again from its
+    /// `metrics.csv` (repeat for several runs), e.g. after a plotting fix.
+    #[arg(long, value_name = "RUN_DIR", conflicts_with = "methods")]
+    pub redraw: Vec<PathBuf>,
     /// File name of the figure, without extension (`.png` and `.svg` are written).
     #[arg(long, default_value = "learning_curves")]
     pub figure: String,
@@ -55,12 +60,19 @@ fn method_runs(spec: &str) -> Result<MethodRuns, InputError> {
 /// # Errors
 /// A malformed `--method` (exit 2), or a run without a readable `metrics.csv`.
 pub fn run(args: &Args) -> anyhow::Result<()> {
+    for dir in &args.redraw {
+        activepose_train::run::redraw_training_curves(dir)?;
+        println!("redrew {}", dir.join("curves.png").display());
+    }
+    let Some(out) = &args.out else {
+        return Ok(());
+    };
     let methods = args
         .methods
         .iter()
         .map(|m| method_runs(m))
         .collect::<Result<Vec<_>, _>>()?;
-    for file in write_seed_curves(&args.out, &args.figure, &methods)? {
+    for file in write_seed_curves(out, &args.figure, &methods)? {
         println!("wrote {}", file.display());
     }
     Ok(())

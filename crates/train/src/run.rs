@@ -210,6 +210,29 @@ pub fn write_training_curves(dir: &Path, rows: &[String], name: &str) -> Result<
     Ok(())
 }
 
+/// Draws a run folder's `curves.png` and `curves.svg` again from its `metrics.csv` (the
+/// folder's name names the curves, as the run's own drawing does): a figure drawn by an
+/// older version is redrawn without training.
+///
+/// # Errors
+/// A folder without a readable `metrics.csv`, or a figure that cannot be written.
+pub fn redraw_training_curves(dir: &Path) -> Result<(), TrainError> {
+    let path = dir.join("metrics.csv");
+    if !path.exists() {
+        return Err(TrainError::Io {
+            path: path.display().to_string(),
+            message: "no such file (a run folder holds its metrics.csv)".into(),
+        });
+    }
+    let rows = kept_rows(&path, u64::MAX)?;
+    let name = dir
+        .canonicalize()
+        .ok()
+        .and_then(|d| d.file_name().map(|n| n.to_string_lossy().into_owned()))
+        .unwrap_or_else(|| "run".to_owned());
+    write_training_curves(dir, &rows, &name)
+}
+
 /// Runs (or resumes) a training run; `on_iteration` sees every iteration's metrics.
 ///
 /// # Errors

@@ -819,6 +819,21 @@ fn train_seed_flag_overrides_the_configs_seed_and_is_recorded() {
     ]);
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("NAME=RUN_DIR"));
+
+    // A run's own curves, drawn again from its metrics.csv, are the run's drawing.
+    let run = dir.join("seed-7");
+    let drawn = std::fs::read(run.join("curves.svg")).unwrap();
+    std::fs::remove_file(run.join("curves.svg")).unwrap();
+    let out = activepose(&["curves", "--redraw", run.to_str().unwrap()]);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    assert_eq!(std::fs::read(run.join("curves.svg")).unwrap(), drawn);
+    let out = activepose(&["curves", "--redraw", dir.join("nothing").to_str().unwrap()]);
+    assert!(!out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("metrics.csv"));
 }
 
 #[test]
