@@ -294,3 +294,33 @@ fn the_full_action_space_value_normalisation_and_switched_off_heads_train() {
     env.step(&actions).unwrap();
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn a_sixteen_camera_team_trains_with_its_padding_and_sampled_ctcr() {
+    let dir = fresh_dir("sixteen");
+    let mut c = tiny(6);
+    c.env.world.cameras = 16;
+    c.env.max_cameras = 16;
+    // CTCR by the stratified estimator, as a config file would ask for it.
+    c.env.world.shapley = toml::from_str("[stratified]\norders = 1").unwrap();
+    let mut seen = Vec::new();
+    train(c, scene(), &options(&dir, false, None), |m| {
+        seen.push(m.clone())
+    })
+    .unwrap();
+    assert_eq!(seen.len(), 3);
+    assert!(seen.iter().all(|m| m.losses.total.is_finite()));
+    // The policy's network is sized for 16 padded cameras and flies the team.
+    let mut policy = LearnedPolicy::load(&dir, "sixteen", ActionChoice::Greedy).unwrap();
+    assert_eq!(
+        policy.info().shape.observation,
+        activepose_env::observation::observation_len(16)
+    );
+    let mut env = CrowdPoseEnv::new(scene(), policy.info().env.clone(), 1).unwrap();
+    let (obs, _) = env.reset(Some(2), None).unwrap();
+    policy.reset(2);
+    let actions = policy.act(&env, &obs);
+    assert_eq!(actions.len(), 16);
+    env.step(&actions).unwrap();
+    std::fs::remove_dir_all(&dir).unwrap();
+}
