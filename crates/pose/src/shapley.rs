@@ -227,13 +227,7 @@ pub fn sampled_shapley(
 ) -> Result<ShapleyEstimate, PoseError> {
     config.validate()?;
     let n = game.players();
-    if n > ViewSet::MAX_VIEWS {
-        return Err(PoseError::TooMany {
-            what: "players",
-            got: n,
-            max: ViewSet::MAX_VIEWS,
-        });
-    }
+    check_players(n)?;
     if n == 0 {
         return Ok(ShapleyEstimate {
             values: Vec::new(),
@@ -261,19 +255,9 @@ pub fn sampled_shapley(
     let mut orders = 0;
     loop {
         order.shuffle(&mut rng);
-        for (k, slot) in circle.iter_mut().enumerate() {
-            *slot = order[k % n];
-        }
         sample.copy_from_slice(&exact);
-        for start in 0..n {
-            // grown[k - 1] = v(circle[start..=start + k]) for k = 1..n-1 (coalitions of 2..n-1).
-            let arc = &circle[start + 1..start + n - 1];
-            game.growing_values(ViewSet::single(circle[start]), arc, &mut grown);
-            // The player at start + k joins the k players before it: strata 2..=n-2.
-            for k in 2..n - 1 {
-                sample[circle[start + k]] += grown[k - 1] - grown[k - 2];
-            }
-        }
+        // Strata 2..=n-2 (the others are exact).
+        add_circle_samples(game, &order, 2..n - 1, &mut circle, &mut grown, &mut sample);
         orders += 1;
         for i in 0..n {
             let estimate = sample[i] / n as f64;
@@ -291,6 +275,49 @@ pub fn sampled_shapley(
                 standard_error,
                 orders,
             });
+        }
+    }
+}
+
+/// [`PoseError::TooMany`] for a game of more players than a coalition holds.
+pub(crate) fn check_players(n: usize) -> Result<(), PoseError> {
+    if n > ViewSet::MAX_VIEWS {
+        return Err(PoseError::TooMany {
+            what: "players",
+            got: n,
+            max: ViewSet::MAX_VIEWS,
+        });
+    }
+    Ok(())
+}
+
+/// One sample of every stratum `k` in `strata` (`1..=n - 2`) for every player, from the order
+/// read as a circle, added to `sample`: for each start on the circle the coalition grows one
+/// player at a time, and the player at `start + k` joins the `k` players before it (a
+/// uniformly random `k`-subset of the others). `circle` (`2n`) and `grown` (`n`) are buffers.
+pub(crate) fn add_circle_samples(
+    game: &mut impl CoalitionGame,
+    order: &[usize],
+    strata: std::ops::Range<usize>,
+    circle: &mut [usize],
+    grown: &mut [f64],
+    sample: &mut [f64],
+) {
+    let n = order.len();
+    for (k, slot) in circle.iter_mut().enumerate() {
+        *slot = order[k % n];
+    }
+    for start in 0..n {
+        // grown[k - 1] = v(circle[start..=start + k]) for k = 1..n-1 (coalitions of 2..n-1).
+        let arc = &circle[start + 1..start + n - 1];
+        game.growing_values(ViewSet::single(circle[start]), arc, grown);
+        for k in strata.clone() {
+            let before = if k == 1 {
+                game.value(ViewSet::single(circle[start]))
+            } else {
+                grown[k - 2]
+            };
+            sample[circle[start + k]] += grown[k - 1] - before;
         }
     }
 }

@@ -20,7 +20,10 @@ use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use super::{CoalitionGame, EXACT_LIMIT, ShapleyEstimate, exact_shapley, standard_errors};
+use super::{
+    CoalitionGame, EXACT_LIMIT, ShapleyEstimate, add_circle_samples, check_players, exact_shapley,
+    standard_errors,
+};
 use crate::{PoseError, ViewSet};
 
 /// Budget of [`stratified_shapley`].
@@ -95,13 +98,7 @@ pub fn stratified_shapley(
 ) -> Result<ShapleyEstimate, PoseError> {
     config.validate()?;
     let n = game.players();
-    if n > ViewSet::MAX_VIEWS {
-        return Err(PoseError::TooMany {
-            what: "players",
-            got: n,
-            max: ViewSet::MAX_VIEWS,
-        });
-    }
+    check_players(n)?;
     if n == 0 || n <= config.max_exact_players {
         return Ok(ShapleyEstimate {
             values: exact_shapley(game, EXACT_LIMIT)?,
@@ -143,23 +140,14 @@ pub fn stratified_shapley(
             if pass == 1 {
                 order.reverse();
             }
-            for (k, slot) in circle.iter_mut().enumerate() {
-                *slot = order[k % n];
-            }
-            for start in 0..n {
-                // grown[k - 1] = v(circle[start..=start + k]) for k = 1..n-1.
-                let arc = &circle[start + 1..start + n - 1];
-                game.growing_values(ViewSet::single(circle[start]), arc, &mut grown);
-                for k in sampled.clone() {
-                    // The player at start + k joins the k players before it on the circle.
-                    let before = if k == 1 {
-                        game.value(ViewSet::single(circle[start]))
-                    } else {
-                        grown[k - 2]
-                    };
-                    sample[circle[start + k]] += grown[k - 1] - before;
-                }
-            }
+            add_circle_samples(
+                game,
+                &order,
+                sampled.clone(),
+                &mut circle,
+                &mut grown,
+                &mut sample,
+            );
         }
         for i in 0..n {
             let estimate = (exact[i] + sample[i] / passes as f64) / n as f64;
