@@ -195,7 +195,7 @@ pub fn end_to_end(iterations: u64, threads: usize) -> Result<EndToEnd, crate::Tr
     config.env.world.placement = activepose_sim::world::Placement::Random;
     let scene = std::sync::Arc::new(
         activepose_sim::scene::Scene::builtin("blank")
-            .map_err(|e| crate::TrainError::Env(e.to_string()))?,
+            .map_err(|e| crate::TrainError::Env(e.into()))?,
     );
     let mut trainer = crate::trainer::Trainer::new(config.clone(), scene)?;
     trainer.iterate()?;

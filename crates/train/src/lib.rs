@@ -56,7 +56,10 @@ pub enum TrainError {
     },
     /// The environment refused a setting or an action.
     #[error("environment: {0}")]
-    Env(String),
+    Env(#[from] activepose_env::EnvError),
+    /// A policy that cannot drive an env's team (its observation, state or action sizes differ).
+    #[error("policy: {0}")]
+    PolicyMismatch(String),
     /// A loss or the gradient norm became NaN or infinite.
     #[error("{what} is {value} (not finite); the last good checkpoint is kept")]
     NonFinite {

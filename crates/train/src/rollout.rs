@@ -375,7 +375,7 @@ impl Collector {
             }
             self.envs
                 .step(&actions, &mut self.buffers)
-                .map_err(|e| crate::TrainError::Env(e.to_string()))?;
+                .map_err(crate::TrainError::Env)?;
             for (i, &people) in humans.iter().enumerate() {
                 let was_reset = self.pending_reset[i];
                 let next_state = &self.buffers.states[i * state_len..(i + 1) * state_len];

@@ -69,9 +69,10 @@ pub fn time_steps(
     let mut config = policy.info().env.clone();
     config.world.cameras = cameras;
     config.world.humans = humans;
-    let env_error = |e: activepose_env::EnvError| TrainError::Env(e.to_string());
-    let mut env = CrowdPoseEnv::new(scene, config, seed).map_err(env_error)?;
-    policy.check_fits(&env).map_err(TrainError::Env)?;
+    let mut env = CrowdPoseEnv::new(scene, config, seed)?;
+    policy
+        .check_fits(&env)
+        .map_err(TrainError::PolicyMismatch)?;
     env.time_stages(true);
     let (mut env_s, mut policy_s) = (0.0, 0.0);
     let mut episodes = 0;
@@ -79,14 +80,14 @@ pub fn time_steps(
     let mut running = false;
     for _ in 0..steps {
         if !running {
-            observations = env.reset(Some(seed + episodes), None).map_err(env_error)?.0;
+            observations = env.reset(Some(seed + episodes), None)?.0;
             policy.reset(seed + episodes);
             episodes += 1;
         }
         let start = Instant::now();
         let actions = policy.act(&env, &observations);
         let acted = Instant::now();
-        let step = env.step(&actions).map_err(env_error)?;
+        let step = env.step(&actions)?;
         env_s += acted.elapsed().as_secs_f64();
         policy_s += acted.duration_since(start).as_secs_f64();
         running = !(step.terminations[0] || step.truncations[0]);

@@ -243,8 +243,8 @@ pub fn training_envs(config: &TrainConfig, scene: Arc<Scene>) -> Result<VecEnv, 
             activepose_env::CrowdPoseEnv::new(scene.clone(), env, k as u64)
         })
         .collect::<Result<Vec<_>, _>>()
-        .map_err(|e| TrainError::Env(e.to_string()))?;
-    VecEnv::from_envs(envs).map_err(|e| TrainError::Env(e.to_string()))
+        .map_err(TrainError::Env)?;
+    VecEnv::from_envs(envs).map_err(TrainError::Env)
 }
 
 /// Adam's settings of a config.
@@ -264,8 +264,7 @@ impl Trainer {
         let shape = net_shape(&config);
         let learner = Learner::new(shape, config.seed, adam_settings(&config));
         let envs = training_envs(&config, scene)?;
-        let collector =
-            Collector::new(envs, shape, config.seed).map_err(|e| TrainError::Env(e.to_string()))?;
+        let collector = Collector::new(envs, shape, config.seed).map_err(TrainError::Env)?;
         let mut shuffler = ChaCha8Rng::seed_from_u64(config.seed);
         shuffler.set_stream(activepose_sim::streams::MINIBATCH_SHUFFLE);
         Ok(Self {

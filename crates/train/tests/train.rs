@@ -324,3 +324,16 @@ fn a_sixteen_camera_team_trains_with_its_padding_and_sampled_ctcr() {
     env.step(&actions).unwrap();
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+#[test]
+fn an_env_error_keeps_its_source_chain() {
+    use std::error::Error;
+    let mut config = activepose_env::EnvConfig::default();
+    config.world.humans = 9;
+    let env_error = CrowdPoseEnv::new(scene(), config, 0).unwrap_err();
+    let message = env_error.to_string();
+    let error = activepose_train::TrainError::from(env_error);
+    assert_eq!(error.to_string(), format!("environment: {message}"));
+    let source = error.source().expect("the env's error is the source");
+    assert_eq!(source.to_string(), message);
+}
