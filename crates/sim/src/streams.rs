@@ -30,28 +30,20 @@ mod tests {
 
     #[test]
     fn the_streams_of_one_program_differ() {
-        // What a world and a trainer's rollouts and updates draw from one seed.
-        let trainer = [
+        // What a world draws from one seed, then what a trainer and `activepose simulate` add.
+        let world = [
             CROWD_SPAWN,
             CROWD_GOALS,
             CAMERA_PLACEMENT,
             DETECTOR,
             MOTION,
             COMMS,
-            ROLLOUT_ACTIONS,
-            MINIBATCH_SHUFFLE,
         ];
-        // What `activepose simulate` draws from one seed.
-        let simulate = [
-            CROWD_SPAWN,
-            CROWD_GOALS,
-            CAMERA_PLACEMENT,
-            DETECTOR,
-            MOTION,
-            COMMS,
-            SIMULATE_MOVES,
+        let programs = [
+            [&world[..], &[ROLLOUT_ACTIONS, MINIBATCH_SHUFFLE]].concat(),
+            [&world[..], &[SIMULATE_MOVES]].concat(),
         ];
-        for streams in [&trainer[..], &simulate[..]] {
+        for streams in &programs {
             for (i, a) in streams.iter().enumerate() {
                 assert!(*a != 0, "stream 0 is the top-level generator's");
                 assert!(!streams[i + 1..].contains(a), "stream {a} twice");
