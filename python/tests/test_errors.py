@@ -128,8 +128,8 @@ def test_other_errors_have_the_rust_messages():
         activepose.frame_metrics(np.zeros((2, 3)), np.zeros((3, 3)))
     assert message(e) == "estimate has 2 joints, expected 3 (every view needs the same joints)"
     with pytest.raises(activepose.EvalError) as e:
-        activepose.evaluate({"cameras": [30]})
-    assert message(e) == "eval config: `cameras` = 30 is outside the allowed range 1..=24"
+        activepose.evaluate({"cameras": [40]})
+    assert message(e) == "eval config: `cameras` = 40 is outside the allowed range 1..=32"
     with pytest.raises(activepose.EvalError) as e:
         activepose.evaluate({"methods": [{"learned": {"name": "Ours", "checkpoint": "x.ckpt"}}], "cameras": [3],
                              "humans": [1], "episodes": 1, "steps": 2})

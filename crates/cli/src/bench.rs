@@ -8,6 +8,7 @@ use activepose_pose::reward::RewardConfig;
 use activepose_pose::shapley::{SamplingConfig, ShapleyMethod};
 use activepose_pose::synthetic::{SyntheticNoise, SyntheticScene, ring_scene};
 use activepose_pose::triangulation::{DltSolver, TriangulationConfig, triangulate};
+use activepose_sim::world::MAX_CAMERAS;
 use anyhow::ensure;
 use clap::{Subcommand, ValueEnum};
 use serde::Serialize;
@@ -35,6 +36,57 @@ pub enum Suite {
     /// a learned policy flies the team (detector model, ReID, triangulation, CTCR, observations,
     /// policy).
     Step(StepArgs),
+    /// Shapley estimators for large teams on the simulator's own reward games: microseconds per
+    /// step and relative RMSE of the CTCR values against the exact ones.
+    Ctcr(CtcrArgs),
+}
+
+/// Options of `bench ctcr`.
+#[derive(Debug, clap::Args)]
+pub struct CtcrArgs {
+    /// Print one JSON object instead of tables.
+    #[arg(long)]
+    pub json: bool,
+    /// Team sizes (the exact reference takes seconds a game at 24; beyond 24 the reference
+    /// is a long stratified run, its own error reported).
+    #[arg(long, value_delimiter = ',', default_value = "8,12,16,24,32")]
+    pub cameras: Vec<usize>,
+    /// People, the target included.
+    #[arg(long, default_value_t = 7)]
+    pub humans: usize,
+    /// Reward games per team size (steps of random flight, every 20th step kept).
+    #[arg(long, default_value_t = 50)]
+    pub games: usize,
+    /// Independent estimates of each game per estimator.
+    #[arg(long, default_value_t = 1)]
+    pub repeats: usize,
+    /// Antithetic orders of the stratified reference beyond 24 cameras.
+    #[arg(long, default_value_t = 256)]
+    pub reference_orders: usize,
+    /// The scene.
+    #[arg(long, default_value = "blank")]
+    pub scene: String,
+    /// Seed of the first episode and of the random moves.
+    #[arg(long, default_value_t = 0)]
+    pub seed: u64,
+    /// Also draw the error against the time per step (log-log, one panel per team size, one
+    /// curve per estimator) as `ctcr_error_vs_time.png` and `.svg` in this folder.
+    #[arg(long)]
+    pub figure: Option<std::path::PathBuf>,
+}
+
+#[derive(Debug, Serialize)]
+struct CtcrTeamReport {
+    cameras: usize,
+    reference: CtcrReferenceReport,
+    estimators: Vec<activepose_sim::reward_bench::Measurement>,
+}
+
+#[derive(Debug, Serialize)]
+struct CtcrReferenceReport {
+    method: String,
+    us_per_game: f64,
+    relative_rmse: f64,
 }
 
 /// Options of `bench step`.
@@ -204,6 +256,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         Suite::Sim(sim) => run_sim(sim),
         Suite::Train(train) => run_train(train),
         Suite::Step(step) => run_step(step),
+        Suite::Ctcr(ctcr) => run_ctcr(ctcr),
     }
 }
 
@@ -479,6 +532,111 @@ fn run_core(args: &CoreArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
+fn run_ctcr(args: &CtcrArgs) -> anyhow::Result<()> {
+    use activepose_sim::reward_bench::{
+        GameSource, measure, reference_ctcr, reward_games, standard_estimators,
+    };
+    flags::check_range("cameras", args.cameras.iter().copied(), 4..=MAX_CAMERAS)?;
+    flags::check_range("humans", [args.humans], 1..=7)?;
+    flags::check_range("games", [args.games], 1..=100_000)?;
+    let scene = std::sync::Arc::new(flags::scene(&args.scene)?);
+    let mut teams = Vec::new();
+    for &cameras in &args.cameras {
+        let source = GameSource {
+            cameras,
+            humans: args.humans,
+            games: args.games,
+            seed: args.seed,
+            ..GameSource::default()
+        };
+        let mut games = reward_games(&scene, &source)?;
+        let reference = reference_ctcr(&mut games, args.reference_orders)?;
+        let estimators = standard_estimators()
+            .iter()
+            .map(|estimator| measure(&mut games, &reference, estimator, args.repeats))
+            .collect::<Result<Vec<_>, _>>()?;
+        let team = CtcrTeamReport {
+            cameras,
+            reference: CtcrReferenceReport {
+                method: reference.method.clone(),
+                us_per_game: reference.us_per_game,
+                relative_rmse: reference.relative_rmse,
+            },
+            estimators,
+        };
+        if !args.json {
+            print_ctcr_team(&team, args, &scene.config.name);
+        }
+        teams.push(team);
+    }
+    if args.json {
+        println!("{}", serde_json::to_string_pretty(&teams)?);
+    }
+    if let Some(dir) = &args.figure {
+        std::fs::create_dir_all(dir)?;
+        let panels: Vec<_> = teams.iter().map(error_against_time).collect();
+        for file in activepose_eval::plots::write_curves(dir, "ctcr_error_vs_time", &panels)? {
+            eprintln!("wrote {}", file.display());
+        }
+    }
+    Ok(())
+}
+
+/// One team size's estimators as curves of log10 relative RMSE (%) against log10 time per
+/// step (us), budgets in increasing order.
+fn error_against_time(team: &CtcrTeamReport) -> activepose_eval::plots::CurvePanel {
+    let mut curves: Vec<activepose_eval::plots::Curve> = Vec::new();
+    for m in &team.estimators {
+        let point = (m.us_per_step.log10(), (100.0 * m.relative_rmse).log10());
+        match curves.iter_mut().find(|c| c.name == m.family) {
+            Some(curve) => curve.points.push(point),
+            None => curves.push(activepose_eval::plots::Curve {
+                name: m.family.clone(),
+                points: vec![point],
+                band: Vec::new(),
+            }),
+        }
+    }
+    activepose_eval::plots::CurvePanel {
+        title: format!("{} cameras ({})", team.cameras, team.reference.method),
+        x_title: "time per step, log10 us".into(),
+        y_title: "relative RMSE, log10 %".into(),
+        curves,
+        y_cap: None,
+    }
+}
+
+fn print_ctcr_team(team: &CtcrTeamReport, args: &CtcrArgs, scene: &str) {
+    println!(
+        "{} cameras, {} people, {scene}: {} reward games of random flight (seed {}), {} estimate(s) each",
+        team.cameras, args.humans, args.games, args.seed, args.repeats
+    );
+    println!(
+        "reference: {} ({:.0} us a game{})",
+        team.reference.method,
+        team.reference.us_per_game,
+        if team.reference.relative_rmse > 0.0 {
+            format!(
+                ", its own relative RMSE {:.3} %",
+                100.0 * team.reference.relative_rmse
+            )
+        } else {
+            String::new()
+        }
+    );
+    println!("| estimator | us per step | relative RMSE |");
+    println!("|---|---:|---:|");
+    for m in &team.estimators {
+        println!(
+            "| {} | {:.1} | {:.2} % |",
+            m.name,
+            m.us_per_step,
+            100.0 * m.relative_rmse
+        );
+    }
+    println!();
+}
+
 /// Steps per second of a world with `cameras` and `humans` under random actions.
 fn sim_steps_per_s(
     scene: &std::sync::Arc<activepose_sim::scene::Scene>,
@@ -510,7 +668,7 @@ fn sim_steps_per_s(
 }
 
 fn run_sim(args: &SimArgs) -> anyhow::Result<()> {
-    flags::check_range("cameras", args.cameras.iter().copied(), 1..=24)?;
+    flags::check_range("cameras", args.cameras.iter().copied(), 1..=MAX_CAMERAS)?;
     flags::check_range("humans", args.humans.iter().copied(), 1..=7)?;
     let scene = std::sync::Arc::new(flags::scene(&args.scene)?);
     let min_time = Duration::from_millis(args.min_time_ms);

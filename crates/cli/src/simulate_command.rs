@@ -5,7 +5,7 @@ use std::sync::Arc;
 use activepose_pose::metrics::{FrameMetrics, LostJoints, MetricAccumulator};
 use activepose_pose::triangulation::TriangulationConfig;
 use activepose_sim::drone::Topology;
-use activepose_sim::world::{AimSource, Placement, World, WorldConfig};
+use activepose_sim::world::{AimSource, MAX_CAMERAS, Placement, World, WorldConfig};
 use clap::ValueEnum;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -27,7 +27,7 @@ pub struct Args {
     /// A built-in scene (blank, school_gym, urban_street, wilderness) or a scene TOML file.
     #[arg(long, default_value = "blank")]
     pub scene: String,
-    /// Number of cameras (1..=24; default 5, or the size of `--topology`).
+    /// Number of cameras (1..=32; default 5, or the size of `--topology`).
     #[arg(long)]
     pub cams: Option<usize>,
     /// Number of people, the target included (1..=7).
@@ -280,7 +280,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             size
         }
     };
-    flags::check_range("cams", [cams], 1..=24)?;
+    flags::check_range("cams", [cams], 1..=MAX_CAMERAS)?;
     let config = WorldConfig {
         cameras: cams,
         topology,

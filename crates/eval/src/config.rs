@@ -5,6 +5,7 @@ use std::path::PathBuf;
 
 use activepose_sim::drone::Topology;
 use activepose_sim::motion::MotionConfig;
+use activepose_sim::world::MAX_CAMERAS;
 use serde::{Deserialize, Serialize};
 
 use crate::EvalError;
@@ -174,7 +175,7 @@ pub struct EvalConfig {
     pub methods: Vec<Method>,
     /// Scenes (built-in names or TOML paths).
     pub scenes: Vec<String>,
-    /// Team sizes in the paper's formations (1..=24 cameras).
+    /// Team sizes in the paper's formations (1..=32 cameras).
     pub cameras: Vec<usize>,
     /// Larger fixed topologies (`two_rings6`, `octagon8`, `double_octagon16`,
     /// `two_octagons16`, `high_outer_ring16`, `three_rings24`), run after `cameras`.
@@ -290,8 +291,12 @@ impl EvalConfig {
                 "at least one entry each",
             ));
         }
-        if let Some(c) = self.cameras.iter().find(|c| !(1..=24).contains(*c)) {
-            return Err(fail("cameras", c.to_string(), "1..=24"));
+        if let Some(c) = self
+            .cameras
+            .iter()
+            .find(|c| !(1..=MAX_CAMERAS).contains(*c))
+        {
+            return Err(fail("cameras", c.to_string(), "1..=32"));
         }
         if let Some(h) = self.humans.iter().find(|h| !(1..=7).contains(*h)) {
             return Err(fail("humans", h.to_string(), "1..=7"));
@@ -306,11 +311,11 @@ impl EvalConfig {
         for method in &self.methods {
             if let Method::LearnedPerTeam { name, checkpoints } = method {
                 let sizes: Vec<usize> = checkpoints.iter().map(|c| c.cameras).collect();
-                if sizes.is_empty() || sizes.iter().any(|&c| !(1..=24).contains(&c)) {
+                if sizes.is_empty() || sizes.iter().any(|&c| !(1..=MAX_CAMERAS).contains(&c)) {
                     return Err(fail(
                         "methods.learned_per_team.checkpoints",
                         format!("`{name}`: team sizes {sizes:?}"),
-                        "at least one, each 1..=24 cameras",
+                        "at least one, each 1..=32 cameras",
                     ));
                 }
                 if let Some(size) = has_repeats(&sizes) {

@@ -592,7 +592,7 @@ mod tests {
 
     #[test]
     fn bad_configs_name_the_field() {
-        let error = EvalConfig::from_toml("cameras = [30]", "my.toml")
+        let error = EvalConfig::from_toml("cameras = [40]", "my.toml")
             .unwrap_err()
             .to_string();
         assert!(

@@ -55,6 +55,17 @@ pub trait CoalitionGame {
         }
     }
 
+    /// Writes `v(coalitions[k])` into `out[k]` for every `k`; a game that solves several
+    /// coalitions side by side overrides it.
+    ///
+    /// # Panics
+    /// When `out` is shorter than `coalitions`.
+    fn values_of(&mut self, coalitions: &[ViewSet], out: &mut [f64]) {
+        for (value, &coalition) in out.iter_mut().zip(coalitions) {
+            *value = self.value(coalition);
+        }
+    }
+
     /// Replaces `out` with `v(S)` for all `2^n` coalitions, indexed by their bits.
     ///
     /// # Panics
@@ -292,9 +303,10 @@ pub(crate) fn check_players(n: usize) -> Result<(), PoseError> {
 }
 
 /// One sample of every stratum `k` in `strata` (`1..=n - 2`) for every player, from the order
-/// read as a circle, added to `sample`: for each start on the circle the coalition grows one
-/// player at a time, and the player at `start + k` joins the `k` players before it (a
-/// uniformly random `k`-subset of the others). `circle` (`2n`) and `grown` (`n`) are buffers.
+/// read as a circle, added to `sample`: for each start on the circle the coalition grows one player at a time, and the player at
+/// `start + k` joins the `k` players before it (a uniformly random `k`-subset of the others).
+/// The coalitions grow only as far as the last stratum needs. `circle` (`2n`) and `grown`
+/// (`n`) are buffers.
 pub(crate) fn add_circle_samples(
     game: &mut impl CoalitionGame,
     order: &[usize],
@@ -304,12 +316,16 @@ pub(crate) fn add_circle_samples(
     sample: &mut [f64],
 ) {
     let n = order.len();
+    if strata.is_empty() {
+        return;
+    }
     for (k, slot) in circle.iter_mut().enumerate() {
         *slot = order[k % n];
     }
     for start in 0..n {
-        // grown[k - 1] = v(circle[start..=start + k]) for k = 1..n-1 (coalitions of 2..n-1).
-        let arc = &circle[start + 1..start + n - 1];
+        // grown[k - 1] = v(circle[start..=start + k]) for k = 1..strata.end (coalitions of
+        // 2..=strata.end players).
+        let arc = &circle[start + 1..start + strata.end];
         game.growing_values(ViewSet::single(circle[start]), arc, grown);
         for k in strata.clone() {
             let before = if k == 1 {
@@ -392,6 +408,34 @@ impl Default for ShapleyMethod {
         Self::Auto {
             max_exact_players: 12,
             sampling: SamplingConfig::default(),
+        }
+    }
+}
+
+impl ShapleyMethod {
+    /// The same method with every seed XOR-ed with `mix` (a fresh, independent stream of orders
+    /// for each step or each joint game; [`ShapleyMethod::Exact`] is unchanged).
+    pub fn reseeded(&self, mix: u64) -> Self {
+        match *self {
+            Self::Exact => Self::Exact,
+            Self::Sampled(s) => Self::Sampled(SamplingConfig {
+                seed: s.seed ^ mix,
+                ..s
+            }),
+            Self::Stratified(s) => Self::Stratified(stratified::StratifiedConfig {
+                seed: s.seed ^ mix,
+                ..s
+            }),
+            Self::Auto {
+                max_exact_players,
+                sampling,
+            } => Self::Auto {
+                max_exact_players,
+                sampling: SamplingConfig {
+                    seed: sampling.seed ^ mix,
+                    ..sampling
+                },
+            },
         }
     }
 }

@@ -27,6 +27,7 @@ pub mod drone;
 pub mod gait;
 pub mod motion;
 pub mod perception;
+pub mod reward_bench;
 pub mod scene;
 pub mod streams;
 pub mod terrain;

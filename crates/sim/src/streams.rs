@@ -23,6 +23,8 @@ pub const MINIBATCH_SHUFFLE: u64 = 9;
 /// harmless (no program draws both from one seed) and kept so that recordings made before this
 /// list replay bit for bit.
 pub const SIMULATE_MOVES: u64 = 9;
+/// `activepose bench ctcr`'s random moves (`reward_bench::reward_games`).
+pub const REWARD_BENCH_ACTIONS: u64 = 10;
 
 #[cfg(test)]
 mod tests {
@@ -42,6 +44,7 @@ mod tests {
         let programs = [
             [&world[..], &[ROLLOUT_ACTIONS, MINIBATCH_SHUFFLE]].concat(),
             [&world[..], &[SIMULATE_MOVES]].concat(),
+            [&world[..], &[REWARD_BENCH_ACTIONS]].concat(),
         ];
         for streams in &programs {
             for (i, a) in streams.iter().enumerate() {

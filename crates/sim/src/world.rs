@@ -21,8 +21,7 @@ use activepose_geometry::{CameraPose, Intrinsics, ProjectionMatrix};
 use activepose_pose::ctcr::{TriangulationGame, ctcr};
 use activepose_pose::estimate::human_center;
 use activepose_pose::reward::RewardConfig;
-use activepose_pose::shapley::stratified::StratifiedConfig;
-use activepose_pose::shapley::{SamplingConfig, ShapleyMethod};
+use activepose_pose::shapley::ShapleyMethod;
 use activepose_pose::skeleton::JOINT_COUNT;
 use activepose_pose::triangulation::{TriangulationConfig, triangulate, views_of};
 use glam::Vec3;
@@ -57,6 +56,10 @@ pub enum Placement {
     Random,
 }
 
+/// Largest team a world holds: 32 cameras (a ring of 32 at 5 m keeps them 0.98 m apart, beyond
+/// the env's 0.9 m between cameras).
+pub const MAX_CAMERAS: usize = 32;
+
 /// Clearance of a random start from people and other cameras, metres: above the env's safe
 /// distances (0.8 m to people, 0.9 m between cameras), so no episode starts inside them.
 pub const RANDOM_START_CLEARANCE_M: f32 = 1.0;
@@ -84,7 +87,7 @@ pub enum AimSource {
 pub struct WorldConfig {
     /// People in the scene, target included (1..=7).
     pub humans: usize,
-    /// Camera drones (1..=24).
+    /// Camera drones (1..=[`MAX_CAMERAS`]).
     pub cameras: usize,
     /// Where cameras start.
     pub placement: Placement,
@@ -170,8 +173,8 @@ impl WorldConfig {
             allowed: allowed.into(),
         };
         check_humans(self.humans)?;
-        if !(1..=24).contains(&self.cameras) {
-            return Err(fail("cameras", self.cameras.to_string(), "1..=24"));
+        if !(1..=MAX_CAMERAS).contains(&self.cameras) {
+            return Err(fail("cameras", self.cameras.to_string(), "1..=32"));
         }
         if let Some(topology) = self.topology {
             let size = topology.cameras();
@@ -366,6 +369,13 @@ impl World {
     /// The cameras.
     pub fn drones(&self) -> &[Drone] {
         &self.drones
+    }
+
+    /// The last step's reward game: every camera's view of the target (its normal-equation
+    /// blocks) against the target's true joints. `None` before the first step. Cloned, it is
+    /// what `activepose bench ctcr` scores Shapley estimators on.
+    pub fn reward_game(&self) -> Option<&TriangulationGame> {
+        self.game.as_ref()
     }
 
     /// Steps since the last reset.
@@ -611,27 +621,7 @@ impl World {
         let joint_errors_mm =
             std::array::from_fn(|j| target_estimate[j].map(|p| 1000.0 * p.distance(truth[j])));
         // Sampled Shapley values (large teams) draw fresh orders each step.
-        let method = match self.config.shapley {
-            ShapleyMethod::Sampled(s) => ShapleyMethod::Sampled(SamplingConfig {
-                seed: s.seed ^ self.steps as u64,
-                ..s
-            }),
-            ShapleyMethod::Auto {
-                max_exact_players,
-                sampling,
-            } => ShapleyMethod::Auto {
-                max_exact_players,
-                sampling: SamplingConfig {
-                    seed: sampling.seed ^ self.steps as u64,
-                    ..sampling
-                },
-            },
-            ShapleyMethod::Stratified(s) => ShapleyMethod::Stratified(StratifiedConfig {
-                seed: s.seed ^ self.steps as u64,
-                ..s
-            }),
-            exact => exact,
-        };
+        let method = self.config.shapley.reseeded(self.steps as u64);
         let triangulation_s = watch.lap();
         let scores = ctcr(game, &method).map_err(internal)?;
         let reward_s = watch.lap();

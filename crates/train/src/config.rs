@@ -316,11 +316,11 @@ impl TrainConfig {
                 ));
             }
         }
-        if !(1..=24).contains(&self.env.world.cameras) {
+        if !(1..=activepose_sim::world::MAX_CAMERAS).contains(&self.env.world.cameras) {
             return Err(fail(
                 "env.world.cameras",
                 self.env.world.cameras.to_string(),
-                "1..=24",
+                "1..=32",
             ));
         }
         if self.env.max_cameras < self.env.world.cameras {

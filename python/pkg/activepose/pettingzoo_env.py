@@ -79,7 +79,7 @@ class CrowdPoseParallelEnv(ParallelEnv[AgentID, np.ndarray, np.ndarray]):
 
     Args:
         scene: a built-in scene (`activepose.builtin_scenes()`) or a scene TOML path.
-        cams: cameras (1..=24; observations are padded to `max_cameras`, default 8).
+        cams: cameras (1..=32; observations are padded to `max_cameras`, default 8).
         humans: people, target included (1..=7).
         reward: what each camera receives: `"ctcr"` (its Shapley share of the team reward,
             the paper's method), `"team"` (the team reward), `"team_and_shaped"` (the team

@@ -92,7 +92,7 @@ mod tests {
 
     #[test]
     fn the_camera_strip_holds_every_camera() {
-        for cameras in 1..=24 {
+        for cameras in 1..=activepose_sim::world::MAX_CAMERAS {
             assert!(camera_rows(cameras) * camera_columns(cameras) >= cameras);
             let [top, strip] = row_shares(cameras);
             assert!((top + strip - 1.0).abs() < 1e-6 && (0.15..=0.45).contains(&strip));

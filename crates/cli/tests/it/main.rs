@@ -254,6 +254,43 @@ fn bench_core_reports_every_key() {
 }
 
 #[test]
+fn bench_ctcr_scores_every_estimator_against_the_exact_value_on_world_games() {
+    let out = activepose(&[
+        "bench",
+        "ctcr",
+        "--json",
+        "--cameras",
+        "8",
+        "--games",
+        "3",
+        "--humans",
+        "4",
+    ]);
+    let teams = json(&out);
+    let team = &teams.as_array().unwrap()[0];
+    assert_eq!(team["cameras"], 8);
+    assert_eq!(team["reference"]["method"], "exact");
+    let estimators = team["estimators"].as_array().unwrap();
+    let error_of = |name: &str| {
+        estimators
+            .iter()
+            .find(|e| e["name"] == name)
+            .unwrap_or_else(|| panic!("no {name} in {estimators:?}"))["relative_rmse"]
+            .as_f64()
+            .unwrap()
+    };
+    for estimator in estimators {
+        let error = estimator["relative_rmse"].as_f64().unwrap();
+        assert!((0.0..1.0).contains(&error), "{estimator}");
+        assert!(estimator["us_per_step"].as_f64().unwrap() > 0.0);
+    }
+    assert!(error_of("permutation x64") < error_of("permutation x1"));
+    let out = activepose(&["bench", "ctcr", "--cameras", "40"]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("4..=32"));
+}
+
+#[test]
 fn simulate_reports_the_paper_metrics() {
     let run = |cams: &str, policy: &str| {
         json(&activepose(&[
@@ -304,8 +341,8 @@ fn simulate_reports_the_paper_metrics() {
     // Bad flags are named with their value and what is allowed.
     for (flags, expected) in [
         (
-            &["--cams", "30"][..],
-            "--cams: 30 is outside the allowed range 1..=24",
+            &["--cams", "40"][..],
+            "--cams: 40 is outside the allowed range 1..=32",
         ),
         (
             &["--cams", "6", "--topology", "octagon8"][..],

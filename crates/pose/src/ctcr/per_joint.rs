@@ -20,10 +20,9 @@
 
 use super::{LOW_TABLE_BITS, SplitSums, TriangulationGame};
 use crate::reward::LOST_JOINT_GM;
-use crate::shapley::stratified::StratifiedConfig;
 use crate::shapley::{
-    CoalitionGame, SamplingConfig, ShapleyEstimate, ShapleyMethod, shapley,
-    shapley_from_values_into, shapley_weights,
+    CoalitionGame, ShapleyEstimate, ShapleyMethod, shapley, shapley_from_values_into,
+    shapley_weights,
 };
 use crate::triangulation::NormalBlock;
 use crate::{PoseError, ViewSet};
@@ -111,6 +110,27 @@ impl CoalitionGame for JointGame<'_> {
                 values[0] = self.gm_of(&first, players + 1);
                 block = first;
                 players += 1;
+            }
+        }
+    }
+
+    fn values_of(&mut self, coalitions: &[ViewSet], out: &mut [f64]) {
+        let sum = |coalition: ViewSet| {
+            coalition
+                .iter()
+                .fold(NormalBlock::default(), |block, player| {
+                    block + self.block(player)
+                })
+        };
+        // Two coalitions at a time, solved side by side.
+        for (values, pair) in out.chunks_mut(2).zip(coalitions.chunks(2)) {
+            if let [first, second] = *pair {
+                let [a, b] =
+                    self.gm_of_pair([&sum(first), &sum(second)], [first.len(), second.len()]);
+                values[0] = a;
+                values[1] = b;
+            } else {
+                values[0] = self.gm_of(&sum(pair[0]), pair[0].len());
             }
         }
     }
@@ -293,7 +313,7 @@ pub(super) fn per_joint_shapley(
             continue;
         }
         // Independent streams per joint, so their errors add up as variances.
-        let method = reseeded(method, joint);
+        let method = method.reseeded((joint as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15));
         let estimate = shapley(&mut joint_game, &method)?;
         orders = orders.max(estimate.orders);
         for (player, &view) in joint_game.members.iter().enumerate() {
@@ -312,28 +332,6 @@ pub(super) fn per_joint_shapley(
         standard_error,
         orders,
     })
-}
-
-fn reseeded(method: &ShapleyMethod, joint: usize) -> ShapleyMethod {
-    let reseed = |sampling: &SamplingConfig| SamplingConfig {
-        seed: sampling.seed ^ (joint as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15),
-        ..*sampling
-    };
-    match method {
-        ShapleyMethod::Exact => ShapleyMethod::Exact,
-        ShapleyMethod::Sampled(sampling) => ShapleyMethod::Sampled(reseed(sampling)),
-        ShapleyMethod::Stratified(config) => ShapleyMethod::Stratified(StratifiedConfig {
-            seed: config.seed ^ (joint as u64 + 1).wrapping_mul(0x9E37_79B9_7F4A_7C15),
-            ..*config
-        }),
-        ShapleyMethod::Auto {
-            max_exact_players,
-            sampling,
-        } => ShapleyMethod::Auto {
-            max_exact_players: *max_exact_players,
-            sampling: reseed(sampling),
-        },
-    }
 }
 
 #[cfg(test)]

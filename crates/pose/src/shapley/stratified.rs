@@ -13,8 +13,6 @@
 //! player. Every step is unbiased (the correction is linear in estimates whose sum has the
 //! right mean), so the result is: the mean of many estimates converges to the exact value.
 
-use std::collections::HashMap;
-
 use rand::SeedableRng;
 use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
@@ -177,23 +175,64 @@ fn efficient(mut values: Vec<f64>, total: f64) -> Vec<f64> {
 fn low_strata(game: &mut impl CoalitionGame, end: usize) -> Vec<f64> {
     let n = game.players();
     let mut strata = vec![0.0; n];
-    let mut below: HashMap<u64, f64> = HashMap::from([(0, game.value(ViewSet::EMPTY))]);
+    let ranks = ColexRanks::new(n, end);
+    // The values of the previous level's coalitions, in colex order (Gosper's order).
+    let mut below = vec![game.value(ViewSet::EMPTY)];
+    let mut coalitions = Vec::new();
+    let mut level = Vec::new();
     for k in 0..end {
         // Stratum k: every (k + 1)-coalition T gives each member x the marginal v(T) - v(T - x),
         // averaged over the C(n - 1, k) coalitions of k others.
         let others = binomial(n - 1, k);
-        let mut level = HashMap::new();
-        for bits in subsets_of_size(n, k + 1) {
-            let coalition = ViewSet(bits);
-            let value = game.value(coalition);
+        coalitions.clear();
+        coalitions.extend(subsets_of_size(n, k + 1).map(ViewSet));
+        level.resize(coalitions.len(), 0.0);
+        game.values_of(&coalitions, &mut level);
+        for (coalition, value) in coalitions.iter().zip(&level) {
             for x in coalition.iter() {
-                strata[x] += (value - below[&coalition.without(x).0]) / others;
+                strata[x] += (value - below[ranks.rank(coalition.without(x))]) / others;
             }
-            level.insert(bits, value);
         }
-        below = level;
+        std::mem::swap(&mut below, &mut level);
     }
     strata
+}
+
+/// Colex ranks of the small subsets of `0..n`: the position of a `k`-subset among all
+/// `k`-subsets in increasing order of their bits (the order of [`subsets_of_size`]).
+struct ColexRanks {
+    /// `binomials[c * width + m] = C(c, m)`.
+    binomials: Vec<usize>,
+    width: usize,
+}
+
+impl ColexRanks {
+    /// Ranks of subsets of `0..n` with at most `max_size` members.
+    fn new(n: usize, max_size: usize) -> Self {
+        let width = max_size + 1;
+        let mut binomials = vec![0usize; (n + 1) * width];
+        for c in 0..=n {
+            for m in 0..width {
+                binomials[c * width + m] = if m == 0 {
+                    1
+                } else if c == 0 {
+                    0
+                } else {
+                    binomials[(c - 1) * width + m - 1] + binomials[(c - 1) * width + m]
+                };
+            }
+        }
+        Self { binomials, width }
+    }
+
+    /// `sum over the members c_0 < c_1 < ... of C(c_m, m + 1)`.
+    fn rank(&self, subset: ViewSet) -> usize {
+        subset
+            .iter()
+            .enumerate()
+            .map(|(m, c)| self.binomials[c * self.width + m + 1])
+            .sum()
+    }
 }
 
 /// `C(n, k)` as a float.
@@ -316,6 +355,16 @@ mod tests {
             ..StratifiedConfig::default()
         };
         assert!(stratified_shapley(&mut small, &bad).is_err());
+    }
+
+    #[test]
+    fn colex_ranks_are_positions_in_gospers_order() {
+        let ranks = ColexRanks::new(9, 4);
+        for k in 0..=4 {
+            for (position, bits) in subsets_of_size(9, k).enumerate() {
+                assert_eq!(ranks.rank(ViewSet(bits)), position, "k {k} bits {bits:b}");
+            }
+        }
     }
 
     #[test]

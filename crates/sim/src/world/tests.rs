@@ -458,3 +458,29 @@ fn timing_the_stages_changes_no_step_and_counts_every_stage() {
             < 1e-12
     );
 }
+
+#[test]
+fn a_world_holds_up_to_32_cameras_on_its_ring() {
+    let mut large = world("blank", MAX_CAMERAS, 7, 2);
+    let report = large.step(&stay(MAX_CAMERAS)).unwrap();
+    assert_eq!(report.detections.len(), MAX_CAMERAS);
+    use activepose_pose::shapley::CoalitionGame;
+    assert_eq!(large.reward_game().map(|g| g.players()), Some(MAX_CAMERAS));
+    // The ring keeps the cameras apart.
+    let drones = large.drones();
+    for (i, a) in drones.iter().enumerate() {
+        for b in &drones[i + 1..] {
+            assert!(a.pose.position.distance(b.pose.position) > 0.9);
+        }
+    }
+    let scene = Arc::new(Scene::builtin("blank").unwrap());
+    let config = WorldConfig {
+        cameras: MAX_CAMERAS + 1,
+        ..WorldConfig::default()
+    };
+    let error = World::new(scene, config, 0).unwrap_err().to_string();
+    assert!(
+        error.contains("cameras") && error.contains("1..=32"),
+        "{error}"
+    );
+}
