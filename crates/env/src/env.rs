@@ -481,6 +481,14 @@ impl CrowdPoseEnv {
         Ok((step, report))
     }
 
+    /// Where each field of [`CrowdPoseEnv::state`] lies.
+    pub fn state_layout(&self) -> observation::StateLayout {
+        observation::StateLayout {
+            max_cameras: self.config.max_cameras,
+            components: self.config.world.action_space.nvec().len(),
+        }
+    }
+
     /// The centralised critic's state: every camera's true features, the last actions and
     /// every person's true centre ([`observation::state_len`] values).
     pub fn state(&self) -> Vec<f32> {

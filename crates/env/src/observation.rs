@@ -48,9 +48,59 @@ pub fn state_len(max_cameras: usize, components: usize) -> usize {
     (CAMERA_FEATURES + 3 * components) * max_cameras + 3 * MAX_HUMANS
 }
 
+/// Where each field of the centralised critic's state lies (its length is [`state_len`]):
+/// every camera's [`camera_features`] (`max_cameras` slots), then every camera's last action
+/// one-hot, then every person's true centre (x, y, z), normalised.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct StateLayout {
+    /// Camera slots.
+    pub max_cameras: usize,
+    /// Action components.
+    pub components: usize,
+}
+
+impl StateLayout {
+    /// The state's length.
+    pub fn len(&self) -> usize {
+        state_len(self.max_cameras, self.components)
+    }
+
+    /// Whether the state holds nothing (no camera slot and no person: never for an env).
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// Where camera slot `slot`'s features start.
+    pub fn camera(&self, slot: usize) -> usize {
+        slot * CAMERA_FEATURES
+    }
+
+    /// Where camera slot `slot`'s normalised world position (x, y, z) starts.
+    pub fn camera_position(&self, slot: usize) -> usize {
+        self.camera(slot) + 1
+    }
+
+    /// Where camera slot `slot`'s last action one-hot (`components x 3`) starts.
+    pub fn last_action(&self, slot: usize) -> usize {
+        CAMERA_FEATURES * self.max_cameras + slot * 3 * self.components
+    }
+
+    /// Where person `human`'s normalised true centre (x, y, z) starts (0: the target).
+    pub fn human_centre(&self, human: usize) -> usize {
+        (CAMERA_FEATURES + 3 * self.components) * self.max_cameras + 3 * human
+    }
+}
+
 #[inline]
 fn normalise(x: f32, lo: f32, hi: f32) -> f32 {
     ((x - lo) / ((hi - lo) / 2.0) - 1.0).clamp(-BOUND, BOUND)
+}
+
+/// The inverse of the normalisation of a value within `[lo, hi]` (one not clamped):
+/// `lo + (p + 1) (hi - lo) / 2`.
+#[inline]
+pub fn denormalise(p: f32, lo: f32, hi: f32) -> f32 {
+    lo + (p + 1.0) * (hi - lo) / 2.0
 }
 
 /// The team's estimate of one person: centre and (when found) facing.
@@ -237,24 +287,28 @@ pub fn write_state(
         "state buffer length"
     );
     out.fill(0.0);
+    let layout = StateLayout {
+        max_cameras,
+        components,
+    };
     for (j, drone) in drones.iter().enumerate().take(max_cameras) {
-        out[j * CAMERA_FEATURES..(j + 1) * CAMERA_FEATURES].copy_from_slice(&camera_features(
+        let at = layout.camera(j);
+        out[at..at + CAMERA_FEATURES].copy_from_slice(&camera_features(
             drone,
             j,
             max_cameras,
             world.camera_box(),
         ));
     }
-    let actions = CAMERA_FEATURES * max_cameras;
     for (j, action) in last_actions.iter().enumerate().take(max_cameras) {
         for (k, &choice) in action.iter().take(components).enumerate() {
-            out[actions + j * 3 * components + k * 3 + choice.min(2)] = 1.0;
+            out[layout.last_action(j) + k * 3 + choice.min(2)] = 1.0;
         }
     }
-    let humans = (CAMERA_FEATURES + 3 * components) * max_cameras;
     let area = &world.scene().config.area;
     for (h, c) in true_centres.iter().enumerate().take(MAX_HUMANS) {
-        out[humans + 3 * h..humans + 3 * h + 3].copy_from_slice(&[
+        let at = layout.human_centre(h);
+        out[at..at + 3].copy_from_slice(&[
             normalise(c.x, area.min[0], area.max[0]),
             normalise(c.y, area.min[1], area.max[1]),
             normalise(c.z, -1.0, 3.0),

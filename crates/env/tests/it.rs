@@ -747,3 +747,37 @@ fn a_restored_snapshot_continues_bit_for_bit() {
     }
     assert_eq!(restored.snapshot(), original.snapshot());
 }
+
+#[test]
+fn the_state_layout_names_where_its_fields_are() {
+    let mut env = CrowdPoseEnv::new(scene("blank"), EnvConfig::default(), 4).unwrap();
+    env.reset(Some(4), None).unwrap();
+    env.step(&[vec![0, 1, 2], vec![2, 1, 0], vec![1, 1, 1]])
+        .unwrap();
+    let state = env.state();
+    let layout = env.state_layout();
+    assert_eq!(layout.len(), state.len());
+    let world = env.world();
+    let area = &world.scene().config.area;
+    for (slot, drone) in world.drones().iter().enumerate() {
+        let features =
+            observation::camera_features(drone, slot, layout.max_cameras, world.camera_box());
+        let at = layout.camera_position(slot);
+        assert_eq!(state[at..at + 3], features[1..4]);
+        // The position reads back in metres.
+        let b = world.camera_box();
+        let x = observation::denormalise(state[at], b.min[0], b.max[0]);
+        assert!((x - drone.pose.position.x).abs() < 1e-4, "{x}");
+    }
+    // Camera 0's last action (0, 1, 2): one choice per component.
+    let action = layout.last_action(0);
+    assert_eq!(
+        state[action..action + 9],
+        [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
+    );
+    let target = world.crowd().people()[0].pose.center();
+    let at = layout.human_centre(0);
+    let x = observation::denormalise(state[at], area.min[0], area.max[0]);
+    let y = observation::denormalise(state[at + 1], area.min[1], area.max[1]);
+    assert!((x - target.x).abs() < 1e-4 && (y - target.y).abs() < 1e-4);
+}

@@ -10,6 +10,7 @@ use serde::Serialize;
 use crate::learner::{AdamSettings, Learner, Network};
 use crate::loss::{LossCoefficients, Minibatch, WdlTargets};
 use crate::model::NetShape;
+use crate::wdl_head::PerHead;
 
 /// The reference's shapes: 3 cameras padded to 8 slots, 7 human slots.
 pub fn reference_shape() -> NetShape {
@@ -60,7 +61,7 @@ pub fn synthetic_minibatch(
         weights: vec![1.0 / (n * slots) as f32; n * slots],
     };
     let mut targets_rng = ChaCha8Rng::seed_from_u64(seed + 2);
-    let wdl = [1, 2, 1, 1, 6].map(|slots| head(slots, &mut targets_rng));
+    let wdl = PerHead([1, 2, 1, 1, 6].map(|slots| head(slots, &mut targets_rng)));
     Minibatch {
         sequences,
         steps,
@@ -90,7 +91,7 @@ pub fn reference_coefficients() -> LossCoefficients {
         value: 0.1,
         value_clip: 1000.0,
         entropy: 0.0,
-        wdl: [1.0, 1.0, 1.0, 1.0, 0.1],
+        wdl: PerHead([1.0, 1.0, 1.0, 1.0, 0.1]),
     }
 }
 

@@ -7,6 +7,7 @@ use serde::{Deserialize, Serialize};
 
 use crate::TrainError;
 use crate::loss::LossCoefficients;
+use crate::wdl_head::{PerHead, WdlHead};
 
 /// PPO's settings.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -122,16 +123,20 @@ impl WdlConfig {
         }
     }
 
-    /// `lambda * coefficient` per head, in [`crate::loss::WDL_NAMES`] order.
-    pub fn weights(&self) -> [f32; 5] {
-        [
-            self.own,
-            self.peers,
-            self.reward,
-            self.target,
-            self.pedestrians,
-        ]
-        .map(|c| c * self.lambda)
+    /// `lambda * coefficient` per head.
+    pub fn weights(&self) -> PerHead<f32> {
+        PerHead::from_fn(|head| self.coefficient(head) * self.lambda)
+    }
+
+    /// A head's coefficient (before `lambda`).
+    pub fn coefficient(&self, head: WdlHead) -> f32 {
+        match head {
+            WdlHead::Own => self.own,
+            WdlHead::Peers => self.peers,
+            WdlHead::Reward => self.reward,
+            WdlHead::Target => self.target,
+            WdlHead::Pedestrians => self.pedestrians,
+        }
     }
 }
 

@@ -40,3 +40,30 @@ pub(crate) fn wave(n: usize, seed: usize, scale: f32) -> Vec<f32> {
         .map(|i| ((((i + seed) * 7919) % 1000) as f32 / 500.0 - 1.0) * scale)
         .collect()
 }
+
+/// A hand-written kernel that cannot run on the tensors it was given (another backend than
+/// burn's Flex, with or without autodiff), so its caller falls back to burn's tensor
+/// operations: correct, and slower.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub(crate) enum Fallback {
+    /// The LSTM's time loop (`lstm_kernel`).
+    Lstm,
+    /// The MDN negative log-likelihood (`mdn_kernel`).
+    MdnNll,
+}
+
+/// Says once per kernel, on stderr, that `kernel` fell back to the tensor path.
+pub(crate) fn note_fallback(kernel: Fallback) {
+    static LSTM: std::sync::Once = std::sync::Once::new();
+    static MDN_NLL: std::sync::Once = std::sync::Once::new();
+    let (once, name) = match kernel {
+        Fallback::Lstm => (&LSTM, "the LSTM time loop"),
+        Fallback::MdnNll => (&MDN_NLL, "the MDN negative log-likelihood"),
+    };
+    once.call_once(|| {
+        eprintln!(
+            "activepose-train: the hand-written kernel of {name} cannot run on this backend \
+             (not burn's Flex); burn's tensor operations compute it instead, more slowly"
+        );
+    });
+}

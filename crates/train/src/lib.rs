@@ -30,6 +30,7 @@ pub mod run;
 pub mod seed_curves;
 pub mod step_timing;
 pub mod trainer;
+pub mod wdl_head;
 
 /// What can go wrong while training or loading a policy.
 #[derive(Debug, thiserror::Error)]

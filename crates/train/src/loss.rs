@@ -12,7 +12,8 @@ use burn::tensor::{Device, Tensor, TensorData};
 use serde::{Deserialize, Serialize};
 
 use crate::mdn::weighted_nll;
-use crate::model::{Forward, LstmState, NetShape, PolicyNet, TargetOutput, WDL_HEADS, WdlRequest};
+use crate::model::{Forward, LstmState, NetShape, PolicyNet, TargetOutput, WdlRequest};
+use crate::wdl_head::{PerHead, WdlHead};
 
 /// The coefficients of the loss terms.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -27,13 +28,9 @@ pub struct LossCoefficients {
     pub value_clip: f32,
     /// Entropy bonus (paper: 0).
     pub entropy: f32,
-    /// `lambda_WDL` times each head's coefficient, `[own, peers, reward, target, pedestrians]`
-    /// (0 switches a head off).
-    pub wdl: [f32; 5],
+    /// `lambda_WDL` times each head's coefficient (0 switches a head off).
+    pub wdl: PerHead<f32>,
 }
-
-/// Names of the WDL heads, in [`LossCoefficients::wdl`]'s order (the metrics' `losses/wdl_*`).
-pub const WDL_NAMES: [&str; 5] = ["own", "peers", "reward", "target", "pedestrians"];
 
 /// One WDL head's targets: `[n, slots, 2]` positions (or `(r, 0)` for the reward) and
 /// `[n, slots]` weights (masks and normalisation folded in).
@@ -100,8 +97,8 @@ pub struct Minibatch {
     pub old_values: Vec<f32>,
     /// `[n]` each sample's weight: `1 / (valid samples of the whole minibatch)` or 0.
     pub weights: Vec<f32>,
-    /// WDL targets in [`WDL_NAMES`] order.
-    pub wdl: [WdlTargets; 5],
+    /// Each WDL head's targets.
+    pub wdl: PerHead<WdlTargets>,
 }
 
 impl Minibatch {
@@ -123,7 +120,7 @@ impl Minibatch {
         let n = self.len().max(1);
         let width = |v: &[f32]| v.len() / n;
         let seq = |v: &[f32], width: usize| v[range.start * width..range.end * width].to_vec();
-        let wdl = std::array::from_fn(|k| {
+        let wdl = PerHead::from_fn(|k| {
             let head = &self.wdl[k];
             WdlTargets {
                 slots: head.slots,
@@ -168,8 +165,8 @@ pub struct LossStats {
     pub entropy: f32,
     /// Share of samples whose ratio was clipped.
     pub clip_fraction: f32,
-    /// Each WDL head's NLL (before its coefficient), [`WDL_NAMES`] order.
-    pub wdl: [f32; 5],
+    /// Each WDL head's NLL (before its coefficient).
+    pub wdl: PerHead<f32>,
 }
 
 impl LossStats {
@@ -199,7 +196,7 @@ impl LossStats {
             &mut self.clip_fraction,
         ]
         .into_iter()
-        .chain(self.wdl.iter_mut())
+        .chain(self.wdl.values_mut())
     }
 
     /// The first term that is not finite, by name.
@@ -218,9 +215,8 @@ impl LossStats {
             .or_else(|| {
                 self.wdl
                     .iter()
-                    .zip(WDL_NAMES)
-                    .find(|(v, _)| !v.is_finite())
-                    .map(|(_, n)| format!("wdl_{n}"))
+                    .find(|(_, v)| !v.is_finite())
+                    .map(|(head, _)| format!("wdl_{}", head.name()))
             })
     }
 }
@@ -344,10 +340,8 @@ pub fn minibatch_loss(
     device: &Device,
 ) -> (Tensor<1>, LossStats) {
     let (b, t, n) = (batch.sequences, batch.steps, batch.len());
-    // The fused heads (own, peers, reward, pedestrians) and the target head, by their
-    // coefficients' indices in `LossCoefficients::wdl`.
-    let fused_heads: [usize; WDL_HEADS] = [0, 1, 2, 4];
-    let active = fused_heads.map(|k| coefficients.wdl[k] != 0.0);
+    // The fused heads (own, peers, reward, pedestrians), then the target's.
+    let active = WdlHead::FUSED.map(|head| coefficients.wdl[head] != 0.0);
     let forward: Forward = net.forward(
         tensor2(&batch.observations, n, device),
         tensor2(&batch.states, n, device),
@@ -356,7 +350,7 @@ pub fn minibatch_loss(
             action_one_hot: tensor2(&batch.action_one_hot, n, device),
             heads: active,
         }),
-        if coefficients.wdl[3] != 0.0 {
+        if coefficients.wdl[WdlHead::Target] != 0.0 {
             TargetOutput::Differentiable
         } else {
             TargetOutput::FeedbackOnly
@@ -376,22 +370,22 @@ pub fn minibatch_loss(
         coefficients,
         device,
     );
-    let mut wdl_terms: Vec<Option<Tensor<1>>> = vec![None; 5];
-    let head = |k: usize, out: Tensor<2>| {
-        let (slots, targets, weights) = batch.wdl[k].or_zeros(n);
-        weighted_nll(out, &targets, &weights, slots, k != 2)
+    let mut wdl_terms: PerHead<Option<Tensor<1>>> = PerHead::default();
+    let nll = |head: WdlHead, out: Tensor<2>| {
+        let (slots, targets, weights) = batch.wdl[head].or_zeros(n);
+        weighted_nll(out, &targets, &weights, slots, head.predicts_position())
     };
-    if coefficients.wdl[3] != 0.0 {
-        wdl_terms[3] = Some(head(3, forward.target));
+    if coefficients.wdl[WdlHead::Target] != 0.0 {
+        wdl_terms[WdlHead::Target] = Some(nll(WdlHead::Target, forward.target));
     }
-    for (out, k) in forward.wdl.into_iter().zip(fused_heads) {
+    for (out, head) in forward.wdl.into_iter().zip(WdlHead::FUSED) {
         if let Some(out) = out {
-            wdl_terms[k] = Some(head(k, out));
+            wdl_terms[head] = Some(nll(head, out));
         }
     }
-    for (k, term) in wdl_terms.iter().enumerate() {
+    for (head, term) in wdl_terms.iter() {
         if let Some(term) = term {
-            total = total + term.clone().mul_scalar(coefficients.wdl[k]);
+            total = total + term.clone().mul_scalar(coefficients.wdl[head]);
         }
     }
     let scalar = |x: &Tensor<1>| x.clone().into_scalar::<f32>();
@@ -402,7 +396,7 @@ pub fn minibatch_loss(
         kl: scalar(&ppo.kl),
         entropy: scalar(&ppo.entropy),
         clip_fraction: ppo.clip_fraction,
-        wdl: std::array::from_fn(|k| wdl_terms[k].as_ref().map_or(0.0, scalar)),
+        wdl: PerHead::from_fn(|head| wdl_terms[head].as_ref().map_or(0.0, scalar)),
     };
     (total, stats)
 }
@@ -439,7 +433,7 @@ mod tests {
             value: 0.1,
             value_clip,
             entropy: 0.01,
-            wdl: [0.0; 5],
+            wdl: PerHead::default(),
         }
     }
 

@@ -42,6 +42,7 @@ pub fn weighted_nll(
     if let Some(loss) = crate::mdn_kernel::weighted_nll(&out, targets, weights, slots, two_d) {
         return loss;
     }
+    crate::flex_kernel::note_fallback(crate::flex_kernel::Fallback::MdnNll);
     let n = out.dims()[0];
     let device = out.device();
     weighted_nll_tensor_ops(

@@ -138,7 +138,10 @@ impl Lstm {
                     c: out.final_c,
                 },
             ),
-            None => Self::forward_tensor_ops(projected, recurrent, b, t, keep, state),
+            None => {
+                crate::flex_kernel::note_fallback(crate::flex_kernel::Fallback::Lstm);
+                Self::forward_tensor_ops(projected, recurrent, b, t, keep, state)
+            }
         }
     }
 

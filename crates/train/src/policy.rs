@@ -102,12 +102,10 @@ impl LearnedPolicy {
 }
 
 /// A normalised position back in metres: the inverse of the state's normalisation
-/// (`activepose_env::observation`), `x = lo + (p + 1) (hi - lo) / 2` per axis of the walking
-/// area `area`.
+/// ([`activepose_env::observation::denormalise`]) per axis of the walking area `area`.
 fn area_from_normalised(p: [f32; 2], area: &activepose_sim::scene::Rect) -> [f32; 2] {
     [0, 1].map(|axis| {
-        let (lo, hi) = (area.min[axis], area.max[axis]);
-        lo + (p[axis] + 1.0) * (hi - lo) / 2.0
+        activepose_env::observation::denormalise(p[axis], area.min[axis], area.max[axis])
     })
 }
 

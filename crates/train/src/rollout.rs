@@ -7,7 +7,7 @@
 //! on the final observation, is what GAE bootstraps a truncated episode from.
 
 use activepose_env::StreamState;
-use activepose_env::observation::{CAMERA_FEATURES, MAX_HUMANS};
+use activepose_env::observation::MAX_HUMANS;
 use activepose_env::vector::{VecBuffers, VecEnv};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -377,21 +377,16 @@ impl Collector {
                 .step(&actions, &mut self.buffers)
                 .map_err(crate::TrainError::Env)?;
             for (i, &people) in humans.iter().enumerate() {
+                let layout = self.envs.envs()[i].state_layout();
                 let was_reset = self.pending_reset[i];
                 let next_state = &self.buffers.states[i * state_len..(i + 1) * state_len];
-                // The state ends with every person's true centre (x, y, z).
-                let humans_at = state_len - 3 * MAX_HUMANS;
                 let xy = |slot: usize| {
-                    [
-                        next_state[slot * CAMERA_FEATURES + 1],
-                        next_state[slot * CAMERA_FEATURES + 2],
-                    ]
+                    let at = layout.camera_position(slot);
+                    [next_state[at], next_state[at + 1]]
                 };
                 let human_xy = |h: usize| {
-                    [
-                        next_state[humans_at + 3 * h],
-                        next_state[humans_at + 3 * h + 1],
-                    ]
+                    let at = layout.human_centre(h);
+                    [next_state[at], next_state[at + 1]]
                 };
                 let mpjpe = self.buffers.mpjpe_mm[i];
                 if !was_reset {

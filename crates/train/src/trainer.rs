@@ -17,9 +17,10 @@ use crate::TrainError;
 use crate::config::TrainConfig;
 use crate::gae::{GaeStep, advantages};
 use crate::learner::{AdamSettings, Learner, Network};
-use crate::loss::{LossStats, Minibatch, WDL_NAMES, WdlTargets};
+use crate::loss::{LossStats, Minibatch, WdlTargets};
 use crate::model::NetShape;
 use crate::rollout::{Collector, Rollout};
+use crate::wdl_head::{PerHead, WdlHead};
 
 /// Running mean and variance of value targets (MAPPO's value normalisation).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -142,7 +143,7 @@ impl IterationMetrics {
         .into_iter()
         .map(String::from)
         .collect::<Vec<_>>();
-        cols.extend(WDL_NAMES.iter().map(|n| format!("losses/wdl_{n}")));
+        cols.extend(WdlHead::ALL.map(|head| format!("losses/wdl_{}", head.name())));
         cols.push("time/rollout_s".into());
         cols.push("time/update_s".into());
         cols.join(",")
@@ -173,7 +174,7 @@ impl IterationMetrics {
             self.kl_coeff.to_string(),
             self.grad_norm.to_string(),
         ];
-        cells.extend(l.wdl.iter().map(|w| w.to_string()));
+        cells.extend(l.wdl.iter().map(|(_, w)| w.to_string()));
         cells.push(format!("{:.3}", self.rollout_s));
         cells.push(format!("{:.3}", self.update_s));
         cells.join(",")
@@ -643,13 +644,13 @@ pub fn assemble(
         returns: gather(returns, 1),
         old_values: gather(&r.values, 1),
         weights: weights.clone(),
-        wdl: [
+        wdl: PerHead([
             one_slot(gather(&r.own_next, 2)),
             peers,
             one_slot(reward_values),
             one_slot(gather(&r.target_next, 2)),
             pedestrians,
-        ],
+        ]),
     }
 }
 

@@ -35,7 +35,7 @@ fn live_bytes_after_steps(wdl: [f32; 5]) -> (isize, isize) {
     };
     let batch = synthetic_minibatch(&shape, 4, 5, 3);
     let coefficients = activepose_train::loss::LossCoefficients {
-        wdl,
+        wdl: activepose_train::wdl_head::PerHead(wdl),
         ..reference_coefficients()
     };
     let mut learner = Learner::new(shape, 0, AdamSettings::default());

@@ -10,6 +10,7 @@ use activepose_sim::scene::Scene;
 use activepose_train::config::TrainConfig;
 use activepose_train::policy::{ActionChoice, LearnedPolicy};
 use activepose_train::run::{RunOptions, train};
+use activepose_train::wdl_head::WdlHead;
 
 fn tiny(seed: u64) -> TrainConfig {
     let mut c = TrainConfig {
@@ -98,7 +99,7 @@ fn a_smoke_run_writes_its_files_with_finite_losses() {
             assert!(v.is_finite(), "{m:?}");
         }
         assert!(
-            l.wdl.iter().all(|w| w.is_finite() && *w != 0.0),
+            l.wdl.iter().all(|(_, w)| w.is_finite() && *w != 0.0),
             "every head trains: {:?}",
             l.wdl
         );
@@ -192,6 +193,39 @@ fn a_smoke_run_writes_its_files_with_finite_losses() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// FNV-1a over bytes.
+fn fnv(bytes: impl IntoIterator<Item = u8>) -> u64 {
+    bytes.into_iter().fold(0xcbf2_9ce4_8422_2325, |h, b| {
+        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
+    })
+}
+
+/// The digest of a tiny run (`tiny(2)`: 2 cameras, CTCR, WDL, 3 iterations): its final model's
+/// bytes and its metrics without the wall-time columns.
+const GOLDEN_TRAINING: u64 = 0xd3c1_3df2_2234_63e3;
+
+/// A golden digest of a tiny training run: it changes whenever anything alters what training
+/// computes (the env, the network, the losses, the optimizer, the metrics), which must then be
+/// a deliberate change; a refactor must leave it as it is. Regenerate with
+/// `GOLDEN_PRINT=1 cargo test -p activepose-train --test train golden -- --nocapture` and paste
+/// the printed value. It holds on one machine kind (libm's functions may round differently
+/// elsewhere).
+#[test]
+fn golden_training_digest() {
+    let dir = fresh_dir("golden");
+    train(tiny(2), scene(), &options(&dir, false, None), |_| {}).unwrap();
+    let metrics = metrics_without_times(&dir).join("\n");
+    let digest = fnv(final_model(&dir).into_iter().chain(metrics.into_bytes()));
+    std::fs::remove_dir_all(&dir).unwrap();
+    if std::env::var_os("GOLDEN_PRINT").is_some() {
+        println!("golden training digest: {digest:#018x}");
+    }
+    assert_eq!(
+        digest, GOLDEN_TRAINING,
+        "training changed; if on purpose, regenerate (see the doc comment)"
+    );
+}
+
 #[test]
 fn one_seed_gives_identical_runs_and_resume_equals_uninterrupted() {
     let whole = fresh_dir("whole");
@@ -276,10 +310,14 @@ fn the_full_action_space_value_normalisation_and_switched_off_heads_train() {
     .unwrap();
     for m in &seen {
         assert!(m.losses.total.is_finite() && m.losses.value.is_finite());
-        assert_eq!(m.losses.wdl[0], 0.0, "the own head is off");
-        assert_eq!(m.losses.wdl[4], 0.0, "the pedestrians head is off");
+        assert_eq!(m.losses.wdl[WdlHead::Own], 0.0, "the own head is off");
+        assert_eq!(
+            m.losses.wdl[WdlHead::Pedestrians],
+            0.0,
+            "the pedestrians head is off"
+        );
         assert!(
-            m.losses.wdl[1] != 0.0 && m.losses.wdl[3] != 0.0,
+            m.losses.wdl[WdlHead::Peers] != 0.0 && m.losses.wdl[WdlHead::Target] != 0.0,
             "the others train"
         );
     }

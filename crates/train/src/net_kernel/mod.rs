@@ -30,6 +30,7 @@ use crate::flex_kernel::{flex, values};
 use crate::loss::{LossCoefficients, LossStats, Minibatch};
 use crate::mdn::MDN_OUTPUTS;
 use crate::model::{NetShape, WDL_HEADS};
+use crate::wdl_head::WdlHead;
 use dense::{
     DenseGrads, add_bias, add_into, column_sums, columns, concat_columns, dense_forward, dims,
     into_vec, matmul, matmul_nt, matmul_tn, mlp_backward, mlp_forward, owned, relu_backward,
@@ -98,12 +99,6 @@ const SECOND: usize = 3;
 const SECOND_BIAS: usize = 4;
 const OUTPUT: usize = 5;
 const OUTPUT_BIAS: usize = 6;
-
-/// The fused heads' indices in [`LossCoefficients::wdl`] (own, peers, reward, pedestrians);
-/// the target head is index 3 there.
-const FUSED_COEFFICIENTS: [usize; WDL_HEADS] = [0, 1, 2, 4];
-/// The target head's index in [`LossCoefficients::wdl`].
-const TARGET: usize = 3;
 
 /// The loss terms of `batch` (a part of a minibatch, weights those of the whole) under the
 /// parameters `p`, and the gradient of its total for every parameter that gets one (`None`
@@ -253,7 +248,7 @@ impl Forward {
         let (mut forward, _, _) = Self::policy(p, shape, &inputs, true);
         let action_one_hot = flex(batch.action_one_hot.clone(), &[batch.len(), shape.logits()]);
         let active: Vec<usize> = (0..WDL_HEADS)
-            .filter(|&k| c.wdl[FUSED_COEFFICIENTS[k]] != 0.0)
+            .filter(|&k| c.wdl[WdlHead::FUSED[k]] != 0.0)
             .collect();
         if !active.is_empty() {
             let (first, heads) = Self::wdl_forward(
@@ -415,26 +410,30 @@ impl Forward {
         };
         let mut total = ppo.policy + c.kl * ppo.kl + c.value * ppo.value - c.entropy * ppo.entropy;
         // One head's NLL and its gradient scaled by the head's coefficient.
-        let mut nll = |k: usize, out: &FlexTensor| {
-            let (slots, targets, weights) = batch.wdl[k].or_zeros(n);
+        let mut nll = |head: WdlHead, out: &FlexTensor| {
+            let (slots, targets, weights) = batch.wdl[head].or_zeros(n);
             let (loss, mut grad) = crate::mdn_kernel::loss_and_gradient(
                 &values(out),
                 &targets,
                 &weights,
                 slots,
-                k != 2,
+                head.predicts_position(),
             );
-            stats.wdl[k] = loss;
-            total += c.wdl[k] * loss;
-            owned(&mut grad).iter_mut().for_each(|g| *g *= c.wdl[k]);
+            stats.wdl[head] = loss;
+            total += c.wdl[head] * loss;
+            owned(&mut grad).iter_mut().for_each(|g| *g *= c.wdl[head]);
             grad
         };
-        let target = (c.wdl[TARGET] != 0.0)
-            .then(|| nll(TARGET, self.target_mdn.last().expect("three layers")));
+        let target = (c.wdl[WdlHead::Target] != 0.0).then(|| {
+            nll(
+                WdlHead::Target,
+                self.target_mdn.last().expect("three layers"),
+            )
+        });
         let wdl = self
             .wdl
             .iter()
-            .map(|(k, _, out)| nll(FUSED_COEFFICIENTS[*k], out))
+            .map(|(k, _, out)| nll(WdlHead::FUSED[*k], out))
             .collect();
         stats.total = total;
         let grads = OutputGrads {
@@ -596,8 +595,8 @@ impl Forward {
             first_bias[k * h..(k + 1) * h].copy_from_slice(&d_bias[slot * h..(slot + 1) * h]);
         }
         let mut grads: [Option<Vec<f32>>; 7] = Default::default();
-        // The own head (slot 0 when active) also reads the action one-hot.
-        if self.wdl[0].0 == 0 {
+        // The own head (the first active one, when active) also reads the action one-hot.
+        if WdlHead::FUSED[self.wdl[0].0] == WdlHead::Own {
             grads[FIRST_ACTION] = Some(into_vec(matmul_tn(
                 self.action_one_hot
                     .as_ref()

@@ -99,8 +99,8 @@ fn assert_same(
     for (term, a, b) in pairs {
         assert!(close(a, b), "{name}: {term} {a} (autodiff) vs {b} (kernel)");
     }
-    for (k, (a, b)) in want_stats.wdl.iter().zip(&have_stats.wdl).enumerate() {
-        assert!(close(*a, *b), "{name}: wdl {k} {a} vs {b}");
+    for ((head, a), (_, b)) in want_stats.wdl.iter().zip(have_stats.wdl.iter()) {
+        assert!(close(*a, *b), "{name}: wdl {} {a} vs {b}", head.name());
     }
     let mut want_ids: Vec<u64> = want.keys().map(|id| id.val()).collect();
     let mut have_ids: Vec<u64> = have.keys().map(|id| id.val()).collect();
@@ -174,7 +174,10 @@ fn the_whole_networks_gradients_equal_burns_autodiff_for_every_head_setting() {
     for (seed, (name, wdl)) in settings.into_iter().enumerate() {
         let net = PolicyNet::new(&shape(), 10 + seed as u64, &device);
         let batch = batch(seed as u64);
-        let c = LossCoefficients { wdl, ..base };
+        let c = LossCoefficients {
+            wdl: crate::wdl_head::PerHead(wdl),
+            ..base
+        };
         assert_same(name, &autodiff(&net, &batch, &c), &kernel(&net, &batch, &c));
     }
 }
