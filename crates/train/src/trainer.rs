@@ -20,7 +20,7 @@ use crate::learner::{AdamSettings, Learner, Network};
 use crate::loss::{LossStats, Minibatch, WdlTargets};
 use crate::model::NetShape;
 use crate::rollout::{Collector, Rollout};
-use crate::wdl_head::{PerHead, WdlHead};
+use crate::wdl_head::PerHead;
 
 /// Running mean and variance of value targets (MAPPO's value normalisation).
 #[derive(Debug, Clone, Copy, PartialEq, Default, Serialize, Deserialize)]
@@ -77,7 +77,7 @@ pub fn adapt_kl(coefficient: f32, kl: f32, target: f32) -> f32 {
 }
 
 /// One iteration's log line (the `metrics.csv` columns).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Default, Serialize, Deserialize)]
 pub struct IterationMetrics {
     /// Iteration (1-based).
     pub iteration: u64,
@@ -116,68 +116,117 @@ pub struct IterationMetrics {
 }
 
 impl IterationMetrics {
-    /// The CSV header (the keys cleanrl logs, so that its users know them at a glance).
-    pub fn csv_header() -> String {
-        let mut cols = vec![
-            "iteration",
-            "global_step",
-            "charts/episodic_return",
-            "charts/episodic_length",
-            "charts/episodes",
-            "charts/SPS",
-            "charts/learning_rate",
-            "pose/mpjpe_mm",
-            "pose/success_rate",
-            "charts/mean_reward",
-            "charts/mean_team_reward",
-            "losses/loss",
-            "losses/policy_loss",
-            "losses/value_loss",
-            "losses/entropy",
-            "losses/approx_kl",
-            "losses/clipfrac",
-            "losses/explained_variance",
-            "losses/kl_coeff",
-            "losses/grad_norm",
+    /// Every `metrics.csv` column in order, its name (the keys cleanrl logs, so that its users
+    /// know them at a glance) beside its value: each column is defined here once.
+    pub fn columns(&self) -> Vec<(String, String)> {
+        let l = &self.losses;
+        let mut columns: Vec<(String, String)> = [
+            ("iteration", self.iteration.to_string()),
+            ("global_step", self.env_steps.to_string()),
+            ("charts/episodic_return", self.episodic_return.to_string()),
+            ("charts/episodic_length", self.episodic_length.to_string()),
+            ("charts/episodes", self.episodes.to_string()),
+            ("charts/SPS", format!("{:.1}", self.sps)),
+            ("charts/learning_rate", self.learning_rate.to_string()),
+            ("pose/mpjpe_mm", self.mpjpe_mm.to_string()),
+            ("pose/success_rate", self.success_rate.to_string()),
+            ("charts/mean_reward", self.mean_reward.to_string()),
+            ("charts/mean_team_reward", self.mean_team_reward.to_string()),
+            ("losses/loss", l.total.to_string()),
+            ("losses/policy_loss", l.policy.to_string()),
+            ("losses/value_loss", l.value.to_string()),
+            ("losses/entropy", l.entropy.to_string()),
+            ("losses/approx_kl", l.kl.to_string()),
+            ("losses/clipfrac", l.clip_fraction.to_string()),
+            (
+                "losses/explained_variance",
+                self.explained_variance.to_string(),
+            ),
+            ("losses/kl_coeff", self.kl_coeff.to_string()),
+            ("losses/grad_norm", self.grad_norm.to_string()),
         ]
         .into_iter()
-        .map(String::from)
-        .collect::<Vec<_>>();
-        cols.extend(WdlHead::ALL.map(|head| format!("losses/wdl_{}", head.name())));
-        cols.push("time/rollout_s".into());
-        cols.push("time/update_s".into());
-        cols.join(",")
+        .map(|(name, value)| (name.to_string(), value))
+        .collect();
+        columns.extend(
+            l.wdl
+                .iter()
+                .map(|(head, w)| (format!("losses/wdl_{}", head.name()), w.to_string())),
+        );
+        columns.push(("time/rollout_s".into(), format!("{:.3}", self.rollout_s)));
+        columns.push(("time/update_s".into(), format!("{:.3}", self.update_s)));
+        columns
     }
 
-    /// One CSV row.
+    /// The CSV header: the names of [`IterationMetrics::columns`].
+    pub fn csv_header() -> String {
+        let names: Vec<String> = IterationMetrics::default()
+            .columns()
+            .into_iter()
+            .map(|(name, _)| name)
+            .collect();
+        names.join(",")
+    }
+
+    /// One CSV row: the values of [`IterationMetrics::columns`].
     pub fn csv_row(&self) -> String {
-        let l = &self.losses;
-        let mut cells = vec![
-            self.iteration.to_string(),
-            self.env_steps.to_string(),
-            self.episodic_return.to_string(),
-            self.episodic_length.to_string(),
-            self.episodes.to_string(),
-            format!("{:.1}", self.sps),
-            self.learning_rate.to_string(),
-            self.mpjpe_mm.to_string(),
-            self.success_rate.to_string(),
-            self.mean_reward.to_string(),
-            self.mean_team_reward.to_string(),
-            l.total.to_string(),
-            l.policy.to_string(),
-            l.value.to_string(),
-            l.entropy.to_string(),
-            l.kl.to_string(),
-            l.clip_fraction.to_string(),
-            self.explained_variance.to_string(),
-            self.kl_coeff.to_string(),
-            self.grad_norm.to_string(),
-        ];
-        cells.extend(l.wdl.iter().map(|(_, w)| w.to_string()));
-        cells.push(format!("{:.3}", self.rollout_s));
-        cells.push(format!("{:.3}", self.update_s));
-        cells.join(",")
+        let values: Vec<String> = self.columns().into_iter().map(|(_, v)| v).collect();
+        values.join(",")
+    }
+}
+
+/// What a rollout's episodes and steps came to: the `charts/*` and `pose/*` metrics.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct RolloutSummary {
+    episodic_return: f32,
+    episodic_length: f32,
+    episodes: usize,
+    mpjpe_mm: f32,
+    success_rate: f32,
+    mean_reward: f32,
+    mean_team_reward: f32,
+}
+
+impl RolloutSummary {
+    fn of(rollout: &Rollout) -> Self {
+        let finite: Vec<f32> = rollout
+            .step_mpjpe_mm
+            .iter()
+            .copied()
+            .filter(|m| m.is_finite())
+            .collect();
+        let counted = rollout
+            .valid
+            .iter()
+            .step_by(rollout.agents)
+            .filter(|&&v| v)
+            .count()
+            .max(1);
+        let success = finite.iter().filter(|&&m| m <= 200.0).count();
+        let valid_rewards: Vec<(f32, f32)> = rollout
+            .valid
+            .iter()
+            .zip(rollout.rewards.iter().zip(&rollout.team_rewards))
+            .filter(|(v, _)| **v)
+            .map(|(_, (r, t))| (*r, *t))
+            .collect();
+        let mean = |v: &[f32]| {
+            if v.is_empty() {
+                f32::NAN
+            } else {
+                v.iter().sum::<f32>() / v.len() as f32
+            }
+        };
+        let episodes = &rollout.episodes;
+        Self {
+            episodic_return: mean(&episodes.iter().map(|e| e.mean_return).collect::<Vec<_>>()),
+            episodic_length: mean(&episodes.iter().map(|e| e.length as f32).collect::<Vec<_>>()),
+            episodes: episodes.len(),
+            mpjpe_mm: mean(&finite),
+            success_rate: success as f32 / counted as f32,
+            mean_reward: mean(&valid_rewards.iter().map(|p| p.0).collect::<Vec<_>>()),
+            mean_team_reward: mean(&valid_rewards.iter().map(|p| p.1).collect::<Vec<_>>()),
+        }
     }
 }
 
@@ -361,13 +410,56 @@ impl Trainer {
     /// iteration).
     pub fn iterate(&mut self) -> Result<IterationMetrics, TrainError> {
         let start = Instant::now();
-        let steps = self.config.ppo.fragment_steps;
-        let rollout = self.collector.collect(&self.learner, steps)?;
+        // Collect: every instance steps `fragment_steps` with the acting network.
+        let rollout = self
+            .collector
+            .collect(&self.learner, self.config.ppo.fragment_steps)?;
         let rollout_s = start.elapsed().as_secs_f32();
+        // Advantages (GAE) and value targets.
         let learning_rate = self.config.learning_rate(self.env_steps);
-        let (adv, returns, explained_variance) = self.advantages(&rollout);
-
+        let (advantages, returns, explained_variance) = self.advantages(&rollout);
+        // Minibatch passes over shuffled sequences.
         let update_start = Instant::now();
+        let (losses, grad_norm) =
+            self.minibatch_passes(&rollout, &advantages, &returns, learning_rate)?;
+        // The KL rule for the next iteration.
+        let kl_used = self.kl_coeff;
+        self.kl_coeff = adapt_kl(self.kl_coeff, losses.kl, self.config.ppo.kl_target);
+        self.iteration += 1;
+        self.env_steps += self.config.steps_per_iteration();
+        let update_s = update_start.elapsed().as_secs_f32();
+        // Metrics.
+        let episodes = RolloutSummary::of(&rollout);
+        Ok(IterationMetrics {
+            iteration: self.iteration,
+            env_steps: self.env_steps,
+            episodic_return: episodes.episodic_return,
+            episodic_length: episodes.episodic_length,
+            episodes: episodes.episodes,
+            sps: self.config.steps_per_iteration() as f32 / start.elapsed().as_secs_f32(),
+            mpjpe_mm: episodes.mpjpe_mm,
+            success_rate: episodes.success_rate,
+            mean_reward: episodes.mean_reward,
+            mean_team_reward: episodes.mean_team_reward,
+            learning_rate,
+            kl_coeff: kl_used,
+            losses,
+            grad_norm,
+            explained_variance,
+            rollout_s,
+            update_s,
+        })
+    }
+
+    /// `epochs` passes over the rollout's sequences in shuffled minibatches, one learner step
+    /// each; the mean loss terms and the mean gradient norm before clipping.
+    fn minibatch_passes(
+        &mut self,
+        rollout: &Rollout,
+        advantages: &[f32],
+        returns: &[f32],
+        learning_rate: f64,
+    ) -> Result<(LossStats, f32), TrainError> {
         let mut order: Vec<usize> = (0..rollout.sequences).collect();
         let mut total = LossStats::default();
         let mut grad_norm = 0.0;
@@ -376,7 +468,7 @@ impl Trainer {
         for _ in 0..self.config.ppo.epochs {
             order.shuffle(&mut self.shuffler);
             for chunk in order.chunks(self.config.ppo.minibatch_sequences) {
-                let batch = assemble(&rollout, chunk, &adv, &returns, &self.shape);
+                let batch = assemble(rollout, chunk, advantages, returns, &self.shape);
                 if batch.weights.iter().all(|&w| w == 0.0) {
                     continue;
                 }
@@ -405,60 +497,7 @@ impl Trainer {
         let scale = 1.0 / updates.max(1) as f32;
         let mut losses = total;
         losses.scale(scale);
-        let kl_used = self.kl_coeff;
-        self.kl_coeff = adapt_kl(self.kl_coeff, losses.kl, self.config.ppo.kl_target);
-        self.iteration += 1;
-        self.env_steps += self.config.steps_per_iteration();
-        let update_s = update_start.elapsed().as_secs_f32();
-
-        let finite: Vec<f32> = rollout
-            .step_mpjpe_mm
-            .iter()
-            .copied()
-            .filter(|m| m.is_finite())
-            .collect();
-        let counted = rollout
-            .valid
-            .iter()
-            .step_by(rollout.agents)
-            .filter(|&&v| v)
-            .count()
-            .max(1);
-        let success = finite.iter().filter(|&&m| m <= 200.0).count();
-        let valid_rewards: Vec<(f32, f32)> = rollout
-            .valid
-            .iter()
-            .zip(rollout.rewards.iter().zip(&rollout.team_rewards))
-            .filter(|(v, _)| **v)
-            .map(|(_, (r, t))| (*r, *t))
-            .collect();
-        let mean = |v: &[f32]| {
-            if v.is_empty() {
-                f32::NAN
-            } else {
-                v.iter().sum::<f32>() / v.len() as f32
-            }
-        };
-        let episodes = &rollout.episodes;
-        Ok(IterationMetrics {
-            iteration: self.iteration,
-            env_steps: self.env_steps,
-            episodic_return: mean(&episodes.iter().map(|e| e.mean_return).collect::<Vec<_>>()),
-            episodic_length: mean(&episodes.iter().map(|e| e.length as f32).collect::<Vec<_>>()),
-            episodes: episodes.len(),
-            sps: self.config.steps_per_iteration() as f32 / start.elapsed().as_secs_f32(),
-            mpjpe_mm: mean(&finite),
-            success_rate: success as f32 / counted as f32,
-            mean_reward: mean(&valid_rewards.iter().map(|p| p.0).collect::<Vec<_>>()),
-            mean_team_reward: mean(&valid_rewards.iter().map(|p| p.1).collect::<Vec<_>>()),
-            learning_rate,
-            kl_coeff: kl_used,
-            losses,
-            grad_norm: grad_norm * scale,
-            explained_variance,
-            rollout_s,
-            update_s,
-        })
+        Ok((losses, grad_norm * scale))
     }
 
     /// Advantages and value targets (in the critic's units) of every sample, and the
