@@ -288,9 +288,49 @@ impl Collector {
         learner: &dyn Network,
         steps: usize,
     ) -> Result<Rollout, crate::TrainError> {
-        let instances = self.envs.instances();
+        let mut r = self.empty_rollout(steps);
+        let seqs = r.sequences;
+        let mut inputs = ActingInputs {
+            states: vec![0.0; seqs * self.shape.state],
+            keep: vec![0.0; seqs],
+            mask: vec![0.0; seqs * self.shape.logits()],
+            actions: vec![1usize; seqs * self.shape.components],
+        };
+        // Each instance's crowd size (the target included) over the fragment.
+        let humans: Vec<usize> = self
+            .envs
+            .envs()
+            .iter()
+            .map(|e| e.world().config().humans)
+            .collect();
+        for t in 0..steps {
+            self.act(learner, t, &mut inputs, &mut r);
+            self.envs
+                .step(&inputs.actions, &mut self.buffers)
+                .map_err(crate::TrainError::Env)?;
+            self.record_outcomes(t, &humans, &mut r);
+            self.track_episodes(&humans, &mut r);
+        }
+        // Bootstrap values of the observations after the fragment (the LSTM state is not
+        // advanced: the next iteration acts on these observations again).
+        self.agent_inputs(&mut inputs.states, &mut inputs.keep);
+        let (mut h, mut c) = (self.h.clone(), self.c.clone());
+        let out = learner.act(
+            &self.buffers.observations,
+            &inputs.states,
+            &inputs.keep,
+            &mut h,
+            &mut c,
+        );
+        r.next_values.copy_from_slice(&out.values);
+        Ok(r)
+    }
+
+    /// A rollout of `steps` steps for every agent of every instance, zeroed, starting from the
+    /// acting network's current LSTM state.
+    fn empty_rollout(&self, steps: usize) -> Rollout {
         let a = self.agents;
-        let seqs = instances * a;
+        let seqs = self.envs.instances() * a;
         let (obs_len, state_len, logits_len) = (
             self.shape.observation,
             self.shape.state,
@@ -299,7 +339,7 @@ impl Collector {
         let n = seqs * steps;
         let slots_peers = a.saturating_sub(1);
         let slots_ped = MAX_HUMANS - 1;
-        let mut r = Rollout {
+        Rollout {
             sequences: seqs,
             steps,
             agents: a,
@@ -324,137 +364,157 @@ impl Collector {
             target_next: vec![0.0; n * 2],
             pedestrians_next: vec![0.0; n * slots_ped * 2],
             pedestrians_present: vec![false; n * slots_ped],
-            step_mpjpe_mm: Vec::with_capacity(steps * instances),
+            step_mpjpe_mm: Vec::with_capacity(steps * self.envs.instances()),
             episodes: Vec::new(),
-        };
-        let humans: Vec<usize> = self
-            .envs
-            .envs()
-            .iter()
-            .map(|e| e.world().config().humans)
-            .collect();
-        let mut states = vec![0.0; seqs * state_len];
-        let mut keep = vec![0.0; seqs];
-        let mut mask = vec![0.0; seqs * logits_len];
-        let mut actions = vec![1usize; seqs * self.shape.components];
-        for t in 0..steps {
-            self.agent_inputs(&mut states, &mut keep);
-            self.logit_mask(&mut mask);
-            let out = learner.act(
-                &self.buffers.observations,
-                &states,
-                &keep,
-                &mut self.h,
-                &mut self.c,
-            );
-            for s in 0..seqs {
-                let k = s * steps + t;
-                let lo = s * logits_len;
-                let masked: Vec<f32> = out.logits[lo..lo + logits_len]
-                    .iter()
-                    .zip(&mask[lo..lo + logits_len])
-                    .map(|(l, m)| l + m)
-                    .collect();
-                let (choice, log_prob) = choose(&masked, Some(&mut self.sampler));
-                for (c, &ch) in choice.iter().enumerate() {
-                    actions[s * self.shape.components + c] = ch;
-                    r.action_one_hot[k * logits_len + c * 3 + ch] = 1.0;
-                }
-                r.log_prob[k] = log_prob;
-                r.values[k] = out.values[s];
-                r.keep[k] = keep[s];
-                r.observations[k * obs_len..(k + 1) * obs_len]
-                    .copy_from_slice(&self.buffers.observations[s * obs_len..(s + 1) * obs_len]);
-                r.states[k * state_len..(k + 1) * state_len]
-                    .copy_from_slice(&states[s * state_len..(s + 1) * state_len]);
-                r.logits[k * logits_len..(k + 1) * logits_len]
-                    .copy_from_slice(&out.logits[lo..lo + logits_len]);
-                r.logit_mask[k * logits_len..(k + 1) * logits_len]
-                    .copy_from_slice(&mask[lo..lo + logits_len]);
-                r.valid[k] = !self.pending_reset[s / a];
+        }
+    }
+
+    /// Acting at step `t`: every agent's action sampled from the masked logits into
+    /// `inputs.actions`, and what the learner needs of the step (inputs, logits, log-prob,
+    /// value) recorded in `r`.
+    fn act(&mut self, learner: &dyn Network, t: usize, inputs: &mut ActingInputs, r: &mut Rollout) {
+        let (obs_len, state_len, logits_len) = (
+            self.shape.observation,
+            self.shape.state,
+            self.shape.logits(),
+        );
+        self.agent_inputs(&mut inputs.states, &mut inputs.keep);
+        self.logit_mask(&mut inputs.mask);
+        let out = learner.act(
+            &self.buffers.observations,
+            &inputs.states,
+            &inputs.keep,
+            &mut self.h,
+            &mut self.c,
+        );
+        for s in 0..r.sequences {
+            let k = s * r.steps + t;
+            let lo = s * logits_len;
+            let masked: Vec<f32> = out.logits[lo..lo + logits_len]
+                .iter()
+                .zip(&inputs.mask[lo..lo + logits_len])
+                .map(|(l, m)| l + m)
+                .collect();
+            let (choice, log_prob) = choose(&masked, Some(&mut self.sampler));
+            for (c, &ch) in choice.iter().enumerate() {
+                inputs.actions[s * self.shape.components + c] = ch;
+                r.action_one_hot[k * logits_len + c * 3 + ch] = 1.0;
             }
-            self.envs
-                .step(&actions, &mut self.buffers)
-                .map_err(crate::TrainError::Env)?;
-            for (i, &people) in humans.iter().enumerate() {
-                let layout = self.envs.envs()[i].state_layout();
-                let was_reset = self.pending_reset[i];
-                let next_state = &self.buffers.states[i * state_len..(i + 1) * state_len];
-                let xy = |slot: usize| {
-                    let at = layout.camera_position(slot);
-                    [next_state[at], next_state[at + 1]]
-                };
-                let human_xy = |h: usize| {
-                    let at = layout.human_centre(h);
-                    [next_state[at], next_state[at + 1]]
-                };
-                let mpjpe = self.buffers.mpjpe_mm[i];
-                if !was_reset {
-                    r.step_mpjpe_mm.push(mpjpe);
-                    let tracker = &mut self.trackers[i];
-                    tracker.length += 1;
-                    let rewards = &self.buffers.rewards[i * a..(i + 1) * a];
-                    tracker.return_sum += rewards.iter().map(|&x| x as f64).sum::<f64>() / a as f64;
-                    if mpjpe.is_finite() {
-                        tracker.mpjpe_sum += mpjpe as f64;
-                        tracker.mpjpe_count += 1;
-                        if mpjpe <= 200.0 {
-                            tracker.successes += 1;
-                        }
-                    }
-                } else {
-                    r.step_mpjpe_mm.push(f32::NAN);
+            r.log_prob[k] = log_prob;
+            r.values[k] = out.values[s];
+            r.keep[k] = inputs.keep[s];
+            r.observations[k * obs_len..(k + 1) * obs_len]
+                .copy_from_slice(&self.buffers.observations[s * obs_len..(s + 1) * obs_len]);
+            r.states[k * state_len..(k + 1) * state_len]
+                .copy_from_slice(&inputs.states[s * state_len..(s + 1) * state_len]);
+            r.logits[k * logits_len..(k + 1) * logits_len]
+                .copy_from_slice(&out.logits[lo..lo + logits_len]);
+            r.logit_mask[k * logits_len..(k + 1) * logits_len]
+                .copy_from_slice(&inputs.mask[lo..lo + logits_len]);
+            r.valid[k] = !self.pending_reset[s / self.agents];
+        }
+    }
+
+    /// Recording step `t`'s outcome: rewards, ends, and the WDL heads' targets (the next
+    /// positions of each camera, its teammates, the target and the pedestrians, read from the
+    /// next state by its layout).
+    fn record_outcomes(&self, t: usize, humans: &[usize], r: &mut Rollout) {
+        let a = self.agents;
+        let state_len = self.shape.state;
+        let slots_peers = a.saturating_sub(1);
+        let slots_ped = MAX_HUMANS - 1;
+        for (i, (env, &people)) in self.envs.envs().iter().zip(humans).enumerate() {
+            let layout = env.state_layout();
+            let next_state = &self.buffers.states[i * state_len..(i + 1) * state_len];
+            let xy = |slot: usize| {
+                let at = layout.camera_position(slot);
+                [next_state[at], next_state[at + 1]]
+            };
+            let human_xy = |h: usize| {
+                let at = layout.human_centre(h);
+                [next_state[at], next_state[at + 1]]
+            };
+            for j in 0..a {
+                let s = i * a + j;
+                let k = s * r.steps + t;
+                r.rewards[k] = self.buffers.rewards[s];
+                r.team_rewards[k] = self.buffers.team_rewards[s];
+                r.terminated[k] = self.buffers.terminations[s];
+                r.truncated[k] = self.buffers.truncations[s];
+                r.own_next[k * 2..k * 2 + 2].copy_from_slice(&xy(j));
+                for (slot, peer) in (0..a).filter(|&p| p != j).enumerate() {
+                    let at = (k * slots_peers + slot) * 2;
+                    r.peers_next[at..at + 2].copy_from_slice(&xy(peer));
                 }
-                for j in 0..a {
-                    let s = i * a + j;
-                    let k = s * steps + t;
-                    r.rewards[k] = self.buffers.rewards[s];
-                    r.team_rewards[k] = self.buffers.team_rewards[s];
-                    r.terminated[k] = self.buffers.terminations[s];
-                    r.truncated[k] = self.buffers.truncations[s];
-                    r.own_next[k * 2..k * 2 + 2].copy_from_slice(&xy(j));
-                    for (slot, peer) in (0..a).filter(|&p| p != j).enumerate() {
-                        let at = (k * slots_peers + slot) * 2;
-                        r.peers_next[at..at + 2].copy_from_slice(&xy(peer));
-                    }
-                    r.target_next[k * 2..k * 2 + 2].copy_from_slice(&human_xy(0));
-                    for p in 0..slots_ped {
-                        let present = p + 1 < people;
-                        r.pedestrians_present[k * slots_ped + p] = present;
-                        if present {
-                            let at = (k * slots_ped + p) * 2;
-                            r.pedestrians_next[at..at + 2].copy_from_slice(&human_xy(p + 1));
-                        }
+                r.target_next[k * 2..k * 2 + 2].copy_from_slice(&human_xy(0));
+                for p in 0..slots_ped {
+                    let present = p + 1 < people;
+                    r.pedestrians_present[k * slots_ped + p] = present;
+                    if present {
+                        let at = (k * slots_ped + p) * 2;
+                        r.pedestrians_next[at..at + 2].copy_from_slice(&human_xy(p + 1));
                     }
                 }
-                let done = !was_reset
-                    && (self.buffers.terminations[i * a] || self.buffers.truncations[i * a]);
-                if done {
-                    let tr = std::mem::take(&mut self.trackers[i]);
-                    r.episodes.push(EpisodeSummary {
-                        length: tr.length,
-                        mean_return: tr.return_sum as f32,
-                        mpjpe_mm: if tr.mpjpe_count > 0 {
-                            (tr.mpjpe_sum / tr.mpjpe_count as f64) as f32
-                        } else {
-                            f32::NAN
-                        },
-                        success_rate: tr.successes as f32 / tr.length.max(1) as f32,
-                        humans: people,
-                    });
-                }
-                self.starts[i] = was_reset;
-                self.pending_reset[i] = done;
             }
         }
-        // Bootstrap values of the observations after the fragment (the LSTM state is not
-        // advanced: the next iteration acts on these observations again).
-        self.agent_inputs(&mut states, &mut keep);
-        let (mut h, mut c) = (self.h.clone(), self.c.clone());
-        let out = learner.act(&self.buffers.observations, &states, &keep, &mut h, &mut c);
-        r.next_values.copy_from_slice(&out.values);
-        Ok(r)
     }
+
+    /// Episode tracking after a step: each instance's running episode grows by the step (or,
+    /// on the step that reset it, the step is left out), and an episode that ended is
+    /// summarised into `r.episodes`.
+    fn track_episodes(&mut self, humans: &[usize], r: &mut Rollout) {
+        let a = self.agents;
+        for (i, &people) in humans.iter().enumerate() {
+            let was_reset = self.pending_reset[i];
+            let mpjpe = self.buffers.mpjpe_mm[i];
+            if !was_reset {
+                r.step_mpjpe_mm.push(mpjpe);
+                let tracker = &mut self.trackers[i];
+                tracker.length += 1;
+                let rewards = &self.buffers.rewards[i * a..(i + 1) * a];
+                tracker.return_sum += rewards.iter().map(|&x| x as f64).sum::<f64>() / a as f64;
+                if mpjpe.is_finite() {
+                    tracker.mpjpe_sum += mpjpe as f64;
+                    tracker.mpjpe_count += 1;
+                    if mpjpe <= 200.0 {
+                        tracker.successes += 1;
+                    }
+                }
+            } else {
+                r.step_mpjpe_mm.push(f32::NAN);
+            }
+            let done =
+                !was_reset && (self.buffers.terminations[i * a] || self.buffers.truncations[i * a]);
+            if done {
+                let tr = std::mem::take(&mut self.trackers[i]);
+                r.episodes.push(EpisodeSummary {
+                    length: tr.length,
+                    mean_return: tr.return_sum as f32,
+                    mpjpe_mm: if tr.mpjpe_count > 0 {
+                        (tr.mpjpe_sum / tr.mpjpe_count as f64) as f32
+                    } else {
+                        f32::NAN
+                    },
+                    success_rate: tr.successes as f32 / tr.length.max(1) as f32,
+                    humans: people,
+                });
+            }
+            self.starts[i] = was_reset;
+            self.pending_reset[i] = done;
+        }
+    }
+}
+
+/// The acting network's inputs and the chosen actions of one step, reused from step to step.
+struct ActingInputs {
+    /// `[agents, state]` each agent's copy of its instance's state.
+    states: Vec<f32>,
+    /// `[agents]` 0 where the agent's episode just started (the LSTM state is reset).
+    keep: Vec<f32>,
+    /// `[agents, logits]` the action mask, added to the logits.
+    mask: Vec<f32>,
+    /// `[agents, components]` the chosen actions.
+    actions: Vec<usize>,
 }
 
 #[cfg(test)]
