@@ -173,11 +173,18 @@ pub struct SimArgs {
     /// The scene.
     #[arg(long, default_value = "blank")]
     pub scene: String,
+    /// How CTCR is computed, as a TOML value of `env.world.shapley` (default: exact up to 12
+    /// cameras, sampled beyond), e.g.
+    /// `'{ stratified = { max_exact_players = 0, exact_below = 4, orders = 16, antithetic = true } }'`.
+    #[arg(long)]
+    pub shapley: Option<String>,
 }
 
 #[derive(Debug, Serialize)]
 struct SimReport {
     scene: String,
+    /// The CTCR method of every measurement.
+    shapley: ShapleyMethod,
     /// One thread, 5 cameras, 7 people, random actions, full perception, triangulation and
     /// exact CTCR.
     env_steps_per_s: f64,
@@ -642,6 +649,7 @@ fn sim_steps_per_s(
     scene: &std::sync::Arc<activepose_sim::scene::Scene>,
     cameras: usize,
     humans: usize,
+    shapley: ShapleyMethod,
     min_time: Duration,
 ) -> anyhow::Result<f64> {
     use activepose_sim::world::{World, WorldConfig};
@@ -649,6 +657,7 @@ fn sim_steps_per_s(
     let config = WorldConfig {
         cameras,
         humans,
+        shapley,
         ..WorldConfig::default()
     };
     let mut world = World::new(scene.clone(), config, 0)?;
@@ -667,22 +676,45 @@ fn sim_steps_per_s(
     Ok(1e6 / us)
 }
 
+/// A `--shapley` value: a TOML value of `env.world.shapley`.
+fn shapley_method(text: &str) -> anyhow::Result<ShapleyMethod> {
+    #[derive(serde::Deserialize)]
+    struct Wrapper {
+        shapley: ShapleyMethod,
+    }
+    let method = toml::from_str::<Wrapper>(&format!("shapley = {text}"))
+        .map_err(|e| anyhow::anyhow!("--shapley: {text} is not a CTCR method: {e}"))?
+        .shapley;
+    if let ShapleyMethod::Stratified(config) = &method {
+        config.validate()?;
+    }
+    Ok(method)
+}
+
 fn run_sim(args: &SimArgs) -> anyhow::Result<()> {
     flags::check_range("cameras", args.cameras.iter().copied(), 1..=MAX_CAMERAS)?;
     flags::check_range("humans", args.humans.iter().copied(), 1..=7)?;
     let scene = std::sync::Arc::new(flags::scene(&args.scene)?);
     let min_time = Duration::from_millis(args.min_time_ms);
-    let env_steps_per_s = sim_steps_per_s(&scene, 5, 7, min_time)?;
+    let shapley = match &args.shapley {
+        Some(text) => shapley_method(text)?,
+        None => ShapleyMethod::default(),
+    };
+    let env_steps_per_s = sim_steps_per_s(&scene, 5, 7, shapley, min_time)?;
     let mut table = BTreeMap::new();
     for &cameras in &args.cameras {
         let mut row = BTreeMap::new();
         for &humans in &args.humans {
-            row.insert(humans, sim_steps_per_s(&scene, cameras, humans, min_time)?);
+            row.insert(
+                humans,
+                sim_steps_per_s(&scene, cameras, humans, shapley, min_time)?,
+            );
         }
         table.insert(cameras, row);
     }
     let report = SimReport {
         scene: scene.config.name.clone(),
+        shapley,
         env_steps_per_s,
         table,
     };
@@ -693,6 +725,7 @@ fn run_sim(args: &SimArgs) -> anyhow::Result<()> {
             "scene {}: {:.0} env steps/s (one thread, 5 cameras, 7 people, random actions)",
             report.scene, report.env_steps_per_s
         );
+        println!("CTCR: {}", serde_json::to_string(&report.shapley)?);
         let humans: Vec<String> = args.humans.iter().map(|h| format!("{h} people")).collect();
         println!("| cameras | {} |", humans.join(" | "));
         println!("|---:|{}", "---:|".repeat(args.humans.len()));

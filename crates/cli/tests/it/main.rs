@@ -376,6 +376,33 @@ fn bench_sim_reports_steps_per_second() {
     ]));
     assert!(value["env_steps_per_s"].as_f64().unwrap() > 0.0);
     assert!(value["table"]["2"]["1"].as_f64().unwrap() > 0.0);
+    // With the stratified estimator chosen on the command line, at 16 cameras.
+    let stratified = "{ stratified = { max_exact_players = 0, orders = 1, antithetic = true } }";
+    let value = json(&activepose(&[
+        "bench",
+        "sim",
+        "--json",
+        "--cameras",
+        "16",
+        "--humans",
+        "2",
+        "--min-time-ms",
+        "5",
+        "--shapley",
+        stratified,
+    ]));
+    assert_eq!(value["shapley"]["stratified"]["antithetic"], true);
+    assert!(value["table"]["16"]["2"].as_f64().unwrap() > 0.0);
+    let out = activepose(&[
+        "bench",
+        "sim",
+        "--shapley",
+        "{ stratified = { orders = 0 } }",
+    ]);
+    assert_ne!(out.status.code(), Some(0));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("orders"));
+    let out = activepose(&["bench", "sim", "--shapley", "\"guess\""]);
+    assert!(String::from_utf8_lossy(&out.stderr).contains("--shapley"));
 }
 
 #[test]
