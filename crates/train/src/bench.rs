@@ -237,12 +237,8 @@ pub fn trained_against_fresh(
     threads: usize,
 ) -> Result<TrainedAgainstFresh, crate::TrainError> {
     let dir = crate::checkpoint::locate(checkpoint)?;
-    let read = |name: &str| {
-        std::fs::read(dir.join(name)).map_err(|e| crate::TrainError::Io {
-            path: dir.join(name).display().to_string(),
-            message: e.to_string(),
-        })
-    };
+    let read =
+        |name: &str| std::fs::read(dir.join(name)).map_err(crate::checkpoint::io(&dir.join(name)));
     let (model, optimizer) = (read("model.bpk")?, read("optimizer.bin")?);
     let shape = reference_shape();
     let adam = AdamSettings::default();

@@ -65,9 +65,9 @@ pub struct TrainerFile {
 
 /// Turns an I/O error on `path` into a [`TrainError::Io`] naming the file.
 pub(crate) fn io(path: &Path) -> impl Fn(std::io::Error) -> TrainError + '_ {
-    move |e| TrainError::Io {
+    move |source| TrainError::Io {
         path: path.display().to_string(),
-        message: e.to_string(),
+        source,
     }
 }
 

@@ -82,11 +82,24 @@ pub enum TrainError {
         path: String,
     },
     /// A file could not be read or written.
-    #[error("{path}: {message}")]
+    #[error("{path}: {source}")]
     Io {
         /// The file.
         path: String,
-        /// What went wrong.
-        message: String,
+        /// What the system said.
+        #[source]
+        source: std::io::Error,
     },
+    /// A file or folder that was read is not what it should be (a run folder without its
+    /// metrics, a metrics file without a column, a method without runs).
+    #[error("{path}: {problem}")]
+    Contents {
+        /// The file or folder.
+        path: String,
+        /// What is wrong with it.
+        problem: String,
+    },
+    /// A figure could not be drawn or written.
+    #[error("{0}")]
+    Plot(#[from] activepose_eval::plots::PlotError),
 }

@@ -202,11 +202,7 @@ pub fn write_training_curves(dir: &Path, rows: &[String], name: &str) -> Result<
                 Some(1.0),
             ),
         ],
-    )
-    .map_err(|e| TrainError::Io {
-        path: e.file.display().to_string(),
-        message: e.message,
-    })?;
+    )?;
     Ok(())
 }
 
@@ -219,9 +215,9 @@ pub fn write_training_curves(dir: &Path, rows: &[String], name: &str) -> Result<
 pub fn redraw_training_curves(dir: &Path) -> Result<(), TrainError> {
     let path = dir.join("metrics.csv");
     if !path.exists() {
-        return Err(TrainError::Io {
+        return Err(TrainError::Contents {
             path: path.display().to_string(),
-            message: "no such file (a run folder holds its metrics.csv)".into(),
+            problem: "no such file (a run folder holds its metrics.csv)".into(),
         });
     }
     let rows = kept_rows(&path, u64::MAX)?;

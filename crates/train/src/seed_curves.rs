@@ -49,23 +49,21 @@ const WINDOW: usize = 10;
 /// where the value is finite. The file is read once.
 ///
 /// # Errors
-/// [`TrainError::Io`] for a missing or unreadable `metrics.csv`, or one without a column.
+/// [`TrainError::Io`] for a missing or unreadable `metrics.csv`, [`TrainError::Contents`] for
+/// one without a column.
 fn panel_columns(run: &Path) -> Result<Vec<Vec<(f64, f64)>>, TrainError> {
     let path = run.join("metrics.csv");
-    let io = |message: String| TrainError::Io {
-        path: path.display().to_string(),
-        message,
-    };
-    let text = std::fs::read_to_string(&path).map_err(|e| io(e.to_string()))?;
+    let text = std::fs::read_to_string(&path).map_err(crate::checkpoint::io(&path))?;
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
     let position = |key: &str| {
-        header.iter().position(|h| *h == key).ok_or_else(|| {
-            io(format!(
-                "no column `{key}` (columns: {})",
-                header.join(", ")
-            ))
-        })
+        header
+            .iter()
+            .position(|h| *h == key)
+            .ok_or_else(|| TrainError::Contents {
+                path: path.display().to_string(),
+                problem: format!("no column `{key}` (columns: {})", header.join(", ")),
+            })
     };
     let steps = position("global_step")?;
     let values = PANELS
@@ -141,9 +139,9 @@ pub fn write_seed_curves(
     methods: &[MethodRuns],
 ) -> Result<Vec<PathBuf>, TrainError> {
     if let Some(empty) = methods.iter().find(|m| m.runs.is_empty()) {
-        return Err(TrainError::Io {
+        return Err(TrainError::Contents {
             path: dir.display().to_string(),
-            message: format!("method `{}` has no runs", empty.name),
+            problem: format!("method `{}` has no runs", empty.name),
         });
     }
     // Per method, per run, per panel.
@@ -186,14 +184,8 @@ pub fn write_seed_curves(
             y_cap,
         });
     }
-    std::fs::create_dir_all(dir).map_err(|e| TrainError::Io {
-        path: dir.display().to_string(),
-        message: e.to_string(),
-    })?;
-    write_curve_grid(dir, figure, &panels, 4).map_err(|e| TrainError::Io {
-        path: e.file.display().to_string(),
-        message: e.message,
-    })
+    std::fs::create_dir_all(dir).map_err(crate::checkpoint::io(dir))?;
+    Ok(write_curve_grid(dir, figure, &panels, 4)?)
 }
 
 #[cfg(test)]

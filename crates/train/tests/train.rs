@@ -375,3 +375,32 @@ fn an_env_error_keeps_its_source_chain() {
     let source = error.source().expect("the env's error is the source");
     assert_eq!(source.to_string(), message);
 }
+
+#[test]
+fn file_errors_keep_the_systems_error_as_their_source() {
+    use std::error::Error;
+    let dir = fresh_dir("io-source");
+    // A metrics.csv that is a folder: it exists but cannot be read.
+    std::fs::create_dir_all(dir.join("metrics.csv")).unwrap();
+    let error = activepose_train::run::redraw_training_curves(&dir).unwrap_err();
+    assert!(
+        matches!(error, activepose_train::TrainError::Io { .. }),
+        "{error:?}"
+    );
+    assert!(error.to_string().contains("metrics.csv"), "{error}");
+    let source = error.source().expect("the system's error is the source");
+    assert!(source.downcast_ref::<std::io::Error>().is_some());
+    // A folder without metrics.csv says what a run folder holds.
+    let empty = fresh_dir("io-missing");
+    std::fs::create_dir_all(&empty).unwrap();
+    let error = activepose_train::run::redraw_training_curves(&empty).unwrap_err();
+    assert!(
+        error
+            .to_string()
+            .contains("a run folder holds its metrics.csv"),
+        "{error}"
+    );
+    for d in [dir, empty] {
+        std::fs::remove_dir_all(d).unwrap();
+    }
+}

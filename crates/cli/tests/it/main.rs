@@ -16,6 +16,17 @@ fn activepose(args: &[&str]) -> Output {
         .expect("the binary runs")
 }
 
+/// [`activepose`], asserting that it succeeded (its stderr is the failure's message).
+fn activepose_ok(args: &[&str]) -> Output {
+    let out = activepose(args);
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
 /// A fresh directory under the target dir for one test's files.
 fn scratch(name: &str) -> PathBuf {
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
@@ -35,7 +46,7 @@ fn json(output: &Output) -> Value {
 
 fn synth(dir: &Path, cameras: usize) -> PathBuf {
     let path = dir.join(format!("cams{cameras}.json"));
-    let out = activepose(&[
+    activepose_ok(&[
         "synth",
         "--cameras",
         &cameras.to_string(),
@@ -44,11 +55,6 @@ fn synth(dir: &Path, cameras: usize) -> PathBuf {
         "--output",
         path.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     path
 }
 
@@ -57,7 +63,7 @@ fn synth_then_triangulate_reconstructs_every_joint() {
     let dir = scratch("triangulate");
     let input = synth(&dir, 5);
     let result = dir.join("out.json");
-    let out = activepose(&[
+    let out = activepose_ok(&[
         "triangulate",
         "--input",
         input.to_str().unwrap(),
@@ -65,11 +71,6 @@ fn synth_then_triangulate_reconstructs_every_joint() {
         "--output",
         result.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     assert!(
         out.stdout.is_empty(),
         "with --output nothing goes to stdout"
@@ -409,7 +410,7 @@ fn bench_sim_reports_steps_per_second() {
 fn recording_rechecks_with_ctcr() {
     let dir = scratch("record");
     let path = dir.join("run.json");
-    let out = activepose(&[
+    activepose_ok(&[
         "simulate",
         "--cams",
         "3",
@@ -424,11 +425,6 @@ fn recording_rechecks_with_ctcr() {
         "--record",
         path.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     let recording: Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
     assert_eq!(recording["format"], "activepose-recording/1");
     assert_eq!(recording["scene_config"]["name"], "blank");
@@ -780,7 +776,7 @@ fn train_then_fly_and_evaluate_the_checkpoint() {
         ),
     )
     .unwrap();
-    let out = activepose(&[
+    let out = activepose_ok(&[
         "eval",
         "--config",
         eval.to_str().unwrap(),
@@ -788,11 +784,6 @@ fn train_then_fly_and_evaluate_the_checkpoint() {
         dir.join("eval").to_str().unwrap(),
         "--quiet",
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     let printed = String::from_utf8_lossy(&out.stdout);
     assert!(
         printed.contains("Tiny") && printed.contains("MPJPE"),
@@ -816,12 +807,7 @@ fn train_seed_flag_overrides_the_configs_seed_and_is_recorded() {
             "--quiet",
         ];
         args.extend_from_slice(extra);
-        let out = activepose(&args);
-        assert!(
-            out.status.success(),
-            "{}",
-            String::from_utf8_lossy(&out.stderr)
-        );
+        activepose_ok(&args);
         let resolved = std::fs::read_to_string(run.join("config.toml")).unwrap();
         let metrics = std::fs::read_to_string(run.join("metrics.csv")).unwrap();
         (resolved, metrics)
@@ -858,7 +844,7 @@ fn train_seed_flag_overrides_the_configs_seed_and_is_recorded() {
             .join(",")
     };
     let figure = dir.join("figure");
-    let out = activepose(&[
+    activepose_ok(&[
         "curves",
         "--method",
         &format!("Tiny={}", runs(&["from-config", "seed-7"])),
@@ -867,11 +853,6 @@ fn train_seed_flag_overrides_the_configs_seed_and_is_recorded() {
         "--out",
         figure.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
     let svg = std::fs::read_to_string(figure.join("learning_curves.svg")).unwrap();
     assert!(svg.contains("Tiny (2 seeds)") && svg.contains("Again (1 seed)"));
     let out = activepose(&[
@@ -888,12 +869,7 @@ fn train_seed_flag_overrides_the_configs_seed_and_is_recorded() {
     let run = dir.join("seed-7");
     let drawn = std::fs::read(run.join("curves.svg")).unwrap();
     std::fs::remove_file(run.join("curves.svg")).unwrap();
-    let out = activepose(&["curves", "--redraw", run.to_str().unwrap()]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    activepose_ok(&["curves", "--redraw", run.to_str().unwrap()]);
     assert_eq!(std::fs::read(run.join("curves.svg")).unwrap(), drawn);
     let out = activepose(&["curves", "--redraw", dir.join("nothing").to_str().unwrap()]);
     assert!(!out.status.success());
