@@ -2,17 +2,15 @@
 
 use std::path::PathBuf;
 
-use activepose_eval::plots::write_figures;
+use activepose_eval::output::{SweepFiles, write_sweep};
 use activepose_eval::{
-    EpisodeRow, EvalConfig, EvalError, PolicyLoader, Rank, Team, best_and_worst, episodes_csv,
-    histograms_csv, pooled_behaviour, replay_episode, run_sweep, summarize, summary_csv,
-    summary_markdown,
+    EpisodeRow, EvalConfig, EvalError, PolicyLoader, Rank, Team, best_and_worst, replay_episode,
+    run_sweep,
 };
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::input::InputError;
-use crate::output::write_atomically;
 use crate::recording::{EpisodeRecord, Recording, StepRecord};
 
 /// Run every method x scene x team x people x seed of a sweep (episodes in parallel) and write
@@ -135,38 +133,13 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         .into(),
     })?;
     bar.finish_and_clear();
-    let summary = summarize(&rows);
-    let pooled = pooled_behaviour(&rows);
-    std::fs::create_dir_all(&args.out)
-        .with_context(|| format!("creating {}", args.out.display()))?;
     // The program as `activepose`, not the path it ran from, so the line reads the same on
     // every machine.
     let command = std::iter::once("activepose".to_owned())
         .chain(std::env::args().skip(1))
         .collect::<Vec<_>>()
         .join(" ");
-    let files = [
-        ("episodes.csv", episodes_csv(&rows)),
-        ("summary.csv", summary_csv(&summary)),
-        (
-            "summary.md",
-            format!(
-                "# Evaluation: {name}\n\nMade by `{command}`. Mean ± standard deviation over {} episodes of {} steps per setting (seeds {} to {}).\n\n{}",
-                config.episodes,
-                config.steps,
-                config.seed,
-                config.seed + config.episodes as u64 - 1,
-                summary_markdown(&summary, &pooled, &config)
-            ),
-        ),
-        ("histograms.csv", histograms_csv(&pooled)),
-        ("config.toml", toml::to_string(&config)?),
-        ("command.txt", format!("{command}\n")),
-    ];
-    for (file, content) in files {
-        write_atomically(&args.out.join(file), content)?;
-    }
-    let figures = write_figures(&args.out, &rows, &config)?;
+    let SweepFiles { summary, figures } = write_sweep(&args.out, &name, &command, &config, &rows)?;
     let kept = keep_recordings(args, &config, &loader, &rows, &command)?;
     print!("{}", brief_table(&summary, &config));
     println!(

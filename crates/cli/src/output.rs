@@ -32,13 +32,6 @@ pub fn write_json_compact(value: &impl Serialize, path: &Path) -> anyhow::Result
 /// Writes `content` to a temporary sibling of `path` and renames it into place, so an
 /// interrupted run never leaves a half-written file.
 pub fn write_atomically(path: &Path, content: impl AsRef<[u8]>) -> anyhow::Result<()> {
-    let file_name = path
-        .file_name()
-        .map(|n| n.to_string_lossy())
-        .unwrap_or_default();
-    let temporary = path.with_file_name(format!(".{file_name}.partial"));
-    std::fs::write(&temporary, content)
-        .with_context(|| format!("writing {}", temporary.display()))?;
-    std::fs::rename(&temporary, path)
-        .with_context(|| format!("moving the result to {}", path.display()))
+    activepose_eval::output::write_atomically(path, content.as_ref())
+        .with_context(|| format!("writing {}", path.display()))
 }

@@ -23,6 +23,7 @@
 pub mod behaviour;
 mod config;
 mod episode;
+pub mod output;
 pub mod plots;
 mod replay;
 mod summary;
@@ -70,6 +71,18 @@ pub enum EvalError {
     /// An environment error while running.
     #[error(transparent)]
     Env(#[from] EnvError),
+    /// An output file that cannot be written.
+    #[error("{path}: {source}")]
+    Io {
+        /// The file.
+        path: String,
+        /// What the system said.
+        #[source]
+        source: std::io::Error,
+    },
+    /// A figure that cannot be drawn or written.
+    #[error(transparent)]
+    Plot(#[from] plots::PlotError),
     /// A scene that cannot be loaded.
     #[error(transparent)]
     Sim(#[from] activepose_sim::SimError),

@@ -71,21 +71,18 @@ pub(crate) fn io(path: &Path) -> impl Fn(std::io::Error) -> TrainError + '_ {
     }
 }
 
+/// Writes `bytes` to `path` and syncs it (the files of a checkpoint's partial folder, which is
+/// renamed into place once they are all written).
 fn write_synced(path: &Path, bytes: &[u8]) -> Result<(), TrainError> {
     let mut file = fs::File::create(path).map_err(io(path))?;
     file.write_all(bytes).map_err(io(path))?;
     file.sync_all().map_err(io(path))
 }
 
-/// Writes `bytes` to `path` atomically (a synced temporary file renamed over it).
+/// Writes `bytes` to `path` atomically (a synced temporary file renamed over it: the writer
+/// of every output folder, [`activepose_eval::output::write_atomically`]).
 pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), TrainError> {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
-    let partial = path.with_file_name(format!(".{name}.partial"));
-    write_synced(&partial, bytes)?;
-    fs::rename(&partial, path).map_err(io(path))
+    activepose_eval::output::write_atomically(path, bytes).map_err(io(path))
 }
 
 /// The directory name of iteration `iteration`'s checkpoint.
