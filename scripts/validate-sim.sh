@@ -42,10 +42,12 @@ header() {
   echo "(lost joints left out, their share in the last column; see docs/metrics.md). Fixed cameras never"
   echo "move or turn. Absolute numbers are this simulator's, not Unreal Engine's; what must hold is the"
   echo "direction of each comparison. Each figure is shown *before* and *after* issue 18: the same run with"
-  echo "\`--detector-model crowd-pose-v2\` (issue 12's detector, of crowd_pose_v2, whose episodes it reproduces"
-  echo "bit for bit) and with the default detector of crowd_pose_v3, refitted to the corrected evidence: a"
-  echo "heavy tail of confident wrong guesses for visible joints with a narrower Gaussian core, and a"
-  echo "shallower miss curve by person height (docs/detector-model.md)."
+  echo "\`--detector-model crowd-pose-v2\` (issue 12's detector model, of crowd_pose_v2) and with the default"
+  echo "detector of crowd_pose_v3, refitted to the corrected evidence: a heavy tail of confident wrong"
+  echo "guesses for visible joints with a narrower Gaussian core, and a shallower miss curve by person"
+  echo "height (docs/detector-model.md). Both columns run in today's world (crowd_pose_v4: joints no person"
+  echo "could have are lost), and \`simulate\` runs its episodes through the environment, as \`eval\` does, so"
+  echo "an episode here is the one \`eval\` scores for the same seed."
   echo
   echo "## More fixed cameras, lower error (Blank, 6 people)"
   echo
@@ -55,10 +57,12 @@ header() {
   echo "## More people, more occlusion, higher error (Blank, 3 and 4 fixed cameras)"
   echo
   echo "MPJPE leaves lost joints out. Three fixed cameras often see a joint from only two views, and"
-  echo "when one of the two is fooled (a confident guess on an occluder) the joint can land metres"
-  echo "off, so their MPJPE is heavy-tailed and moves with the seeds (next table): success rate,"
-  echo "PCK3D and the lost-joint share are the steady measures there. Four cameras seldom lose the"
-  echo "target, and their MPJPE shows the error that occlusion adds."
+  echo "when one of the two is fooled (a confident guess on an occluder) the joint can land far off."
+  echo "Before crowd_pose_v4 such joints, metres away from where any person could stand, made the"
+  echo "3-camera MPJPE heavy-tailed and seed-dependent (this report as of commit f07a9db shows it at"
+  echo "7 people); they are lost now, which the lost-joint share counts, and the MPJPE"
+  echo "is steady across seeds (next table). Four cameras seldom lose the target, and their MPJPE shows"
+  echo "the error that occlusion adds."
   echo
   header "people, 3 cameras"
   for h in 1 3 5 7; do row "$h" --scene blank --cams 3 --humans "$h"; done

@@ -12,6 +12,7 @@ mod errors;
 mod eval;
 mod metrics;
 mod policy;
+mod recording;
 mod vector;
 
 use std::time::Instant;
@@ -184,6 +185,7 @@ fn _activepose(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(metrics::frame_metrics, m)?)?;
     m.add_function(wrap_pyfunction!(eval::evaluate_json, m)?)?;
     m.add_function(wrap_pyfunction!(eval::evaluate_toml, m)?)?;
+    m.add_function(wrap_pyfunction!(recording::read_recording, m)?)?;
     m.add("ActivePoseError", py.get_type::<errors::ActivePoseError>())?;
     m.add("EnvError", py.get_type::<errors::EnvError>())?;
     m.add(

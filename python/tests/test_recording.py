@@ -70,7 +70,16 @@ def test_reads_the_committed_tiny_recording():
 def test_a_file_of_another_format_is_refused(tmp_path):
     bad = tmp_path / "bad.json"
     bad.write_text(json.dumps({"format": "activepose-recording/0", "episodes": []}))
-    with pytest.raises(ValueError, match=r"format 'activepose-recording/0', expected 'activepose-recording/1'"):
+    with pytest.raises(ValueError, match=r"bad.json: format: `activepose-recording/0` is not a recording format"):
+        activepose.read_recording(bad)
+
+
+def test_a_bad_field_is_named_by_the_rust_reader(tmp_path):
+    raw = json.loads(TINY.read_text())
+    raw["episodes"][1]["steps"][2]["ctcr"] = [0.5]
+    bad = tmp_path / "short.json"
+    bad.write_text(json.dumps(raw))
+    with pytest.raises(ValueError, match=r"episodes\[1\]\.steps\[2\]\.ctcr: has 1 entries, expected 2"):
         activepose.read_recording(bad)
 
 
@@ -88,32 +97,26 @@ def test_reads_a_fresh_recording_of_the_cli(tmp_path):
     check(out, episodes=1, steps=4, cameras=3, humans=3)
 
 
-def test_the_python_build_replays_the_clis_crowd_and_cameras_bit_for_bit():
+def test_the_python_build_replays_the_clis_episode_bit_for_bit():
     """`data/fixed_urban_street.json` is `activepose simulate --scene urban_street --cams 3
     --humans 3 --policy fixed --episodes 1 --steps 6 --seed 4 --record ...`: a separately
-    compiled binary. Replaying its episode seed and actions through an env snapshot puts
-    every person's joints and every camera exactly where the CLI recorded them (the
-    detections differ: the env's reset draws its first observation from the detector's
-    stream, the CLI's world does not). Like the simulator's golden digest, this holds on one
-    machine kind (libm may round differently elsewhere)."""
+    compiled binary. `simulate` runs its episodes through the env, so an env of the recorded
+    world, reset with the episode's seed and stepped with the recorded actions, puts every
+    person's joints and every camera exactly where the CLI recorded them, and triangulates
+    the same estimate from the same detections. Like the simulator's golden digest, this
+    holds on one machine kind (libm may round differently elsewhere)."""
     path = DATA / "fixed_urban_street.json"
     recording = activepose.read_recording(path)
     episode = recording.episodes[0]
     config = {"world": recording.world, "max_episode_steps": 1000, "lost_patience": 1000}
     env = activepose.RawEnv(recording.scene, json.dumps(config), episode.seed)
-    snapshot = json.loads(env.snapshot_json())
-    for k in range(1, episode.steps + 1):
-        snapshot.update(
-            started=True,
-            episode_seed=episode.seed,
-            humans=recording.world["humans"],
-            placement=recording.world["placement"],
-            actions=episode.actions[:k].ravel().tolist(),
-        )
-        result = env.restore_json(json.dumps(snapshot))
-        assert env.steps == k
-        np.testing.assert_array_equal(env.people(), episode.people[k - 1])
-        np.testing.assert_array_equal(result.target_truth, episode.people[k - 1][0])
+    env.reset(seed=episode.seed)
+    for k in range(episode.steps):
+        result = env.step(episode.actions[k].tolist())
+        assert env.steps == k + 1
+        np.testing.assert_array_equal(env.people(), episode.people[k])
+        np.testing.assert_array_equal(result.target_truth, episode.people[k][0])
+        np.testing.assert_array_equal(result.target_estimate, episode.target_estimate[k].astype(np.float32))
         _, r, t = env.cameras()
-        np.testing.assert_array_equal(r, episode.R[k - 1].astype(np.float32))
-        np.testing.assert_array_equal(t, episode.t[k - 1].astype(np.float32))
+        np.testing.assert_array_equal(r, episode.R[k].astype(np.float32))
+        np.testing.assert_array_equal(t, episode.t[k].astype(np.float32))

@@ -1,15 +1,13 @@
 //! `activepose bench`: speed of the core computations, measured here and now.
 
-use std::collections::BTreeMap;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
-use activepose_pose::ctcr::{TriangulationGame, ctcr};
-use activepose_pose::reward::RewardConfig;
-use activepose_pose::shapley::{SamplingConfig, ShapleyMethod};
-use activepose_pose::synthetic::{SyntheticNoise, SyntheticScene, ring_scene};
-use activepose_pose::triangulation::{DltSolver, TriangulationConfig, triangulate};
+use activepose_eval::plots;
+use activepose_pose::bench::{CoreReport, CoreSettings, core_report};
+use activepose_pose::shapley::ShapleyMethod;
+use activepose_sim::bench::sim_report;
+use activepose_sim::reward_bench::{GameSource, TeamReport, team_report};
 use activepose_sim::world::MAX_CAMERAS;
-use anyhow::ensure;
 use clap::{Subcommand, ValueEnum};
 use serde::Serialize;
 
@@ -73,20 +71,6 @@ pub struct CtcrArgs {
     /// curve per estimator) as `ctcr_error_vs_time.png` and `.svg` in this folder.
     #[arg(long)]
     pub figure: Option<std::path::PathBuf>,
-}
-
-#[derive(Debug, Serialize)]
-struct CtcrTeamReport {
-    cameras: usize,
-    reference: CtcrReferenceReport,
-    estimators: Vec<activepose_sim::reward_bench::Measurement>,
-}
-
-#[derive(Debug, Serialize)]
-struct CtcrReferenceReport {
-    method: String,
-    us_per_game: f64,
-    relative_rmse: f64,
 }
 
 /// Options of `bench step`.
@@ -180,18 +164,6 @@ pub struct SimArgs {
     pub shapley: Option<String>,
 }
 
-#[derive(Debug, Serialize)]
-struct SimReport {
-    scene: String,
-    /// The CTCR method of every measurement.
-    shapley: ShapleyMethod,
-    /// One thread, 5 cameras, 7 people, random actions, full perception, triangulation and
-    /// exact CTCR.
-    env_steps_per_s: f64,
-    /// `table[cameras][humans]`: environment steps per second.
-    table: BTreeMap<usize, BTreeMap<usize, f64>>,
-}
-
 /// Options of `bench core`.
 #[derive(Debug, clap::Args)]
 pub struct CoreArgs {
@@ -225,32 +197,6 @@ pub enum TableStyle {
     Plain,
     /// A Markdown table.
     Markdown,
-}
-
-#[derive(Debug, Serialize)]
-struct SampledPoint {
-    orders: usize,
-    us: f64,
-    /// `max_i |ctcr_i - exact_i| / max_i |exact_i|`.
-    max_rel_error: f64,
-}
-
-#[derive(Debug, Serialize)]
-struct SampledReport {
-    exact_us: f64,
-    budgets: Vec<SampledPoint>,
-    /// Fewest measured orders whose error is at most 1 %, if any.
-    orders_for_1_percent: Option<usize>,
-}
-
-#[derive(Debug, Serialize)]
-struct CoreReport {
-    scene: String,
-    triangulate_14j_5views_us: f64,
-    triangulate_14j_5views_ransac_us: f64,
-    ctcr_exact_us: BTreeMap<usize, f64>,
-    ctcr_exact_linear_ls_us: BTreeMap<usize, f64>,
-    ctcr_sampled: BTreeMap<usize, SampledReport>,
 }
 
 /// Runs the command.
@@ -303,35 +249,15 @@ fn run_step(args: &StepArgs) -> anyhow::Result<()> {
     );
     println!("| stage | here | the paper |");
     println!("|---|---:|---:|");
-    let rows = [
-        (
-            "detector model (the paper's human detection + 2D pose)",
-            t.detection_ms,
-            "20.05 + 31.16",
-        ),
-        ("ReID", t.reid_ms, "28.88"),
-        ("triangulation", t.triangulation_ms, "1.43"),
-        (
-            "observation processing (observations, state, masks, shaped terms, infos)",
-            t.env_ms,
-            "3.97",
-        ),
-        ("policy inference, every agent", t.policy_ms, "40.76"),
-        (
-            "camera moves and the crowd's walk (simulator only)",
-            t.motion_ms,
-            "-",
-        ),
-        (
-            "reward: every coalition and CTCR (training only)",
-            t.reward_ms,
-            "-",
-        ),
-    ];
+    let rows = t.stages();
     for (stage, ms, paper) in rows {
         println!("| {stage} | {ms:.3} | {paper} |");
     }
-    println!("| **total** | **{:.3}** | **126.25** |", t.total_ms);
+    println!(
+        "| **total** | **{:.3}** | **{}** |",
+        t.total_ms,
+        activepose_train::step_timing::PAPER_TOTAL_MS
+    );
     Ok(())
 }
 
@@ -385,40 +311,6 @@ fn run_train(args: &TrainArgs) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// Median time of one call of `f`, microseconds: batches sized to about a tenth of
-/// `min_time`, at least five batches.
-fn time_us(min_time: Duration, mut f: impl FnMut()) -> f64 {
-    f();
-    let start = Instant::now();
-    f();
-    let once = start.elapsed().max(Duration::from_nanos(20));
-    let per_batch = ((min_time / 10).as_secs_f64() / once.as_secs_f64()).clamp(1.0, 1e7) as usize;
-    let mut samples = Vec::new();
-    let started = Instant::now();
-    while samples.len() < 5 || started.elapsed() < min_time {
-        let batch = Instant::now();
-        for _ in 0..per_batch {
-            f();
-        }
-        samples.push(batch.elapsed().as_secs_f64() * 1e6 / per_batch as f64);
-    }
-    samples.sort_by(f64::total_cmp);
-    samples[samples.len() / 2]
-}
-
-fn scene(cameras: usize, seed: u64) -> SyntheticScene {
-    ring_scene(cameras, 4.0, SyntheticNoise::default(), seed)
-}
-
-fn game(scene: &SyntheticScene) -> anyhow::Result<TriangulationGame> {
-    Ok(TriangulationGame::new(
-        &scene.views(),
-        &scene.truth,
-        &TriangulationConfig::default(),
-        &RewardConfig::default(),
-    )?)
-}
-
 fn run_core(args: &CoreArgs) -> anyhow::Result<()> {
     flags::check_range("exact-cameras", args.exact_cameras.iter().copied(), 2..=24)?;
     flags::check_range(
@@ -427,110 +319,13 @@ fn run_core(args: &CoreArgs) -> anyhow::Result<()> {
         2..=24,
     )?;
     flags::check_at_least("orders", args.orders.iter().copied(), 1)?;
-    let min_time = Duration::from_millis(args.min_time_ms);
-    let five = scene(5, args.seed);
-    let five_views = five.views();
-    let plain = TriangulationConfig::default();
-    let ransac = TriangulationConfig::with_ransac();
-    let triangulate_us = time_us(min_time, || {
-        std::hint::black_box(triangulate(std::hint::black_box(&five_views), &plain).ok());
-    });
-    let triangulate_ransac_us = time_us(min_time, || {
-        std::hint::black_box(triangulate(std::hint::black_box(&five_views), &ransac).ok());
-    });
-
-    let linear_ls = TriangulationConfig {
-        solver: DltSolver::LinearLeastSquares,
-        ..plain
-    };
-    let mut ctcr_exact_us = BTreeMap::new();
-    let mut ctcr_exact_linear_ls_us = BTreeMap::new();
-    for &cameras in &args.exact_cameras {
-        let scene = scene(cameras, args.seed);
-        let views = scene.views();
-        for (config, table) in [
-            (&plain, &mut ctcr_exact_us),
-            (&linear_ls, &mut ctcr_exact_linear_ls_us),
-        ] {
-            let mut game =
-                TriangulationGame::new(&views, &scene.truth, config, &RewardConfig::default())?;
-            let result = ctcr(&mut game, &ShapleyMethod::Exact)?;
-            ensure!(
-                (result.shapley.iter().sum::<f64>() - result.team_reward).abs() < 1e-9,
-                "exact CTCR lost efficiency"
-            );
-            // Per step: load the step's views, then score every camera.
-            let us = time_us(min_time, || {
-                game.load(&views, &scene.truth, config)
-                    .expect("valid scene");
-                std::hint::black_box(ctcr(&mut game, &ShapleyMethod::Exact).expect("valid game"));
-            });
-            table.insert(cameras, us);
-        }
-    }
-
-    let mut ctcr_sampled = BTreeMap::new();
-    for &cameras in &args.sampled_cameras {
-        let scene = scene(cameras, args.seed);
-        let views = scene.views();
-        let mut game = game(&scene)?;
-        let started = Instant::now();
-        let exact = ctcr(&mut game, &ShapleyMethod::Exact)?;
-        let exact_us = started.elapsed().as_secs_f64() * 1e6;
-        let scale = exact.ctcr.iter().map(|c| c.abs()).fold(0.0, f64::max);
-        let mut budgets = Vec::new();
-        for &orders in &args.orders {
-            let sampling = SamplingConfig {
-                min_orders: orders,
-                max_orders: orders,
-                tolerance: 0.0,
-                seed: args.seed,
-            };
-            let method = ShapleyMethod::Sampled(sampling);
-            let estimate = ctcr(&mut game, &method)?;
-            let max_rel_error = estimate
-                .ctcr
-                .iter()
-                .zip(&exact.ctcr)
-                .map(|(a, b)| (a - b).abs())
-                .fold(0.0, f64::max)
-                / scale;
-            let us = time_us(min_time, || {
-                game.load(&views, &scene.truth, &plain)
-                    .expect("valid scene");
-                std::hint::black_box(ctcr(&mut game, &method).expect("valid game"));
-            });
-            budgets.push(SampledPoint {
-                orders,
-                us,
-                max_rel_error,
-            });
-        }
-        let orders_for_1_percent = budgets
-            .iter()
-            .find(|b| b.max_rel_error <= 0.01)
-            .map(|b| b.orders);
-        ctcr_sampled.insert(
-            cameras,
-            SampledReport {
-                exact_us,
-                budgets,
-                orders_for_1_percent,
-            },
-        );
-    }
-
-    let report = CoreReport {
-        scene: format!(
-            "activepose_pose::synthetic::ring_scene(n, 4.0 m, SyntheticNoise::default(), seed {}): 14 joints, 2 px noise, 10% dropped, 5% outliers",
-            args.seed
-        ),
-        triangulate_14j_5views_us: triangulate_us,
-        triangulate_14j_5views_ransac_us: triangulate_ransac_us,
-        ctcr_exact_us,
-        ctcr_exact_linear_ls_us,
-        ctcr_sampled,
-    };
+    let report = core_report(&CoreSettings {
+        exact_cameras: args.exact_cameras.clone(),
+        sampled_cameras: args.sampled_cameras.clone(),
+        orders: args.orders.clone(),
+        min_time: Duration::from_millis(args.min_time_ms),
+        seed: args.seed,
+    })?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
@@ -540,9 +335,6 @@ fn run_core(args: &CoreArgs) -> anyhow::Result<()> {
 }
 
 fn run_ctcr(args: &CtcrArgs) -> anyhow::Result<()> {
-    use activepose_sim::reward_bench::{
-        GameSource, measure, reference_ctcr, reward_games, standard_estimators,
-    };
     flags::check_range("cameras", args.cameras.iter().copied(), 4..=MAX_CAMERAS)?;
     flags::check_range("humans", [args.humans], 1..=7)?;
     flags::check_range("games", [args.games], 1..=100_000)?;
@@ -556,21 +348,7 @@ fn run_ctcr(args: &CtcrArgs) -> anyhow::Result<()> {
             seed: args.seed,
             ..GameSource::default()
         };
-        let mut games = reward_games(&scene, &source)?;
-        let reference = reference_ctcr(&mut games, args.reference_orders)?;
-        let estimators = standard_estimators()
-            .iter()
-            .map(|estimator| measure(&mut games, &reference, estimator, args.repeats))
-            .collect::<Result<Vec<_>, _>>()?;
-        let team = CtcrTeamReport {
-            cameras,
-            reference: CtcrReferenceReport {
-                method: reference.method.clone(),
-                us_per_game: reference.us_per_game,
-                relative_rmse: reference.relative_rmse,
-            },
-            estimators,
-        };
+        let team = team_report(&scene, &source, args.reference_orders, args.repeats)?;
         if !args.json {
             print_ctcr_team(&team, args, &scene.config.name);
         }
@@ -581,39 +359,15 @@ fn run_ctcr(args: &CtcrArgs) -> anyhow::Result<()> {
     }
     if let Some(dir) = &args.figure {
         std::fs::create_dir_all(dir)?;
-        let panels: Vec<_> = teams.iter().map(error_against_time).collect();
-        for file in activepose_eval::plots::write_curves(dir, "ctcr_error_vs_time", &panels)? {
+        let panels: Vec<_> = teams.iter().map(plots::error_against_time).collect();
+        for file in plots::write_curves(dir, "ctcr_error_vs_time", &panels)? {
             eprintln!("wrote {}", file.display());
         }
     }
     Ok(())
 }
 
-/// One team size's estimators as curves of log10 relative RMSE (%) against log10 time per
-/// step (us), budgets in increasing order.
-fn error_against_time(team: &CtcrTeamReport) -> activepose_eval::plots::CurvePanel {
-    let mut curves: Vec<activepose_eval::plots::Curve> = Vec::new();
-    for m in &team.estimators {
-        let point = (m.us_per_step.log10(), (100.0 * m.relative_rmse).log10());
-        match curves.iter_mut().find(|c| c.name == m.family) {
-            Some(curve) => curve.points.push(point),
-            None => curves.push(activepose_eval::plots::Curve {
-                name: m.family.clone(),
-                points: vec![point],
-                band: Vec::new(),
-            }),
-        }
-    }
-    activepose_eval::plots::CurvePanel {
-        title: format!("{} cameras ({})", team.cameras, team.reference.method),
-        x_title: "time per step, log10 us".into(),
-        y_title: "relative RMSE, log10 %".into(),
-        curves,
-        y_cap: None,
-    }
-}
-
-fn print_ctcr_team(team: &CtcrTeamReport, args: &CtcrArgs, scene: &str) {
+fn print_ctcr_team(team: &TeamReport, args: &CtcrArgs, scene: &str) {
     println!(
         "{} cameras, {} people, {scene}: {} reward games of random flight (seed {}), {} estimate(s) each",
         team.cameras, args.humans, args.games, args.seed, args.repeats
@@ -644,38 +398,6 @@ fn print_ctcr_team(team: &CtcrTeamReport, args: &CtcrArgs, scene: &str) {
     println!();
 }
 
-/// Steps per second of a world with `cameras` and `humans` under random actions.
-fn sim_steps_per_s(
-    scene: &std::sync::Arc<activepose_sim::scene::Scene>,
-    cameras: usize,
-    humans: usize,
-    shapley: ShapleyMethod,
-    min_time: Duration,
-) -> anyhow::Result<f64> {
-    use activepose_sim::world::{World, WorldConfig};
-    use rand::{RngExt, SeedableRng};
-    let config = WorldConfig {
-        cameras,
-        humans,
-        shapley,
-        ..WorldConfig::default()
-    };
-    let mut world = World::new(scene.clone(), config, 0)?;
-    let mut rng = rand_chacha::ChaCha8Rng::seed_from_u64(1);
-    let mut episode = 0;
-    let us = time_us(min_time, || {
-        if world.steps() >= 500 {
-            episode += 1;
-            world.reset(episode).expect("the crowd fits");
-        }
-        let actions: Vec<Vec<usize>> = (0..cameras)
-            .map(|_| (0..3).map(|_| rng.random_range(0..3)).collect())
-            .collect();
-        std::hint::black_box(world.step(&actions).expect("valid actions"));
-    });
-    Ok(1e6 / us)
-}
-
 /// A `--shapley` value: a TOML value of `env.world.shapley`.
 fn shapley_method(text: &str) -> anyhow::Result<ShapleyMethod> {
     #[derive(serde::Deserialize)]
@@ -700,24 +422,7 @@ fn run_sim(args: &SimArgs) -> anyhow::Result<()> {
         Some(text) => shapley_method(text)?,
         None => ShapleyMethod::default(),
     };
-    let env_steps_per_s = sim_steps_per_s(&scene, 5, 7, shapley, min_time)?;
-    let mut table = BTreeMap::new();
-    for &cameras in &args.cameras {
-        let mut row = BTreeMap::new();
-        for &humans in &args.humans {
-            row.insert(
-                humans,
-                sim_steps_per_s(&scene, cameras, humans, shapley, min_time)?,
-            );
-        }
-        table.insert(cameras, row);
-    }
-    let report = SimReport {
-        scene: scene.config.name.clone(),
-        shapley,
-        env_steps_per_s,
-        table,
-    };
+    let report = sim_report(&scene, &args.cameras, &args.humans, shapley, min_time)?;
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
@@ -738,46 +443,7 @@ fn run_sim(args: &SimArgs) -> anyhow::Result<()> {
 }
 
 fn print_table(report: &CoreReport, style: TableStyle) {
-    let mut rows: Vec<[String; 3]> = vec![
-        [
-            "triangulate, 14 joints, 5 views (DLT)".into(),
-            format!("{:.2}", report.triangulate_14j_5views_us),
-            String::new(),
-        ],
-        [
-            "triangulate, 14 joints, 5 views (RANSAC)".into(),
-            format!("{:.2}", report.triangulate_14j_5views_ransac_us),
-            String::new(),
-        ],
-    ];
-    for (n, us) in &report.ctcr_exact_us {
-        rows.push([
-            format!("CTCR exact, {n} cameras"),
-            format!("{us:.2}"),
-            String::new(),
-        ]);
-        if let Some(fast) = report.ctcr_exact_linear_ls_us.get(n) {
-            rows.push([
-                format!("CTCR exact, {n} cameras, linear-LS DLT"),
-                format!("{fast:.2}"),
-                String::new(),
-            ]);
-        }
-    }
-    for (n, sampled) in &report.ctcr_sampled {
-        rows.push([
-            format!("CTCR exact, {n} cameras (reference, one run)"),
-            format!("{:.0}", sampled.exact_us),
-            String::new(),
-        ]);
-        for point in &sampled.budgets {
-            rows.push([
-                format!("CTCR sampled, {n} cameras, {} orders", point.orders),
-                format!("{:.2}", point.us),
-                format!("{:.2} %", 100.0 * point.max_rel_error),
-            ]);
-        }
-    }
+    let rows = report.rows();
     let header = ["measurement (one thread)", "us per step", "max rel. error"];
     match style {
         TableStyle::Markdown => {

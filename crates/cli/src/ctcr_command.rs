@@ -8,9 +8,10 @@ use activepose_pose::triangulation::triangulate;
 use clap::ValueEnum;
 use serde::Serialize;
 
-use crate::input::{self, InputError};
+use crate::input::InputError;
 use crate::output;
 use crate::triangulate_command::{IoArgs, TriangulationArgs};
+use activepose_formats::multiview;
 
 /// Help text of the command (`--help`): what it reads and writes.
 pub const LONG_ABOUT: &str = r#"Score every camera: the team reward r(N) of all cameras, each camera's Shapley value phi
@@ -79,7 +80,7 @@ struct Output {
 /// # Errors
 /// Bad input or flags ([`InputError`]) and output failures.
 pub fn run(args: &Args) -> anyhow::Result<()> {
-    let input = input::read(&args.io.input)?;
+    let input = multiview::read(&args.io.input)?;
     let flag_error = |message: String| InputError {
         location: "flags".into(),
         message,

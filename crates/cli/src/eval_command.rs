@@ -4,14 +4,13 @@ use std::path::PathBuf;
 
 use activepose_eval::output::{SweepFiles, write_sweep};
 use activepose_eval::{
-    EpisodeRow, EvalConfig, EvalError, PolicyLoader, Rank, Team, best_and_worst, replay_episode,
-    run_sweep,
+    EpisodeRow, EvalConfig, EvalError, PolicyLoader, best_and_worst, record_episode,
+    recording_name, run_sweep,
 };
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::input::InputError;
-use crate::recording::{EpisodeRecord, Recording, StepRecord};
 
 /// Run every method x scene x team x people x seed of a sweep (episodes in parallel) and write
 /// `episodes.csv`, `summary.csv`, `summary.md`, `histograms.csv`, the figures (PNG and SVG),
@@ -101,7 +100,7 @@ fn brief_table(summary: &[activepose_eval::SummaryRow], config: &EvalConfig) -> 
 /// A bad config (exit 2) or a failure writing the outputs.
 pub fn run(args: &Args) -> anyhow::Result<()> {
     let name = args.config.display().to_string();
-    let text = crate::input::read_text(&args.config, false)?;
+    let text = activepose_formats::read_text(&args.config)?;
     let config = EvalConfig::from_toml(&text, &name).map_err(|e| InputError {
         location: name.clone(),
         message: e.to_string(),
@@ -157,33 +156,6 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     Ok(())
 }
 
-/// The file name of a kept recording (without `.json`): lower-case letters, digits and `-`.
-fn recording_name(rank: Rank, row: &EpisodeRow) -> String {
-    let slug = |text: &str| {
-        let mut out = String::new();
-        for c in text.chars() {
-            if c.is_ascii_alphanumeric() {
-                out.push(c.to_ascii_lowercase());
-            } else if !out.ends_with('-') {
-                out.push('-');
-            }
-        }
-        out.trim_matches('-').to_owned()
-    };
-    let team = match row.team {
-        Team::Formation(n) => format!("{n}cams"),
-        Team::Topology(_) => row.team.label(),
-    };
-    format!(
-        "{}-{}-{}-{team}-{}h-seed{}",
-        slug(row.method.name()),
-        rank.key(),
-        slug(&row.scene),
-        row.humans,
-        row.seed
-    )
-}
-
 /// Runs each method's `--keep-recordings` best and worst episodes again with a recorder and
 /// writes their recordings; returns how many.
 fn keep_recordings(
@@ -200,101 +172,10 @@ fn keep_recordings(
     let folder = args.out.join("recordings");
     std::fs::create_dir_all(&folder).with_context(|| format!("creating {}", folder.display()))?;
     for (rank, row) in &chosen {
-        let mut recording: Option<Recording> = None;
-        let mut failure = None;
-        let replayed = replay_episode(config, Some(loader), row, &mut |step| {
-            if failure.is_some() {
-                return;
-            }
-            if recording.is_none() {
-                match Recording::new(step.world, command.to_owned(), row.method.name().to_owned()) {
-                    Ok(mut fresh) => {
-                        fresh.episodes.push(EpisodeRecord {
-                            seed: row.seed,
-                            steps: Vec::new(),
-                        });
-                        recording = Some(fresh);
-                    }
-                    Err(e) => {
-                        failure = Some(e);
-                        return;
-                    }
-                }
-            }
-            if let Some(episode) = recording.as_mut().and_then(|r| r.episodes.last_mut()) {
-                episode.steps.push(StepRecord::new(
-                    step.world,
-                    step.report,
-                    step.actions,
-                    step.rewards.iter().map(|&r| f64::from(r)).collect(),
-                    step.scored_estimate,
-                    step.predicted_target.clone(),
-                ));
-            }
-        })
-        .with_context(|| format!("running {} seed {} again", row.method.name(), row.seed))?;
-        if let Some(e) = failure {
-            return Err(e);
-        }
-        // Episodes are seeded, so the replay is the sweep's episode; a difference would file
-        // another episode under this one's rank.
-        anyhow::ensure!(
-            replayed.steps == row.steps && replayed.mpjpe_mm.to_bits() == row.mpjpe_mm.to_bits(),
-            "{} seed {} ran differently again ({} steps, MPJPE {} mm, against {} steps, {} mm in the sweep): the episode is not reproducible",
-            row.method.name(),
-            row.seed,
-            replayed.steps,
-            replayed.mpjpe_mm,
-            row.steps,
-            row.mpjpe_mm
-        );
-        let recording = recording.context("the episode ran no step")?;
+        let recording = record_episode(config, Some(loader), row, command)
+            .with_context(|| format!("running {} seed {} again", row.method.name(), row.seed))?;
         let path = folder.join(format!("{}.json", recording_name(*rank, row)));
-        crate::output::write_json_compact(&recording, &path)?;
+        crate::output::write_atomically(&path, recording.to_json()?)?;
     }
     Ok(chosen.len())
-}
-
-#[cfg(test)]
-mod tests {
-    use super::*;
-    use activepose_eval::Method;
-    use activepose_eval::behaviour::BehaviourHistograms;
-
-    #[test]
-    fn kept_recordings_have_plain_file_names() {
-        let row = EpisodeRow {
-            method: Method::FixedRansacTs,
-            scene: "school_gym".into(),
-            team: Team::Formation(5),
-            cameras: 5,
-            humans: 6,
-            seed: 3,
-            steps: 10,
-            mpjpe_mm: 50.0,
-            success_rate_200mm: 1.0,
-            pck3d_150mm: 1.0,
-            lost_joint_ratio: 0.0,
-            min_camera_human_distance_m: 2.0,
-            team_reward_mean: 0.5,
-            behaviour: BehaviourHistograms::default(),
-        };
-        assert_eq!(
-            recording_name(Rank::Worst, &row),
-            "fixed-ransac-ts-worst-school-gym-5cams-6h-seed3"
-        );
-        let learned = EpisodeRow {
-            method: Method::Learned {
-                name: "MAPPO+CTCR (ours)".into(),
-                checkpoint: "x".into(),
-                ransac: false,
-            },
-            team: Team::Topology(activepose_sim::drone::Topology::Octagon8),
-            ..row
-        };
-        assert_eq!(
-            recording_name(Rank::Best, &learned),
-            "mappo-ctcr-ours-best-school-gym-octagon8-6h-seed3"
-        );
-    }
 }

@@ -74,9 +74,43 @@ pub fn scene(value: &str) -> Result<Scene, InputError> {
     })
 }
 
+/// A flag value naming a variant of `T` by its serde name, `-` for `_` (`two-rings6` for
+/// `Topology::TwoRings6`): a clap value parser for the crates' own enums.
+///
+/// # Errors
+/// The serde message, which lists the names `T` accepts.
+pub fn serde_name<T: serde::de::DeserializeOwned>(value: &str) -> Result<T, String> {
+    serde_json::from_value(serde_json::Value::String(value.replace('-', "_")))
+        .map_err(|e| e.to_string().replace('_', "-"))
+}
+
+/// The flag name of `value`, a variant of one of the crates' enums: its serde name, `_`
+/// written `-`.
+pub fn flag_name(value: &impl serde::Serialize) -> String {
+    serde_json::to_value(value)
+        .ok()
+        .and_then(|v| v.as_str().map(|name| name.replace('_', "-")))
+        .unwrap_or_default()
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn enum_flags_are_serde_names_with_dashes() {
+        use activepose_sim::drone::Topology;
+        assert_eq!(
+            serde_name::<Topology>("two-rings6"),
+            Ok(Topology::TwoRings6)
+        );
+        let error = serde_name::<Topology>("ring9").unwrap_err();
+        assert!(
+            error.contains("ring9") && error.contains("three-rings24"),
+            "{error}"
+        );
+        assert_eq!(flag_name(&Topology::HighOuterRing16), "high-outer-ring16");
+    }
 
     #[test]
     fn errors_name_the_flag_the_value_and_the_range() {

@@ -11,13 +11,11 @@ mod eval_command;
 mod flags;
 mod input;
 mod output;
-mod recording;
 mod simulate_command;
 mod synth_command;
 mod train_command;
 mod triangulate_command;
 mod view_command;
-mod viewer;
 
 use std::process::ExitCode;
 

@@ -21,14 +21,6 @@ pub fn write_json(value: &impl Serialize, path: Option<&Path>) -> anyhow::Result
     }
 }
 
-/// Writes `value` to `path` as compact JSON (one line, no indentation), atomically as
-/// [`write_json`]: for large outputs such as recordings, a quarter of the pretty size.
-pub fn write_json_compact(value: &impl Serialize, path: &Path) -> anyhow::Result<()> {
-    let mut text = serde_json::to_string(value)?;
-    text.push('\n');
-    write_atomically(path, text)
-}
-
 /// Writes `content` to a temporary sibling of `path` and renames it into place, so an
 /// interrupted run never leaves a half-written file.
 pub fn write_atomically(path: &Path, content: impl AsRef<[u8]>) -> anyhow::Result<()> {

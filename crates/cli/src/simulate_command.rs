@@ -2,22 +2,18 @@
 
 use std::sync::Arc;
 
+use activepose_baselines::{Fixed, Policy, RandomMoves};
+use activepose_env::{CrowdPoseEnv, EnvConfig};
+use activepose_eval::{ObservedStep, run_policy};
+use activepose_formats::recording::{EpisodeRecord, Recording, StepRecord};
 use activepose_pose::metrics::{FrameMetrics, LostJoints, MetricAccumulator};
 use activepose_pose::triangulation::TriangulationConfig;
 use activepose_sim::drone::Topology;
-use activepose_sim::world::{AimSource, MAX_CAMERAS, Placement, World, WorldConfig};
-use clap::ValueEnum;
-use rand::{RngExt, SeedableRng};
-use rand_chacha::ChaCha8Rng;
+use activepose_sim::world::{AimSource, MAX_CAMERAS, Placement, WorldConfig};
+use activepose_train::policy::{ActionChoice, LearnedPolicy};
 use serde::Serialize;
 
-use crate::recording::{EpisodeRecord, Recording, StepRecord};
-
 use crate::calibrate_command::DetectorModel;
-use activepose_baselines::Policy;
-use activepose_env::{CrowdPoseEnv, EnvConfig};
-use activepose_train::policy::{ActionChoice, LearnedPolicy};
-
 use crate::flags;
 use crate::input::InputError;
 
@@ -39,11 +35,12 @@ pub struct Args {
     /// environment with its most likely actions.
     #[arg(long, default_value = "fixed")]
     pub policy: String,
-    /// Episodes to run (episode k is seeded with seed + k).
+    /// Episodes to run: episode k runs with seed + k, as `eval` runs its episodes (the
+    /// environment derives the world's seed from it), so a scripted episode here is the one
+    /// `eval` scores for the same seed and settings.
     #[arg(long, default_value_t = 2)]
     pub episodes: usize,
-    /// Steps per episode. Every episode runs them all: `simulate` steps the world itself, with
-    /// no early end on a lost target (`eval` applies the environment's episode rules).
+    /// Steps per episode. Every episode runs them all, with no early end on a lost target.
     #[arg(long, default_value_t = 500)]
     pub steps: usize,
     /// Seed of the first episode.
@@ -52,8 +49,8 @@ pub struct Args {
     /// A larger fixed topology of the paper (sets the camera count; `--cams`, if given, must
     /// match it): two-rings6, octagon8, double-octagon16, two-octagons16, high-outer-ring16,
     /// three-rings24.
-    #[arg(long, value_enum)]
-    pub topology: Option<TopologyArg>,
+    #[arg(long, value_parser = flags::serde_name::<Topology>)]
+    pub topology: Option<Topology>,
     /// Scale the fixed formation's distances from the area's centre (cameras re-aimed at it),
     /// in (0, 3].
     #[arg(long, default_value_t = 1.0)]
@@ -79,36 +76,6 @@ pub struct Args {
     /// With `--view`: how to show it.
     #[command(flatten)]
     pub viewer: crate::view_command::ViewerFlags,
-}
-
-/// `--topology` values.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum TopologyArg {
-    /// 6 cameras.
-    TwoRings6,
-    /// 8 cameras.
-    Octagon8,
-    /// 16 cameras.
-    DoubleOctagon16,
-    /// 16 cameras.
-    TwoOctagons16,
-    /// 16 cameras.
-    HighOuterRing16,
-    /// 24 cameras.
-    ThreeRings24,
-}
-
-impl TopologyArg {
-    fn topology(self) -> Topology {
-        match self {
-            TopologyArg::TwoRings6 => Topology::TwoRings6,
-            TopologyArg::Octagon8 => Topology::Octagon8,
-            TopologyArg::DoubleOctagon16 => Topology::DoubleOctagon16,
-            TopologyArg::TwoOctagons16 => Topology::TwoOctagons16,
-            TopologyArg::HighOuterRing16 => Topology::HighOuterRing16,
-            TopologyArg::ThreeRings24 => Topology::ThreeRings24,
-        }
-    }
 }
 
 /// `--policy` values.
@@ -153,87 +120,62 @@ struct Report {
     team_reward_mean: f64,
 }
 
-/// One step as driven: the actions taken, the world's report, and the policy's prediction of
-/// the target's centre after the step (learned policies only).
-struct Stepped {
-    actions: Vec<Vec<usize>>,
-    report: activepose_sim::world::StepReport,
-    predicted: Option<Vec<[f32; 2]>>,
-}
-
-/// What steps the world: scripted cameras on the world itself, or a learned policy through
-/// the environment (which builds its observations).
-enum Driver {
-    Scripted(Box<World>),
-    Learned {
-        env: Box<CrowdPoseEnv>,
-        policy: Box<LearnedPolicy>,
-        observations: Vec<Vec<f32>>,
-    },
-}
-
-impl Driver {
-    fn world(&self) -> &World {
-        match self {
-            Driver::Scripted(world) => world,
-            Driver::Learned { env, .. } => env.world(),
+/// The env the cameras fly in and their policy: a scripted policy in an env over this
+/// command's world, or a learned one in its checkpoint's env settings (padding, masking,
+/// reward) over this command's world. Episodes run whole, for every policy: `args.steps`
+/// steps, no early end on a lost target.
+fn flight(
+    scene: &Arc<activepose_sim::scene::Scene>,
+    choice: &PolicyArg,
+    args: &Args,
+    world: WorldConfig,
+) -> anyhow::Result<(CrowdPoseEnv, Box<dyn Policy>)> {
+    let new_env = |config: EnvConfig| {
+        let config = EnvConfig {
+            max_episode_steps: args.steps,
+            lost_patience: usize::MAX,
+            ..config
+        };
+        CrowdPoseEnv::new(scene.clone(), config, args.seed).map_err(|e| InputError {
+            location: "flags".into(),
+            message: e.to_string(),
+        })
+    };
+    let policy_error = |message: String| InputError {
+        location: "--policy".into(),
+        message,
+    };
+    Ok(match choice {
+        PolicyArg::Learned(path) => {
+            let learned = LearnedPolicy::load(path, &args.policy, ActionChoice::Greedy)
+                .map_err(|e| policy_error(e.to_string()))?;
+            let env = new_env(EnvConfig {
+                world: WorldConfig {
+                    aim: learned.info().env.world.aim,
+                    action_space: learned.info().env.world.action_space,
+                    ..world
+                },
+                ..learned.info().env.clone()
+            })?;
+            learned.check_fits(&env).map_err(policy_error)?;
+            (env, Box::new(learned))
         }
-    }
-
-    fn reset(&mut self, seed: u64) -> anyhow::Result<()> {
-        match self {
-            Driver::Scripted(world) => world.reset(seed)?,
-            Driver::Learned {
-                env,
-                policy,
-                observations,
-            } => {
-                *observations = env.reset(Some(seed), None)?.0;
-                policy.reset(seed);
-            }
+        PolicyArg::Random | PolicyArg::Fixed => {
+            // The baselines' policies, as `eval` flies them.
+            let policy: Box<dyn Policy> = if *choice == PolicyArg::Random {
+                Box::new(RandomMoves::default())
+            } else {
+                Box::new(Fixed)
+            };
+            let max_cameras = world.cameras.max(EnvConfig::default().max_cameras);
+            let env = new_env(EnvConfig {
+                world,
+                max_cameras,
+                ..EnvConfig::default()
+            })?;
+            (env, policy)
         }
-        Ok(())
-    }
-
-    /// Steps the world.
-    fn step(
-        &mut self,
-        choice: &PolicyArg,
-        cams: usize,
-        rng: &mut ChaCha8Rng,
-    ) -> anyhow::Result<Stepped> {
-        match self {
-            Driver::Scripted(world) => {
-                let actions: Vec<Vec<usize>> = (0..cams)
-                    .map(|_| match choice {
-                        PolicyArg::Random => (0..3).map(|_| rng.random_range(0..3)).collect(),
-                        _ => vec![1, 1, 1],
-                    })
-                    .collect();
-                let report = world.step(&actions)?;
-                Ok(Stepped {
-                    actions,
-                    report,
-                    predicted: None,
-                })
-            }
-            Driver::Learned {
-                env,
-                policy,
-                observations,
-            } => {
-                let actions = policy.act(env, observations);
-                let predicted = policy.predicted_target();
-                let (step, report) = env.step_with_report(&actions)?;
-                *observations = step.observations;
-                Ok(Stepped {
-                    actions,
-                    report,
-                    predicted,
-                })
-            }
-        }
-    }
+    })
 }
 
 /// Runs the command.
@@ -258,24 +200,15 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     } else {
         TriangulationConfig::default()
     };
-    let topology = args.topology.map(TopologyArg::topology);
-    let cams = match (args.topology, args.cams) {
+    let topology = args.topology;
+    let cams = match (topology, args.cams) {
         (None, cams) => cams.unwrap_or(5),
         (Some(topology), cams) => {
-            let size = topology.topology().cameras();
+            let size = topology.cameras();
             if let Some(cams) = cams.filter(|&cams| cams != size) {
-                let name = topology
-                    .to_possible_value()
-                    .map(|v| v.get_name().to_owned());
-                return Err(flags::out_of_range(
-                    "cams",
-                    cams,
-                    format_args!(
-                        "{size}, the size of --topology {}",
-                        name.unwrap_or_default()
-                    ),
-                )
-                .into());
+                let name = flags::flag_name(&topology);
+                let allowed = format_args!("{size}, the size of --topology {name}");
+                return Err(flags::out_of_range("cams", cams, allowed).into());
             }
             size
         }
@@ -296,53 +229,14 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         detector: args.detector_model.config(),
         ..WorldConfig::default()
     };
-    let flag_error = |e: &dyn std::fmt::Display| InputError {
-        location: "flags".into(),
-        message: e.to_string(),
-    };
-    let mut driver =
-        match &policy {
-            PolicyArg::Learned(path) => {
-                let learned = LearnedPolicy::load(path, &args.policy, ActionChoice::Greedy)
-                    .map_err(|e| InputError {
-                        location: "--policy".into(),
-                        message: e.to_string(),
-                    })?;
-                // The checkpoint's env settings (padding, masking, reward), this command's world;
-                // episodes run whole, as for scripted cameras.
-                let env_config = EnvConfig {
-                    world: WorldConfig {
-                        aim: learned.info().env.world.aim,
-                        action_space: learned.info().env.world.action_space,
-                        ..config
-                    },
-                    max_episode_steps: args.steps,
-                    lost_patience: usize::MAX,
-                    ..learned.info().env.clone()
-                };
-                let env =
-                    CrowdPoseEnv::new(scene, env_config, args.seed).map_err(|e| flag_error(&e))?;
-                learned.check_fits(&env).map_err(|e| InputError {
-                    location: "--policy".into(),
-                    message: e,
-                })?;
-                Driver::Learned {
-                    env: Box::new(env),
-                    policy: Box::new(learned),
-                    observations: Vec::new(),
-                }
-            }
-            _ => Driver::Scripted(Box::new(
-                World::new(scene, config, args.seed).map_err(|e| flag_error(&e))?,
-            )),
-        };
+    let (mut env, mut flown) = flight(&scene, &policy, args, config)?;
     let mut metrics = MetricAccumulator::default();
     let mut closest = f32::INFINITY;
     let mut reward_sum = 0.0;
     let mut frames = 0usize;
     let mut recording = if args.record.is_some() || args.view {
         Some(Recording::new(
-            driver.world(),
+            env.world(),
             std::env::args().collect::<Vec<_>>().join(" "),
             args.policy.clone(),
         )?)
@@ -351,48 +245,50 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     };
     for episode in 0..args.episodes {
         let seed = args.seed + episode as u64;
-        driver.reset(seed)?;
-        if let Some(recording) = &mut recording {
-            recording.episodes.push(EpisodeRecord {
-                seed,
-                steps: Vec::new(),
-            });
-        }
-        let mut policy_rng = ChaCha8Rng::seed_from_u64(seed);
-        policy_rng.set_stream(activepose_sim::streams::SIMULATE_MOVES);
-        for _ in 0..args.steps {
-            let Stepped {
-                actions,
-                report,
-                predicted,
-            } = driver.step(&policy, cams, &mut policy_rng)?;
-            if let Some(recording) = &mut recording {
-                // Scripted runs report CTCR as each camera's reward.
-                let record = StepRecord::new(
-                    driver.world(),
-                    &report,
-                    &actions,
+        let mut steps = Vec::new();
+        let mut frame_error = None;
+        let mut observe = |step: &ObservedStep<'_>| {
+            let report = step.report;
+            if recording.is_some() {
+                // Every run records CTCR as each camera's reward.
+                steps.push(StepRecord::new(
+                    step.world,
+                    report,
+                    step.actions,
                     report.ctcr.clone(),
                     &report.target_estimate,
-                    predicted,
-                );
-                if let Some(episode) = recording.episodes.last_mut() {
-                    episode.steps.push(record);
-                }
+                    step.predicted_target.clone(),
+                ));
             }
-            let frame = FrameMetrics::new(
+            match FrameMetrics::new(
                 &report.target_estimate,
                 &report.target_truth,
                 LostJoints::Exclude,
-            )?;
-            metrics.push(&frame);
+            ) {
+                Ok(frame) => metrics.push(&frame),
+                Err(e) => frame_error = Some(e),
+            }
             closest = closest.min(report.min_camera_human_distance_m);
             reward_sum += report.team_reward;
             frames += 1;
+        };
+        run_policy(
+            &mut env,
+            flown.as_mut(),
+            seed,
+            None,
+            None,
+            Some(&mut observe),
+        )?;
+        if let Some(e) = frame_error {
+            return Err(e.into());
+        }
+        if let Some(recording) = &mut recording {
+            recording.episodes.push(EpisodeRecord { seed, steps });
         }
     }
     if let (Some(recording), Some(path)) = (&recording, &args.record) {
-        crate::output::write_json_compact(recording, path)?;
+        crate::output::write_atomically(path, recording.to_json()?)?;
     }
     let viewer = match (&recording, args.view) {
         (Some(recording), true) => Some(recording),
@@ -405,7 +301,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         .find(|(t, _)| *t == 150.0)
         .map_or(0.0, |(_, v)| *v);
     let report = Report {
-        scene: driver.world().scene().config.name.clone(),
+        scene: env.world().scene().config.name.clone(),
         cams,
         humans: args.humans,
         policy: args.policy.clone(),

@@ -2,8 +2,10 @@
 
 use std::path::PathBuf;
 
-use crate::input::{InputError, RawCamera, RawInput, RawView};
+use crate::input::InputError;
 use crate::output;
+use activepose_formats::camera::CameraRecord as RawCamera;
+use activepose_formats::multiview::{RawInput, RawView};
 use activepose_pose::synthetic::{SyntheticNoise, ring_scene};
 
 /// Write a synthetic input file for `triangulate` and `ctcr`: a 1.75 m person standing at

@@ -48,7 +48,7 @@ pub struct Args {
 /// training (exit 1, the newest checkpoint intact).
 pub fn run(args: &Args) -> anyhow::Result<()> {
     let name = args.config.display().to_string();
-    let text = crate::input::read_text(&args.config, false)?;
+    let text = activepose_formats::read_text(&args.config)?;
     let mut config = TrainConfig::from_toml(&text, &name).map_err(|e| InputError {
         location: name.clone(),
         message: e.to_string(),

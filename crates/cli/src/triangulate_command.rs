@@ -112,7 +112,7 @@ struct Output {
 /// # Errors
 /// Bad input or flags ([`input::InputError`]) and output failures.
 pub fn run(args: &Args) -> anyhow::Result<()> {
-    let input = input::read(&args.io.input)?;
+    let input = activepose_formats::multiview::read(&args.io.input)?;
     let mut config = args.triangulation.config();
     if args.ransac {
         config.ransac = Some(RansacConfig {

@@ -3,7 +3,7 @@
 use std::path::PathBuf;
 
 use crate::input::InputError;
-use crate::recording::Recording;
+use activepose_formats::recording::Recording;
 
 /// Long help of `activepose view`.
 pub const LONG_ABOUT: &str = "Convert one episode of a recording (`activepose simulate --record FILE.json`, or `activepose eval --keep-recordings N`; format docs/recording.md) into Rerun data with a fixed layout and open it: a 3D view of the scene, cameras, people, the team's reconstruction and the policy's prediction; one image view per camera with its detections; plots of target MPJPE, team reward, each camera's CTCR and the closest camera-person distance; a timeline to scrub and play.
@@ -89,7 +89,7 @@ pub fn check_available() -> anyhow::Result<()> {
 /// (exit 2), a missing viewer binary, or a failure writing the file.
 pub fn run(args: &Args) -> anyhow::Result<()> {
     check_available()?;
-    let recording = crate::recording::read(&args.recording)?;
+    let recording = activepose_formats::recording::read(&args.recording)?;
     let episodes = recording.episodes.len();
     if args.episode >= episodes {
         return Err(InputError {
@@ -107,59 +107,21 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     show(&recording, args.episode, &args.viewer)
 }
 
-/// Converts episode `episode` of `recording` and shows it as `flags` say.
+/// Converts episode `episode` of `recording` and shows it as `flags` say
+/// ([`activepose_viewer::show`]).
 ///
 /// # Errors
-/// A build without the viewer, a missing viewer binary or display, or a failure writing the
-/// file.
+/// A missing viewer binary or display, or a failure writing the file.
 #[cfg(feature = "viewer")]
 pub fn show(recording: &Recording, episode: usize, flags: &ViewerFlags) -> anyhow::Result<()> {
-    use crate::viewer::{launch, rrd};
-    use rerun::blueprint::components::PlayState;
-
-    let opens = flags.web || flags.save.is_none();
-    // Find the viewer before converting, so that a missing one fails at once.
-    let rerun = if opens {
-        if !flags.web {
-            launch::check_display()?;
-        }
-        let rerun = launch::find(flags.rerun.as_deref())?;
-        launch::check_version(&rerun)?;
-        Some(rerun)
-    } else {
-        None
+    let options = activepose_viewer::ShowOptions {
+        save: flags.save.clone(),
+        web: flags.web,
+        web_port: flags.web_port,
+        at_end: flags.at_end,
+        rerun: flags.rerun.clone(),
     };
-    let (path, temporary) = match &flags.save {
-        Some(path) => (path.clone(), false),
-        None => (
-            std::env::temp_dir().join(format!("activepose-view-{}.rrd", std::process::id())),
-            true,
-        ),
-    };
-    let play = if flags.at_end {
-        PlayState::Following
-    } else {
-        PlayState::Paused
-    };
-    rrd::write(recording, episode, &path, play)?;
-    if !temporary {
-        println!("wrote {}", path.display());
-    }
-    let result = match rerun {
-        None => Ok(()),
-        Some(rerun) => launch::disable_analytics(&rerun).and_then(|()| {
-            if flags.web {
-                launch::serve_web(&rerun, &path, flags.web_port.unwrap_or(9090))
-            } else {
-                launch::open_native(&rerun, &path)
-            }
-        }),
-    };
-    if temporary {
-        // Best effort: the file is ours and no longer needed.
-        let _ = std::fs::remove_file(&path);
-    }
-    result
+    activepose_viewer::show(recording, episode, &options)
 }
 
 /// Without the `viewer` feature: the error of [`check_available`].

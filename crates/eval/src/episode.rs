@@ -4,7 +4,7 @@
 use std::sync::Arc;
 
 use activepose_baselines::{Fixed, OneStepOracle, Policy, RandomMoves, RuleBasedFormation};
-use activepose_env::{CrowdPoseEnv, EnvConfig};
+use activepose_env::{CrowdPoseEnv, EnvConfig, ResetOptions};
 use activepose_pose::filter::{OneEuroConfig, PoseSmoother};
 use activepose_pose::metrics::{FrameMetrics, LostJoints, MetricAccumulator};
 use activepose_pose::skeleton::JOINT_COUNT;
@@ -176,29 +176,51 @@ pub(crate) fn env_config(setting: &Setting<'_>, config: &EvalConfig) -> EnvConfi
     }
 }
 
-/// Runs one episode, showing each step to `observe` when given.
-pub(crate) fn run_episode(
-    setting: &Setting<'_>,
-    config: &EvalConfig,
-    loader: Option<&dyn PolicyLoader>,
+/// What one episode gave, whatever ran it: the paper's metrics of the scored estimate and the
+/// behaviour statistics (an [`EpisodeRow`] adds the setting).
+#[derive(Debug, Clone, PartialEq)]
+pub struct EpisodeScore {
+    /// Steps run.
+    pub steps: usize,
+    /// Mean per-frame MPJPE over frames with a reconstructed joint, mm (NaN: none).
+    pub mpjpe_mm: f64,
+    /// Share of frames with every joint found and MPJPE <= 200 mm.
+    pub success_rate_200mm: f64,
+    /// PCK3D at 150 mm.
+    pub pck3d_150mm: f64,
+    /// Lost joints over all joints.
+    pub lost_joint_ratio: f64,
+    /// Smallest camera-to-person distance of the episode, metres.
+    pub min_camera_human_distance_m: f64,
+    /// Mean team reward.
+    pub team_reward_mean: f64,
+    /// Per-step behaviour statistics (see [`crate::behaviour`]).
+    pub behaviour: BehaviourHistograms,
+}
+
+/// Runs one episode of `policy` in `env` until the env ends it (termination or truncation):
+/// resets both with `seed` (and the env with `options`), scores the team's estimate of every
+/// step (smoothed by `smoother` when given) and shows each step to `observe` when given.
+/// Sweeps run their episodes through it, and so does `activepose simulate`.
+///
+/// # Errors
+/// What the env reports (a crowd that cannot be placed, actions that do not fit).
+pub fn run_policy(
+    env: &mut CrowdPoseEnv,
+    policy: &mut dyn Policy,
+    seed: u64,
+    options: Option<&ResetOptions>,
+    mut smoother: Option<PoseSmoother>,
     mut observe: Option<&mut dyn FnMut(&ObservedStep<'_>)>,
-) -> Result<EpisodeRow, EvalError> {
-    let seed = setting.seed;
-    let mut env = CrowdPoseEnv::new(setting.scene.clone(), env_config(setting, config), seed)?;
-    let mut policy = policy_of(setting.method, &env, config, loader)?;
+) -> Result<EpisodeScore, EvalError> {
     policy.reset(seed);
     let dt = env.config().world.dt_s;
-    let mut smoother = (*setting.method == Method::FixedRansacTs).then(|| {
-        PoseSmoother::new(JOINT_COUNT, OneEuroConfig::authors_baseline(dt))
-            .expect("the authors' filter is valid for a positive step")
-            .fill_limit(config.ts_fill_frames)
-    });
-    let (mut observations, _) = env.reset(Some(seed), None)?;
+    let (mut observations, _) = env.reset(Some(seed), options)?;
     let mut metrics = MetricAccumulator::default();
     let mut behaviour = BehaviourHistograms::default();
     let (mut closest, mut reward, mut steps) = (f32::INFINITY, 0.0, 0);
     loop {
-        let actions = policy.act(&env, &observations);
+        let actions = policy.act(env, &observations);
         let (step, report) = env.step_with_report(&actions)?;
         let estimate: Vec<_> = match &mut smoother {
             Some(smoother) => smoother
@@ -244,13 +266,7 @@ pub(crate) fn run_episode(
         observations = step.observations;
     }
     let summary = metrics.summary();
-    Ok(EpisodeRow {
-        method: setting.method.clone(),
-        scene: setting.scene.config.name.clone(),
-        team: setting.team,
-        cameras: setting.team.cameras(),
-        humans: setting.humans,
-        seed,
+    Ok(EpisodeScore {
         steps,
         mpjpe_mm: summary.mpjpe_mm.unwrap_or(f64::NAN),
         success_rate_200mm: summary.success_rate,
@@ -263,5 +279,40 @@ pub(crate) fn run_episode(
         min_camera_human_distance_m: f64::from(closest),
         team_reward_mean: reward / steps as f64,
         behaviour,
+    })
+}
+
+/// Runs one episode of a sweep, showing each step to `observe` when given.
+pub(crate) fn run_episode(
+    setting: &Setting<'_>,
+    config: &EvalConfig,
+    loader: Option<&dyn PolicyLoader>,
+    observe: Option<&mut dyn FnMut(&ObservedStep<'_>)>,
+) -> Result<EpisodeRow, EvalError> {
+    let seed = setting.seed;
+    let mut env = CrowdPoseEnv::new(setting.scene.clone(), env_config(setting, config), seed)?;
+    let mut policy = policy_of(setting.method, &env, config, loader)?;
+    let dt = env.config().world.dt_s;
+    let smoother = (*setting.method == Method::FixedRansacTs).then(|| {
+        PoseSmoother::new(JOINT_COUNT, OneEuroConfig::authors_baseline(dt))
+            .expect("the authors' filter is valid for a positive step")
+            .fill_limit(config.ts_fill_frames)
+    });
+    let score = run_policy(&mut env, policy.as_mut(), seed, None, smoother, observe)?;
+    Ok(EpisodeRow {
+        method: setting.method.clone(),
+        scene: setting.scene.config.name.clone(),
+        team: setting.team,
+        cameras: setting.team.cameras(),
+        humans: setting.humans,
+        seed,
+        steps: score.steps,
+        mpjpe_mm: score.mpjpe_mm,
+        success_rate_200mm: score.success_rate_200mm,
+        pck3d_150mm: score.pck3d_150mm,
+        lost_joint_ratio: score.lost_joint_ratio,
+        min_camera_human_distance_m: score.min_camera_human_distance_m,
+        team_reward_mean: score.team_reward_mean,
+        behaviour: score.behaviour,
     })
 }

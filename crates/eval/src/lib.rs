@@ -38,8 +38,8 @@ use rayon::prelude::*;
 use thiserror::Error;
 
 pub use config::{EvalConfig, Method, Team, TeamCheckpoint};
-pub use episode::{EpisodeRow, ObservedStep};
-pub use replay::{Rank, best_and_worst, replay_episode};
+pub use episode::{EpisodeRow, EpisodeScore, ObservedStep, run_policy};
+pub use replay::{Rank, best_and_worst, record_episode, recording_name, replay_episode};
 pub use summary::{
     SummaryRow, episodes_csv, histograms_csv, mean_std, pooled_behaviour, summarize, summary_csv,
     summary_markdown,
@@ -93,6 +93,20 @@ pub enum EvalError {
         method: String,
         /// What went wrong.
         message: String,
+    },
+    /// An episode that ran differently when run again (a defect: episodes are seeded).
+    #[error(
+        "{method} seed {seed} ran differently again ({replayed}, against {swept} in the sweep): the episode is not reproducible"
+    )]
+    NotReproducible {
+        /// The method's name.
+        method: String,
+        /// The episode's seed.
+        seed: u64,
+        /// Steps and MPJPE of the run again.
+        replayed: String,
+        /// Steps and MPJPE in the sweep.
+        swept: String,
     },
 }
 

@@ -4,10 +4,11 @@
 
 use std::sync::Arc;
 
+use activepose_formats::recording::{EpisodeRecord, Recording, StepRecord};
 use activepose_sim::scene::Scene;
 
 use crate::episode::{self, ObservedStep};
-use crate::{EpisodeRow, EvalConfig, EvalError, PolicyLoader};
+use crate::{EpisodeRow, EvalConfig, EvalError, PolicyLoader, Team};
 
 /// Where a chosen episode ranks within its method.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -100,6 +101,83 @@ pub fn replay_episode(
     episode::run_episode(&setting, config, loader, Some(observe))
 }
 
+/// Runs the episode of `row` again with a recorder (see [`replay_episode`]) and returns its
+/// recording, made by `command`: every step, with what each camera received as its reward
+/// and the estimate the episode was scored on.
+///
+/// # Errors
+/// What [`replay_episode`] reports, or [`EvalError::NotReproducible`] when the episode ran
+/// differently again.
+pub fn record_episode(
+    config: &EvalConfig,
+    loader: Option<&dyn PolicyLoader>,
+    row: &EpisodeRow,
+    command: &str,
+) -> Result<Recording, EvalError> {
+    let mut recording: Option<Recording> = None;
+    let replayed = replay_episode(config, loader, row, &mut |step| {
+        let recording = recording.get_or_insert_with(|| {
+            let mut fresh =
+                Recording::new(step.world, command.to_owned(), row.method.name().to_owned())
+                    .expect("a world's config serialises");
+            fresh.episodes.push(EpisodeRecord {
+                seed: row.seed,
+                steps: Vec::new(),
+            });
+            fresh
+        });
+        recording.episodes[0].steps.push(StepRecord::new(
+            step.world,
+            step.report,
+            step.actions,
+            step.rewards.iter().map(|&r| f64::from(r)).collect(),
+            step.scored_estimate,
+            step.predicted_target.clone(),
+        ));
+    })?;
+    // Episodes are seeded, so the replay is the sweep's episode; a difference would file
+    // another episode under this one's rank.
+    let outcome = |r: &EpisodeRow| format!("{} steps, MPJPE {} mm", r.steps, r.mpjpe_mm);
+    if replayed.steps != row.steps || replayed.mpjpe_mm.to_bits() != row.mpjpe_mm.to_bits() {
+        return Err(EvalError::NotReproducible {
+            method: row.method.name().to_owned(),
+            seed: row.seed,
+            replayed: outcome(&replayed),
+            swept: outcome(row),
+        });
+    }
+    Ok(recording.expect("an episode runs at least one step"))
+}
+
+/// The file name (without `.json`) of the recording of `row` at `rank`: method, rank, scene,
+/// team, crowd and seed in lower-case letters, digits and `-`, e.g.
+/// `fixed-ransac-ts-worst-school-gym-5cams-6h-seed3`.
+pub fn recording_name(rank: Rank, row: &EpisodeRow) -> String {
+    let slug = |text: &str| {
+        let mut out = String::new();
+        for c in text.chars() {
+            if c.is_ascii_alphanumeric() {
+                out.push(c.to_ascii_lowercase());
+            } else if !out.ends_with('-') {
+                out.push('-');
+            }
+        }
+        out.trim_matches('-').to_owned()
+    };
+    let team = match row.team {
+        Team::Formation(n) => format!("{n}cams"),
+        Team::Topology(_) => row.team.label(),
+    };
+    format!(
+        "{}-{}-{}-{team}-{}h-seed{}",
+        slug(row.method.name()),
+        rank.key(),
+        slug(&row.scene),
+        row.humans,
+        row.seed
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -178,5 +256,58 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(error.contains("blank"), "{error}");
+    }
+
+    #[test]
+    fn a_recorded_episode_is_the_sweeps_and_reads_back() {
+        let (config, rows) = sweep();
+        let row = &rows[1];
+        let recording = record_episode(&config, None, row, "activepose eval").unwrap();
+        let steps = &recording.episodes[0].steps;
+        assert_eq!(
+            (steps.len(), recording.episodes[0].seed),
+            (row.steps, row.seed)
+        );
+        assert_eq!(recording.policy.as_deref(), Some(row.method.name()));
+        let text = recording.to_json().unwrap();
+        let again = activepose_formats::recording::parse("r.json", &text).unwrap();
+        assert_eq!(again.episodes[0].steps.len(), row.steps);
+    }
+
+    #[test]
+    fn kept_recordings_have_plain_file_names() {
+        let row = EpisodeRow {
+            method: Method::FixedRansacTs,
+            scene: "school_gym".into(),
+            team: Team::Formation(5),
+            cameras: 5,
+            humans: 6,
+            seed: 3,
+            steps: 10,
+            mpjpe_mm: 50.0,
+            success_rate_200mm: 1.0,
+            pck3d_150mm: 1.0,
+            lost_joint_ratio: 0.0,
+            min_camera_human_distance_m: 2.0,
+            team_reward_mean: 0.5,
+            behaviour: crate::behaviour::BehaviourHistograms::default(),
+        };
+        assert_eq!(
+            recording_name(Rank::Worst, &row),
+            "fixed-ransac-ts-worst-school-gym-5cams-6h-seed3"
+        );
+        let learned = EpisodeRow {
+            method: Method::Learned {
+                name: "MAPPO+CTCR (ours)".into(),
+                checkpoint: "x".into(),
+                ransac: false,
+            },
+            team: Team::Topology(activepose_sim::drone::Topology::Octagon8),
+            ..row
+        };
+        assert_eq!(
+            recording_name(Rank::Best, &learned),
+            "mappo-ctcr-ours-best-school-gym-octagon8-6h-seed3"
+        );
     }
 }

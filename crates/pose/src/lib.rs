@@ -23,6 +23,7 @@
 mod error;
 mod viewset;
 
+pub mod bench;
 pub mod ctcr;
 pub mod estimate;
 pub mod filter;

@@ -19,6 +19,7 @@
 
 mod error;
 
+pub mod bench;
 pub mod body;
 pub mod clip;
 pub mod comms;

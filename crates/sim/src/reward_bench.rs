@@ -312,6 +312,57 @@ fn pose_error(e: activepose_pose::PoseError) -> SimError {
     }
 }
 
+/// The reference of one team size, without its per-game values.
+#[derive(Debug, Clone, Serialize)]
+pub struct ReferenceSummary {
+    /// `"exact"`, or the stratified run used where exact is out of reach.
+    pub method: String,
+    /// Mean time of one reference computation, microseconds.
+    pub us_per_game: f64,
+    /// Relative RMSE of the reference itself (0 when exact).
+    pub relative_rmse: f64,
+}
+
+/// One team size measured: its reference and every [`standard_estimators`] entry.
+#[derive(Debug, Clone, Serialize)]
+pub struct TeamReport {
+    /// Cameras of the team.
+    pub cameras: usize,
+    /// What the estimators were scored against.
+    pub reference: ReferenceSummary,
+    /// Each estimator's accuracy and cost.
+    pub estimators: Vec<Measurement>,
+}
+
+/// The games of `source` in `scene`, their reference (`reference_orders` antithetic orders
+/// beyond [`EXACT_REFERENCE_MAX_CAMERAS`]) and every standard estimator scored on them,
+/// `repeats` draws each.
+///
+/// # Errors
+/// A source the world rejects (team or crowd size out of range).
+pub fn team_report(
+    scene: &Arc<Scene>,
+    source: &GameSource,
+    reference_orders: usize,
+    repeats: usize,
+) -> Result<TeamReport, SimError> {
+    let mut games = reward_games(scene, source)?;
+    let reference = reference_ctcr(&mut games, reference_orders)?;
+    let estimators = standard_estimators()
+        .iter()
+        .map(|estimator| measure(&mut games, &reference, estimator, repeats))
+        .collect::<Result<Vec<_>, _>>()?;
+    Ok(TeamReport {
+        cameras: source.cameras,
+        reference: ReferenceSummary {
+            method: reference.method,
+            us_per_game: reference.us_per_game,
+            relative_rmse: reference.relative_rmse,
+        },
+        estimators,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

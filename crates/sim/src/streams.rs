@@ -19,10 +19,6 @@ pub const COMMS: u64 = 6;
 pub const ROLLOUT_ACTIONS: u64 = 7;
 /// The trainer's minibatch shuffling (`activepose_train::trainer`).
 pub const MINIBATCH_SHUFFLE: u64 = 9;
-/// `activepose simulate`'s random moves. It has the number of [`MINIBATCH_SHUFFLE`], which is
-/// harmless (no program draws both from one seed) and kept so that recordings made before this
-/// list replay bit for bit.
-pub const SIMULATE_MOVES: u64 = 9;
 /// `activepose bench ctcr`'s random moves (`reward_bench::reward_games`).
 pub const REWARD_BENCH_ACTIONS: u64 = 10;
 
@@ -32,7 +28,7 @@ mod tests {
 
     #[test]
     fn the_streams_of_one_program_differ() {
-        // What a world draws from one seed, then what a trainer and `activepose simulate` add.
+        // What a world draws from one seed, then what a trainer and `bench ctcr` add.
         let world = [
             CROWD_SPAWN,
             CROWD_GOALS,
@@ -43,7 +39,6 @@ mod tests {
         ];
         let programs = [
             [&world[..], &[ROLLOUT_ACTIONS, MINIBATCH_SHUFFLE]].concat(),
-            [&world[..], &[SIMULATE_MOVES]].concat(),
             [&world[..], &[REWARD_BENCH_ACTIONS]].concat(),
         ];
         for streams in &programs {

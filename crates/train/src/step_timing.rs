@@ -52,6 +52,42 @@ pub struct StepTiming {
     pub total_ms: f64,
 }
 
+/// The paper's real-time table: the whole pipeline's step on its hardware, milliseconds.
+pub const PAPER_TOTAL_MS: f64 = 126.25;
+
+impl StepTiming {
+    /// Each stage as the paper's real-time table lists it: `(stage, ms here, the paper's ms)`
+    /// (`"-"` where the paper has no such stage: it ran in Unreal Engine and trained
+    /// elsewhere).
+    pub fn stages(&self) -> [(&'static str, f64, &'static str); 7] {
+        [
+            (
+                "detector model (the paper's human detection + 2D pose)",
+                self.detection_ms,
+                "20.05 + 31.16",
+            ),
+            ("ReID", self.reid_ms, "28.88"),
+            ("triangulation", self.triangulation_ms, "1.43"),
+            (
+                "observation processing (observations, state, masks, shaped terms, infos)",
+                self.env_ms,
+                "3.97",
+            ),
+            ("policy inference, every agent", self.policy_ms, "40.76"),
+            (
+                "camera moves and the crowd's walk (simulator only)",
+                self.motion_ms,
+                "-",
+            ),
+            (
+                "reward: every coalition and CTCR (training only)",
+                self.reward_ms,
+                "-",
+            ),
+        ]
+    }
+}
+
 /// Flies `policy` for `steps` steps in `scene` with `cameras` cameras and `humans` people
 /// (the policy's training env otherwise; greedy or sampled as loaded), episodes from `seed`
 /// on, and times each stage.

@@ -5,7 +5,7 @@ Every array a method returns is new unless the method says it writes into `out`.
 
 import os
 import pathlib
-from typing import Sequence, final
+from typing import Any, Sequence, final
 
 import numpy as np
 import numpy.typing as npt
@@ -299,3 +299,8 @@ def evaluate_json(config_json: str) -> EvalResult:
 
 def evaluate_toml(text: str, source_name: str = "eval config") -> EvalResult:
     """Runs the sweep of an `EvalConfig` given as TOML text."""
+
+def read_recording(path: str | os.PathLike[str]) -> dict[str, Any]:
+    """Reads and checks a recording with the Rust reader (`activepose_formats::recording`):
+    `format`, `scene`, `command`, `world_json` and `episodes`, each a dict of numpy arrays
+    stacked over its steps. Raises `ValueError` naming the file and the field."""

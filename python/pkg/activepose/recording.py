@@ -20,6 +20,8 @@ from typing import Any
 
 import numpy as np
 
+from ._activepose import read_recording as _read_recording
+
 #: The format this reader understands.
 RECORDING_FORMAT = "activepose-recording/1"
 
@@ -100,67 +102,18 @@ class Recording:
     episodes: list[EpisodeRecording]
 
 
-def _episode(raw: dict[str, Any]) -> EpisodeRecording:
-    steps = raw["steps"]
-    if not steps:
-        raise ValueError(f"episode with seed {raw.get('seed')} has no steps")
-    cameras = len(steps[0]["cameras"])
-    most = max((len(d) for s in steps for d in s["detections"]), default=0)
-    shape = (len(steps), cameras, most)
-    det_count = np.zeros(shape[:2], np.int64)
-    identity = np.full(shape, -1, np.int64)
-    true_identity = np.full(shape, -1, np.int64)
-    keypoints = np.full((*shape, JOINTS, 3), np.nan, np.float32)
-    visible = np.zeros((*shape, JOINTS), np.bool_)
-    bbox = np.full((*shape, 4), np.nan, np.float32)
-    for t, s in enumerate(steps):
-        for c, detections in enumerate(s["detections"]):
-            det_count[t, c] = len(detections)
-            for d, det in enumerate(detections):
-                identity[t, c, d] = det["identity"]
-                true_identity[t, c, d] = det["true_identity"]
-                keypoints[t, c, d] = det["keypoints"]
-                visible[t, c, d] = det["visible"]
-                bbox[t, c, d] = det["bbox"]
-    estimate = np.array(
-        [[[np.nan] * 3 if j is None else j for j in s["target_estimate"]] for s in steps], np.float64
-    )
-    return EpisodeRecording(
-        seed=int(raw["seed"]),
-        step=np.array([s["step"] for s in steps], np.int64),
-        actions=np.array([s["actions"] for s in steps], np.int64),
-        K=np.array([[c["K"] for c in s["cameras"]] for s in steps], np.float64),
-        R=np.array([[c["R"] for c in s["cameras"]] for s in steps], np.float64),
-        t=np.array([[c["t"] for c in s["cameras"]] for s in steps], np.float64),
-        people=np.array([s["people"] for s in steps], np.float32),
-        target_estimate=estimate,
-        team_reward=np.array([s["team_reward"] for s in steps], np.float64),
-        rewards=np.array([s["rewards"] for s in steps], np.float64),
-        shapley=np.array([s["shapley"] for s in steps], np.float64),
-        ctcr=np.array([s["ctcr"] for s in steps], np.float64),
-        det_count=det_count,
-        det_identity=identity,
-        det_true_identity=true_identity,
-        det_keypoints=keypoints,
-        det_visible=visible,
-        det_bbox=bbox,
-    )
-
-
 def read_recording(path: str | os.PathLike[str]) -> Recording:
-    """Reads a recording into numpy arrays.
+    """Reads a recording into numpy arrays, with the Rust reader of the `activepose` binary
+    (every field checked, the same messages as `activepose view`).
 
-    Raises `ValueError` for a file that is not an `activepose-recording/1` recording.
+    Raises `ValueError` naming the file, the field and what was expected, for a file that is
+    not a readable `activepose-recording/1` recording.
     """
-    with open(path, encoding="utf-8") as f:
-        raw = json.load(f)
-    found = raw.get("format") if isinstance(raw, dict) else None
-    if found != RECORDING_FORMAT:
-        raise ValueError(f"{os.fspath(path)}: format {found!r}, expected {RECORDING_FORMAT!r}")
+    raw = _read_recording(os.fspath(path))
     return Recording(
-        format=found,
+        format=raw["format"],
         scene=raw["scene"],
         command=raw["command"],
-        world=raw["world"],
-        episodes=[_episode(e) for e in raw["episodes"]],
+        world=json.loads(raw["world_json"]),
+        episodes=[EpisodeRecording(**episode) for episode in raw["episodes"]],
     )

@@ -291,6 +291,51 @@ fn bench_ctcr_scores_every_estimator_against_the_exact_value_on_world_games() {
     assert!(String::from_utf8_lossy(&out.stderr).contains("4..=32"));
 }
 
+/// `simulate` runs its episodes through `eval`'s episode runner: a scripted episode is the
+/// one `eval` scores for the same seed and settings.
+#[test]
+fn a_simulated_episode_is_the_one_eval_scores() {
+    let dir = scratch("simulate-is-eval");
+    let config = dir.join("eval.toml");
+    std::fs::write(
+        &config,
+        "methods = [\"fixed\", \"random\"]\nscenes = [\"blank\"]\ncameras = [3]\nhumans = [4]\nepisodes = 1\nsteps = 40\nseed = 7\n",
+    )
+    .unwrap();
+    activepose_ok(&[
+        "eval",
+        "--config",
+        config.to_str().unwrap(),
+        "--out",
+        dir.join("out").to_str().unwrap(),
+    ]);
+    let episodes = std::fs::read_to_string(dir.join("out/episodes.csv")).unwrap();
+    for (line, policy) in episodes.lines().skip(1).zip(["fixed", "random"]) {
+        let sweep_mpjpe: f64 = line.split(',').nth(7).unwrap().parse().unwrap();
+        let simulated = json(&activepose(&[
+            "simulate",
+            "--cams",
+            "3",
+            "--humans",
+            "4",
+            "--policy",
+            policy,
+            "--episodes",
+            "1",
+            "--steps",
+            "40",
+            "--seed",
+            "7",
+            "--json",
+        ]));
+        let mpjpe = simulated["mpjpe_mm"].as_f64().unwrap();
+        assert!(
+            (mpjpe - sweep_mpjpe).abs() < 5e-4,
+            "{policy}: simulate {mpjpe} mm, eval {sweep_mpjpe} mm"
+        );
+    }
+}
+
 #[test]
 fn simulate_reports_the_paper_metrics() {
     let run = |cams: &str, policy: &str| {

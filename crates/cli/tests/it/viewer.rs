@@ -163,12 +163,12 @@ impl Shot {
     }
 }
 
-/// The colours of `crates/cli/src/viewer/palette.rs`.
+/// The colours of `crates/viewer/src/palette.rs`.
 const TARGET: [u8; 3] = [255, 190, 0];
 const ESTIMATE: [u8; 3] = [230, 40, 230];
 
 /// The layout's regions as fractions of the screenshot, `[x0, y0, x1, y1]`, from the shares
-/// of `crates/cli/src/viewer/layout.rs` (3D : plots = 1.6 : 1 across; for 5 cameras the top
+/// of `crates/viewer/src/layout.rs` (3D : plots = 1.6 : 1 across; for 5 cameras the top
 /// row and the camera strip split the height between the menu bar and the time panel about
 /// 0.7 : 0.3), each shrunk inwards so that the borders do not matter.
 struct Regions {

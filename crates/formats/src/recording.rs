@@ -1,17 +1,21 @@
-//! Recordings (docs/recording.md): what `simulate --record` and `eval --keep-recordings`
-//! write and `view` reads, built step by step from the world's reports, read back with every
-//! field checked.
+//! The activepose recording format (`activepose-recording/1`): the run's settings and every
+//! step of every episode (cameras, detections, truth, the team's estimate, rewards), as
+//! written by `activepose simulate --record` and `activepose eval --keep-recordings`, drawn
+//! by the viewer and read by the Python package (through its binding of [`read`]). Records
+//! are built step by step from the world's reports ([`StepRecord::new`]), serialised with
+//! [`Recording::to_json`], and read back with every field checked ([`read`], [`parse`]).
+//! The format is described field by field in the repository's `docs/recording.md`.
 
 use std::path::Path;
 
-use activepose_geometry::{Camera, Intrinsics, RigidTransform};
 use activepose_pose::skeleton::JOINT_COUNT;
 use activepose_sim::scene::SceneConfig;
 use activepose_sim::world::{StepReport, World};
-use glam::{Mat3, Vec3};
+use glam::Vec3;
 use serde::{Deserialize, Serialize};
 
-use crate::input::{InputError, RawCamera};
+pub use crate::camera::{CameraRecord, camera_of, camera_record, centred_image_size};
+use crate::{FormatError, json};
 
 /// The format this version writes. Optional fields were added to it over time (the scene,
 /// image sizes, the closest camera, the policy's prediction): readers ignore fields they do
@@ -65,7 +69,7 @@ pub struct StepRecord {
     /// Each camera's action, one index per component (`0, 1, 2` = `-, 0, +`).
     pub actions: Vec<Vec<usize>>,
     /// Each camera after the move.
-    pub cameras: Vec<RawCamera>,
+    pub cameras: Vec<CameraRecord>,
     /// Per camera, everyone it detected.
     pub detections: Vec<Vec<DetectionRecord>>,
     /// Per person (the target first), the 14 true joints, metres, world frame.
@@ -110,7 +114,7 @@ impl Recording {
     ///
     /// # Errors
     /// The world's config does not serialise (never for a valid world).
-    pub fn new(world: &World, command: String, policy: String) -> anyhow::Result<Self> {
+    pub fn new(world: &World, command: String, policy: String) -> serde_json::Result<Self> {
         Ok(Self {
             format: FORMAT.into(),
             scene: world.scene().config.name.clone(),
@@ -132,10 +136,20 @@ impl Recording {
         })
     }
 
+    /// The recording as the file holds it: compact JSON (one line, no indentation, about a
+    /// quarter of the pretty size), ending in a newline.
+    ///
+    /// # Errors
+    /// A field that does not serialise (never for a recording built here).
+    pub fn to_json(&self) -> serde_json::Result<String> {
+        let mut text = serde_json::to_string(self)?;
+        text.push('\n');
+        Ok(text)
+    }
+
     /// The confidence above which triangulation used a keypoint in this run
     /// (`world.triangulation.min_confidence`; the default, the paper's 0.3, for worlds that do
     /// not say).
-    #[cfg_attr(not(feature = "viewer"), allow(dead_code))]
     pub fn triangulation_threshold(&self) -> f32 {
         self.world
             .get("triangulation")
@@ -150,58 +164,12 @@ impl Recording {
     /// Camera `i`'s image size `[width, height]`, pixels: the recorded one, or for
     /// recordings without `image_sizes` twice the principal point (the drones' intrinsics
     /// are centred).
-    pub fn image_size(&self, camera: usize, raw: &RawCamera) -> [u32; 2] {
+    pub fn image_size(&self, camera: usize, raw: &CameraRecord) -> [u32; 2] {
         self.image_sizes
             .as_ref()
             .and_then(|sizes| sizes.get(camera).copied())
             .unwrap_or_else(|| centred_image_size(raw))
     }
-}
-
-/// The image size `[width, height]` (pixels) of a camera whose principal point is the image
-/// centre, as the drones' intrinsics are: twice the principal point.
-pub fn centred_image_size(raw: &RawCamera) -> [u32; 2] {
-    [raw.k[0][2], raw.k[1][2]].map(|c| (2.0 * c).round().max(1.0) as u32)
-}
-
-/// `camera_from_world` as the recording's `K`, `R`, `t` (row major).
-pub fn camera_record(camera: &Camera) -> RawCamera {
-    let rows = |m: Mat3| {
-        m.transpose()
-            .to_cols_array_2d()
-            .map(|row| row.map(f64::from))
-    };
-    RawCamera {
-        k: rows(camera.intrinsics.image_from_camera()),
-        r: rows(camera.camera_from_world.rotation),
-        t: camera
-            .camera_from_world
-            .translation
-            .to_array()
-            .map(f64::from),
-    }
-}
-
-/// A recorded camera back as a [`Camera`] with an image of `size` pixels.
-///
-/// # Errors
-/// A message naming the bad entry (`K` not `[[fx, 0, cx], [0, fy, cy], [0, 0, 1]]` with
-/// positive focal lengths, `R` not a rotation, a non-finite `t`).
-pub fn camera_of(raw: &RawCamera, size: [u32; 2]) -> Result<Camera, String> {
-    let k = raw.k.map(|row| row.map(|x| x as f32));
-    if k[0][1] != 0.0 || k[1][0] != 0.0 || k[2] != [0.0, 0.0, 1.0] {
-        return Err(format!(
-            "K must be [[fx, 0, cx], [0, fy, cy], [0, 0, 1]], got {:?}",
-            raw.k
-        ));
-    }
-    let intrinsics = Intrinsics::try_new(k[0][0], k[1][1], k[0][2], k[1][2], size[0], size[1])
-        .map_err(|e| format!("K: {e}"))?;
-    let rotation = Mat3::from_cols_array_2d(&raw.r.map(|row| row.map(|x| x as f32))).transpose();
-    let translation = Vec3::from_array(raw.t.map(|x| x as f32));
-    let camera_from_world =
-        RigidTransform::try_new(rotation, translation).map_err(|e| format!("R, t: {e}"))?;
-    Ok(Camera::new(intrinsics, camera_from_world))
 }
 
 impl StepRecord {
@@ -264,54 +232,52 @@ impl StepRecord {
 /// Reads and checks the recording at `path`.
 ///
 /// # Errors
-/// An [`InputError`] naming the file, the field and what was expected.
-pub fn read(path: &Path) -> Result<Recording, InputError> {
-    parse(
-        &path.display().to_string(),
-        &crate::input::read_text(path, false)?,
-    )
+/// A [`FormatError`] naming the file, the field and what was expected.
+pub fn read(path: &Path) -> Result<Recording, FormatError> {
+    let name = path.display().to_string();
+    parse(&name, &json::read_text(path)?)
 }
 
 /// Parses and checks recording text; `name` is used in messages.
 ///
 /// # Errors
-/// An [`InputError`] naming the field and what was expected.
-pub fn parse(name: &str, text: &str) -> Result<Recording, InputError> {
-    let deserializer = &mut serde_json::Deserializer::from_str(text);
-    let recording: Recording = serde_path_to_error::deserialize(deserializer).map_err(|e| {
-        let path = e.path().to_string();
-        let inner = e.into_inner();
-        let location = if inner.is_syntax() || inner.is_eof() || path == "." {
-            name.to_string()
-        } else {
-            format!("{name}: {path}")
-        };
-        let message = if inner.is_syntax() || inner.is_eof() {
-            format!("not valid JSON: {inner}")
-        } else {
-            inner.to_string()
-        };
-        InputError { location, message }
-    })?;
-    check(&recording).map_err(|(field, message)| InputError {
+/// A [`FormatError`] naming the field and what was expected.
+pub fn parse(name: &str, text: &str) -> Result<Recording, FormatError> {
+    // The format first: a recording of another version is named as such, not by the first
+    // field it lacks.
+    #[derive(Deserialize)]
+    struct Versioned {
+        format: String,
+    }
+    if let Ok(Versioned { format }) = serde_json::from_str::<Versioned>(text)
+        && !READABLE.contains(&format.as_str())
+    {
+        return Err(FormatError {
+            location: format!("{name}: format"),
+            message: unreadable_format(&format),
+        });
+    }
+    let recording: Recording = json::parse(name, text)?;
+    check(&recording).map_err(|(field, message)| FormatError {
         location: format!("{name}: {field}"),
         message,
     })?;
     Ok(recording)
 }
 
+/// The message for a recording of `format`, which this version does not read.
+fn unreadable_format(format: &str) -> String {
+    format!(
+        "`{format}` is not a recording format this version reads ({})",
+        READABLE.join(", ")
+    )
+}
+
 /// Checks what `serde` cannot: the format, the sizes of every per-camera, per-person and
 /// per-joint list, and the cameras. Errors are `(field, message)`.
 fn check(recording: &Recording) -> Result<(), (String, String)> {
     if !READABLE.contains(&recording.format.as_str()) {
-        return Err((
-            "format".into(),
-            format!(
-                "`{}` is not a recording format this version reads ({})",
-                recording.format,
-                READABLE.join(", ")
-            ),
-        ));
+        return Err(("format".into(), unreadable_format(&recording.format)));
     }
     if recording.episodes.is_empty() {
         return Err(("episodes".into(), "the recording has no episode".into()));
@@ -492,6 +458,11 @@ mod tests {
             e.contains("steps[0].ctcr") && e.contains("one per camera"),
             "{e}"
         );
+        let e = error(r#"{"format": "activepose-recording/0", "episodes": []}"#.into());
+        assert!(
+            e.contains("r.json: format: `activepose-recording/0` is not a recording format"),
+            "another version is named before any field it lacks: {e}"
+        );
         let e = error("{\"format\": ".into());
         assert!(e.contains("not valid JSON"), "{e}");
         let e = error(v1().replace("\"team_reward\":0.5", "\"team_reward\":\"high\""));
@@ -499,8 +470,59 @@ mod tests {
     }
 
     #[test]
+    fn a_recorded_run_reads_back_as_written() {
+        use activepose_sim::scene::Scene;
+        use activepose_sim::world::WorldConfig;
+        let scene = std::sync::Arc::new(Scene::builtin("blank").unwrap());
+        let config = WorldConfig {
+            cameras: 2,
+            humans: 3,
+            ..WorldConfig::default()
+        };
+        let mut world = World::new(scene, config, 4).unwrap();
+        let mut recording = Recording::new(&world, "test".into(), "fixed".into()).unwrap();
+        let mut steps = Vec::new();
+        for _ in 0..3 {
+            let actions = vec![vec![1, 1, 1]; 2];
+            let report = world.step(&actions).unwrap();
+            let rewards = report.ctcr.clone();
+            let estimate = report.target_estimate;
+            steps.push(StepRecord::new(
+                &world, &report, &actions, rewards, &estimate, None,
+            ));
+        }
+        recording.episodes.push(EpisodeRecord { seed: 4, steps });
+        let text = recording.to_json().unwrap();
+        assert!(text.ends_with('\n') && text.lines().count() == 1);
+        let again = parse("run.json", &text).unwrap();
+        assert_eq!(
+            again.to_json().unwrap(),
+            text,
+            "reading and writing again changes nothing"
+        );
+        let step = &again.episodes[0].steps[2];
+        assert_eq!(
+            (step.step, step.cameras.len(), step.people.len()),
+            (3, 2, 3)
+        );
+        assert_eq!(
+            again.image_size(1, &step.cameras[1]),
+            [
+                world.drones()[1].camera().intrinsics.width_px,
+                world.drones()[1].camera().intrinsics.height_px
+            ]
+        );
+        let missing = read(Path::new("/nonexistent/run.json")).unwrap_err();
+        assert!(
+            missing
+                .to_string()
+                .contains("/nonexistent/run.json: cannot read the file")
+        );
+    }
+
+    #[test]
     fn cameras_round_trip_through_the_record() {
-        let raw: RawCamera = serde_json::from_str(
+        let raw: CameraRecord = serde_json::from_str(
             r#"{"K": [[160, 0, 150], [0, 170, 110], [0, 0, 1]], "R": [[0, 0, -1], [0, 1, 0], [1, 0, 0]], "t": [1, 2, 4]}"#,
         )
         .unwrap();

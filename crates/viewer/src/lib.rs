@@ -1,22 +1,24 @@
-//! Recordings as Rerun data (`activepose view`, docs/viewer.md): the pure conversion (what
-//! to draw: `geometry`, `marks`, `scene`, `palette`) is built with the `viewer` feature and
-//! tested in every build; the Rerun side (`layout`, the `.rrd` writer `rrd`, running the
-//! viewer: `launch`) only with the feature.
+//! Recordings ([`activepose_formats::recording::Recording`]) as Rerun data, for `activepose view` and
+//! `activepose simulate --view` (the repository's docs/viewer.md): the pure conversion (what
+//! to draw: [`geometry`], [`marks`], [`scene`], [`palette`]) is built and tested in every
+//! build; the Rerun side (`layout`, the `.rrd` writer `rrd`, running the external viewer:
+//! `launch`, and `show` over them) only with the `rerun` feature, which the CLI's `viewer`
+//! feature switches on.
 
-#[cfg(feature = "viewer")]
+#[cfg(feature = "rerun")]
 pub mod launch;
-#[cfg(feature = "viewer")]
+#[cfg(feature = "rerun")]
 pub mod layout;
-#[cfg(feature = "viewer")]
+#[cfg(feature = "rerun")]
 pub mod rrd;
+#[cfg(feature = "rerun")]
+mod show;
+#[cfg(feature = "rerun")]
+pub use show::{ShowOptions, show};
 
-#[cfg(any(feature = "viewer", test))]
 pub mod geometry;
-#[cfg(any(feature = "viewer", test))]
 pub mod marks;
-#[cfg(any(feature = "viewer", test))]
 pub mod palette;
-#[cfg(any(feature = "viewer", test))]
 pub mod scene;
 
 /// The entity tree (paths without the leading `/`).
@@ -31,7 +33,7 @@ pub mod scene;
 /// | `world/people/target/{bones,joints,label}`, `world/people/others/bones` | the truth |
 /// | `world/team/estimate/{bones,joints}`, `world/team/predicted_next` | the team's reconstruction, the policy's prediction |
 /// | `plots/{mpjpe_mm,team_reward,ctcr/cam{i},min_distance_m}` | the time series |
-#[cfg(feature = "viewer")]
+#[cfg(feature = "rerun")]
 pub mod paths {
     /// The 3D scene.
     pub const WORLD: &str = "world";

@@ -23,7 +23,7 @@ use super::geometry::{
 use super::marks::{cross, image_marks};
 use super::palette::{self, Rgb};
 use super::{layout, paths};
-use crate::recording::{EpisodeRecord, Recording, StepRecord, camera_of};
+use activepose_formats::recording::{EpisodeRecord, Recording, StepRecord, camera_of};
 
 /// Where the pinhole's frustum ends, metres in front of the camera.
 const FRUSTUM_DEPTH_M: f32 = 0.6;

@@ -6,7 +6,7 @@ use activepose_pose::skeleton::BONES;
 use glam::{Vec2, Vec3};
 
 use super::palette::{self, Rgb};
-use crate::recording::DetectionRecord;
+use activepose_formats::recording::DetectionRecord;
 
 /// How a detection reported one joint, as triangulation sees it: a keypoint counts only when
 /// its confidence is above the triangulation threshold (`TriangulationConfig::min_confidence`,
@@ -112,7 +112,7 @@ pub fn cross(p: Vec2, half_px: f32) -> [[Vec2; 2]; 2] {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::viewer::geometry::tests::camera;
+    use crate::geometry::tests::camera;
 
     #[test]
     fn joints_are_marked_by_the_triangulation_threshold_then_visibility() {
@@ -188,7 +188,7 @@ mod tests {
         // The detector's own output, not made-up keypoints: over a crowded episode every kind
         // of mark occurs (occluded joints mostly get low-confidence guesses, some confident
         // wrong ones).
-        use crate::recording::{StepRecord, camera_of, centred_image_size};
+        use activepose_formats::recording::{StepRecord, camera_of, centred_image_size};
         use activepose_sim::scene::Scene;
         use activepose_sim::world::{World, WorldConfig};
         let scene = std::sync::Arc::new(Scene::builtin("blank").unwrap());
