@@ -49,7 +49,7 @@ TEAM_RUNS=(ctcr_wdl_2cams ctcr_wdl_4cams ctcr_wdl_5cams)
 # The WDL ablation at 2 cameras (with ctcr_wdl_2cams: every loss), then ours trained with
 # RANSAC triangulation (seed 0).
 ABLATION=(
-  "CTCR, no WDL|mappo_ctcr_2cams"
+  "CTCR without WDL|mappo_ctcr_2cams"
   "CTCR + WDL without agent dynamics|ctcr_wdl_no_agent_dynamics_2cams"
   "CTCR + WDL without human prediction|ctcr_wdl_no_human_prediction_2cams"
   "CTCR + WDL (ours)|ctcr_wdl_2cams"
@@ -291,12 +291,26 @@ steps = 500
 seed = 0
 TOML
   run_eval "$out/eval.toml" "$out/eval"
+  ablation_scenes=(blank school_gym urban_street wilderness)
+  for scene in "${ablation_scenes[@]}"; do
+    python3 scripts/table1.py "$out/eval" "CTCR + WDL (ours)" --scene "$scene" > /dev/null
+  done
   {
     echo "# The WDL ablation: 2 cameras, four scenes, 1..6 people"
     echo
-    echo "Made by \`scripts/reproduce-paper.sh\`: \`activepose eval --config $out/eval.toml --out $out/eval\`."
+    echo "Made by \`scripts/reproduce-paper.sh\`: \`activepose eval --config $out/eval.toml --out $out/eval\`,"
+    echo "then \`scripts/table1.py $out/eval \"CTCR + WDL (ours)\" --scene SCENE\` for each scene."
     echo "Each learned method is the final policy of its run (seed 0, trained in Blank): $(IFS=' '; for e in "${ABLATION[@]}"; do printf '`%s` ' "${e#*|}"; done)."
+    echo "One training seed each: the intervals are over evaluation episodes only, not over training seeds."
     echo "Figure 7 of the ablation: [figure7_scenes.png](eval/figure7_scenes.png)."
+    for scene in "${ablation_scenes[@]}"; do
+      echo
+      echo "## $scene"
+      echo
+      cat "$out/eval/table1_$scene.md"
+    done
+    echo
+    echo "## Every setting"
     echo
     cat "$out/eval/summary.md"
   } > "$out/README.md"

@@ -3,7 +3,7 @@
 (Blank, mean over the people counts), learned methods over their training seeds, with a 95 %
 confidence interval of each method's difference to ours.
 
-Usage: scripts/table1.py EVAL_DIR OURS [--resamples N]
+Usage: scripts/table1.py EVAL_DIR OURS [--resamples N] [--scene NAME]
 
 EVAL_DIR holds an `activepose eval` sweep's episodes.csv in which a learned method's policies
 are named `<method> seed <K>` (one per training seed) and scripted methods by their own names.
@@ -17,6 +17,9 @@ each method and, inside each seed, episodes with replacement within each people 
 difference of the two methods' resampled values, over N resamples (default 2000, seeded: the
 same files give the same table), gives the 2.5 and 97.5 percentiles. Lower MPJPE is better,
 so a negative MPJPE difference favours the method over ours.
+
+--scene NAME keeps that scene's episodes only (default: the sweep holds one scene, Blank, as
+Table 1's does) and names the files table1_NAME.md and .csv.
 
 Writes EVAL_DIR/table1.md and EVAL_DIR/table1.csv.
 """
@@ -35,11 +38,13 @@ METRICS = [
 SEEDED = re.compile(r"^(?P<method>.+) seed (?P<seed>\d+)$")
 
 
-def load(eval_dir):
-    """method -> seed -> people count -> [episode rows]."""
+def load(eval_dir, scene=None):
+    """method -> seed -> people count -> [episode rows] (of `scene` only, when given)."""
     methods = defaultdict(lambda: defaultdict(lambda: defaultdict(list)))
     order = []
     for row in csv.DictReader(open(f"{eval_dir}/episodes.csv")):
+        if scene is not None and row["scene"] != scene:
+            continue
         name = row["method"]
         match = SEEDED.match(name)
         method, seed = (match["method"], int(match["seed"])) if match else (name, None)
@@ -89,10 +94,18 @@ def main():
         i = args.index("--resamples")
         resamples = int(args[i + 1])
         del args[i : i + 2]
+    scene = None
+    if "--scene" in args:
+        i = args.index("--scene")
+        scene = args[i + 1]
+        del args[i : i + 2]
     if len(args) != 2:
         sys.exit(__doc__)
     eval_dir, ours = args
-    methods, order = load(eval_dir)
+    methods, order = load(eval_dir, scene)
+    if not order:
+        sys.exit(f"{eval_dir}/episodes.csv has no episode of scene `{scene}`")
+    name = "table1" if scene is None else f"table1_{scene}"
     if ours not in methods:
         sys.exit(f"{eval_dir}/episodes.csv has no method `{ours}` (methods: {', '.join(order)})")
     rng = random.Random(20261221)
@@ -124,7 +137,7 @@ def main():
         rows.append(row)
 
     fields = list(rows[0])
-    with open(f"{eval_dir}/table1.csv", "w", newline="") as f:
+    with open(f"{eval_dir}/{name}.csv", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=fields)
         w.writeheader()
         for row in rows:
@@ -143,7 +156,7 @@ def main():
         return f"[{fmt.format(lo)}, {fmt.format(hi)}]"
 
     lines = [
-        f"Blank, mean over the people counts; learned methods: mean ± standard deviation over training seeds "
+        f"{(scene or 'blank').replace('_', ' ').title()}, mean over the people counts; learned methods: mean ± standard deviation over training seeds "
         f"(scripted methods: one deterministic policy). Differences to `{ours}`: 95 % stratified bootstrap "
         f"interval ({resamples} resamples over seeds and episodes).",
         "",
@@ -159,7 +172,7 @@ def main():
             + " | ".join(interval(row, k, fmt) for k, _, fmt in METRICS)
             + " |"
         )
-    open(f"{eval_dir}/table1.md", "w").write("\n".join(lines) + "\n")
+    open(f"{eval_dir}/{name}.md", "w").write("\n".join(lines) + "\n")
     print("\n".join(lines))
 
 
