@@ -224,8 +224,63 @@ def fixed_claims():
     return lines
 
 
+# The 2-camera WDL ablation: each variant's name in results/wdl_ablation, without to with.
+WDL_VARIANTS = [
+    "CTCR without WDL",
+    "CTCR + WDL without agent dynamics",
+    "CTCR + WDL without human prediction",
+]
+WDL_OURS = "CTCR + WDL (ours)"
+
+
+def wdl_ablation_claims():
+    lines = [
+        "",
+        "### The WDL ablation, 2 cameras, mean over 1..6 people (`results/wdl_ablation`)",
+        "",
+        "The paper: MPJPE falls as WDL losses are added (its appendix figure), and WDL helps most at 2",
+        "cameras and in unseen scenes. Each variant here is one training seed, so every row is provisional.",
+        "",
+        "| scene | claim | ours (mm) | variant (mm) | variant - ours, 95 % interval (mm) | status |",
+        "|---|---|---:|---:|---:|---|",
+    ]
+    base = ROOT / "results/wdl_ablation/eval"
+    for scene in ["blank", "school_gym", "urban_street", "wilderness"]:
+        path = base / f"table1_{scene}.csv"
+        if not path.exists():
+            lines.append(f"| {scene} | - | - | - | - | not yet evaluated (scripts/reproduce-paper.sh) |")
+            continue
+        rows = {r["method"]: r for r in csv.DictReader(open(path))}
+        ours = float(rows[WDL_OURS]["mpjpe_mm_mean"])
+        for variant in WDL_VARIANTS:
+            row = rows[variant]
+            lo, hi = float(row["mpjpe_mm_diff_lo"]), float(row["mpjpe_mm_diff_hi"])
+            if lo > 0:
+                status = "reproduced: ours is better"
+            elif hi < 0:
+                status = "not reproduced: the variant is better"
+            else:
+                status = "not reproduced: no difference (the interval holds 0)"
+            lines.append(
+                f"| {scene} | full WDL beats {variant.replace('CTCR + WDL ', '')} | {ours:.1f} | "
+                f"{float(row['mpjpe_mm_mean']):.1f} | [{lo + 0.0:.1f}, {hi + 0.0:.1f}] | {status} (provisional: 1 seed) |"
+            )
+        none = float(rows[WDL_VARIANTS[0]]["mpjpe_mm_mean"])
+        partial = [float(rows[v]["mpjpe_mm_mean"]) for v in WDL_VARIANTS[1:]]
+        holds = none > max(partial) and min(partial) > ours
+        lines.append(
+            f"| {scene} | no WDL > each partial WDL > full WDL | {ours:.1f} | {none:.1f} (none), "
+            f"{' and '.join(f'{v:.1f}' for v in partial)} (partial) | - | "
+            f"{'reproduced' if holds else 'not reproduced'} (provisional: 1 seed) |"
+        )
+    return lines
+
+
 def main():
-    lines = table1_claims(table1_rows()) + fixed_claims() + scene_claims() + topology_claims() + robustness_claims()
+    lines = (
+        table1_claims(table1_rows()) + fixed_claims() + scene_claims() + topology_claims()
+        + robustness_claims() + wdl_ablation_claims()
+    )
     block = "<!-- claims:start -->\n" + "\n".join(lines) + "\n<!-- claims:end -->"
     text = PAGE.read_text()
     head, rest = text.split("<!-- claims:start -->", 1)
