@@ -1,10 +1,9 @@
 //! `activepose calibrate`: how the detector model scores on clean views, per band of person
 //! height, beside the published figures it was fitted to (`docs/detector-model.md`).
 
-use activepose_sim::perception::DetectorConfig;
 use activepose_sim::perception::calibration::{CalibrationSetup, calibrate};
+use activepose_sim::perception::{DetectorConfig, DetectorModel};
 use anyhow::Context;
-use clap::ValueEnum;
 
 use crate::flags;
 
@@ -27,9 +26,9 @@ pub struct Args {
     /// Camera height, metres.
     #[arg(long, default_value_t = 1.5)]
     pub camera_height_m: f32,
-    /// Which detector model: the fitted default, crowd_pose_v2's (issue 12's fit) or the
-    /// size-independent one of crowd_pose_v1.
-    #[arg(long, value_enum, default_value_t = DetectorModel::Fitted)]
+    /// The detector model: `fitted` (the default), `crowd-pose-v2` (issue 12's fit) or
+    /// `size-independent` (crowd_pose_v1's), for before/after comparisons.
+    #[arg(long, value_parser = flags::serde_name::<DetectorModel>, default_value = "fitted")]
     pub detector_model: DetectorModel,
     /// A TOML file of `DetectorConfig` fields (unnamed fields keep their defaults), instead of
     /// `--detector-model`: to try other settings against the published ranges.
@@ -38,29 +37,6 @@ pub struct Args {
     /// Seed.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
-}
-
-/// `--detector-model` values (of `calibrate` and `simulate`).
-#[derive(Debug, Clone, Copy, PartialEq, Eq, ValueEnum)]
-pub enum DetectorModel {
-    /// `DetectorConfig::default()`: noise, outliers, confidence and misses by person size,
-    /// fitted to the evidence of `docs/detector-model.md`.
-    Fitted,
-    /// `DetectorConfig::crowd_pose_v2()`: the detector of crowd_pose_v2 (issue 12's fit).
-    CrowdPoseV2,
-    /// `DetectorConfig::size_independent()`: the detector of crowd_pose_v1, before issue 12.
-    SizeIndependent,
-}
-
-impl DetectorModel {
-    /// The detector config of this model.
-    pub fn config(self) -> DetectorConfig {
-        match self {
-            DetectorModel::Fitted => DetectorConfig::default(),
-            DetectorModel::CrowdPoseV2 => DetectorConfig::crowd_pose_v2(),
-            DetectorModel::SizeIndependent => DetectorConfig::size_independent(),
-        }
-    }
 }
 
 /// Runs the command.

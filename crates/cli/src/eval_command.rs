@@ -7,6 +7,7 @@ use activepose_eval::{
     EpisodeRow, EvalConfig, EvalError, PolicyLoader, best_and_worst, record_episode,
     recording_name, run_sweep,
 };
+use activepose_train::policy::ActionChoice;
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
 
@@ -29,69 +30,14 @@ pub struct Args {
     pub quiet: bool,
     /// How learned methods choose their actions: `greedy` (the most likely choice per
     /// component) or `sampled` (from the policy's distribution, seeded per episode).
-    #[arg(long, value_enum, default_value_t = LearnedActions::Greedy)]
-    pub learned_actions: LearnedActions,
+    #[arg(long, value_parser = crate::flags::serde_name::<ActionChoice>, default_value = "greedy")]
+    pub learned_actions: ActionChoice,
     /// Keep recordings of each method's N best and N worst episodes (by target MPJPE; an
     /// episode that never reconstructed a joint is the worst): they are run again, recorded
     /// and written to `OUT/recordings/<method>-<best|worst>-<scene>-<team>-<people>h-seed<S>.json`
     /// (docs/recording.md), for `activepose view`.
     #[arg(long, value_name = "N", default_value_t = 0)]
     pub keep_recordings: usize,
-}
-
-/// `--learned-actions` values.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
-pub enum LearnedActions {
-    /// The most likely choice per action component.
-    Greedy,
-    /// Sampled from the policy's distribution.
-    Sampled,
-}
-
-/// Per scene and team, each method's MPJPE and success rate, each the mean over the sweep's
-/// crowd sizes of the per-setting means (the full tables are in summary.md).
-fn brief_table(summary: &[activepose_eval::SummaryRow], config: &EvalConfig) -> String {
-    let mut out = String::new();
-    let mut scenes: Vec<&str> = summary.iter().map(|s| s.scene.as_str()).collect();
-    scenes.dedup();
-    let width = config
-        .methods
-        .iter()
-        .map(|m| m.name().len())
-        .max()
-        .unwrap_or(6)
-        .max(6);
-    for scene in scenes {
-        for team in config.teams() {
-            out.push_str(&format!(
-                "{scene}, {} cameras, mean over {:?} people:\n  {:<width$}  MPJPE (mm)  success (200 mm)\n",
-                team.label(),
-                config.humans,
-                "method"
-            ));
-            for method in &config.methods {
-                let rows: Vec<_> = summary
-                    .iter()
-                    .filter(|s| s.scene == scene && s.team == team && s.method == *method)
-                    .collect();
-                let mean = |f: fn(&activepose_eval::SummaryRow) -> f64| {
-                    let v: Vec<f64> = rows
-                        .iter()
-                        .map(|r| f(r))
-                        .filter(|x| x.is_finite())
-                        .collect();
-                    v.iter().sum::<f64>() / v.len().max(1) as f64
-                };
-                out.push_str(&format!(
-                    "  {:<width$}  {:>10.1}  {:>16.3}\n",
-                    method.name(),
-                    mean(|r| r.mpjpe_mm.0),
-                    mean(|r| r.success_rate_200mm.0)
-                ));
-            }
-        }
-    }
-    out
 }
 
 /// Runs the command.
@@ -117,10 +63,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     );
     // Learned methods load checkpoints (paths relative to the working folder).
     let loader = activepose_train::policy::CheckpointLoader {
-        choice: match args.learned_actions {
-            LearnedActions::Greedy => activepose_train::policy::ActionChoice::Greedy,
-            LearnedActions::Sampled => activepose_train::policy::ActionChoice::Sampled,
-        },
+        choice: args.learned_actions,
     };
     let rows = run_sweep(&config, Some(&loader), |_| bar.inc(1)).map_err(|e| match e {
         // A failure while episodes run is the program's, not the config's (exit 1).
@@ -140,7 +83,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         .join(" ");
     let SweepFiles { summary, figures } = write_sweep(&args.out, &name, &command, &config, &rows)?;
     let kept = keep_recordings(args, &config, &loader, &rows, &command)?;
-    print!("{}", brief_table(&summary, &config));
+    print!("{}", activepose_eval::console_table(&summary, &config));
     println!(
         "{} episodes and {} figures written to {}",
         rows.len(),

@@ -4,18 +4,17 @@ use std::sync::Arc;
 
 use activepose_baselines::{Fixed, Policy, RandomMoves};
 use activepose_env::{CrowdPoseEnv, EnvConfig};
-use activepose_eval::{ObservedStep, run_policy};
+use activepose_eval::{ObservedStep, PooledMetrics, PooledScore, run_policy};
 use activepose_formats::recording::{EpisodeRecord, Recording, StepRecord};
-use activepose_pose::metrics::{FrameMetrics, LostJoints, MetricAccumulator};
 use activepose_pose::triangulation::TriangulationConfig;
 use activepose_sim::drone::Topology;
 use activepose_sim::world::{AimSource, MAX_CAMERAS, Placement, WorldConfig};
 use activepose_train::policy::{ActionChoice, LearnedPolicy};
 use serde::Serialize;
 
-use crate::calibrate_command::DetectorModel;
 use crate::flags;
 use crate::input::InputError;
+use activepose_sim::perception::DetectorModel;
 
 /// Run scripted cameras for whole episodes and report the paper's metrics for the target.
 #[derive(Debug, clap::Args)]
@@ -58,9 +57,9 @@ pub struct Args {
     /// Triangulate the team's estimate with RANSAC.
     #[arg(long)]
     pub ransac: bool,
-    /// The detector model: the fitted default, or crowd_pose_v2's or crowd_pose_v1's that it
-    /// replaced (for before/after comparisons).
-    #[arg(long, value_enum, default_value_t = DetectorModel::Fitted)]
+    /// The detector model: `fitted` (the default), `crowd-pose-v2` (issue 12's fit) or
+    /// `size-independent` (crowd_pose_v1's), for before/after comparisons.
+    #[arg(long, value_parser = flags::serde_name::<DetectorModel>, default_value = "fitted")]
     pub detector_model: DetectorModel,
     /// Print one JSON object instead of a summary line.
     #[arg(long)]
@@ -110,14 +109,8 @@ struct Report {
     steps: usize,
     seed: u64,
     ransac: bool,
-    /// Mean per-frame MPJPE over frames with at least one reconstructed joint, mm.
-    mpjpe_mm: Option<f64>,
-    success_rate_200mm: f64,
-    pck3d_150mm: f64,
-    lost_joint_ratio: f64,
-    /// Smallest camera-to-person distance over the whole run, metres.
-    min_camera_human_distance_m: f32,
-    team_reward_mean: f64,
+    #[serde(flatten)]
+    score: PooledScore,
 }
 
 /// The env the cameras fly in and their policy: a scripted policy in an env over this
@@ -230,10 +223,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         ..WorldConfig::default()
     };
     let (mut env, mut flown) = flight(&scene, &policy, args, config)?;
-    let mut metrics = MetricAccumulator::default();
-    let mut closest = f32::INFINITY;
-    let mut reward_sum = 0.0;
-    let mut frames = 0usize;
+    let mut pooled = PooledMetrics::default();
     let mut recording = if args.record.is_some() || args.view {
         Some(Recording::new(
             env.world(),
@@ -246,11 +236,10 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     for episode in 0..args.episodes {
         let seed = args.seed + episode as u64;
         let mut steps = Vec::new();
-        let mut frame_error = None;
         let mut observe = |step: &ObservedStep<'_>| {
-            let report = step.report;
             if recording.is_some() {
                 // Every run records CTCR as each camera's reward.
+                let report = step.report;
                 steps.push(StepRecord::new(
                     step.world,
                     report,
@@ -260,17 +249,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
                     step.predicted_target.clone(),
                 ));
             }
-            match FrameMetrics::new(
-                &report.target_estimate,
-                &report.target_truth,
-                LostJoints::Exclude,
-            ) {
-                Ok(frame) => metrics.push(&frame),
-                Err(e) => frame_error = Some(e),
-            }
-            closest = closest.min(report.min_camera_human_distance_m);
-            reward_sum += report.team_reward;
-            frames += 1;
+            pooled.push(step);
         };
         run_policy(
             &mut env,
@@ -280,9 +259,6 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             None,
             Some(&mut observe),
         )?;
-        if let Some(e) = frame_error {
-            return Err(e.into());
-        }
         if let Some(recording) = &mut recording {
             recording.episodes.push(EpisodeRecord { seed, steps });
         }
@@ -294,27 +270,16 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         (Some(recording), true) => Some(recording),
         _ => None,
     };
-    let summary = metrics.summary();
-    let pck150 = summary
-        .pck3d
-        .iter()
-        .find(|(t, _)| *t == 150.0)
-        .map_or(0.0, |(_, v)| *v);
     let report = Report {
         scene: env.world().scene().config.name.clone(),
         cams,
         humans: args.humans,
         policy: args.policy.clone(),
         episodes: args.episodes,
-        steps: frames,
+        steps: pooled.steps(),
         seed: args.seed,
         ransac: args.ransac,
-        mpjpe_mm: summary.mpjpe_mm,
-        success_rate_200mm: summary.success_rate,
-        pck3d_150mm: pck150,
-        lost_joint_ratio: summary.lost_joint_ratio,
-        min_camera_human_distance_m: closest,
-        team_reward_mean: reward_sum / frames as f64,
+        score: pooled.score(),
     };
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
@@ -325,11 +290,11 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             report.humans,
             report.policy,
             report.scene,
-            report.mpjpe_mm.unwrap_or(f64::NAN),
-            report.success_rate_200mm,
-            report.pck3d_150mm,
-            report.lost_joint_ratio,
-            report.min_camera_human_distance_m,
+            report.score.mpjpe_mm.unwrap_or(f64::NAN),
+            report.score.success_rate_200mm,
+            report.score.pck3d_150mm,
+            report.score.lost_joint_ratio,
+            report.score.min_camera_human_distance_m,
             report.steps
         );
     }

@@ -198,6 +198,82 @@ pub struct EpisodeScore {
     pub behaviour: BehaviourHistograms,
 }
 
+/// The paper's metrics pooled over every step of one or more episodes, as `activepose
+/// simulate` reports a run: fed the [`ObservedStep`]s of [`run_policy`], scored on each step's
+/// team estimate.
+#[derive(Debug, Clone)]
+pub struct PooledMetrics {
+    metrics: MetricAccumulator,
+    closest_m: f32,
+    reward_sum: f64,
+    steps: usize,
+}
+
+/// What [`PooledMetrics`] gives: the order of its fields is the order of `simulate --json`.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct PooledScore {
+    /// Mean per-frame MPJPE over frames with at least one reconstructed joint, mm.
+    pub mpjpe_mm: Option<f64>,
+    /// Share of frames with every joint found and MPJPE <= 200 mm.
+    pub success_rate_200mm: f64,
+    /// PCK3D at 150 mm.
+    pub pck3d_150mm: f64,
+    /// Lost joints over all joints.
+    pub lost_joint_ratio: f64,
+    /// Smallest camera-to-person distance over every step, metres.
+    pub min_camera_human_distance_m: f32,
+    /// Mean team reward.
+    pub team_reward_mean: f64,
+}
+
+impl Default for PooledMetrics {
+    fn default() -> Self {
+        Self {
+            metrics: MetricAccumulator::default(),
+            closest_m: f32::INFINITY,
+            reward_sum: 0.0,
+            steps: 0,
+        }
+    }
+}
+
+impl PooledMetrics {
+    /// Adds one step: its team estimate against the target's truth, its closest approach and
+    /// its team reward.
+    pub fn push(&mut self, step: &ObservedStep<'_>) {
+        let report = step.report;
+        self.metrics.push(
+            &FrameMetrics::new(
+                &report.target_estimate,
+                &report.target_truth,
+                LostJoints::Exclude,
+            )
+            .expect("14 joints"),
+        );
+        self.closest_m = self.closest_m.min(report.min_camera_human_distance_m);
+        self.reward_sum += report.team_reward;
+        self.steps += 1;
+    }
+
+    /// Steps pushed.
+    pub fn steps(&self) -> usize {
+        self.steps
+    }
+
+    /// The metrics of every step pushed.
+    pub fn score(&self) -> PooledScore {
+        let summary = self.metrics.summary();
+        PooledScore {
+            mpjpe_mm: summary.mpjpe_mm,
+            success_rate_200mm: summary.success_rate,
+            pck3d_150mm: summary.pck3d_at(150.0),
+            lost_joint_ratio: summary.lost_joint_ratio,
+            min_camera_human_distance_m: self.closest_m,
+            team_reward_mean: self.reward_sum / self.steps as f64,
+        }
+    }
+}
+
 /// Runs one episode of `policy` in `env` until the env ends it (termination or truncation):
 /// resets both with `seed` (and the env with `options`), scores the team's estimate of every
 /// step (smoothed by `smoother` when given) and shows each step to `observe` when given.
@@ -270,11 +346,7 @@ pub fn run_policy(
         steps,
         mpjpe_mm: summary.mpjpe_mm.unwrap_or(f64::NAN),
         success_rate_200mm: summary.success_rate,
-        pck3d_150mm: summary
-            .pck3d
-            .iter()
-            .find(|(t, _)| *t == 150.0)
-            .map_or(0.0, |(_, v)| *v),
+        pck3d_150mm: summary.pck3d_at(150.0),
         lost_joint_ratio: summary.lost_joint_ratio,
         min_camera_human_distance_m: f64::from(closest),
         team_reward_mean: reward / steps as f64,

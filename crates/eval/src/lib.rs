@@ -38,11 +38,11 @@ use rayon::prelude::*;
 use thiserror::Error;
 
 pub use config::{EvalConfig, Method, Team, TeamCheckpoint};
-pub use episode::{EpisodeRow, EpisodeScore, ObservedStep, run_policy};
+pub use episode::{EpisodeRow, EpisodeScore, ObservedStep, PooledMetrics, PooledScore, run_policy};
 pub use replay::{Rank, best_and_worst, record_episode, recording_name, replay_episode};
 pub use summary::{
-    SummaryRow, episodes_csv, histograms_csv, mean_std, pooled_behaviour, summarize, summary_csv,
-    summary_markdown,
+    SummaryRow, console_table, episodes_csv, histograms_csv, mean_std, pooled_behaviour, summarize,
+    summary_csv, summary_markdown,
 };
 
 /// What can go wrong in a sweep.

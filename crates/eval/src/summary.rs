@@ -291,3 +291,49 @@ pub fn summary_markdown(
     }
     out
 }
+
+/// Per scene and team, each method's MPJPE and success rate, each the mean over the sweep's
+/// crowd sizes of the per-setting means (the full tables are in summary.md).
+pub fn console_table(summary: &[SummaryRow], config: &EvalConfig) -> String {
+    let mut out = String::new();
+    let mut scenes: Vec<&str> = summary.iter().map(|s| s.scene.as_str()).collect();
+    scenes.dedup();
+    let width = config
+        .methods
+        .iter()
+        .map(|m| m.name().len())
+        .max()
+        .unwrap_or(6)
+        .max(6);
+    for scene in scenes {
+        for team in config.teams() {
+            out.push_str(&format!(
+                "{scene}, {} cameras, mean over {:?} people:\n  {:<width$}  MPJPE (mm)  success (200 mm)\n",
+                team.label(),
+                config.humans,
+                "method"
+            ));
+            for method in &config.methods {
+                let rows: Vec<_> = summary
+                    .iter()
+                    .filter(|s| s.scene == scene && s.team == team && s.method == *method)
+                    .collect();
+                let mean = |f: fn(&SummaryRow) -> f64| {
+                    let v: Vec<f64> = rows
+                        .iter()
+                        .map(|r| f(r))
+                        .filter(|x| x.is_finite())
+                        .collect();
+                    v.iter().sum::<f64>() / v.len().max(1) as f64
+                };
+                out.push_str(&format!(
+                    "  {:<width$}  {:>10.1}  {:>16.3}\n",
+                    method.name(),
+                    mean(|r| r.mpjpe_mm.0),
+                    mean(|r| r.success_rate_200mm.0)
+                ));
+            }
+        }
+    }
+    out
+}

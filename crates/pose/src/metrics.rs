@@ -216,6 +216,16 @@ pub struct MetricSummary {
     pub pck3d: Vec<(f32, f64)>,
 }
 
+impl MetricSummary {
+    /// PCK3D at `threshold_mm` (0 when it was not among the accumulator's thresholds).
+    pub fn pck3d_at(&self, threshold_mm: f32) -> f64 {
+        self.pck3d
+            .iter()
+            .find(|(t, _)| *t == threshold_mm)
+            .map_or(0.0, |(_, v)| *v)
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -40,7 +40,7 @@ mod config;
 mod occluders;
 mod size;
 
-pub use config::DetectorConfig;
+pub use config::{DetectorConfig, DetectorModel};
 pub use occluders::Occluders;
 use size::SizeTerms;
 pub use size::person_box;

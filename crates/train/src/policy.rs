@@ -18,8 +18,9 @@ use crate::mdn::predict;
 use crate::rollout::{MASKED_LOGIT, choose};
 use crate::trainer::net_shape_for;
 
-/// How a learned policy picks its actions.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+/// How a learned policy picks its actions (`greedy`, `sampled` by name).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default, serde::Serialize, serde::Deserialize)]
+#[serde(rename_all = "snake_case")]
 pub enum ActionChoice {
     /// The most likely choice per component (evaluation's default).
     #[default]

@@ -336,6 +336,25 @@ fn a_simulated_episode_is_the_one_eval_scores() {
     }
 }
 
+/// Flags naming a variant of the crates' enums take its serde name with dashes, and a bad one
+/// is refused (exit 2) with the names allowed.
+#[test]
+fn enum_flags_take_their_names_and_list_them() {
+    for (args, allowed) in [
+        (["simulate", "--topology", "ring9"], "three-rings24"),
+        (["simulate", "--detector-model", "v9"], "crowd-pose-v2"),
+        (["eval", "--learned-actions", "best"], "sampled"),
+    ] {
+        let out = activepose(&args);
+        let stderr = String::from_utf8_lossy(&out.stderr);
+        assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
+        assert!(
+            stderr.contains(args[2]) && stderr.contains(allowed),
+            "{args:?}: {stderr}"
+        );
+    }
+}
+
 #[test]
 fn simulate_reports_the_paper_metrics() {
     let run = |cams: &str, policy: &str| {

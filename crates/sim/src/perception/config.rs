@@ -106,6 +106,31 @@ impl Default for DetectorConfig {
     }
 }
 
+/// The detector models this version knows by name (`--detector-model` of `activepose simulate`
+/// and `calibrate`), for before/after comparisons.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum DetectorModel {
+    /// [`DetectorConfig::default`]: noise, outliers, confidence and misses by person size,
+    /// fitted to the evidence of the repository's docs/detector-model.md.
+    Fitted,
+    /// [`DetectorConfig::crowd_pose_v2`]: the detector of crowd_pose_v2 (issue 12's fit).
+    CrowdPoseV2,
+    /// [`DetectorConfig::size_independent`]: the detector of crowd_pose_v1, before issue 12.
+    SizeIndependent,
+}
+
+impl DetectorModel {
+    /// The detector config of this model.
+    pub fn config(self) -> DetectorConfig {
+        match self {
+            DetectorModel::Fitted => DetectorConfig::default(),
+            DetectorModel::CrowdPoseV2 => DetectorConfig::crowd_pose_v2(),
+            DetectorModel::SizeIndependent => DetectorConfig::size_independent(),
+        }
+    }
+}
+
 impl DetectorConfig {
     /// The detector model before its size dependence (the detector of crowd_pose_v1 and
     /// before): relative noise, confidence and misses the same at every size above
