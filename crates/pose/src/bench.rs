@@ -9,6 +9,7 @@ use serde::Serialize;
 
 use crate::PoseError;
 use crate::ctcr::{TriangulationGame, ctcr};
+use crate::planesweep::{SweepConfig, plane_sweep};
 use crate::reward::RewardConfig;
 use crate::shapley::{SamplingConfig, ShapleyMethod};
 use crate::synthetic::{SyntheticNoise, SyntheticScene, ring_scene};
@@ -81,6 +82,8 @@ pub struct CoreReport {
     pub triangulate_14j_5views_us: f64,
     /// RANSAC DLT of 14 joints from 5 views.
     pub triangulate_14j_5views_ransac_us: f64,
+    /// The plane sweep of 14 joints from 5 views ([`crate::planesweep`], default settings).
+    pub plane_sweep_14j_5views_us: f64,
     /// Exact CTCR per step by team size (normal-equation DLT).
     pub ctcr_exact_us: BTreeMap<usize, f64>,
     /// Exact CTCR per step by team size (linear-least-squares DLT).
@@ -102,6 +105,11 @@ impl CoreReport {
             [
                 "triangulate, 14 joints, 5 views (RANSAC)".into(),
                 format!("{:.2}", self.triangulate_14j_5views_ransac_us),
+                String::new(),
+            ],
+            [
+                "plane sweep, 14 joints, 5 views".into(),
+                format!("{:.2}", self.plane_sweep_14j_5views_us),
                 String::new(),
             ],
         ];
@@ -223,6 +231,7 @@ pub fn core_report(settings: &CoreSettings) -> Result<CoreReport, PoseError> {
     let five_views = five.views();
     let plain = TriangulationConfig::default();
     let ransac = TriangulationConfig::with_ransac();
+    let sweep = SweepConfig::default();
     let triangulate_us = |config: &TriangulationConfig| {
         median_call_us(min_time, || {
             std::hint::black_box(triangulate(std::hint::black_box(&five_views), config).ok());
@@ -250,6 +259,9 @@ pub fn core_report(settings: &CoreSettings) -> Result<CoreReport, PoseError> {
         ),
         triangulate_14j_5views_us: triangulate_us(&plain),
         triangulate_14j_5views_ransac_us: triangulate_us(&ransac),
+        plane_sweep_14j_5views_us: median_call_us(min_time, || {
+            std::hint::black_box(plane_sweep(std::hint::black_box(&five_views), &sweep).ok());
+        }),
         ctcr_exact_us,
         ctcr_exact_linear_ls_us,
         ctcr_sampled,
@@ -271,6 +283,9 @@ mod tests {
         };
         let report = core_report(&settings).unwrap();
         assert!(report.triangulate_14j_5views_us > 0.0 && report.ctcr_exact_us[&3] > 0.0);
+        assert!(report.plane_sweep_14j_5views_us > 0.0);
+        let rows = report.rows();
+        assert_eq!(rows.len(), 3 + 2 + 1 + 2, "{rows:?}");
         let sampled = &report.ctcr_sampled[&6];
         assert_eq!(sampled.budgets.len(), 2);
         assert!(

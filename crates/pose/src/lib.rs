@@ -28,6 +28,7 @@ pub mod ctcr;
 pub mod estimate;
 pub mod filter;
 pub mod metrics;
+pub mod planesweep;
 pub mod reward;
 pub mod shapley;
 pub mod skeleton;

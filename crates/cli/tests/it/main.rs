@@ -239,6 +239,7 @@ fn bench_core_reports_every_key() {
     let value = json(&out);
     assert!(value["triangulate_14j_5views_us"].as_f64().unwrap() > 0.0);
     assert!(value["triangulate_14j_5views_ransac_us"].as_f64().unwrap() > 0.0);
+    assert!(value["plane_sweep_14j_5views_us"].as_f64().unwrap() > 0.0);
     assert!(value["ctcr_exact_us"]["5"].as_f64().unwrap() > 0.0);
     assert!(value["ctcr_exact_linear_ls_us"]["5"].as_f64().unwrap() > 0.0);
     let sampled = &value["ctcr_sampled"]["6"];
