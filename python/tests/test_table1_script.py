@@ -58,3 +58,27 @@ def test_an_unknown_reference_method_is_named(tmp_path):
     write_sweep(tmp_path, {"Fixed": lambda h, e: 100.0})
     out = subprocess.run([sys.executable, str(SCRIPT), str(tmp_path), "Ours"], capture_output=True, text=True)
     assert out.returncode != 0 and "no method `Ours`" in out.stderr and "Fixed" in out.stderr
+
+
+def test_a_scene_keeps_its_episodes_only(tmp_path):
+    rows = []
+    for scene, offset in (("blank", 0.0), ("wilderness", 40.0)):
+        for method, base in (("Ours", 60.0), ("Fixed", 100.0)):
+            for humans in (1, 2):
+                for episode in range(4):
+                    rows.append({"method": method, "scene": scene, "humans": humans, "seed": episode,
+                                 "mpjpe_mm": base + offset + humans, "success_rate_200mm": 0.5,
+                                 "pck3d_150mm": 0.5})
+    with open(tmp_path / "episodes.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=["method", "scene", *FIELDS[1:]])
+        w.writeheader()
+        w.writerows(rows)
+    subprocess.run([sys.executable, str(SCRIPT), str(tmp_path), "Ours", "--resamples", "100", "--scene", "wilderness"],
+                   capture_output=True, text=True, check=True)
+    table = {r["method"]: r for r in csv.DictReader(open(tmp_path / "table1_wilderness.csv"))}
+    assert abs(float(table["Ours"]["mpjpe_mm_mean"]) - 101.5) < 1e-9
+    assert table["Ours"]["episodes"] == "8"
+    assert (tmp_path / "table1_wilderness.md").read_text().startswith("Wilderness, mean over the people counts")
+    out = subprocess.run([sys.executable, str(SCRIPT), str(tmp_path), "Ours", "--scene", "moon"],
+                         capture_output=True, text=True)
+    assert out.returncode != 0 and "no episode of scene `moon`" in out.stderr
