@@ -11,6 +11,7 @@ mod eval_command;
 mod flags;
 mod input;
 mod output;
+mod planesweep_command;
 mod simulate_command;
 mod synth_command;
 mod train_command;
@@ -52,6 +53,8 @@ enum Command {
     Synth(synth_command::Args),
     /// Train the camera policy (MAPPO with CTCR and world-dynamics learning) from a config.
     Train(train_command::Args),
+    /// Train PlaneSweepPose's depth networks (the learned fixed-camera baseline).
+    TrainPlanesweep(planesweep_command::Args),
     /// Draw learning curves of several methods over their training seeds.
     Curves(curves_command::Args),
     /// Keypoint AP of the detector model on clean views (COCO-style).
@@ -72,6 +75,7 @@ fn main() -> ExitCode {
         Command::Simulate(args) => simulate_command::run(&args),
         Command::Synth(args) => synth_command::run(&args),
         Command::Train(args) => train_command::run(&args),
+        Command::TrainPlanesweep(args) => planesweep_command::run(&args),
         Command::Curves(args) => curves_command::run(&args),
         Command::Calibrate(args) => calibrate_command::run(&args),
         Command::Bench(args) => bench::run(&args),

@@ -4,7 +4,7 @@ use std::sync::Arc;
 
 use activepose_baselines::{Fixed, Policy, RandomMoves};
 use activepose_env::{CrowdPoseEnv, EnvConfig};
-use activepose_eval::{ObservedStep, PooledMetrics, PooledScore, run_policy};
+use activepose_eval::{ObservedStep, PooledMetrics, PooledScore, Scoring, run_policy};
 use activepose_formats::recording::{EpisodeRecord, Recording, StepRecord};
 use activepose_pose::triangulation::TriangulationConfig;
 use activepose_sim::drone::Topology;
@@ -256,7 +256,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             flown.as_mut(),
             seed,
             None,
-            None,
+            Scoring::Report,
             Some(&mut observe),
         )?;
         if let Some(recording) = &mut recording {

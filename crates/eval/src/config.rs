@@ -12,7 +12,9 @@ use crate::EvalError;
 
 /// A method of the paper's comparisons, or a learned policy loaded from a checkpoint.
 ///
-/// In TOML a built-in method is a string (`"fixed"`, `"rule_based"`, ...), the formation at
+/// In TOML a built-in method is a string (`"fixed"`, `"rule_based"`, ...), fixed cameras with
+/// a trained PlaneSweepPose a table (`{ fixed_planesweep = { model =
+/// "results/planesweep/model.json" } }`), the formation at
 /// another distance and height a table (`{ rule_based_at = { name = "Rule-based (tuned)",
 /// radius_m = 1.5, height_m = 1.5 } }`) and a learned one a table:
 /// `{ learned = { name = "MAPPO+CTCR", checkpoint = "runs/ctcr/last.ckpt" } }` (add
@@ -28,6 +30,13 @@ pub enum Method {
     FixedRansac,
     /// Fixed cameras, RANSAC, then temporal smoothing (One Euro filter, lost joints filled).
     FixedRansacTs,
+    /// Fixed cameras, the target triangulated by PlaneSweepPose with the trained depth
+    /// regressor stored at `model` (`activepose train-planesweep`; read by
+    /// `activepose_formats::sweep_net`) instead of the DLT.
+    FixedPlanesweep {
+        /// The trained model (`activepose-planesweep/1` JSON).
+        model: PathBuf,
+    },
     /// The rule-based formation following the team's estimate, at the sweep's
     /// `rule_based_radius_m` and `rule_based_height_m` (the paper's: 2.5 m and 2.5 m).
     RuleBased,
@@ -82,6 +91,7 @@ impl Method {
             Method::Fixed => "Fixed",
             Method::FixedRansac => "Fixed+RANSAC",
             Method::FixedRansacTs => "Fixed+RANSAC+TS",
+            Method::FixedPlanesweep { .. } => "Fixed+PlaneSweep",
             Method::RuleBased => "Rule-based",
             Method::Random => "Random",
             Method::Oracle => "Oracle",
@@ -120,7 +130,10 @@ impl Method {
     pub fn is_fixed(&self) -> bool {
         matches!(
             self,
-            Method::Fixed | Method::FixedRansac | Method::FixedRansacTs
+            Method::Fixed
+                | Method::FixedRansac
+                | Method::FixedRansacTs
+                | Method::FixedPlanesweep { .. }
         )
     }
 }

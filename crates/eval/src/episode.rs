@@ -5,10 +5,14 @@ use std::sync::Arc;
 
 use activepose_baselines::{Fixed, OneStepOracle, Policy, RandomMoves, RuleBasedFormation};
 use activepose_env::{CrowdPoseEnv, EnvConfig, ResetOptions};
+use activepose_formats::sweep_net;
 use activepose_pose::filter::{OneEuroConfig, PoseSmoother};
 use activepose_pose::metrics::{FrameMetrics, LostJoints, MetricAccumulator};
+use activepose_pose::planesweep::{SweepNet, plane_sweep_with};
 use activepose_pose::skeleton::JOINT_COUNT;
-use activepose_pose::triangulation::TriangulationConfig;
+use activepose_pose::triangulation::{TriangulationConfig, views_of};
+use activepose_sim::crowd::HumanId;
+use activepose_sim::perception::labelled_keypoints;
 use activepose_sim::scene::Scene;
 use activepose_sim::world::{AimSource, StepReport, World, WorldConfig};
 use glam::Vec3;
@@ -69,8 +73,9 @@ pub struct ObservedStep<'a> {
     pub actions: &'a [Vec<usize>],
     /// What each camera received as its reward.
     pub rewards: &'a [f32],
-    /// The target estimate the episode is scored on, metres (`None`: lost): the report's,
-    /// or its temporally smoothed version for [`Method::FixedRansacTs`].
+    /// The target estimate the episode is scored on, metres (`None`: lost): the report's, its
+    /// temporally smoothed version for [`Method::FixedRansacTs`], or the plane sweep's for
+    /// [`Method::FixedPlanesweep`] (see [`Scoring`]).
     pub scored_estimate: &'a [Option<Vec3>],
     /// The policy's prediction of the target's centre after this step, per camera, made when
     /// it chose `actions` (see [`activepose_baselines::Policy::predicted_target`]).
@@ -93,7 +98,10 @@ fn policy_of(
     loader: Option<&dyn PolicyLoader>,
 ) -> Result<Box<dyn Policy>, EvalError> {
     Ok(match method {
-        Method::Fixed | Method::FixedRansac | Method::FixedRansacTs => Box::new(Fixed),
+        Method::Fixed
+        | Method::FixedRansac
+        | Method::FixedRansacTs
+        | Method::FixedPlanesweep { .. } => Box::new(Fixed),
         Method::RuleBased => Box::new(RuleBasedFormation {
             radius_m: config.rule_based_radius_m,
             height_m: config.rule_based_height_m,
@@ -274,9 +282,61 @@ impl PooledMetrics {
     }
 }
 
+/// What an episode is scored on, from each step.
+#[derive(Debug, Clone, Default)]
+pub enum Scoring {
+    /// The team's estimate as the env reports it. **Default.**
+    #[default]
+    Report,
+    /// The report's estimate, temporally smoothed (lost joints filled as the smoother says).
+    Smoothed(PoseSmoother),
+    /// The target triangulated again from the step's detections by PlaneSweepPose with this
+    /// trained depth regressor, joints no person could have lost as the world loses them
+    /// (with passive cameras the team's estimate steers nothing, so scoring this is flying
+    /// with it).
+    PlaneSweep(Arc<SweepNet>),
+}
+
+impl Scoring {
+    /// The estimate to score for one step of `world`.
+    fn estimate(
+        &mut self,
+        world: &World,
+        report: &StepReport,
+        dt_s: f32,
+    ) -> Result<Vec<Option<Vec3>>, EvalError> {
+        Ok(match self {
+            Scoring::Report => report.target_estimate.to_vec(),
+            Scoring::Smoothed(smoother) => smoother
+                .step(&report.target_estimate, dt_s)
+                .expect("14 joints, positive dt"),
+            Scoring::PlaneSweep(net) => {
+                let projections: Vec<_> = world
+                    .drones()
+                    .iter()
+                    .map(|d| d.camera().projection_matrix())
+                    .collect();
+                let keypoints = labelled_keypoints(&report.detections, HumanId(0));
+                let views = views_of(&projections, &keypoints);
+                let estimate = plane_sweep_with(&views, &net.sweep, net.as_ref()).map_err(|e| {
+                    EvalError::Policy {
+                        method: "Fixed+PlaneSweep".into(),
+                        message: e.to_string(),
+                    }
+                })?;
+                let reject = world.config().reject_implausible_joints;
+                estimate
+                    .into_iter()
+                    .map(|p| p.filter(|&p| !reject || world.scene().could_hold_joint(p)))
+                    .collect()
+            }
+        })
+    }
+}
+
 /// Runs one episode of `policy` in `env` until the env ends it (termination or truncation):
-/// resets both with `seed` (and the env with `options`), scores the team's estimate of every
-/// step (smoothed by `smoother` when given) and shows each step to `observe` when given.
+/// resets both with `seed` (and the env with `options`), scores each step's estimate as
+/// `scoring` makes it and shows each step to `observe` when given.
 /// Sweeps run their episodes through it, and so does `activepose simulate`.
 ///
 /// # Errors
@@ -286,7 +346,7 @@ pub fn run_policy(
     policy: &mut dyn Policy,
     seed: u64,
     options: Option<&ResetOptions>,
-    mut smoother: Option<PoseSmoother>,
+    mut scoring: Scoring,
     mut observe: Option<&mut dyn FnMut(&ObservedStep<'_>)>,
 ) -> Result<EpisodeScore, EvalError> {
     policy.reset(seed);
@@ -298,12 +358,7 @@ pub fn run_policy(
     loop {
         let actions = policy.act(env, &observations);
         let (step, report) = env.step_with_report(&actions)?;
-        let estimate: Vec<_> = match &mut smoother {
-            Some(smoother) => smoother
-                .step(&step.target_estimate, dt)
-                .expect("14 joints, positive dt"),
-            None => step.target_estimate.to_vec(),
-        };
+        let estimate = scoring.estimate(env.world(), &report, dt)?;
         metrics.push(
             &FrameMetrics::new(&estimate, &step.target_truth, LostJoints::Exclude)
                 .expect("14 joints"),
@@ -365,12 +420,23 @@ pub(crate) fn run_episode(
     let mut env = CrowdPoseEnv::new(setting.scene.clone(), env_config(setting, config), seed)?;
     let mut policy = policy_of(setting.method, &env, config, loader)?;
     let dt = env.config().world.dt_s;
-    let smoother = (*setting.method == Method::FixedRansacTs).then(|| {
-        PoseSmoother::new(JOINT_COUNT, OneEuroConfig::authors_baseline(dt))
-            .expect("the authors' filter is valid for a positive step")
-            .fill_limit(config.ts_fill_frames)
-    });
-    let score = run_policy(&mut env, policy.as_mut(), seed, None, smoother, observe)?;
+    let scoring = match setting.method {
+        Method::FixedRansacTs => Scoring::Smoothed(
+            PoseSmoother::new(JOINT_COUNT, OneEuroConfig::authors_baseline(dt))
+                .expect("the authors' filter is valid for a positive step")
+                .fill_limit(config.ts_fill_frames),
+        ),
+        Method::FixedPlanesweep { model } => {
+            Scoring::PlaneSweep(Arc::new(sweep_net::read(model).map_err(|e| {
+                EvalError::Policy {
+                    method: setting.method.name().to_owned(),
+                    message: e.to_string(),
+                }
+            })?))
+        }
+        _ => Scoring::Report,
+    };
+    let score = run_policy(&mut env, policy.as_mut(), seed, None, scoring, observe)?;
     Ok(EpisodeRow {
         method: setting.method.clone(),
         scene: setting.scene.config.name.clone(),

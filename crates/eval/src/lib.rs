@@ -38,7 +38,9 @@ use rayon::prelude::*;
 use thiserror::Error;
 
 pub use config::{EvalConfig, Method, Team, TeamCheckpoint};
-pub use episode::{EpisodeRow, EpisodeScore, ObservedStep, PooledMetrics, PooledScore, run_policy};
+pub use episode::{
+    EpisodeRow, EpisodeScore, ObservedStep, PooledMetrics, PooledScore, Scoring, run_policy,
+};
 pub use replay::{Rank, best_and_worst, record_episode, recording_name, replay_episode};
 pub use summary::{
     SummaryRow, console_table, episodes_csv, histograms_csv, mean_std, pooled_behaviour, summarize,
@@ -408,6 +410,49 @@ mod tests {
         };
         let (never, one, always) = (lost(0), lost(1), lost(80));
         assert!(never > one && one > always, "{never} {one} {always}");
+    }
+
+    #[test]
+    fn fixed_planesweep_scores_the_sweep_of_the_fixed_cameras_views() {
+        use activepose_pose::planesweep::{SweepConfig, SweepNet};
+        let dir = std::env::temp_dir().join(format!("activepose-eval-ps-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let model = dir.join("model.json");
+        let net = SweepNet::with_shape(14, &SweepConfig::default(), 4, 2, 3);
+        std::fs::write(&model, activepose_formats::sweep_net::to_json(&net)).unwrap();
+        let parsed = EvalConfig::from_toml(
+            &format!(
+                "methods = [\"fixed\", {{ fixed_planesweep = {{ model = {:?} }} }}]",
+                model
+            ),
+            "ps.toml",
+        )
+        .unwrap();
+        let config = EvalConfig {
+            cameras: vec![4],
+            humans: vec![1],
+            episodes: 1,
+            steps: 30,
+            ..parsed
+        };
+        let rows = run_sweep(&config, None, |_| {}).unwrap();
+        let (dlt, sweep) = (&rows[0], &rows[1]);
+        assert_eq!(sweep.method.name(), "Fixed+PlaneSweep");
+        // The same cameras saw the same people; only the triangulation differs.
+        assert_eq!(
+            dlt.min_camera_human_distance_m,
+            sweep.min_camera_human_distance_m
+        );
+        assert!(sweep.mpjpe_mm.is_finite() && sweep.mpjpe_mm != dlt.mpjpe_mm);
+        let missing = EvalConfig {
+            methods: vec![Method::FixedPlanesweep {
+                model: dir.join("none.json"),
+            }],
+            ..config
+        };
+        let error = run_sweep(&missing, None, |_| {}).unwrap_err().to_string();
+        assert!(error.contains("none.json"), "{error}");
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]

@@ -121,6 +121,7 @@ fn color_of(method: &Method, config: &EvalConfig) -> RGBColor {
         Method::RuleBased => 3,
         Method::Random => 4,
         Method::Oracle => 5,
+        Method::FixedPlanesweep { .. } => PALETTE.len() - 1,
         Method::RuleBasedAt { .. } | Method::Learned { .. } | Method::LearnedPerTeam { .. } => {
             6 + config
                 .methods

@@ -8,7 +8,9 @@
 //! - [`multiview`]: one multi-view triangulation problem (cameras, each view's keypoints,
 //!   optionally the truth), written by `activepose synth` and read by `triangulate` and
 //!   `ctcr` (docs/cli-formats.md);
-//! - [`camera`]: the camera object both share.
+//! - [`camera`]: the camera object both share;
+//! - [`sweep_net`]: a trained PlaneSweepPose depth regressor (`activepose-planesweep/1`),
+//!   written by `activepose train-planesweep` and read by `activepose eval`.
 //!
 //! Errors are [`FormatError`]s: the file, the path of the field inside it, and what was
 //! expected.
@@ -19,6 +21,7 @@ pub mod camera;
 mod json;
 pub mod multiview;
 pub mod recording;
+pub mod sweep_net;
 
 pub use json::read_text;
 

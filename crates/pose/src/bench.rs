@@ -9,7 +9,7 @@ use serde::Serialize;
 
 use crate::PoseError;
 use crate::ctcr::{TriangulationGame, ctcr};
-use crate::planesweep::{SweepConfig, plane_sweep};
+use crate::planesweep::{SweepConfig, SweepNet, plane_sweep, plane_sweep_with};
 use crate::reward::RewardConfig;
 use crate::shapley::{SamplingConfig, ShapleyMethod};
 use crate::synthetic::{SyntheticNoise, SyntheticScene, ring_scene};
@@ -84,6 +84,10 @@ pub struct CoreReport {
     pub triangulate_14j_5views_ransac_us: f64,
     /// The plane sweep of 14 joints from 5 views ([`crate::planesweep`], default settings).
     pub plane_sweep_14j_5views_us: f64,
+    /// The same sweep with PlaneSweepPose's depth networks ([`SweepNet::with_shape`]: 16
+    /// channels, 3 layers, kernel 5, the trained model's shape; the time does not depend on
+    /// the weights).
+    pub plane_sweep_net_14j_5views_us: f64,
     /// Exact CTCR per step by team size (normal-equation DLT).
     pub ctcr_exact_us: BTreeMap<usize, f64>,
     /// Exact CTCR per step by team size (linear-least-squares DLT).
@@ -110,6 +114,11 @@ impl CoreReport {
             [
                 "plane sweep, 14 joints, 5 views".into(),
                 format!("{:.2}", self.plane_sweep_14j_5views_us),
+                String::new(),
+            ],
+            [
+                "PlaneSweepPose (sweep + depth networks), 14 joints, 5 views".into(),
+                format!("{:.2}", self.plane_sweep_net_14j_5views_us),
                 String::new(),
             ],
         ];
@@ -262,6 +271,14 @@ pub fn core_report(settings: &CoreSettings) -> Result<CoreReport, PoseError> {
         plane_sweep_14j_5views_us: median_call_us(min_time, || {
             std::hint::black_box(plane_sweep(std::hint::black_box(&five_views), &sweep).ok());
         }),
+        plane_sweep_net_14j_5views_us: {
+            let net = SweepNet::with_shape(14, &sweep, 16, 3, 5);
+            median_call_us(min_time, || {
+                std::hint::black_box(
+                    plane_sweep_with(std::hint::black_box(&five_views), &sweep, &net).ok(),
+                );
+            })
+        },
         ctcr_exact_us,
         ctcr_exact_linear_ls_us,
         ctcr_sampled,
@@ -284,8 +301,9 @@ mod tests {
         let report = core_report(&settings).unwrap();
         assert!(report.triangulate_14j_5views_us > 0.0 && report.ctcr_exact_us[&3] > 0.0);
         assert!(report.plane_sweep_14j_5views_us > 0.0);
+        assert!(report.plane_sweep_net_14j_5views_us > 0.0);
         let rows = report.rows();
-        assert_eq!(rows.len(), 3 + 2 + 1 + 2, "{rows:?}");
+        assert_eq!(rows.len(), 4 + 2 + 1 + 2, "{rows:?}");
         let sampled = &report.ctcr_sampled[&6];
         assert_eq!(sampled.budgets.len(), 2);
         assert!(

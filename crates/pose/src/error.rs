@@ -51,6 +51,12 @@ pub enum PoseError {
         /// What was asked for.
         what: &'static str,
     },
+    /// A trained model whose parts do not fit (wrong format, layer sizes, values).
+    #[error("invalid model: {message}")]
+    InvalidModel {
+        /// What does not fit.
+        message: String,
+    },
     /// A number that must be finite was NaN or infinite.
     #[error("{what} is not finite")]
     NonFinite {

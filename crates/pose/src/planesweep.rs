@@ -10,18 +10,32 @@
 //! joint around the person's depth. Every view serves once as the reference and the per-view
 //! estimates are fused, weighted by the reference keypoint's confidence and the peak score.
 //!
-//! Where this departs from the paper: the paper regresses depth from the score vectors with
-//! small 1D convolutional networks trained on synthetic 2D poses; here the depth is the
+//! How a depth is read off the scores is a [`DepthRegressor`]: [`PeakRegressor`] takes the
 //! score's peak refined by a parabola through its neighbours (exact on noiseless views, see the
-//! tests), which is the estimate the networks are trained to improve on. Multi-person
-//! association is the caller's: the views hold one person's keypoints (the team's labelled
-//! target), as the DLT's do.
+//! tests); [`SweepNet`] is the paper's pair of small 1D convolutional networks (person level:
+//! the `joints x planes` score matrix to one depth distribution; joint level: to one per
+//! joint), read out by soft-argmax, as `activepose train-planesweep` trains them
+//! (`activepose_train::planesweep`). [`Sweeper`] exposes the score matrices and depths, so a
+//! trainer builds its samples from the very sweep that runs at inference.
+//!
+//! Where this departs from the paper:
+//! - Multi-person association is the caller's: the views hold one person's keypoints (the
+//!   team's target, labelled by the detector model's ReID), as the DLT's do. The paper matches
+//!   people across views through the reference view's 2D poses; with ReID labels that match
+//!   is given, and its errors (identity swaps) are the detector model's.
+//! - The per-view estimates are fused by a weighted mean (the reference keypoint's confidence
+//!   times the score at the estimate), where the paper averages them.
+//! - The networks are trained on the simulator's detector model (noise, outliers, misses by
+//!   person size) instead of the paper's synthetic Gaussian noise on projected poses.
 
 use glam::Vec3;
 use serde::{Deserialize, Serialize};
 
 use crate::PoseError;
 use crate::triangulation::View;
+
+mod net;
+pub use net::{ConvLayer, ConvStack, SWEEP_NET_FORMAT, SweepNet};
 
 /// Settings of the sweep.
 #[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
@@ -214,9 +228,71 @@ fn score(cameras: &[SweepCamera], others: &[Seen], x: [f64; 3], sigma_px: f64) -
     if weight > 0.0 { sum / weight } else { 0.0 }
 }
 
-/// Depths `start + k * step`, `k < planes`, and the index and parabola-refined position of the
-/// best of `scores` over them: `(depth, peak score)`.
-fn peak(scores: &[f64], start: f64, step: f64) -> (f64, f64) {
+/// A reference view's cross-view scores: `joints` rows of `planes` values (row-major), one row
+/// per joint, the rows of joints it does not sweep zero.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ScoreMatrix {
+    /// Rows (the skeleton's joints).
+    pub joints: usize,
+    /// Columns (depth planes, nearest first).
+    pub planes: usize,
+    /// `joints * planes` scores in `[0, 1]`.
+    pub values: Vec<f32>,
+    /// Per joint, whether it is swept: the reference and at least one other view see it.
+    pub swept: Vec<bool>,
+}
+
+impl ScoreMatrix {
+    /// Joint `joint`'s scores over the planes.
+    pub fn row(&self, joint: usize) -> &[f32] {
+        &self.values[joint * self.planes..(joint + 1) * self.planes]
+    }
+
+    /// Whether any joint is swept.
+    pub fn any_swept(&self) -> bool {
+        self.swept.iter().any(|&s| s)
+    }
+}
+
+/// Reads depths off score matrices, as fractional plane indices (0: the nearest plane).
+pub trait DepthRegressor {
+    /// The person's plane from the person-level scores (every joint on one plane).
+    fn person_plane(&self, scores: &ScoreMatrix) -> f64;
+
+    /// Each joint's plane from the joint-level scores (entries of joints not swept are
+    /// ignored).
+    fn joint_planes(&self, scores: &ScoreMatrix) -> Vec<f64>;
+}
+
+/// The score's peak refined by a parabola through its neighbours: no learning; the person's
+/// scores are averaged over the swept joints first.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct PeakRegressor;
+
+impl DepthRegressor for PeakRegressor {
+    fn person_plane(&self, scores: &ScoreMatrix) -> f64 {
+        let swept = scores.swept.iter().filter(|&&s| s).count().max(1) as f32;
+        let mean: Vec<f32> = (0..scores.planes)
+            .map(|k| {
+                (0..scores.joints)
+                    .filter(|&j| scores.swept[j])
+                    .map(|j| scores.values[j * scores.planes + k])
+                    .sum::<f32>()
+                    / swept
+            })
+            .collect();
+        peak_plane(&mean)
+    }
+
+    fn joint_planes(&self, scores: &ScoreMatrix) -> Vec<f64> {
+        (0..scores.joints)
+            .map(|j| peak_plane(scores.row(j)))
+            .collect()
+    }
+}
+
+/// The index of the best of `scores`, refined by a parabola through its neighbours.
+pub fn peak_plane(scores: &[f32]) -> f64 {
     let (best, &top) = scores
         .iter()
         .enumerate()
@@ -224,148 +300,255 @@ fn peak(scores: &[f64], start: f64, step: f64) -> (f64, f64) {
         .expect("at least three planes");
     let mut offset = 0.0;
     if best > 0 && best + 1 < scores.len() {
-        let (a, b, c) = (scores[best - 1], top, scores[best + 1]);
+        let (a, b, c) = (
+            f64::from(scores[best - 1]),
+            f64::from(top),
+            f64::from(scores[best + 1]),
+        );
         let curvature = a - 2.0 * b + c;
         if curvature < 0.0 {
             offset = (0.5 * (a - c) / curvature).clamp(-0.5, 0.5);
         }
     }
-    (start + (best as f64 + offset) * step, top)
+    best as f64 + offset
 }
 
-/// Per joint, the estimate from `reference` and its weight (the reference confidence times
-/// the peak score); `None` where the reference or every other view lacks the joint.
-fn sweep_from(
-    reference: usize,
-    views: &[View],
-    cameras: &[SweepCamera],
-    usable_by_joint: &[Vec<Seen>],
-    config: &SweepConfig,
-) -> Vec<Option<(Vec3, f64)>> {
-    let camera = &cameras[reference];
-    // Every joint the reference sees and another view too.
-    let joints: Vec<SweptJoint> = usable_by_joint
-        .iter()
-        .enumerate()
-        .filter_map(|(joint, seen)| {
-            let &(_, uv, confidence) = seen.iter().find(|(v, _, _)| *v == reference)?;
-            let others: Vec<Seen> = seen
-                .iter()
-                .copied()
-                .filter(|(v, _, _)| *v != reference)
-                .collect();
-            (!others.is_empty()).then_some(SweptJoint {
-                joint,
-                uv,
-                confidence,
-                others,
-            })
-        })
-        .collect();
-    let mut estimates = vec![None; views[reference].keypoints.len()];
-    if joints.is_empty() {
-        return estimates;
-    }
-    // Person level: every joint on the same plane, scores averaged over the joints.
-    let [near, far] = config.depth_range_m;
-    let coarse_step = (far - near) / (config.coarse_planes - 1) as f64;
-    let person: Vec<f64> = (0..config.coarse_planes)
-        .map(|k| {
-            let depth = near + k as f64 * coarse_step;
-            joints
-                .iter()
-                .map(|j| {
-                    score(
-                        cameras,
-                        &j.others,
-                        camera.point(j.uv, depth),
-                        config.sigma_px,
-                    )
-                })
-                .sum::<f64>()
-                / joints.len() as f64
-        })
-        .collect();
-    let (person_depth, _) = peak(&person, near, coarse_step);
-    // Joint level: each joint around the person's depth.
-    let fine_start = person_depth - 0.5 * config.fine_range_m;
-    let fine_step = config.fine_range_m / (config.fine_planes - 1) as f64;
-    for j in &joints {
-        let scores: Vec<f64> = (0..config.fine_planes)
-            .map(|k| {
-                let depth = fine_start + k as f64 * fine_step;
-                score(
-                    cameras,
-                    &j.others,
-                    camera.point(j.uv, depth),
-                    config.sigma_px,
-                )
-            })
-            .collect();
-        let (depth, top) = peak(&scores, fine_start, fine_step);
-        if top > 0.0 {
-            let x = camera.point(j.uv, depth);
-            estimates[j.joint] = Some((
-                Vec3::new(x[0] as f32, x[1] as f32, x[2] as f32),
-                j.confidence * top,
-            ));
+/// The sweep of one set of views: their cameras and usable keypoints, the score matrices of
+/// each reference view and the depths of their planes.
+pub struct Sweeper {
+    views: usize,
+    cameras: Vec<SweepCamera>,
+    usable_by_joint: Vec<Vec<Seen>>,
+    config: SweepConfig,
+}
+
+impl Sweeper {
+    /// Prepares the sweep of `views`.
+    ///
+    /// # Errors
+    /// A bad config ([`PoseError::InvalidConfig`]), no view, views of different joint counts,
+    /// or a projection whose left 3x3 block is singular.
+    pub fn new(views: &[View], config: &SweepConfig) -> Result<Self, PoseError> {
+        config.validate()?;
+        let joints = views
+            .first()
+            .map(|v| v.keypoints.len())
+            .ok_or(PoseError::TooFew {
+                what: "views",
+                got: 0,
+                min: 1,
+            })?;
+        if let Some((i, v)) = views
+            .iter()
+            .enumerate()
+            .find(|(_, v)| v.keypoints.len() != joints)
+        {
+            return Err(PoseError::JointCountMismatch {
+                what: format!("view {i}"),
+                expected: joints,
+                got: v.keypoints.len(),
+            });
         }
+        let cameras = views
+            .iter()
+            .map(|v| {
+                SweepCamera::new(v.projection).ok_or(PoseError::Unsupported {
+                    what: "a projection whose left 3x3 block is singular",
+                })
+            })
+            .collect::<Result<Vec<_>, _>>()?;
+        let usable_by_joint = (0..joints)
+            .map(|j| usable(views, j, config.min_confidence))
+            .collect();
+        Ok(Self {
+            views: views.len(),
+            cameras,
+            usable_by_joint,
+            config: *config,
+        })
     }
-    estimates
+
+    /// Views (each one a reference in turn).
+    pub fn views(&self) -> usize {
+        self.views
+    }
+
+    /// Joints per view.
+    pub fn joints(&self) -> usize {
+        self.usable_by_joint.len()
+    }
+
+    /// Every joint `reference` sees and another view too.
+    fn swept_joints(&self, reference: usize) -> Vec<SweptJoint> {
+        self.usable_by_joint
+            .iter()
+            .enumerate()
+            .filter_map(|(joint, seen)| {
+                let &(_, uv, confidence) = seen.iter().find(|(v, _, _)| *v == reference)?;
+                let others: Vec<Seen> = seen
+                    .iter()
+                    .copied()
+                    .filter(|(v, _, _)| *v != reference)
+                    .collect();
+                (!others.is_empty()).then_some(SweptJoint {
+                    joint,
+                    uv,
+                    confidence,
+                    others,
+                })
+            })
+            .collect()
+    }
+
+    /// The scores of `joints` from `reference` on the planes at `depth(k)`.
+    fn scores(
+        &self,
+        reference: usize,
+        joints: &[SweptJoint],
+        planes: usize,
+        depth: impl Fn(usize) -> f64,
+    ) -> ScoreMatrix {
+        let camera = &self.cameras[reference];
+        let mut matrix = ScoreMatrix {
+            joints: self.joints(),
+            planes,
+            values: vec![0.0; self.joints() * planes],
+            swept: vec![false; self.joints()],
+        };
+        for j in joints {
+            matrix.swept[j.joint] = true;
+            for k in 0..planes {
+                let x = camera.point(j.uv, depth(k));
+                matrix.values[j.joint * planes + k] =
+                    score(&self.cameras, &j.others, x, self.config.sigma_px) as f32;
+            }
+        }
+        matrix
+    }
+
+    /// The person-level scores of `reference`: every joint on each of the coarse planes.
+    pub fn person_scores(&self, reference: usize) -> ScoreMatrix {
+        let joints = self.swept_joints(reference);
+        self.scores(reference, &joints, self.config.coarse_planes, |k| {
+            self.coarse_depth(k as f64)
+        })
+    }
+
+    /// The joint-level scores of `reference`: each joint on the fine planes around
+    /// `person_depth_m`.
+    pub fn joint_scores(&self, reference: usize, person_depth_m: f64) -> ScoreMatrix {
+        let joints = self.swept_joints(reference);
+        self.scores(reference, &joints, self.config.fine_planes, |k| {
+            self.fine_depth(person_depth_m, k as f64)
+        })
+    }
+
+    /// The depth of coarse plane `plane` (fractional), metres.
+    pub fn coarse_depth(&self, plane: f64) -> f64 {
+        let [near, far] = self.config.depth_range_m;
+        near + plane * (far - near) / (self.config.coarse_planes - 1) as f64
+    }
+
+    /// The fractional coarse plane of `depth_m`.
+    pub fn coarse_plane(&self, depth_m: f64) -> f64 {
+        let [near, far] = self.config.depth_range_m;
+        (depth_m - near) * (self.config.coarse_planes - 1) as f64 / (far - near)
+    }
+
+    /// The depth of fine plane `plane` (fractional) around `person_depth_m`, metres.
+    pub fn fine_depth(&self, person_depth_m: f64, plane: f64) -> f64 {
+        let step = self.config.fine_range_m / (self.config.fine_planes - 1) as f64;
+        person_depth_m - 0.5 * self.config.fine_range_m + plane * step
+    }
+
+    /// The fractional fine plane of `depth_m` around `person_depth_m`.
+    pub fn fine_plane(&self, person_depth_m: f64, depth_m: f64) -> f64 {
+        let step = self.config.fine_range_m / (self.config.fine_planes - 1) as f64;
+        (depth_m - person_depth_m + 0.5 * self.config.fine_range_m) / step
+    }
+
+    /// The depth of `x` (metres, world frame) along `reference`'s axis, metres.
+    pub fn depth_of(&self, reference: usize, x: Vec3) -> f64 {
+        let p = &self.cameras[reference].p;
+        p[2][0] * f64::from(x.x) + p[2][1] * f64::from(x.y) + p[2][2] * f64::from(x.z) + p[2][3]
+    }
+
+    /// Per joint, the estimate from `reference` with `regressor` and its weight (the
+    /// reference confidence times the score at the estimate); `None` where the reference or
+    /// every other view lacks the joint, or nothing agrees at the estimate.
+    pub fn estimate_from(
+        &self,
+        reference: usize,
+        regressor: &dyn DepthRegressor,
+    ) -> Vec<Option<(Vec3, f64)>> {
+        let mut estimates = vec![None; self.joints()];
+        let joints = self.swept_joints(reference);
+        if joints.is_empty() {
+            return estimates;
+        }
+        let person = self.scores(reference, &joints, self.config.coarse_planes, |k| {
+            self.coarse_depth(k as f64)
+        });
+        let person_depth = self.coarse_depth(regressor.person_plane(&person));
+        let fine = self.scores(reference, &joints, self.config.fine_planes, |k| {
+            self.fine_depth(person_depth, k as f64)
+        });
+        let planes = regressor.joint_planes(&fine);
+        let camera = &self.cameras[reference];
+        for j in &joints {
+            let x = camera.point(j.uv, self.fine_depth(person_depth, planes[j.joint]));
+            let agreement = score(&self.cameras, &j.others, x, self.config.sigma_px);
+            if agreement > 0.0 {
+                estimates[j.joint] = Some((
+                    Vec3::new(x[0] as f32, x[1] as f32, x[2] as f32),
+                    j.confidence * agreement,
+                ));
+            }
+        }
+        estimates
+    }
+
+    /// Every joint's 3D position (metres, world frame; `None` when fewer than two views see
+    /// it), each view the reference in turn, fused by weight.
+    pub fn estimate(&self, regressor: &dyn DepthRegressor) -> Vec<Option<Vec3>> {
+        let mut sums = vec![(Vec3::ZERO, 0.0f64); self.joints()];
+        for reference in 0..self.views() {
+            for (sum, estimate) in sums
+                .iter_mut()
+                .zip(self.estimate_from(reference, regressor))
+            {
+                if let Some((x, w)) = estimate {
+                    sum.0 += x * w as f32;
+                    sum.1 += w;
+                }
+            }
+        }
+        sums.into_iter()
+            .map(|(x, w)| (w > 0.0).then(|| x / w as f32))
+            .collect()
+    }
 }
 
 /// Every joint's 3D position (metres, world frame; `None` when fewer than two views see it)
-/// by the person- and joint-level sweeps from every view as the reference, fused by weight.
+/// by the person- and joint-level sweeps from every view as the reference, depths at the
+/// scores' peaks ([`PeakRegressor`]), fused by weight.
 ///
 /// # Errors
-/// A bad config ([`PoseError::InvalidConfig`]), no view, views of different joint counts,
-/// or a projection whose left 3x3 block is singular.
+/// As [`Sweeper::new`].
 pub fn plane_sweep(views: &[View], config: &SweepConfig) -> Result<Vec<Option<Vec3>>, PoseError> {
-    config.validate()?;
-    let joints = views
-        .first()
-        .map(|v| v.keypoints.len())
-        .ok_or(PoseError::TooFew {
-            what: "views",
-            got: 0,
-            min: 1,
-        })?;
-    if let Some((i, v)) = views
-        .iter()
-        .enumerate()
-        .find(|(_, v)| v.keypoints.len() != joints)
-    {
-        return Err(PoseError::JointCountMismatch {
-            what: format!("view {i}"),
-            expected: joints,
-            got: v.keypoints.len(),
-        });
-    }
-    let cameras = views
-        .iter()
-        .map(|v| {
-            SweepCamera::new(v.projection).ok_or(PoseError::Unsupported {
-                what: "a projection whose left 3x3 block is singular",
-            })
-        })
-        .collect::<Result<Vec<_>, _>>()?;
-    let usable_by_joint: Vec<_> = (0..joints)
-        .map(|j| usable(views, j, config.min_confidence))
-        .collect();
-    let mut sums = vec![(Vec3::ZERO, 0.0f64); joints];
-    for reference in 0..views.len() {
-        let from = sweep_from(reference, views, &cameras, &usable_by_joint, config);
-        for (sum, estimate) in sums.iter_mut().zip(from) {
-            if let Some((x, w)) = estimate {
-                sum.0 += x * w as f32;
-                sum.1 += w;
-            }
-        }
-    }
-    Ok(sums
-        .into_iter()
-        .map(|(x, w)| (w > 0.0).then(|| x / w as f32))
-        .collect())
+    plane_sweep_with(views, config, &PeakRegressor)
+}
+
+/// [`plane_sweep`] with the depths read off by `regressor` (a trained [`SweepNet`]).
+///
+/// # Errors
+/// As [`Sweeper::new`].
+pub fn plane_sweep_with(
+    views: &[View],
+    config: &SweepConfig,
+    regressor: &dyn DepthRegressor,
+) -> Result<Vec<Option<Vec3>>, PoseError> {
+    Ok(Sweeper::new(views, config)?.estimate(regressor))
 }
 
 #[cfg(test)]
@@ -423,6 +606,38 @@ mod tests {
                 .positions(),
         );
         assert!(swept < 0.5 * dlt, "sweep {swept} m against DLT {dlt} m");
+    }
+
+    #[test]
+    fn noiseless_scores_peak_at_the_true_depths() {
+        let scene = ring_scene(4, 4.0, CLEAN, 4);
+        let views = scene.views();
+        let sweeper = Sweeper::new(&views, &SweepConfig::default()).unwrap();
+        for reference in 0..4 {
+            let depths: Vec<f64> = scene
+                .truth
+                .iter()
+                .map(|&x| sweeper.depth_of(reference, x))
+                .collect();
+            let person = sweeper.person_scores(reference);
+            assert!(person.swept.iter().all(|&s| s));
+            let mean = depths.iter().sum::<f64>() / depths.len() as f64;
+            let plane = PeakRegressor.person_plane(&person);
+            // Joints spread over about a body's depth; the person's plane lies among them.
+            assert!(
+                (sweeper.coarse_depth(plane) - mean).abs() < 0.4,
+                "reference {reference}: plane {plane}, mean depth {mean}"
+            );
+            let fine = sweeper.joint_scores(reference, mean);
+            for (j, plane) in PeakRegressor.joint_planes(&fine).into_iter().enumerate() {
+                let want = sweeper.fine_plane(mean, depths[j]);
+                assert!(
+                    (plane - want).abs() < 0.05,
+                    "joint {j}: {plane} against {want}"
+                );
+                assert!((sweeper.fine_depth(mean, want) - depths[j]).abs() < 1e-9);
+            }
+        }
     }
 
     #[test]

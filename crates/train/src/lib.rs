@@ -9,7 +9,8 @@
 //! small interface: act, step, save, load; global-norm clipping), [`adam`] (Adam with its moments kept out of the subnormal range), [`rollout`] (sequences from the vector env), [`gae`], [`trainer`] (the
 //! loop), [`checkpoint`] (atomic save and resume), [`run`] (a run's directory: metrics,
 //! plots, checkpoints), [`policy`] (a checkpoint as a `baselines::Policy`), [`mod@bench`], [`step_timing`] (where a
-//! deployed step's time goes).
+//! deployed step's time goes); [`planesweep`] trains PlaneSweepPose's depth networks, the
+//! learned fixed-camera baseline.
 
 pub mod adam;
 pub mod bench;
@@ -24,6 +25,7 @@ pub mod mdn;
 pub mod mdn_kernel;
 pub mod model;
 pub mod net_kernel;
+pub mod planesweep;
 pub mod policy;
 pub mod rollout;
 pub mod run;
@@ -58,6 +60,9 @@ pub enum TrainError {
     /// The environment refused a setting or an action.
     #[error("environment: {0}")]
     Env(#[from] activepose_env::EnvError),
+    /// A plane sweep that cannot run (views that do not fit each other).
+    #[error("plane sweep: {0}")]
+    Pose(#[from] activepose_pose::PoseError),
     /// A policy that cannot drive an env's team (its observation, state or action sizes differ).
     #[error("policy: {0}")]
     PolicyMismatch(String),

@@ -1,0 +1,108 @@
+//! `activepose train-planesweep`: train PlaneSweepPose's depth networks (the learned
+//! fixed-camera baseline) on the detector model's 2D poses of fixed cameras.
+
+use std::path::PathBuf;
+use std::sync::Arc;
+
+use activepose_train::TrainError;
+use activepose_train::planesweep::{PlanesweepConfig, PlanesweepOptions, train_planesweep};
+
+use crate::flags;
+use crate::input::InputError;
+
+/// Train PlaneSweepPose (Lin and Lee, CVPR 2021): its person- and joint-level 1D
+/// convolutional depth networks, on the plane-sweep scores of 2D poses that the simulator's
+/// detector model makes for fixed cameras. Writes `model.json` (read by `activepose eval`'s
+/// `fixed_planesweep` method), `metrics.csv` (training and held-out depth errors, held-out
+/// MPJPE beside the sweep's peaks and the DLT), `config.toml`, `summary.json` and a
+/// checkpoint; run the same command again to continue a stopped run (only `epochs` may
+/// change). Configs: `configs/planesweep/`.
+#[derive(Debug, clap::Args)]
+pub struct Args {
+    /// The run's config (TOML; see `configs/planesweep/` and `activepose_train::planesweep`).
+    #[arg(long)]
+    pub config: PathBuf,
+    /// The run's folder (created if missing; a run already there is continued).
+    #[arg(long)]
+    pub out: PathBuf,
+    /// Stop after this many epochs of this invocation (checkpointed).
+    #[arg(long)]
+    pub epochs: Option<usize>,
+    /// Print nothing but the final line.
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// Runs the command.
+///
+/// # Errors
+/// A bad config or a folder holding another config's run (exit 2), or a failure while
+/// training (exit 1, the last checkpoint intact).
+pub fn run(args: &Args) -> anyhow::Result<()> {
+    let name = args.config.display().to_string();
+    let text = activepose_formats::read_text(&args.config)?;
+    let config = PlanesweepConfig::from_toml(&text, &name).map_err(|e| InputError {
+        location: name.clone(),
+        message: e.to_string(),
+    })?;
+    if let Some(0) = args.epochs {
+        return Err(flags::out_of_range("epochs", 0, ">= 1").into());
+    }
+    let scene = Arc::new(flags::scene(&config.scene).map_err(|e| InputError {
+        location: format!("{name}: field `scene`"),
+        message: e.message,
+    })?);
+    let command = std::iter::once("activepose".to_owned())
+        .chain(std::env::args().skip(1))
+        .collect::<Vec<_>>()
+        .join(" ");
+    let options = PlanesweepOptions {
+        out: args.out.clone(),
+        max_epochs: args.epochs,
+        command,
+    };
+    let total = config.epochs;
+    let mm = |v: Option<f64>| v.map_or("-".to_owned(), |v| format!("{v:.1}"));
+    let summary = train_planesweep(&config, scene, &options, |m| {
+        if !args.quiet {
+            eprintln!(
+                "epoch {}/{total}: loss {:.3} m (person), {:.3} m (joint); held out: {:.3} / {:.3} m (peak {:.3} / {:.3}), MPJPE {} mm (peak {}, DLT {}); {:.0} s",
+                m.epoch,
+                m.train_person_m,
+                m.train_joint_m,
+                m.held_out_person_m,
+                m.held_out_joint_m,
+                m.peak_person_m,
+                m.peak_joint_m,
+                mm(m.held_out_mpjpe_mm),
+                mm(m.peak_mpjpe_mm),
+                mm(m.dlt_mpjpe_mm),
+                m.wall_time_s
+            );
+        }
+    })
+    .map_err(|e| -> anyhow::Error {
+        if matches!(e, TrainError::Checkpoint(_)) {
+            InputError {
+                location: args.out.display().to_string(),
+                message: e.to_string(),
+            }
+            .into()
+        } else {
+            anyhow::Error::new(e).context(format!("training {name}"))
+        }
+    })?;
+    println!(
+        "{} of {total} epochs ({}) on {} samples, {} held out: files in {}",
+        summary.epochs,
+        if summary.finished {
+            "finished"
+        } else {
+            "resumable"
+        },
+        summary.training_samples,
+        summary.held_out_samples,
+        args.out.display()
+    );
+    Ok(())
+}

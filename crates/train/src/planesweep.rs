@@ -1,0 +1,618 @@
+//! Training PlaneSweepPose's depth networks (`activepose train-planesweep`): the paper's
+//! learned fixed-camera baseline (J. Lin and G. H. Lee, CVPR 2021), on 2D poses the
+//! simulator's detector model makes for fixed cameras.
+//!
+//! A run: simulate the training and held-out episodes (fixed cameras in the scene's formation,
+//! every team size and crowd size of the config; seeds of their own, never the evaluation
+//! seeds), turn every `sample_every`-th step into one sample per reference view ([`data`]),
+//! then train both networks ([`network`]) with Adam on the L1 error of their depths in metres
+//! (person level: the swept joints' mean true depth; joint level: each joint's, on planes
+//! centred on the person's true depth moved by a jitter), in epochs of shuffled minibatches.
+//! After every epoch the held-out samples' depth errors and the held-out steps' 3D MPJPE are
+//! measured against the sweep's peaks and the DLT. A checkpoint (model, optimizer moments,
+//! metrics) is written atomically every `checkpoint_every` epochs and at the end, and a run
+//! continues from it bit for bit; the trained model is `model.json`
+//! (`activepose-planesweep/1`).
+
+pub mod data;
+pub mod network;
+
+use std::path::{Path, PathBuf};
+use std::sync::Arc;
+use std::time::Instant;
+
+use activepose_formats::sweep_net;
+use activepose_pose::metrics::{FrameMetrics, LostJoints, MetricAccumulator};
+use activepose_pose::planesweep::{DepthRegressor, PeakRegressor, SweepConfig, SweepNet, Sweeper};
+use activepose_pose::skeleton::JOINT_COUNT;
+use activepose_pose::triangulation::{TriangulationConfig, triangulate, views_of};
+use activepose_sim::scene::Scene;
+use burn::optim::GradientsParams;
+use burn::tensor::{Device, Tensor, TensorData};
+use rand::{RngExt, SeedableRng};
+use rand_chacha::ChaCha8Rng;
+use serde::{Deserialize, Serialize};
+
+use crate::TrainError;
+use crate::adam::{Adam, AdamSettings};
+use crate::checkpoint::write_atomically;
+use data::{Episode, Sample, StepViews};
+use network::{NetworkShape, SweepModule};
+
+/// First seed of the training episodes (plus `100_000 * seed`); the held-out episodes start at
+/// [`HELD_OUT_SEEDS`]. Both are far from the evaluation seeds (0, 1, ...).
+pub const TRAINING_SEEDS: u64 = 1_000_000;
+/// First seed of the held-out episodes (plus `100_000 * seed`).
+pub const HELD_OUT_SEEDS: u64 = 5_000_000;
+
+/// A PlaneSweepPose training run, as written in `configs/planesweep/*.toml`.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlanesweepConfig {
+    /// Seed of the network's initialisation, the shuffling and the episodes.
+    #[serde(default)]
+    pub seed: u64,
+    /// The scene (a built-in name or a TOML path).
+    pub scene: String,
+    /// Team sizes of the fixed cameras.
+    pub cameras: Vec<usize>,
+    /// Crowd sizes, target included (1..=7).
+    pub humans: Vec<usize>,
+    /// Training episodes per team and crowd size.
+    pub episodes: usize,
+    /// Held-out episodes per team and crowd size.
+    pub held_out_episodes: usize,
+    /// Steps per episode.
+    pub steps: usize,
+    /// Every this many steps is one sample step.
+    pub sample_every: usize,
+    /// Half-width of the jitter of the joint-level sweep's centre, metres.
+    pub jitter_m: f64,
+    /// The sweep (planes, depth ranges, score width).
+    #[serde(default)]
+    pub sweep: SweepConfig,
+    /// The networks' sizes.
+    #[serde(default)]
+    pub network: NetworkShape,
+    /// Passes over the training samples.
+    pub epochs: usize,
+    /// Samples per minibatch.
+    pub batch: usize,
+    /// Adam's learning rate.
+    pub learning_rate: f64,
+    /// Global gradient-norm clip.
+    pub max_grad_norm: f32,
+    /// Epochs between checkpoints.
+    pub checkpoint_every: usize,
+}
+
+impl PlanesweepConfig {
+    /// Parses and checks a config; `name` is used in messages.
+    ///
+    /// # Errors
+    /// [`TrainError::Parse`] or [`TrainError::InvalidConfig`] naming the field.
+    pub fn from_toml(text: &str, name: &str) -> Result<Self, TrainError> {
+        let config: Self = toml::from_str(text).map_err(|e| TrainError::Parse {
+            source_name: name.to_owned(),
+            message: e.to_string(),
+        })?;
+        config.validate(name)?;
+        Ok(config)
+    }
+
+    /// Checks every field's range.
+    ///
+    /// # Errors
+    /// [`TrainError::InvalidConfig`] naming the first field out of range.
+    pub fn validate(&self, name: &str) -> Result<(), TrainError> {
+        let fail = |field: &str, value: String, allowed: &str| TrainError::InvalidConfig {
+            source_name: name.to_owned(),
+            field: field.to_owned(),
+            value,
+            allowed: allowed.to_owned(),
+        };
+        let max_cameras = activepose_sim::world::MAX_CAMERAS;
+        if self.cameras.is_empty() || self.cameras.iter().any(|c| !(2..=max_cameras).contains(c)) {
+            return Err(fail(
+                "cameras",
+                format!("{:?}", self.cameras),
+                "at least one, each 2..=32",
+            ));
+        }
+        if self.humans.is_empty() || self.humans.iter().any(|h| !(1..=7).contains(h)) {
+            return Err(fail(
+                "humans",
+                format!("{:?}", self.humans),
+                "at least one, each 1..=7",
+            ));
+        }
+        let positive = [
+            ("episodes", self.episodes),
+            ("held_out_episodes", self.held_out_episodes),
+            ("steps", self.steps),
+            ("sample_every", self.sample_every),
+            ("epochs", self.epochs),
+            ("batch", self.batch),
+            ("checkpoint_every", self.checkpoint_every),
+            ("network.channels", self.network.channels),
+            ("network.layers", self.network.layers),
+        ];
+        if let Some((field, value)) = positive.iter().find(|(_, v)| *v == 0) {
+            return Err(fail(field, value.to_string(), ">= 1"));
+        }
+        if self.episodes >= 100_000 || self.held_out_episodes >= 100_000 {
+            return Err(fail(
+                "episodes",
+                self.episodes.to_string(),
+                "< 100000 (seed blocks)",
+            ));
+        }
+        if self.network.kernel.is_multiple_of(2) {
+            return Err(fail(
+                "network.kernel",
+                self.network.kernel.to_string(),
+                "odd",
+            ));
+        }
+        if !(self.jitter_m >= 0.0 && self.jitter_m < 0.5 * self.sweep.fine_range_m) {
+            return Err(fail(
+                "jitter_m",
+                self.jitter_m.to_string(),
+                "[0, half of sweep.fine_range_m)",
+            ));
+        }
+        if !(self.learning_rate > 0.0 && self.learning_rate < 1.0) {
+            return Err(fail(
+                "learning_rate",
+                self.learning_rate.to_string(),
+                "(0, 1)",
+            ));
+        }
+        if self.max_grad_norm.is_nan() || self.max_grad_norm <= 0.0 {
+            return Err(fail("max_grad_norm", self.max_grad_norm.to_string(), "> 0"));
+        }
+        self.sweep
+            .validate()
+            .map_err(|e| fail("sweep", e.to_string(), "a valid sweep"))
+    }
+
+    /// The training (or held-out) episodes: every team size, crowd size and episode index.
+    pub fn episodes(&self, held_out: bool) -> Vec<Episode> {
+        let (first, count) = if held_out {
+            (HELD_OUT_SEEDS, self.held_out_episodes)
+        } else {
+            (TRAINING_SEEDS, self.episodes)
+        };
+        let mut seed = first + 100_000 * self.seed;
+        let mut out = Vec::new();
+        for &cameras in &self.cameras {
+            for &humans in &self.humans {
+                for _ in 0..count {
+                    out.push(Episode {
+                        cameras,
+                        humans,
+                        seed,
+                    });
+                    seed += 1;
+                }
+            }
+        }
+        out
+    }
+}
+
+/// One epoch's measurements (a row of `metrics.csv`).
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct EpochMetrics {
+    /// Epochs done.
+    pub epoch: usize,
+    /// Mean training loss of the person level, metres of depth.
+    pub train_person_m: f64,
+    /// Mean training loss of the joint level, metres of depth.
+    pub train_joint_m: f64,
+    /// Held-out person-level depth error of the network, metres.
+    pub held_out_person_m: f64,
+    /// Held-out joint-level depth error of the network, metres.
+    pub held_out_joint_m: f64,
+    /// Held-out person-level depth error of the score's peak, metres.
+    pub peak_person_m: f64,
+    /// Held-out joint-level depth error of the score's peak, metres.
+    pub peak_joint_m: f64,
+    /// Held-out steps' 3D MPJPE with the network, mm (`None`: no joint found).
+    pub held_out_mpjpe_mm: Option<f64>,
+    /// Held-out steps' 3D MPJPE of the sweep with the peaks, mm.
+    pub peak_mpjpe_mm: Option<f64>,
+    /// Held-out steps' 3D MPJPE of the DLT, mm.
+    pub dlt_mpjpe_mm: Option<f64>,
+    /// Seconds since the run (this invocation) started.
+    pub wall_time_s: f64,
+}
+
+/// What a finished (or stopped) run reports.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct PlanesweepSummary {
+    /// Epochs done.
+    pub epochs: usize,
+    /// Whether every epoch of the config is done.
+    pub finished: bool,
+    /// Training samples (reference views).
+    pub training_samples: usize,
+    /// Held-out samples (reference views).
+    pub held_out_samples: usize,
+    /// Held-out steps scored in 3D.
+    pub held_out_steps: usize,
+    /// The last epoch's metrics.
+    pub last: Option<EpochMetrics>,
+    /// The command that made the run.
+    pub command: String,
+}
+
+/// Where a run writes and how far it goes.
+#[derive(Debug, Clone)]
+pub struct PlanesweepOptions {
+    /// The run's folder (created; a run already there is continued when its config matches).
+    pub out: PathBuf,
+    /// Stop after this many epochs of this invocation (checkpointed).
+    pub max_epochs: Option<usize>,
+    /// The command line, recorded in the summary.
+    pub command: String,
+}
+
+const CHECKPOINT_FORMAT: &str = "activepose-planesweep-checkpoint/1";
+const CHECKPOINT: &str = "checkpoint.json";
+
+/// The saved state of a run: enough to continue it bit for bit.
+#[derive(Debug, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+struct Checkpoint {
+    format: String,
+    config: PlanesweepConfig,
+    epoch: usize,
+    model: SweepNet,
+    /// The optimizer's moments ([`Adam::to_bytes`]), hexadecimal.
+    adam: String,
+    metrics: Vec<EpochMetrics>,
+}
+
+fn hex(bytes: &[u8]) -> String {
+    bytes.iter().map(|b| format!("{b:02x}")).collect()
+}
+
+fn unhex(text: &str) -> Result<Vec<u8>, TrainError> {
+    let bad = || TrainError::Checkpoint("the optimizer state is not hexadecimal".into());
+    if !text.len().is_multiple_of(2) {
+        return Err(bad());
+    }
+    (0..text.len())
+        .step_by(2)
+        .map(|i| u8::from_str_radix(text.get(i..i + 2).ok_or_else(bad)?, 16).map_err(|_| bad()))
+        .collect()
+}
+
+/// The batch of `samples[indices]` as tensors: person scores, person planes, joint scores,
+/// joint planes, joint mask.
+struct Batch {
+    person: Tensor<3>,
+    person_planes: Tensor<2>,
+    joint: Tensor<3>,
+    joint_planes: Tensor<2>,
+    joint_mask: Tensor<2>,
+}
+
+impl Batch {
+    fn new(samples: &[Sample], indices: &[usize], sweep: &SweepConfig, device: &Device) -> Self {
+        let b = indices.len();
+        let gather = |f: &dyn Fn(&Sample) -> &[f32]| -> Vec<f32> {
+            indices
+                .iter()
+                .flat_map(|&i| f(&samples[i]).iter().copied())
+                .collect()
+        };
+        let t3 = |v: Vec<f32>, planes: usize| {
+            Tensor::<3>::from_data(TensorData::new(v, [b, JOINT_COUNT, planes]), device)
+        };
+        let t2 = |v: Vec<f32>, cols: usize| {
+            Tensor::<2>::from_data(TensorData::new(v, [b, cols]), device)
+        };
+        Self {
+            person: t3(gather(&|s| &s.person), sweep.coarse_planes),
+            person_planes: t2(
+                indices.iter().map(|&i| samples[i].person_plane).collect(),
+                1,
+            ),
+            joint: t3(gather(&|s| &s.joint), sweep.fine_planes),
+            joint_planes: t2(gather(&|s| &s.joint_planes), JOINT_COUNT),
+            joint_mask: t2(gather(&|s| &s.joint_mask), JOINT_COUNT),
+        }
+    }
+}
+
+/// Metres per coarse and per fine plane.
+fn plane_steps(sweep: &SweepConfig) -> (f64, f64) {
+    let [near, far] = sweep.depth_range_m;
+    (
+        (far - near) / (sweep.coarse_planes - 1) as f64,
+        sweep.fine_range_m / (sweep.fine_planes - 1) as f64,
+    )
+}
+
+/// The losses of one batch, metres of depth: `(person, joint)`, each a one-value tensor.
+fn losses(module: &SweepModule, batch: Batch, sweep: &SweepConfig) -> (Tensor<1>, Tensor<1>) {
+    let (coarse, fine) = plane_steps(sweep);
+    let person = (module.person_planes(batch.person) - batch.person_planes)
+        .abs()
+        .mean()
+        .mul_scalar(coarse as f32);
+    let count = batch.joint_mask.clone().sum().clamp_min(1.0);
+    let joint = ((module.joint_planes(batch.joint) - batch.joint_planes).abs() * batch.joint_mask)
+        .sum()
+        .div(count)
+        .mul_scalar(fine as f32);
+    (person, joint)
+}
+
+/// Mean depth errors of `regressor` on `samples`, metres: `(person, joint)`.
+fn depth_errors(
+    regressor: &dyn DepthRegressor,
+    samples: &[Sample],
+    sweep: &SweepConfig,
+) -> (f64, f64) {
+    use activepose_pose::planesweep::ScoreMatrix;
+    let (coarse, fine) = plane_steps(sweep);
+    let matrix = |values: &[f32], planes| ScoreMatrix {
+        joints: JOINT_COUNT,
+        planes,
+        values: values.to_vec(),
+        swept: vec![true; JOINT_COUNT],
+    };
+    let (mut person, mut joint, mut joints) = (0.0, 0.0, 0.0);
+    for s in samples {
+        person += (regressor.person_plane(&matrix(&s.person, sweep.coarse_planes))
+            - f64::from(s.person_plane))
+        .abs();
+        let planes = regressor.joint_planes(&matrix(&s.joint, sweep.fine_planes));
+        for ((p, t), m) in planes.iter().zip(&s.joint_planes).zip(&s.joint_mask) {
+            joint += f64::from(*m) * (p - f64::from(*t)).abs();
+            joints += f64::from(*m);
+        }
+    }
+    (
+        coarse * person / samples.len().max(1) as f64,
+        fine * joint / f64::max(joints, 1.0),
+    )
+}
+
+/// The held-out steps' MPJPE (mm) of one estimator of the target's joints.
+fn mpjpe_mm(
+    steps: &[StepViews],
+    estimate: impl Fn(&StepViews) -> Vec<Option<glam::Vec3>> + Sync,
+) -> Option<f64> {
+    use rayon::prelude::*;
+    let frames: Vec<FrameMetrics> = steps
+        .par_iter()
+        .map(|s| FrameMetrics::new(&estimate(s), &s.truth, LostJoints::Exclude).expect("14 joints"))
+        .collect();
+    let mut metrics = MetricAccumulator::default();
+    frames.iter().for_each(|f| metrics.push(f));
+    metrics.summary().mpjpe_mm
+}
+
+fn sweep_estimate(
+    s: &StepViews,
+    sweep: &SweepConfig,
+    regressor: &dyn DepthRegressor,
+) -> Vec<Option<glam::Vec3>> {
+    let views = views_of(&s.projections, &s.keypoints);
+    Sweeper::new(&views, sweep).map_or_else(|_| vec![None; JOINT_COUNT], |w| w.estimate(regressor))
+}
+
+fn io(path: &Path) -> impl Fn(std::io::Error) -> TrainError + '_ {
+    move |source| TrainError::Io {
+        path: path.display().to_string(),
+        source,
+    }
+}
+
+/// Writes `metrics.csv` (one row per epoch).
+fn write_metrics(out: &Path, metrics: &[EpochMetrics]) -> Result<(), TrainError> {
+    let mut csv = String::from(
+        "epoch,train_person_m,train_joint_m,held_out_person_m,held_out_joint_m,peak_person_m,peak_joint_m,held_out_mpjpe_mm,peak_mpjpe_mm,dlt_mpjpe_mm,wall_time_s\n",
+    );
+    let mm = |v: Option<f64>| v.map_or("NaN".to_owned(), |v| v.to_string());
+    for m in metrics {
+        csv.push_str(&format!(
+            "{},{},{},{},{},{},{},{},{},{},{}\n",
+            m.epoch,
+            m.train_person_m,
+            m.train_joint_m,
+            m.held_out_person_m,
+            m.held_out_joint_m,
+            m.peak_person_m,
+            m.peak_joint_m,
+            mm(m.held_out_mpjpe_mm),
+            mm(m.peak_mpjpe_mm),
+            mm(m.dlt_mpjpe_mm),
+            m.wall_time_s
+        ));
+    }
+    write_atomically(&out.join("metrics.csv"), csv.as_bytes())
+}
+
+/// Trains (or continues) the run in `options.out`, calling `progress` after every epoch.
+///
+/// # Errors
+/// A folder whose checkpoint was made by another config ([`TrainError::Checkpoint`]), the
+/// env's errors, a non-finite loss (the last checkpoint is kept), file errors.
+pub fn train_planesweep(
+    config: &PlanesweepConfig,
+    scene: Arc<Scene>,
+    options: &PlanesweepOptions,
+    mut progress: impl FnMut(&EpochMetrics),
+) -> Result<PlanesweepSummary, TrainError> {
+    let out = &options.out;
+    std::fs::create_dir_all(out).map_err(io(out))?;
+    let device = Device::flex().autodiff();
+    let adam_settings = AdamSettings::default();
+    let (mut module, mut adam, mut epoch, mut metrics) = match std::fs::read_to_string(
+        out.join(CHECKPOINT),
+    ) {
+        Ok(text) => {
+            let saved: Checkpoint = serde_json::from_str(&text).map_err(|e| {
+                TrainError::Checkpoint(format!("{}: {e}", out.join(CHECKPOINT).display()))
+            })?;
+            let same = PlanesweepConfig {
+                epochs: config.epochs,
+                ..saved.config.clone()
+            };
+            if saved.format != CHECKPOINT_FORMAT || same != *config {
+                return Err(TrainError::Checkpoint(format!(
+                    "{} holds a run of another config (only `epochs` may change when a run continues)",
+                    out.display()
+                )));
+            }
+            let adam = Adam::from_bytes(adam_settings, &unhex(&saved.adam)?)?;
+            (
+                SweepModule::from_net(&saved.model, &device),
+                adam,
+                saved.epoch,
+                saved.metrics,
+            )
+        }
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => (
+            SweepModule::new(JOINT_COUNT, &config.network, config.seed, &device),
+            Adam::new(adam_settings),
+            0,
+            Vec::new(),
+        ),
+        Err(e) => return Err(io(out)(e)),
+    };
+    write_atomically(
+        &out.join("config.toml"),
+        toml::to_string(config)
+            .expect("a config serialises")
+            .as_bytes(),
+    )?;
+    let scene_ref = &scene;
+    let sweep = config.sweep;
+    let (_, samples) = data::make(
+        scene_ref,
+        &config.episodes(false),
+        config.steps,
+        config.sample_every,
+        &sweep,
+        config.jitter_m,
+    )?;
+    let (held_steps, held_samples) = data::make(
+        scene_ref,
+        &config.episodes(true),
+        config.steps,
+        config.sample_every,
+        &sweep,
+        config.jitter_m,
+    )?;
+    if samples.is_empty() || held_samples.is_empty() {
+        return Err(TrainError::Contents {
+            path: config.scene.clone(),
+            problem: "no view of the target made a sample".into(),
+        });
+    }
+    let (peak_person_m, peak_joint_m) = depth_errors(&PeakRegressor, &held_samples, &sweep);
+    let peak_mpjpe_mm = mpjpe_mm(&held_steps, |s| sweep_estimate(s, &sweep, &PeakRegressor));
+    let dlt_mpjpe_mm = mpjpe_mm(&held_steps, |s| {
+        triangulate(
+            &views_of(&s.projections, &s.keypoints),
+            &TriangulationConfig::default(),
+        )
+        .map_or_else(|_| vec![None; JOINT_COUNT], |t| t.positions())
+    });
+    let started = Instant::now();
+    let stop_at = options
+        .max_epochs
+        .map_or(config.epochs, |m| config.epochs.min(epoch + m));
+    while epoch < stop_at {
+        let mut order: Vec<usize> = (0..samples.len()).collect();
+        let mut rng = ChaCha8Rng::seed_from_u64(
+            config.seed.wrapping_mul(0x9e37_79b9_7f4a_7c15) ^ epoch as u64,
+        );
+        for i in (1..order.len()).rev() {
+            order.swap(i, rng.random_range(0..=i));
+        }
+        let (mut person_sum, mut joint_sum, mut batches) = (0.0, 0.0, 0usize);
+        for chunk in order.chunks(config.batch) {
+            let batch = Batch::new(&samples, chunk, &sweep, &device);
+            let (person, joint) = losses(&module, batch, &sweep);
+            let (p, j) = (
+                person.clone().into_scalar::<f32>(),
+                joint.clone().into_scalar::<f32>(),
+            );
+            if !(p.is_finite() && j.is_finite()) {
+                return Err(TrainError::NonFinite {
+                    what: format!("plane-sweep loss at epoch {}", epoch + 1),
+                    value: p + j,
+                });
+            }
+            let grads = GradientsParams::from_grads((person + joint).backward(), &module);
+            let (next, _) = adam.step(
+                &module,
+                vec![grads],
+                config.learning_rate,
+                config.max_grad_norm,
+            )?;
+            module = next;
+            person_sum += f64::from(p);
+            joint_sum += f64::from(j);
+            batches += 1;
+        }
+        epoch += 1;
+        let net = module.to_net(JOINT_COUNT, &sweep);
+        let (held_out_person_m, held_out_joint_m) = depth_errors(&net, &held_samples, &sweep);
+        let row = EpochMetrics {
+            epoch,
+            train_person_m: person_sum / batches as f64,
+            train_joint_m: joint_sum / batches as f64,
+            held_out_person_m,
+            held_out_joint_m,
+            peak_person_m,
+            peak_joint_m,
+            held_out_mpjpe_mm: mpjpe_mm(&held_steps, |s| sweep_estimate(s, &sweep, &net)),
+            peak_mpjpe_mm,
+            dlt_mpjpe_mm,
+            wall_time_s: started.elapsed().as_secs_f64(),
+        };
+        progress(&row);
+        metrics.push(row);
+        if epoch % config.checkpoint_every == 0 || epoch == stop_at {
+            let checkpoint = Checkpoint {
+                format: CHECKPOINT_FORMAT.into(),
+                config: config.clone(),
+                epoch,
+                model: net.clone(),
+                adam: hex(&adam.to_bytes()),
+                metrics: metrics.clone(),
+            };
+            let text = serde_json::to_string(&checkpoint).expect("a checkpoint serialises");
+            write_atomically(&out.join(CHECKPOINT), text.as_bytes())?;
+            write_metrics(out, &metrics)?;
+            write_atomically(&out.join("model.json"), sweep_net::to_json(&net).as_bytes())?;
+        }
+    }
+    let summary = PlanesweepSummary {
+        epochs: epoch,
+        finished: epoch >= config.epochs,
+        training_samples: samples.len(),
+        held_out_samples: held_samples.len(),
+        held_out_steps: held_steps.len(),
+        last: metrics.last().cloned(),
+        command: options.command.clone(),
+    };
+    write_atomically(
+        &out.join("summary.json"),
+        serde_json::to_string_pretty(&summary)
+            .expect("a summary serialises")
+            .as_bytes(),
+    )?;
+    Ok(summary)
+}
+
+#[cfg(test)]
+mod tests;

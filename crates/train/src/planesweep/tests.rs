@@ -1,0 +1,134 @@
+use super::*;
+
+/// A run small enough for a debug-build test: 3 fixed cameras, 2 people, coarse sweeps.
+fn tiny() -> PlanesweepConfig {
+    PlanesweepConfig {
+        seed: 3,
+        scene: "blank".into(),
+        cameras: vec![3],
+        humans: vec![2],
+        episodes: 1,
+        held_out_episodes: 1,
+        steps: 30,
+        sample_every: 3,
+        jitter_m: 0.2,
+        sweep: SweepConfig {
+            coarse_planes: 24,
+            fine_planes: 16,
+            ..SweepConfig::default()
+        },
+        network: NetworkShape {
+            channels: 8,
+            layers: 2,
+            kernel: 3,
+        },
+        epochs: 2,
+        batch: 4,
+        learning_rate: 3e-3,
+        max_grad_norm: 10.0,
+        checkpoint_every: 1,
+    }
+}
+
+fn blank() -> Arc<Scene> {
+    Arc::new(Scene::builtin("blank").unwrap())
+}
+
+#[test]
+fn the_networks_overfit_a_tiny_set() {
+    let config = tiny();
+    let (_, samples) = data::make(
+        &blank(),
+        &config.episodes(false),
+        config.steps,
+        config.sample_every,
+        &config.sweep,
+        config.jitter_m,
+    )
+    .unwrap();
+    assert!(samples.len() >= 4, "{} samples", samples.len());
+    let few: Vec<usize> = (0..4).collect();
+    let device = Device::flex().autodiff();
+    let mut module = SweepModule::new(JOINT_COUNT, &config.network, 1, &device);
+    let mut adam = Adam::new(AdamSettings::default());
+    let loss_of = |module: &SweepModule| {
+        let (p, j) = losses(
+            module,
+            Batch::new(&samples, &few, &config.sweep, &device),
+            &config.sweep,
+        );
+        (p + j).into_scalar::<f32>()
+    };
+    let first = loss_of(&module);
+    for _ in 0..150 {
+        let (p, j) = losses(
+            &module,
+            Batch::new(&samples, &few, &config.sweep, &device),
+            &config.sweep,
+        );
+        let grads = GradientsParams::from_grads((p + j).backward(), &module);
+        module = adam.step(&module, vec![grads], 1e-2, 10.0).unwrap().0;
+    }
+    let last = loss_of(&module);
+    assert!(last < 0.25 * first, "loss {first} m -> {last} m");
+}
+
+#[test]
+fn a_run_is_deterministic_and_continues_bit_for_bit() {
+    let config = tiny();
+    let root = std::env::temp_dir().join(format!("activepose-planesweep-{}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&root);
+    let run = |name: &str, max_epochs| {
+        let options = PlanesweepOptions {
+            out: root.join(name),
+            max_epochs,
+            command: "test".into(),
+        };
+        train_planesweep(&config, blank(), &options, |_| {}).unwrap()
+    };
+    let whole = run("whole", None);
+    assert!(whole.finished && whole.epochs == 2);
+    assert!(!run("split", Some(1)).finished);
+    let split = run("split", None);
+    assert!(split.finished && split.epochs == 2);
+    run("again", None);
+    let model = |name: &str| std::fs::read(root.join(name).join("model.json")).unwrap();
+    assert_eq!(model("whole"), model("split"), "continued run differs");
+    assert_eq!(model("whole"), model("again"), "second run differs");
+    // The model reads back through the file format, and the metrics hold both epochs.
+    sweep_net::read(&root.join("whole/model.json")).unwrap();
+    let csv = std::fs::read_to_string(root.join("split/metrics.csv")).unwrap();
+    assert_eq!(csv.lines().count(), 3, "{csv}");
+    // Another config does not continue this run.
+    let other = PlanesweepConfig {
+        seed: 4,
+        ..config.clone()
+    };
+    let options = PlanesweepOptions {
+        out: root.join("whole"),
+        max_epochs: None,
+        command: "test".into(),
+    };
+    let error = train_planesweep(&other, blank(), &options, |_| {}).unwrap_err();
+    assert!(error.to_string().contains("another config"), "{error}");
+    std::fs::remove_dir_all(&root).unwrap();
+}
+
+#[test]
+fn a_bad_config_names_its_field() {
+    let text = toml::to_string(&tiny()).unwrap();
+    let bad = text.replacen("sample_every = 3", "sample_every = 0", 1);
+    let error = PlanesweepConfig::from_toml(&bad, "ps.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(
+        error.contains("ps.toml") && error.contains("sample_every"),
+        "{error}"
+    );
+    let bad = text.replacen("kernel = 3", "kernel = 4", 1);
+    let error = PlanesweepConfig::from_toml(&bad, "ps.toml")
+        .unwrap_err()
+        .to_string();
+    assert!(error.contains("network.kernel"), "{error}");
+    assert!(PlanesweepConfig::from_toml(&text, "ps.toml").is_ok());
+}
