@@ -37,14 +37,21 @@ PAPER_FIXED = {
 
 
 # The paper's per-scene tables, 6 people, 3/4/5 cameras: ours, and the best fixed baseline
-# (the lowest of Fixed, Fixed+RANSAC and Fixed+RANSAC+TS).
+# (the lowest of Fixed, Fixed+RANSAC, Fixed+RANSAC+TS and Fixed PlaneSweep).
 PAPER_SCENES = {
     "blank": ((73.3, 54.7, 51.6), (123.5, 106.0, 72.3)),
     "school_gym": ((99.4, 67.7, 64.6), (132.6, 120.3, 76.8)),
     "urban_street": ((103.6, 66.4, 61.9), (160.3, 154.5, 94.1)),
     "wilderness": ((72.6, 71.3, 54.3), (139.2, 129.5, 74.9)),
 }
-FIXED_METHODS = ["Fixed", "Fixed+RANSAC", "Fixed+RANSAC+TS"]
+FIXED_METHODS = ["Fixed", "Fixed+RANSAC", "Fixed+RANSAC+TS", "Fixed+PlaneSweep"]
+# The paper's per-scene tables, 6 people, 3/4/5 cameras: Fixed (DLT) and Fixed PlaneSweep.
+PAPER_PLANESWEEP = {
+    "blank": ((142.0, 122.3, 87.0), (123.3, 116.4, 86.5)),
+    "school_gym": ((149.1, 133.3, 100.2), (132.6, 120.3, 92.8)),
+    "urban_street": ((513.4, 279.4, 136.7), (160.3, 154.5, 106.5)),
+    "wilderness": ((234.0, 165.6, 108.1), (139.2, 129.5, 95.1)),
+}
 # The larger fixed topologies (plain DLT, Blank, 6 people) against 5 active cameras (ours).
 PAPER_TOPOLOGIES_BEST_MM = 78.5  # octagon8, the best of the six
 PAPER_OURS_5_MM = 51.6
@@ -93,6 +100,33 @@ def scene_claims():
             lines.append(
                 f"| {scene} | {cameras} | {paper_ratio:.2f} | {o / b:.2f} | {o:.1f} | "
                 f"{b:.1f} ({best['method']}) | {status} |"
+            )
+    return lines
+
+
+def planesweep_claims():
+    rows = summary_rows("results/scenes/eval/summary.csv")
+    lines = [
+        "",
+        "### Scenes, 6 people: PlaneSweepPose against the DLT, fixed cameras (`results/scenes`)",
+        "",
+        "The model is trained in Blank only (`results/planesweep`), the paper's per camera setup.",
+        "",
+        "| scene | cameras | the paper: PlaneSweep / DLT | ours: PlaneSweep / DLT | PlaneSweep (mm) | DLT (mm) | status |",
+        "|---|---:|---:|---:|---:|---:|---|",
+    ]
+    for scene, (paper_dlt, paper_sweep) in PAPER_PLANESWEEP.items():
+        for k, cameras in enumerate((3, 4, 5)):
+            key = lambda m: (m, scene, str(cameras), "6")
+            dlt, sweep = rows.get(key("Fixed")), rows.get(key("Fixed+PlaneSweep"))
+            paper_ratio = paper_sweep[k] / paper_dlt[k]
+            if dlt is None or sweep is None:
+                lines.append(f"| {scene} | {cameras} | {paper_ratio:.2f} | - | - | - | not yet evaluated |")
+                continue
+            d, w = float(dlt["mpjpe_mm_mean"]), float(sweep["mpjpe_mm_mean"])
+            status = "reproduced" if (w < d) == (paper_sweep[k] < paper_dlt[k]) else "not reproduced"
+            lines.append(
+                f"| {scene} | {cameras} | {paper_ratio:.2f} | {w / d:.2f} | {w:.1f} | {d:.1f} | {status} |"
             )
     return lines
 
@@ -278,7 +312,8 @@ def wdl_ablation_claims():
 
 def main():
     lines = (
-        table1_claims(table1_rows()) + fixed_claims() + scene_claims() + topology_claims()
+        table1_claims(table1_rows()) + fixed_claims() + scene_claims() + planesweep_claims()
+        + topology_claims()
         + robustness_claims() + wdl_ablation_claims()
     )
     block = "<!-- claims:start -->\n" + "\n".join(lines) + "\n<!-- claims:end -->"

@@ -78,6 +78,14 @@ if ! $skip_training; then
   for config in "${TEAM_RUNS[@]}"; do scripts/run-training.sh "$config"; done
   for entry in "${ABLATION[@]}"; do scripts/run-training.sh "${entry#*|}"; done
   scripts/run-training.sh "$RANSAC_RUN"
+  scripts/train-planesweep.sh
+fi
+# PlaneSweepPose, the learned fixed-camera baseline (trained in Blank: results/planesweep), in
+# the per-scene tables once its model is there.
+PLANESWEEP_MODEL=results/planesweep/model.json
+planesweep_methods=()
+if [ -f "$PLANESWEEP_MODEL" ]; then
+  planesweep_methods=("{ fixed_planesweep = { model = \"$PLANESWEEP_MODEL\" } }")
 fi
 machine="$(lscpu 2>/dev/null | sed -n 's/^Model name: *//p' | head -1), $(nproc) logical cores"
 run_eval() { # CONFIG OUT -> activepose eval, its wall time and machine in OUT/wall_time.txt
@@ -253,7 +261,7 @@ out=results/scenes
 write_sweep "$out" "# Per-scene tables (written by scripts/reproduce-paper.sh): four scenes, 3..5 cameras, 6 people,
 # 20 episodes of 500 steps each from seed 0 (the fixed-camera sweep's seeds); learned policies
 # trained in Blank only, acting greedily." \
-  '"fixed"' '"fixed_ransac"' '"fixed_ransac_ts"' '"rule_based"' "$tuned" "${ours_methods[@]}" <<'TOML'
+  '"fixed"' '"fixed_ransac"' '"fixed_ransac_ts"' "${planesweep_methods[@]}" '"rule_based"' "$tuned" "${ours_methods[@]}" <<'TOML'
 scenes = ["blank", "school_gym", "urban_street", "wilderness"]
 cameras = [3, 4, 5]
 humans = [6]

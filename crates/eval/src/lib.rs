@@ -456,6 +456,38 @@ mod tests {
     }
 
     #[test]
+    fn the_committed_planesweep_model_beats_the_dlt_on_held_out_crowds() {
+        // Seeds far from the model's training (1,000,000..) and held-out (5,000,000..) blocks
+        // and from the evaluation's; 6 people, where the detector model's confident outliers
+        // (identity swaps, occluded joints guessed) are most common.
+        let model = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../results/planesweep/model.json");
+        let config = EvalConfig {
+            methods: vec![Method::Fixed, Method::FixedPlanesweep { model }],
+            cameras: vec![3, 5],
+            humans: vec![6],
+            episodes: 2,
+            steps: 100,
+            seed: 9_000_000,
+            ..EvalConfig::default()
+        };
+        let rows = run_sweep(&config, None, |_| {}).unwrap();
+        let mean = |name: &str| {
+            let picked: Vec<f64> = rows
+                .iter()
+                .filter(|r| r.method.name() == name)
+                .map(|r| r.mpjpe_mm)
+                .collect();
+            picked.iter().sum::<f64>() / picked.len() as f64
+        };
+        let (dlt, sweep) = (mean("Fixed"), mean("Fixed+PlaneSweep"));
+        assert!(
+            sweep < 0.95 * dlt,
+            "PlaneSweepPose {sweep} mm against the DLT's {dlt} mm"
+        );
+    }
+
+    #[test]
     fn larger_topologies_run_as_teams_of_their_size() {
         let config = EvalConfig {
             methods: vec![Method::Fixed],

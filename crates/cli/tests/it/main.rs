@@ -240,6 +240,7 @@ fn bench_core_reports_every_key() {
     assert!(value["triangulate_14j_5views_us"].as_f64().unwrap() > 0.0);
     assert!(value["triangulate_14j_5views_ransac_us"].as_f64().unwrap() > 0.0);
     assert!(value["plane_sweep_14j_5views_us"].as_f64().unwrap() > 0.0);
+    assert!(value["plane_sweep_net_14j_5views_us"].as_f64().unwrap() > 0.0);
     assert!(value["ctcr_exact_us"]["5"].as_f64().unwrap() > 0.0);
     assert!(value["ctcr_exact_linear_ls_us"]["5"].as_f64().unwrap() > 0.0);
     let sampled = &value["ctcr_sampled"]["6"];
@@ -722,6 +723,56 @@ fragment_steps = 4
 minibatch_sequences = 2
 epochs = 1
 "#;
+
+#[test]
+fn train_planesweep_writes_a_model_eval_reads_and_names_bad_configs() {
+    let dir = scratch("train-planesweep");
+    let config = dir.join("ps.toml");
+    let text = "scene = \"blank\"\ncameras = [3]\nhumans = [1]\nepisodes = 1\nheld_out_episodes = 1\nsteps = 30\nsample_every = 3\njitter_m = 0.2\nepochs = 2\nbatch = 8\nlearning_rate = 1e-3\nmax_grad_norm = 10.0\ncheckpoint_every = 1\n[sweep]\ncoarse_planes = 16\nfine_planes = 16\n[network]\nchannels = 4\nlayers = 2\nkernel = 3\n";
+    std::fs::write(&config, text).unwrap();
+    let run = dir.join("run");
+    let out = activepose_ok(&[
+        "train-planesweep",
+        "--config",
+        config.to_str().unwrap(),
+        "--out",
+        run.to_str().unwrap(),
+        "--quiet",
+    ]);
+    let printed = String::from_utf8_lossy(&out.stdout);
+    assert!(printed.contains("2 of 2 epochs (finished)"), "{printed}");
+    let model = run.join("model.json");
+    let eval = dir.join("eval.toml");
+    std::fs::write(
+        &eval,
+        format!(
+            "methods = [{{ fixed_planesweep = {{ model = {:?} }} }}]\ncameras = [3]\nhumans = [1]\nepisodes = 1\nsteps = 5\n",
+            model.to_str().unwrap()
+        ),
+    )
+    .unwrap();
+    activepose_ok(&[
+        "eval",
+        "--config",
+        eval.to_str().unwrap(),
+        "--out",
+        dir.join("eval").to_str().unwrap(),
+        "--quiet",
+    ]);
+    let summary = std::fs::read_to_string(dir.join("eval/summary.csv")).unwrap();
+    assert!(summary.contains("Fixed+PlaneSweep"), "{summary}");
+    // A bad field is named, and exits 2.
+    std::fs::write(&config, text.replace("epochs = 2", "epochs = 0")).unwrap();
+    let out = activepose(&[
+        "train-planesweep",
+        "--config",
+        config.to_str().unwrap(),
+        "--out",
+        dir.join("bad").to_str().unwrap(),
+    ]);
+    assert_eq!(out.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("epochs"));
+}
 
 #[test]
 fn train_then_fly_and_evaluate_the_checkpoint() {
