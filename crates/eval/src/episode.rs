@@ -77,6 +77,8 @@ pub struct ObservedStep<'a> {
     /// temporally smoothed version for [`Method::FixedRansacTs`], or the plane sweep's for
     /// [`Method::FixedPlanesweep`] (see [`Scoring`]).
     pub scored_estimate: &'a [Option<Vec3>],
+    /// The paper's metrics of `scored_estimate` against the target's truth.
+    pub frame: &'a FrameMetrics,
     /// The policy's prediction of the target's centre after this step, per camera, made when
     /// it chose `actions` (see [`activepose_baselines::Policy::predicted_target`]).
     pub predicted_target: Option<Vec<[f32; 2]>>,
@@ -207,8 +209,8 @@ pub struct EpisodeScore {
 }
 
 /// The paper's metrics pooled over every step of one or more episodes, as `activepose
-/// simulate` reports a run: fed the [`ObservedStep`]s of [`run_policy`], scored on each step's
-/// team estimate.
+/// simulate` reports a run: fed the [`ObservedStep`]s of [`run_policy`], each step's scored
+/// estimate as [`run_policy`] scored it.
 #[derive(Debug, Clone)]
 pub struct PooledMetrics {
     metrics: MetricAccumulator,
@@ -246,18 +248,10 @@ impl Default for PooledMetrics {
 }
 
 impl PooledMetrics {
-    /// Adds one step: its team estimate against the target's truth, its closest approach and
-    /// its team reward.
+    /// Adds one step: its scored estimate's metrics, its closest approach and its team reward.
     pub fn push(&mut self, step: &ObservedStep<'_>) {
         let report = step.report;
-        self.metrics.push(
-            &FrameMetrics::new(
-                &report.target_estimate,
-                &report.target_truth,
-                LostJoints::Exclude,
-            )
-            .expect("14 joints"),
-        );
+        self.metrics.push(step.frame);
         self.closest_m = self.closest_m.min(report.min_camera_human_distance_m);
         self.reward_sum += report.team_reward;
         self.steps += 1;
@@ -359,10 +353,9 @@ pub fn run_policy(
         let actions = policy.act(env, &observations);
         let (step, report) = env.step_with_report(&actions)?;
         let estimate = scoring.estimate(env.world(), &report, dt)?;
-        metrics.push(
-            &FrameMetrics::new(&estimate, &step.target_truth, LostJoints::Exclude)
-                .expect("14 joints"),
-        );
+        let frame = FrameMetrics::new(&estimate, &step.target_truth, LostJoints::Exclude)
+            .expect("14 joints");
+        metrics.push(&frame);
         if let Some(observe) = observe.as_mut() {
             observe(&ObservedStep {
                 world: env.world(),
@@ -370,6 +363,7 @@ pub fn run_policy(
                 actions: &actions,
                 rewards: &step.rewards,
                 scored_estimate: &estimate,
+                frame: &frame,
                 predicted_target: policy.predicted_target(),
             });
         }

@@ -243,21 +243,21 @@ pub fn read(path: &Path) -> Result<Recording, FormatError> {
 /// # Errors
 /// A [`FormatError`] naming the field and what was expected.
 pub fn parse(name: &str, text: &str) -> Result<Recording, FormatError> {
-    // The format first: a recording of another version is named as such, not by the first
-    // field it lacks.
-    #[derive(Deserialize)]
-    struct Versioned {
-        format: String,
-    }
-    if let Ok(Versioned { format }) = serde_json::from_str::<Versioned>(text)
-        && !READABLE.contains(&format.as_str())
-    {
-        return Err(FormatError {
-            location: format!("{name}: format"),
-            message: unreadable_format(&format),
-        });
-    }
-    let recording: Recording = json::parse(name, text)?;
+    let recording: Recording = json::parse(name, text).map_err(|error| {
+        // A recording of another version is named as such, not by the first field it lacks
+        // (the text is read a second time only when it does not parse).
+        #[derive(Deserialize)]
+        struct Versioned {
+            format: String,
+        }
+        match serde_json::from_str::<Versioned>(text) {
+            Ok(Versioned { format }) if !READABLE.contains(&format.as_str()) => FormatError {
+                location: format!("{name}: format"),
+                message: unreadable_format(&format),
+            },
+            _ => error,
+        }
+    })?;
     check(&recording).map_err(|(field, message)| FormatError {
         location: format!("{name}: {field}"),
         message,
