@@ -11,6 +11,7 @@ use activepose_train::policy::ActionChoice;
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
 
+use crate::flags;
 use crate::input::InputError;
 
 /// Run every method x scene x team x people x seed of a sweep (episodes in parallel) and write
@@ -46,11 +47,7 @@ pub struct Args {
 /// A bad config (exit 2) or a failure writing the outputs.
 pub fn run(args: &Args) -> anyhow::Result<()> {
     let name = args.config.display().to_string();
-    let text = activepose_formats::read_text(&args.config)?;
-    let config = EvalConfig::from_toml(&text, &name).map_err(|e| InputError {
-        location: name.clone(),
-        message: e.to_string(),
-    })?;
+    let config = flags::config(&args.config, EvalConfig::from_toml)?;
     let total = config.episode_count();
     let bar = if args.quiet {
         ProgressBar::hidden()
@@ -75,12 +72,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         .into(),
     })?;
     bar.finish_and_clear();
-    // The program as `activepose`, not the path it ran from, so the line reads the same on
-    // every machine.
-    let command = std::iter::once("activepose".to_owned())
-        .chain(std::env::args().skip(1))
-        .collect::<Vec<_>>()
-        .join(" ");
+    let command = flags::command_line();
     let SweepFiles { summary, figures } = write_sweep(&args.out, &name, &command, &config, &rows)?;
     let kept = keep_recordings(args, &config, &loader, &rows, &command)?;
     print!("{}", activepose_eval::console_table(&summary, &config));

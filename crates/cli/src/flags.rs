@@ -8,6 +8,32 @@ use activepose_sim::scene::Scene;
 
 use crate::input::InputError;
 
+/// Reads the config file at `path` and parses it with `parse(text, file name)`; a config that
+/// does not parse is an [`InputError`] naming the file (exit 2).
+///
+/// # Errors
+/// A file that cannot be read, or `parse`'s error.
+pub fn config<T, E: Display>(
+    path: &std::path::Path,
+    parse: impl FnOnce(&str, &str) -> Result<T, E>,
+) -> anyhow::Result<T> {
+    let name = path.display().to_string();
+    let text = activepose_formats::read_text(path)?;
+    Ok(parse(&text, &name).map_err(|e| InputError {
+        location: name.clone(),
+        message: e.to_string(),
+    })?)
+}
+
+/// The command line as typed, the program named `activepose` (not the path it ran from), so a
+/// recorded command reads the same on every machine.
+pub fn command_line() -> String {
+    std::iter::once("activepose".to_owned())
+        .chain(std::env::args().skip(1))
+        .collect::<Vec<_>>()
+        .join(" ")
+}
+
 /// The error for flag `--name` holding `value`, which lies outside `allowed` (in words).
 pub fn out_of_range(name: &str, value: impl Display, allowed: impl Display) -> InputError {
     InputError {

@@ -40,11 +40,7 @@ pub struct Args {
 /// training (exit 1, the last checkpoint intact).
 pub fn run(args: &Args) -> anyhow::Result<()> {
     let name = args.config.display().to_string();
-    let text = activepose_formats::read_text(&args.config)?;
-    let config = PlanesweepConfig::from_toml(&text, &name).map_err(|e| InputError {
-        location: name.clone(),
-        message: e.to_string(),
-    })?;
+    let config = flags::config(&args.config, PlanesweepConfig::from_toml)?;
     if let Some(0) = args.epochs {
         return Err(flags::out_of_range("epochs", 0, ">= 1").into());
     }
@@ -52,10 +48,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         location: format!("{name}: field `scene`"),
         message: e.message,
     })?);
-    let command = std::iter::once("activepose".to_owned())
-        .chain(std::env::args().skip(1))
-        .collect::<Vec<_>>()
-        .join(" ");
+    let command = flags::command_line();
     let options = PlanesweepOptions {
         out: args.out.clone(),
         max_epochs: args.epochs,

@@ -48,11 +48,7 @@ pub struct Args {
 /// training (exit 1, the newest checkpoint intact).
 pub fn run(args: &Args) -> anyhow::Result<()> {
     let name = args.config.display().to_string();
-    let text = activepose_formats::read_text(&args.config)?;
-    let mut config = TrainConfig::from_toml(&text, &name).map_err(|e| InputError {
-        location: name.clone(),
-        message: e.to_string(),
-    })?;
+    let mut config = flags::config(&args.config, TrainConfig::from_toml)?;
     if let Some(seed) = args.seed {
         config.seed = seed;
     }
@@ -69,10 +65,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             .num_threads(config.threads)
             .build_global();
     }
-    let command = std::iter::once("activepose".to_owned())
-        .chain(std::env::args().skip(1))
-        .collect::<Vec<_>>()
-        .join(" ");
+    let command = flags::command_line();
     let total = config.iterations();
     let bar = if args.quiet {
         ProgressBar::hidden()
