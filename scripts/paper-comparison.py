@@ -39,7 +39,7 @@ PAPER_FIXED = {
 # The paper's per-scene tables, 6 people, 3/4/5 cameras: ours, and the best fixed baseline
 # (the lowest of Fixed, Fixed+RANSAC, Fixed+RANSAC+TS and Fixed PlaneSweep).
 PAPER_SCENES = {
-    "blank": ((73.3, 54.7, 51.6), (123.5, 106.0, 72.3)),
+    "blank": ((73.3, 54.7, 51.6), (123.3, 106.0, 72.3)),
     "school_gym": ((99.4, 67.7, 64.6), (132.6, 120.3, 76.8)),
     "urban_street": ((103.6, 66.4, 61.9), (160.3, 154.5, 94.1)),
     "wilderness": ((72.6, 71.3, 54.3), (139.2, 129.5, 74.9)),
