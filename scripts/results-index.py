@@ -100,6 +100,19 @@ def main():
             f"{'yes' if s['finished'] else 'no'} | {s['total_train_time_s'] / 60:.1f} | {s['threads']} | {s['machine']} | "
             f"[eval/summary.md]({folder.relative_to(RESULTS)}/eval/summary.md) |"
         )
+    planesweep = RESULTS / "planesweep/summary.json"
+    if planesweep.exists():
+        s = json.load(open(planesweep))
+        config = tomllib.load(open(RESULTS / "planesweep/config.toml", "rb"))
+        lines += [
+            "",
+            "## PlaneSweepPose (`scripts/train-planesweep.sh`)",
+            "",
+            "| model | command | seed | epochs | training samples | held-out samples | training time (s) |",
+            "|---|---|---:|---:|---:|---:|---:|",
+            f"| [planesweep](planesweep/README.md) | `{s['command']}` | {config.get('seed', 0)} | {s['epochs']} | "
+            f"{s['training_samples']:,} | {s['held_out_samples']:,} | {s['last']['wall_time_s']:.0f} |",
+        ]
     sweeps = paper_sweeps()
     if sweeps:
         lines += [

@@ -54,3 +54,4 @@ held-out depth errors and MPJPE beside the peaks and the DLT, wall time), `confi
 config), `summary.json`.""")
 PY
 echo "wrote $out"
+python3 scripts/results-index.py
