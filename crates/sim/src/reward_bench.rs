@@ -183,8 +183,9 @@ pub struct Estimator {
 }
 
 /// The estimators `activepose bench ctcr` compares, each at several budgets: the permutation
-/// sampler, and the stratified estimator (pairs and triples exact) with and without
-/// antithetic orders.
+/// sampler, the stratified estimator (pairs and triples exact) with and without antithetic
+/// orders, and the hybrid: every joint game of at most [`HYBRID_EXACT_VIEWS`] views exact,
+/// the larger ones stratified with antithetic orders.
 pub fn standard_estimators() -> Vec<Estimator> {
     let mut estimators = Vec::new();
     for orders in [1, 4, 16, 64] {
@@ -205,11 +206,36 @@ pub fn standard_estimators() -> Vec<Estimator> {
             estimators.push(stratified(exact_below, orders, antithetic));
         }
     }
+    for exact_below in [3, 4] {
+        for orders in [1, 4, 16, 64] {
+            estimators.push(hybrid(exact_below, orders, HYBRID_EXACT_VIEWS));
+        }
+    }
     estimators
 }
 
-/// The stratified estimator, named by its settings.
-fn stratified(exact_below: usize, orders: usize, antithetic: bool) -> Estimator {
+/// Joint games of at most this many views are exact in [`standard_estimators`]' hybrid
+/// (`StratifiedConfig::max_exact_players`): at 16 cameras it gave the least error for the
+/// time among 0, 11, 12, 13 and 14 (docs/benchmarks.md).
+pub const HYBRID_EXACT_VIEWS: usize = 12;
+
+/// The stratified estimator with antithetic orders for the joint games of more than
+/// `exact_views` views, every smaller one exact; named by its settings.
+pub fn hybrid(exact_below: usize, orders: usize, exact_views: usize) -> Estimator {
+    let mut estimator = stratified(exact_below, orders, true);
+    estimator.name = format!("{}, joints of <= {exact_views} views exact", estimator.name);
+    estimator.family = format!(
+        "{}, joints of <= {exact_views} views exact",
+        estimator.family
+    );
+    if let ShapleyMethod::Stratified(config) = &mut estimator.method {
+        config.max_exact_players = exact_views;
+    }
+    estimator
+}
+
+/// The stratified estimator (every joint game sampled), named by its settings.
+pub fn stratified(exact_below: usize, orders: usize, antithetic: bool) -> Estimator {
     let exact = match exact_below {
         2 => "pairs",
         3 => "pairs and triples",
