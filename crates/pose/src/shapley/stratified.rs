@@ -29,7 +29,9 @@ use crate::{PoseError, ViewSet};
 #[serde(deny_unknown_fields, default)]
 pub struct StratifiedConfig {
     /// Games of at most this many players are computed exactly (every coalition); at most
-    /// [`EXACT_LIMIT`].
+    /// [`EXACT_LIMIT`]. With the per-joint team reward (the default) this applies to each
+    /// joint's game among the views that see it: 12 gave the least error for the time at 16
+    /// cameras, 0 (every joint sampled) the most (docs/benchmarks.md).
     pub max_exact_players: usize,
     /// Strata `k < exact_below` (coalitions of up to `exact_below` players) are computed from
     /// all their coalitions; 3 (the default) makes pairs and triples exact. At most 6.
