@@ -250,8 +250,15 @@ steps = 500
 seed = 0
 TOML
 run_eval "$out/eval.toml" "$out/eval"
+# Each team size's table, with the 95 % interval of every method's difference to ours.
+per_size=""
+for cameras in 2 3 4 5; do
+  if python3 scripts/table1.py "$out/eval" "$OURS" --cameras "$cameras" > /dev/null; then
+    per_size+=" [$cameras cameras](eval/table1_${cameras}cams.md)"
+  fi
+done
 sweep_readme "$out" "Figure 4: accuracy against team size and crowd size" \
-  "The figure: [figure4_blank.png](eval/figure4_blank.png) (each point pooled over the other axis)."
+  "The figure: [figure4_blank.png](eval/figure4_blank.png) (each point pooled over the other axis). Each team size, mean over 1..6 people, with the 95 % bootstrap interval of each method's difference to ours (\`scripts/table1.py eval \"$OURS\" --cameras N\`):$per_size."
 }
 
 # The paper's per-scene tables: the three scenes the policy never saw (it trained in Blank

@@ -3,7 +3,7 @@
 (Blank, mean over the people counts), learned methods over their training seeds, with a 95 %
 confidence interval of each method's difference to ours.
 
-Usage: scripts/table1.py EVAL_DIR OURS [--resamples N] [--scene NAME]
+Usage: scripts/table1.py EVAL_DIR OURS [--resamples N] [--scene NAME] [--cameras N]
 
 EVAL_DIR holds an `activepose eval` sweep's episodes.csv in which a learned method's policies
 are named `<method> seed <K>` (one per training seed) and scripted methods by their own names.
@@ -19,7 +19,8 @@ same files give the same table), gives the 2.5 and 97.5 percentiles. Lower MPJPE
 so a negative MPJPE difference favours the method over ours.
 
 --scene NAME keeps that scene's episodes only (default: the sweep holds one scene, Blank, as
-Table 1's does) and names the files table1_NAME.md and .csv.
+Table 1's does) and names the files table1_NAME.md and .csv; --cameras N keeps the teams of N
+cameras only (Figure 4's sweep holds several) and adds `_Ncams` to the names.
 
 Writes EVAL_DIR/table1.md and EVAL_DIR/table1.csv.
 """
@@ -38,12 +39,15 @@ METRICS = [
 SEEDED = re.compile(r"^(?P<method>.+) seed (?P<seed>\d+)$")
 
 
-def load(eval_dir, scene=None):
-    """method -> seed -> people count -> [episode rows] (of `scene` only, when given)."""
+def load(eval_dir, scene=None, cameras=None):
+    """method -> seed -> people count -> [episode rows] (of `scene` and teams of `cameras`
+    only, when given)."""
     methods = defaultdict(lambda: defaultdict(lambda: defaultdict(list)))
     order = []
     for row in csv.DictReader(open(f"{eval_dir}/episodes.csv")):
         if scene is not None and row["scene"] != scene:
+            continue
+        if cameras is not None and row["cameras"] != str(cameras):
             continue
         name = row["method"]
         match = SEEDED.match(name)
@@ -99,13 +103,18 @@ def main():
         i = args.index("--scene")
         scene = args[i + 1]
         del args[i : i + 2]
+    cameras = None
+    if "--cameras" in args:
+        i = args.index("--cameras")
+        cameras = int(args[i + 1])
+        del args[i : i + 2]
     if len(args) != 2:
         sys.exit(__doc__)
     eval_dir, ours = args
-    methods, order = load(eval_dir, scene)
+    methods, order = load(eval_dir, scene, cameras)
     if not order:
-        sys.exit(f"{eval_dir}/episodes.csv has no episode of scene `{scene}`")
-    name = "table1" if scene is None else f"table1_{scene}"
+        sys.exit(f"{eval_dir}/episodes.csv has no episode of scene `{scene}` with {cameras} cameras")
+    name = ("table1" if scene is None else f"table1_{scene}") + ("" if cameras is None else f"_{cameras}cams")
     if ours not in methods:
         sys.exit(f"{eval_dir}/episodes.csv has no method `{ours}` (methods: {', '.join(order)})")
     rng = random.Random(20261221)
@@ -156,7 +165,7 @@ def main():
         return f"[{fmt.format(lo)}, {fmt.format(hi)}]"
 
     lines = [
-        f"{(scene or 'blank').replace('_', ' ').title()}, mean over the people counts; learned methods: mean ± standard deviation over training seeds "
+        f"{(scene or 'blank').replace('_', ' ').title()}{'' if cameras is None else f', {cameras} cameras'}, mean over the people counts; learned methods: mean ± standard deviation over training seeds "
         f"(scripted methods: one deterministic policy). Differences to `{ours}`: 95 % stratified bootstrap "
         f"interval ({resamples} resamples over seeds and episodes).",
         "",

@@ -23,6 +23,8 @@ PAPER_TOPOLOGIES_MM = {
 }
 PAPER_OURS_5_MM = 51.6
 FIXED = ["Fixed", "Fixed+RANSAC", "Fixed+RANSAC+TS"]
+# Passive methods of the scenes sweep, left out of the active rows.
+PASSIVE = FIXED + ["Fixed+PlaneSweep"]
 
 
 def cell(row):
@@ -34,7 +36,7 @@ def main(topologies_csv, scenes_csv):
     active = [
         r
         for r in csv.DictReader(open(scenes_csv))
-        if r["scene"] == "blank" and r["team"] == "5" and r["humans"] == "6" and r["method"] not in FIXED
+        if r["scene"] == "blank" and r["team"] == "5" and r["humans"] == "6" and r["method"] not in PASSIVE
     ]
     if not topo or not active:
         sys.exit(f"{topologies_csv} or {scenes_csv} holds no Blank, 6-people rows for this table")

@@ -82,3 +82,24 @@ def test_a_scene_keeps_its_episodes_only(tmp_path):
     out = subprocess.run([sys.executable, str(SCRIPT), str(tmp_path), "Ours", "--scene", "moon"],
                          capture_output=True, text=True)
     assert out.returncode != 0 and "no episode of scene `moon`" in out.stderr
+
+
+def test_a_team_size_keeps_its_episodes_only(tmp_path):
+    rows = []
+    for cameras, offset in ((3, 0.0), (5, -20.0)):
+        for method, base in (("Ours", 60.0), ("Fixed", 100.0)):
+            for humans in (1, 2):
+                for episode in range(4):
+                    rows.append({"method": method, "scene": "blank", "cameras": cameras, "humans": humans,
+                                 "seed": episode, "mpjpe_mm": base + offset + humans,
+                                 "success_rate_200mm": 0.5, "pck3d_150mm": 0.5})
+    with open(tmp_path / "episodes.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=["method", "scene", "cameras", *FIELDS[1:]])
+        w.writeheader()
+        w.writerows(rows)
+    subprocess.run([sys.executable, str(SCRIPT), str(tmp_path), "Ours", "--resamples", "100", "--cameras", "5"],
+                   capture_output=True, text=True, check=True)
+    table = {r["method"]: r for r in csv.DictReader(open(tmp_path / "table1_5cams.csv"))}
+    assert abs(float(table["Ours"]["mpjpe_mm_mean"]) - 41.5) < 1e-9
+    assert abs(float(table["Fixed"]["mpjpe_mm_diff_lo"]) - 40.0) < 1e-9
+    assert (tmp_path / "table1_5cams.md").read_text().startswith("Blank, 5 cameras, mean over")
