@@ -132,3 +132,48 @@ fn a_bad_config_names_its_field() {
     assert!(error.contains("network.kernel"), "{error}");
     assert!(PlanesweepConfig::from_toml(&text, "ps.toml").is_ok());
 }
+
+#[test]
+fn the_committed_model_beats_the_dlt_on_views_with_confident_outliers() {
+    use activepose_pose::planesweep::plane_sweep_with;
+    use activepose_pose::synthetic::{SyntheticNoise, ring_scene};
+    use activepose_pose::triangulation::triangulate;
+    let model = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../results/planesweep/model.json");
+    let net = sweep_net::read(&model).unwrap();
+    // Rings the model never saw, 15 % of the keypoints confident outliers up to 60 px off.
+    let noise = SyntheticNoise {
+        pixel_sigma: 2.0,
+        dropout: 0.1,
+        outlier_rate: 0.15,
+        outlier_px: 60.0,
+    };
+    let (mut sweep_mm, mut dlt_mm) = (Vec::new(), Vec::new());
+    for seed in 0..12 {
+        let scene = ring_scene(3 + seed as usize % 3, 4.0, noise, 700 + seed);
+        let views = scene.views();
+        let mean_error = |points: Vec<Option<glam::Vec3>>| {
+            let found: Vec<f32> = points
+                .iter()
+                .zip(&scene.truth)
+                .filter_map(|(p, t)| p.map(|p| 1000.0 * p.distance(*t)))
+                .collect();
+            f64::from(found.iter().sum::<f32>()) / found.len().max(1) as f64
+        };
+        sweep_mm.push(mean_error(
+            plane_sweep_with(&views, &net.sweep, &net).unwrap(),
+        ));
+        dlt_mm.push(mean_error(
+            triangulate(&views, &TriangulationConfig::default())
+                .unwrap()
+                .positions(),
+        ));
+    }
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    let (sweep, dlt) = (mean(&sweep_mm), mean(&dlt_mm));
+    eprintln!("plane sweep {sweep:.1} mm, DLT {dlt:.1} mm");
+    assert!(
+        sweep < 0.8 * dlt,
+        "PlaneSweepPose {sweep:.1} mm against the DLT's {dlt:.1} mm"
+    );
+}
