@@ -421,12 +421,19 @@ pub(crate) fn run_episode(
                 .fill_limit(config.ts_fill_frames),
         ),
         Method::FixedPlanesweep { model } => {
-            Scoring::PlaneSweep(Arc::new(sweep_net::read(model).map_err(|e| {
-                EvalError::Policy {
-                    method: setting.method.name().to_owned(),
-                    message: e.to_string(),
-                }
-            })?))
+            let fail = |message: String| EvalError::Policy {
+                method: setting.method.name().to_owned(),
+                message,
+            };
+            let net = sweep_net::read(model).map_err(|e| fail(e.to_string()))?;
+            if net.joints != JOINT_COUNT {
+                return Err(fail(format!(
+                    "{}: a model of {} joints, the skeleton has {JOINT_COUNT}",
+                    model.display(),
+                    net.joints
+                )));
+            }
+            Scoring::PlaneSweep(Arc::new(net))
         }
         _ => Scoring::Report,
     };

@@ -448,10 +448,14 @@ mod tests {
             methods: vec![Method::FixedPlanesweep {
                 model: dir.join("none.json"),
             }],
-            ..config
+            ..config.clone()
         };
         let error = run_sweep(&missing, None, |_| {}).unwrap_err().to_string();
         assert!(error.contains("none.json"), "{error}");
+        let other = SweepNet::with_shape(3, &SweepConfig::default(), 4, 2, 3);
+        std::fs::write(&model, activepose_formats::sweep_net::to_json(&other)).unwrap();
+        let error = run_sweep(&config, None, |_| {}).unwrap_err().to_string();
+        assert!(error.contains("a model of 3 joints"), "{error}");
         std::fs::remove_dir_all(&dir).unwrap();
     }
 

@@ -496,7 +496,12 @@ impl Sweeper {
         let planes = regressor.joint_planes(&fine);
         let camera = &self.cameras[reference];
         for j in &joints {
-            let x = camera.point(j.uv, self.fine_depth(person_depth, planes[j.joint]));
+            // A regressor of fewer joints than the views (a model made for another skeleton)
+            // gives no depth for the rest.
+            let Some(&plane) = planes.get(j.joint) else {
+                continue;
+            };
+            let x = camera.point(j.uv, self.fine_depth(person_depth, plane));
             let agreement = score(&self.cameras, &j.others, x, self.config.sigma_px);
             if agreement > 0.0 {
                 estimates[j.joint] = Some((
