@@ -273,7 +273,7 @@ def wdl_ablation_claims():
         "### The WDL ablation, 2 cameras, mean over 1..6 people (`results/wdl_ablation`)",
         "",
         "The paper: MPJPE falls as WDL losses are added (its appendix figure), and WDL helps most at 2",
-        "cameras and in unseen scenes. Each variant here is one training seed, so every row is provisional.",
+        "cameras and in unseen scenes. A row is provisional while a variant has fewer than 3 training seeds.",
         "",
         "| scene | claim | ours (mm) | variant (mm) | variant - ours, 95 % interval (mm) | status |",
         "|---|---|---:|---:|---:|---|",
@@ -286,6 +286,10 @@ def wdl_ablation_claims():
             continue
         rows = {r["method"]: r for r in csv.DictReader(open(path))}
         ours = float(rows[WDL_OURS]["mpjpe_mm_mean"])
+        seeds_of = lambda name: int(rows[name]["seeds"]) or 1
+        provisional = lambda *names: (
+            f" (provisional: {min(map(seeds_of, names))} of 3 seeds)" if min(map(seeds_of, names)) < 3 else ""
+        )
         for variant in WDL_VARIANTS:
             row = rows[variant]
             lo, hi = float(row["mpjpe_mm_diff_lo"]), float(row["mpjpe_mm_diff_hi"])
@@ -297,7 +301,7 @@ def wdl_ablation_claims():
                 status = "not reproduced: no difference (the interval holds 0)"
             lines.append(
                 f"| {scene} | full WDL beats {variant.replace('CTCR + WDL ', '')} | {ours:.1f} | "
-                f"{float(row['mpjpe_mm_mean']):.1f} | [{lo + 0.0:.1f}, {hi + 0.0:.1f}] | {status} (provisional: 1 seed) |"
+                f"{float(row['mpjpe_mm_mean']):.1f} | [{lo + 0.0:.1f}, {hi + 0.0:.1f}] | {status}{provisional(WDL_OURS, variant)} |"
             )
         none = float(rows[WDL_VARIANTS[0]]["mpjpe_mm_mean"])
         partial = [float(rows[v]["mpjpe_mm_mean"]) for v in WDL_VARIANTS[1:]]
@@ -305,7 +309,7 @@ def wdl_ablation_claims():
         lines.append(
             f"| {scene} | no WDL > each partial WDL > full WDL | {ours:.1f} | {none:.1f} (none), "
             f"{' and '.join(f'{v:.1f}' for v in partial)} (partial) | - | "
-            f"{'reproduced' if holds else 'not reproduced'} (provisional: 1 seed) |"
+            f"{'reproduced' if holds else 'not reproduced'}{provisional(WDL_OURS, *WDL_VARIANTS)} |"
         )
     return lines
 

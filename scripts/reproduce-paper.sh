@@ -46,13 +46,13 @@ TABLE1=(
 OURS="Ours (CTCR+WDL)"
 # Ours for the other team sizes (one model per size, seed 0), for Figure 4 and the scenes.
 TEAM_RUNS=(ctcr_wdl_2cams ctcr_wdl_4cams ctcr_wdl_5cams)
-# The WDL ablation at 2 cameras (with ctcr_wdl_2cams: every loss), then ours trained with
-# RANSAC triangulation (seed 0).
+# The WDL ablation at 2 cameras (with ctcr_wdl_2cams: every loss), over three training seeds
+# (method name|config|seeds), then ours trained with RANSAC triangulation (seed 0).
 ABLATION=(
-  "CTCR without WDL|mappo_ctcr_2cams"
-  "CTCR + WDL without agent dynamics|ctcr_wdl_no_agent_dynamics_2cams"
-  "CTCR + WDL without human prediction|ctcr_wdl_no_human_prediction_2cams"
-  "CTCR + WDL (ours)|ctcr_wdl_2cams"
+  "CTCR without WDL|mappo_ctcr_2cams|0 1 2"
+  "CTCR + WDL without agent dynamics|ctcr_wdl_no_agent_dynamics_2cams|0 1 2"
+  "CTCR + WDL without human prediction|ctcr_wdl_no_human_prediction_2cams|0 1 2"
+  "CTCR + WDL (ours)|ctcr_wdl_2cams|0 1 2"
 )
 RANSAC_RUN=ctcr_wdl_ransac_3cams
 
@@ -76,7 +76,12 @@ if ! $skip_training; then
     done
   done
   for config in "${TEAM_RUNS[@]}"; do scripts/run-training.sh "$config"; done
-  for entry in "${ABLATION[@]}"; do scripts/run-training.sh "${entry#*|}"; done
+  for entry in "${ABLATION[@]}"; do
+    config="$(entry_config "$entry")"
+    for seed in $(entry_seeds "$entry"); do
+      if [ "$seed" = 0 ]; then scripts/run-training.sh "$config"; else scripts/run-training.sh "$config" --seed "$seed"; fi
+    done
+  done
   scripts/run-training.sh "$RANSAC_RUN"
   scripts/train-planesweep.sh
 fi
@@ -287,11 +292,16 @@ python3 scripts/topologies-table.py results/baselines/topologies/summary.csv "$o
 section_wdl_ablation() {
 out=results/wdl_ablation
 ablation_methods=()
+ablation_runs=()
 for entry in "${ABLATION[@]}"; do
-  dir="results/train/${entry#*|}"
-  if finished "$dir"; then
-    ablation_methods+=("{ learned = { name = \"${entry%%|*}\", checkpoint = \"$dir/checkpoint\" } }")
-  fi
+  for seed in $(entry_seeds "$entry"); do
+    dir="$(run_dir "$(entry_config "$entry")" "$seed")"
+    if finished "$dir"; then
+      # "<name> seed K": scripts/table1.py pools a method's seeds.
+      ablation_methods+=("{ learned = { name = \"$(entry_name "$entry") seed $seed\", checkpoint = \"$dir/checkpoint\" } }")
+      ablation_runs+=("\`${dir#results/train/}\`")
+    fi
+  done
 done
 mkdir -p "$out"
 if [ ${#ablation_methods[@]} -gt 0 ]; then
@@ -315,8 +325,8 @@ TOML
     echo
     echo "Made by \`scripts/reproduce-paper.sh\`: \`activepose eval --config $out/eval.toml --out $out/eval\`,"
     echo "then \`scripts/table1.py $out/eval \"CTCR + WDL (ours)\" --scene SCENE\` for each scene."
-    echo "Each learned method is the final policy of its run (seed 0, trained in Blank): $(IFS=' '; for e in "${ABLATION[@]}"; do printf '`%s` ' "${e#*|}"; done)."
-    echo "One training seed each: the intervals are over evaluation episodes only, not over training seeds."
+    echo "Each learned method is the final policy of each of its finished runs (trained in Blank): ${ablation_runs[*]}."
+    echo "A method's value is the mean over its training seeds (the tables' \`seeds\` column); with one seed the intervals are over evaluation episodes only, with more over seeds and episodes (scripts/table1.py)."
     echo "Figure 7 of the ablation: [figure7_scenes.png](eval/figure7_scenes.png)."
     for scene in "${ablation_scenes[@]}"; do
       echo
