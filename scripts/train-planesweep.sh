@@ -2,7 +2,8 @@
 # Trains PlaneSweepPose's depth networks from configs/planesweep/NAME.toml (default: blank)
 # into runs/planesweep-NAME (continuing a stopped run there), then publishes the model and its
 # record in results/planesweep/: model.json (read by `activepose eval`'s fixed_planesweep
-# method), metrics.csv, config.toml, summary.json and a README naming what made them.
+# method), metrics.csv, the learning curves, config.toml, summary.json and a README naming what
+# made them.
 # Usage: [ACTIVEPOSE_BIN=path] scripts/train-planesweep.sh [NAME]
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -16,7 +17,7 @@ start=$(date +%s)
 "$bin" train-planesweep --config "$config" --out "$run"
 wall=$(( $(date +%s) - start ))
 mkdir -p "$out"
-cp "$run/model.json" "$run/metrics.csv" "$run/config.toml" "$run/summary.json" "$out/"
+cp "$run/model.json" "$run/metrics.csv" "$run/config.toml" "$run/summary.json" "$run/curves.png" "$run/curves.svg" "$out/"
 commit="$(git rev-parse --short HEAD)$(git diff --quiet HEAD -- crates || echo '+changes')"
 python3 - "$out" "$config" "$wall" "$commit" "$(nproc)" > "$out/README.md" <<'PY'
 import csv, json, sys
@@ -37,6 +38,8 @@ reference view of a sample step) from the training episodes' seeds; {summary['he
 samples and {summary['held_out_steps']} held-out steps from seeds of their own. Neither touches the
 evaluation seeds (0, 1, ...).
 
+![Learning curves](curves.png)
+
 Held out, after the last epoch (from `metrics.csv`):
 
 | estimate | person depth error (m) | joint depth error (m) | MPJPE of the target (mm) |
@@ -50,8 +53,8 @@ implausible; the evaluation's numbers (`fixed_planesweep` in results/scenes and 
 are the ones to compare with the paper's.
 
 Files: `model.json` (`activepose-planesweep/1`), `metrics.csv` (one row per epoch: training losses,
-held-out depth errors and MPJPE beside the peaks and the DLT, wall time), `config.toml` (the resolved
-config), `summary.json`.""")
+held-out depth errors and MPJPE beside the peaks and the DLT, wall time), `curves.png` and `.svg` (those
+against epochs), `config.toml` (the resolved config), `summary.json`.""")
 PY
 echo "wrote $out"
 python3 scripts/results-index.py

@@ -12,7 +12,7 @@
 //! measured against the sweep's peaks and the DLT. A checkpoint (model, optimizer moments,
 //! metrics) is written atomically every `checkpoint_every` epochs and at the end, and a run
 //! continues from it bit for bit; the trained model is `model.json`
-//! (`activepose-planesweep/1`).
+//! (`activepose-planesweep/1`), its learning curves `curves.png`.
 
 pub mod data;
 pub mod network;
@@ -413,6 +413,61 @@ fn io(path: &Path) -> impl Fn(std::io::Error) -> TrainError + '_ {
     }
 }
 
+/// Draws `curves.png` and `.svg`: depth errors (training, held out, the scores' peaks) and the
+/// held-out MPJPE (the networks, the peaks, the DLT) against epochs.
+fn write_curves(out: &Path, metrics: &[EpochMetrics]) -> Result<(), TrainError> {
+    use activepose_eval::plots::{Curve, CurvePanel, write_curves};
+    let curve = |name: &str, value: &dyn Fn(&EpochMetrics) -> Option<f64>| Curve {
+        name: name.to_owned(),
+        points: metrics
+            .iter()
+            .filter_map(|m| Some((m.epoch as f64, value(m)?)))
+            .collect(),
+        band: Vec::new(),
+    };
+    let depth = |title: &str,
+                 train: fn(&EpochMetrics) -> f64,
+                 held: fn(&EpochMetrics) -> f64,
+                 peak: fn(&EpochMetrics) -> f64| CurvePanel {
+        title: title.to_owned(),
+        x_title: "epoch".into(),
+        y_title: "depth error (m)".into(),
+        curves: vec![
+            curve("training loss", &|m| Some(train(m))),
+            curve("held out", &|m| Some(held(m))),
+            curve("held out, the scores' peak", &|m| Some(peak(m))),
+        ],
+        y_cap: None,
+    };
+    let panels = [
+        depth(
+            "Person level",
+            |m| m.train_person_m,
+            |m| m.held_out_person_m,
+            |m| m.peak_person_m,
+        ),
+        depth(
+            "Joint level",
+            |m| m.train_joint_m,
+            |m| m.held_out_joint_m,
+            |m| m.peak_joint_m,
+        ),
+        CurvePanel {
+            title: "Held-out MPJPE of the target".into(),
+            x_title: "epoch".into(),
+            y_title: "MPJPE (mm)".into(),
+            curves: vec![
+                curve("PlaneSweepPose", &|m| m.held_out_mpjpe_mm),
+                curve("plane sweep, peaks", &|m| m.peak_mpjpe_mm),
+                curve("DLT", &|m| m.dlt_mpjpe_mm),
+            ],
+            y_cap: None,
+        },
+    ];
+    write_curves(out, "curves", &panels)?;
+    Ok(())
+}
+
 /// Writes `metrics.csv` (one row per epoch).
 fn write_metrics(out: &Path, metrics: &[EpochMetrics]) -> Result<(), TrainError> {
     let mut csv = String::from(
@@ -593,6 +648,7 @@ pub fn train_planesweep(
             let text = serde_json::to_string(&checkpoint).expect("a checkpoint serialises");
             write_atomically(&out.join(CHECKPOINT), text.as_bytes())?;
             write_metrics(out, &metrics)?;
+            write_curves(out, &metrics)?;
             write_atomically(&out.join("model.json"), sweep_net::to_json(&net).as_bytes())?;
         }
     }

@@ -99,6 +99,7 @@ fn a_run_is_deterministic_and_continues_bit_for_bit() {
     sweep_net::read(&root.join("whole/model.json")).unwrap();
     let csv = std::fs::read_to_string(root.join("split/metrics.csv")).unwrap();
     assert_eq!(csv.lines().count(), 3, "{csv}");
+    assert!(root.join("split/curves.png").exists() && root.join("split/curves.svg").exists());
     // Another config does not continue this run.
     let other = PlanesweepConfig {
         seed: 4,
