@@ -14,8 +14,10 @@
 //! continues from it bit for bit; the trained model is `model.json`
 //! (`activepose-planesweep/1`), its learning curves `curves.png`.
 
+pub mod config;
 pub mod data;
 pub mod network;
+mod record;
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -23,7 +25,7 @@ use std::time::Instant;
 
 use activepose_formats::sweep_net;
 use activepose_pose::metrics::{FrameMetrics, LostJoints, MetricAccumulator};
-use activepose_pose::planesweep::{DepthRegressor, PeakRegressor, SweepConfig, SweepNet, Sweeper};
+use activepose_pose::planesweep::{DepthRegressor, PeakRegressor, SweepConfig, Sweeper};
 use activepose_pose::skeleton::JOINT_COUNT;
 use activepose_pose::triangulation::{TriangulationConfig, triangulate, views_of};
 use activepose_sim::scene::Scene;
@@ -36,197 +38,11 @@ use serde::{Deserialize, Serialize};
 use crate::TrainError;
 use crate::adam::{Adam, AdamSettings};
 use crate::checkpoint::write_atomically;
-use data::{Episode, Sample, StepViews};
-use network::{NetworkShape, SweepModule};
-
-/// First seed of the training episodes (plus `100_000 * seed`); the held-out episodes start at
-/// [`HELD_OUT_SEEDS`]. Both are far from the evaluation seeds (0, 1, ...).
-pub const TRAINING_SEEDS: u64 = 1_000_000;
-/// First seed of the held-out episodes (plus `100_000 * seed`).
-pub const HELD_OUT_SEEDS: u64 = 5_000_000;
-
-/// A PlaneSweepPose training run, as written in `configs/planesweep/*.toml`.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct PlanesweepConfig {
-    /// Seed of the network's initialisation, the shuffling and the episodes.
-    #[serde(default)]
-    pub seed: u64,
-    /// The scene (a built-in name or a TOML path).
-    pub scene: String,
-    /// Team sizes of the fixed cameras.
-    pub cameras: Vec<usize>,
-    /// Crowd sizes, target included (1..=7).
-    pub humans: Vec<usize>,
-    /// Training episodes per team and crowd size.
-    pub episodes: usize,
-    /// Held-out episodes per team and crowd size.
-    pub held_out_episodes: usize,
-    /// Steps per episode.
-    pub steps: usize,
-    /// Every this many steps is one sample step.
-    pub sample_every: usize,
-    /// Half-width of the jitter of the joint-level sweep's centre, metres.
-    pub jitter_m: f64,
-    /// The sweep (planes, depth ranges, score width).
-    #[serde(default)]
-    pub sweep: SweepConfig,
-    /// The networks' sizes.
-    #[serde(default)]
-    pub network: NetworkShape,
-    /// Passes over the training samples.
-    pub epochs: usize,
-    /// Samples per minibatch.
-    pub batch: usize,
-    /// Adam's learning rate.
-    pub learning_rate: f64,
-    /// Global gradient-norm clip.
-    pub max_grad_norm: f32,
-    /// Epochs between checkpoints.
-    pub checkpoint_every: usize,
-}
-
-impl PlanesweepConfig {
-    /// Parses and checks a config; `name` is used in messages.
-    ///
-    /// # Errors
-    /// [`TrainError::Parse`] or [`TrainError::InvalidConfig`] naming the field.
-    pub fn from_toml(text: &str, name: &str) -> Result<Self, TrainError> {
-        let config: Self = toml::from_str(text).map_err(|e| TrainError::Parse {
-            source_name: name.to_owned(),
-            message: e.to_string(),
-        })?;
-        config.validate(name)?;
-        Ok(config)
-    }
-
-    /// Checks every field's range.
-    ///
-    /// # Errors
-    /// [`TrainError::InvalidConfig`] naming the first field out of range.
-    pub fn validate(&self, name: &str) -> Result<(), TrainError> {
-        let fail = |field: &str, value: String, allowed: &str| TrainError::InvalidConfig {
-            source_name: name.to_owned(),
-            field: field.to_owned(),
-            value,
-            allowed: allowed.to_owned(),
-        };
-        let max_cameras = activepose_sim::world::MAX_CAMERAS;
-        if self.cameras.is_empty() || self.cameras.iter().any(|c| !(2..=max_cameras).contains(c)) {
-            return Err(fail(
-                "cameras",
-                format!("{:?}", self.cameras),
-                "at least one, each 2..=32",
-            ));
-        }
-        if self.humans.is_empty() || self.humans.iter().any(|h| !(1..=7).contains(h)) {
-            return Err(fail(
-                "humans",
-                format!("{:?}", self.humans),
-                "at least one, each 1..=7",
-            ));
-        }
-        let positive = [
-            ("episodes", self.episodes),
-            ("held_out_episodes", self.held_out_episodes),
-            ("steps", self.steps),
-            ("sample_every", self.sample_every),
-            ("epochs", self.epochs),
-            ("batch", self.batch),
-            ("checkpoint_every", self.checkpoint_every),
-            ("network.channels", self.network.channels),
-            ("network.layers", self.network.layers),
-        ];
-        if let Some((field, value)) = positive.iter().find(|(_, v)| *v == 0) {
-            return Err(fail(field, value.to_string(), ">= 1"));
-        }
-        if self.episodes >= 100_000 || self.held_out_episodes >= 100_000 {
-            return Err(fail(
-                "episodes",
-                self.episodes.to_string(),
-                "< 100000 (seed blocks)",
-            ));
-        }
-        if self.network.kernel.is_multiple_of(2) {
-            return Err(fail(
-                "network.kernel",
-                self.network.kernel.to_string(),
-                "odd",
-            ));
-        }
-        if !(self.jitter_m >= 0.0 && self.jitter_m < 0.5 * self.sweep.fine_range_m) {
-            return Err(fail(
-                "jitter_m",
-                self.jitter_m.to_string(),
-                "[0, half of sweep.fine_range_m)",
-            ));
-        }
-        if !(self.learning_rate > 0.0 && self.learning_rate < 1.0) {
-            return Err(fail(
-                "learning_rate",
-                self.learning_rate.to_string(),
-                "(0, 1)",
-            ));
-        }
-        if self.max_grad_norm.is_nan() || self.max_grad_norm <= 0.0 {
-            return Err(fail("max_grad_norm", self.max_grad_norm.to_string(), "> 0"));
-        }
-        self.sweep
-            .validate()
-            .map_err(|e| fail("sweep", e.to_string(), "a valid sweep"))
-    }
-
-    /// The training (or held-out) episodes: every team size, crowd size and episode index.
-    pub fn episodes(&self, held_out: bool) -> Vec<Episode> {
-        let (first, count) = if held_out {
-            (HELD_OUT_SEEDS, self.held_out_episodes)
-        } else {
-            (TRAINING_SEEDS, self.episodes)
-        };
-        let mut seed = first + 100_000 * self.seed;
-        let mut out = Vec::new();
-        for &cameras in &self.cameras {
-            for &humans in &self.humans {
-                for _ in 0..count {
-                    out.push(Episode {
-                        cameras,
-                        humans,
-                        seed,
-                    });
-                    seed += 1;
-                }
-            }
-        }
-        out
-    }
-}
-
-/// One epoch's measurements (a row of `metrics.csv`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct EpochMetrics {
-    /// Epochs done.
-    pub epoch: usize,
-    /// Mean training loss of the person level, metres of depth.
-    pub train_person_m: f64,
-    /// Mean training loss of the joint level, metres of depth.
-    pub train_joint_m: f64,
-    /// Held-out person-level depth error of the network, metres.
-    pub held_out_person_m: f64,
-    /// Held-out joint-level depth error of the network, metres.
-    pub held_out_joint_m: f64,
-    /// Held-out person-level depth error of the score's peak, metres.
-    pub peak_person_m: f64,
-    /// Held-out joint-level depth error of the score's peak, metres.
-    pub peak_joint_m: f64,
-    /// Held-out steps' 3D MPJPE with the network, mm (`None`: no joint found).
-    pub held_out_mpjpe_mm: Option<f64>,
-    /// Held-out steps' 3D MPJPE of the sweep with the peaks, mm.
-    pub peak_mpjpe_mm: Option<f64>,
-    /// Held-out steps' 3D MPJPE of the DLT, mm.
-    pub dlt_mpjpe_mm: Option<f64>,
-    /// Seconds since the run (this invocation) started.
-    pub wall_time_s: f64,
-}
+pub use config::{HELD_OUT_SEEDS, PlanesweepConfig, TRAINING_SEEDS};
+use data::{Sample, StepViews};
+use network::SweepModule;
+pub use record::EpochMetrics;
+use record::{CHECKPOINT, CHECKPOINT_FORMAT, Checkpoint, hex, unhex, write_curves, write_metrics};
 
 /// What a finished (or stopped) run reports.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
@@ -256,37 +72,6 @@ pub struct PlanesweepOptions {
     pub max_epochs: Option<usize>,
     /// The command line, recorded in the summary.
     pub command: String,
-}
-
-const CHECKPOINT_FORMAT: &str = "activepose-planesweep-checkpoint/1";
-const CHECKPOINT: &str = "checkpoint.json";
-
-/// The saved state of a run: enough to continue it bit for bit.
-#[derive(Debug, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-struct Checkpoint {
-    format: String,
-    config: PlanesweepConfig,
-    epoch: usize,
-    model: SweepNet,
-    /// The optimizer's moments ([`Adam::to_bytes`]), hexadecimal.
-    adam: String,
-    metrics: Vec<EpochMetrics>,
-}
-
-fn hex(bytes: &[u8]) -> String {
-    bytes.iter().map(|b| format!("{b:02x}")).collect()
-}
-
-fn unhex(text: &str) -> Result<Vec<u8>, TrainError> {
-    let bad = || TrainError::Checkpoint("the optimizer state is not hexadecimal".into());
-    if !text.len().is_multiple_of(2) {
-        return Err(bad());
-    }
-    (0..text.len())
-        .step_by(2)
-        .map(|i| u8::from_str_radix(text.get(i..i + 2).ok_or_else(bad)?, 16).map_err(|_| bad()))
-        .collect()
 }
 
 /// The batch of `samples[indices]` as tensors: person scores, person planes, joint scores,
@@ -411,86 +196,6 @@ fn io(path: &Path) -> impl Fn(std::io::Error) -> TrainError + '_ {
         path: path.display().to_string(),
         source,
     }
-}
-
-/// Draws `curves.png` and `.svg`: depth errors (training, held out, the scores' peaks) and the
-/// held-out MPJPE (the networks, the peaks, the DLT) against epochs.
-fn write_curves(out: &Path, metrics: &[EpochMetrics]) -> Result<(), TrainError> {
-    use activepose_eval::plots::{Curve, CurvePanel, write_curves};
-    let curve = |name: &str, value: &dyn Fn(&EpochMetrics) -> Option<f64>| Curve {
-        name: name.to_owned(),
-        points: metrics
-            .iter()
-            .filter_map(|m| Some((m.epoch as f64, value(m)?)))
-            .collect(),
-        band: Vec::new(),
-    };
-    let depth = |title: &str,
-                 train: fn(&EpochMetrics) -> f64,
-                 held: fn(&EpochMetrics) -> f64,
-                 peak: fn(&EpochMetrics) -> f64| CurvePanel {
-        title: title.to_owned(),
-        x_title: "epoch".into(),
-        y_title: "depth error (m)".into(),
-        curves: vec![
-            curve("training loss", &|m| Some(train(m))),
-            curve("held out", &|m| Some(held(m))),
-            curve("held out, the scores' peak", &|m| Some(peak(m))),
-        ],
-        y_cap: None,
-    };
-    let panels = [
-        depth(
-            "Person level",
-            |m| m.train_person_m,
-            |m| m.held_out_person_m,
-            |m| m.peak_person_m,
-        ),
-        depth(
-            "Joint level",
-            |m| m.train_joint_m,
-            |m| m.held_out_joint_m,
-            |m| m.peak_joint_m,
-        ),
-        CurvePanel {
-            title: "Held-out MPJPE of the target".into(),
-            x_title: "epoch".into(),
-            y_title: "MPJPE (mm)".into(),
-            curves: vec![
-                curve("PlaneSweepPose", &|m| m.held_out_mpjpe_mm),
-                curve("plane sweep, peaks", &|m| m.peak_mpjpe_mm),
-                curve("DLT", &|m| m.dlt_mpjpe_mm),
-            ],
-            y_cap: None,
-        },
-    ];
-    write_curves(out, "curves", &panels)?;
-    Ok(())
-}
-
-/// Writes `metrics.csv` (one row per epoch).
-fn write_metrics(out: &Path, metrics: &[EpochMetrics]) -> Result<(), TrainError> {
-    let mut csv = String::from(
-        "epoch,train_person_m,train_joint_m,held_out_person_m,held_out_joint_m,peak_person_m,peak_joint_m,held_out_mpjpe_mm,peak_mpjpe_mm,dlt_mpjpe_mm,wall_time_s\n",
-    );
-    let mm = |v: Option<f64>| v.map_or("NaN".to_owned(), |v| v.to_string());
-    for m in metrics {
-        csv.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{},{},{}\n",
-            m.epoch,
-            m.train_person_m,
-            m.train_joint_m,
-            m.held_out_person_m,
-            m.held_out_joint_m,
-            m.peak_person_m,
-            m.peak_joint_m,
-            mm(m.held_out_mpjpe_mm),
-            mm(m.peak_mpjpe_mm),
-            mm(m.dlt_mpjpe_mm),
-            m.wall_time_s
-        ));
-    }
-    write_atomically(&out.join("metrics.csv"), csv.as_bytes())
 }
 
 /// Trains (or continues) the run in `options.out`, calling `progress` after every epoch.

@@ -27,6 +27,15 @@ fn activepose_ok(args: &[&str]) -> Output {
     out
 }
 
+/// [`activepose`], asserting that it refused its input (exit 2); returns its stderr, the
+/// message that names the problem.
+fn refused(args: &[&str]) -> String {
+    let out = activepose(args);
+    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
+    stderr
+}
+
 /// A fresh directory under the target dir for one test's files.
 fn scratch(name: &str) -> PathBuf {
     let dir = Path::new(env!("CARGO_TARGET_TMPDIR")).join(name);
@@ -187,9 +196,7 @@ fn bad_input_names_the_field_and_exits_2() {
     value["cameras"][1]["R"][0][0] = Value::from(3.0);
     let bad = dir.join("bad_rotation.json");
     std::fs::write(&bad, value.to_string()).unwrap();
-    let out = activepose(&["triangulate", "--input", bad.to_str().unwrap()]);
-    assert_eq!(out.status.code(), Some(2));
-    let message = String::from_utf8_lossy(&out.stderr);
+    let message = refused(&["triangulate", "--input", bad.to_str().unwrap()]);
     assert!(
         message.contains("bad_rotation.json: cameras[1].R"),
         "{message}"
@@ -199,26 +206,23 @@ fn bad_input_names_the_field_and_exits_2() {
     no_truth.as_object_mut().unwrap().remove("ground_truth");
     let path = dir.join("no_truth.json");
     std::fs::write(&path, no_truth.to_string()).unwrap();
-    let out = activepose(&["ctcr", "--input", path.to_str().unwrap()]);
-    assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("ground_truth"));
+    assert!(refused(&["ctcr", "--input", path.to_str().unwrap()]).contains("ground_truth"));
 
-    let out = activepose(&[
+    refused(&[
         "triangulate",
         "--input",
         dir.join("missing.json").to_str().unwrap(),
     ]);
-    assert_eq!(out.status.code(), Some(2));
-    let out = activepose(&[
-        "ctcr",
-        "--input",
-        input.to_str().unwrap(),
-        "--gm-scale-mm=-1",
-    ]);
-    assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("gm_scale_mm"));
-    let out = activepose(&["synth", "--cameras", "1"]);
-    assert_eq!(out.status.code(), Some(2));
+    assert!(
+        refused(&[
+            "ctcr",
+            "--input",
+            input.to_str().unwrap(),
+            "--gm-scale-mm=-1",
+        ])
+        .contains("gm_scale_mm")
+    );
+    refused(&["synth", "--cameras", "1"]);
 }
 
 #[test]
@@ -252,8 +256,7 @@ fn bench_core_reports_every_key() {
             .iter()
             .all(|b| b["max_rel_error"].as_f64().unwrap() < 1.0)
     );
-    let out = activepose(&["bench", "core", "--exact-cameras", "1"]);
-    assert_eq!(out.status.code(), Some(2));
+    refused(&["bench", "core", "--exact-cameras", "1"]);
 }
 
 #[test]
@@ -288,9 +291,7 @@ fn bench_ctcr_scores_every_estimator_against_the_exact_value_on_world_games() {
         assert!(estimator["us_per_step"].as_f64().unwrap() > 0.0);
     }
     assert!(error_of("permutation x64") < error_of("permutation x1"));
-    let out = activepose(&["bench", "ctcr", "--cameras", "40"]);
-    assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("4..=32"));
+    assert!(refused(&["bench", "ctcr", "--cameras", "40"]).contains("4..=32"));
 }
 
 /// `simulate` runs its episodes through `eval`'s episode runner: a scripted episode is the
@@ -347,9 +348,7 @@ fn enum_flags_take_their_names_and_list_them() {
         (["simulate", "--detector-model", "v9"], "crowd-pose-v2"),
         (["eval", "--learned-actions", "best"], "sampled"),
     ] {
-        let out = activepose(&args);
-        let stderr = String::from_utf8_lossy(&out.stderr);
-        assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
+        let stderr = refused(&args);
         assert!(
             stderr.contains(args[2]) && stderr.contains(allowed),
             "{args:?}: {stderr}"
@@ -399,10 +398,8 @@ fn simulate_reports_the_paper_metrics() {
     );
     let random = run("3", "random");
     assert_ne!(random["mpjpe_mm"], fixed["mpjpe_mm"]);
-    let out = activepose(&["simulate", "--scene", "moon"]);
-    assert_eq!(out.status.code(), Some(2));
     assert!(
-        String::from_utf8_lossy(&out.stderr).contains("blank"),
+        refused(&["simulate", "--scene", "moon"]).contains("blank"),
         "lists the known scenes"
     );
     // Bad flags are named with their value and what is allowed.
@@ -421,9 +418,7 @@ fn simulate_reports_the_paper_metrics() {
         ),
         (&["--scene", "missing.toml"][..], "--scene: missing.toml: "),
     ] {
-        let out = activepose(&[&["simulate", "--steps", "1"][..], flags].concat());
-        assert_eq!(out.status.code(), Some(2), "{flags:?}");
-        let stderr = String::from_utf8_lossy(&out.stderr);
+        let stderr = refused(&[&["simulate", "--steps", "1"][..], flags].concat());
         assert!(stderr.contains(expected), "{flags:?}: {stderr}");
     }
 }
@@ -596,12 +591,7 @@ fn calibrate_reports_each_height_band_beside_its_published_ranges() {
             .iter()
             .all(|r| r["miss_rate"].as_f64().unwrap() == 0.0)
     );
-    assert_eq!(
-        activepose(&["calibrate", "--distances-m", "0"])
-            .status
-            .code(),
-        Some(2)
-    );
+    refused(&["calibrate", "--distances-m", "0"]);
 }
 
 #[test]
@@ -696,15 +686,16 @@ fn eval_writes_every_table() {
     let histograms = std::fs::read_to_string(out.join("histograms.csv")).unwrap();
     assert!(histograms.starts_with("method,team,metric,bin_low,bin_high,count\n"));
     std::fs::write(&config, "cameras = [99]\n").unwrap();
-    let bad = activepose(&[
-        "eval",
-        "--config",
-        config.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
-    assert_eq!(bad.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&bad.stderr).contains("cameras"));
+    assert!(
+        refused(&[
+            "eval",
+            "--config",
+            config.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+        ])
+        .contains("cameras")
+    );
 }
 
 /// A run of 2 iterations of 2 instances x 4 steps, 2 cameras, a small network.
@@ -763,15 +754,16 @@ fn train_planesweep_writes_a_model_eval_reads_and_names_bad_configs() {
     assert!(summary.contains("Fixed+PlaneSweep"), "{summary}");
     // A bad field is named, and exits 2.
     std::fs::write(&config, text.replace("epochs = 2", "epochs = 0")).unwrap();
-    let out = activepose(&[
-        "train-planesweep",
-        "--config",
-        config.to_str().unwrap(),
-        "--out",
-        dir.join("bad").to_str().unwrap(),
-    ]);
-    assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("epochs"));
+    assert!(
+        refused(&[
+            "train-planesweep",
+            "--config",
+            config.to_str().unwrap(),
+            "--out",
+            dir.join("bad").to_str().unwrap(),
+        ])
+        .contains("epochs")
+    );
 }
 
 #[test]
@@ -824,15 +816,13 @@ fn train_then_fly_and_evaluate_the_checkpoint() {
 
     let bad = dir.join("bad.toml");
     std::fs::write(&bad, "[ppo]\nclip = 2.0\n").unwrap();
-    let out = activepose(&[
+    let err = refused(&[
         "train",
         "--config",
         bad.to_str().unwrap(),
         "--out",
         dir.join("x").to_str().unwrap(),
     ]);
-    assert_eq!(out.status.code(), Some(2));
-    let err = String::from_utf8_lossy(&out.stderr);
     assert!(
         err.contains("bad.toml") && err.contains("ppo.clip") && err.contains("(0, 1)"),
         "{err}"
@@ -971,15 +961,16 @@ fn train_seed_flag_overrides_the_configs_seed_and_is_recorded() {
     ]);
     let svg = std::fs::read_to_string(figure.join("learning_curves.svg")).unwrap();
     assert!(svg.contains("Tiny (2 seeds)") && svg.contains("Again (1 seed)"));
-    let out = activepose(&[
-        "curves",
-        "--method",
-        "no-runs",
-        "--out",
-        figure.to_str().unwrap(),
-    ]);
-    assert_eq!(out.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("NAME=RUN_DIR"));
+    assert!(
+        refused(&[
+            "curves",
+            "--method",
+            "no-runs",
+            "--out",
+            figure.to_str().unwrap(),
+        ])
+        .contains("NAME=RUN_DIR")
+    );
 
     // A run's own curves, drawn again from its metrics.csv, are the run's drawing.
     let run = dir.join("seed-7");
@@ -1070,9 +1061,7 @@ fn view_says_how_to_build_the_viewer() {
         !out.status.success() && stderr.contains("`viewer` feature"),
         "{stderr}"
     );
-    let out = activepose(&["simulate", "--steps", "1", "--episodes", "1", "--at-end"]);
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(2), "{stderr}");
+    let stderr = refused(&["simulate", "--steps", "1", "--episodes", "1", "--at-end"]);
     assert!(
         stderr.contains("--at-end") && stderr.contains("--view"),
         "{stderr}"
