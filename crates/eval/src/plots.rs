@@ -885,6 +885,29 @@ mod tests {
     use super::*;
     use crate::run_sweep;
 
+    /// A fresh temporary folder named for one test.
+    fn scratch(name: &str) -> std::path::PathBuf {
+        let dir = std::env::temp_dir().join(format!("activepose-{name}-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        dir
+    }
+
+    /// A panel of one curve named "run" through `points`, against env steps (its y axis
+    /// titled as the panel).
+    fn panel_of(title: &str, points: Vec<(f64, f64)>, band: Vec<(f64, f64, f64)>) -> CurvePanel {
+        CurvePanel {
+            title: title.into(),
+            x_title: "env steps".into(),
+            y_title: title.into(),
+            curves: vec![Curve {
+                name: "run".into(),
+                points,
+                band,
+            }],
+            y_cap: None,
+        }
+    }
+
     #[test]
     fn curve_ticks_are_round() {
         let ticks: Vec<f64> = round_ticks(0.0, 700_000.0).iter().map(|t| t.0).collect();
@@ -894,23 +917,16 @@ mod tests {
 
     #[test]
     fn curves_are_written_as_png_and_svg() {
-        let dir = std::env::temp_dir().join(format!("activepose-curves-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let panel = CurvePanel {
-            title: "MPJPE".into(),
-            x_title: "env steps".into(),
-            y_title: "mm".into(),
-            curves: vec![Curve {
-                name: "run".into(),
-                points: (0..20)
-                    .map(|i| (i as f64 * 700.0, 300.0 - i as f64))
-                    .collect(),
-                band: (0..20)
-                    .map(|i| (i as f64 * 700.0, 290.0 - i as f64, 310.0 - i as f64))
-                    .collect(),
-            }],
-            y_cap: None,
-        };
+        let dir = scratch("curves");
+        let panel = panel_of(
+            "MPJPE",
+            (0..20)
+                .map(|i| (i as f64 * 700.0, 300.0 - i as f64))
+                .collect(),
+            (0..20)
+                .map(|i| (i as f64 * 700.0, 290.0 - i as f64, 310.0 - i as f64))
+                .collect(),
+        );
         let files = write_curves(&dir, "curves", &[panel.clone(), panel]).unwrap();
         assert_eq!(files.len(), 2);
         for f in &files {
@@ -921,21 +937,14 @@ mod tests {
 
     #[test]
     fn values_above_a_capped_axis_stay_inside_the_plot() {
-        let dir = std::env::temp_dir().join(format!("activepose-clip-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
+        let dir = scratch("clip");
+        // One iteration metres off, as a lost step makes it.
+        let points = (0..20)
+            .map(|i| (i as f64 * 700.0, if i == 7 { 3.5e6 } else { 80.0 }))
+            .collect();
         let panel = CurvePanel {
-            title: "MPJPE".into(),
-            x_title: "env steps".into(),
-            y_title: "mm".into(),
-            curves: vec![Curve {
-                name: "run".into(),
-                // One iteration metres off, as a lost step makes it.
-                points: (0..20)
-                    .map(|i| (i as f64 * 700.0, if i == 7 { 3.5e6 } else { 80.0 }))
-                    .collect(),
-                band: Vec::new(),
-            }],
             y_cap: Some(200.0),
+            ..panel_of("MPJPE", points, Vec::new())
         };
         write_curves(&dir, "clipped", &[panel]).unwrap();
         let svg = std::fs::read_to_string(dir.join("clipped.svg")).unwrap();
@@ -963,21 +972,11 @@ mod tests {
 
     #[test]
     fn negative_values_extend_the_axis_below_zero() {
-        let dir = std::env::temp_dir().join(format!("activepose-negative-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
-        let panel = CurvePanel {
-            title: "NLL".into(),
-            x_title: "env steps".into(),
-            y_title: "NLL".into(),
-            curves: vec![Curve {
-                name: "run".into(),
-                points: (0..20)
-                    .map(|i| (f64::from(i), 1.0 - f64::from(i) * 0.4))
-                    .collect(),
-                band: Vec::new(),
-            }],
-            y_cap: None,
-        };
+        let dir = scratch("negative");
+        let points = (0..20)
+            .map(|i| (f64::from(i), 1.0 - f64::from(i) * 0.4))
+            .collect();
+        let panel = panel_of("NLL", points, Vec::new());
         write_curve_grid(&dir, "negative", &[panel.clone(), panel], 1).unwrap();
         let svg = std::fs::read_to_string(dir.join("negative.svg")).unwrap();
         std::fs::remove_dir_all(&dir).unwrap();
@@ -1023,8 +1022,7 @@ mod tests {
             ..EvalConfig::default()
         };
         let rows = run_sweep(&config, None, |_| {}).unwrap();
-        let dir = std::env::temp_dir().join(format!("activepose-plots-{}", std::process::id()));
-        std::fs::create_dir_all(&dir).unwrap();
+        let dir = scratch("plots");
         let files = write_figures(&dir, &rows, &config).unwrap();
         let names: Vec<String> = files
             .iter()

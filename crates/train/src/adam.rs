@@ -423,6 +423,13 @@ mod tests {
         GradientsParams::from_grads(loss.backward(), net)
     }
 
+    /// One step of `adam` on the fixed loss (`scale` 1, learning rate 1e-2, clip at 50).
+    fn step_once(adam: &mut Adam, net: &Tiny, d: &Device) -> Tiny {
+        adam.step(net, vec![grads(net, 1.0, d)], 1e-2, 50.0)
+            .unwrap()
+            .0
+    }
+
     fn values(net: &Tiny) -> Vec<f32> {
         let mut v = net.w.val().into_data().try_into_vec::<f32>().unwrap();
         v.extend(net.b.val().into_data().try_into_vec::<f32>().unwrap());
@@ -547,20 +554,14 @@ mod tests {
         let d = device();
         let net = tiny(&d);
         let mut adam = Adam::new(AdamSettings::default());
-        let (net, _) = adam
-            .step(&net, vec![grads(&net, 1.0, &d)], 1e-2, 50.0)
-            .unwrap();
+        let net = step_once(&mut adam, &net, &d);
         let bytes = adam.to_bytes();
         let back = Adam::from_bytes(AdamSettings::default(), &bytes).unwrap();
         assert_eq!(back, adam);
         // The next step from the reloaded state is the same step.
-        let (a, _) = adam
-            .step(&net, vec![grads(&net, 1.0, &d)], 1e-2, 50.0)
-            .unwrap();
+        let a = step_once(&mut adam, &net, &d);
         let mut back = back;
-        let (b, _) = back
-            .step(&net, vec![grads(&net, 1.0, &d)], 1e-2, 50.0)
-            .unwrap();
+        let b = step_once(&mut back, &net, &d);
         assert_eq!(values(&a), values(&b));
         for bad in [&bytes[..bytes.len() - 1], &bytes[1..], b"APADAM01"] {
             let err = Adam::from_bytes(AdamSettings::default(), bad).unwrap_err();
@@ -573,9 +574,7 @@ mod tests {
         let d = device();
         let net = tiny(&d);
         let mut adam = Adam::new(AdamSettings::default());
-        let (net, _) = adam
-            .step(&net, vec![grads(&net, 1.0, &d)], 1e-2, 50.0)
-            .unwrap();
+        let net = step_once(&mut adam, &net, &d);
         let before = adam.clone();
         let err = adam
             .step(&net, vec![grads(&net, f32::NAN, &d)], 1e-2, 50.0)

@@ -32,6 +32,17 @@ fn exact_views(
     )
 }
 
+/// Three cameras 3 m around a joint at 1 m height, 2 m up, each seeing it exactly.
+fn three_exact_views() -> (Vec<ProjectionMatrix>, Vec<Vec<Keypoint>>) {
+    let point = Vec3::new(0.0, 0.0, 1.0);
+    let positions = [
+        Vec3::new(3.0, 0.0, 2.0),
+        Vec3::new(0.0, 3.0, 2.0),
+        Vec3::new(-3.0, 0.0, 2.0),
+    ];
+    exact_views(&positions, point, point)
+}
+
 fn views<'a>(projections: &'a [ProjectionMatrix], keypoints: &'a [Vec<Keypoint>]) -> Vec<View<'a>> {
     projections
         .iter()
@@ -144,13 +155,7 @@ fn coincident_cameras_lose_the_joint() {
 
 #[test]
 fn too_few_confident_views_lose_the_joint() {
-    let point = Vec3::new(0.0, 0.0, 1.0);
-    let positions = [
-        Vec3::new(3.0, 0.0, 2.0),
-        Vec3::new(0.0, 3.0, 2.0),
-        Vec3::new(-3.0, 0.0, 2.0),
-    ];
-    let (p, mut k) = exact_views(&positions, point, point);
+    let (p, mut k) = three_exact_views();
     k[0][0].confidence = 0.3; // Not strictly above the threshold.
     k[1][0].confidence = 0.0;
     let result = triangulate(&views(&p, &k), &TriangulationConfig::default()).unwrap();
@@ -378,13 +383,7 @@ proptest! {
 
 #[test]
 fn non_finite_keypoints_are_not_used() {
-    let point = Vec3::new(0.0, 0.0, 1.0);
-    let positions = [
-        Vec3::new(3.0, 0.0, 2.0),
-        Vec3::new(0.0, 3.0, 2.0),
-        Vec3::new(-3.0, 0.0, 2.0),
-    ];
-    let (p, mut k) = exact_views(&positions, point, point);
+    let (p, mut k) = three_exact_views();
     k[0][0].confidence = f32::NAN;
     k[1][0].uv_px.x = f32::INFINITY;
     for weighting in [Weighting::Uniform, Weighting::Confidence] {

@@ -11,6 +11,15 @@ fn min_gap(crowd: &Crowd) -> f32 {
     gap
 }
 
+/// A crowd of `people` who all walk to goals (no clip actors), spawned from `seed`.
+fn walkers(scene: &Scene, people: usize, seed: u64) -> Crowd {
+    let config = CrowdConfig {
+        clip_share: 0.0,
+        ..CrowdConfig::default()
+    };
+    Crowd::new(scene, people, &config, seed).unwrap()
+}
+
 #[test]
 fn spawn_respects_the_area_the_gap_and_the_obstacles() {
     for name in Scene::builtin_names() {
@@ -36,16 +45,7 @@ fn spawn_respects_the_area_the_gap_and_the_obstacles() {
 #[test]
 fn two_people_head_on_keep_their_distance() {
     let scene = Scene::builtin("blank").unwrap();
-    let mut crowd = Crowd::new(
-        &scene,
-        2,
-        &CrowdConfig {
-            clip_share: 0.0,
-            ..CrowdConfig::default()
-        },
-        0,
-    )
-    .unwrap();
+    let mut crowd = walkers(&scene, 2, 0);
     let people = &mut crowd.people;
     people[0].position = Vec2::new(-3.0, 0.0);
     people[0].goal = Vec2::new(3.0, 0.0);
@@ -67,16 +67,7 @@ fn two_people_head_on_keep_their_distance() {
 #[test]
 fn a_crowd_walks_without_collisions_or_leaving_the_area() {
     let scene = Scene::builtin("school_gym").unwrap();
-    let mut crowd = Crowd::new(
-        &scene,
-        7,
-        &CrowdConfig {
-            clip_share: 0.0,
-            ..CrowdConfig::default()
-        },
-        3,
-    )
-    .unwrap();
+    let mut crowd = walkers(&scene, 7, 3);
     let start: Vec<Vec2> = crowd.people().iter().map(|p| p.position).collect();
     let mut closest = f32::INFINITY;
     for _ in 0..300 {
