@@ -3,8 +3,10 @@
 
 use std::fmt::Display;
 use std::ops::RangeInclusive;
+use std::sync::Arc;
 
 use activepose_sim::scene::Scene;
+use activepose_train::TrainError;
 
 use crate::input::InputError;
 
@@ -98,6 +100,38 @@ pub fn scene(value: &str) -> Result<Scene, InputError> {
         location: "--scene".into(),
         message: e.to_string(),
     })
+}
+
+/// The scene a config file names in its `scene` field (a built-in scene or a TOML file).
+///
+/// # Errors
+/// An [`InputError`] located at the config's `scene` field.
+pub fn config_scene(config: &std::path::Path, value: &str) -> Result<Arc<Scene>, InputError> {
+    let scene = scene(value).map_err(|e| InputError {
+        location: format!("{}: field `scene`", config.display()),
+        message: e.message,
+    })?;
+    Ok(Arc::new(scene))
+}
+
+/// A training run's error as the CLI reports it: the user's to fix when `users` (a folder
+/// holding another run, a checkpoint that does not fit the config: an [`InputError`] located
+/// at the run's folder `out`, exit 2), otherwise a failure while training `config` (exit 1).
+pub fn training_error(
+    error: TrainError,
+    users: bool,
+    out: &std::path::Path,
+    config: &std::path::Path,
+) -> anyhow::Error {
+    if users {
+        InputError {
+            location: out.display().to_string(),
+            message: error.to_string(),
+        }
+        .into()
+    } else {
+        anyhow::Error::new(error).context(format!("training {}", config.display()))
+    }
 }
 
 /// A flag value naming a variant of `T` by its serde name, `-` for `_` (`two-rings6` for

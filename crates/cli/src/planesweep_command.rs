@@ -2,13 +2,11 @@
 //! fixed-camera baseline) on the detector model's 2D poses of fixed cameras.
 
 use std::path::PathBuf;
-use std::sync::Arc;
 
 use activepose_train::TrainError;
 use activepose_train::planesweep::{PlanesweepConfig, PlanesweepOptions, train_planesweep};
 
 use crate::flags;
-use crate::input::InputError;
 
 /// Train PlaneSweepPose (Lin and Lee, CVPR 2021): its person- and joint-level 1D
 /// convolutional depth networks, on the plane-sweep scores of 2D poses that the simulator's
@@ -39,15 +37,11 @@ pub struct Args {
 /// A bad config or a folder holding another config's run (exit 2), or a failure while
 /// training (exit 1, the last checkpoint intact).
 pub fn run(args: &Args) -> anyhow::Result<()> {
-    let name = args.config.display().to_string();
     let config = flags::config(&args.config, PlanesweepConfig::from_toml)?;
     if let Some(0) = args.epochs {
         return Err(flags::out_of_range("epochs", 0, ">= 1").into());
     }
-    let scene = Arc::new(flags::scene(&config.scene).map_err(|e| InputError {
-        location: format!("{name}: field `scene`"),
-        message: e.message,
-    })?);
+    let scene = flags::config_scene(&args.config, &config.scene)?;
     let command = flags::command_line();
     let options = PlanesweepOptions {
         out: args.out.clone(),
@@ -74,16 +68,9 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             );
         }
     })
-    .map_err(|e| -> anyhow::Error {
-        if matches!(e, TrainError::Checkpoint(_)) {
-            InputError {
-                location: args.out.display().to_string(),
-                message: e.to_string(),
-            }
-            .into()
-        } else {
-            anyhow::Error::new(e).context(format!("training {name}"))
-        }
+    .map_err(|e| {
+        let users = matches!(e, TrainError::Checkpoint(_));
+        flags::training_error(e, users, &args.out, &args.config)
     })?;
     println!(
         "{} of {total} epochs ({}) on {} samples, {} held out: files in {}",

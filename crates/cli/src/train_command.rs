@@ -1,7 +1,6 @@
 //! `activepose train`: train the camera policy (MAPPO with CTCR and WDL) from a config.
 
 use std::path::PathBuf;
-use std::sync::Arc;
 
 use activepose_train::TrainError;
 use activepose_train::config::TrainConfig;
@@ -9,7 +8,6 @@ use activepose_train::run::{RunOptions, train};
 use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::flags;
-use crate::input::InputError;
 
 /// Train the shared camera policy with MAPPO (rewards: team, CTCR or shaped; with or without
 /// the world-dynamics heads) and write metrics.csv, training curves, checkpoints and the
@@ -47,7 +45,6 @@ pub struct Args {
 /// A bad config (exit 2), a run folder that already holds a run (exit 2), or a failure while
 /// training (exit 1, the newest checkpoint intact).
 pub fn run(args: &Args) -> anyhow::Result<()> {
-    let name = args.config.display().to_string();
     let mut config = flags::config(&args.config, TrainConfig::from_toml)?;
     if let Some(seed) = args.seed {
         config.seed = seed;
@@ -55,10 +52,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     if let Some(0) = args.iterations {
         return Err(flags::out_of_range("iterations", 0, ">= 1").into());
     }
-    let scene = Arc::new(flags::scene(&config.scene).map_err(|e| InputError {
-        location: format!("{name}: field `scene`"),
-        message: e.message,
-    })?);
+    let scene = flags::config_scene(&args.config, &config.scene)?;
     if config.threads > 0 {
         // Rollouts and the split minibatch run on rayon's global pool.
         let _ = rayon::ThreadPoolBuilder::new()
@@ -92,20 +86,10 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         ));
     });
     bar.finish_and_clear();
-    let summary = result.map_err(|e| -> anyhow::Error {
-        // A folder that holds another run, or a checkpoint that does not fit the config, is
-        // the user's to fix (exit 2); a failure while training is ours (exit 1).
+    let summary = result.map_err(|e| {
         let users = matches!(e, TrainError::RunExists { .. })
             || (args.resume && matches!(e, TrainError::Checkpoint(_)));
-        if users {
-            InputError {
-                location: args.out.display().to_string(),
-                message: e.to_string(),
-            }
-            .into()
-        } else {
-            anyhow::Error::new(e).context(format!("training {name}"))
-        }
+        flags::training_error(e, users, &args.out, &args.config)
     })?;
     println!(
         "{} env steps in {} iterations ({}; {:.0} s this run): MPJPE {:.1} mm, success rate {:.3} over the last 10 iterations; files in {}",

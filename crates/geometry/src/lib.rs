@@ -33,6 +33,7 @@
 mod box_lanes;
 mod camera;
 mod error;
+mod named;
 mod ray;
 mod shapes;
 mod transform;

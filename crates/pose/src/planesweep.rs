@@ -562,12 +562,7 @@ mod tests {
     use crate::synthetic::{SyntheticNoise, ring_scene};
     use crate::triangulation::{TriangulationConfig, triangulate};
 
-    const CLEAN: SyntheticNoise = SyntheticNoise {
-        pixel_sigma: 0.0,
-        dropout: 0.0,
-        outlier_rate: 0.0,
-        outlier_px: 0.0,
-    };
+    const CLEAN: SyntheticNoise = SyntheticNoise::NONE;
 
     #[test]
     fn noiseless_views_give_the_dlts_points_to_millimetres() {

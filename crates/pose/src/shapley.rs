@@ -218,6 +218,17 @@ pub struct ShapleyEstimate {
     pub orders: usize,
 }
 
+impl ShapleyEstimate {
+    /// Values computed exactly: no standard error, no orders.
+    pub fn exact(values: Vec<f64>) -> Self {
+        Self {
+            values,
+            standard_error: None,
+            orders: 0,
+        }
+    }
+}
+
 /// Unbiased Shapley estimate by stratified permutation sampling.
 ///
 /// The strata whose coalitions are few are computed exactly: `k = 0` (alone), `k = 1`
@@ -240,53 +251,109 @@ pub fn sampled_shapley(
     let n = game.players();
     check_players(n)?;
     if n == 0 {
-        return Ok(ShapleyEstimate {
-            values: Vec::new(),
-            standard_error: None,
-            orders: 0,
-        });
+        return Ok(ShapleyEstimate::exact(Vec::new()));
     }
     let exact = exact_strata(game);
     if n < 4 {
         // Every stratum is exact.
-        let values = exact.into_iter().map(|s| s / n as f64).collect();
-        return Ok(ShapleyEstimate {
-            values,
-            standard_error: None,
-            orders: 0,
-        });
+        return Ok(ShapleyEstimate::exact(
+            exact.into_iter().map(|s| s / n as f64).collect(),
+        ));
     }
-    let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
-    let mut order: Vec<usize> = (0..n).collect();
-    let mut circle = vec![0usize; 2 * n];
-    let mut grown = vec![0.0; n];
-    let mut sum = vec![0.0; n];
-    let mut sum_squares = vec![0.0; n];
-    let mut sample = vec![0.0; n];
-    let mut orders = 0;
+    let mut sampler = CircleSampler::new(n, config.seed);
     loop {
-        order.shuffle(&mut rng);
-        sample.copy_from_slice(&exact);
+        sampler.shuffle();
+        sampler.sample.copy_from_slice(&exact);
         // Strata 2..=n-2 (the others are exact).
-        add_circle_samples(game, &order, 2..n - 1, &mut circle, &mut grown, &mut sample);
-        orders += 1;
-        for i in 0..n {
-            let estimate = sample[i] / n as f64;
-            sum[i] += estimate;
-            sum_squares[i] += estimate * estimate;
-        }
-        let standard_error = (orders >= 2).then(|| standard_errors(&sum, &sum_squares, orders));
+        sampler.add_samples(game, 2..n - 1);
+        sampler.record(|_, sample| sample / n as f64);
+        let orders = sampler.orders;
+        let standard_error = sampler.standard_error();
         let converged = standard_error
             .as_ref()
             .is_some_and(|se| config.tolerance > 0.0 && se.iter().all(|&e| e <= config.tolerance));
         if orders >= config.max_orders || (orders >= config.min_orders && converged) {
-            let values = sum.iter().map(|s| s / orders as f64).collect();
             return Ok(ShapleyEstimate {
-                values,
+                values: sampler.means(),
                 standard_error,
                 orders,
             });
         }
+    }
+}
+
+/// What the circle samplers ([`sampled_shapley`], [`stratified::stratified_shapley`]) carry
+/// from one random order to the next: the order and its seeded stream, the buffers of
+/// [`add_circle_samples`], the current order's sample per player and the running sums of
+/// the per-order estimates.
+pub(crate) struct CircleSampler {
+    rng: ChaCha8Rng,
+    /// The current order of the players.
+    pub(crate) order: Vec<usize>,
+    circle: Vec<usize>,
+    grown: Vec<f64>,
+    /// The current order's sample per player (its caller fills it before the order's samples).
+    pub(crate) sample: Vec<f64>,
+    sum: Vec<f64>,
+    sum_squares: Vec<f64>,
+    /// Orders recorded.
+    pub(crate) orders: usize,
+}
+
+impl CircleSampler {
+    /// A sampler of `n` players whose orders are drawn from `seed`.
+    pub(crate) fn new(n: usize, seed: u64) -> Self {
+        Self {
+            rng: ChaCha8Rng::seed_from_u64(seed),
+            order: (0..n).collect(),
+            circle: vec![0; 2 * n],
+            grown: vec![0.0; n],
+            sample: vec![0.0; n],
+            sum: vec![0.0; n],
+            sum_squares: vec![0.0; n],
+            orders: 0,
+        }
+    }
+
+    /// Draws the next order (a shuffle of the current one).
+    pub(crate) fn shuffle(&mut self) {
+        self.order.shuffle(&mut self.rng);
+    }
+
+    /// Adds the current order's samples of `strata` to `sample` ([`add_circle_samples`]).
+    pub(crate) fn add_samples(
+        &mut self,
+        game: &mut impl CoalitionGame,
+        strata: std::ops::Range<usize>,
+    ) {
+        add_circle_samples(
+            game,
+            &self.order,
+            strata,
+            &mut self.circle,
+            &mut self.grown,
+            &mut self.sample,
+        );
+    }
+
+    /// Records one order: player `i`'s estimate is `estimate(i, sample[i])`.
+    pub(crate) fn record(&mut self, estimate: impl Fn(usize, f64) -> f64) {
+        self.orders += 1;
+        for (i, &sample) in self.sample.iter().enumerate() {
+            let estimate = estimate(i, sample);
+            self.sum[i] += estimate;
+            self.sum_squares[i] += estimate * estimate;
+        }
+    }
+
+    /// The standard error of each player's mean estimate (`None` before two orders).
+    pub(crate) fn standard_error(&self) -> Option<Vec<f64>> {
+        (self.orders >= 2).then(|| standard_errors(&self.sum, &self.sum_squares, self.orders))
+    }
+
+    /// Each player's mean estimate over the recorded orders.
+    pub(crate) fn means(&self) -> Vec<f64> {
+        self.sum.iter().map(|s| s / self.orders as f64).collect()
     }
 }
 
@@ -448,13 +515,7 @@ pub fn shapley(
     game: &mut impl CoalitionGame,
     method: &ShapleyMethod,
 ) -> Result<ShapleyEstimate, PoseError> {
-    let exact = |game: &mut _| {
-        exact_shapley(game, EXACT_LIMIT).map(|values| ShapleyEstimate {
-            values,
-            standard_error: None,
-            orders: 0,
-        })
-    };
+    let exact = |game: &mut _| exact_shapley(game, EXACT_LIMIT).map(ShapleyEstimate::exact);
     match method {
         ShapleyMethod::Exact => exact(game),
         ShapleyMethod::Sampled(config) => sampled_shapley(game, config),

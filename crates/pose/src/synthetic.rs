@@ -12,8 +12,11 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use rand_distr::{Distribution, Normal};
 
+use crate::PoseError;
+use crate::ctcr::TriangulationGame;
+use crate::reward::RewardConfig;
 use crate::skeleton::{JOINT_COUNT, rest_pose};
-use crate::triangulation::{Keypoint, View, views_of};
+use crate::triangulation::{Keypoint, TriangulationConfig, View, views_of};
 
 /// Detector imperfections of [`ring_scene`].
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -26,6 +29,16 @@ pub struct SyntheticNoise {
     pub outlier_rate: f32,
     /// Largest displacement of an outlier, pixels (uniform in each axis).
     pub outlier_px: f32,
+}
+
+impl SyntheticNoise {
+    /// Exact detections: no noise, none dropped, no outliers.
+    pub const NONE: Self = Self {
+        pixel_sigma: 0.0,
+        dropout: 0.0,
+        outlier_rate: 0.0,
+        outlier_px: 0.0,
+    };
 }
 
 impl Default for SyntheticNoise {
@@ -57,6 +70,20 @@ impl SyntheticScene {
     /// The views, borrowing from the scene.
     pub fn views(&self) -> Vec<View<'_>> {
         views_of(&self.projections, &self.keypoints)
+    }
+
+    /// The scene's reward game with the default triangulation and reward (what the CTCR tests
+    /// and benchmarks score).
+    ///
+    /// # Errors
+    /// As [`TriangulationGame::new`].
+    pub fn game(&self) -> Result<TriangulationGame, PoseError> {
+        TriangulationGame::new(
+            &self.views(),
+            &self.truth,
+            &TriangulationConfig::default(),
+            &RewardConfig::default(),
+        )
     }
 }
 

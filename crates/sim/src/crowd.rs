@@ -3,6 +3,7 @@
 
 use std::borrow::Cow;
 
+use activepose_geometry::named_fields;
 use glam::Vec2;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
@@ -111,14 +112,9 @@ impl CrowdConfig {
         if !(self.spawn_shrink > 0.0 && self.spawn_shrink <= 1.0) {
             return Err(fail("spawn_shrink", self.spawn_shrink, "(0, 1]"));
         }
-        for (field, value) in [
-            ("spawn_min_gap_m", self.spawn_min_gap_m),
-            ("personal_radius_m", self.personal_radius_m),
-            ("goal_tolerance_m", self.goal_tolerance_m),
-            ("time_horizon_s", self.time_horizon_s),
-            ("obstacle_time_horizon_s", self.obstacle_time_horizon_s),
-            ("turn_rate_deg_s", self.turn_rate_deg_s),
-        ] {
+        for (field, value) in named_fields!(self; spawn_min_gap_m, personal_radius_m,
+            goal_tolerance_m, time_horizon_s, obstacle_time_horizon_s, turn_rate_deg_s)
+        {
             if !(value > 0.0 && value.is_finite()) {
                 return Err(fail(field, value, "(0, inf)"));
             }

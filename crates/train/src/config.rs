@@ -3,6 +3,7 @@
 //! threads and checkpoints.
 
 use activepose_env::{EnvConfig, RewardKind};
+use activepose_geometry::named_fields;
 use serde::{Deserialize, Serialize};
 
 use crate::TrainError;
@@ -245,16 +246,13 @@ impl TrainConfig {
             allowed: allowed.into(),
         };
         let p = &self.ppo;
-        let at_least_one = [
-            ("total_env_steps", self.total_env_steps as usize),
-            ("checkpoint_every", self.checkpoint_every),
-            ("hidden", self.hidden),
-            ("ppo.instances", p.instances),
-            ("ppo.fragment_steps", p.fragment_steps),
-            ("ppo.minibatch_sequences", p.minibatch_sequences),
-            ("ppo.epochs", p.epochs),
-        ];
-        if let Some((field, value)) = at_least_one.iter().find(|(_, v)| *v == 0) {
+        let at_least_one = [("total_env_steps", self.total_env_steps as usize)]
+            .into_iter()
+            .chain(named_fields!(self; checkpoint_every, hidden))
+            .chain(
+                named_fields!(p => "ppo."; instances, fragment_steps, minibatch_sequences, epochs),
+            );
+        if let Some((field, value)) = at_least_one.into_iter().find(|(_, v)| *v == 0) {
             return Err(fail(field, value.to_string(), ">= 1"));
         }
         let sequences = p.instances * self.env.world.cameras;
@@ -265,36 +263,23 @@ impl TrainConfig {
                 &format!("1..={sequences} (instances x cameras sequences per batch)"),
             ));
         }
-        let unit = [("ppo.gamma", p.gamma), ("ppo.gae_lambda", p.gae_lambda)];
+        let unit = named_fields!(p => "ppo."; gamma, gae_lambda);
         if let Some((field, v)) = unit.iter().find(|(_, v)| !(0.0..=1.0).contains(v)) {
             return Err(fail(field, v.to_string(), "0..=1"));
         }
         if !(p.clip > 0.0 && p.clip < 1.0) {
             return Err(fail("ppo.clip", p.clip.to_string(), "(0, 1)"));
         }
-        let non_negative = [
-            ("ppo.kl_initial", p.kl_initial),
-            ("ppo.kl_target", p.kl_target),
-            ("ppo.entropy", p.entropy),
-            ("ppo.value_coefficient", p.value_coefficient),
-            ("wdl.lambda", self.wdl.lambda),
-            ("wdl.own", self.wdl.own),
-            ("wdl.peers", self.wdl.peers),
-            ("wdl.reward", self.wdl.reward),
-            ("wdl.target", self.wdl.target),
-            ("wdl.pedestrians", self.wdl.pedestrians),
-        ];
+        let non_negative = named_fields!(p => "ppo."; kl_initial, kl_target, entropy, value_coefficient)
+            .into_iter()
+            .chain(named_fields!(self.wdl => "wdl."; lambda, own, peers, reward, target, pedestrians));
         if let Some((field, v)) = non_negative
-            .iter()
+            .into_iter()
             .find(|(_, v)| !(v.is_finite() && *v >= 0.0))
         {
             return Err(fail(field, v.to_string(), ">= 0 (finite)"));
         }
-        let positive = [
-            ("ppo.value_clip", p.value_clip),
-            ("ppo.max_grad_norm", p.max_grad_norm),
-            ("ppo.adam_epsilon", p.adam_epsilon),
-        ];
+        let positive = named_fields!(p => "ppo."; value_clip, max_grad_norm, adam_epsilon);
         if let Some((field, v)) = positive.iter().find(|(_, v)| !(v.is_finite() && *v > 0.0)) {
             return Err(fail(field, v.to_string(), "> 0 (finite)"));
         }

@@ -41,6 +41,25 @@ pub(crate) fn wave(n: usize, seed: usize, scale: f32) -> Vec<f32> {
         .collect()
 }
 
+/// The values of a tensor's gradient in `grads` (tests compare them with a hand-written
+/// backward pass); panics when `tensor` has none.
+#[cfg(test)]
+pub(crate) fn gradient_values<const D: usize>(
+    tensor: &burn::tensor::Tensor<D>,
+    grads: &burn::tensor::Gradients,
+) -> Vec<f32> {
+    tensor_values(tensor.grad(grads).expect("the tensor has a gradient"))
+}
+
+/// A tensor's values, row-major (tests).
+#[cfg(test)]
+pub(crate) fn tensor_values<const D: usize>(tensor: burn::tensor::Tensor<D>) -> Vec<f32> {
+    tensor
+        .into_data()
+        .try_into_vec::<f32>()
+        .expect("a float tensor")
+}
+
 /// A hand-written kernel that cannot run on the tensors it was given (another backend than
 /// burn's Flex, with or without autodiff), so its caller falls back to burn's tensor
 /// operations: correct, and slower.

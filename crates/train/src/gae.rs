@@ -80,6 +80,14 @@ mod tests {
             .collect()
     }
 
+    /// Equal lengths and every value within 1e-5.
+    fn assert_close(got: &[f32], want: &[f32]) {
+        assert_eq!(got.len(), want.len());
+        for (i, (g, w)) in got.iter().zip(want).enumerate() {
+            assert!((g - w).abs() < 1e-5, "{i}: {g} vs {w}");
+        }
+    }
+
     fn step(reward: f32, value: f32) -> GaeStep {
         GaeStep {
             reward,
@@ -98,15 +106,9 @@ mod tests {
             let steps: Vec<_> = r.iter().zip(&v).map(|(&r, &v)| step(r, v)).collect();
             let (adv, ret) = advantages(&steps, 0.7, gamma, lambda);
             let want = plain(&r, &v, 0.7, gamma, lambda);
-            for i in 0..5 {
-                assert!(
-                    (adv[i] - want[i]).abs() < 1e-5,
-                    "{i}: {} vs {}",
-                    adv[i],
-                    want[i]
-                );
-                assert!((ret[i] - (want[i] + v[i])).abs() < 1e-5);
-            }
+            assert_close(&adv, &want);
+            let want_returns: Vec<f32> = want.iter().zip(&v).map(|(a, v)| a + v).collect();
+            assert_close(&ret, &want_returns);
         }
     }
 
@@ -127,14 +129,7 @@ mod tests {
         let a = plain(&[1.0, 0.5], &[0.5, 0.2], 0.0, gamma, lambda);
         let b = plain(&[0.3, 0.2], &[0.1, 0.4], 0.8, gamma, lambda);
         let want = [a[0], a[1], 0.0, b[0], b[1]];
-        for i in 0..5 {
-            assert!(
-                (adv[i] - want[i]).abs() < 1e-5,
-                "{i}: {} vs {}",
-                adv[i],
-                want[i]
-            );
-        }
+        assert_close(&adv, &want);
         // Truncated instead: bootstrap from the invalid step's value (the final observation).
         steps[1].terminated = false;
         steps[1].truncated = true;

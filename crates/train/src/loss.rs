@@ -7,6 +7,7 @@
 
 use std::borrow::Cow;
 
+use activepose_geometry::named_fields;
 use burn::tensor::activation::log_softmax;
 use burn::tensor::{Device, Tensor, TensorData};
 use serde::{Deserialize, Serialize};
@@ -201,13 +202,7 @@ impl LossStats {
 
     /// The first term that is not finite, by name.
     pub fn first_non_finite(&self) -> Option<String> {
-        let named = [
-            ("total", self.total),
-            ("policy", self.policy),
-            ("value", self.value),
-            ("kl", self.kl),
-            ("entropy", self.entropy),
-        ];
+        let named = named_fields!(self; total, policy, value, kl, entropy);
         named
             .iter()
             .find(|(_, v)| !v.is_finite())
@@ -528,12 +523,7 @@ mod tests {
             .require_grad();
         let y = weighted_nll(x.clone(), &targets, &weights, 2, true);
         let grads = y.backward();
-        let analytic = x
-            .grad(&grads)
-            .unwrap()
-            .into_data()
-            .try_into_vec::<f32>()
-            .unwrap();
+        let analytic = crate::flex_kernel::gradient_values(&x, &grads);
         let plain = Device::flex();
         let eps = 1e-2;
         for i in 0..out.len() {

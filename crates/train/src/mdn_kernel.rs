@@ -182,7 +182,7 @@ impl Backward<Flex, 1> for NllBackward {
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::flex_kernel::wave;
+    use crate::flex_kernel::{gradient_values, wave};
     use burn::tensor::Device;
     use burn::tensor::TensorData;
 
@@ -225,18 +225,8 @@ mod tests {
             // Scaled upstream, as the loss's coefficients do.
             let ga = expected.mul_scalar(0.7).backward();
             let gb = got.mul_scalar(0.7).backward();
-            let da = a
-                .grad(&ga)
-                .unwrap()
-                .into_data()
-                .try_into_vec::<f32>()
-                .unwrap();
-            let db = b
-                .grad(&gb)
-                .unwrap()
-                .into_data()
-                .try_into_vec::<f32>()
-                .unwrap();
+            let da = gradient_values(&a, &ga);
+            let db = gradient_values(&b, &gb);
             for (i, (x, y)) in da.iter().zip(&db).enumerate() {
                 assert!(
                     (x - y).abs() <= 1e-5 + 1e-4 * x.abs(),

@@ -720,12 +720,7 @@ mod gradient_tests {
         let x = Tensor::<2>::from_data(TensorData::new(obs.clone(), [b * t, s.observation]), &ad)
             .require_grad();
         let grads = scalar(&net, x.clone(), &ad, b, t).backward();
-        let analytic = x
-            .grad(&grads)
-            .unwrap()
-            .into_data()
-            .try_into_vec::<f32>()
-            .unwrap();
+        let analytic = crate::flex_kernel::gradient_values(&x, &grads);
         let valid = net.valid();
         let eval = |v: &[f32]| {
             scalar(

@@ -20,6 +20,29 @@ fn ray_strategy() -> impl Strategy<Value = Ray> {
         })
 }
 
+/// A capsule with its end points in a 3 m cube and a radius of 5 to 60 cm.
+fn capsule_strategy() -> impl Strategy<Value = Capsule> {
+    (
+        prop::array::uniform3(-1.5f32..1.5),
+        prop::array::uniform3(-1.5f32..1.5),
+        0.05f32..0.6,
+    )
+        .prop_map(|(a, b, radius)| Capsule {
+            a: Vec3::from(a),
+            b: Vec3::from(b),
+            radius,
+        })
+}
+
+/// A segment's two end points in a 6 m cube.
+fn segment_strategy() -> impl Strategy<Value = (Vec3, Vec3)> {
+    (
+        prop::array::uniform3(-3.0f32..3.0),
+        prop::array::uniform3(-3.0f32..3.0),
+    )
+        .prop_map(|(p, q)| (Vec3::from(p), Vec3::from(q)))
+}
+
 fn check_against_marching(shape: &impl RayCast, ray: &Ray) -> Result<(), TestCaseError> {
     const STEP: f32 = 2e-3;
     const MAX: f32 = 8.0;
@@ -58,11 +81,8 @@ proptest! {
     #[test]
     fn capsule_cast_matches_brute_force(
         ray in ray_strategy(),
-        a in prop::array::uniform3(-1.5f32..1.5),
-        b in prop::array::uniform3(-1.5f32..1.5),
-        radius in 0.05f32..0.6,
+        capsule in capsule_strategy(),
     ) {
-        let capsule = Capsule { a: Vec3::from(a), b: Vec3::from(b), radius };
         check_against_marching(&capsule, &ray)?;
     }
 
@@ -97,21 +117,16 @@ proptest! {
 
     #[test]
     fn segment_test_agrees_with_the_ray_cast(
-        a in prop::array::uniform3(-1.5f32..1.5),
-        b in prop::array::uniform3(-1.5f32..1.5),
-        radius in 0.05f32..0.6,
-        p in prop::array::uniform3(-3.0f32..3.0),
-        q in prop::array::uniform3(-3.0f32..3.0),
+        capsule in capsule_strategy(),
+        (p, q) in segment_strategy(),
     ) {
-        let capsule = Capsule { a: Vec3::from(a), b: Vec3::from(b), radius };
-        let (p, q) = (Vec3::from(p), Vec3::from(q));
         if let Some((ray, length)) = Ray::between(p, q) {
             let cast = capsule.intersects_ray(&ray, length);
             let fast = capsule.intersects_segment(p, q);
             if cast != fast {
                 // Only grazing contacts may disagree: the segment passes within a hair of the surface.
                 let near = (0..=2000).map(|i| p.lerp(q, i as f32 / 2000.0)).map(|x| capsule.distance_to_axis(x)).fold(f32::INFINITY, f32::min);
-                prop_assert!((near - radius).abs() < 2e-3, "cast {cast} fast {fast}, closest {near} vs radius {radius}");
+                prop_assert!((near - capsule.radius).abs() < 2e-3, "cast {cast} fast {fast}, closest {near} vs radius {}", capsule.radius);
             }
         }
     }
@@ -120,12 +135,10 @@ proptest! {
     fn box_segment_test_agrees_with_the_ray_cast(
         c in prop::array::uniform3(-1.5f32..1.5),
         h in prop::array::uniform3(0.0f32..1.0),
-        p in prop::array::uniform3(-3.0f32..3.0),
-        q in prop::array::uniform3(-3.0f32..3.0),
+        (p, q) in segment_strategy(),
     ) {
         let (c, h) = (Vec3::from(c), Vec3::from(h));
         let aabb = Aabb { min: c - h, max: c + h };
-        let (p, q) = (Vec3::from(p), Vec3::from(q));
         if let Some((ray, length)) = Ray::between(p, q) {
             let cast = aabb.intersects_ray(&ray, length);
             let fast = aabb.intersects_segment(p, q);
@@ -159,14 +172,9 @@ proptest! {
 
     #[test]
     fn bounding_box_contains_the_capsule(
-        a in prop::array::uniform3(-1.5f32..1.5),
-        b in prop::array::uniform3(-1.5f32..1.5),
-        radius in 0.05f32..0.6,
-        p in prop::array::uniform3(-3.0f32..3.0),
-        q in prop::array::uniform3(-3.0f32..3.0),
+        capsule in capsule_strategy(),
+        (p, q) in segment_strategy(),
     ) {
-        let capsule = Capsule { a: Vec3::from(a), b: Vec3::from(b), radius };
-        let (p, q) = (Vec3::from(p), Vec3::from(q));
         if capsule.intersects_segment(p, q) {
             prop_assert!(capsule.bounding_box().grown(1e-4).intersects_segment(p, q));
         }
@@ -174,12 +182,9 @@ proptest! {
 
     #[test]
     fn bounding_sphere_contains_the_capsule(
-        a in prop::array::uniform3(-1.5f32..1.5),
-        b in prop::array::uniform3(-1.5f32..1.5),
-        radius in 0.05f32..0.6,
+        capsule in capsule_strategy(),
         ray in ray_strategy(),
     ) {
-        let capsule = Capsule { a: Vec3::from(a), b: Vec3::from(b), radius };
         if capsule.intersects_ray(&ray, 10.0) {
             prop_assert!(capsule.bounding_sphere().intersects_ray(&ray, 10.0 + 1e-3));
         }

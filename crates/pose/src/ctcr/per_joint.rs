@@ -255,11 +255,7 @@ pub(super) fn per_joint_shapley(
 ) -> Result<ShapleyEstimate, PoseError> {
     let n = game.views;
     if n < 2 || game.joints == 0 {
-        return Ok(ShapleyEstimate {
-            values: vec![0.0; n],
-            standard_error: None,
-            orders: 0,
-        });
+        return Ok(ShapleyEstimate::exact(vec![0.0; n]));
     }
     let joints = game.joints as f64;
     if scratch.lost_players != n || scratch.lost.is_empty() {

@@ -5,13 +5,7 @@ use crate::triangulation::{Keypoint, Weighting, triangulate};
 use proptest::prelude::*;
 
 fn game_of(scene: &crate::synthetic::SyntheticScene) -> TriangulationGame {
-    TriangulationGame::new(
-        &scene.views(),
-        &scene.truth,
-        &TriangulationConfig::default(),
-        &RewardConfig::default(),
-    )
-    .unwrap()
+    scene.game().unwrap()
 }
 
 proptest! {

@@ -13,14 +13,10 @@
 //! player. Every step is unbiased (the correction is linear in estimates whose sum has the
 //! right mean), so the result is: the mean of many estimates converges to the exact value.
 
-use rand::SeedableRng;
-use rand::seq::SliceRandom;
-use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use super::{
-    CoalitionGame, EXACT_LIMIT, ShapleyEstimate, add_circle_samples, check_players, exact_shapley,
-    standard_errors,
+    CircleSampler, CoalitionGame, EXACT_LIMIT, ShapleyEstimate, check_players, exact_shapley,
 };
 use crate::{PoseError, ViewSet};
 
@@ -100,11 +96,7 @@ pub fn stratified_shapley(
     let n = game.players();
     check_players(n)?;
     if n == 0 || n <= config.max_exact_players {
-        return Ok(ShapleyEstimate {
-            values: exact_shapley(game, EXACT_LIMIT)?,
-            standard_error: None,
-            orders: 0,
-        });
+        return Ok(ShapleyEstimate::exact(exact_shapley(game, EXACT_LIMIT)?));
     }
     // Strata 0..exact_end and n - 1 are exact; sampled_range the rest.
     let exact_end = config.exact_below.min(n);
@@ -119,48 +111,28 @@ pub fn stratified_shapley(
     }
     let sampled = exact_end..n.saturating_sub(1);
     if sampled.is_empty() {
-        return Ok(ShapleyEstimate {
-            values: efficient(exact.iter().map(|s| s / n as f64).collect(), grand - empty),
-            standard_error: None,
-            orders: 0,
-        });
+        return Ok(ShapleyEstimate::exact(efficient(
+            exact.iter().map(|s| s / n as f64).collect(),
+            grand - empty,
+        )));
     }
-    let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
-    let mut order: Vec<usize> = (0..n).collect();
-    let mut circle = vec![0usize; 2 * n];
-    let mut grown = vec![0.0; n];
-    let mut sample = vec![0.0; n];
-    let mut sum = vec![0.0; n];
-    let mut sum_squares = vec![0.0; n];
+    let mut sampler = CircleSampler::new(n, config.seed);
     let passes = if config.antithetic { 2 } else { 1 };
     for _ in 0..config.orders {
-        order.shuffle(&mut rng);
-        sample.fill(0.0);
+        sampler.shuffle();
+        sampler.sample.fill(0.0);
         for pass in 0..passes {
             if pass == 1 {
-                order.reverse();
+                sampler.order.reverse();
             }
-            add_circle_samples(
-                game,
-                &order,
-                sampled.clone(),
-                &mut circle,
-                &mut grown,
-                &mut sample,
-            );
+            sampler.add_samples(game, sampled.clone());
         }
-        for i in 0..n {
-            let estimate = (exact[i] + sample[i] / passes as f64) / n as f64;
-            sum[i] += estimate;
-            sum_squares[i] += estimate * estimate;
-        }
+        sampler.record(|i, sample| (exact[i] + sample / passes as f64) / n as f64);
     }
-    let orders = config.orders;
-    let values = sum.iter().map(|s| s / orders as f64).collect();
     Ok(ShapleyEstimate {
-        values: efficient(values, grand - empty),
-        standard_error: (orders >= 2).then(|| standard_errors(&sum, &sum_squares, orders)),
-        orders,
+        values: efficient(sampler.means(), grand - empty),
+        standard_error: sampler.standard_error(),
+        orders: sampler.orders,
     })
 }
 
@@ -268,10 +240,8 @@ fn subsets_of_size(n: usize, k: usize) -> impl Iterator<Item = u64> {
 mod tests {
     use super::*;
     use crate::ctcr::TriangulationGame;
-    use crate::reward::RewardConfig;
-    use crate::shapley::exact_shapley;
+    use crate::shapley::{exact_shapley, standard_errors};
     use crate::synthetic::{SyntheticNoise, ring_scene};
-    use crate::triangulation::TriangulationConfig;
 
     fn ring_game(cameras: usize, seed: u64) -> TriangulationGame {
         let noise = SyntheticNoise {
@@ -280,14 +250,7 @@ mod tests {
             outlier_rate: 0.1,
             outlier_px: 40.0,
         };
-        let scene = ring_scene(cameras, 4.0, noise, seed);
-        TriangulationGame::new(
-            &scene.views(),
-            &scene.truth,
-            &TriangulationConfig::default(),
-            &RewardConfig::default(),
-        )
-        .unwrap()
+        ring_scene(cameras, 4.0, noise, seed).game().unwrap()
     }
 
     #[test]

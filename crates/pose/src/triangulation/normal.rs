@@ -89,21 +89,14 @@ impl NormalBlock {
     #[inline]
     pub fn solve_with(&self, solver: DltSolver) -> Option<DVec3> {
         let [m00, m01, m02, m03, m11, m12, m13, m22, m23, m33] = self.0;
-        // Adjugate of the symmetric 3x3 block A (A^-1 = adj / det).
-        let i00 = m11 * m22 - m12 * m12;
-        let i01 = m02 * m12 - m01 * m22;
-        let i02 = m01 * m12 - m02 * m11;
-        let i11 = m00 * m22 - m02 * m02;
-        let i12 = m01 * m02 - m00 * m12;
-        let i22 = m00 * m11 - m01 * m01;
-        let det = m00 * i00 + m01 * i01 + m02 * i02;
+        let (adjugate, det) = adjugate_and_det([m00, m01, m02, m11, m12, m22]);
+        let [i00, _, _, i11, _, i22] = adjugate;
         let mean_diagonal = (m00 + m11 + m22) / 3.0;
         let regular = mean_diagonal > 0.0
             && det > DEGENERACY_RATIO * (mean_diagonal * mean_diagonal * mean_diagonal);
         if !regular {
             return None;
         }
-        let adjugate = [i00, i01, i02, i11, i12, i22];
         let b = DVec3::new(m03, m13, m23);
         // The inhomogeneous least-squares point is x0 = -A^-1 b = -y / det.
         let y = a_inv(&adjugate, b);
@@ -191,18 +184,12 @@ impl NormalBlock {
         let lane = |k: usize| f64x2::new([p[k], r[k]]);
         let (m00, m01, m02, m03, m11) = (lane(0), lane(1), lane(2), lane(3), lane(4));
         let (m12, m13, m22, m23, m33) = (lane(5), lane(6), lane(7), lane(8), lane(9));
-        let i00 = m11 * m22 - m12 * m12;
-        let i01 = m02 * m12 - m01 * m22;
-        let i02 = m01 * m12 - m02 * m11;
-        let i11 = m00 * m22 - m02 * m02;
-        let i12 = m01 * m02 - m00 * m12;
-        let i22 = m00 * m11 - m01 * m01;
-        let det = m00 * i00 + m01 * i01 + m02 * i02;
+        let (adjugate, det) = adjugate_and_det([m00, m01, m02, m11, m12, m22]);
+        let [i00, _, _, i11, _, i22] = adjugate;
         let mean_diagonal = (m00 + m11 + m22) / f64x2::splat(3.0);
         let cube = mean_diagonal * mean_diagonal * mean_diagonal;
         let regular =
             mean_diagonal.simd_gt(f64x2::ZERO) & det.simd_gt(f64x2::splat(DEGENERACY_RATIO) * cube);
-        let adjugate = [i00, i01, i02, i11, i12, i22];
         let b = [m03, m13, m23];
         let y = a_inv_wide(&adjugate, &b);
         // The inhomogeneous point, lane `l`, as `solve_with` computes it.
@@ -345,6 +332,25 @@ fn distance_squared_wide(a: &[f64x2; 3], b: &[f64x2; 3]) -> f64x2 {
 #[inline]
 fn dot_wide(a: &[f64x2; 3], b: &[f64x2; 3]) -> f64x2 {
     a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+}
+
+/// The adjugate `[i00, i01, i02, i11, i12, i22]` of the symmetric 3x3 block
+/// `[m00 m01 m02; m01 m11 m12; m02 m12 m22]` (`A^-1 = adj / det`) and its determinant: one
+/// block in `f64`, or two in the lanes of an `f64x2`, by the same operations in the same
+/// order (so the same bits).
+#[inline(always)]
+fn adjugate_and_det<T>([m00, m01, m02, m11, m12, m22]: [T; 6]) -> ([T; 6], T)
+where
+    T: Copy + std::ops::Add<Output = T> + std::ops::Sub<Output = T> + std::ops::Mul<Output = T>,
+{
+    let i00 = m11 * m22 - m12 * m12;
+    let i01 = m02 * m12 - m01 * m22;
+    let i02 = m01 * m12 - m02 * m11;
+    let i11 = m00 * m22 - m02 * m02;
+    let i12 = m01 * m02 - m00 * m12;
+    let i22 = m00 * m11 - m01 * m01;
+    let det = m00 * i00 + m01 * i01 + m02 * i02;
+    ([i00, i01, i02, i11, i12, i22], det)
 }
 
 /// `A^-1 v` from the six distinct entries of the symmetric inverse, row by row.

@@ -318,13 +318,7 @@ fn linear_least_squares_is_exact_without_noise_and_close_with_it() {
         solver: DltSolver::LinearLeastSquares,
         ..TriangulationConfig::default()
     };
-    let clean = SyntheticNoise {
-        pixel_sigma: 0.0,
-        dropout: 0.0,
-        outlier_rate: 0.0,
-        outlier_px: 0.0,
-    };
-    let scene = ring_scene(4, 4.0, clean, 0);
+    let scene = ring_scene(4, 4.0, SyntheticNoise::NONE, 0);
     for (found, truth) in triangulate(&scene.views(), &linear)
         .unwrap()
         .joints

@@ -1,5 +1,6 @@
 //! [`DetectorConfig`]: every number of the detector model, with its units and allowed range.
 
+use activepose_geometry::named_fields;
 use serde::{Deserialize, Serialize};
 
 use crate::SimError;
@@ -176,13 +177,9 @@ impl DetectorConfig {
             value,
             allowed: allowed.into(),
         };
-        for (field, value) in [
-            ("noise_scale", self.noise_scale),
-            ("pixel_floor_px", self.pixel_floor_px),
-            ("size_reference_px", self.size_reference_px),
-            ("min_box_height_px", self.min_box_height_px),
-            ("miss_half_height_px", self.miss_half_height_px),
-        ] {
+        for (field, value) in named_fields!(self; noise_scale, pixel_floor_px, size_reference_px,
+            min_box_height_px, miss_half_height_px)
+        {
             if !(value >= 0.0 && value.is_finite()) {
                 return Err(fail(field, value.to_string(), "[0, inf)"));
             }
@@ -195,31 +192,18 @@ impl DetectorConfig {
                 return Err(fail(field, value.to_string(), &format!("(0, {hi}]")));
             }
         }
-        for (field, value) in [
-            ("small_confidence_drop", self.small_confidence_drop),
-            ("hidden_confidence_drop", self.hidden_confidence_drop),
-            (
-                "visible_outlier_probability",
-                self.visible_outlier_probability,
-            ),
-            ("small_outlier_probability", self.small_outlier_probability),
-            ("occluded_drop_share", self.occluded_drop_share),
-            ("occluder_outlier_share", self.occluder_outlier_share),
-            ("swap_probability", self.swap_probability),
-            ("min_visible_share", self.min_visible_share),
-            ("occluded_miss_probability", self.occluded_miss_probability),
-            ("reid_base_error", self.reid_base_error),
-            ("reid_similarity_error", self.reid_similarity_error),
-        ] {
+        for (field, value) in named_fields!(self; small_confidence_drop, hidden_confidence_drop,
+            visible_outlier_probability, small_outlier_probability, occluded_drop_share,
+            occluder_outlier_share, swap_probability, min_visible_share, occluded_miss_probability,
+            reid_base_error, reid_similarity_error)
+        {
             if !(0.0..=1.0).contains(&value) {
                 return Err(fail(field, value.to_string(), "[0, 1]"));
             }
         }
-        for (field, [lo, hi]) in [
-            ("visible_confidence", self.visible_confidence),
-            ("occluded_low_confidence", self.occluded_low_confidence),
-            ("outlier_confidence", self.outlier_confidence),
-        ] {
+        for (field, [lo, hi]) in
+            named_fields!(self; visible_confidence, occluded_low_confidence, outlier_confidence)
+        {
             if !(0.0 <= lo && lo <= hi && hi <= 1.0) {
                 return Err(fail(field, format!("[{lo}, {hi}]"), "0 <= lo <= hi <= 1"));
             }

@@ -7,7 +7,7 @@ use burn::tensor::{Device, Tensor, TensorData};
 use super::dense::DenseParams;
 use super::*;
 use crate::bench::{reference_coefficients, synthetic_minibatch};
-use crate::flex_kernel::wave;
+use crate::flex_kernel::{gradient_values, wave};
 use crate::loss::{minibatch_loss, ppo_loss};
 use crate::model::{LstmState, PolicyNet, TargetOutput, WdlRequest};
 
@@ -270,18 +270,8 @@ fn ppos_gradients_equal_burns_autodiff_of_the_tensor_formulation() {
     assert!(close(scalar(terms.entropy), mine.entropy));
     assert!(close(terms.clip_fraction, mine.clip_fraction));
     assert!(mine.clip_fraction > 0.0, "some ratios are clipped");
-    let want_logits = logits
-        .grad(&grads)
-        .unwrap()
-        .into_data()
-        .try_into_vec::<f32>()
-        .unwrap();
-    let want_values = value
-        .grad(&grads)
-        .unwrap()
-        .into_data()
-        .try_into_vec::<f32>()
-        .unwrap();
+    let want_logits = gradient_values(&logits, &grads);
+    let want_values = gradient_values(&value, &grads);
     for (a, b) in want_logits.iter().zip(&mine.grad_logits) {
         assert!((a - b).abs() <= 1e-6, "logit gradient {a} vs {b}");
     }

@@ -1,6 +1,7 @@
 //! The config of a PlaneSweepPose training run (`configs/planesweep/*.toml`) and the episodes
 //! it simulates.
 
+use activepose_geometry::named_fields;
 use activepose_pose::planesweep::SweepConfig;
 use serde::{Deserialize, Serialize};
 
@@ -95,18 +96,11 @@ impl PlanesweepConfig {
                 "at least one, each 1..=7",
             ));
         }
-        let positive = [
-            ("episodes", self.episodes),
-            ("held_out_episodes", self.held_out_episodes),
-            ("steps", self.steps),
-            ("sample_every", self.sample_every),
-            ("epochs", self.epochs),
-            ("batch", self.batch),
-            ("checkpoint_every", self.checkpoint_every),
-            ("network.channels", self.network.channels),
-            ("network.layers", self.network.layers),
-        ];
-        if let Some((field, value)) = positive.iter().find(|(_, v)| *v == 0) {
+        let positive = named_fields!(self; episodes, held_out_episodes, steps, sample_every,
+            epochs, batch, checkpoint_every)
+        .into_iter()
+        .chain(named_fields!(self.network => "network."; channels, layers));
+        if let Some((field, value)) = positive.into_iter().find(|(_, v)| *v == 0) {
             return Err(fail(field, value.to_string(), ">= 1"));
         }
         if self.episodes >= 100_000 || self.held_out_episodes >= 100_000 {
