@@ -86,6 +86,8 @@ import json, sys
 out, name, eval_config, run_id, invocation = sys.argv[1:6]
 s = json.load(open(f"{out}/summary.json"))
 brief = open(f"{out}/eval/brief.txt").read().rstrip()
+import tomllib
+cameras = tomllib.load(open(f"{out}/config.toml", "rb"))["env"]["world"]["cameras"]
 
 # Per method: episodes in which the target was never reconstructed, and the metrics of the
 # others (a policy can fail to find the target at all, or track it well once found).
@@ -132,7 +134,7 @@ checkpoints), then `activepose eval --config {eval_config} --out {out}/eval`.
 
 Files: `metrics.csv` (one row per iteration, `docs/training.md`), `curves.png` / `curves.svg`,
 `checkpoint/` (the final policy: `model.bpk`, `policy.json`, `config.toml`; fly it with
-`activepose simulate --policy {out}/checkpoint --cams 3`), `eval/` (the evaluation's tables
+`activepose simulate --policy {out}/checkpoint --cams {cameras}`), `eval/` (the evaluation's tables
 and figures).
 
 ## Evaluation (`{eval_config}`: greedy actions, episodes starting in the paper's formation)
