@@ -36,28 +36,15 @@ pub struct EpisodeRow {
     pub humans: usize,
     /// Episode seed.
     pub seed: u64,
-    /// Steps run.
-    pub steps: usize,
-    /// Mean per-frame MPJPE over frames with a reconstructed joint, mm (NaN: none).
-    pub mpjpe_mm: f64,
-    /// Share of frames with every joint found and MPJPE <= 200 mm.
-    pub success_rate_200mm: f64,
-    /// PCK3D at 150 mm.
-    pub pck3d_150mm: f64,
-    /// Lost joints over all joints.
-    pub lost_joint_ratio: f64,
-    /// Smallest camera-to-person distance of the episode, metres.
-    pub min_camera_human_distance_m: f64,
-    /// Mean team reward.
-    pub team_reward_mean: f64,
-    /// Per-step behaviour statistics (see [`crate::behaviour`]).
-    pub behaviour: BehaviourHistograms,
+    /// What the episode gave: its metrics and behaviour statistics.
+    #[serde(flatten)]
+    pub score: EpisodeScore,
 }
 
 impl EpisodeRow {
     /// Mean of one behaviour statistic over the episode (NaN when it has no samples).
     pub fn behaviour_mean(&self, behaviour: Behaviour) -> f64 {
-        self.behaviour.get(behaviour).mean()
+        self.score.behaviour.get(behaviour).mean()
     }
 }
 
@@ -188,7 +175,7 @@ pub(crate) fn env_config(setting: &Setting<'_>, config: &EvalConfig) -> EnvConfi
 
 /// What one episode gave, whatever ran it: the paper's metrics of the scored estimate and the
 /// behaviour statistics (an [`EpisodeRow`] adds the setting).
-#[derive(Debug, Clone, PartialEq)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct EpisodeScore {
     /// Steps run.
     pub steps: usize,
@@ -445,13 +432,6 @@ pub(crate) fn run_episode(
         cameras: setting.team.cameras(),
         humans: setting.humans,
         seed,
-        steps: score.steps,
-        mpjpe_mm: score.mpjpe_mm,
-        success_rate_200mm: score.success_rate_200mm,
-        pck3d_150mm: score.pck3d_150mm,
-        lost_joint_ratio: score.lost_joint_ratio,
-        min_camera_human_distance_m: score.min_camera_human_distance_m,
-        team_reward_mean: score.team_reward_mean,
-        behaviour: score.behaviour,
+        score,
     })
 }

@@ -204,7 +204,7 @@ mod tests {
         let rows = run_sweep(&tiny(), None, |_| {}).unwrap();
         assert_eq!(rows.len(), 3 * 2 * 2);
         assert_eq!(rows.len(), tiny().episode_count());
-        assert!(rows.iter().all(|r| r.steps == 12));
+        assert!(rows.iter().all(|r| r.score.steps == 12));
         assert_eq!(rows[0].method, Method::Fixed);
         assert_eq!((rows[0].cameras, rows[0].seed, rows[1].seed), (2, 0, 1));
         let again = run_sweep(&tiny(), None, |_| {}).unwrap();
@@ -236,12 +236,12 @@ mod tests {
         let rows = run_sweep(&tiny(), None, |_| {}).unwrap();
         for row in rows.iter().filter(|r| r.method == Method::Fixed) {
             // The fixed formations hang at pitch -35 deg and never move.
-            let pitch = row.behaviour.get(Behaviour::Pitch);
-            assert_eq!(pitch.total(), (row.steps * row.cameras) as u64);
+            let pitch = row.score.behaviour.get(Behaviour::Pitch);
+            assert_eq!(pitch.total(), (row.score.steps * row.cameras) as u64);
             assert!((pitch.mean() + 35.0).abs() < 1e-3, "{}", pitch.mean());
-            let safety = row.behaviour.get(Behaviour::MinCameraHumanDistance);
-            assert_eq!(safety.total(), row.steps as u64);
-            assert!(safety.mean() >= row.min_camera_human_distance_m - 1e-6);
+            let safety = row.score.behaviour.get(Behaviour::MinCameraHumanDistance);
+            assert_eq!(safety.total(), row.score.steps as u64);
+            assert!(safety.mean() >= row.score.min_camera_human_distance_m - 1e-6);
         }
         let pair = rows
             .iter()
@@ -333,7 +333,10 @@ mod tests {
         };
         let reference = &run_sweep(&alone, None, |_| {}).unwrap()[0];
         let mine = rows.iter().find(|r| r.method == own).unwrap();
-        assert_eq!(mine.mpjpe_mm.to_bits(), reference.mpjpe_mm.to_bits());
+        assert_eq!(
+            mine.score.mpjpe_mm.to_bits(),
+            reference.score.mpjpe_mm.to_bits()
+        );
         assert_eq!(mine.method.name(), "Rule-based (4 m)");
         let error = EvalConfig::from_toml(
             "methods = [{ rule_based_at = { name = \"close\", radius_m = 0.2, height_m = 1.5 } }]",
@@ -406,7 +409,9 @@ mod tests {
                 ts_fill_frames: Some(fill),
                 ..EvalConfig::default()
             };
-            run_sweep(&config, None, |_| {}).unwrap()[0].lost_joint_ratio
+            run_sweep(&config, None, |_| {}).unwrap()[0]
+                .score
+                .lost_joint_ratio
         };
         let (never, one, always) = (lost(0), lost(1), lost(80));
         assert!(never > one && one > always, "{never} {one} {always}");
@@ -440,10 +445,10 @@ mod tests {
         assert_eq!(sweep.method.name(), "Fixed+PlaneSweep");
         // The same cameras saw the same people; only the triangulation differs.
         assert_eq!(
-            dlt.min_camera_human_distance_m,
-            sweep.min_camera_human_distance_m
+            dlt.score.min_camera_human_distance_m,
+            sweep.score.min_camera_human_distance_m
         );
-        assert!(sweep.mpjpe_mm.is_finite() && sweep.mpjpe_mm != dlt.mpjpe_mm);
+        assert!(sweep.score.mpjpe_mm.is_finite() && sweep.score.mpjpe_mm != dlt.score.mpjpe_mm);
         let missing = EvalConfig {
             methods: vec![Method::FixedPlanesweep {
                 model: dir.join("none.json"),
@@ -480,7 +485,7 @@ mod tests {
             let picked: Vec<f64> = rows
                 .iter()
                 .filter(|r| r.method.name() == name)
-                .map(|r| r.mpjpe_mm)
+                .map(|r| r.score.mpjpe_mm)
                 .collect();
             picked.iter().sum::<f64>() / picked.len() as f64
         };
@@ -561,12 +566,12 @@ mod tests {
         assert!(find(&per_team, 4).is_none(), "no policy for 4 cameras");
         // Size 3 flies the formation's policy, size 2 one that never moves.
         assert_eq!(
-            find(&per_team, 3).unwrap().behaviour,
-            find(&Method::RuleBased, 3).unwrap().behaviour
+            find(&per_team, 3).unwrap().score.behaviour,
+            find(&Method::RuleBased, 3).unwrap().score.behaviour
         );
         assert_ne!(
-            find(&per_team, 2).unwrap().behaviour,
-            find(&Method::RuleBased, 2).unwrap().behaviour
+            find(&per_team, 2).unwrap().score.behaviour,
+            find(&Method::RuleBased, 2).unwrap().score.behaviour
         );
         let summary = summarize(&rows);
         let md = summary_markdown(&summary, &pooled_behaviour(&rows), &config);
@@ -620,7 +625,7 @@ mod tests {
         let closest = |config: &EvalConfig| -> f64 {
             let rows = run_sweep(config, None, |_| {}).unwrap();
             rows.iter()
-                .map(|r| r.min_camera_human_distance_m)
+                .map(|r| r.score.min_camera_human_distance_m)
                 .sum::<f64>()
                 / rows.len() as f64
         };
@@ -649,8 +654,8 @@ mod tests {
         let rows = run_sweep(&config, Some(&ScriptedLoader), |_| {}).unwrap();
         assert_eq!(rows[1].method.name(), "Learned");
         assert_eq!(
-            (rows[0].mpjpe_mm, &rows[0].behaviour),
-            (rows[1].mpjpe_mm, &rows[1].behaviour),
+            (rows[0].score.mpjpe_mm, &rows[0].score.behaviour),
+            (rows[1].score.mpjpe_mm, &rows[1].score.behaviour),
             "the loaded policy drives the team like the built-in one"
         );
         let error = run_sweep(&config, None, |_| {}).unwrap_err().to_string();

@@ -237,8 +237,8 @@ enum Metric {
 impl Metric {
     fn value(self) -> fn(&EpisodeRow) -> f64 {
         match self {
-            Metric::Mpjpe => |r| r.mpjpe_mm,
-            Metric::Success => |r| r.success_rate_200mm,
+            Metric::Mpjpe => |r| r.score.mpjpe_mm,
+            Metric::Success => |r| r.score.success_rate_200mm,
         }
     }
     fn cap(self) -> Option<f64> {

@@ -42,10 +42,10 @@ pub fn best_and_worst(rows: &[EpisodeRow], n: usize) -> Vec<(Rank, &EpisodeRow)>
         }
     }
     let key = |row: &EpisodeRow| {
-        if row.mpjpe_mm.is_nan() {
+        if row.score.mpjpe_mm.is_nan() {
             f64::INFINITY
         } else {
-            row.mpjpe_mm
+            row.score.mpjpe_mm
         }
     };
     let mut chosen = Vec::new();
@@ -137,8 +137,11 @@ pub fn record_episode(
     })?;
     // Episodes are seeded, so the replay is the sweep's episode; a difference would file
     // another episode under this one's rank.
-    let outcome = |r: &EpisodeRow| format!("{} steps, MPJPE {} mm", r.steps, r.mpjpe_mm);
-    if replayed.steps != row.steps || replayed.mpjpe_mm.to_bits() != row.mpjpe_mm.to_bits() {
+    let outcome =
+        |r: &EpisodeRow| format!("{} steps, MPJPE {} mm", r.score.steps, r.score.mpjpe_mm);
+    if replayed.score.steps != row.score.steps
+        || replayed.score.mpjpe_mm.to_bits() != row.score.mpjpe_mm.to_bits()
+    {
         return Err(EvalError::NotReproducible {
             method: row.method.name().to_owned(),
             seed: row.seed,
@@ -208,8 +211,10 @@ mod tests {
             assert_eq!(best.method, worst.method);
             let own = rows.iter().filter(|r| r.method == best.method);
             for row in own {
-                assert!(row.mpjpe_mm.is_nan() || best.mpjpe_mm <= row.mpjpe_mm);
-                assert!(worst.mpjpe_mm.is_nan() || worst.mpjpe_mm >= row.mpjpe_mm);
+                assert!(row.score.mpjpe_mm.is_nan() || best.score.mpjpe_mm <= row.score.mpjpe_mm);
+                assert!(
+                    worst.score.mpjpe_mm.is_nan() || worst.score.mpjpe_mm >= row.score.mpjpe_mm
+                );
             }
         }
         // More than a method has: each of its 3 episodes once.
@@ -224,11 +229,11 @@ mod tests {
     fn nan_counts_as_the_worst() {
         let (_, mut rows) = sweep();
         rows.truncate(3);
-        rows[0].mpjpe_mm = f64::NAN;
+        rows[0].score.mpjpe_mm = f64::NAN;
         let chosen = best_and_worst(&rows, 1);
         assert_eq!(chosen[1].0, Rank::Worst);
-        assert!(chosen[1].1.mpjpe_mm.is_nan());
-        assert!(!chosen[0].1.mpjpe_mm.is_nan());
+        assert!(chosen[1].1.score.mpjpe_mm.is_nan());
+        assert!(!chosen[0].1.score.mpjpe_mm.is_nan());
     }
 
     #[test]
@@ -245,7 +250,7 @@ mod tests {
             })
             .unwrap();
             assert_eq!(&again, row);
-            assert_eq!(steps.len(), row.steps);
+            assert_eq!(steps.len(), row.score.steps);
             assert_eq!(steps[0], (1, 2, 14));
         }
         let elsewhere = EvalConfig {
@@ -266,12 +271,12 @@ mod tests {
         let steps = &recording.episodes[0].steps;
         assert_eq!(
             (steps.len(), recording.episodes[0].seed),
-            (row.steps, row.seed)
+            (row.score.steps, row.seed)
         );
         assert_eq!(recording.policy.as_deref(), Some(row.method.name()));
         let text = recording.to_json().unwrap();
         let again = activepose_formats::recording::parse("r.json", &text).unwrap();
-        assert_eq!(again.episodes[0].steps.len(), row.steps);
+        assert_eq!(again.episodes[0].steps.len(), row.score.steps);
     }
 
     #[test]
@@ -283,14 +288,16 @@ mod tests {
             cameras: 5,
             humans: 6,
             seed: 3,
-            steps: 10,
-            mpjpe_mm: 50.0,
-            success_rate_200mm: 1.0,
-            pck3d_150mm: 1.0,
-            lost_joint_ratio: 0.0,
-            min_camera_human_distance_m: 2.0,
-            team_reward_mean: 0.5,
-            behaviour: crate::behaviour::BehaviourHistograms::default(),
+            score: crate::EpisodeScore {
+                steps: 10,
+                mpjpe_mm: 50.0,
+                success_rate_200mm: 1.0,
+                pck3d_150mm: 1.0,
+                lost_joint_ratio: 0.0,
+                min_camera_human_distance_m: 2.0,
+                team_reward_mean: 0.5,
+                behaviour: crate::behaviour::BehaviourHistograms::default(),
+            },
         };
         assert_eq!(
             recording_name(Rank::Worst, &row),

@@ -82,11 +82,14 @@ pub fn summarize(rows: &[EpisodeRow]) -> Vec<SummaryRow> {
         team,
         humans,
         episodes: group.len(),
-        mpjpe_mm: stat(&group, |r| r.mpjpe_mm),
-        mpjpe_episodes: group.iter().filter(|r| r.mpjpe_mm.is_finite()).count(),
-        success_rate_200mm: stat(&group, |r| r.success_rate_200mm),
-        pck3d_150mm: stat(&group, |r| r.pck3d_150mm),
-        lost_joint_ratio: stat(&group, |r| r.lost_joint_ratio),
+        mpjpe_mm: stat(&group, |r| r.score.mpjpe_mm),
+        mpjpe_episodes: group
+            .iter()
+            .filter(|r| r.score.mpjpe_mm.is_finite())
+            .count(),
+        success_rate_200mm: stat(&group, |r| r.score.success_rate_200mm),
+        pck3d_150mm: stat(&group, |r| r.score.pck3d_150mm),
+        lost_joint_ratio: stat(&group, |r| r.score.lost_joint_ratio),
     })
     .collect()
 }
@@ -110,13 +113,13 @@ pub fn episodes_csv(rows: &[EpisodeRow]) -> String {
             r.cameras,
             r.humans,
             r.seed,
-            r.steps,
-            r.mpjpe_mm,
-            r.success_rate_200mm,
-            r.pck3d_150mm,
-            r.lost_joint_ratio,
-            r.min_camera_human_distance_m,
-            r.team_reward_mean
+            r.score.steps,
+            r.score.mpjpe_mm,
+            r.score.success_rate_200mm,
+            r.score.pck3d_150mm,
+            r.score.lost_joint_ratio,
+            r.score.min_camera_human_distance_m,
+            r.score.team_reward_mean
         ));
         for b in Behaviour::ALL {
             out.push_str(&format!(",{:.3}", r.behaviour_mean(b)));
@@ -162,7 +165,7 @@ pub fn pooled_behaviour(rows: &[EpisodeRow]) -> Vec<((Method, Team), BehaviourHi
         .map(|(key, group)| {
             let mut pooled = BehaviourHistograms::default();
             for row in group {
-                pooled.merge(&row.behaviour);
+                pooled.merge(&row.score.behaviour);
             }
             (key, pooled)
         })
