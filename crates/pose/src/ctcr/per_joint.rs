@@ -149,8 +149,16 @@ impl CoalitionGame for JointGame<'_> {
 /// Buffers reused from step to step by the exact per-joint path.
 #[derive(Debug, Clone, Default)]
 pub(super) struct Scratch {
+    /// Every coalition's block sum and value ([`JointGame::exact_from_table`]).
     sums: Vec<NormalBlock>,
     values: Vec<f64>,
+    /// Partial block sums over the low and the high players ([`JointGame::exact_fused`]).
+    low: Vec<NormalBlock>,
+    high: Vec<NormalBlock>,
+    /// Weighted value sums over the high players (per low part) and the low players (per
+    /// high part).
+    by_low: Vec<f64>,
+    by_high: Vec<f64>,
     phi: Vec<f64>,
     /// `weights[u]`: the Shapley weights of a `u`-player game.
     weights: Vec<Vec<f64>>,
@@ -159,10 +167,29 @@ pub(super) struct Scratch {
     lost_players: usize,
 }
 
+/// Largest joint game [`JointGame::exact_into`] solves.
+const EXACT_JOINT_MAX: usize = crate::shapley::EXACT_LIMIT;
+
 impl JointGame<'_> {
     /// Exact Shapley values of the joint's game into `scratch.phi`, without allocating once
-    /// the buffers have grown. Up to [`LOW_TABLE_BITS`] players.
+    /// the buffers have grown. Up to [`EXACT_JOINT_MAX`] players.
+    ///
+    /// Games of up to [`LOW_TABLE_BITS`] players store every coalition's value and transform
+    /// the table ([`Self::exact_from_table`]); larger ones sum as they go
+    /// ([`Self::exact_fused`]), which is faster there but adds in another order. Every team
+    /// of at most 12 cameras (every committed training run) keeps the table path and its
+    /// bits.
     fn exact_into(&self, scratch: &mut Scratch) {
+        if self.members.len() <= LOW_TABLE_BITS {
+            self.exact_from_table(scratch);
+        } else {
+            self.exact_fused(scratch);
+        }
+    }
+
+    /// [`Self::exact_into`] for games of up to [`LOW_TABLE_BITS`] players: every coalition's
+    /// value in a table, then the definition's transform.
+    fn exact_from_table(&self, scratch: &mut Scratch) {
         let u = self.members.len();
         debug_assert!((1..=LOW_TABLE_BITS).contains(&u));
         let size = 1usize << u;
@@ -213,8 +240,85 @@ impl JointGame<'_> {
             &mut scratch.phi,
         );
     }
-}
 
+    /// [`Self::exact_into`] for games of more than [`LOW_TABLE_BITS`] players (correct from 2
+    /// players up): without storing the `2^u` coalition values. Up to [`EXACT_JOINT_MAX`]
+    /// players.
+    ///
+    /// With `w(t) = t! (u - t - 1)! / u!` (and `w(u) = 0`) the definition regroups by
+    /// coalition: `phi(i) = sum_{T contains i} (w(|T| - 1) + w(|T|)) v(T) - sum_T w(|T|) v(T)`.
+    /// A coalition is a low part (the first `u / 2` players) and a high part; each value,
+    /// weighted, is added to one sum per low part and one per high part as it is solved, and
+    /// `sum_{T contains i}` is then a sum over the parts holding `i`: `O(2^u)` additions in
+    /// all instead of `u 2^(u - 1)` for the transform of a stored table. Coalitions are solved
+    /// two at a time (low parts `2m` and `2m + 1`), side by side; each block sum is one
+    /// addition of a low and a high partial sum.
+    fn exact_fused(&self, scratch: &mut Scratch) {
+        let u = self.members.len();
+        debug_assert!((2..=EXACT_JOINT_MAX).contains(&u));
+        let low_bits = u / 2;
+        let high_bits = u - low_bits;
+        let table = |sums: &mut Vec<NormalBlock>, blocks: &[NormalBlock]| {
+            sums.clear();
+            sums.resize(1 << blocks.len(), NormalBlock::default());
+            for s in 1..sums.len() {
+                sums[s] = sums[s & (s - 1)] + blocks[s.trailing_zeros() as usize];
+            }
+        };
+        table(&mut scratch.low, &self.blocks[..low_bits]);
+        table(&mut scratch.high, &self.blocks[low_bits..]);
+        if scratch.weights.len() <= u {
+            scratch.weights.resize(u + 1, Vec::new());
+        }
+        if scratch.weights[u].is_empty() {
+            scratch.weights[u] = shapley_weights(u);
+        }
+        let w = &scratch.weights[u];
+        // in_weight[t] = w(t - 1) + w(t), the weight of a t-coalition for each member.
+        let mut in_weight = [0.0; EXACT_JOINT_MAX + 1];
+        let mut out_weight = [0.0; EXACT_JOINT_MAX + 1];
+        for t in 0..=u {
+            out_weight[t] = if t < u { w[t] } else { 0.0 };
+            in_weight[t] = out_weight[t] + if t > 0 { w[t - 1] } else { 0.0 };
+        }
+        scratch.by_low.clear();
+        scratch.by_low.resize(1 << low_bits, 0.0);
+        scratch.by_high.clear();
+        scratch.by_high.resize(1 << high_bits, 0.0);
+        let mut outside = 0.0;
+        for (high, high_sum) in scratch.high.iter().enumerate() {
+            let high_size = high.count_ones() as usize;
+            let mut row = 0.0;
+            for low in (0..1usize << low_bits).step_by(2) {
+                let size = high_size + low.count_ones() as usize;
+                let even = *high_sum + scratch.low[low];
+                let odd = *high_sum + scratch.low[low | 1];
+                let [a, b] = self.gm_of_pair([&even, &odd], [size, size + 1]);
+                let (ya, yb) = (in_weight[size] * a, in_weight[size + 1] * b);
+                scratch.by_low[low] += ya;
+                scratch.by_low[low | 1] += yb;
+                row += ya + yb;
+                outside += out_weight[size] * a + out_weight[size + 1] * b;
+            }
+            scratch.by_high[high] = row;
+        }
+        scratch.phi.clear();
+        scratch.phi.extend((0..u).map(|i| {
+            let (sums, bit) = if i < low_bits {
+                (&scratch.by_low, i)
+            } else {
+                (&scratch.by_high, i - low_bits)
+            };
+            let holding: f64 = sums
+                .iter()
+                .enumerate()
+                .filter(|(part, _)| part >> bit & 1 == 1)
+                .map(|(_, y)| y)
+                .sum();
+            holding - outside
+        }));
+    }
+}
 /// Shapley values, for a view that sees the joint and for one that does not, of the game
 /// `h(S) = [|S| >= 2] [|S & U| <= 1]` with `n` players of which `usable` are in `U`.
 fn lost_joint_shapley(n: usize, usable: usize) -> (f64, f64) {
@@ -301,7 +405,7 @@ pub(super) fn per_joint_shapley(
                 max_exact_players, ..
             } => joint_game.members.len() <= (*max_exact_players).min(crate::shapley::EXACT_LIMIT),
         };
-        if exact && joint_game.members.len() <= LOW_TABLE_BITS {
+        if exact && joint_game.members.len() <= EXACT_JOINT_MAX {
             joint_game.exact_into(scratch);
             for (player, &view) in joint_game.members.iter().enumerate() {
                 values[view] -= scratch.phi[player] / joints;
@@ -334,6 +438,60 @@ pub(super) fn per_joint_shapley(
 mod tests {
     use super::*;
     use crate::shapley::exact_shapley;
+
+    /// The fused exact path against the definition's table transform, on joints seen by 2 to
+    /// 14 noisy views (odd and even splits into low and high players, outliers included).
+    #[test]
+    fn exact_joint_games_match_the_table_transform() {
+        use crate::reward::RewardConfig;
+        use crate::synthetic::{SyntheticNoise, ring_scene};
+        use crate::triangulation::TriangulationConfig;
+        let noise = SyntheticNoise {
+            pixel_sigma: 3.0,
+            dropout: 0.2,
+            outlier_rate: 0.15,
+            outlier_px: 40.0,
+        };
+        let mut scratch = Scratch::default();
+        let mut checked = 0;
+        for cameras in [2, 3, 6, 9, 14] {
+            let scene = ring_scene(cameras, 4.0, noise, cameras as u64);
+            let game = TriangulationGame::new(
+                &scene.views(),
+                &scene.truth,
+                &TriangulationConfig::default(),
+                &RewardConfig::default(),
+            )
+            .unwrap();
+            for joint in 0..game.joints {
+                let members: Vec<usize> = game.usable[joint].iter().collect();
+                if members.len() < 2 {
+                    continue;
+                }
+                let blocks: Vec<NormalBlock> =
+                    members.iter().map(|&v| *game.block(joint, v)).collect();
+                let mut joint_game = JointGame {
+                    game: &game,
+                    joint,
+                    members: &members,
+                    blocks: &blocks,
+                };
+                joint_game.exact_fused(&mut scratch);
+                let mut values = Vec::new();
+                (0..1u64 << members.len())
+                    .for_each(|bits| values.push(joint_game.value(ViewSet(bits))));
+                let reference = crate::shapley::shapley_from_values(members.len(), &values);
+                for (a, b) in scratch.phi.iter().zip(&reference) {
+                    assert!(
+                        (a - b).abs() < 1e-12,
+                        "{cameras} cameras, joint {joint}: {a} vs {b}"
+                    );
+                }
+                checked += 1;
+            }
+        }
+        assert!(checked > 20, "{checked} joint games");
+    }
 
     /// The closed form against the definition on the counting game itself.
     #[test]

@@ -179,10 +179,11 @@ fn sampled_ctcr_approaches_exact_on_a_big_team() {
 
 #[test]
 fn per_joint_decomposition_is_exact() {
-    for cameras in [2, 5, 9] {
+    // 13 cameras: joint games past 12 players (the fused exact path).
+    for cameras in [2, 5, 9, 13] {
         let scene = ring_scene(cameras, 4.0, SyntheticNoise::default(), cameras as u64);
         let mut game = game_of(&scene);
-        let whole_team = exact_shapley(&mut game, 12).unwrap();
+        let whole_team = exact_shapley(&mut game, 13).unwrap();
         let per_joint = game.shapley(&ShapleyMethod::Exact).unwrap();
         for (a, b) in whole_team.iter().zip(&per_joint.values) {
             assert!((a - b).abs() < 1e-12, "{cameras} cameras: {a} vs {b}");
