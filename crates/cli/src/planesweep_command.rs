@@ -52,17 +52,13 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     let mm = |v: Option<f64>| v.map_or("-".to_owned(), |v| format!("{v:.1}"));
     let summary = train_planesweep(&config, scene, &options, |m| {
         if !args.quiet {
+            // The rest of the epoch's measurements go to metrics.csv.
             eprintln!(
-                "epoch {}/{total}: loss {:.3} m (person), {:.3} m (joint); held out: {:.3} / {:.3} m (peak {:.3} / {:.3}), MPJPE {} mm (peak {}, DLT {}); {:.0} s",
+                "epoch {}/{total}: loss {:.3} / {:.3} m (person / joint); held-out MPJPE {} mm (DLT {}); {:.0} s",
                 m.epoch,
                 m.train_person_m,
                 m.train_joint_m,
-                m.held_out_person_m,
-                m.held_out_joint_m,
-                m.peak_person_m,
-                m.peak_joint_m,
                 mm(m.held_out_mpjpe_mm),
-                mm(m.peak_mpjpe_mm),
                 mm(m.dlt_mpjpe_mm),
                 m.wall_time_s
             );

@@ -11,7 +11,7 @@ use crate::TrainError;
 use crate::checkpoint::write_atomically;
 
 /// One epoch's measurements (a row of `metrics.csv`).
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct EpochMetrics {
     /// Epochs done.
     pub epoch: usize,
@@ -35,6 +35,27 @@ pub struct EpochMetrics {
     pub dlt_mpjpe_mm: Option<f64>,
     /// Seconds since the run (this invocation) started.
     pub wall_time_s: f64,
+}
+
+impl EpochMetrics {
+    /// Every `metrics.csv` column in order, its name beside its value (an MPJPE that was not
+    /// measured is `NaN`): each column is defined here once.
+    pub fn columns(&self) -> [(&'static str, String); 11] {
+        let mm = |v: Option<f64>| v.map_or("NaN".to_owned(), |v| v.to_string());
+        [
+            ("epoch", self.epoch.to_string()),
+            ("train_person_m", self.train_person_m.to_string()),
+            ("train_joint_m", self.train_joint_m.to_string()),
+            ("held_out_person_m", self.held_out_person_m.to_string()),
+            ("held_out_joint_m", self.held_out_joint_m.to_string()),
+            ("peak_person_m", self.peak_person_m.to_string()),
+            ("peak_joint_m", self.peak_joint_m.to_string()),
+            ("held_out_mpjpe_mm", mm(self.held_out_mpjpe_mm)),
+            ("peak_mpjpe_mm", mm(self.peak_mpjpe_mm)),
+            ("dlt_mpjpe_mm", mm(self.dlt_mpjpe_mm)),
+            ("wall_time_s", self.wall_time_s.to_string()),
+        ]
+    }
 }
 
 pub(super) const CHECKPOINT_FORMAT: &str = "activepose-planesweep-checkpoint/1";
@@ -123,27 +144,18 @@ pub(super) fn write_curves(out: &Path, metrics: &[EpochMetrics]) -> Result<(), T
     Ok(())
 }
 
-/// Writes `metrics.csv` (one row per epoch).
+/// Writes `metrics.csv` (one row per epoch, the columns of [`EpochMetrics::columns`]).
 pub(super) fn write_metrics(out: &Path, metrics: &[EpochMetrics]) -> Result<(), TrainError> {
-    let mut csv = String::from(
-        "epoch,train_person_m,train_joint_m,held_out_person_m,held_out_joint_m,peak_person_m,peak_joint_m,held_out_mpjpe_mm,peak_mpjpe_mm,dlt_mpjpe_mm,wall_time_s\n",
-    );
-    let mm = |v: Option<f64>| v.map_or("NaN".to_owned(), |v| v.to_string());
+    let header: Vec<&str> = EpochMetrics::default()
+        .columns()
+        .into_iter()
+        .map(|(name, _)| name)
+        .collect();
+    let mut csv = header.join(",") + "\n";
     for m in metrics {
-        csv.push_str(&format!(
-            "{},{},{},{},{},{},{},{},{},{},{}\n",
-            m.epoch,
-            m.train_person_m,
-            m.train_joint_m,
-            m.held_out_person_m,
-            m.held_out_joint_m,
-            m.peak_person_m,
-            m.peak_joint_m,
-            mm(m.held_out_mpjpe_mm),
-            mm(m.peak_mpjpe_mm),
-            mm(m.dlt_mpjpe_mm),
-            m.wall_time_s
-        ));
+        let values: Vec<String> = m.columns().into_iter().map(|(_, value)| value).collect();
+        csv.push_str(&values.join(","));
+        csv.push('\n');
     }
     write_atomically(&out.join("metrics.csv"), csv.as_bytes())
 }

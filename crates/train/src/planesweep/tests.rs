@@ -100,6 +100,13 @@ fn a_run_is_deterministic_and_continues_bit_for_bit() {
     sweep_net::read(&root.join("whole/model.json")).unwrap();
     let csv = std::fs::read_to_string(root.join("split/metrics.csv")).unwrap();
     assert_eq!(csv.lines().count(), 3, "{csv}");
+    // The columns are the committed run's, each row holds all of them.
+    let committed = include_str!("../../../../results/planesweep/metrics.csv");
+    assert_eq!(csv.lines().next(), committed.lines().next());
+    assert!(
+        csv.lines().all(|line| line.split(',').count() == 11),
+        "{csv}"
+    );
     assert!(root.join("split/curves.png").exists() && root.join("split/curves.svg").exists());
     // Another config does not continue this run.
     let other = PlanesweepConfig {
