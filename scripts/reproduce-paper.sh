@@ -7,20 +7,21 @@
 # scripts/table1.py's bootstrap intervals and the learning curves over seeds.
 #
 # It then evaluates, each into results/SECTION/: Figure 4 (figure4), the per-scene tables
-# (scenes), the WDL ablation (wdl_ablation), RANSAC (ransac) and the safety and robustness
-# table (robustness), and refreshes results/README.md and docs/paper-comparison.md.
+# (scenes), the WDL ablation (wdl_ablation), RANSAC (ransac), the safety and robustness
+# table (robustness) and the large-teams comparison of exact and sampled CTCR at 8 cameras
+# (large_teams), and refreshes results/README.md and docs/paper-comparison.md.
 #
 # Usage: [ACTIVEPOSE_BIN=path] scripts/reproduce-paper.sh [--skip-training] [--sections LIST]
 #   --skip-training: evaluate what is already in results/train/ (runs not there are left out
 #   of the tables, and the tables say which).
 #   --sections LIST: only these evaluations, comma-separated (default: table1, figure4,
-#   scenes, wdl_ablation, ransac, robustness).
+#   scenes, wdl_ablation, ransac, robustness, large_teams).
 # About 25-45 minutes per 700k-step run on 2 cores (results/train/*/README.md gives each
 # run's time); the evaluations take about 20 minutes in all.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-usage="usage: scripts/reproduce-paper.sh [--skip-training] [--sections table1,figure4,scenes,wdl_ablation,ransac,robustness]"
-ALL_SECTIONS="table1,figure4,scenes,wdl_ablation,ransac,robustness"
+usage="usage: scripts/reproduce-paper.sh [--skip-training] [--sections table1,figure4,scenes,wdl_ablation,ransac,robustness,large_teams]"
+ALL_SECTIONS="table1,figure4,scenes,wdl_ablation,ransac,robustness,large_teams"
 skip_training=false sections="$ALL_SECTIONS"
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -55,6 +56,12 @@ ABLATION=(
   "CTCR + WDL (ours)|ctcr_wdl_2cams|0 1 2"
 )
 RANSAC_RUN=ctcr_wdl_ransac_3cams
+# Large teams: ours at 8 cameras trained on exact CTCR and on the stratified estimator at its
+# 16-camera budget (legend name|config; seed 0, 300k env steps each).
+LARGE_TEAMS=(
+  "Ours, exact CTCR|ctcr_wdl_8cams_exact"
+  "Ours, stratified CTCR|ctcr_wdl_8cams_stratified"
+)
 
 source scripts/lib/activepose-bin.sh  # ACTIVEPOSE_BIN, or this checkout's release build
 # The runs and sweeps below use the same binary.
@@ -83,6 +90,7 @@ if ! $skip_training; then
     done
   done
   scripts/run-training.sh "$RANSAC_RUN"
+  for entry in "${LARGE_TEAMS[@]}"; do scripts/run-training.sh "$(entry_config "$entry")"; done
   scripts/train-planesweep.sh
 fi
 # PlaneSweepPose, the learned fixed-camera baseline (trained in Blank: results/planesweep), in
@@ -429,6 +437,88 @@ done
     name="${setting%%=*}"
     echo "[$name]($name/eval/behaviour_min_camera_human_distance_m.png)"
   done
+} > "$out/README.md"
+echo "wrote $out/README.md"
+}
+
+# Large teams: does ours trained on sampled CTCR (the stratified estimator at the budget it
+# is given at 16 cameras) fly as well as ours trained on the exact value? Both at 8 cameras,
+# against the scripted formations and the 8- and 16-camera fixed topologies, Blank, 1..6
+# people. A learned policy flies only its own team size (8 cameras: the ring and octagon8).
+section_large_teams() {
+out=results/large_teams
+mkdir -p "$out"
+local large_methods=() large_runs=() curves=() name config dir
+for entry in "${LARGE_TEAMS[@]}"; do
+  name="$(entry_name "$entry")" config="$(entry_config "$entry")" dir="$(run_dir "$(entry_config "$entry")" 0)"
+  if finished "$dir"; then
+    large_methods+=("{ learned_per_team = { name = \"$name\", checkpoints = [{ cameras = 8, checkpoint = \"$dir/checkpoint\" }] } }")
+    large_runs+=("$dir")
+    curves+=(--method "$name=$dir")
+  fi
+done
+if [ ${#large_runs[@]} -lt 2 ]; then
+  echo "# Large teams: both 8-camera runs must be finished first (scripts/run-training.sh ${LARGE_TEAMS[*]##*|})." > "$out/README.md"
+  echo "wrote $out/README.md"
+  return
+fi
+write_sweep "$out" "# Large teams (written by scripts/reproduce-paper.sh): Blank, 8 cameras on the ring and the
+# 8- and 16-camera fixed topologies, 1..6 people, 10 episodes of 500 steps each from seed 0;
+# learned policies act greedily." \
+  '"fixed"' '"fixed_ransac"' '"rule_based"' "$tuned" "${large_methods[@]}" <<'TOML'
+scenes = ["blank"]
+cameras = [8]
+topologies = ["octagon8", "double_octagon16", "two_octagons16", "high_outer_ring16"]
+humans = [1, 2, 3, 4, 5, 6]
+episodes = 10
+steps = 500
+seed = 0
+TOML
+run_eval "$out/eval.toml" "$out/eval"
+local ours_large="$(entry_name "${LARGE_TEAMS[0]}"), 8 cameras"
+python3 scripts/table1.py "$out/eval" "$ours_large" --by-team > /dev/null
+"$bin" curves "${curves[@]}" --out "$out" --figure learning_curves > /dev/null
+{
+  echo "# Large teams: exact against sampled CTCR at 8 cameras"
+  echo
+  echo "Made by \`scripts/reproduce-paper.sh --sections large_teams\`: \`activepose eval --config $out/eval.toml --out $out/eval\`,"
+  echo "then \`scripts/table1.py $out/eval \"$ours_large\" --by-team\`, \`activepose curves\` and"
+  echo "\`scripts/compare-curves.py\` over the two runs' metrics."
+  echo "The runs (\`${large_runs[*]}\`) share training seed 0 and 300k env steps (their READMEs give the"
+  echo "steps and wall time); one seed each, so the intervals below resample evaluation episodes only"
+  echo "and say nothing of the spread between training seeds. \`<method>, 8 cameras\` starts on the ring"
+  echo "of 8 (the teams of more than 5 start evenly on a ring), \`<method>, octagon8\` in that topology;"
+  echo "the learned policies fly 8 cameras only."
+  echo
+  cat "$out/eval/table1_by_team.md"
+  echo
+  echo "## The runs"
+  echo
+  echo "| run | env steps | iterations | training time (min) | threads | machine | last 10 iterations: MPJPE (mm), success |"
+  echo "|---|---:|---:|---:|---:|---|---|"
+  for dir in "${large_runs[@]}"; do
+    python3 - "$dir" <<'PY'
+import json, pathlib, sys
+run = pathlib.Path(sys.argv[1])
+s = json.loads((run / "summary.json").read_text())
+row = [f"[{run.name}](../train/{run.name}/README.md)", f"{s['env_steps']:,}", str(s["iterations"]),
+       f"{s['total_train_time_s'] / 60:.1f}", str(s["threads"]), s["machine"],
+       f"{s['final_mpjpe_mm']:.1f}, {s['final_success_rate']:.3f}"]
+print("| " + " | ".join(row) + " |")
+PY
+  done
+  echo
+  echo "## Learning curves"
+  echo
+  echo "![Learning curves of the two runs](learning_curves.png)"
+  echo
+  echo "Block means of 50 iterations (\`scripts/compare-curves.py --block 50\`):"
+  echo
+  python3 scripts/compare-curves.py --block 50 $(for entry in "${LARGE_TEAMS[@]}"; do echo "$(entry_config "$entry")=$(run_dir "$(entry_config "$entry")" 0)"; done)
+  echo
+  echo "## Every setting"
+  echo
+  cat "$out/eval/summary.md"
 } > "$out/README.md"
 echo "wrote $out/README.md"
 }

@@ -38,6 +38,7 @@ def paper_sweeps():
         ("wdl_ablation", "WDL ablation"),
         ("ransac", "RANSAC"),
         ("robustness", "Robustness"),
+        ("large_teams", "Large teams (exact against sampled CTCR, 8 cameras)"),
     ]:
         folder = RESULTS / section
         for config in sorted(folder.glob("**/eval*.toml")):

@@ -3,7 +3,7 @@
 (Blank, mean over the people counts), learned methods over their training seeds, with a 95 %
 confidence interval of each method's difference to ours.
 
-Usage: scripts/table1.py EVAL_DIR OURS [--resamples N] [--scene NAME] [--cameras N]
+Usage: scripts/table1.py EVAL_DIR OURS [--resamples N] [--scene NAME] [--cameras N] [--by-team]
 
 EVAL_DIR holds an `activepose eval` sweep's episodes.csv in which a learned method's policies
 are named `<method> seed <K>` (one per training seed) and scripted methods by their own names.
@@ -20,7 +20,10 @@ so a negative MPJPE difference favours the method over ours.
 
 --scene NAME keeps that scene's episodes only (default: the sweep holds one scene, Blank, as
 Table 1's does) and names the files table1_NAME.md and .csv; --cameras N keeps the teams of N
-cameras only (Figure 4's sweep holds several) and adds `_Ncams` to the names.
+cameras only (Figure 4's sweep holds several) and adds `_Ncams` to the names. --by-team makes
+each method on each team its own row, `<method>, <N> cameras` for a formation of N and
+`<method>, <topology>` for a fixed topology (the large-teams sweep mixes both; OURS is then
+named with its team), and adds `_by_team` to the names.
 
 Writes EVAL_DIR/table1.md and EVAL_DIR/table1.csv.
 """
@@ -39,9 +42,14 @@ METRICS = [
 SEEDED = re.compile(r"^(?P<method>.+) seed (?P<seed>\d+)$")
 
 
-def load(eval_dir, scene=None, cameras=None):
+def team_row_name(method, team):
+    """`<method>, <N> cameras` for a formation of N, `<method>, <topology>` otherwise."""
+    return f"{method}, {team} cameras" if team.isdigit() else f"{method}, {team}"
+
+
+def load(eval_dir, scene=None, cameras=None, by_team=False):
     """method -> seed -> people count -> [episode rows] (of `scene` and teams of `cameras`
-    only, when given)."""
+    only, when given; with `by_team`, each method's team is part of its name)."""
     methods = defaultdict(lambda: defaultdict(lambda: defaultdict(list)))
     order = []
     for row in csv.DictReader(open(f"{eval_dir}/episodes.csv")):
@@ -52,6 +60,8 @@ def load(eval_dir, scene=None, cameras=None):
         name = row["method"]
         match = SEEDED.match(name)
         method, seed = (match["method"], int(match["seed"])) if match else (name, None)
+        if by_team:
+            method = team_row_name(method, row["team"])
         if method not in order:
             order.append(method)
         methods[method][seed][int(row["humans"])].append(row)
@@ -108,13 +118,20 @@ def main():
         i = args.index("--cameras")
         cameras = int(args[i + 1])
         del args[i : i + 2]
+    by_team = "--by-team" in args
+    if by_team:
+        args.remove("--by-team")
     if len(args) != 2:
         sys.exit(__doc__)
     eval_dir, ours = args
-    methods, order = load(eval_dir, scene, cameras)
+    methods, order = load(eval_dir, scene, cameras, by_team)
     if not order:
         sys.exit(f"{eval_dir}/episodes.csv has no episode of scene `{scene}` with {cameras} cameras")
-    name = ("table1" if scene is None else f"table1_{scene}") + ("" if cameras is None else f"_{cameras}cams")
+    name = (
+        ("table1" if scene is None else f"table1_{scene}")
+        + ("" if cameras is None else f"_{cameras}cams")
+        + ("_by_team" if by_team else "")
+    )
     if ours not in methods:
         sys.exit(f"{eval_dir}/episodes.csv has no method `{ours}` (methods: {', '.join(order)})")
     rng = random.Random(20261221)

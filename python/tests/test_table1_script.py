@@ -5,20 +5,22 @@ import subprocess
 import sys
 
 SCRIPT = pathlib.Path(__file__).resolve().parents[2] / "scripts" / "table1.py"
-FIELDS = ["method", "humans", "seed", "mpjpe_mm", "success_rate_200mm", "pck3d_150mm"]
+FIELDS = ["method", "team", "humans", "seed", "mpjpe_mm", "success_rate_200mm", "pck3d_150mm"]
 
 
-def write_sweep(path, methods):
-    """methods: name -> function (humans, episode) -> MPJPE."""
+def write_sweep(path, methods, teams=("3",)):
+    """methods: name -> function (humans, episode) -> MPJPE, or (humans, episode, team) ->
+    MPJPE when several teams are given."""
     with open(path / "episodes.csv", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=FIELDS)
         w.writeheader()
         for name, mpjpe in methods.items():
-            for humans in (1, 2):
-                for episode in range(6):
-                    value = mpjpe(humans, episode)
-                    w.writerow({"method": name, "humans": humans, "seed": episode, "mpjpe_mm": value,
-                                "success_rate_200mm": 0.5, "pck3d_150mm": 0.5})
+            for team in teams:
+                for humans in (1, 2):
+                    for episode in range(6):
+                        value = mpjpe(humans, episode) if len(teams) == 1 else mpjpe(humans, episode, team)
+                        w.writerow({"method": name, "team": team, "humans": humans, "seed": episode,
+                                    "mpjpe_mm": value, "success_rate_200mm": 0.5, "pck3d_150mm": 0.5})
 
 
 def run(path):
@@ -103,3 +105,22 @@ def test_a_team_size_keeps_its_episodes_only(tmp_path):
     assert abs(float(table["Ours"]["mpjpe_mm_mean"]) - 41.5) < 1e-9
     assert abs(float(table["Fixed"]["mpjpe_mm_diff_lo"]) - 40.0) < 1e-9
     assert (tmp_path / "table1_5cams.md").read_text().startswith("Blank, 5 cameras, mean over")
+
+
+def test_by_team_gives_each_method_and_team_its_own_row(tmp_path):
+    # Fixed is 100 mm on the 8-camera formation and 50 mm on a 16-camera topology; ours flies
+    # only 8 cameras (its rows on the topology would be another policy's).
+    write_sweep(tmp_path, {
+        "Fixed": lambda h, e, team: 100.0 if team == "8" else 50.0,
+        "Ours": lambda h, e, team: 80.0 + (e % 2),
+    }, teams=("8", "double_octagon16"))
+    out = subprocess.run([sys.executable, str(SCRIPT), str(tmp_path), "Ours, 8 cameras", "--by-team",
+                          "--resamples", "200"], capture_output=True, text=True, check=True)
+    rows = {r["method"]: r for r in csv.DictReader(open(tmp_path / "table1_by_team.csv"))}
+    assert set(rows) == {"Fixed, 8 cameras", "Fixed, double_octagon16", "Ours, 8 cameras",
+                         "Ours, double_octagon16"}
+    assert abs(float(rows["Fixed, 8 cameras"]["mpjpe_mm_mean"]) - 100.0) < 1e-9
+    assert abs(float(rows["Fixed, double_octagon16"]["mpjpe_mm_mean"]) - 50.0) < 1e-9
+    # The 16-camera topology is about 30.5 mm better than ours: its interval is negative.
+    assert float(rows["Fixed, double_octagon16"]["mpjpe_mm_diff_hi"]) < 0
+    assert "| Fixed, double_octagon16 | - | 12 |" in out.stdout
