@@ -21,9 +21,15 @@ pub fn config<T, E: Display>(
 ) -> anyhow::Result<T> {
     let name = path.display().to_string();
     let text = activepose_formats::read_text(path)?;
-    Ok(parse(&text, &name).map_err(|e| InputError {
-        location: name.clone(),
-        message: e.to_string(),
+    Ok(parse(&text, &name).map_err(|e| {
+        // Most parsers name the file themselves: it is said once.
+        let message = e.to_string();
+        InputError {
+            message: message
+                .strip_prefix(&format!("{name}: "))
+                .map_or_else(|| message.clone(), str::to_owned),
+            location: name.clone(),
+        }
     })?)
 }
 

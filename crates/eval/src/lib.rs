@@ -514,6 +514,11 @@ mod tests {
             teams,
             vec![("two_rings6".to_string(), 6), ("octagon8".to_string(), 8)]
         );
+        let console = console_table(&summarize(&rows), &config);
+        assert!(
+            console.contains("blank, octagon8 (8 cameras), mean over [2] people:"),
+            "{console}"
+        );
         let parsed =
             EvalConfig::from_toml("cameras = []\ntopologies = [\"three_rings24\"]", "t.toml")
                 .unwrap();
@@ -576,6 +581,13 @@ mod tests {
         let summary = summarize(&rows);
         let md = summary_markdown(&summary, &pooled_behaviour(&rows), &config);
         assert!(md.contains("| Fixed | Rule-based | Per team |"), "{md}");
+        // The console table leaves the per-team method out under the size it cannot fly.
+        let console = console_table(&summary, &config);
+        let four = console.split("4 cameras").nth(1).unwrap();
+        assert!(
+            !four.contains("Per team") && console.matches("Per team").count() == 2,
+            "{console}"
+        );
         let text = r#"methods = [{ learned_per_team = { name = "Ours", checkpoints = [{ cameras = 2, checkpoint = "a" }, { cameras = 3, checkpoint = "b" }] } }]"#;
         let parsed = EvalConfig::from_toml(text, "p.toml").unwrap();
         assert_eq!(parsed.methods[0].name(), "Ours");

@@ -296,7 +296,8 @@ pub fn summary_markdown(
 }
 
 /// Per scene and team, each method's MPJPE and success rate, each the mean over the sweep's
-/// crowd sizes of the per-setting means (the full tables are in summary.md).
+/// crowd sizes of the per-setting means (the full tables are in summary.md). A method that
+/// does not run on a team (a learned one made for other sizes) has no line under it.
 pub fn console_table(summary: &[SummaryRow], config: &EvalConfig) -> String {
     let mut out = String::new();
     let mut scenes: Vec<&str> = summary.iter().map(|s| s.scene.as_str()).collect();
@@ -311,8 +312,8 @@ pub fn console_table(summary: &[SummaryRow], config: &EvalConfig) -> String {
     for scene in scenes {
         for team in config.teams() {
             out.push_str(&format!(
-                "{scene}, {} cameras, mean over {:?} people:\n  {:<width$}  MPJPE (mm)  success (200 mm)\n",
-                team.label(),
+                "{scene}, {}, mean over {:?} people:\n  {:<width$}  MPJPE (mm)  success (200 mm)\n",
+                team.title(),
                 config.humans,
                 "method"
             ));
@@ -321,6 +322,9 @@ pub fn console_table(summary: &[SummaryRow], config: &EvalConfig) -> String {
                     .iter()
                     .filter(|s| s.scene == scene && s.team == team && s.method == *method)
                     .collect();
+                if rows.is_empty() {
+                    continue;
+                }
                 let mean = |f: fn(&SummaryRow) -> f64| {
                     let v: Vec<f64> = rows
                         .iter()

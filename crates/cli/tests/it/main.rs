@@ -223,6 +223,20 @@ fn bad_input_names_the_field_and_exits_2() {
         .contains("gm_scale_mm")
     );
     refused(&["synth", "--cameras", "1"]);
+
+    // A bad config is named once, with its field.
+    let config = dir.join("bad_eval.toml");
+    std::fs::write(&config, "episodes = 0\n").unwrap();
+    let out = dir.join("bad_eval");
+    let message = refused(&[
+        "eval",
+        "--config",
+        config.to_str().unwrap(),
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(message.matches("bad_eval.toml").count(), 1, "{message}");
+    assert!(message.contains("episodes"), "{message}");
 }
 
 #[test]
