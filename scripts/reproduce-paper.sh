@@ -486,9 +486,9 @@ python3 scripts/table1.py "$out/eval" "$ours_large" --by-team > /dev/null
   echo "\`scripts/compare-curves.py\` over the two runs' metrics."
   echo "The runs (\`${large_runs[*]}\`) share training seed 0 and 300k env steps (their READMEs give the"
   echo "steps and wall time); one seed each, so the intervals below resample evaluation episodes only"
-  echo "and say nothing of the spread between training seeds. \`<method>, 8 cameras\` starts on the ring"
-  echo "of 8 (the teams of more than 5 start evenly on a ring), \`<method>, octagon8\` in that topology;"
-  echo "the learned policies fly 8 cameras only."
+  echo "and say nothing of the spread between training seeds. \`<method>, 8 cameras\` starts on the world's"
+  echo "ring of 8 (5 m from the centre, 3 m high, pitch -35 deg: octagon8's ring), \`<method>, <topology>\`"
+  echo "in that topology; the learned policies fly 8 cameras only."
   echo
   cat "$out/eval/table1_by_team.md"
   echo
