@@ -94,33 +94,89 @@ pub fn summarize(rows: &[EpisodeRow]) -> Vec<SummaryRow> {
     .collect()
 }
 
+/// A CSV column: its name in the header, and how one row's cell is written.
+type Column<T> = (&'static str, fn(&T) -> String);
+
+/// `episodes.csv`'s columns before the behaviour means, each defined here once.
+const EPISODE_COLUMNS: [Column<EpisodeRow>; 13] = [
+    ("method", |r| r.method.name().to_owned()),
+    ("scene", |r| r.scene.clone()),
+    ("team", |r| r.team.label()),
+    ("cameras", |r| r.cameras.to_string()),
+    ("humans", |r| r.humans.to_string()),
+    ("seed", |r| r.seed.to_string()),
+    ("steps", |r| r.score.steps.to_string()),
+    ("mpjpe_mm", |r| format!("{:.3}", r.score.mpjpe_mm)),
+    ("success_rate_200mm", |r| {
+        format!("{:.4}", r.score.success_rate_200mm)
+    }),
+    ("pck3d_150mm", |r| format!("{:.4}", r.score.pck3d_150mm)),
+    ("lost_joint_ratio", |r| {
+        format!("{:.4}", r.score.lost_joint_ratio)
+    }),
+    ("min_camera_human_distance_m", |r| {
+        format!("{:.3}", r.score.min_camera_human_distance_m)
+    }),
+    ("team_reward_mean", |r| {
+        format!("{:.5}", r.score.team_reward_mean)
+    }),
+];
+
+/// `summary.csv`'s columns, each defined here once.
+const SUMMARY_COLUMNS: [Column<SummaryRow>; 15] = [
+    ("method", |s| s.method.name().to_owned()),
+    ("scene", |s| s.scene.clone()),
+    ("team", |s| s.team.label()),
+    ("cameras", |s| s.team.cameras().to_string()),
+    ("humans", |s| s.humans.to_string()),
+    ("episodes", |s| s.episodes.to_string()),
+    ("mpjpe_episodes", |s| s.mpjpe_episodes.to_string()),
+    ("mpjpe_mm_mean", |s| format!("{:.3}", s.mpjpe_mm.0)),
+    ("mpjpe_mm_std", |s| format!("{:.3}", s.mpjpe_mm.1)),
+    ("success_rate_mean", |s| {
+        format!("{:.4}", s.success_rate_200mm.0)
+    }),
+    ("success_rate_std", |s| {
+        format!("{:.4}", s.success_rate_200mm.1)
+    }),
+    ("pck3d_150mm_mean", |s| format!("{:.4}", s.pck3d_150mm.0)),
+    ("pck3d_150mm_std", |s| format!("{:.4}", s.pck3d_150mm.1)),
+    ("lost_joint_ratio_mean", |s| {
+        format!("{:.4}", s.lost_joint_ratio.0)
+    }),
+    ("lost_joint_ratio_std", |s| {
+        format!("{:.4}", s.lost_joint_ratio.1)
+    }),
+];
+
+/// The header names of `columns`, comma-separated.
+fn csv_header<T>(columns: &[Column<T>]) -> String {
+    columns
+        .iter()
+        .map(|(name, _)| *name)
+        .collect::<Vec<_>>()
+        .join(",")
+}
+
+/// One row's cells of `columns`, comma-separated.
+fn csv_cells<T>(columns: &[Column<T>], row: &T) -> String {
+    columns
+        .iter()
+        .map(|(_, cell)| cell(row))
+        .collect::<Vec<_>>()
+        .join(",")
+}
+
 /// `episodes.csv`: one row per episode, every setting and metric, and the episode means of
 /// the behaviour statistics.
 pub fn episodes_csv(rows: &[EpisodeRow]) -> String {
-    let mut out = String::from(
-        "method,scene,team,cameras,humans,seed,steps,mpjpe_mm,success_rate_200mm,pck3d_150mm,lost_joint_ratio,min_camera_human_distance_m,team_reward_mean",
-    );
+    let mut out = csv_header(&EPISODE_COLUMNS);
     for b in Behaviour::ALL {
         out.push_str(&format!(",mean_{}", b.key()));
     }
     out.push('\n');
     for r in rows {
-        out.push_str(&format!(
-            "{},{},{},{},{},{},{},{:.3},{:.4},{:.4},{:.4},{:.3},{:.5}",
-            r.method.name(),
-            r.scene,
-            r.team.label(),
-            r.cameras,
-            r.humans,
-            r.seed,
-            r.score.steps,
-            r.score.mpjpe_mm,
-            r.score.success_rate_200mm,
-            r.score.pck3d_150mm,
-            r.score.lost_joint_ratio,
-            r.score.min_camera_human_distance_m,
-            r.score.team_reward_mean
-        ));
+        out.push_str(&csv_cells(&EPISODE_COLUMNS, r));
         for b in Behaviour::ALL {
             out.push_str(&format!(",{:.3}", r.behaviour_mean(b)));
         }
@@ -131,28 +187,10 @@ pub fn episodes_csv(rows: &[EpisodeRow]) -> String {
 
 /// `summary.csv`: mean and standard deviation per setting.
 pub fn summary_csv(summary: &[SummaryRow]) -> String {
-    let mut out = String::from(
-        "method,scene,team,cameras,humans,episodes,mpjpe_episodes,mpjpe_mm_mean,mpjpe_mm_std,success_rate_mean,success_rate_std,pck3d_150mm_mean,pck3d_150mm_std,lost_joint_ratio_mean,lost_joint_ratio_std\n",
-    );
+    let mut out = csv_header(&SUMMARY_COLUMNS) + "\n";
     for s in summary {
-        out.push_str(&format!(
-            "{},{},{},{},{},{},{},{:.3},{:.3},{:.4},{:.4},{:.4},{:.4},{:.4},{:.4}\n",
-            s.method.name(),
-            s.scene,
-            s.team.label(),
-            s.team.cameras(),
-            s.humans,
-            s.episodes,
-            s.mpjpe_episodes,
-            s.mpjpe_mm.0,
-            s.mpjpe_mm.1,
-            s.success_rate_200mm.0,
-            s.success_rate_200mm.1,
-            s.pck3d_150mm.0,
-            s.pck3d_150mm.1,
-            s.lost_joint_ratio.0,
-            s.lost_joint_ratio.1
-        ));
+        out.push_str(&csv_cells(&SUMMARY_COLUMNS, s));
+        out.push('\n');
     }
     out
 }
