@@ -57,10 +57,10 @@ ABLATION=(
 )
 RANSAC_RUN=ctcr_wdl_ransac_3cams
 # Large teams: ours at 8 cameras trained on exact CTCR and on the stratified estimator at its
-# 16-camera budget (legend name|config; seed 0, 300k env steps each).
+# 16-camera budget (legend name|config|training seeds; 300k env steps each).
 LARGE_TEAMS=(
-  "Ours (exact CTCR)|ctcr_wdl_8cams_exact"
-  "Ours (stratified CTCR)|ctcr_wdl_8cams_stratified"
+  "Ours (exact CTCR)|ctcr_wdl_8cams_exact|0 1"
+  "Ours (stratified CTCR)|ctcr_wdl_8cams_stratified|0 1"
 )
 
 source scripts/lib/activepose-bin.sh  # ACTIVEPOSE_BIN, or this checkout's release build
@@ -90,7 +90,12 @@ if ! $skip_training; then
     done
   done
   scripts/run-training.sh "$RANSAC_RUN"
-  for entry in "${LARGE_TEAMS[@]}"; do scripts/run-training.sh "$(entry_config "$entry")"; done
+  for entry in "${LARGE_TEAMS[@]}"; do
+    config="$(entry_config "$entry")"
+    for seed in $(entry_seeds "$entry"); do
+      if [ "$seed" = 0 ]; then scripts/run-training.sh "$config"; else scripts/run-training.sh "$config" --seed "$seed"; fi
+    done
+  done
   scripts/train-planesweep.sh
 fi
 # PlaneSweepPose, the learned fixed-camera baseline (trained in Blank: results/planesweep), in
@@ -448,17 +453,26 @@ echo "wrote $out/README.md"
 section_large_teams() {
 out=results/large_teams
 mkdir -p "$out"
-local large_methods=() large_runs=() curves=() name config dir
+local large_methods=() large_runs=() curves=() compare=() name config dir seed runs methods_done=0
 for entry in "${LARGE_TEAMS[@]}"; do
-  name="$(entry_name "$entry")" config="$(entry_config "$entry")" dir="$(run_dir "$(entry_config "$entry")" 0)"
-  if finished "$dir"; then
-    large_methods+=("{ learned_per_team = { name = \"$name\", checkpoints = [{ cameras = 8, checkpoint = \"$dir/checkpoint\" }] } }")
-    large_runs+=("$dir")
-    curves+=(--method "$name=$dir")
+  name="$(entry_name "$entry")" config="$(entry_config "$entry")" runs=()
+  for seed in $(entry_seeds "$entry"); do
+    dir="$(run_dir "$config" "$seed")"
+    if finished "$dir"; then
+      # "<name> seed K": scripts/table1.py pools a method's seeds.
+      large_methods+=("{ learned_per_team = { name = \"$name seed $seed\", checkpoints = [{ cameras = 8, checkpoint = \"$dir/checkpoint\" }] } }")
+      large_runs+=("$dir")
+      runs+=("$dir")
+      compare+=("${dir#results/train/}=$dir")
+    fi
+  done
+  if [ ${#runs[@]} -gt 0 ]; then
+    curves+=(--method "$name=$(IFS=,; echo "${runs[*]}")")
+    methods_done=$((methods_done + 1))
   fi
 done
-if [ ${#large_runs[@]} -lt 2 ]; then
-  echo "# Large teams: both 8-camera runs must be finished first (scripts/run-training.sh ${LARGE_TEAMS[*]##*|})." > "$out/README.md"
+if [ "$methods_done" -lt 2 ]; then
+  echo "# Large teams: a finished run of each 8-camera config is needed first (scripts/run-training.sh ctcr_wdl_8cams_exact, ctcr_wdl_8cams_stratified)." > "$out/README.md"
   echo "wrote $out/README.md"
   return
 fi
@@ -484,9 +498,10 @@ python3 scripts/table1.py "$out/eval" "$ours_large" --by-team > /dev/null
   echo "Made by \`scripts/reproduce-paper.sh --sections large_teams\`: \`activepose eval --config $out/eval.toml --out $out/eval\`,"
   echo "then \`scripts/table1.py $out/eval \"$ours_large\" --by-team\`, \`activepose curves\` and"
   echo "\`scripts/compare-curves.py\` over the two runs' metrics."
-  echo "The runs (\`${large_runs[*]}\`) share training seed 0 and 300k env steps (their READMEs give the"
-  echo "steps and wall time); one seed each, so the intervals below resample evaluation episodes only"
-  echo "and say nothing of the spread between training seeds. \`<method>, 8 cameras\` starts on the world's"
+  echo "The runs (\`${large_runs[*]}\`, the table below) are 300k env steps each, the two configs at the"
+  echo "same training seeds; a learned method's value is the mean over its seeds, and its interval"
+  echo "resamples seeds and evaluation episodes (with one seed, episodes only: it then says nothing"
+  echo "of the spread between training seeds). \`<method>, 8 cameras\` starts on the world's"
   echo "ring of 8 (5 m from the centre, 3 m high, pitch -35 deg: octagon8's ring), \`<method>, <topology>\`"
   echo "in that topology; the learned policies fly 8 cameras only."
   echo
@@ -514,7 +529,7 @@ PY
   echo
   echo "Block means of 50 iterations (\`scripts/compare-curves.py --block 50\`):"
   echo
-  python3 scripts/compare-curves.py --block 50 $(for entry in "${LARGE_TEAMS[@]}"; do echo "$(entry_config "$entry")=$(run_dir "$(entry_config "$entry")" 0)"; done)
+  python3 scripts/compare-curves.py --block 50 "${compare[@]}"
   echo
   echo "## Every setting"
   echo
