@@ -497,7 +497,7 @@ python3 scripts/table1.py "$out/eval" "$ours_large" --by-team > /dev/null
   echo
   echo "Made by \`scripts/reproduce-paper.sh --sections large_teams\`: \`activepose eval --config $out/eval.toml --out $out/eval\`,"
   echo "then \`scripts/table1.py $out/eval \"$ours_large\" --by-team\`, \`activepose curves\` and"
-  echo "\`scripts/compare-curves.py\` over the two runs' metrics."
+  echo "\`scripts/compare-curves.py\` over the runs' metrics."
   echo "The runs (\`${large_runs[*]}\`, the table below) are 300k env steps each, the two configs at the"
   echo "same training seeds; a learned method's value is the mean over its seeds, and its interval"
   echo "resamples seeds and evaluation episodes (with one seed, episodes only: it then says nothing"
