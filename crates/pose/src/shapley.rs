@@ -460,6 +460,9 @@ pub enum ShapleyMethod {
     /// [`stratified::stratified_shapley`]: the small coalitions exactly, the rest sampled,
     /// made efficient (for large teams).
     Stratified(stratified::StratifiedConfig),
+    /// [`kernel::kernel_shapley`]: KernelSHAP with paired sampling, the small and large
+    /// coalitions enumerated (compared in `activepose bench ctcr`).
+    Kernel(kernel::KernelConfig),
     /// Exact up to `max_exact_players` players (at most [`EXACT_LIMIT`]), sampled beyond.
     /// **Default**: exact up to 12.
     Auto {
@@ -493,6 +496,10 @@ impl ShapleyMethod {
                 seed: s.seed ^ mix,
                 ..s
             }),
+            Self::Kernel(s) => Self::Kernel(kernel::KernelConfig {
+                seed: s.seed ^ mix,
+                ..s
+            }),
             Self::Auto {
                 max_exact_players,
                 sampling,
@@ -520,6 +527,7 @@ pub fn shapley(
         ShapleyMethod::Exact => exact(game),
         ShapleyMethod::Sampled(config) => sampled_shapley(game, config),
         ShapleyMethod::Stratified(config) => stratified::stratified_shapley(game, config),
+        ShapleyMethod::Kernel(config) => kernel::kernel_shapley(game, config),
         ShapleyMethod::Auto {
             max_exact_players,
             sampling,
@@ -533,6 +541,7 @@ pub fn shapley(
     }
 }
 
+pub mod kernel;
 pub mod stratified;
 
 #[cfg(test)]

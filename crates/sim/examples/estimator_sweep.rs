@@ -11,7 +11,7 @@ use std::sync::Arc;
 use activepose_pose::ctcr::ctcr;
 use activepose_pose::shapley::ShapleyMethod;
 use activepose_sim::reward_bench::{
-    Estimator, GameSource, hybrid, measure, reference_ctcr, reward_games, stratified,
+    Estimator, GameSource, hybrid, kernel, measure, reference_ctcr, reward_games, stratified,
 };
 use activepose_sim::scene::Scene;
 
@@ -50,6 +50,13 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     hybrid(exact_below, orders, max_exact)
                 });
             }
+        }
+    }
+    // KernelSHAP with paired sampling (the matrix summed from the samples), every joint game
+    // estimated or those of at most 12 views exact.
+    for exact_views in [0, 12] {
+        for pairs in [64, 128, 256, 512] {
+            estimators.push(kernel(pairs, exact_views));
         }
     }
     let exact = Estimator {

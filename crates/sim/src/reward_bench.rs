@@ -16,6 +16,7 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use activepose_pose::ctcr::{TriangulationGame, ctcr};
+use activepose_pose::shapley::kernel::KernelConfig;
 use activepose_pose::shapley::stratified::StratifiedConfig;
 use activepose_pose::shapley::{CoalitionGame, SamplingConfig, ShapleyMethod};
 use rand::{RngExt, SeedableRng};
@@ -184,8 +185,8 @@ pub struct Estimator {
 
 /// The estimators `activepose bench ctcr` compares, each at several budgets: the permutation
 /// sampler, the stratified estimator (pairs and triples exact) with and without antithetic
-/// orders, and the hybrid: every joint game of at most [`HYBRID_EXACT_VIEWS`] views exact,
-/// the larger ones stratified with antithetic orders.
+/// orders, the hybrid: every joint game of at most [`HYBRID_EXACT_VIEWS`] views exact, the
+/// larger ones stratified with antithetic orders, and KernelSHAP with paired sampling.
 pub fn standard_estimators() -> Vec<Estimator> {
     let mut estimators = Vec::new();
     for orders in [1, 4, 16, 64] {
@@ -211,7 +212,36 @@ pub fn standard_estimators() -> Vec<Estimator> {
             estimators.push(hybrid(exact_below, orders, HYBRID_EXACT_VIEWS));
         }
     }
+    for pairs in [64, 128, 256, 512] {
+        estimators.push(kernel(pairs, 0));
+    }
     estimators
+}
+
+/// KernelSHAP with paired sampling, pairs and triples and their complements enumerated, the
+/// matrix summed from the samples (its lower-variance form), for the joint games of more than
+/// `exact_views` views; named by its settings.
+pub fn kernel(pairs: usize, exact_views: usize) -> Estimator {
+    let family = "kernel (pairs and triples enumerated, sampled matrix)".to_string();
+    let views = if exact_views > 0 {
+        format!(", joints of <= {exact_views} views exact")
+    } else {
+        String::new()
+    };
+    Estimator {
+        name: format!(
+            "kernel (pairs and triples enumerated, sampled matrix) x{pairs} pairs{views}"
+        ),
+        family: family + &views,
+        orders: pairs,
+        method: ShapleyMethod::Kernel(KernelConfig {
+            max_exact_players: exact_views,
+            exact_sizes: 3,
+            pairs,
+            sampled_matrix: true,
+            seed: 0,
+        }),
+    }
 }
 
 /// Joint games of at most this many views are exact in [`standard_estimators`]' hybrid

@@ -305,6 +305,10 @@ fn bench_ctcr_scores_every_estimator_against_the_exact_value_on_world_games() {
         assert!(estimator["us_per_step"].as_f64().unwrap() > 0.0);
     }
     assert!(error_of("permutation x64") < error_of("permutation x1"));
+    assert!(
+        error_of("kernel (pairs and triples enumerated, sampled matrix) x512 pairs")
+            < error_of("permutation x1")
+    );
     assert!(refused(&["bench", "ctcr", "--cameras", "40"]).contains("4..=32"));
 }
 

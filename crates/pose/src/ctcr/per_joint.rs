@@ -398,6 +398,7 @@ pub(super) fn per_joint_shapley(
         let exact = match method {
             ShapleyMethod::Exact => true,
             ShapleyMethod::Sampled(_) => false,
+            ShapleyMethod::Kernel(config) => joint_game.members.len() <= config.max_exact_players,
             ShapleyMethod::Stratified(config) => {
                 joint_game.members.len() <= config.max_exact_players
             }

@@ -210,12 +210,12 @@ impl ColexRanks {
 }
 
 /// `C(n, k)` as a float.
-fn binomial(n: usize, k: usize) -> f64 {
+pub(super) fn binomial(n: usize, k: usize) -> f64 {
     (0..k).fold(1.0, |c, j| c * (n - j) as f64 / (j + 1) as f64)
 }
 
 /// Every subset of `0..n` with `k` members, as bits, in increasing order (Gosper's hack).
-fn subsets_of_size(n: usize, k: usize) -> impl Iterator<Item = u64> {
+pub(super) fn subsets_of_size(n: usize, k: usize) -> impl Iterator<Item = u64> {
     let limit = if n >= 64 { u64::MAX } else { (1u64 << n) - 1 };
     let first = if k == 0 {
         Some(0)
