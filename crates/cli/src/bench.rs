@@ -407,9 +407,7 @@ fn shapley_method(text: &str) -> anyhow::Result<ShapleyMethod> {
     let method = toml::from_str::<Wrapper>(&format!("shapley = {text}"))
         .map_err(|e| anyhow::anyhow!("--shapley: {text} is not a CTCR method: {e}"))?
         .shapley;
-    if let ShapleyMethod::Stratified(config) = &method {
-        config.validate()?;
-    }
+    method.validate()?;
     Ok(method)
 }
 

@@ -483,6 +483,19 @@ impl Default for ShapleyMethod {
 }
 
 impl ShapleyMethod {
+    /// Checks the method's settings.
+    ///
+    /// # Errors
+    /// [`PoseError::InvalidConfig`] naming the first bad field of a stratified or KernelSHAP
+    /// config.
+    pub fn validate(&self) -> Result<(), PoseError> {
+        match self {
+            Self::Stratified(config) => config.validate(),
+            Self::Kernel(config) => config.validate(),
+            Self::Exact | Self::Sampled(_) | Self::Auto { .. } => Ok(()),
+        }
+    }
+
     /// The same method with every seed XOR-ed with `mix` (a fresh, independent stream of orders
     /// for each step or each joint game; [`ShapleyMethod::Exact`] is unchanged).
     pub fn reseeded(&self, mix: u64) -> Self {

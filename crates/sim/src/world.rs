@@ -211,6 +211,9 @@ impl WorldConfig {
         self.reward
             .validate()
             .map_err(|e| fail("reward", e.to_string(), "a valid reward config"))?;
+        self.shapley
+            .validate()
+            .map_err(|e| fail("shapley", e.to_string(), "a valid CTCR method"))?;
         Ok(())
     }
 }

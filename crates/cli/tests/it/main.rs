@@ -481,6 +481,9 @@ fn bench_sim_reports_steps_per_second() {
     ]);
     assert_ne!(out.status.code(), Some(0));
     assert!(String::from_utf8_lossy(&out.stderr).contains("orders"));
+    let out = activepose(&["bench", "sim", "--shapley", "{ kernel = { pairs = 0 } }"]);
+    assert_ne!(out.status.code(), Some(0));
+    assert!(String::from_utf8_lossy(&out.stderr).contains("kernel.pairs"));
     let out = activepose(&["bench", "sim", "--shapley", "\"guess\""]);
     assert!(String::from_utf8_lossy(&out.stderr).contains("--shapley"));
 }

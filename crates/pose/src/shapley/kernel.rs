@@ -55,25 +55,50 @@ impl Default for KernelConfig {
     }
 }
 
+impl KernelConfig {
+    /// Checks every field.
+    ///
+    /// # Errors
+    /// [`PoseError::InvalidConfig`] naming the first bad field.
+    pub fn validate(&self) -> Result<(), PoseError> {
+        if self.max_exact_players > super::EXACT_LIMIT {
+            return Err(PoseError::InvalidConfig {
+                field: "kernel.max_exact_players",
+                value: self.max_exact_players as f64,
+                allowed: "0..=24",
+            });
+        }
+        if self.exact_sizes > 6 {
+            return Err(PoseError::InvalidConfig {
+                field: "kernel.exact_sizes",
+                value: self.exact_sizes as f64,
+                allowed: "0..=6",
+            });
+        }
+        if self.pairs == 0 {
+            return Err(PoseError::InvalidConfig {
+                field: "kernel.pairs",
+                value: 0.0,
+                allowed: ">= 1",
+            });
+        }
+        Ok(())
+    }
+}
+
 /// KernelSHAP estimate of the Shapley values of `game` (see the module docs); exact when
 /// every size is enumerated (`n <= 2 exact_sizes + 1`).
 ///
 /// # Errors
-/// [`PoseError::InvalidConfig`] for `exact_sizes` beyond 6 or no pairs where sampling is
-/// needed, [`PoseError::TooMany`] beyond 63 players, [`PoseError::Unsupported`] when a
+/// [`PoseError::InvalidConfig`] for an invalid `config` ([`KernelConfig::validate`]),
+/// [`PoseError::TooMany`] beyond 63 players, [`PoseError::Unsupported`] when a
 /// sampled `A` is singular (too few pairs).
 pub fn kernel_shapley(
     game: &mut impl CoalitionGame,
     config: &KernelConfig,
 ) -> Result<ShapleyEstimate, PoseError> {
     let n = game.players();
-    if config.exact_sizes > 6 {
-        return Err(PoseError::InvalidConfig {
-            field: "kernel.exact_sizes",
-            value: config.exact_sizes as f64,
-            allowed: "0..=6",
-        });
-    }
+    config.validate()?;
     if n > 63 {
         return Err(PoseError::TooMany {
             what: "players for KernelSHAP",
@@ -135,13 +160,6 @@ pub fn kernel_shapley(
         .collect();
     let total: f64 = sizes.iter().map(|(_, c)| c).sum();
     if !sizes.is_empty() {
-        if config.pairs == 0 {
-            return Err(PoseError::InvalidConfig {
-                field: "kernel.pairs",
-                value: 0.0,
-                allowed: ">= 1 where sizes are sampled",
-            });
-        }
         let mut rng = ChaCha8Rng::seed_from_u64(config.seed);
         let weight = total / config.pairs as f64;
         let mut players: Vec<usize> = (0..n).collect();

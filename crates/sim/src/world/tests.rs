@@ -147,7 +147,7 @@ fn bad_actions_and_configs_are_errors() {
     let scene = Arc::new(Scene::builtin("blank").unwrap());
     assert!(
         World::new(
-            scene,
+            scene.clone(),
             WorldConfig {
                 humans: 8,
                 ..WorldConfig::default()
@@ -155,6 +155,20 @@ fn bad_actions_and_configs_are_errors() {
             0
         )
         .is_err()
+    );
+    // A CTCR estimator's bad setting is refused when the world is made, not at its first step.
+    let kernel = activepose_pose::shapley::kernel::KernelConfig {
+        pairs: 0,
+        ..Default::default()
+    };
+    let config = WorldConfig {
+        shapley: activepose_pose::shapley::ShapleyMethod::Kernel(kernel),
+        ..WorldConfig::default()
+    };
+    let error = World::new(scene, config, 0).err().unwrap().to_string();
+    assert!(
+        error.contains("shapley") && error.contains("kernel.pairs"),
+        "{error}"
     );
 }
 
