@@ -73,29 +73,29 @@ entry_seeds() { echo "${1##*|}"; }
 run_dir() { # CONFIG SEED -> results/train/ folder of that run
   if [ "$2" = 0 ]; then echo "results/train/$1"; else echo "results/train/$1-seed$2"; fi
 }
+train_seed() { # CONFIG SEED -> scripts/run-training.sh (seed 0 is the config's own)
+  if [ "$2" = 0 ]; then scripts/run-training.sh "$1"; else scripts/run-training.sh "$1" --seed "$2"; fi
+}
+train_entries() { # ENTRY... -> every seed of each entry, entry by entry
+  local entry config seed
+  for entry in "$@"; do
+    config="$(entry_config "$entry")"
+    for seed in $(entry_seeds "$entry"); do train_seed "$config" "$seed"; done
+  done
+}
 
 if ! $skip_training; then
   for seed in 0 1 2; do
     for entry in "${TABLE1[@]}"; do
       config="$(entry_config "$entry")"
       [[ " $(entry_seeds "$entry") " == *" $seed "* ]] || continue
-      if [ "$seed" = 0 ]; then scripts/run-training.sh "$config"; else scripts/run-training.sh "$config" --seed "$seed"; fi
+      train_seed "$config" "$seed"
     done
   done
   for config in "${TEAM_RUNS[@]}"; do scripts/run-training.sh "$config"; done
-  for entry in "${ABLATION[@]}"; do
-    config="$(entry_config "$entry")"
-    for seed in $(entry_seeds "$entry"); do
-      if [ "$seed" = 0 ]; then scripts/run-training.sh "$config"; else scripts/run-training.sh "$config" --seed "$seed"; fi
-    done
-  done
+  train_entries "${ABLATION[@]}"
   scripts/run-training.sh "$RANSAC_RUN"
-  for entry in "${LARGE_TEAMS[@]}"; do
-    config="$(entry_config "$entry")"
-    for seed in $(entry_seeds "$entry"); do
-      if [ "$seed" = 0 ]; then scripts/run-training.sh "$config"; else scripts/run-training.sh "$config" --seed "$seed"; fi
-    done
-  done
+  train_entries "${LARGE_TEAMS[@]}"
   scripts/train-planesweep.sh
 fi
 # PlaneSweepPose, the learned fixed-camera baseline (trained in Blank: results/planesweep), in

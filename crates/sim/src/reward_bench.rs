@@ -222,17 +222,15 @@ pub fn standard_estimators() -> Vec<Estimator> {
 /// matrix summed from the samples (its lower-variance form), for the joint games of more than
 /// `exact_views` views; named by its settings.
 pub fn kernel(pairs: usize, exact_views: usize) -> Estimator {
-    let family = "kernel (pairs and triples enumerated, sampled matrix)".to_string();
+    let base = "kernel (pairs and triples enumerated, sampled matrix)";
     let views = if exact_views > 0 {
         format!(", joints of <= {exact_views} views exact")
     } else {
         String::new()
     };
     Estimator {
-        name: format!(
-            "kernel (pairs and triples enumerated, sampled matrix) x{pairs} pairs{views}"
-        ),
-        family: family + &views,
+        name: format!("{base} x{pairs} pairs{views}"),
+        family: format!("{base}{views}"),
         orders: pairs,
         method: ShapleyMethod::Kernel(KernelConfig {
             max_exact_players: exact_views,

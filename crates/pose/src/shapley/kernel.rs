@@ -125,12 +125,10 @@ pub fn kernel_shapley(
     let (mut enumerated_d, mut enumerated_o) = (0.0, 0.0);
     let mut batch = Vec::new();
     let mut values = Vec::new();
-    let add = |b: &mut [f64], bits: u64, weight: f64, value: f64| {
+    let add = |b: &mut [f64], coalition: ViewSet, weight: f64, value: f64| {
         let y = weight * (value - empty);
-        let mut rest = bits;
-        while rest != 0 {
-            b[rest.trailing_zeros() as usize] += y;
-            rest &= rest - 1;
+        for player in coalition.iter() {
+            b[player] += y;
         }
     };
     for k in 1..n {
@@ -150,7 +148,7 @@ pub fn kernel_shapley(
         values.resize(batch.len(), 0.0);
         game.values_of(&batch, &mut values);
         for (coalition, &value) in batch.iter().zip(&values) {
-            add(&mut b, coalition.0, weight, value);
+            add(&mut b, *coalition, weight, value);
         }
     }
     // The sampled sizes, each pair (S, complement) drawn with its smaller size k <= n / 2.
@@ -178,28 +176,23 @@ pub fn kernel_shapley(
                 let j = rng.random_range(i..n);
                 players.swap(i, j);
             }
-            let bits = players[..k].iter().fold(0u64, |s, &p| s | 1 << p);
-            batch.push(ViewSet(bits));
-            batch.push(ViewSet(full.0 & !bits));
+            let coalition: ViewSet = players[..k].iter().copied().collect();
+            batch.push(coalition);
+            batch.push(ViewSet(full.0 & !coalition.0));
         }
         values.resize(batch.len(), 0.0);
         game.values_of(&batch, &mut values);
         for (coalition, &value) in batch.iter().zip(&values) {
-            add(&mut b, coalition.0, weight, value);
+            add(&mut b, *coalition, weight, value);
         }
         if config.sampled_matrix {
             for pair in batch.chunks(2) {
                 ones += weight;
-                let mut outer = pair[0].0;
-                while outer != 0 {
-                    let i = outer.trailing_zeros() as usize;
+                for i in pair[0].iter() {
                     rows[i] += weight;
-                    let mut inner = pair[0].0;
-                    while inner != 0 {
-                        members[i * n + inner.trailing_zeros() as usize] += 2.0 * weight;
-                        inner &= inner - 1;
+                    for j in pair[0].iter() {
+                        members[i * n + j] += 2.0 * weight;
                     }
-                    outer &= outer - 1;
                 }
             }
         }
