@@ -13,23 +13,12 @@ use pyo3::prelude::*;
 use crate::errors::{env_err, parse_json, sim_err, to_json};
 
 /// The names of the shaped reward's terms, in the order of `StepResult.shaped`'s columns.
-pub const SHAPED_TERMS: [&str; 8] = [
-    "centring",
-    "distance",
-    "obstruction",
-    "iot",
-    "collision",
-    "height",
-    "out_of_box",
-    "total",
-];
+pub const SHAPED_TERMS: [&str; 8] =
+    ["centring", "distance", "obstruction", "iot", "collision", "height", "out_of_box", "total"];
 
 /// `(K, R, t)` of every camera (see `Env.cameras`).
-type CameraArrays<'py> = (
-    Bound<'py, PyArray3<f32>>,
-    Bound<'py, PyArray3<f32>>,
-    Bound<'py, PyArray2<f32>>,
-);
+type CameraArrays<'py> =
+    (Bound<'py, PyArray3<f32>>, Bound<'py, PyArray3<f32>>, Bound<'py, PyArray2<f32>>);
 
 /// A scene by built-in name or TOML path.
 pub fn load_scene(scene: &str) -> PyResult<Arc<Scene>> {
@@ -42,21 +31,13 @@ const NEGATIVE: usize = usize::MAX;
 
 /// Python's integers as the env's indices; negatives become [`NEGATIVE`].
 pub fn to_indices(values: impl IntoIterator<Item = i64>) -> Vec<usize> {
-    values
-        .into_iter()
-        .map(|v| usize::try_from(v).unwrap_or(NEGATIVE))
-        .collect()
+    values.into_iter().map(|v| usize::try_from(v).unwrap_or(NEGATIVE)).collect()
 }
 
 /// The env's error, with a negative component's value written as given (the Rust env holds
 /// indices, which cannot be negative, but its message format is kept).
 pub fn negative_message(error: EnvError, given: impl Fn(usize, usize) -> Option<i64>) -> PyErr {
-    if let EnvError::ActionOutOfRange {
-        agent,
-        component,
-        got: NEGATIVE,
-        allowed,
-    } = error
+    if let EnvError::ActionOutOfRange { agent, component, got: NEGATIVE, allowed } = error
         && let Some(value) = given(agent, component)
     {
         return crate::errors::ActionOutOfRangeError::new_err(format!(
@@ -120,10 +101,7 @@ fn step_result(
     let components = env.config().world.action_space.nvec().len();
     let len = observation_len(env.config().max_cameras);
     let flat: Vec<f32> = observations.iter().flatten().copied().collect();
-    let masks: Vec<bool> = infos
-        .iter()
-        .flat_map(|i| i.action_mask.iter().copied())
-        .collect();
+    let masks: Vec<bool> = infos.iter().flat_map(|i| i.action_mask.iter().copied()).collect();
     let shaped: Vec<f32> = infos
         .iter()
         .flat_map(|i| {
@@ -144,12 +122,7 @@ fn step_result(
     let rewards = step.map_or_else(|| vec![0.0; agents], |s| s.rewards.clone());
     let truth: Vec<[f32; 3]> = match step {
         Some(s) => s.target_truth.iter().map(|j| j.to_array()).collect(),
-        None => env.world().crowd().people()[0]
-            .pose
-            .joints
-            .iter()
-            .map(|j| j.to_array())
-            .collect(),
+        None => env.world().crowd().people()[0].pose.joints.iter().map(|j| j.to_array()).collect(),
     };
     StepResult {
         observations: Array2::from_shape_vec((agents, len), flat)
@@ -164,9 +137,7 @@ fn step_result(
             .into_pyarray(py)
             .unbind(),
         team_reward: first.team_reward,
-        ctcr: Array1::from_iter(infos.iter().map(|i| i.ctcr))
-            .into_pyarray(py)
-            .unbind(),
+        ctcr: Array1::from_iter(infos.iter().map(|i| i.ctcr)).into_pyarray(py).unbind(),
         mpjpe_mm: first.mpjpe_mm,
         lost_joints: first.lost_joints,
         min_camera_human_distance_m: first.min_camera_human_distance_m,
@@ -177,9 +148,7 @@ fn step_result(
         target_estimate: step.map(|s| {
             joints_array(
                 py,
-                s.target_estimate
-                    .iter()
-                    .map(|j| j.map_or([f32::NAN; 3], |j| j.to_array())),
+                s.target_estimate.iter().map(|j| j.map_or([f32::NAN; 3], |j| j.to_array())),
             )
         }),
         target_truth: joints_array(py, truth.into_iter()),
@@ -284,13 +253,11 @@ impl PyEnv {
         seed: Option<u64>,
         options_json: Option<&str>,
     ) -> PyResult<StepResult> {
-        let options: Option<activepose_env::ResetOptions> = options_json
-            .map(|t| parse_json(t, "reset options"))
-            .transpose()?;
+        let options: Option<activepose_env::ResetOptions> =
+            options_json.map(|t| parse_json(t, "reset options")).transpose()?;
         let inner = &mut self.inner;
-        let (observations, infos) = py
-            .detach(|| inner.reset(seed, options.as_ref()))
-            .map_err(env_err)?;
+        let (observations, infos) =
+            py.detach(|| inner.reset(seed, options.as_ref())).map_err(env_err)?;
         let result = step_result(py, &self.inner, &observations, &infos, None);
         self.last_observations = observations;
         Ok(result)
@@ -302,23 +269,15 @@ impl PyEnv {
     /// Raises `NeedsResetError` outside an episode, `WrongShapeError` and
     /// `ActionOutOfRangeError` for bad actions, with the Rust messages.
     fn step(&mut self, py: Python<'_>, actions: Vec<Vec<i64>>) -> PyResult<StepResult> {
-        let indices: Vec<Vec<usize>> = actions
-            .iter()
-            .map(|a| to_indices(a.iter().copied()))
-            .collect();
+        let indices: Vec<Vec<usize>> =
+            actions.iter().map(|a| to_indices(a.iter().copied())).collect();
         let inner = &mut self.inner;
         let step = py.detach(|| inner.step(&indices)).map_err(|e| {
             negative_message(e, |agent, component| {
                 actions.get(agent).and_then(|a| a.get(component)).copied()
             })
         })?;
-        let result = step_result(
-            py,
-            &self.inner,
-            &step.observations,
-            &step.infos,
-            Some(&step),
-        );
+        let result = step_result(py, &self.inner, &step.observations, &step.infos, Some(&step));
         self.last_observations = step.observations;
         Ok(result)
     }
@@ -365,10 +324,8 @@ impl PyEnv {
     /// target).
     fn people<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray3<f32>> {
         let people = self.inner.world().crowd().people();
-        let flat: Vec<f32> = people
-            .iter()
-            .flat_map(|p| p.pose.joints.iter().flat_map(|j| j.to_array()))
-            .collect();
+        let flat: Vec<f32> =
+            people.iter().flat_map(|p| p.pose.joints.iter().flat_map(|j| j.to_array())).collect();
         let joints = activepose_pose::skeleton::JOINT_COUNT;
         Array3::from_shape_vec((people.len(), joints, 3), flat)
             .expect("14 joints per person")
@@ -385,32 +342,14 @@ impl PyEnv {
         for drone in drones {
             let camera = drone.camera();
             // glam is column-major: the transpose's columns are the matrix's rows.
-            k.extend(
-                camera
-                    .intrinsics
-                    .image_from_camera()
-                    .transpose()
-                    .to_cols_array(),
-            );
-            r.extend(
-                camera
-                    .camera_from_world
-                    .rotation
-                    .transpose()
-                    .to_cols_array(),
-            );
+            k.extend(camera.intrinsics.image_from_camera().transpose().to_cols_array());
+            r.extend(camera.camera_from_world.rotation.transpose().to_cols_array());
             t.extend(camera.camera_from_world.translation.to_array());
         }
         (
-            Array3::from_shape_vec((n, 3, 3), k)
-                .expect("3x3")
-                .into_pyarray(py),
-            Array3::from_shape_vec((n, 3, 3), r)
-                .expect("3x3")
-                .into_pyarray(py),
-            Array2::from_shape_vec((n, 3), t)
-                .expect("3")
-                .into_pyarray(py),
+            Array3::from_shape_vec((n, 3, 3), k).expect("3x3").into_pyarray(py),
+            Array3::from_shape_vec((n, 3, 3), r).expect("3x3").into_pyarray(py),
+            Array2::from_shape_vec((n, 3), t).expect("3").into_pyarray(py),
         )
     }
 
@@ -439,22 +378,14 @@ impl PyEnv {
                 self.last_observations.clear();
                 None
             }
-            Restored::Reset {
-                observations,
-                infos,
-            } => {
+            Restored::Reset { observations, infos } => {
                 let result = step_result(py, &self.inner, &observations, &infos, None);
                 self.last_observations = observations;
                 Some(result)
             }
             Restored::Stepped(step) => {
-                let result = step_result(
-                    py,
-                    &self.inner,
-                    &step.observations,
-                    &step.infos,
-                    Some(&*step),
-                );
+                let result =
+                    step_result(py, &self.inner, &step.observations, &step.infos, Some(&*step));
                 self.last_observations = step.observations;
                 Some(result)
             }

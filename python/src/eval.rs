@@ -20,9 +20,7 @@ pub struct PyEvalResult {
 }
 
 fn sweep(py: Python<'_>, config: EvalConfig) -> PyResult<PyEvalResult> {
-    let rows = py
-        .detach(|| run_sweep(&config, None, |_| {}))
-        .map_err(eval_err)?;
+    let rows = py.detach(|| run_sweep(&config, None, |_| {})).map_err(eval_err)?;
     Ok(PyEvalResult { config, rows })
 }
 
@@ -80,11 +78,7 @@ impl PyEvalResult {
 
     /// `summary.md`: the paper-style tables and the behaviour statistics.
     fn summary_markdown(&self) -> String {
-        summary_markdown(
-            &summarize(&self.rows),
-            &pooled_behaviour(&self.rows),
-            &self.config,
-        )
+        summary_markdown(&summarize(&self.rows), &pooled_behaviour(&self.rows), &self.config)
     }
 
     /// `histograms.csv`: the pooled behaviour histograms.

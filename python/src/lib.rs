@@ -63,11 +63,7 @@ fn conformance_check(py: Python<'_>, scene: &str, config_json: &str, steps: usiz
 
 fn random_actions(rng: &mut ChaCha8Rng, nvec: &[usize], count: usize) -> Vec<usize> {
     (0..count)
-        .flat_map(|_| {
-            nvec.iter()
-                .map(|&n| rng.random_range(0..n))
-                .collect::<Vec<_>>()
-        })
+        .flat_map(|_| nvec.iter().map(|&n| rng.random_range(0..n)).collect::<Vec<_>>())
         .collect()
 }
 
@@ -188,10 +184,7 @@ fn _activepose(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(recording::read_recording, m)?)?;
     m.add("ActivePoseError", py.get_type::<errors::ActivePoseError>())?;
     m.add("EnvError", py.get_type::<errors::EnvError>())?;
-    m.add(
-        "ActionOutOfRangeError",
-        py.get_type::<errors::ActionOutOfRangeError>(),
-    )?;
+    m.add("ActionOutOfRangeError", py.get_type::<errors::ActionOutOfRangeError>())?;
     m.add("WrongShapeError", py.get_type::<errors::WrongShapeError>())?;
     m.add("NeedsResetError", py.get_type::<errors::NeedsResetError>())?;
     m.add("SimError", py.get_type::<errors::SimError>())?;

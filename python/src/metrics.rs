@@ -40,9 +40,7 @@ fn truth(array: &PyReadonlyArray2<'_, f32>) -> PyResult<Vec<Vec3>> {
 }
 
 fn lost_rule(lost_penalty_mm: Option<f32>) -> LostJoints {
-    lost_penalty_mm.map_or(LostJoints::Exclude, |error_mm| LostJoints::Penalty {
-        error_mm,
-    })
+    lost_penalty_mm.map_or(LostJoints::Exclude, |error_mm| LostJoints::Penalty { error_mm })
 }
 
 fn frame(
@@ -78,11 +76,7 @@ pub fn frame_metrics<'py>(
     pck_thresholds_mm: Vec<f32>,
 ) -> PyResult<Bound<'py, PyDict>> {
     let metrics = frame(&estimate, &truth, lost_penalty_mm)?;
-    let errors: Vec<f32> = metrics
-        .joint_errors_mm
-        .iter()
-        .map(|e| e.unwrap_or(f32::NAN))
-        .collect();
+    let errors: Vec<f32> = metrics.joint_errors_mm.iter().map(|e| e.unwrap_or(f32::NAN)).collect();
     let pck = PyDict::new(py);
     for t in &pck_thresholds_mm {
         pck.set_item(*t, metrics.pck3d(*t))?;

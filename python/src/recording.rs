@@ -19,10 +19,7 @@ struct Stack<T> {
 
 impl<T: Clone + numpy::Element> Stack<T> {
     fn new(shape: &[usize], fill: T) -> Self {
-        Self {
-            shape: shape.to_vec(),
-            values: vec![fill; shape.iter().product()],
-        }
+        Self { shape: shape.to_vec(), values: vec![fill; shape.iter().product()] }
     }
 
     /// The slot of `index` (its leading coordinates; the rest of the shape follows it).
@@ -71,23 +68,13 @@ fn episode_arrays<'py>(
     let t = steps.len();
     let c = steps[0].cameras.len();
     let h = uniform(e, "people", steps.iter().map(|s| s.people.len()))?;
-    let components = uniform(
-        e,
-        "actions[0]",
-        steps.iter().map(|s| s.actions.first().map_or(0, Vec::len)),
-    )?;
+    let components =
+        uniform(e, "actions[0]", steps.iter().map(|s| s.actions.first().map_or(0, Vec::len)))?;
     uniform(e, "actions", steps.iter().map(|s| s.actions.len()))?;
-    let d = steps
-        .iter()
-        .flat_map(|s| s.detections.iter().map(Vec::len))
-        .max()
-        .unwrap_or(0);
+    let d = steps.iter().flat_map(|s| s.detections.iter().map(Vec::len)).max().unwrap_or(0);
     let mut step = Stack::new(&[t], 0i64);
     let mut actions = Stack::new(&[t, c, components], 0i64);
-    let (mut k, mut r) = (
-        Stack::new(&[t, c, 3, 3], 0.0f64),
-        Stack::new(&[t, c, 3, 3], 0.0),
-    );
+    let (mut k, mut r) = (Stack::new(&[t, c, 3, 3], 0.0f64), Stack::new(&[t, c, 3, 3], 0.0));
     let mut translation = Stack::new(&[t, c, 3], 0.0f64);
     let mut people = Stack::new(&[t, h, JOINT_COUNT, 3], 0.0f32);
     let mut estimate = Stack::new(&[t, JOINT_COUNT, 3], f64::NAN);

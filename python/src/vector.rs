@@ -261,10 +261,9 @@ impl PyVecEnv {
             "VecEnv(instances={}, agents={}, threads={})",
             self.inner.instances(),
             self.inner.agents(),
-            self.pool.as_ref().map_or_else(
-                || "global".to_string(),
-                |p| p.current_num_threads().to_string()
-            )
+            self.pool
+                .as_ref()
+                .map_or_else(|| "global".to_string(), |p| p.current_num_threads().to_string())
         )
     }
 }

@@ -74,9 +74,7 @@ pub struct RandomMoves {
 
 impl Default for RandomMoves {
     fn default() -> Self {
-        Self {
-            rng: ChaCha8Rng::seed_from_u64(0),
-        }
+        Self { rng: ChaCha8Rng::seed_from_u64(0) }
     }
 }
 
@@ -126,10 +124,7 @@ pub struct RuleBasedFormation {
 impl Default for RuleBasedFormation {
     /// 2.5 m from the target (inside the 1.5-3 m band the paper's policies kept), 2.5 m high.
     fn default() -> Self {
-        Self {
-            radius_m: 2.5,
-            height_m: 2.5,
-        }
+        Self { radius_m: 2.5, height_m: 2.5 }
     }
 }
 
@@ -179,10 +174,7 @@ pub struct OneStepOracle {
 impl OneStepOracle {
     /// An oracle trying `samples` joint actions per step.
     pub fn new(samples: usize) -> Self {
-        Self {
-            samples,
-            rng: ChaCha8Rng::seed_from_u64(0),
-        }
+        Self { samples, rng: ChaCha8Rng::seed_from_u64(0) }
     }
 }
 
@@ -207,9 +199,7 @@ impl Policy for OneStepOracle {
         }
         let score = |actions: &Vec<Vec<usize>>| {
             let mut trial = env.world().clone();
-            trial
-                .step(actions)
-                .map_or(f64::NEG_INFINITY, |report| report.team_reward)
+            trial.step(actions).map_or(f64::NEG_INFINITY, |report| report.team_reward)
         };
         let scores: Vec<f64> = candidates.iter().map(score).collect();
         let best = scores

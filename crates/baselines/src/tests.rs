@@ -7,15 +7,7 @@ use activepose_sim::world::{AimSource, WorldConfig};
 
 fn env(world: WorldConfig) -> CrowdPoseEnv {
     let scene = Arc::new(Scene::builtin("blank").unwrap());
-    CrowdPoseEnv::new(
-        scene,
-        EnvConfig {
-            world,
-            ..EnvConfig::default()
-        },
-        0,
-    )
-    .unwrap()
+    CrowdPoseEnv::new(scene, EnvConfig { world, ..EnvConfig::default() }, 0).unwrap()
 }
 
 /// Mean team reward of `policy` over `steps` steps.
@@ -34,11 +26,7 @@ fn run(policy: &mut dyn Policy, env: &mut CrowdPoseEnv, steps: usize) -> f64 {
 
 #[test]
 fn fixed_cameras_never_move() {
-    let mut env = env(WorldConfig {
-        aim: AimSource::Off,
-        humans: 3,
-        ..WorldConfig::default()
-    });
+    let mut env = env(WorldConfig { aim: AimSource::Off, humans: 3, ..WorldConfig::default() });
     env.reset(Some(1), None).unwrap();
     let start: Vec<_> = env.world().drones().to_vec();
     let mut fixed = Fixed;
@@ -51,11 +39,7 @@ fn fixed_cameras_never_move() {
 
 #[test]
 fn the_formation_gathers_around_the_target() {
-    let mut env = env(WorldConfig {
-        cameras: 3,
-        humans: 1,
-        ..WorldConfig::default()
-    });
+    let mut env = env(WorldConfig { cameras: 3, humans: 1, ..WorldConfig::default() });
     let mut policy = RuleBasedFormation::default();
     let (mut observations, _) = env.reset(Some(2), None).unwrap();
     for _ in 0..80 {
@@ -66,10 +50,7 @@ fn the_formation_gathers_around_the_target() {
     let drones = env.world().drones();
     for drone in drones {
         let distance = drone.pose.position.truncate().distance(target.truncate());
-        assert!(
-            (1.2..4.5).contains(&distance),
-            "camera {distance} m from the target"
-        );
+        assert!((1.2..4.5).contains(&distance), "camera {distance} m from the target");
     }
     // Spread out: the bearings around the target are far apart.
     let bearing = |d: &Drone| {
@@ -78,19 +59,12 @@ fn the_formation_gathers_around_the_target() {
     };
     let (a, b) = (bearing(&drones[0]), bearing(&drones[1]));
     let gap = (a - b).rem_euclid(std::f32::consts::TAU);
-    assert!(
-        gap > 1.0 && gap < std::f32::consts::TAU - 1.0,
-        "bearings {a} and {b}"
-    );
+    assert!(gap > 1.0 && gap < std::f32::consts::TAU - 1.0, "bearings {a} and {b}");
 }
 
 #[test]
 fn the_oracle_beats_standing_still_and_random_moves_differ() {
-    let world = WorldConfig {
-        cameras: 3,
-        humans: 4,
-        ..WorldConfig::default()
-    };
+    let world = WorldConfig { cameras: 3, humans: 4, ..WorldConfig::default() };
     let still = run(&mut Fixed, &mut env(world.clone()), 20);
     let oracle = run(&mut OneStepOracle::new(16), &mut env(world.clone()), 20);
     assert!(oracle > still, "oracle {oracle} vs still {still}");

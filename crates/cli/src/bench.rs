@@ -219,9 +219,7 @@ fn run_step(args: &StepArgs) -> anyhow::Result<()> {
     flags::check_range("humans", [args.humans], 1..=7)?;
     flags::check_at_least("steps", [args.steps as usize], 1)?;
     // Acting runs on rayon's global pool: one thread, as every other stage.
-    let _ = rayon::ThreadPoolBuilder::new()
-        .num_threads(1)
-        .build_global();
+    let _ = rayon::ThreadPoolBuilder::new().num_threads(1).build_global();
     let scene = std::sync::Arc::new(flags::scene(&args.scene)?);
     let mut policy = LearnedPolicy::load(&args.checkpoint, "learned", ActionChoice::Greedy)
         .map_err(|e| anyhow::anyhow!("--checkpoint {}: {e}", args.checkpoint.display()))?;
@@ -265,9 +263,7 @@ fn run_train(args: &TrainArgs) -> anyhow::Result<()> {
     flags::check_at_least("steps", [args.steps], 1)?;
     flags::check_range("threads", [args.threads], 1..=256)?;
     // The split minibatch and the rollouts run on rayon's global pool.
-    let _ = rayon::ThreadPoolBuilder::new()
-        .num_threads(args.threads)
-        .build_global();
+    let _ = rayon::ThreadPoolBuilder::new().num_threads(args.threads).build_global();
     let network = activepose_train::bench::minibatch_and_inference(args.steps, args.threads)?;
     let end_to_end = (args.iterations > 0)
         .then(|| activepose_train::bench::end_to_end(args.iterations, args.threads))
@@ -277,11 +273,7 @@ fn run_train(args: &TrainArgs) -> anyhow::Result<()> {
         .as_ref()
         .map(|c| activepose_train::bench::trained_against_fresh(c, args.steps, args.threads))
         .transpose()?;
-    let report = TrainReport {
-        network,
-        end_to_end,
-        trained_against_fresh,
-    };
+    let report = TrainReport { network, end_to_end, trained_against_fresh };
     if args.json {
         println!("{}", serde_json::to_string_pretty(&report)?);
     } else {
@@ -290,10 +282,7 @@ fn run_train(args: &TrainArgs) -> anyhow::Result<()> {
             "minibatch step (14 x 25 samples, {} threads): {:.2} ms median of {}",
             n.threads, n.minibatch_step_ms, n.minibatch_steps_timed
         );
-        println!(
-            "policy step for 5 agents: {:.1} us",
-            n.inference_5_agents_us
-        );
+        println!("policy step for 5 agents: {:.1} us", n.inference_5_agents_us);
         println!("parameters: {}", n.parameters);
         if let Some(e) = &report.end_to_end {
             println!(
@@ -313,11 +302,7 @@ fn run_train(args: &TrainArgs) -> anyhow::Result<()> {
 
 fn run_core(args: &CoreArgs) -> anyhow::Result<()> {
     flags::check_range("exact-cameras", args.exact_cameras.iter().copied(), 2..=24)?;
-    flags::check_range(
-        "sampled-cameras",
-        args.sampled_cameras.iter().copied(),
-        2..=24,
-    )?;
+    flags::check_range("sampled-cameras", args.sampled_cameras.iter().copied(), 2..=24)?;
     flags::check_at_least("orders", args.orders.iter().copied(), 1)?;
     let report = core_report(&CoreSettings {
         exact_cameras: args.exact_cameras.clone(),
@@ -377,10 +362,7 @@ fn print_ctcr_team(team: &TeamReport, args: &CtcrArgs, scene: &str) {
         team.reference.method,
         team.reference.us_per_game,
         if team.reference.relative_rmse > 0.0 {
-            format!(
-                ", its own relative RMSE {:.3} %",
-                100.0 * team.reference.relative_rmse
-            )
+            format!(", its own relative RMSE {:.3} %", 100.0 * team.reference.relative_rmse)
         } else {
             String::new()
         }
@@ -388,12 +370,7 @@ fn print_ctcr_team(team: &TeamReport, args: &CtcrArgs, scene: &str) {
     println!("| estimator | us per step | relative RMSE |");
     println!("|---|---:|---:|");
     for m in &team.estimators {
-        println!(
-            "| {} | {:.1} | {:.2} % |",
-            m.name,
-            m.us_per_step,
-            100.0 * m.relative_rmse
-        );
+        println!("| {} | {:.1} | {:.2} % |", m.name, m.us_per_step, 100.0 * m.relative_rmse);
     }
     println!();
 }
@@ -452,12 +429,7 @@ fn print_table(report: &CoreReport, style: TableStyle) {
             }
         }
         TableStyle::Plain => {
-            let width = rows
-                .iter()
-                .map(|r| r[0].len())
-                .max()
-                .unwrap_or(0)
-                .max(header[0].len());
+            let width = rows.iter().map(|r| r[0].len()).max().unwrap_or(0).max(header[0].len());
             println!("{:width$}  {:>12}  {:>14}", header[0], header[1], header[2]);
             for row in rows {
                 println!("{:width$}  {:>12}  {:>14}", row[0], row[1], row[2]);

@@ -53,7 +53,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     flags::check_at_least("views", [args.views], 1)?;
     if !(args.camera_height_m > 0.0 && args.camera_height_m < 50.0) {
         return Err(
-            flags::out_of_range("camera-height-m", args.camera_height_m, "(0, 50) m").into(),
+            flags::out_of_range("camera-height-m", args.camera_height_m, "(0, 50) m").into()
         );
     }
     let config = match &args.detector {

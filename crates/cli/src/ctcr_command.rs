@@ -81,10 +81,7 @@ struct Output {
 /// Bad input or flags ([`InputError`]) and output failures.
 pub fn run(args: &Args) -> anyhow::Result<()> {
     let input = multiview::read(&args.io.input)?;
-    let flag_error = |message: String| InputError {
-        location: "flags".into(),
-        message,
-    };
+    let flag_error = |message: String| InputError { location: "flags".into(), message };
     let Some(truth) = input.ground_truth.as_deref() else {
         return Err(InputError {
             location: args.io.input.display().to_string(),
@@ -102,21 +99,12 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         AggregationArg::PerJoint => RewardAggregation::PerJoint,
         AggregationArg::Mpjpe => RewardAggregation::Mpjpe,
     };
-    let reward = RewardConfig {
-        gm_scale_mm: args.gm_scale_mm,
-        aggregation,
-    };
+    let reward = RewardConfig { gm_scale_mm: args.gm_scale_mm, aggregation };
     reward.validate().map_err(|e| flag_error(e.to_string()))?;
-    triangulation
-        .validate()
-        .map_err(|e| flag_error(e.to_string()))?;
+    triangulation.validate().map_err(|e| flag_error(e.to_string()))?;
     let views = input.views();
     let mut game = TriangulationGame::new(&views, truth, &triangulation, &reward)?;
-    let min_orders = if args.tolerance > 0.0 {
-        2.min(args.orders)
-    } else {
-        args.orders
-    };
+    let min_orders = if args.tolerance > 0.0 { 2.min(args.orders) } else { args.orders };
     let sampling = SamplingConfig {
         min_orders,
         max_orders: args.orders,
@@ -124,10 +112,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         seed: args.seed,
     };
     sampling.validate().map_err(|e| flag_error(e.to_string()))?;
-    let method = ShapleyMethod::Auto {
-        max_exact_players: args.max_exact,
-        sampling,
-    };
+    let method = ShapleyMethod::Auto { max_exact_players: args.max_exact, sampling };
     let scores = ctcr(&mut game, &method)?;
     let full = triangulate(&views, &triangulation)?;
     let frame = FrameMetrics::new(&full.positions(), truth, LostJoints::Exclude)?;
@@ -137,11 +122,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         ctcr: scores.ctcr,
         mpjpe_mm: frame.mpjpe_mm,
         lost_joints: frame.lost_joints,
-        method: if scores.orders == 0 {
-            "exact"
-        } else {
-            "sampled"
-        },
+        method: if scores.orders == 0 { "exact" } else { "sampled" },
         orders: scores.orders,
         standard_error: scores.standard_error,
     };

@@ -41,18 +41,11 @@ fn method_runs(spec: &str) -> Result<MethodRuns, InputError> {
         message: format!("{message}; expected NAME=RUN_DIR[,RUN_DIR...]"),
     };
     let (name, runs) = spec.split_once('=').ok_or_else(|| bad("no `=`"))?;
-    let runs: Vec<PathBuf> = runs
-        .split(',')
-        .filter(|r| !r.is_empty())
-        .map(PathBuf::from)
-        .collect();
+    let runs: Vec<PathBuf> = runs.split(',').filter(|r| !r.is_empty()).map(PathBuf::from).collect();
     if name.trim().is_empty() || runs.is_empty() {
         return Err(bad("an empty name or no run folder"));
     }
-    Ok(MethodRuns {
-        name: name.trim().to_owned(),
-        runs,
-    })
+    Ok(MethodRuns { name: name.trim().to_owned(), runs })
 }
 
 /// Runs the command.
@@ -67,11 +60,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     let Some(out) = &args.out else {
         return Ok(());
     };
-    let methods = args
-        .methods
-        .iter()
-        .map(|m| method_runs(m))
-        .collect::<Result<Vec<_>, _>>()?;
+    let methods = args.methods.iter().map(|m| method_runs(m)).collect::<Result<Vec<_>, _>>()?;
     for file in write_seed_curves(out, &args.figure, &methods)? {
         println!("wrote {}", file.display());
     }

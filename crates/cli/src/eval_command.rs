@@ -49,27 +49,17 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     let name = args.config.display().to_string();
     let config = flags::config(&args.config, EvalConfig::from_toml)?;
     let total = config.episode_count();
-    let bar = if args.quiet {
-        ProgressBar::hidden()
-    } else {
-        ProgressBar::new(total as u64)
-    };
+    let bar = if args.quiet { ProgressBar::hidden() } else { ProgressBar::new(total as u64) };
     bar.set_style(
         ProgressStyle::with_template("{bar:40} {pos}/{len} episodes, {elapsed} elapsed, eta {eta}")
             .expect("valid template"),
     );
     // Learned methods load checkpoints (paths relative to the working folder).
-    let loader = activepose_train::policy::CheckpointLoader {
-        choice: args.learned_actions,
-    };
+    let loader = activepose_train::policy::CheckpointLoader { choice: args.learned_actions };
     let rows = run_sweep(&config, Some(&loader), |_| bar.inc(1)).map_err(|e| match e {
         // A failure while episodes run is the program's, not the config's (exit 1).
         EvalError::Env(_) => anyhow::Error::new(e).context(format!("running {name}")),
-        _ => InputError {
-            location: name.clone(),
-            message: e.to_string(),
-        }
-        .into(),
+        _ => InputError { location: name.clone(), message: e.to_string() }.into(),
     })?;
     bar.finish_and_clear();
     let command = flags::command_line();

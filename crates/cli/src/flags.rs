@@ -60,11 +60,9 @@ pub fn check_range<T: PartialOrd + Display>(
     allowed: RangeInclusive<T>,
 ) -> Result<(), InputError> {
     match values.into_iter().find(|v| !allowed.contains(v)) {
-        Some(value) => Err(out_of_range(
-            name,
-            value,
-            format_args!("{}..={}", allowed.start(), allowed.end()),
-        )),
+        Some(value) => {
+            Err(out_of_range(name, value, format_args!("{}..={}", allowed.start(), allowed.end())))
+        }
         None => Ok(()),
     }
 }
@@ -102,10 +100,8 @@ pub fn check_positive_at_most(name: &str, value: f32, max: f32) -> Result<(), In
 /// An [`InputError`] located at `--scene` whose message names the file and field at fault,
 /// or lists the built-in scenes.
 pub fn scene(value: &str) -> Result<Scene, InputError> {
-    Scene::by_name_or_path(value).map_err(|e| InputError {
-        location: "--scene".into(),
-        message: e.to_string(),
-    })
+    Scene::by_name_or_path(value)
+        .map_err(|e| InputError { location: "--scene".into(), message: e.to_string() })
 }
 
 /// The scene a config file names in its `scene` field (a built-in scene or a TOML file).
@@ -130,11 +126,7 @@ pub fn training_error(
     config: &std::path::Path,
 ) -> anyhow::Error {
     if users {
-        InputError {
-            location: out.display().to_string(),
-            message: error.to_string(),
-        }
-        .into()
+        InputError { location: out.display().to_string(), message: error.to_string() }.into()
     } else {
         anyhow::Error::new(error).context(format!("training {}", config.display()))
     }
@@ -166,36 +158,21 @@ mod tests {
     #[test]
     fn enum_flags_are_serde_names_with_dashes() {
         use activepose_sim::drone::Topology;
-        assert_eq!(
-            serde_name::<Topology>("two-rings6"),
-            Ok(Topology::TwoRings6)
-        );
+        assert_eq!(serde_name::<Topology>("two-rings6"), Ok(Topology::TwoRings6));
         let error = serde_name::<Topology>("ring9").unwrap_err();
-        assert!(
-            error.contains("ring9") && error.contains("three-rings24"),
-            "{error}"
-        );
+        assert!(error.contains("ring9") && error.contains("three-rings24"), "{error}");
         assert_eq!(flag_name(&Topology::HighOuterRing16), "high-outer-ring16");
     }
 
     #[test]
     fn errors_name_the_flag_the_value_and_the_range() {
         let error = check_range("cams", [3, 30], 1..=24).unwrap_err();
-        assert_eq!(
-            error.to_string(),
-            "--cams: 30 is outside the allowed range 1..=24"
-        );
+        assert_eq!(error.to_string(), "--cams: 30 is outside the allowed range 1..=24");
         assert!(check_range("cams", [1, 24], 1..=24).is_ok());
         let error = check_at_least("steps", [0], 1).unwrap_err();
-        assert_eq!(
-            error.to_string(),
-            "--steps: 0 is outside the allowed range >= 1"
-        );
+        assert_eq!(error.to_string(), "--steps: 0 is outside the allowed range >= 1");
         let error = check_positive_at_most("formation-scale", f32::NAN, 3.0).unwrap_err();
-        assert_eq!(
-            error.to_string(),
-            "--formation-scale: NaN is outside the allowed range (0, 3]"
-        );
+        assert_eq!(error.to_string(), "--formation-scale: NaN is outside the allowed range (0, 3]");
         assert!(check_positive_at_most("formation-scale", 3.0, 3.0).is_ok());
         assert!(check_positive_at_most("formation-scale", 0.0, 3.0).is_err());
     }

@@ -43,11 +43,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     }
     let scene = flags::config_scene(&args.config, &config.scene)?;
     let command = flags::command_line();
-    let options = PlanesweepOptions {
-        out: args.out.clone(),
-        max_epochs: args.epochs,
-        command,
-    };
+    let options = PlanesweepOptions { out: args.out.clone(), max_epochs: args.epochs, command };
     let total = config.epochs;
     let mm = |v: Option<f64>| v.map_or("-".to_owned(), |v| format!("{v:.1}"));
     let summary = train_planesweep(&config, scene, &options, |m| {
@@ -71,11 +67,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     println!(
         "{} of {total} epochs ({}) on {} samples, {} held out: files in {}",
         summary.epochs,
-        if summary.finished {
-            "finished"
-        } else {
-            "resumable"
-        },
+        if summary.finished { "finished" } else { "resumable" },
         summary.training_samples,
         summary.held_out_samples,
         args.out.display()

@@ -124,20 +124,12 @@ fn flight(
     world: WorldConfig,
 ) -> anyhow::Result<(CrowdPoseEnv, Box<dyn Policy>)> {
     let new_env = |config: EnvConfig| {
-        let config = EnvConfig {
-            max_episode_steps: args.steps,
-            lost_patience: usize::MAX,
-            ..config
-        };
-        CrowdPoseEnv::new(scene.clone(), config, args.seed).map_err(|e| InputError {
-            location: "flags".into(),
-            message: e.to_string(),
-        })
+        let config =
+            EnvConfig { max_episode_steps: args.steps, lost_patience: usize::MAX, ..config };
+        CrowdPoseEnv::new(scene.clone(), config, args.seed)
+            .map_err(|e| InputError { location: "flags".into(), message: e.to_string() })
     };
-    let policy_error = |message: String| InputError {
-        location: "--policy".into(),
-        message,
-    };
+    let policy_error = |message: String| InputError { location: "--policy".into(), message };
     Ok(match choice {
         PolicyArg::Learned(path) => {
             let learned = LearnedPolicy::load(path, &args.policy, ActionChoice::Greedy)
@@ -161,11 +153,7 @@ fn flight(
                 Box::new(Fixed)
             };
             let max_cameras = world.cameras.max(EnvConfig::default().max_cameras);
-            let env = new_env(EnvConfig {
-                world,
-                max_cameras,
-                ..EnvConfig::default()
-            })?;
+            let env = new_env(EnvConfig { world, max_cameras, ..EnvConfig::default() })?;
             (env, policy)
         }
     })
@@ -213,11 +201,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         humans: args.humans,
         placement: Placement::Fixed,
         formation_scale: args.formation_scale,
-        aim: if policy == PolicyArg::Fixed {
-            AimSource::Off
-        } else {
-            AimSource::Estimate
-        },
+        aim: if policy == PolicyArg::Fixed { AimSource::Off } else { AimSource::Estimate },
         triangulation,
         detector: args.detector_model.config(),
         ..WorldConfig::default()
@@ -251,14 +235,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             }
             pooled.push(step);
         };
-        run_policy(
-            &mut env,
-            flown.as_mut(),
-            seed,
-            None,
-            Scoring::Report,
-            Some(&mut observe),
-        )?;
+        run_policy(&mut env, flown.as_mut(), seed, None, Scoring::Report, Some(&mut observe))?;
         if let Some(recording) = &mut recording {
             recording.episodes.push(EpisodeRecord { seed, steps });
         }

@@ -42,10 +42,7 @@ pub struct Args {
 /// # Errors
 /// Bad flags and output failures.
 pub fn run(args: &Args) -> anyhow::Result<()> {
-    let flag = |message: String| InputError {
-        location: "flags".into(),
-        message,
-    };
+    let flag = |message: String| InputError { location: "flags".into(), message };
     if !(2..=64).contains(&args.cameras) {
         return Err(flag(format!("--cameras {} is outside 2..=64", args.cameras)).into());
     }
@@ -56,20 +53,13 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         ))
         .into());
     }
-    for (name, p) in [
-        ("--dropout", args.dropout),
-        ("--outlier-rate", args.outlier_rate),
-    ] {
+    for (name, p) in [("--dropout", args.dropout), ("--outlier-rate", args.outlier_rate)] {
         if !(0.0..=1.0).contains(&p) {
             return Err(flag(format!("{name} {p} is outside [0, 1]")).into());
         }
     }
     if !(args.pixel_sigma >= 0.0 && args.pixel_sigma.is_finite()) {
-        return Err(flag(format!(
-            "--pixel-sigma {} must be >= 0 pixels",
-            args.pixel_sigma
-        ))
-        .into());
+        return Err(flag(format!("--pixel-sigma {} must be >= 0 pixels", args.pixel_sigma)).into());
     }
     let noise = SyntheticNoise {
         pixel_sigma: args.pixel_sigma,

@@ -55,17 +55,12 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     let scene = flags::config_scene(&args.config, &config.scene)?;
     if config.threads > 0 {
         // Rollouts and the split minibatch run on rayon's global pool.
-        let _ = rayon::ThreadPoolBuilder::new()
-            .num_threads(config.threads)
-            .build_global();
+        let _ = rayon::ThreadPoolBuilder::new().num_threads(config.threads).build_global();
     }
     let command = flags::command_line();
     let total = config.iterations();
-    let bar = if args.quiet {
-        ProgressBar::hidden()
-    } else {
-        ProgressBar::new(config.total_env_steps)
-    };
+    let bar =
+        if args.quiet { ProgressBar::hidden() } else { ProgressBar::new(config.total_env_steps) };
     bar.set_style(
         ProgressStyle::with_template(
             "{bar:30} {pos}/{len} steps, {msg}, {elapsed} elapsed, {eta} left",
@@ -95,11 +90,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         "{} env steps in {} iterations ({}; {:.0} s this run): MPJPE {:.1} mm, success rate {:.3} over the last 10 iterations; files in {}",
         summary.env_steps,
         summary.iterations,
-        if summary.finished {
-            "finished"
-        } else {
-            "resumable"
-        },
+        if summary.finished { "finished" } else { "resumable" },
         summary.wall_time_s,
         summary.final_mpjpe_mm,
         summary.final_success_rate,

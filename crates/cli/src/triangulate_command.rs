@@ -120,17 +120,12 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             ..RansacConfig::default()
         });
     }
-    config.validate().map_err(|e| input::InputError {
-        location: "flags".into(),
-        message: e.to_string(),
-    })?;
+    config
+        .validate()
+        .map_err(|e| input::InputError { location: "flags".into(), message: e.to_string() })?;
     let result = triangulate(&input.views(), &config)?;
     let output = Output {
-        joints: result
-            .joints
-            .iter()
-            .map(|j| j.map(|j| j.position.to_array()))
-            .collect(),
+        joints: result.joints.iter().map(|j| j.map(|j| j.position.to_array())).collect(),
         reprojection_error_px: result
             .joints
             .iter()

@@ -30,11 +30,7 @@ impl std::fmt::Display for ConformanceError {
 impl std::error::Error for ConformanceError {}
 
 fn ensure(condition: bool, message: impl FnOnce() -> String) -> Result<(), ConformanceError> {
-    if condition {
-        Ok(())
-    } else {
-        Err(ConformanceError(message()))
-    }
+    if condition { Ok(()) } else { Err(ConformanceError(message())) }
 }
 
 fn random_actions(env: &CrowdPoseEnv, rng: &mut ChaCha8Rng) -> Vec<Vec<usize>> {
@@ -53,12 +49,7 @@ fn fingerprint(step: &Step) -> Vec<u32> {
         .flatten()
         .chain(&step.rewards)
         .map(|x| x.to_bits())
-        .chain(
-            step.terminations
-                .iter()
-                .chain(&step.truncations)
-                .map(|b| u32::from(*b)),
-        )
+        .chain(step.terminations.iter().chain(&step.truncations).map(|b| u32::from(*b)))
         .collect()
 }
 
@@ -68,56 +59,42 @@ fn fingerprint(step: &Step) -> Vec<u32> {
 /// The first failed check, saying what is wrong and what to fix.
 pub fn check(make: impl Fn() -> CrowdPoseEnv, steps: usize) -> Result<(), ConformanceError> {
     let mut env = make();
-    ensure(env.agents().is_empty(), || {
-        "agents() must be empty before the first reset".into()
-    })?;
+    ensure(env.agents().is_empty(), || "agents() must be empty before the first reset".into())?;
     ensure(matches!(env.step(&[]), Err(EnvError::NeedsReset)), || {
         "step before reset must return EnvError::NeedsReset, not run or panic".into()
     })?;
-    let (observations, infos) = env
-        .reset(Some(7), None)
-        .map_err(|e| ConformanceError(format!("reset failed: {e}")))?;
+    let (observations, infos) =
+        env.reset(Some(7), None).map_err(|e| ConformanceError(format!("reset failed: {e}")))?;
     let agents = env.agents();
     ensure(agents == env.possible_agents(), || {
         "after reset, agents() must list every possible agent".into()
     })?;
-    ensure(
-        observations.len() == agents.len() && infos.len() == agents.len(),
-        || {
-            format!(
-                "reset must return one observation and one info per agent ({} agents)",
-                agents.len()
-            )
-        },
-    )?;
+    ensure(observations.len() == agents.len() && infos.len() == agents.len(), || {
+        format!(
+            "reset must return one observation and one info per agent ({} agents)",
+            agents.len()
+        )
+    })?;
     for (&agent, observation) in agents.iter().zip(&observations) {
-        ensure(
-            env.observation_space(agent).contains_f32(observation),
-            || {
-                format!(
-                    "reset: agent {agent}'s observation is outside its observation_space (wrong length, NaN, or unclamped)"
-                )
-            },
-        )?;
+        ensure(env.observation_space(agent).contains_f32(observation), || {
+            format!(
+                "reset: agent {agent}'s observation is outside its observation_space (wrong length, NaN, or unclamped)"
+            )
+        })?;
     }
     let nvec = match env.action_space(0) {
         Space::MultiDiscrete { nvec } => nvec,
         Space::Box { .. } => {
-            return Err(ConformanceError(
-                "action_space must be MultiDiscrete".into(),
-            ));
+            return Err(ConformanceError("action_space must be MultiDiscrete".into()));
         }
     };
     for info in &infos {
         ensure(info.action_mask.len() == nvec.iter().sum::<usize>(), || {
             "action_mask must hold one flag per component choice".into()
         })?;
-        let resting: Vec<bool> = (0..3.min(nvec.len()))
-            .map(|k| info.action_mask[3 * k + 1])
-            .collect();
-        ensure(resting.iter().all(|b| *b), || {
-            "resting (choice 1) must never be masked".into()
-        })?;
+        let resting: Vec<bool> =
+            (0..3.min(nvec.len())).map(|k| info.action_mask[3 * k + 1]).collect();
+        ensure(resting.iter().all(|b| *b), || "resting (choice 1) must never be masked".into())?;
     }
     let state = env.state();
     ensure(
@@ -125,21 +102,13 @@ pub fn check(make: impl Fn() -> CrowdPoseEnv, steps: usize) -> Result<(), Confor
             && state.iter().all(|x| x.is_finite()),
         || "state() must have state_len(max_cameras) finite values".into(),
     )?;
-    ensure(
-        matches!(env.step(&[]), Err(EnvError::WrongShape { .. })),
-        || "step with no actions must return WrongShape".into(),
-    )?;
+    ensure(matches!(env.step(&[]), Err(EnvError::WrongShape { .. })), || {
+        "step with no actions must return WrongShape".into()
+    })?;
     let mut bad = vec![vec![1; nvec.len()]; agents.len()];
     bad[0][0] = nvec[0];
     ensure(
-        matches!(
-            env.step(&bad),
-            Err(EnvError::ActionOutOfRange {
-                agent: 0,
-                component: 0,
-                ..
-            })
-        ),
+        matches!(env.step(&bad), Err(EnvError::ActionOutOfRange { agent: 0, component: 0, .. })),
         || {
             "an out-of-range action must return ActionOutOfRange naming the agent and component"
                 .into()
@@ -147,9 +116,8 @@ pub fn check(make: impl Fn() -> CrowdPoseEnv, steps: usize) -> Result<(), Confor
     )?;
     // Determinism: two fresh environments with the same seed and actions agree bit for bit.
     let mut other = make();
-    let _ = other
-        .reset(Some(7), None)
-        .map_err(|e| ConformanceError(format!("reset failed: {e}")))?;
+    let _ =
+        other.reset(Some(7), None).map_err(|e| ConformanceError(format!("reset failed: {e}")))?;
     let mut rng = ChaCha8Rng::seed_from_u64(1);
     let mut ended = false;
     for k in 0..steps {
@@ -169,10 +137,9 @@ pub fn check(make: impl Fn() -> CrowdPoseEnv, steps: usize) -> Result<(), Confor
             format!("step {k}: rewards must be finite")
         })?;
         for (agent, observation) in a.observations.iter().enumerate() {
-            ensure(
-                env.observation_space(agent).contains_f32(observation),
-                || format!("step {k}: agent {agent}'s observation left its space"),
-            )?;
+            ensure(env.observation_space(agent).contains_f32(observation), || {
+                format!("step {k}: agent {agent}'s observation left its space")
+            })?;
         }
         let done = a.terminations[0] || a.truncations[0];
         ensure(
@@ -187,10 +154,9 @@ pub fn check(make: impl Fn() -> CrowdPoseEnv, steps: usize) -> Result<(), Confor
             ensure(env.agents().is_empty(), || {
                 "agents() must be empty once the episode is over".into()
             })?;
-            ensure(
-                matches!(env.step(&actions), Err(EnvError::NeedsReset)),
-                || "step after the end must return NeedsReset".into(),
-            )?;
+            ensure(matches!(env.step(&actions), Err(EnvError::NeedsReset)), || {
+                "step after the end must return NeedsReset".into()
+            })?;
             ended = true;
             break;
         }
@@ -204,18 +170,13 @@ pub fn check(make: impl Fn() -> CrowdPoseEnv, steps: usize) -> Result<(), Confor
     // reset(None) continues the seed stream: a new episode (new people), not a replay. The
     // state holds where everyone is; first observations can coincide (fixed cameras that
     // have seen nothing yet).
-    env.reset(Some(3), None)
-        .map_err(|e| ConformanceError(e.to_string()))?;
+    env.reset(Some(3), None).map_err(|e| ConformanceError(e.to_string()))?;
     let first = env.state();
-    env.reset(None, None)
-        .map_err(|e| ConformanceError(e.to_string()))?;
+    env.reset(None, None).map_err(|e| ConformanceError(e.to_string()))?;
     ensure(first != env.state(), || {
         "reset(None) must start a new episode, not replay the last one".into()
     })?;
-    env.reset(Some(3), None)
-        .map_err(|e| ConformanceError(e.to_string()))?;
-    ensure(first == env.state(), || {
-        "reset(Some(seed)) must replay the same episode start".into()
-    })?;
+    env.reset(Some(3), None).map_err(|e| ConformanceError(e.to_string()))?;
+    ensure(first == env.state(), || "reset(Some(seed)) must replay the same episode start".into())?;
     Ok(())
 }

@@ -135,11 +135,7 @@ pub struct Step {
 
 /// The lost-target counter: +1 on a bad step, -1 on a good one, never below 0.
 fn next_bad_steps(count: usize, bad: bool) -> usize {
-    if bad {
-        count + 1
-    } else {
-        count.saturating_sub(1)
-    }
+    if bad { count + 1 } else { count.saturating_sub(1) }
 }
 
 /// The environment.
@@ -216,12 +212,9 @@ impl CrowdPoseEnv {
                 allowed: allowed.into(),
             };
         if config.max_cameras < config.world.cameras {
-            return Err(fail(
-                "max_cameras",
-                config.max_cameras.to_string(),
-                ">= world.cameras",
-            )
-            .into());
+            return Err(
+                fail("max_cameras", config.max_cameras.to_string(), ">= world.cameras").into()
+            );
         }
         if config.max_episode_steps == 0 {
             return Err(fail("max_episode_steps", "0".into(), ">= 1").into());
@@ -263,27 +256,18 @@ impl CrowdPoseEnv {
 
     /// The agents of the running episode.
     pub fn agents(&self) -> Vec<usize> {
-        if self.running {
-            self.possible_agents()
-        } else {
-            Vec::new()
-        }
+        if self.running { self.possible_agents() } else { Vec::new() }
     }
 
     /// The same for every agent: a Box of [`observation::observation_len`] values in `[-2, 2]`.
     pub fn observation_space(&self, _agent: usize) -> Space {
         let n = observation::observation_len(self.config.max_cameras);
-        Space::Box {
-            low: vec![-observation::BOUND; n],
-            high: vec![observation::BOUND; n],
-        }
+        Space::Box { low: vec![-observation::BOUND; n], high: vec![observation::BOUND; n] }
     }
 
     /// The action space of the world's setting (`MultiDiscrete [3, 3, 3]` by default).
     pub fn action_space(&self, _agent: usize) -> Space {
-        Space::MultiDiscrete {
-            nvec: self.config.world.action_space.nvec().to_vec(),
-        }
+        Space::MultiDiscrete { nvec: self.config.world.action_space.nvec().to_vec() }
     }
 
     /// The config.
@@ -442,15 +426,9 @@ impl CrowdPoseEnv {
             actions.to_vec()
         };
         let report = self.world.step(&actions)?;
-        self.episode
-            .actions
-            .extend(actions.iter().flatten().map(|&c| c as u8));
+        self.episode.actions.extend(actions.iter().flatten().map(|&c| c as u8));
         self.last_actions = actions;
-        let lost = report
-            .joint_errors_mm
-            .iter()
-            .filter(|e| e.is_none())
-            .count();
+        let lost = report.joint_errors_mm.iter().filter(|e| e.is_none()).count();
         let bad =
             lost as f32 / report.joint_errors_mm.len() as f32 >= self.config.lost_share_threshold;
         self.bad_steps = next_bad_steps(self.bad_steps, bad);
@@ -463,10 +441,9 @@ impl CrowdPoseEnv {
             RewardKind::Team => vec![report.team_reward as f32; n],
             RewardKind::Ctcr => report.ctcr.iter().map(|&c| c as f32).collect(),
             RewardKind::Shaped => infos.iter().map(|i| i.shaped.total).collect(),
-            RewardKind::TeamAndShaped => infos
-                .iter()
-                .map(|i| report.team_reward as f32 + i.shaped.total)
-                .collect(),
+            RewardKind::TeamAndShaped => {
+                infos.iter().map(|i| report.team_reward as f32 + i.shaped.total).collect()
+            }
         };
         let step = Step {
             observations: self.observations(&report),
@@ -494,14 +471,8 @@ impl CrowdPoseEnv {
     pub fn state(&self) -> Vec<f32> {
         let components = self.config.world.action_space.nvec().len();
         let mut out = vec![0.0; observation::state_len(self.config.max_cameras, components)];
-        let centres: Vec<_> = self
-            .world
-            .crowd()
-            .people()
-            .iter()
-            .take(MAX_HUMANS)
-            .map(|p| p.pose.center())
-            .collect();
+        let centres: Vec<_> =
+            self.world.crowd().people().iter().take(MAX_HUMANS).map(|p| p.pose.center()).collect();
         observation::write_state(
             &mut out,
             &self.last_actions,

@@ -125,10 +125,7 @@ pub fn team_estimates(
             let keypoints = labelled_keypoints(detections, HumanId(h));
             let views = views_of(projections, &keypoints);
             let joints = triangulate(&views, config).ok()?.positions();
-            Some(HumanEstimate {
-                centre: human_center(&joints)?,
-                facing: facing(&joints),
-            })
+            Some(HumanEstimate { centre: human_center(&joints)?, facing: facing(&joints) })
         })
         .collect()
 }
@@ -144,11 +141,7 @@ pub fn camera_features(
     let b = camera_box;
     let p = drone.pose.position;
     let axis = drone.pose.forward();
-    let id = if max_cameras > 1 {
-        2.0 * id as f32 / (max_cameras - 1) as f32 - 1.0
-    } else {
-        0.0
-    };
+    let id = if max_cameras > 1 { 2.0 * id as f32 / (max_cameras - 1) as f32 - 1.0 } else { 0.0 };
     [
         id,
         normalise(p.x, b.min[0], b.max[0]),
@@ -176,11 +169,7 @@ pub fn write_observation(
     camera: &Camera,
 ) {
     let drones = world.drones();
-    assert_eq!(
-        out.len(),
-        observation_len(max_cameras),
-        "observation buffer length"
-    );
+    assert_eq!(out.len(), observation_len(max_cameras), "observation buffer length");
     out.fill(0.0);
     out[..CAMERA_FEATURES].copy_from_slice(&camera_features(
         &drones[agent],
@@ -189,14 +178,8 @@ pub fn write_observation(
         world.camera_box(),
     ));
     let area = &world.scene().config.area;
-    let image = (
-        camera.intrinsics.width_px as f32,
-        camera.intrinsics.height_px as f32,
-    );
-    let target_box = detections
-        .iter()
-        .find(|d| d.identity == HumanId(0))
-        .map(|d| d.bbox);
+    let image = (camera.intrinsics.width_px as f32, camera.intrinsics.height_px as f32);
+    let target_box = detections.iter().find(|d| d.identity == HumanId(0)).map(|d| d.bbox);
     for (h, estimate) in estimates.iter().enumerate().take(MAX_HUMANS) {
         let Some(estimate) = estimate else { continue };
         let slot = &mut out
@@ -248,23 +231,13 @@ pub fn write_observation(
 
 /// Area of the intersection of two `(xc, yc, w, h)` boxes over the area of `target`.
 pub fn intersection_over_target(bbox: [f32; 4], target: [f32; 4]) -> f32 {
-    let span = |b: [f32; 4]| {
-        (
-            b[0] - b[2] / 2.0,
-            b[1] - b[3] / 2.0,
-            b[0] + b[2] / 2.0,
-            b[1] + b[3] / 2.0,
-        )
-    };
+    let span =
+        |b: [f32; 4]| (b[0] - b[2] / 2.0, b[1] - b[3] / 2.0, b[0] + b[2] / 2.0, b[1] + b[3] / 2.0);
     let (a, t) = (span(bbox), span(target));
     let w = (a.2.min(t.2) - a.0.max(t.0)).max(0.0);
     let h = (a.3.min(t.3) - a.1.max(t.1)).max(0.0);
     let area = target[2] * target[3];
-    if area > 0.0 {
-        (w * h / area).clamp(0.0, 1.0)
-    } else {
-        0.0
-    }
+    if area > 0.0 { (w * h / area).clamp(0.0, 1.0) } else { 0.0 }
 }
 
 /// Writes the centralised critic's state into `out` (length [`state_len`]): camera features,
@@ -281,16 +254,9 @@ pub fn write_state(
     world: &World,
 ) {
     let drones = world.drones();
-    assert_eq!(
-        out.len(),
-        state_len(max_cameras, components),
-        "state buffer length"
-    );
+    assert_eq!(out.len(), state_len(max_cameras, components), "state buffer length");
     out.fill(0.0);
-    let layout = StateLayout {
-        max_cameras,
-        components,
-    };
+    let layout = StateLayout { max_cameras, components };
     for (j, drone) in drones.iter().enumerate().take(max_cameras) {
         let at = layout.camera(j);
         out[at..at + CAMERA_FEATURES].copy_from_slice(&camera_features(
@@ -324,10 +290,7 @@ mod tests {
     fn overlap_of_boxes() {
         let target = [100.0, 100.0, 20.0, 40.0];
         assert_eq!(intersection_over_target(target, target), 1.0);
-        assert_eq!(
-            intersection_over_target([200.0, 100.0, 20.0, 40.0], target),
-            0.0
-        );
+        assert_eq!(intersection_over_target([200.0, 100.0, 20.0, 40.0], target), 0.0);
         let half = intersection_over_target([110.0, 100.0, 20.0, 40.0], target);
         assert!((half - 0.5).abs() < 1e-6);
         assert_eq!(normalise(5.0, -5.0, 5.0), 1.0);

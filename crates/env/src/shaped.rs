@@ -75,11 +75,7 @@ impl ShapedConfig {
             }
         }
         if !(0.0..90.0).contains(&self.centring_cone_deg) {
-            return Err(fail(
-                "centring_cone_deg",
-                self.centring_cone_deg,
-                "[0, 90) deg",
-            ));
+            return Err(fail("centring_cone_deg", self.centring_cone_deg, "[0, 90) deg"));
         }
         Ok(())
     }
@@ -150,10 +146,7 @@ pub fn shaped_terms(
                 .then(|| 1.0 - 1.0 / ((d / config.obstruction_scale_m).powi(2) + 1.0))
         })
         .fold(1.0f32, f32::min);
-    let target_box = detections
-        .iter()
-        .find(|d| d.true_identity == HumanId(0))
-        .map(|d| d.bbox);
+    let target_box = detections.iter().find(|d| d.true_identity == HumanId(0)).map(|d| d.bbox);
     let iot = target_box.map_or(0.0, |t| {
         -detections
             .iter()
@@ -161,25 +154,14 @@ pub fn shaped_terms(
             .map(|d| intersection_over_target(d.bbox, t))
             .sum::<f32>()
     });
-    let too_close = people
-        .iter()
-        .filter(|p| p.body_axis_distance(camera) < config.collision_radius_m)
-        .count();
+    let too_close =
+        people.iter().filter(|p| p.body_axis_distance(camera) < config.collision_radius_m).count();
     let collision = -config.collision_penalty * too_close as f32;
     let (lo, hi) = (camera_box.min[2], camera_box.max[2]);
     let height = config.height_weight * (-config.height_decay * (camera.z - lo) / (hi - lo)).exp();
     let out_of_box = -box_overshoot_m;
     let total = centring + distance + obstruction + iot + collision + height + out_of_box;
-    ShapedTerms {
-        centring,
-        distance,
-        obstruction,
-        iot,
-        collision,
-        height,
-        out_of_box,
-        total,
-    }
+    ShapedTerms { centring, distance, obstruction, iot, collision, height, out_of_box, total }
 }
 
 #[cfg(test)]
@@ -217,10 +199,7 @@ mod tests {
             pose: CameraPose::looking_at(target + Vec3::new(6.0, 0.0, 0.0), target).unwrap(),
             ..drone
         };
-        assert_eq!(
-            shaped_terms(&far, crowd.people(), &[], 0.0, &bounds, &config).distance,
-            -1.0
-        );
+        assert_eq!(shaped_terms(&far, crowd.people(), &[], 0.0, &bounds, &config).distance, -1.0);
         // Too close: the collision penalty; trying to leave the box: the overshoot.
         let close = Drone {
             pose: CameraPose::looking_at(target + Vec3::new(0.5, 0.0, 0.0), target).unwrap(),

@@ -63,15 +63,7 @@ mod tests {
         let a: Vec<u64> = (0..5).map(|_| rng.random()).collect();
         let b: Vec<u64> = (0..5).map(|_| back.random()).collect();
         assert_eq!(a, b);
-        let bad = StreamState {
-            word_pos: "x".into(),
-            ..state
-        };
-        assert!(
-            bad.generator("sampler")
-                .unwrap_err()
-                .to_string()
-                .contains("sampler.word_pos")
-        );
+        let bad = StreamState { word_pos: "x".into(), ..state };
+        assert!(bad.generator("sampler").unwrap_err().to_string().contains("sampler.word_pos"));
     }
 }

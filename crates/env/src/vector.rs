@@ -116,11 +116,7 @@ impl VecEnv {
         mix_humans: bool,
     ) -> Result<Self, EnvError> {
         if instances == 0 {
-            return Err(EnvError::WrongShape {
-                what: "instances".into(),
-                got: 0,
-                expected: 1,
-            });
+            return Err(EnvError::WrongShape { what: "instances".into(), got: 0, expected: 1 });
         }
         let envs = (0..instances)
             .map(|k| {
@@ -141,11 +137,7 @@ impl VecEnv {
     /// No environment, or environments whose observations, states or actions differ in size.
     pub fn from_envs(envs: Vec<CrowdPoseEnv>) -> Result<Self, EnvError> {
         let Some(first) = envs.first() else {
-            return Err(EnvError::WrongShape {
-                what: "instances".into(),
-                got: 0,
-                expected: 1,
-            });
+            return Err(EnvError::WrongShape { what: "instances".into(), got: 0, expected: 1 });
         };
         let sizes = |e: &CrowdPoseEnv| {
             let c = e.config();
@@ -235,10 +227,8 @@ impl VecEnv {
             .zip(split(buffers, &layout))
             .enumerate()
             .map(|(k, (env, mut out))| {
-                let (observations, infos) = env.reset(
-                    Some(seed.wrapping_mul(0x9E37_79B9).wrapping_add(k as u64)),
-                    None,
-                )?;
+                let (observations, infos) =
+                    env.reset(Some(seed.wrapping_mul(0x9E37_79B9).wrapping_add(k as u64)), None)?;
                 out.write_reset(env, &observations, &infos);
                 Ok(())
             })
@@ -369,10 +359,9 @@ impl VecEnv {
             .map(|((env, mut out), snap)| {
                 match env.restore(snap)? {
                     Restored::NotStarted => {}
-                    Restored::Reset {
-                        observations,
-                        infos,
-                    } => out.write_reset(env, &observations, &infos),
+                    Restored::Reset { observations, infos } => {
+                        out.write_reset(env, &observations, &infos)
+                    }
                     Restored::Stepped(step) => out.write_step(env, &step),
                 }
                 Ok(())
@@ -395,33 +384,13 @@ impl VecEnv {
     fn check(&self, buffers: &VecBuffersMut<'_>) -> Result<(), EnvError> {
         let expected = self.buffer_sizes();
         let sizes = [
-            (
-                "observations",
-                buffers.observations.len(),
-                expected.observations,
-            ),
+            ("observations", buffers.observations.len(), expected.observations),
             ("states", buffers.states.len(), expected.states),
             ("rewards", buffers.rewards.len(), expected.rewards),
-            (
-                "terminations",
-                buffers.terminations.len(),
-                expected.terminations,
-            ),
-            (
-                "truncations",
-                buffers.truncations.len(),
-                expected.truncations,
-            ),
-            (
-                "action_masks",
-                buffers.action_masks.len(),
-                expected.action_masks,
-            ),
-            (
-                "team_rewards",
-                buffers.team_rewards.len(),
-                expected.team_rewards,
-            ),
+            ("terminations", buffers.terminations.len(), expected.terminations),
+            ("truncations", buffers.truncations.len(), expected.truncations),
+            ("action_masks", buffers.action_masks.len(), expected.action_masks),
+            ("team_rewards", buffers.team_rewards.len(), expected.team_rewards),
             ("mpjpe_mm", buffers.mpjpe_mm.len(), expected.mpjpe_mm),
         ];
         for (what, got, expected) in sizes {
@@ -530,10 +499,8 @@ impl Slot<'_> {
         observations: &[Vec<f32>],
         infos: &[crate::AgentInfo],
     ) {
-        for (out, observation) in self
-            .observations
-            .chunks_mut(observations[0].len())
-            .zip(observations)
+        for (out, observation) in
+            self.observations.chunks_mut(observations[0].len()).zip(observations)
         {
             out.copy_from_slice(observation);
         }

@@ -16,25 +16,16 @@ fn scene(name: &str) -> Arc<Scene> {
 #[test]
 fn every_scene_passes_the_conformance_kit() {
     for name in ["blank", "urban_street"] {
-        let config = EnvConfig {
-            max_episode_steps: 25,
-            ..EnvConfig::default()
-        };
+        let config = EnvConfig { max_episode_steps: 25, ..EnvConfig::default() };
         let s = scene(name);
-        conformance::check(
-            || CrowdPoseEnv::new(s.clone(), config.clone(), 0).unwrap(),
-            40,
-        )
-        .unwrap();
+        conformance::check(|| CrowdPoseEnv::new(s.clone(), config.clone(), 0).unwrap(), 40)
+            .unwrap();
     }
 }
 
 #[test]
 fn the_time_limit_is_a_truncation() {
-    let config = EnvConfig {
-        max_episode_steps: 10,
-        ..EnvConfig::default()
-    };
+    let config = EnvConfig { max_episode_steps: 10, ..EnvConfig::default() };
     let mut env = CrowdPoseEnv::new(scene("blank"), config, 1).unwrap();
     env.reset(Some(1), None).unwrap();
     for k in 1..=10 {
@@ -47,21 +38,12 @@ fn the_time_limit_is_a_truncation() {
 #[test]
 fn losing_the_target_terminates_the_episode() {
     // One camera can never triangulate: every step is bad.
-    let world = WorldConfig {
-        cameras: 1,
-        humans: 2,
-        ..WorldConfig::default()
-    };
-    let config = EnvConfig {
-        world,
-        lost_patience: 5,
-        ..EnvConfig::default()
-    };
+    let world = WorldConfig { cameras: 1, humans: 2, ..WorldConfig::default() };
+    let config = EnvConfig { world, lost_patience: 5, ..EnvConfig::default() };
     let mut env = CrowdPoseEnv::new(scene("blank"), config, 0).unwrap();
     env.reset(Some(0), None).unwrap();
-    let ends: Vec<bool> = (0..5)
-        .map(|_| env.step(&[vec![1, 1, 1]]).unwrap().terminations[0])
-        .collect();
+    let ends: Vec<bool> =
+        (0..5).map(|_| env.step(&[vec![1, 1, 1]]).unwrap().terminations[0]).collect();
     assert_eq!(ends, vec![false, false, false, false, true]);
 }
 
@@ -73,16 +55,8 @@ fn agents_receive_the_chosen_reward_and_observations_pad_to_the_maximum_team() {
         (RewardKind::Shaped, 3),
         (RewardKind::TeamAndShaped, 3),
     ] {
-        let world = WorldConfig {
-            cameras: small,
-            humans: 3,
-            ..WorldConfig::default()
-        };
-        let config = EnvConfig {
-            world,
-            reward: kind,
-            ..EnvConfig::default()
-        };
+        let world = WorldConfig { cameras: small, humans: 3, ..WorldConfig::default() };
+        let config = EnvConfig { world, reward: kind, ..EnvConfig::default() };
         let mut env = CrowdPoseEnv::new(scene("blank"), config, 2).unwrap();
         env.reset(Some(2), None).unwrap();
         let step = env.step(&vec![vec![1, 1, 1]; small]).unwrap();
@@ -103,16 +77,8 @@ fn agents_receive_the_chosen_reward_and_observations_pad_to_the_maximum_team() {
         assert_eq!(step.observations[0].len(), observation::observation_len(8));
         let teammates = &step.observations[0][observation::CAMERA_FEATURES
             + observation::MAX_HUMANS * observation::HUMAN_FEATURES..];
-        assert!(
-            teammates[small * observation::CAMERA_FEATURES..]
-                .iter()
-                .all(|x| *x == 0.0)
-        );
-        assert!(
-            teammates[..small * observation::CAMERA_FEATURES]
-                .iter()
-                .any(|x| *x != 0.0)
-        );
+        assert!(teammates[small * observation::CAMERA_FEATURES..].iter().all(|x| *x == 0.0));
+        assert!(teammates[..small * observation::CAMERA_FEATURES].iter().any(|x| *x != 0.0));
         // Own camera first.
         assert_eq!(
             &teammates[..observation::CAMERA_FEATURES],
@@ -141,11 +107,7 @@ fn the_action_mask_blocks_leaving_the_box() {
 fn action_masking_keeps_random_cameras_clear_of_people() {
     let run = |masking: bool| {
         let config = EnvConfig {
-            world: WorldConfig {
-                cameras: 4,
-                humans: 7,
-                ..WorldConfig::default()
-            },
+            world: WorldConfig { cameras: 4, humans: 7, ..WorldConfig::default() },
             action_masking: masking,
             ..EnvConfig::default()
         };
@@ -154,9 +116,8 @@ fn action_masking_keeps_random_cameras_clear_of_people() {
         let mut rng = ChaCha8Rng::seed_from_u64(5);
         let (mut close_steps, mut changed) = (0, 0);
         for _ in 0..400 {
-            let actions: Vec<Vec<usize>> = (0..4)
-                .map(|_| (0..3).map(|_| rng.random_range(0..3)).collect())
-                .collect();
+            let actions: Vec<Vec<usize>> =
+                (0..4).map(|_| (0..3).map(|_| rng.random_range(0..3)).collect()).collect();
             for (agent, action) in actions.iter().enumerate() {
                 let drone = &env.world().drones()[agent];
                 let safe = |action: &[usize]| {
@@ -176,10 +137,7 @@ fn action_masking_keeps_random_cameras_clear_of_people() {
                         })
                 };
                 let masked = env.masked_action(agent, action).unwrap();
-                assert!(
-                    masked == [1, 1, 1] || safe(&masked),
-                    "{action:?} -> {masked:?}"
-                );
+                assert!(masked == [1, 1, 1] || safe(&masked), "{action:?} -> {masked:?}");
                 let mask = env.action_mask(agent).unwrap();
                 if (0..3).all(|k| mask[3 * k + action[k]]) && masked != *action {
                     // Only a diagonal move that the single-axis mask lets through may change.
@@ -197,10 +155,7 @@ fn action_masking_keeps_random_cameras_clear_of_people() {
     };
     // Bad agents and actions are errors, in either action space.
     let full = EnvConfig {
-        world: WorldConfig {
-            action_space: ActionSpace::Full,
-            ..WorldConfig::default()
-        },
+        world: WorldConfig { action_space: ActionSpace::Full, ..WorldConfig::default() },
         action_masking: true,
         ..EnvConfig::default()
     };
@@ -227,11 +182,7 @@ fn action_masking_keeps_random_cameras_clear_of_people() {
 #[test]
 fn random_placements_are_seeded_and_inside_the_box() {
     let config = EnvConfig {
-        world: WorldConfig {
-            placement: Placement::Random,
-            cameras: 5,
-            ..WorldConfig::default()
-        },
+        world: WorldConfig { placement: Placement::Random, cameras: 5, ..WorldConfig::default() },
         ..EnvConfig::default()
     };
     let positions = |seed: u64| {
@@ -249,11 +200,7 @@ fn random_placements_are_seeded_and_inside_the_box() {
                 let people = env.world().crowd().people();
                 assert!(people.iter().all(|h| h.body_axis_distance(p) >= 1.0));
                 let others = env.world().drones().iter().filter(|o| o.pose.position != p);
-                assert!(
-                    others
-                        .into_iter()
-                        .all(|o| o.pose.position.distance(p) >= 1.0)
-                );
+                assert!(others.into_iter().all(|o| o.pose.position.distance(p) >= 1.0));
                 assert!(d.pose.pitch.abs() <= limit);
                 p.to_array().map(f32::to_bits)
             })
@@ -266,11 +213,7 @@ fn random_placements_are_seeded_and_inside_the_box() {
     }
     let fixed = CrowdPoseEnv::new(scene("blank"), EnvConfig::default(), 2).unwrap();
     assert_ne!(
-        fixed.world().drones()[0]
-            .pose
-            .position
-            .to_array()
-            .map(f32::to_bits),
+        fixed.world().drones()[0].pose.position.to_array().map(f32::to_bits),
         positions(2)[0]
     );
 }
@@ -280,19 +223,14 @@ fn random_placements_are_seeded_and_inside_the_box() {
 #[test]
 fn the_full_action_space_turns_the_camera_by_its_steps() {
     let config = EnvConfig {
-        world: WorldConfig {
-            action_space: ActionSpace::Full,
-            ..WorldConfig::default()
-        },
+        world: WorldConfig { action_space: ActionSpace::Full, ..WorldConfig::default() },
         ..EnvConfig::default()
     };
     let mut env = CrowdPoseEnv::new(scene("blank"), config.clone(), 1).unwrap();
     env.reset(Some(1), None).unwrap();
     assert_eq!(
         env.action_space(0),
-        activepose_env::Space::MultiDiscrete {
-            nvec: vec![3, 3, 3, 3, 3]
-        }
+        activepose_env::Space::MultiDiscrete { nvec: vec![3, 3, 3, 3, 3] }
     );
     assert_eq!(env.action_mask(0).unwrap().len(), 15);
     let drone = config.world.drone;
@@ -351,14 +289,8 @@ fn camera_features_use_the_topologys_wider_box() {
 
 #[test]
 fn a_bad_config_is_an_error() {
-    let config = EnvConfig {
-        max_cameras: 2,
-        ..EnvConfig::default()
-    };
-    assert!(
-        CrowdPoseEnv::new(scene("blank"), config, 0).is_err(),
-        "3 cameras do not fit 2 slots"
-    );
+    let config = EnvConfig { max_cameras: 2, ..EnvConfig::default() };
+    assert!(CrowdPoseEnv::new(scene("blank"), config, 0).is_err(), "3 cameras do not fit 2 slots");
 }
 
 mod vector {
@@ -366,23 +298,16 @@ mod vector {
     use activepose_env::vector::VecEnv;
 
     fn run(threads: usize) -> activepose_env::vector::VecBuffers {
-        let pool = rayon::ThreadPoolBuilder::new()
-            .num_threads(threads)
-            .build()
-            .unwrap();
+        let pool = rayon::ThreadPoolBuilder::new().num_threads(threads).build().unwrap();
         pool.install(|| {
-            let config = EnvConfig {
-                max_episode_steps: 7,
-                ..EnvConfig::default()
-            };
+            let config = EnvConfig { max_episode_steps: 7, ..EnvConfig::default() };
             let mut envs = VecEnv::new(scene("blank"), &config, 6, true).unwrap();
             let mut buffers = envs.buffers();
             envs.reset(11, &mut buffers).unwrap();
             let mut digest = buffers.clone();
             for k in 0..16 {
-                let actions: Vec<usize> = (0..envs.instances() * envs.agents() * 3)
-                    .map(|i| (i * 7 + k) % 3)
-                    .collect();
+                let actions: Vec<usize> =
+                    (0..envs.instances() * envs.agents() * 3).map(|i| (i * 7 + k) % 3).collect();
                 envs.step(&actions, &mut buffers).unwrap();
                 digest.observations.extend_from_slice(&buffers.observations);
                 digest.rewards.extend_from_slice(&buffers.rewards);
@@ -397,11 +322,7 @@ mod vector {
         let one = run(1);
         let two = run(2);
         let bits = |b: &activepose_env::vector::VecBuffers| {
-            b.observations
-                .iter()
-                .chain(&b.rewards)
-                .map(|x| x.to_bits())
-                .collect::<Vec<_>>()
+            b.observations.iter().chain(&b.rewards).map(|x| x.to_bits()).collect::<Vec<_>>()
         };
         assert_eq!(bits(&one), bits(&two), "bit-identical with 1 and 2 threads");
         assert_eq!(one.truncations, two.truncations);
@@ -416,42 +337,24 @@ mod vector {
     #[test]
     fn the_training_mix_holds_one_to_six_people() {
         let envs = VecEnv::new(scene("blank"), &EnvConfig::default(), 12, true).unwrap();
-        let humans: Vec<usize> = envs
-            .envs()
-            .iter()
-            .map(|e| e.config().world.humans)
-            .collect();
+        let humans: Vec<usize> = envs.envs().iter().map(|e| e.config().world.humans).collect();
         assert_eq!(humans, vec![1, 2, 3, 4, 5, 6, 1, 2, 3, 4, 5, 6]);
         let mut buffers = envs.buffers();
         buffers.rewards.pop();
         let mut envs = envs;
-        assert!(
-            envs.reset(0, &mut buffers).is_err(),
-            "wrong buffer sizes are an error"
-        );
+        assert!(envs.reset(0, &mut buffers).is_err(), "wrong buffer sizes are an error");
     }
 }
 
 #[test]
 fn lossy_messages_keep_the_api_contract() {
     let world = WorldConfig {
-        comms: activepose_sim::comms::CommsConfig {
-            loss_probability: 0.3,
-            delay_steps: 1,
-        },
+        comms: activepose_sim::comms::CommsConfig { loss_probability: 0.3, delay_steps: 1 },
         ..WorldConfig::default()
     };
-    let config = EnvConfig {
-        world,
-        max_episode_steps: 20,
-        ..EnvConfig::default()
-    };
+    let config = EnvConfig { world, max_episode_steps: 20, ..EnvConfig::default() };
     let s = scene("blank");
-    conformance::check(
-        || CrowdPoseEnv::new(s.clone(), config.clone(), 0).unwrap(),
-        25,
-    )
-    .unwrap();
+    conformance::check(|| CrowdPoseEnv::new(s.clone(), config.clone(), 0).unwrap(), 25).unwrap();
 }
 
 #[test]
@@ -459,10 +362,7 @@ fn bad_env_settings_and_agents_are_refused() {
     assert!(
         CrowdPoseEnv::new(
             scene("blank"),
-            EnvConfig {
-                lost_patience: 0,
-                ..EnvConfig::default()
-            },
+            EnvConfig { lost_patience: 0, ..EnvConfig::default() },
             0
         )
         .is_err()
@@ -470,28 +370,15 @@ fn bad_env_settings_and_agents_are_refused() {
     assert!(
         CrowdPoseEnv::new(
             scene("blank"),
-            EnvConfig {
-                lost_share_threshold: 0.0,
-                ..EnvConfig::default()
-            },
+            EnvConfig { lost_share_threshold: 0.0, ..EnvConfig::default() },
             0
         )
         .is_err()
     );
-    let shaped = activepose_env::shaped::ShapedConfig {
-        obstruction_scale_m: 0.0,
-        ..Default::default()
-    };
+    let shaped =
+        activepose_env::shaped::ShapedConfig { obstruction_scale_m: 0.0, ..Default::default() };
     assert!(
-        CrowdPoseEnv::new(
-            scene("blank"),
-            EnvConfig {
-                shaped,
-                ..EnvConfig::default()
-            },
-            0
-        )
-        .is_err()
+        CrowdPoseEnv::new(scene("blank"), EnvConfig { shaped, ..EnvConfig::default() }, 0).is_err()
     );
     let mut env = CrowdPoseEnv::new(scene("blank"), EnvConfig::default(), 0).unwrap();
     env.reset(Some(0), None).unwrap();
@@ -504,10 +391,7 @@ fn a_bad_action_moves_no_instance_and_does_not_jam_the_vector_env() {
     use activepose_env::vector::VecEnv;
     let mut envs = VecEnv::new(
         scene("blank"),
-        &EnvConfig {
-            max_episode_steps: 2,
-            ..EnvConfig::default()
-        },
+        &EnvConfig { max_episode_steps: 2, ..EnvConfig::default() },
         3,
         false,
     )
@@ -521,10 +405,7 @@ fn a_bad_action_moves_no_instance_and_does_not_jam_the_vector_env() {
     bad[3 * 3 * 2] = 7;
     assert!(envs.step(&bad, &mut buffers).is_err());
     assert_eq!(
-        envs.envs()
-            .iter()
-            .map(|e| e.world().steps())
-            .collect::<Vec<_>>(),
+        envs.envs().iter().map(|e| e.world().steps()).collect::<Vec<_>>(),
         before,
         "nothing moved"
     );
@@ -563,10 +444,7 @@ fn arena_buffers<'a>(
 #[test]
 fn the_vector_env_writes_into_memory_the_caller_brings() {
     use activepose_env::vector::{VecBuffersMut, VecEnv};
-    let config = EnvConfig {
-        max_episode_steps: 3,
-        ..EnvConfig::default()
-    };
+    let config = EnvConfig { max_episode_steps: 3, ..EnvConfig::default() };
     let mut own = VecEnv::new(scene("blank"), &config, 2, true).unwrap();
     let mut borrowed = own.clone();
     let mut buffers = own.buffers();
@@ -578,17 +456,13 @@ fn the_vector_env_writes_into_memory_the_caller_brings() {
         ];
     let mut flags = vec![true; sizes.terminations + sizes.truncations + sizes.action_masks];
     own.reset(4, &mut buffers).unwrap();
-    borrowed
-        .reset_into(4, arena_buffers(&sizes, &mut floats, &mut flags))
-        .unwrap();
+    borrowed.reset_into(4, arena_buffers(&sizes, &mut floats, &mut flags)).unwrap();
     let stay = vec![1usize; 2 * 3 * 3];
     let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
     // Five steps of three-step episodes: auto-resets are written into the arena too.
     for _ in 0..5 {
         own.step(&stay, &mut buffers).unwrap();
-        borrowed
-            .step_into(&stay, arena_buffers(&sizes, &mut floats, &mut flags))
-            .unwrap();
+        borrowed.step_into(&stay, arena_buffers(&sizes, &mut floats, &mut flags)).unwrap();
         let got = arena_buffers(&sizes, &mut floats, &mut flags);
         assert_eq!(bits(got.observations), bits(&buffers.observations));
         assert_eq!(bits(got.states), bits(&buffers.states));
@@ -600,15 +474,9 @@ fn the_vector_env_writes_into_memory_the_caller_brings() {
         assert_eq!(got.action_masks, &buffers.action_masks[..]);
     }
     let whole = arena_buffers(&sizes, &mut floats, &mut flags);
-    let short = VecBuffersMut {
-        observations: &mut whole.observations[1..],
-        ..whole
-    };
+    let short = VecBuffersMut { observations: &mut whole.observations[1..], ..whole };
     let error = borrowed.step_into(&stay, short).unwrap_err();
-    assert!(
-        error.to_string().contains("buffers.observations"),
-        "{error}"
-    );
+    assert!(error.to_string().contains("buffers.observations"), "{error}");
 }
 
 /// Reset options change one episode's crowd size and camera placement; the next reset
@@ -627,10 +495,7 @@ fn reset_options_apply_to_their_episode_only() {
     };
     env.reset(Some(1), None).unwrap();
     let (config_people, fixed) = (people(&env), positions(&env));
-    let options = ResetOptions {
-        humans: Some(2),
-        placement: Some(Placement::Random),
-    };
+    let options = ResetOptions { humans: Some(2), placement: Some(Placement::Random) };
     let (observations, _) = env.reset(Some(1), Some(&options)).unwrap();
     assert_eq!(people(&env), 2);
     assert_ne!(positions(&env), fixed);
@@ -638,31 +503,18 @@ fn reset_options_apply_to_their_episode_only() {
     env.step(&vec![vec![1, 1, 1]; 3]).unwrap();
     env.reset(Some(1), None).unwrap();
     assert_eq!((people(&env), positions(&env)), (config_people, fixed));
-    let bad = ResetOptions {
-        humans: Some(9),
-        ..ResetOptions::default()
-    };
+    let bad = ResetOptions { humans: Some(9), ..ResetOptions::default() };
     let error = env.reset(Some(1), Some(&bad)).unwrap_err();
     assert!(error.to_string().contains("humans"), "{error}");
-    assert_eq!(
-        people(&env),
-        config_people,
-        "refused before anything changed"
-    );
+    assert_eq!(people(&env), config_people, "refused before anything changed");
 
     // More people than the config's: every one of them reaches the observations.
     let config = EnvConfig {
-        world: WorldConfig {
-            humans: 2,
-            ..WorldConfig::default()
-        },
+        world: WorldConfig { humans: 2, ..WorldConfig::default() },
         ..EnvConfig::default()
     };
     let mut env = CrowdPoseEnv::new(scene("blank"), config, 0).unwrap();
-    let more = ResetOptions {
-        humans: Some(7),
-        ..ResetOptions::default()
-    };
+    let more = ResetOptions { humans: Some(7), ..ResetOptions::default() };
     env.reset(Some(2), Some(&more)).unwrap();
     let mut seen = [false; 7];
     for _ in 0..20 {
@@ -674,10 +526,7 @@ fn reset_options_apply_to_their_episode_only() {
             }
         }
     }
-    assert!(
-        seen[2..].iter().any(|s| *s),
-        "people past the config's 2 observed: {seen:?}"
-    );
+    assert!(seen[2..].iter().any(|s| *s), "people past the config's 2 observed: {seen:?}");
 }
 
 #[test]
@@ -685,11 +534,7 @@ fn a_restored_snapshot_continues_bit_for_bit() {
     use activepose_env::vector::{VecEnv, VecEnvSnapshot};
     let config = EnvConfig {
         max_episode_steps: 6,
-        world: WorldConfig {
-            cameras: 3,
-            placement: Placement::Random,
-            ..WorldConfig::default()
-        },
+        world: WorldConfig { cameras: 3, placement: Placement::Random, ..WorldConfig::default() },
         ..EnvConfig::default()
     };
     let make = || VecEnv::new(scene("blank"), &config, 4, true).unwrap();
@@ -703,47 +548,31 @@ fn a_restored_snapshot_continues_bit_for_bit() {
     for _ in 0..6 {
         original.step(&actions(n), &mut buffers).unwrap();
     }
-    assert!(
-        buffers.truncations.iter().any(|&t| t),
-        "an episode just ended"
-    );
+    assert!(buffers.truncations.iter().any(|&t| t), "an episode just ended");
     let json = serde_json::to_string(&original.snapshot()).unwrap();
     let snapshot: VecEnvSnapshot = serde_json::from_str(&json).unwrap();
     let mut restored = make();
     let mut restored_buffers = restored.buffers();
-    restored
-        .restore(&snapshot, restored_buffers.as_mut())
-        .unwrap();
+    restored.restore(&snapshot, restored_buffers.as_mut()).unwrap();
     // Bit patterns, so NaN MPJPEs compare equal.
     let bits = |b: &activepose_env::vector::VecBuffers| {
-        let floats: Vec<u32> = [
-            &b.observations,
-            &b.states,
-            &b.rewards,
-            &b.team_rewards,
-            &b.mpjpe_mm,
-        ]
-        .iter()
-        .flat_map(|v| v.iter().map(|x| x.to_bits()))
-        .collect();
+        let floats: Vec<u32> =
+            [&b.observations, &b.states, &b.rewards, &b.team_rewards, &b.mpjpe_mm]
+                .iter()
+                .flat_map(|v| v.iter().map(|x| x.to_bits()))
+                .collect();
         let flags: Vec<bool> = [&b.terminations, &b.truncations, &b.action_masks]
             .iter()
             .flat_map(|v| v.iter().copied())
             .collect();
         (floats, flags)
     };
-    assert!(
-        bits(&restored_buffers) == bits(&buffers),
-        "the last outputs are rewritten"
-    );
+    assert!(bits(&restored_buffers) == bits(&buffers), "the last outputs are rewritten");
     for step in 0..9 {
         let a = actions(n);
         original.step(&a, &mut buffers).unwrap();
         restored.step(&a, &mut restored_buffers).unwrap();
-        assert!(
-            bits(&restored_buffers) == bits(&buffers),
-            "step {step} after the restore differs"
-        );
+        assert!(bits(&restored_buffers) == bits(&buffers), "step {step} after the restore differs");
     }
     assert_eq!(restored.snapshot(), original.snapshot());
 }
@@ -752,8 +581,7 @@ fn a_restored_snapshot_continues_bit_for_bit() {
 fn the_state_layout_names_where_its_fields_are() {
     let mut env = CrowdPoseEnv::new(scene("blank"), EnvConfig::default(), 4).unwrap();
     env.reset(Some(4), None).unwrap();
-    env.step(&[vec![0, 1, 2], vec![2, 1, 0], vec![1, 1, 1]])
-        .unwrap();
+    env.step(&[vec![0, 1, 2], vec![2, 1, 0], vec![1, 1, 1]]).unwrap();
     let state = env.state();
     let layout = env.state_layout();
     assert_eq!(layout.len(), state.len());
@@ -771,10 +599,7 @@ fn the_state_layout_names_where_its_fields_are() {
     }
     // Camera 0's last action (0, 1, 2): one choice per component.
     let action = layout.last_action(0);
-    assert_eq!(
-        state[action..action + 9],
-        [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]
-    );
+    assert_eq!(state[action..action + 9], [1.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 1.0]);
     let target = world.crowd().people()[0].pose.center();
     let at = layout.human_centre(0);
     let x = observation::denormalise(state[at], area.min[0], area.max[0]);

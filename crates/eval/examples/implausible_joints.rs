@@ -22,12 +22,7 @@ const STEPS: usize = 500;
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let cameras: usize = std::env::args().nth(1).map_or(Ok(3), |s| s.parse())?;
     let scene = Arc::new(Scene::builtin("blank")?);
-    let config = WorldConfig {
-        cameras,
-        humans: 6,
-        aim: AimSource::Off,
-        ..WorldConfig::default()
-    };
+    let config = WorldConfig { cameras, humans: 6, aim: AimSource::Off, ..WorldConfig::default() };
     let min_confidence = config.triangulation.min_confidence;
     let stay = vec![vec![1, 1, 1]; cameras];
     let (mut old_metrics, mut new_metrics) =
@@ -36,11 +31,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let mut far: BTreeMap<(&str, bool), (usize, f64, f64)> = BTreeMap::new();
     let mut two_view_angles = Vec::new();
     for seed in 0..SEEDS {
-        let mut old = World::new(
-            scene.clone(),
-            config.clone().keeping_implausible_joints(),
-            seed,
-        )?;
+        let mut old = World::new(scene.clone(), config.clone().keeping_implausible_joints(), seed)?;
         let mut new = World::new(scene.clone(), config.clone(), seed)?;
         for _ in 0..STEPS {
             let (a, b) = (old.step(&stay)?, new.step(&stay)?);
@@ -69,9 +60,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 } else {
                     "detector noise alone"
                 };
-                let entry = far
-                    .entry((cause, b.target_estimate[joint].is_none()))
-                    .or_default();
+                let entry = far.entry((cause, b.target_estimate[joint].is_none())).or_default();
                 entry.0 += 1;
                 entry.1 += f64::from(error) / 1000.0;
                 entry.2 = entry.2.max(f64::from(error) / 1000.0);
@@ -79,11 +68,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     let centres: Vec<_> =
                         old.drones().iter().map(|d| d.camera().center()).collect();
                     let truth = a.target_truth[joint];
-                    two_view_angles.push(
-                        (truth - centres[i])
-                            .angle_between(truth - centres[k])
-                            .to_degrees(),
-                    );
+                    two_view_angles
+                        .push((truth - centres[i]).angle_between(truth - centres[k]).to_degrees());
                 }
             }
         }
@@ -121,9 +107,5 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
 }
 
 fn frame(report: &StepReport) -> Result<FrameMetrics, activepose_pose::PoseError> {
-    FrameMetrics::new(
-        &report.target_estimate,
-        &report.target_truth,
-        LostJoints::Exclude,
-    )
+    FrameMetrics::new(&report.target_estimate, &report.target_truth, LostJoints::Exclude)
 }

@@ -79,12 +79,7 @@ impl Behaviour {
     /// An empty histogram with this statistic's bins.
     pub fn histogram(self) -> Histogram {
         let (low, high, width) = self.bins();
-        Histogram {
-            low,
-            width,
-            counts: vec![0; ((high - low) / width).round() as usize],
-            sum: 0.0,
-        }
+        Histogram { low, width, counts: vec![0; ((high - low) / width).round() as usize], sum: 0.0 }
     }
 }
 
@@ -109,11 +104,7 @@ impl Histogram {
         }
         let bin = ((value - self.low) / self.width).floor();
         let last = self.counts.len() - 1;
-        let bin = if bin < 0.0 {
-            0
-        } else {
-            (bin as usize).min(last)
-        };
+        let bin = if bin < 0.0 { 0 } else { (bin as usize).min(last) };
         self.counts[bin] += 1;
         self.sum += value;
     }
@@ -152,10 +143,7 @@ impl Histogram {
             .iter()
             .enumerate()
             .map(|(i, &c)| {
-                (
-                    self.low + (i as f64 + 0.5) * self.width,
-                    c as f64 / (total * self.width),
-                )
+                (self.low + (i as f64 + 0.5) * self.width, c as f64 / (total * self.width))
             })
             .collect()
     }
@@ -185,10 +173,7 @@ pub struct CameraSample {
 impl BehaviourHistograms {
     /// Where a statistic's histogram sits (its place in [`Behaviour::ALL`]).
     fn slot(behaviour: Behaviour) -> usize {
-        Behaviour::ALL
-            .iter()
-            .position(|b| *b == behaviour)
-            .expect("every behaviour is in ALL")
+        Behaviour::ALL.iter().position(|b| *b == behaviour).expect("every behaviour is in ALL")
     }
 
     /// The histogram of one statistic.
@@ -209,10 +194,7 @@ impl BehaviourHistograms {
         target_truth: &[Vec3],
         min_camera_human_distance_m: f32,
     ) {
-        self.push(
-            Behaviour::MinCameraHumanDistance,
-            f64::from(min_camera_human_distance_m),
-        );
+        self.push(Behaviour::MinCameraHumanDistance, f64::from(min_camera_human_distance_m));
         let centre = human_center(&target_truth.iter().copied().map(Some).collect::<Vec<_>>());
         for camera in cameras {
             self.push(Behaviour::Pitch, f64::from(camera.pitch_rad.to_degrees()));
@@ -273,16 +255,10 @@ mod tests {
 
     #[test]
     fn a_step_gives_pitch_distance_and_min_angle() {
-        let down = CameraSample {
-            position: Vec3::new(0.0, -3.0, 1.0),
-            forward: Vec3::Y,
-            pitch_rad: 0.0,
-        };
-        let across = CameraSample {
-            position: Vec3::new(-4.0, 0.0, 1.0),
-            forward: Vec3::X,
-            pitch_rad: -0.5,
-        };
+        let down =
+            CameraSample { position: Vec3::new(0.0, -3.0, 1.0), forward: Vec3::Y, pitch_rad: 0.0 };
+        let across =
+            CameraSample { position: Vec3::new(-4.0, 0.0, 1.0), forward: Vec3::X, pitch_rad: -0.5 };
         let target = vec![Vec3::new(0.0, 0.0, 1.0); 14];
         let mut h = BehaviourHistograms::default();
         h.push_step(&[down, across], &target, 2.0);

@@ -274,11 +274,8 @@ impl EvalConfig {
     /// Episodes the sweep runs.
     pub fn episode_count(&self) -> usize {
         let teams = self.teams();
-        let method_teams: usize = self
-            .methods
-            .iter()
-            .map(|m| teams.iter().filter(|&&t| m.runs_on(t)).count())
-            .sum();
+        let method_teams: usize =
+            self.methods.iter().map(|m| teams.iter().filter(|&&t| m.runs_on(t)).count()).sum();
         method_teams * self.scenes.len() * self.humans.len() * self.episodes
     }
 
@@ -304,11 +301,7 @@ impl EvalConfig {
                 "at least one entry each",
             ));
         }
-        if let Some(c) = self
-            .cameras
-            .iter()
-            .find(|c| !(1..=MAX_CAMERAS).contains(*c))
-        {
+        if let Some(c) = self.cameras.iter().find(|c| !(1..=MAX_CAMERAS).contains(*c)) {
             return Err(fail("cameras", c.to_string(), "1..=32"));
         }
         if let Some(h) = self.humans.iter().find(|h| !(1..=7).contains(*h)) {
@@ -350,9 +343,7 @@ impl EvalConfig {
             self.rule_based_height_m,
         ))
         .chain(self.methods.iter().filter_map(|m| match m {
-            Method::RuleBasedAt {
-                radius_m, height_m, ..
-            } => Some((
+            Method::RuleBasedAt { radius_m, height_m, .. } => Some((
                 "methods.rule_based_at.radius_m",
                 "methods.rule_based_at.height_m",
                 *radius_m,

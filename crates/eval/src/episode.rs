@@ -95,26 +95,20 @@ fn policy_of(
             radius_m: config.rule_based_radius_m,
             height_m: config.rule_based_height_m,
         }),
-        Method::RuleBasedAt {
-            radius_m, height_m, ..
-        } => Box::new(RuleBasedFormation {
-            radius_m: *radius_m,
-            height_m: *height_m,
-        }),
+        Method::RuleBasedAt { radius_m, height_m, .. } => {
+            Box::new(RuleBasedFormation { radius_m: *radius_m, height_m: *height_m })
+        }
         Method::Random => Box::new(RandomMoves::default()),
         Method::Oracle => Box::new(OneStepOracle::new(config.oracle_samples)),
-        Method::Learned {
-            name, checkpoint, ..
-        } => load_learned(name, checkpoint, env, loader)?,
+        Method::Learned { name, checkpoint, .. } => load_learned(name, checkpoint, env, loader)?,
         Method::LearnedPerTeam { name, checkpoints } => {
             let cameras = env.config().world.cameras;
-            let team = checkpoints
-                .iter()
-                .find(|c| c.cameras == cameras)
-                .ok_or_else(|| EvalError::Policy {
+            let team = checkpoints.iter().find(|c| c.cameras == cameras).ok_or_else(|| {
+                EvalError::Policy {
                     method: name.clone(),
                     message: format!("no policy for {cameras} cameras"),
-                })?;
+                }
+            })?;
             load_learned(name, &team.checkpoint, env, loader)?
         }
     })
@@ -131,12 +125,10 @@ fn load_learned(
         method: name.to_owned(),
         message: "learned policies need a policy loader, and none was given".into(),
     })?;
-    loader
-        .load(checkpoint, env)
-        .map_err(|message| EvalError::Policy {
-            method: name.to_owned(),
-            message: format!("{}: {message}", checkpoint.display()),
-        })
+    loader.load(checkpoint, env).map_err(|message| EvalError::Policy {
+        method: name.to_owned(),
+        message: format!("{}: {message}", checkpoint.display()),
+    })
 }
 
 /// The environment of one setting: passive cameras do not aim, RANSAC where the method says.
@@ -150,11 +142,7 @@ pub(crate) fn env_config(setting: &Setting<'_>, config: &EvalConfig) -> EnvConfi
             Team::Topology(t) => Some(t),
             Team::Formation(_) => None,
         },
-        aim: if method.is_fixed() {
-            AimSource::Off
-        } else {
-            AimSource::Estimate
-        },
+        aim: if method.is_fixed() { AimSource::Off } else { AimSource::Estimate },
         triangulation: if method.uses_ransac() {
             TriangulationConfig::with_ransac()
         } else {
@@ -288,22 +276,16 @@ impl Scoring {
     ) -> Result<Vec<Option<Vec3>>, EvalError> {
         Ok(match self {
             Scoring::Report => report.target_estimate.to_vec(),
-            Scoring::Smoothed(smoother) => smoother
-                .step(&report.target_estimate, dt_s)
-                .expect("14 joints, positive dt"),
+            Scoring::Smoothed(smoother) => {
+                smoother.step(&report.target_estimate, dt_s).expect("14 joints, positive dt")
+            }
             Scoring::PlaneSweep(net) => {
-                let projections: Vec<_> = world
-                    .drones()
-                    .iter()
-                    .map(|d| d.camera().projection_matrix())
-                    .collect();
+                let projections: Vec<_> =
+                    world.drones().iter().map(|d| d.camera().projection_matrix()).collect();
                 let keypoints = labelled_keypoints(&report.detections, HumanId(0));
                 let views = views_of(&projections, &keypoints);
                 let estimate = plane_sweep_with(&views, &net.sweep, net.as_ref()).map_err(|e| {
-                    EvalError::Policy {
-                        method: "Fixed+PlaneSweep".into(),
-                        message: e.to_string(),
-                    }
+                    EvalError::Policy { method: "Fixed+PlaneSweep".into(), message: e.to_string() }
                 })?;
                 let reject = world.config().reject_implausible_joints;
                 estimate
@@ -364,11 +346,7 @@ pub fn run_policy(
                 pitch_rad: d.pose.pitch,
             })
             .collect();
-        behaviour.push_step(
-            &cameras,
-            &step.target_truth,
-            step.min_camera_human_distance_m,
-        );
+        behaviour.push_step(&cameras, &step.target_truth, step.min_camera_human_distance_m);
         closest = closest.min(step.min_camera_human_distance_m);
         reward += step.infos[0].team_reward;
         steps += 1;

@@ -208,26 +208,16 @@ mod tests {
         assert_eq!(rows[0].method, Method::Fixed);
         assert_eq!((rows[0].cameras, rows[0].seed, rows[1].seed), (2, 0, 1));
         let again = run_sweep(&tiny(), None, |_| {}).unwrap();
-        assert_eq!(
-            episodes_csv(&rows),
-            episodes_csv(&again),
-            "same seeds, same table"
-        );
+        assert_eq!(episodes_csv(&rows), episodes_csv(&again), "same seeds, same table");
         let summary = summarize(&rows);
         assert_eq!(summary.len(), 6);
         assert!(summary.iter().all(|s| s.episodes == 2));
         let pooled = pooled_behaviour(&rows);
         assert_eq!(pooled.len(), 6, "3 methods x 2 teams");
         let md = summary_markdown(&summary, &pooled, &tiny());
-        assert!(
-            md.contains("| cameras | Fixed | Fixed+RANSAC+TS | Rule-based |"),
-            "{md}"
-        );
+        assert!(md.contains("| cameras | Fixed | Fixed+RANSAC+TS | Rule-based |"), "{md}");
         assert_eq!(summary_csv(&summary).lines().count(), 7);
-        let bins: usize = Behaviour::ALL
-            .iter()
-            .map(|b| b.histogram().counts.len())
-            .sum();
+        let bins: usize = Behaviour::ALL.iter().map(|b| b.histogram().counts.len()).sum();
         assert_eq!(histograms_csv(&pooled).lines().count(), 1 + 6 * bins);
     }
 
@@ -243,10 +233,7 @@ mod tests {
             assert_eq!(safety.total(), row.score.steps as u64);
             assert!(safety.mean() >= row.score.min_camera_human_distance_m - 1e-6);
         }
-        let pair = rows
-            .iter()
-            .find(|r| r.method == Method::Fixed && r.cameras == 2)
-            .unwrap();
+        let pair = rows.iter().find(|r| r.method == Method::Fixed && r.cameras == 2).unwrap();
         // The right-angle pair: optical axes 90 deg apart in the ground plane, both pitched
         // -35 deg, so cos(angle) = cos^2(35 deg) * cos(90 deg) + sin^2(35 deg).
         let expected = 35f64.to_radians().sin().powi(2).acos().to_degrees();
@@ -274,11 +261,7 @@ mod tests {
                 .unwrap_or_else(|e| panic!("{e}"));
             sweeps += 1;
             for method in &config.methods {
-                if let Method::RuleBasedAt {
-                    name,
-                    radius_m,
-                    height_m,
-                } = method
+                if let Method::RuleBasedAt { name, radius_m, height_m } = method
                     && name == "Rule-based (tuned)"
                 {
                     assert_eq!(
@@ -317,26 +300,14 @@ mod tests {
 
         // A formation of its own beside the sweep's flies the same episodes as the sweep's
         // formation set to its distance and height.
-        let own = Method::RuleBasedAt {
-            name: "Rule-based (4 m)".into(),
-            radius_m: 4.0,
-            height_m: 1.5,
-        };
-        let both = EvalConfig {
-            methods: vec![Method::RuleBased, own.clone()],
-            ..config(2.0)
-        };
+        let own =
+            Method::RuleBasedAt { name: "Rule-based (4 m)".into(), radius_m: 4.0, height_m: 1.5 };
+        let both = EvalConfig { methods: vec![Method::RuleBased, own.clone()], ..config(2.0) };
         let rows = run_sweep(&both, None, |_| {}).unwrap();
-        let alone = EvalConfig {
-            rule_based_height_m: 1.5,
-            ..config(4.0)
-        };
+        let alone = EvalConfig { rule_based_height_m: 1.5, ..config(4.0) };
         let reference = &run_sweep(&alone, None, |_| {}).unwrap()[0];
         let mine = rows.iter().find(|r| r.method == own).unwrap();
-        assert_eq!(
-            mine.score.mpjpe_mm.to_bits(),
-            reference.score.mpjpe_mm.to_bits()
-        );
+        assert_eq!(mine.score.mpjpe_mm.to_bits(), reference.score.mpjpe_mm.to_bits());
         assert_eq!(mine.method.name(), "Rule-based (4 m)");
         let error = EvalConfig::from_toml(
             "methods = [{ rule_based_at = { name = \"close\", radius_m = 0.2, height_m = 1.5 } }]",
@@ -352,11 +323,7 @@ mod tests {
 
     #[test]
     fn collision_avoidance_keeps_every_method_farther_from_people() {
-        let close = Method::RuleBasedAt {
-            name: "close".into(),
-            radius_m: 1.0,
-            height_m: 1.0,
-        };
+        let close = Method::RuleBasedAt { name: "close".into(), radius_m: 1.0, height_m: 1.0 };
         let closest = |motion: activepose_sim::motion::MotionConfig| {
             let config = EvalConfig {
                 methods: vec![close.clone(), Method::Random],
@@ -383,18 +350,11 @@ mod tests {
             oca: Some(Default::default()),
             ..Default::default()
         });
-        assert!(
-            avoided.0 > free.0 + 0.05,
-            "formation: {free:?} -> {avoided:?}"
-        );
+        assert!(avoided.0 > free.0 + 0.05, "formation: {free:?} -> {avoided:?}");
         assert!(avoided.1 > free.1, "random: {free:?} -> {avoided:?}");
-        let error = EvalConfig::from_toml("[motion]\nema_eta = 2.0", "my.toml")
-            .unwrap_err()
-            .to_string();
-        assert!(
-            error.contains("motion") && error.contains("ema_eta"),
-            "{error}"
-        );
+        let error =
+            EvalConfig::from_toml("[motion]\nema_eta = 2.0", "my.toml").unwrap_err().to_string();
+        assert!(error.contains("motion") && error.contains("ema_eta"), "{error}");
     }
 
     #[test]
@@ -409,9 +369,7 @@ mod tests {
                 ts_fill_frames: Some(fill),
                 ..EvalConfig::default()
             };
-            run_sweep(&config, None, |_| {}).unwrap()[0]
-                .score
-                .lost_joint_ratio
+            run_sweep(&config, None, |_| {}).unwrap()[0].score.lost_joint_ratio
         };
         let (never, one, always) = (lost(0), lost(1), lost(80));
         assert!(never > one && one > always, "{never} {one} {always}");
@@ -426,33 +384,20 @@ mod tests {
         let net = SweepNet::with_shape(14, &SweepConfig::default(), 4, 2, 3);
         std::fs::write(&model, activepose_formats::sweep_net::to_json(&net)).unwrap();
         let parsed = EvalConfig::from_toml(
-            &format!(
-                "methods = [\"fixed\", {{ fixed_planesweep = {{ model = {:?} }} }}]",
-                model
-            ),
+            &format!("methods = [\"fixed\", {{ fixed_planesweep = {{ model = {:?} }} }}]", model),
             "ps.toml",
         )
         .unwrap();
-        let config = EvalConfig {
-            cameras: vec![4],
-            humans: vec![1],
-            episodes: 1,
-            steps: 30,
-            ..parsed
-        };
+        let config =
+            EvalConfig { cameras: vec![4], humans: vec![1], episodes: 1, steps: 30, ..parsed };
         let rows = run_sweep(&config, None, |_| {}).unwrap();
         let (dlt, sweep) = (&rows[0], &rows[1]);
         assert_eq!(sweep.method.name(), "Fixed+PlaneSweep");
         // The same cameras saw the same people; only the triangulation differs.
-        assert_eq!(
-            dlt.score.min_camera_human_distance_m,
-            sweep.score.min_camera_human_distance_m
-        );
+        assert_eq!(dlt.score.min_camera_human_distance_m, sweep.score.min_camera_human_distance_m);
         assert!(sweep.score.mpjpe_mm.is_finite() && sweep.score.mpjpe_mm != dlt.score.mpjpe_mm);
         let missing = EvalConfig {
-            methods: vec![Method::FixedPlanesweep {
-                model: dir.join("none.json"),
-            }],
+            methods: vec![Method::FixedPlanesweep { model: dir.join("none.json") }],
             ..config.clone()
         };
         let error = run_sweep(&missing, None, |_| {}).unwrap_err().to_string();
@@ -482,18 +427,12 @@ mod tests {
         };
         let rows = run_sweep(&config, None, |_| {}).unwrap();
         let mean = |name: &str| {
-            let picked: Vec<f64> = rows
-                .iter()
-                .filter(|r| r.method.name() == name)
-                .map(|r| r.score.mpjpe_mm)
-                .collect();
+            let picked: Vec<f64> =
+                rows.iter().filter(|r| r.method.name() == name).map(|r| r.score.mpjpe_mm).collect();
             picked.iter().sum::<f64>() / picked.len() as f64
         };
         let (dlt, sweep) = (mean("Fixed"), mean("Fixed+PlaneSweep"));
-        assert!(
-            sweep < 0.95 * dlt,
-            "PlaneSweepPose {sweep} mm against the DLT's {dlt} mm"
-        );
+        assert!(sweep < 0.95 * dlt, "PlaneSweepPose {sweep} mm against the DLT's {dlt} mm");
     }
 
     #[test]
@@ -510,10 +449,7 @@ mod tests {
         let rows = run_sweep(&config, None, |_| {}).unwrap();
         let teams: Vec<(String, usize)> =
             rows.iter().map(|r| (r.team.label(), r.cameras)).collect();
-        assert_eq!(
-            teams,
-            vec![("two_rings6".to_string(), 6), ("octagon8".to_string(), 8)]
-        );
+        assert_eq!(teams, vec![("two_rings6".to_string(), 6), ("octagon8".to_string(), 8)]);
         let console = console_table(&summarize(&rows), &config);
         assert!(
             console.contains("blank, octagon8 (8 cameras), mean over [2] people:"),
@@ -543,14 +479,8 @@ mod tests {
         let per_team = Method::LearnedPerTeam {
             name: "Per team".into(),
             checkpoints: vec![
-                TeamCheckpoint {
-                    cameras: 2,
-                    checkpoint: "fixed.ckpt".into(),
-                },
-                TeamCheckpoint {
-                    cameras: 3,
-                    checkpoint: "rule_based.ckpt".into(),
-                },
+                TeamCheckpoint { cameras: 2, checkpoint: "fixed.ckpt".into() },
+                TeamCheckpoint { cameras: 3, checkpoint: "rule_based.ckpt".into() },
             ],
         };
         let config = EvalConfig {
@@ -565,8 +495,7 @@ mod tests {
         assert_eq!(rows.len(), 3 + 3 + 2);
         assert_eq!(rows.len(), config.episode_count());
         let find = |method: &Method, cameras: usize| {
-            rows.iter()
-                .find(|r| r.method == *method && r.cameras == cameras)
+            rows.iter().find(|r| r.method == *method && r.cameras == cameras)
         };
         assert!(find(&per_team, 4).is_none(), "no policy for 4 cameras");
         // Size 3 flies the formation's policy, size 2 one that never moves.
@@ -594,24 +523,15 @@ mod tests {
         assert!(parsed.methods[0].runs_on(Team::Formation(3)));
         assert!(!parsed.methods[0].runs_on(Team::Formation(5)));
         let resolved = toml::to_string(&parsed).unwrap();
-        assert_eq!(
-            EvalConfig::from_toml(&resolved, "resolved").unwrap(),
-            parsed
-        );
+        assert_eq!(EvalConfig::from_toml(&resolved, "resolved").unwrap(), parsed);
         let twice = r#"methods = [{ learned_per_team = { name = "Ours", checkpoints = [{ cameras = 2, checkpoint = "a" }, { cameras = 2, checkpoint = "b" }] } }]"#;
-        let error = EvalConfig::from_toml(twice, "p.toml")
-            .unwrap_err()
-            .to_string();
+        let error = EvalConfig::from_toml(twice, "p.toml").unwrap_err().to_string();
         assert!(error.contains("2 cameras twice"), "{error}");
     }
 
     #[test]
     fn action_masking_reaches_every_method_and_keeps_a_close_formation_further_away() {
-        let close = Method::RuleBasedAt {
-            name: "Close".into(),
-            radius_m: 0.5,
-            height_m: 1.0,
-        };
+        let close = Method::RuleBasedAt { name: "Close".into(), radius_m: 0.5, height_m: 1.0 };
         let config = EvalConfig {
             methods: vec![close.clone()],
             cameras: vec![3],
@@ -620,10 +540,7 @@ mod tests {
             steps: 60,
             ..EvalConfig::default()
         };
-        let masked = EvalConfig {
-            action_masking: true,
-            ..config.clone()
-        };
+        let masked = EvalConfig { action_masking: true, ..config.clone() };
         let scene = Arc::new(Scene::builtin("blank").unwrap());
         let setting = episode::Setting {
             scene: &scene,
@@ -636,16 +553,11 @@ mod tests {
         assert!(episode::env_config(&setting, &masked).action_masking);
         let closest = |config: &EvalConfig| -> f64 {
             let rows = run_sweep(config, None, |_| {}).unwrap();
-            rows.iter()
-                .map(|r| r.score.min_camera_human_distance_m)
-                .sum::<f64>()
+            rows.iter().map(|r| r.score.min_camera_human_distance_m).sum::<f64>()
                 / rows.len() as f64
         };
         let (free, safe) = (closest(&config), closest(&masked));
-        assert!(
-            safe > free,
-            "closest approach {safe} m masked against {free} m"
-        );
+        assert!(safe > free, "closest approach {safe} m masked against {free} m");
     }
 
     #[test]
@@ -671,10 +583,7 @@ mod tests {
             "the loaded policy drives the team like the built-in one"
         );
         let error = run_sweep(&config, None, |_| {}).unwrap_err().to_string();
-        assert!(
-            error.contains("Learned") && error.contains("loader"),
-            "{error}"
-        );
+        assert!(error.contains("Learned") && error.contains("loader"), "{error}");
         let missing = EvalConfig {
             methods: vec![Method::Learned {
                 name: "Other".into(),
@@ -683,9 +592,7 @@ mod tests {
             }],
             ..config.clone()
         };
-        let error = run_sweep(&missing, Some(&ScriptedLoader), |_| {})
-            .unwrap_err()
-            .to_string();
+        let error = run_sweep(&missing, Some(&ScriptedLoader), |_| {}).unwrap_err().to_string();
         assert!(error.contains("missing.ckpt"), "{error}");
         let text = "methods = [\"fixed\", { learned = { name = \"CTCR\", checkpoint = \"runs/a.ckpt\" } }]";
         let parsed = EvalConfig::from_toml(text, "l.toml").unwrap();
@@ -703,10 +610,7 @@ mod tests {
             seed: 0,
         };
         let env = episode::env_config(&setting, &with_ransac);
-        assert!(
-            env.world.triangulation.ransac.is_some(),
-            "the team triangulates with RANSAC"
-        );
+        assert!(env.world.triangulation.ransac.is_some(), "the team triangulates with RANSAC");
         let resolved = toml::to_string(&parsed).unwrap();
         assert_eq!(
             EvalConfig::from_toml(&resolved, "resolved").unwrap(),
@@ -717,32 +621,20 @@ mod tests {
 
     #[test]
     fn bad_configs_name_the_field() {
-        let error = EvalConfig::from_toml("cameras = [40]", "my.toml")
-            .unwrap_err()
-            .to_string();
-        assert!(
-            error.contains("my.toml") && error.contains("cameras"),
-            "{error}"
-        );
-        let error = EvalConfig::from_toml("methods = [\"telepathy\"]", "my.toml")
-            .unwrap_err()
-            .to_string();
+        let error = EvalConfig::from_toml("cameras = [40]", "my.toml").unwrap_err().to_string();
+        assert!(error.contains("my.toml") && error.contains("cameras"), "{error}");
+        let error =
+            EvalConfig::from_toml("methods = [\"telepathy\"]", "my.toml").unwrap_err().to_string();
         assert!(error.contains("telepathy"), "{error}");
         let error = EvalConfig::from_toml("methods = [\"fixed\", \"fixed\"]", "my.toml")
             .unwrap_err()
             .to_string();
         assert!(error.contains("twice"), "{error}");
-        let error = EvalConfig::from_toml("topologies = [\"hexagon\"]", "my.toml")
-            .unwrap_err()
-            .to_string();
+        let error =
+            EvalConfig::from_toml("topologies = [\"hexagon\"]", "my.toml").unwrap_err().to_string();
         assert!(error.contains("hexagon"), "{error}");
-        let error = EvalConfig::from_toml("humans = [3, 3]", "my.toml")
-            .unwrap_err()
-            .to_string();
-        assert!(
-            error.contains("humans") && error.contains("twice"),
-            "{error}"
-        );
+        let error = EvalConfig::from_toml("humans = [3, 3]", "my.toml").unwrap_err().to_string();
+        assert!(error.contains("humans") && error.contains("twice"), "{error}");
         let error = EvalConfig::from_toml(
             "methods = [{ learned = { name = \"a,b\", checkpoint = \"x\" } }]",
             "my.toml",
@@ -762,13 +654,9 @@ mod tests {
             Ok(_) => panic!("two scenes named blank"),
         };
         assert!(error.contains("distinct names"), "{error}");
-        let error = EvalConfig::from_toml("rule_based_radius_m = 0.1", "my.toml")
-            .unwrap_err()
-            .to_string();
-        assert!(
-            error.contains("rule_based_radius_m") && error.contains("0.5..=10"),
-            "{error}"
-        );
+        let error =
+            EvalConfig::from_toml("rule_based_radius_m = 0.1", "my.toml").unwrap_err().to_string();
+        assert!(error.contains("rule_based_radius_m") && error.contains("0.5..=10"), "{error}");
         assert_eq!(mean_std(&[1.0, 3.0]), (2.0, 2f64.sqrt()));
     }
 }

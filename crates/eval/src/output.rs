@@ -17,10 +17,7 @@ use crate::{
 /// # Errors
 /// The file system's error, for the temporary file or the rename.
 pub fn write_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let name = path
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
+    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     let partial = path.with_file_name(format!(".{name}.partial"));
     let mut file = std::fs::File::create(&partial)?;
     file.write_all(bytes)?;

@@ -179,17 +179,10 @@ fn metric_panel(
     scene: &str,
 ) -> Panel {
     let categories: Vec<(f64, String)> = match axis {
-        Axis::Team => config
-            .teams()
-            .iter()
-            .enumerate()
-            .map(|(i, t)| (i as f64, t.label()))
-            .collect(),
-        Axis::People => config
-            .humans
-            .iter()
-            .map(|&h| (h as f64, h.to_string()))
-            .collect(),
+        Axis::Team => {
+            config.teams().iter().enumerate().map(|(i, t)| (i as f64, t.label())).collect()
+        }
+        Axis::People => config.humans.iter().map(|&h| (h as f64, h.to_string())).collect(),
     };
     let teams = config.teams();
     let series = series_per_method(
@@ -263,29 +256,21 @@ impl Metric {
 
 /// Figure 4 of one scene: metrics (rows) against team and people (columns, where they vary).
 fn figure4(rows: &[&EpisodeRow], config: &EvalConfig, scene: &str) -> Option<Figure> {
-    let axes: Vec<Axis> = [
-        (Axis::Team, config.teams().len()),
-        (Axis::People, config.humans.len()),
-    ]
-    .into_iter()
-    .filter(|(_, n)| *n >= 2)
-    .map(|(a, _)| a)
-    .collect();
+    let axes: Vec<Axis> = [(Axis::Team, config.teams().len()), (Axis::People, config.humans.len())]
+        .into_iter()
+        .filter(|(_, n)| *n >= 2)
+        .map(|(a, _)| a)
+        .collect();
     if axes.is_empty() {
         return None;
     }
     let panels = [Metric::Mpjpe, Metric::Success]
         .into_iter()
         .flat_map(|metric| {
-            axes.iter()
-                .map(move |&axis| metric_panel(rows, config, axis, metric, scene))
+            axes.iter().map(move |&axis| metric_panel(rows, config, axis, metric, scene))
         })
         .collect();
-    Some(Figure {
-        name: format!("figure4_{scene}"),
-        columns: axes.len(),
-        panels,
-    })
+    Some(Figure { name: format!("figure4_{scene}"), columns: axes.len(), panels })
 }
 
 /// Figure 7: MPJPE per scene (bars per method), one panel per team.
@@ -295,11 +280,8 @@ fn figure7(rows: &[EpisodeRow], config: &EvalConfig) -> Option<Figure> {
         return None;
     }
     let all: Vec<&EpisodeRow> = rows.iter().collect();
-    let ticks: Vec<(f64, String)> = scenes
-        .iter()
-        .enumerate()
-        .map(|(i, (name, _))| (i as f64, name.clone()))
-        .collect();
+    let ticks: Vec<(f64, String)> =
+        scenes.iter().enumerate().map(|(i, (name, _))| (i as f64, name.clone())).collect();
     let panels: Vec<Panel> = config
         .teams()
         .iter()
@@ -319,11 +301,7 @@ fn figure7(rows: &[EpisodeRow], config: &EvalConfig) -> Option<Figure> {
             y_cap: None,
         })
         .collect();
-    Some(Figure {
-        name: "figure7_scenes".into(),
-        columns: panels.len().min(3),
-        panels,
-    })
+    Some(Figure { name: "figure7_scenes".into(), columns: panels.len().min(3), panels })
 }
 
 /// One behaviour statistic's densities, one panel per team.
@@ -366,11 +344,7 @@ fn behaviour_figure(
                 .collect(),
         })
         .collect();
-    Figure {
-        name: format!("behaviour_{}", behaviour.key()),
-        columns: panels.len().min(3),
-        panels,
-    }
+    Figure { name: format!("behaviour_{}", behaviour.key()), columns: panels.len().min(3), panels }
 }
 
 /// Every figure of the sweep.
@@ -381,11 +355,7 @@ fn figures(rows: &[EpisodeRow], config: &EvalConfig) -> Vec<Figure> {
         .filter_map(|(scene, group)| figure4(&group, config, &scene))
         .collect();
     out.extend(figure7(rows, config));
-    out.extend(
-        Behaviour::ALL
-            .iter()
-            .map(|&b| behaviour_figure(&pooled, config, b)),
-    );
+    out.extend(Behaviour::ALL.iter().map(|&b| behaviour_figure(&pooled, config, b)));
     out
 }
 
@@ -413,10 +383,7 @@ impl Ranged for TickedAxis {
 }
 
 fn draw_error<E: std::fmt::Display>(file: &Path) -> impl Fn(E) -> PlotError + '_ {
-    move |e| PlotError {
-        file: file.to_owned(),
-        message: e.to_string(),
-    }
+    move |e| PlotError { file: file.to_owned(), message: e.to_string() }
 }
 
 /// Draws one panel into `area`.
@@ -426,15 +393,13 @@ fn draw_panel<DB: DrawingBackend>(
     file: &Path,
 ) -> Result<(), PlotError> {
     let fail = draw_error(file);
-    let xs = panel.ticks.iter().map(|(x, _)| *x).chain(
-        panel
-            .series
-            .iter()
-            .flat_map(|s| s.points.iter().map(|p| p.x)),
-    );
-    let (x_min, x_max) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
-        (a.min(x), b.max(x))
-    });
+    let xs = panel
+        .ticks
+        .iter()
+        .map(|(x, _)| *x)
+        .chain(panel.series.iter().flat_map(|s| s.points.iter().map(|p| p.x)));
+    let (x_min, x_max) =
+        xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
     let pad = match panel.style {
         Style::Density => 0.0,
         _ => 0.5,
@@ -462,11 +427,7 @@ fn draw_panel<DB: DrawingBackend>(
         })
         .filter(|y| y.is_finite())
         .fold(0.0_f64, f64::min);
-    let y_min = if y_min < 0.0 {
-        y_min - 0.08 * (y_max - y_min)
-    } else {
-        0.0
-    };
+    let y_min = if y_min < 0.0 { y_min - 0.08 * (y_max - y_min) } else { 0.0 };
     let tick_values: Vec<f64> = panel.ticks.iter().map(|(x, _)| *x).collect();
     let mut chart = ChartBuilder::on(area)
         .caption(&panel.title, ("sans-serif", 17))
@@ -474,10 +435,7 @@ fn draw_panel<DB: DrawingBackend>(
         .x_label_area_size(42)
         .y_label_area_size(58)
         .build_cartesian_2d(
-            TickedAxis {
-                range: (x_min - pad)..(x_max + pad),
-                ticks: tick_values,
-            },
+            TickedAxis { range: (x_min - pad)..(x_max + pad), ticks: tick_values },
             y_min..y_max,
         )
         .map_err(&fail)?;
@@ -635,14 +593,9 @@ fn draw_legend<DB: DrawingBackend>(
     for ((name, color), (x, row)) in entries.iter().zip(places) {
         let y = row * LEGEND_ROW_PX as i32;
         strip
-            .draw(&Rectangle::new(
-                [(x, y + 9), (x + 18, y + 21)],
-                color.filled(),
-            ))
+            .draw(&Rectangle::new([(x, y + 9), (x + 18, y + 21)], color.filled()))
             .map_err(&fail)?;
-        strip
-            .draw(&Text::new(name.to_string(), (x + 24, y + 8), font.clone()))
-            .map_err(&fail)?;
+        strip.draw(&Text::new(name.to_string(), (x + 24, y + 8), font.clone())).map_err(&fail)?;
     }
     Ok(())
 }
@@ -659,11 +612,7 @@ fn draw_figure<DB: DrawingBackend>(
     let (strip, panels) = root.split_vertically(legend_rows * LEGEND_ROW_PX + 4);
     draw_legend(&strip, figure, width_px, file)?;
     let rows = figure.panels.len().div_ceil(figure.columns);
-    for (area, panel) in panels
-        .split_evenly((rows, figure.columns))
-        .iter()
-        .zip(&figure.panels)
-    {
+    for (area, panel) in panels.split_evenly((rows, figure.columns)).iter().zip(&figure.panels) {
         draw_panel(area, panel, file)?;
     }
     root.present().map_err(&fail)
@@ -675,26 +624,15 @@ fn write_figure(dir: &Path, figure: &Figure) -> Result<Vec<PathBuf>, PlotError> 
     let rows = figure.panels.len().div_ceil(figure.columns) as u32;
     let width_px = PANEL_PX.0 * figure.columns as u32;
     let (_, legend_rows) = legend_layout(&legend_entries(figure), width_px);
-    let size = (
-        width_px,
-        PANEL_PX.1 * rows + legend_rows * LEGEND_ROW_PX + 4,
-    );
+    let size = (width_px, PANEL_PX.1 * rows + legend_rows * LEGEND_ROW_PX + 4);
     let mut written = Vec::new();
     for extension in ["png", "svg"] {
         let path = dir.join(format!("{}.{extension}", figure.name));
         let partial = dir.join(format!(".{}.partial.{extension}", figure.name));
         let drawn = if extension == "png" {
-            draw_figure(
-                BitMapBackend::new(&partial, size).into_drawing_area(),
-                figure,
-                &path,
-            )
+            draw_figure(BitMapBackend::new(&partial, size).into_drawing_area(), figure, &path)
         } else {
-            draw_figure(
-                SVGBackend::new(&partial, size).into_drawing_area(),
-                figure,
-                &path,
-            )
+            draw_figure(SVGBackend::new(&partial, size).into_drawing_area(), figure, &path)
         };
         let renamed =
             drawn.and_then(|()| std::fs::rename(&partial, &path).map_err(draw_error(&path)));
@@ -759,11 +697,8 @@ fn round_ticks(lo: f64, hi: f64) -> Vec<(f64, String)> {
     }
     let raw = (hi - lo) / 5.0;
     let power = 10f64.powf(raw.log10().floor());
-    let step = [1.0, 2.0, 5.0, 10.0]
-        .iter()
-        .map(|m| m * power)
-        .find(|s| *s >= raw)
-        .unwrap_or(10.0 * power);
+    let step =
+        [1.0, 2.0, 5.0, 10.0].iter().map(|m| m * power).find(|s| *s >= raw).unwrap_or(10.0 * power);
     let first = (lo / step).ceil() as i64;
     let last = (hi / step).floor() as i64;
     (first..=last)
@@ -793,11 +728,9 @@ pub fn error_against_time(team: &activepose_sim::reward_bench::TeamReport) -> Cu
         let point = (m.us_per_step.log10(), (100.0 * m.relative_rmse).log10());
         match curves.iter_mut().find(|c| c.name == m.family) {
             Some(curve) => curve.points.push(point),
-            None => curves.push(Curve {
-                name: m.family.clone(),
-                points: vec![point],
-                band: Vec::new(),
-            }),
+            None => {
+                curves.push(Curve { name: m.family.clone(), points: vec![point], band: Vec::new() })
+            }
         }
     }
     CurvePanel {
@@ -837,9 +770,8 @@ pub fn write_curve_grid(
         .iter()
         .map(|p| {
             let xs = p.curves.iter().flat_map(|c| c.points.iter().map(|q| q.0));
-            let (lo, hi) = xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| {
-                (a.min(x), b.max(x))
-            });
+            let (lo, hi) =
+                xs.fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), x| (a.min(x), b.max(x)));
             let (lo, hi) = if lo.is_finite() { (lo, hi) } else { (0.0, 1.0) };
             Panel {
                 title: p.title.clone(),
@@ -872,11 +804,8 @@ pub fn write_curve_grid(
             }
         })
         .collect::<Vec<_>>();
-    let figure = Figure {
-        name: name.to_owned(),
-        columns: columns.clamp(1, panels.len().max(1)),
-        panels,
-    };
+    let figure =
+        Figure { name: name.to_owned(), columns: columns.clamp(1, panels.len().max(1)), panels };
     write_figure(dir, &figure)
 }
 
@@ -899,11 +828,7 @@ mod tests {
             title: title.into(),
             x_title: "env steps".into(),
             y_title: title.into(),
-            curves: vec![Curve {
-                name: "run".into(),
-                points,
-                band,
-            }],
+            curves: vec![Curve { name: "run".into(), points, band }],
             y_cap: None,
         }
     }
@@ -920,12 +845,8 @@ mod tests {
         let dir = scratch("curves");
         let panel = panel_of(
             "MPJPE",
-            (0..20)
-                .map(|i| (i as f64 * 700.0, 300.0 - i as f64))
-                .collect(),
-            (0..20)
-                .map(|i| (i as f64 * 700.0, 290.0 - i as f64, 310.0 - i as f64))
-                .collect(),
+            (0..20).map(|i| (i as f64 * 700.0, 300.0 - i as f64)).collect(),
+            (0..20).map(|i| (i as f64 * 700.0, 290.0 - i as f64, 310.0 - i as f64)).collect(),
         );
         let files = write_curves(&dir, "curves", &[panel.clone(), panel]).unwrap();
         assert_eq!(files.len(), 2);
@@ -939,13 +860,9 @@ mod tests {
     fn values_above_a_capped_axis_stay_inside_the_plot() {
         let dir = scratch("clip");
         // One iteration metres off, as a lost step makes it.
-        let points = (0..20)
-            .map(|i| (i as f64 * 700.0, if i == 7 { 3.5e6 } else { 80.0 }))
-            .collect();
-        let panel = CurvePanel {
-            y_cap: Some(200.0),
-            ..panel_of("MPJPE", points, Vec::new())
-        };
+        let points =
+            (0..20).map(|i| (i as f64 * 700.0, if i == 7 { 3.5e6 } else { 80.0 })).collect();
+        let panel = CurvePanel { y_cap: Some(200.0), ..panel_of("MPJPE", points, Vec::new()) };
         write_curves(&dir, "clipped", &[panel]).unwrap();
         let svg = std::fs::read_to_string(dir.join("clipped.svg")).unwrap();
         std::fs::remove_dir_all(&dir).unwrap();
@@ -973,9 +890,7 @@ mod tests {
     #[test]
     fn negative_values_extend_the_axis_below_zero() {
         let dir = scratch("negative");
-        let points = (0..20)
-            .map(|i| (f64::from(i), 1.0 - f64::from(i) * 0.4))
-            .collect();
+        let points = (0..20).map(|i| (f64::from(i), 1.0 - f64::from(i) * 0.4)).collect();
         let panel = panel_of("NLL", points, Vec::new());
         write_curve_grid(&dir, "negative", &[panel.clone(), panel], 1).unwrap();
         let svg = std::fs::read_to_string(dir.join("negative.svg")).unwrap();
@@ -991,14 +906,7 @@ mod tests {
 
     #[test]
     fn the_legend_wraps_to_fit_the_figure() {
-        let names = [
-            "Fixed",
-            "Fixed+RANSAC",
-            "Fixed+RANSAC+TS",
-            "Rule-based",
-            "Random",
-            "Oracle",
-        ];
+        let names = ["Fixed", "Fixed+RANSAC", "Fixed+RANSAC+TS", "Rule-based", "Random", "Oracle"];
         let entries: Vec<(&str, RGBColor)> = names.iter().map(|n| (*n, BLACK)).collect();
         let (places, rows) = legend_layout(&entries, 480);
         assert!(rows >= 2, "six methods do not fit one 480 px row");
@@ -1024,10 +932,8 @@ mod tests {
         let rows = run_sweep(&config, None, |_| {}).unwrap();
         let dir = scratch("plots");
         let files = write_figures(&dir, &rows, &config).unwrap();
-        let names: Vec<String> = files
-            .iter()
-            .map(|f| f.file_name().unwrap().to_string_lossy().into_owned())
-            .collect();
+        let names: Vec<String> =
+            files.iter().map(|f| f.file_name().unwrap().to_string_lossy().into_owned()).collect();
         for expected in [
             "figure4_blank.png",
             "figure4_school_gym.svg",
@@ -1035,19 +941,13 @@ mod tests {
             "behaviour_pitch_deg.svg",
             "behaviour_min_camera_angle_deg.png",
         ] {
-            assert!(
-                names.iter().any(|n| n == expected),
-                "{expected} in {names:?}"
-            );
+            assert!(names.iter().any(|n| n == expected), "{expected} in {names:?}");
         }
         assert_eq!(files.len(), 2 * (2 + 1 + Behaviour::ALL.len()));
         let png = std::fs::read(dir.join("figure7_scenes.png")).unwrap();
         assert_eq!(&png[1..4], b"PNG");
         let svg = std::fs::read_to_string(dir.join("figure4_blank.svg")).unwrap();
-        assert!(
-            svg.contains("<svg") && svg.contains("Rule-based"),
-            "legend text"
-        );
+        assert!(svg.contains("<svg") && svg.contains("Rule-based"), "legend text");
         assert!(
             std::fs::read_dir(&dir).unwrap().all(|e| !e
                 .unwrap()

@@ -42,11 +42,7 @@ pub fn best_and_worst(rows: &[EpisodeRow], n: usize) -> Vec<(Rank, &EpisodeRow)>
         }
     }
     let key = |row: &EpisodeRow| {
-        if row.score.mpjpe_mm.is_nan() {
-            f64::INFINITY
-        } else {
-            row.score.mpjpe_mm
-        }
+        if row.score.mpjpe_mm.is_nan() { f64::INFINITY } else { row.score.mpjpe_mm }
     };
     let mut chosen = Vec::new();
     for method in methods {
@@ -55,12 +51,7 @@ pub fn best_and_worst(rows: &[EpisodeRow], n: usize) -> Vec<(Rank, &EpisodeRow)>
         let best = n.min(own.len());
         let worst = n.min(own.len() - best);
         chosen.extend(own[..best].iter().map(|&r| (Rank::Best, r)));
-        chosen.extend(
-            own[own.len() - worst..]
-                .iter()
-                .rev()
-                .map(|&r| (Rank::Worst, r)),
-        );
+        chosen.extend(own[own.len() - worst..].iter().rev().map(|&r| (Rank::Worst, r)));
     }
     chosen
 }
@@ -120,10 +111,7 @@ pub fn record_episode(
             let mut fresh =
                 Recording::new(step.world, command.to_owned(), row.method.name().to_owned())
                     .expect("a world's config serialises");
-            fresh.episodes.push(EpisodeRecord {
-                seed: row.seed,
-                steps: Vec::new(),
-            });
+            fresh.episodes.push(EpisodeRecord { seed: row.seed, steps: Vec::new() });
             fresh
         });
         recording.episodes[0].steps.push(StepRecord::new(
@@ -243,23 +231,16 @@ mod tests {
             let mut steps = Vec::new();
             let again = replay_episode(&config, None, row, &mut |s| {
                 steps.push((s.report.step, s.actions.len(), s.scored_estimate.len()));
-                assert!(
-                    s.predicted_target.is_none(),
-                    "scripted policies do not predict"
-                );
+                assert!(s.predicted_target.is_none(), "scripted policies do not predict");
             })
             .unwrap();
             assert_eq!(&again, row);
             assert_eq!(steps.len(), row.score.steps);
             assert_eq!(steps[0], (1, 2, 14));
         }
-        let elsewhere = EvalConfig {
-            scenes: vec!["school_gym".into()],
-            ..config
-        };
-        let error = replay_episode(&elsewhere, None, &rows[0], &mut |_| {})
-            .unwrap_err()
-            .to_string();
+        let elsewhere = EvalConfig { scenes: vec!["school_gym".into()], ..config };
+        let error =
+            replay_episode(&elsewhere, None, &rows[0], &mut |_| {}).unwrap_err().to_string();
         assert!(error.contains("blank"), "{error}");
     }
 
@@ -269,10 +250,7 @@ mod tests {
         let row = &rows[1];
         let recording = record_episode(&config, None, row, "activepose eval").unwrap();
         let steps = &recording.episodes[0].steps;
-        assert_eq!(
-            (steps.len(), recording.episodes[0].seed),
-            (row.score.steps, row.seed)
-        );
+        assert_eq!((steps.len(), recording.episodes[0].seed), (row.score.steps, row.seed));
         assert_eq!(recording.policy.as_deref(), Some(row.method.name()));
         let text = recording.to_json().unwrap();
         let again = activepose_formats::recording::parse("r.json", &text).unwrap();

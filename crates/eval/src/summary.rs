@@ -72,26 +72,21 @@ pub(crate) fn stat(group: &[&EpisodeRow], metric: impl Fn(&EpisodeRow) -> f64) -
 
 /// Mean and standard deviation per setting, in the order settings first appear.
 pub fn summarize(rows: &[EpisodeRow]) -> Vec<SummaryRow> {
-    group_by(rows, |r| {
-        (r.method.clone(), r.scene.clone(), r.team, r.humans)
-    })
-    .into_iter()
-    .map(|((method, scene, team, humans), group)| SummaryRow {
-        method,
-        scene,
-        team,
-        humans,
-        episodes: group.len(),
-        mpjpe_mm: stat(&group, |r| r.score.mpjpe_mm),
-        mpjpe_episodes: group
-            .iter()
-            .filter(|r| r.score.mpjpe_mm.is_finite())
-            .count(),
-        success_rate_200mm: stat(&group, |r| r.score.success_rate_200mm),
-        pck3d_150mm: stat(&group, |r| r.score.pck3d_150mm),
-        lost_joint_ratio: stat(&group, |r| r.score.lost_joint_ratio),
-    })
-    .collect()
+    group_by(rows, |r| (r.method.clone(), r.scene.clone(), r.team, r.humans))
+        .into_iter()
+        .map(|((method, scene, team, humans), group)| SummaryRow {
+            method,
+            scene,
+            team,
+            humans,
+            episodes: group.len(),
+            mpjpe_mm: stat(&group, |r| r.score.mpjpe_mm),
+            mpjpe_episodes: group.iter().filter(|r| r.score.mpjpe_mm.is_finite()).count(),
+            success_rate_200mm: stat(&group, |r| r.score.success_rate_200mm),
+            pck3d_150mm: stat(&group, |r| r.score.pck3d_150mm),
+            lost_joint_ratio: stat(&group, |r| r.score.lost_joint_ratio),
+        })
+        .collect()
 }
 
 /// A CSV column: its name in the header, and how one row's cell is written.
@@ -107,19 +102,11 @@ const EPISODE_COLUMNS: [Column<EpisodeRow>; 13] = [
     ("seed", |r| r.seed.to_string()),
     ("steps", |r| r.score.steps.to_string()),
     ("mpjpe_mm", |r| format!("{:.3}", r.score.mpjpe_mm)),
-    ("success_rate_200mm", |r| {
-        format!("{:.4}", r.score.success_rate_200mm)
-    }),
+    ("success_rate_200mm", |r| format!("{:.4}", r.score.success_rate_200mm)),
     ("pck3d_150mm", |r| format!("{:.4}", r.score.pck3d_150mm)),
-    ("lost_joint_ratio", |r| {
-        format!("{:.4}", r.score.lost_joint_ratio)
-    }),
-    ("min_camera_human_distance_m", |r| {
-        format!("{:.3}", r.score.min_camera_human_distance_m)
-    }),
-    ("team_reward_mean", |r| {
-        format!("{:.5}", r.score.team_reward_mean)
-    }),
+    ("lost_joint_ratio", |r| format!("{:.4}", r.score.lost_joint_ratio)),
+    ("min_camera_human_distance_m", |r| format!("{:.3}", r.score.min_camera_human_distance_m)),
+    ("team_reward_mean", |r| format!("{:.5}", r.score.team_reward_mean)),
 ];
 
 /// `summary.csv`'s columns, each defined here once.
@@ -133,38 +120,22 @@ const SUMMARY_COLUMNS: [Column<SummaryRow>; 15] = [
     ("mpjpe_episodes", |s| s.mpjpe_episodes.to_string()),
     ("mpjpe_mm_mean", |s| format!("{:.3}", s.mpjpe_mm.0)),
     ("mpjpe_mm_std", |s| format!("{:.3}", s.mpjpe_mm.1)),
-    ("success_rate_mean", |s| {
-        format!("{:.4}", s.success_rate_200mm.0)
-    }),
-    ("success_rate_std", |s| {
-        format!("{:.4}", s.success_rate_200mm.1)
-    }),
+    ("success_rate_mean", |s| format!("{:.4}", s.success_rate_200mm.0)),
+    ("success_rate_std", |s| format!("{:.4}", s.success_rate_200mm.1)),
     ("pck3d_150mm_mean", |s| format!("{:.4}", s.pck3d_150mm.0)),
     ("pck3d_150mm_std", |s| format!("{:.4}", s.pck3d_150mm.1)),
-    ("lost_joint_ratio_mean", |s| {
-        format!("{:.4}", s.lost_joint_ratio.0)
-    }),
-    ("lost_joint_ratio_std", |s| {
-        format!("{:.4}", s.lost_joint_ratio.1)
-    }),
+    ("lost_joint_ratio_mean", |s| format!("{:.4}", s.lost_joint_ratio.0)),
+    ("lost_joint_ratio_std", |s| format!("{:.4}", s.lost_joint_ratio.1)),
 ];
 
 /// The header names of `columns`, comma-separated.
 fn csv_header<T>(columns: &[Column<T>]) -> String {
-    columns
-        .iter()
-        .map(|(name, _)| *name)
-        .collect::<Vec<_>>()
-        .join(",")
+    columns.iter().map(|(name, _)| *name).collect::<Vec<_>>().join(",")
 }
 
 /// One row's cells of `columns`, comma-separated.
 fn csv_cells<T>(columns: &[Column<T>], row: &T) -> String {
-    columns
-        .iter()
-        .map(|(_, cell)| cell(row))
-        .collect::<Vec<_>>()
-        .join(",")
+    columns.iter().map(|(_, cell)| cell(row)).collect::<Vec<_>>().join(",")
 }
 
 /// `episodes.csv`: one row per episode, every setting and metric, and the episode means of
@@ -233,11 +204,7 @@ pub fn histograms_csv(pooled: &[((Method, Team), BehaviourHistograms)]) -> Strin
 
 /// "1 person", "6 people".
 fn people(n: usize) -> String {
-    if n == 1 {
-        "1 person".into()
-    } else {
-        format!("{n} people")
-    }
+    if n == 1 { "1 person".into() } else { format!("{n} people") }
 }
 
 fn table_header(out: &mut String, title: &str, first: &str, columns: &[&str]) {
@@ -311,10 +278,8 @@ pub fn summary_markdown(
             }
         }
     }
-    let columns: Vec<String> = Behaviour::ALL
-        .iter()
-        .map(|b| format!("mean {}", b.title()))
-        .collect();
+    let columns: Vec<String> =
+        Behaviour::ALL.iter().map(|b| format!("mean {}", b.title())).collect();
     let mut header: Vec<&str> = vec!["method"];
     header.extend(columns.iter().map(String::as_str));
     table_header(
@@ -340,13 +305,7 @@ pub fn console_table(summary: &[SummaryRow], config: &EvalConfig) -> String {
     let mut out = String::new();
     let mut scenes: Vec<&str> = summary.iter().map(|s| s.scene.as_str()).collect();
     scenes.dedup();
-    let width = config
-        .methods
-        .iter()
-        .map(|m| m.name().len())
-        .max()
-        .unwrap_or(6)
-        .max(6);
+    let width = config.methods.iter().map(|m| m.name().len()).max().unwrap_or(6).max(6);
     for scene in scenes {
         for team in config.teams() {
             out.push_str(&format!(
@@ -364,11 +323,7 @@ pub fn console_table(summary: &[SummaryRow], config: &EvalConfig) -> String {
                     continue;
                 }
                 let mean = |f: fn(&SummaryRow) -> f64| {
-                    let v: Vec<f64> = rows
-                        .iter()
-                        .map(|r| f(r))
-                        .filter(|x| x.is_finite())
-                        .collect();
+                    let v: Vec<f64> = rows.iter().map(|r| f(r)).filter(|x| x.is_finite()).collect();
                     v.iter().sum::<f64>() / v.len().max(1) as f64
                 };
                 out.push_str(&format!(

@@ -27,19 +27,11 @@ pub fn centred_image_size(raw: &CameraRecord) -> [u32; 2] {
 
 /// `camera_from_world` as the recording's `K`, `R`, `t` (row major).
 pub fn camera_record(camera: &Camera) -> CameraRecord {
-    let rows = |m: Mat3| {
-        m.transpose()
-            .to_cols_array_2d()
-            .map(|row| row.map(f64::from))
-    };
+    let rows = |m: Mat3| m.transpose().to_cols_array_2d().map(|row| row.map(f64::from));
     CameraRecord {
         k: rows(camera.intrinsics.image_from_camera()),
         r: rows(camera.camera_from_world.rotation),
-        t: camera
-            .camera_from_world
-            .translation
-            .to_array()
-            .map(f64::from),
+        t: camera.camera_from_world.translation.to_array().map(f64::from),
     }
 }
 
@@ -51,10 +43,7 @@ pub fn camera_record(camera: &Camera) -> CameraRecord {
 pub fn camera_of(raw: &CameraRecord, size: [u32; 2]) -> Result<Camera, String> {
     let k = raw.k.map(|row| row.map(|x| x as f32));
     if k[0][1] != 0.0 || k[1][0] != 0.0 || k[2] != [0.0, 0.0, 1.0] {
-        return Err(format!(
-            "K must be [[fx, 0, cx], [0, fy, cy], [0, 0, 1]], got {:?}",
-            raw.k
-        ));
+        return Err(format!("K must be [[fx, 0, cx], [0, fy, cy], [0, 0, 1]], got {:?}", raw.k));
     }
     let intrinsics = Intrinsics::try_new(k[0][0], k[1][1], k[0][2], k[1][2], size[0], size[1])
         .map_err(|e| format!("K: {e}"))?;

@@ -28,17 +28,10 @@ pub fn parse<T: DeserializeOwned>(name: &str, text: &str) -> Result<T, FormatErr
         let path = e.path().to_string();
         let inner = e.into_inner();
         if inner.is_syntax() || inner.is_eof() {
-            FormatError {
-                location: name.to_string(),
-                message: format!("not valid JSON: {inner}"),
-            }
+            FormatError { location: name.to_string(), message: format!("not valid JSON: {inner}") }
         } else {
             FormatError {
-                location: if path == "." {
-                    name.to_string()
-                } else {
-                    format!("{name}: {path}")
-                },
+                location: if path == "." { name.to_string() } else { format!("{name}: {path}") },
                 message: inner.to_string(),
             }
         }

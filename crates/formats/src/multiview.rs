@@ -139,10 +139,7 @@ pub fn parse(name: &str, text: &str) -> Result<MultiViewInput, FormatError> {
             .map(|(j, [u, v, confidence])| {
                 let field = format!("views[{i}].keypoints[{j}]");
                 if !(0.0..=1.0).contains(confidence) {
-                    return Err(fail(
-                        field,
-                        format!("confidence {confidence} is outside [0, 1]"),
-                    ));
+                    return Err(fail(field, format!("confidence {confidence} is outside [0, 1]")));
                 }
                 let uv = Vec2::new(*u as f32, *v as f32);
                 if *confidence > 0.0 && !uv.is_finite() {
@@ -179,11 +176,7 @@ pub fn parse(name: &str, text: &str) -> Result<MultiViewInput, FormatError> {
             Some(checked)
         }
     };
-    Ok(MultiViewInput {
-        projections,
-        keypoints,
-        ground_truth,
-    })
+    Ok(MultiViewInput { projections, keypoints, ground_truth })
 }
 
 /// `P = K [R | t]` in `f64`, after checking `K` and `R`. Errors are `(field, message)`.
@@ -202,10 +195,7 @@ fn projection(camera: &CameraRecord) -> Result<ProjectionMatrix, (&'static str, 
         ));
     }
     if !camera.t.iter().all(|x| (*x as f32).is_finite()) {
-        return Err((
-            "t",
-            "entries must be finite numbers (metres, within f32 range)".into(),
-        ));
+        return Err(("t", "entries must be finite numbers (metres, within f32 range)".into()));
     }
     let r = camera.r;
     let rotation = Mat3::from_cols_array_2d(&r.map(|row| row.map(|x| x as f32))).transpose();
@@ -259,49 +249,23 @@ mod tests {
         let bad_k = GOOD.replacen("[0, 0, 1]], \"R\"", "[0, 0, 2]], \"R\"", 1);
         assert!(error_of(&bad_k).contains("cameras[0].K"));
         let short_row = GOOD.replacen("\"t\": [0, 0, 4]", "\"t\": [0, 4]", 1);
-        assert!(
-            error_of(&short_row).contains("cameras[0].t"),
-            "{}",
-            error_of(&short_row)
-        );
+        assert!(error_of(&short_row).contains("cameras[0].t"), "{}", error_of(&short_row));
         let bad_conf = GOOD.replace("0.9]", "1.5]");
         assert!(error_of(&bad_conf).contains("views[0].keypoints[0]: confidence 1.5"));
         let mismatch = GOOD.replace("[[0, 0, 0]]", "[[0, 0, 0], [1, 1, 0.5]]");
         assert!(error_of(&mismatch).contains("views[1].keypoints: has 2 joints"));
         let unknown = GOOD.replacen("\"views\"", "\"viewz\": 1, \"views\"", 1);
-        assert!(
-            error_of(&unknown).contains("unknown field `viewz`"),
-            "{}",
-            error_of(&unknown)
-        );
+        assert!(error_of(&unknown).contains("unknown field `viewz`"), "{}", error_of(&unknown));
         let one_view = GOOD.replace(", {\"keypoints\": [[0, 0, 0]]}", "");
         assert!(error_of(&one_view).contains("views: has 1 views but there are 2 cameras"));
-        let truth = GOOD.replacen(
-            "\"views\"",
-            "\"ground_truth\": [[0, 0, 0], [1, 1, 1]], \"views\"",
-            1,
-        );
+        let truth =
+            GOOD.replacen("\"views\"", "\"ground_truth\": [[0, 0, 0], [1, 1, 1]], \"views\"", 1);
         assert!(error_of(&truth).contains("ground_truth: has 2 joints but the views have 1"));
-        assert!(
-            error_of("{").starts_with("in.json: not valid JSON"),
-            "{}",
-            error_of("{")
-        );
+        assert!(error_of("{").starts_with("in.json: not valid JSON"), "{}", error_of("{"));
         let huge = GOOD.replace("[160, 120, 0.9]", "[1e39, 120, 0.9]");
-        assert!(
-            error_of(&huge).contains("views[0].keypoints[0]"),
-            "{}",
-            error_of(&huge)
-        );
-        let huge_truth = GOOD.replacen(
-            "\"views\"",
-            "\"ground_truth\": [[1e39, 0, 0]], \"views\"",
-            1,
-        );
-        assert!(
-            error_of(&huge_truth).contains("ground_truth[0]"),
-            "{}",
-            error_of(&huge_truth)
-        );
+        assert!(error_of(&huge).contains("views[0].keypoints[0]"), "{}", error_of(&huge));
+        let huge_truth =
+            GOOD.replacen("\"views\"", "\"ground_truth\": [[1e39, 0, 0]], \"views\"", 1);
+        assert!(error_of(&huge_truth).contains("ground_truth[0]"), "{}", error_of(&huge_truth));
     }
 }

@@ -188,11 +188,7 @@ impl StepRecord {
         Self {
             step: report.step,
             actions: actions.to_vec(),
-            cameras: world
-                .drones()
-                .iter()
-                .map(|d| camera_record(&d.camera()))
-                .collect(),
+            cameras: world.drones().iter().map(|d| camera_record(&d.camera())).collect(),
             detections: report
                 .detections
                 .iter()
@@ -267,10 +263,7 @@ pub fn parse(name: &str, text: &str) -> Result<Recording, FormatError> {
 
 /// The message for a recording of `format`, which this version does not read.
 fn unreadable_format(format: &str) -> String {
-    format!(
-        "`{format}` is not a recording format this version reads ({})",
-        READABLE.join(", ")
-    )
+    format!("`{format}` is not a recording format this version reads ({})", READABLE.join(", "))
 }
 
 /// Checks what `serde` cannot: the format, the sizes of every per-camera, per-person and
@@ -284,10 +277,7 @@ fn check(recording: &Recording) -> Result<(), (String, String)> {
     }
     for (e, episode) in recording.episodes.iter().enumerate() {
         if episode.steps.is_empty() {
-            return Err((
-                format!("episodes[{e}].steps"),
-                "the episode has no step".into(),
-            ));
+            return Err((format!("episodes[{e}].steps"), "the episode has no step".into()));
         }
         let cameras = episode.steps[0].cameras.len();
         for (s, step) in episode.steps.iter().enumerate() {
@@ -308,21 +298,13 @@ fn check_step(
         if got == want {
             Ok(())
         } else {
-            Err((
-                field.to_owned(),
-                format!("has {got} entries, expected {want} ({what})"),
-            ))
+            Err((field.to_owned(), format!("has {got} entries, expected {want} ({what})")))
         }
     };
     if cameras == 0 {
         return Err(("cameras".into(), "need at least one camera".into()));
     }
-    count(
-        "cameras",
-        step.cameras.len(),
-        cameras,
-        "as many cameras as the first step",
-    )?;
+    count("cameras", step.cameras.len(), cameras, "as many cameras as the first step")?;
     for (i, raw) in step.cameras.iter().enumerate() {
         camera_of(raw, recording.image_size(i, raw)).map_err(|m| (format!("cameras[{i}]"), m))?;
     }
@@ -335,12 +317,7 @@ fn check_step(
         count(field, got, cameras, "one per camera")?;
     }
     if let Some(predicted) = &step.predicted_target {
-        count(
-            "predicted_target",
-            predicted.len(),
-            cameras,
-            "one per camera",
-        )?;
+        count("predicted_target", predicted.len(), cameras, "one per camera")?;
     }
     if step.people.is_empty() {
         return Err(("people".into(), "need at least the target".into()));
@@ -348,27 +325,12 @@ fn check_step(
     for (h, joints) in step.people.iter().enumerate() {
         count(&format!("people[{h}]"), joints.len(), JOINT_COUNT, "joints")?;
     }
-    count(
-        "target_estimate",
-        step.target_estimate.len(),
-        JOINT_COUNT,
-        "joints",
-    )?;
+    count("target_estimate", step.target_estimate.len(), JOINT_COUNT, "joints")?;
     for (i, list) in step.detections.iter().enumerate() {
         for (d, detection) in list.iter().enumerate() {
             let at = |field: &str| format!("detections[{i}][{d}].{field}");
-            count(
-                &at("keypoints"),
-                detection.keypoints.len(),
-                JOINT_COUNT,
-                "joints",
-            )?;
-            count(
-                &at("visible"),
-                detection.visible.len(),
-                JOINT_COUNT,
-                "joints",
-            )?;
+            count(&at("keypoints"), detection.keypoints.len(), JOINT_COUNT, "joints")?;
+            count(&at("visible"), detection.visible.len(), JOINT_COUNT, "joints")?;
             if detection.true_identity >= step.people.len() {
                 return Err((
                     at("true_identity"),
@@ -421,43 +383,24 @@ mod tests {
         assert!(recording.scene_config.is_none());
         assert_eq!(recording.image_size(0, &step.cameras[0]), [320, 240]);
         assert_eq!(recording.triangulation_threshold(), 0.3);
-        let stricter = v1().replace(
-            r#""world":{}"#,
-            r#""world":{"triangulation":{"min_confidence":0.5}}"#,
-        );
-        assert_eq!(
-            parse("r.json", &stricter)
-                .unwrap()
-                .triangulation_threshold(),
-            0.5
-        );
+        let stricter =
+            v1().replace(r#""world":{}"#, r#""world":{"triangulation":{"min_confidence":0.5}}"#);
+        assert_eq!(parse("r.json", &stricter).unwrap().triangulation_threshold(), 0.5);
     }
 
     #[test]
     fn bad_recordings_name_the_field() {
         let error = |text: String| parse("r.json", &text).unwrap_err().to_string();
         let e = error(v1().replace("recording/1", "recording/9"));
-        assert!(
-            e.contains("r.json: format") && e.contains("recording/9"),
-            "{e}"
-        );
+        assert!(e.contains("r.json: format") && e.contains("recording/9"), "{e}");
         let e = error(v1().replace("\"visible\":[true,", "\"visible\":["));
-        assert!(
-            e.contains("episodes[0].steps[0].detections[0][0].visible"),
-            "{e}"
-        );
+        assert!(e.contains("episodes[0].steps[0].detections[0][0].visible"), "{e}");
         let e = error(v1().replace("\"true_identity\":0", "\"true_identity\":3"));
-        assert!(
-            e.contains("true_identity") && e.contains("names no person"),
-            "{e}"
-        );
+        assert!(e.contains("true_identity") && e.contains("names no person"), "{e}");
         let e = error(v1().replace("[0,0,1]]", "[0,0,2]]"));
         assert!(e.contains("cameras[0]") && e.contains("K must be"), "{e}");
         let e = error(v1().replace("\"ctcr\":[0.5]", "\"ctcr\":[]"));
-        assert!(
-            e.contains("steps[0].ctcr") && e.contains("one per camera"),
-            "{e}"
-        );
+        assert!(e.contains("steps[0].ctcr") && e.contains("one per camera"), "{e}");
         let e = error(r#"{"format": "activepose-recording/0", "episodes": []}"#.into());
         assert!(
             e.contains("r.json: format: `activepose-recording/0` is not a recording format"),
@@ -474,11 +417,7 @@ mod tests {
         use activepose_sim::scene::Scene;
         use activepose_sim::world::WorldConfig;
         let scene = std::sync::Arc::new(Scene::builtin("blank").unwrap());
-        let config = WorldConfig {
-            cameras: 2,
-            humans: 3,
-            ..WorldConfig::default()
-        };
+        let config = WorldConfig { cameras: 2, humans: 3, ..WorldConfig::default() };
         let mut world = World::new(scene, config, 4).unwrap();
         let mut recording = Recording::new(&world, "test".into(), "fixed".into()).unwrap();
         let mut steps = Vec::new();
@@ -487,24 +426,15 @@ mod tests {
             let report = world.step(&actions).unwrap();
             let rewards = report.ctcr.clone();
             let estimate = report.target_estimate;
-            steps.push(StepRecord::new(
-                &world, &report, &actions, rewards, &estimate, None,
-            ));
+            steps.push(StepRecord::new(&world, &report, &actions, rewards, &estimate, None));
         }
         recording.episodes.push(EpisodeRecord { seed: 4, steps });
         let text = recording.to_json().unwrap();
         assert!(text.ends_with('\n') && text.lines().count() == 1);
         let again = parse("run.json", &text).unwrap();
-        assert_eq!(
-            again.to_json().unwrap(),
-            text,
-            "reading and writing again changes nothing"
-        );
+        assert_eq!(again.to_json().unwrap(), text, "reading and writing again changes nothing");
         let step = &again.episodes[0].steps[2];
-        assert_eq!(
-            (step.step, step.cameras.len(), step.people.len()),
-            (3, 2, 3)
-        );
+        assert_eq!((step.step, step.cameras.len(), step.people.len()), (3, 2, 3));
         assert_eq!(
             again.image_size(1, &step.cameras[1]),
             [
@@ -513,11 +443,7 @@ mod tests {
             ]
         );
         let missing = read(Path::new("/nonexistent/run.json")).unwrap_err();
-        assert!(
-            missing
-                .to_string()
-                .contains("/nonexistent/run.json: cannot read the file")
-        );
+        assert!(missing.to_string().contains("/nonexistent/run.json: cannot read the file"));
     }
 
     #[test]

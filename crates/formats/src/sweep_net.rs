@@ -31,10 +31,8 @@ pub fn read(path: &Path) -> Result<SweepNet, FormatError> {
 /// As [`read`].
 pub fn parse(name: &str, text: &str) -> Result<SweepNet, FormatError> {
     let net: SweepNet = json::parse(name, text)?;
-    net.validate().map_err(|e| FormatError {
-        location: name.to_owned(),
-        message: e.to_string(),
-    })?;
+    net.validate()
+        .map_err(|e| FormatError { location: name.to_owned(), message: e.to_string() })?;
     Ok(net)
 }
 
@@ -49,21 +47,15 @@ mod tests {
             inputs,
             outputs,
             kernel: 3,
-            weight: (0..inputs * outputs * 3)
-                .map(|i| 0.1 + i as f32 / 7.0)
-                .collect(),
+            weight: (0..inputs * outputs * 3).map(|i| 0.1 + i as f32 / 7.0).collect(),
             bias: vec![0.3; outputs],
         };
         SweepNet {
             format: SWEEP_NET_FORMAT.into(),
             joints: 2,
             sweep: SweepConfig::default(),
-            person: ConvStack {
-                layers: vec![layer(2, 1)],
-            },
-            joint: ConvStack {
-                layers: vec![layer(2, 4), layer(4, 2)],
-            },
+            person: ConvStack { layers: vec![layer(2, 1)] },
+            joint: ConvStack { layers: vec![layer(2, 4), layer(4, 2)] },
         }
     }
 

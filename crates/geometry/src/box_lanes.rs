@@ -94,10 +94,8 @@ mod tests {
     }
 
     fn aabb() -> impl Strategy<Value = Aabb> {
-        (vec3(), prop::array::uniform3(0.0f32..1.5)).prop_map(|(c, h)| Aabb {
-            min: c - Vec3::from(h),
-            max: c + Vec3::from(h),
-        })
+        (vec3(), prop::array::uniform3(0.0f32..1.5))
+            .prop_map(|(c, h)| Aabb { min: c - Vec3::from(h), max: c + Vec3::from(h) })
     }
 
     proptest! {

@@ -18,10 +18,7 @@ fn finite(field: &'static str, value: f32) -> Result<f32, GeometryError> {
     if value.is_finite() {
         Ok(value)
     } else {
-        Err(GeometryError::NonFinite {
-            field,
-            value: value.into(),
-        })
+        Err(GeometryError::NonFinite { field, value: value.into() })
     }
 }
 
@@ -118,14 +115,7 @@ impl Intrinsics {
                 });
             }
         }
-        Ok(Self {
-            fx,
-            fy,
-            cx,
-            cy,
-            width_px,
-            height_px,
-        })
+        Ok(Self { fx, fy, cx, cy, width_px, height_px })
     }
 
     /// The calibration matrix `K = image_from_camera`.
@@ -146,20 +136,13 @@ impl Intrinsics {
             return None;
         }
         let inv_z = 1.0 / p_cam.z;
-        Some(Vec2::new(
-            self.fx * p_cam.x * inv_z + self.cx,
-            self.fy * p_cam.y * inv_z + self.cy,
-        ))
+        Some(Vec2::new(self.fx * p_cam.x * inv_z + self.cx, self.fy * p_cam.y * inv_z + self.cy))
     }
 
     /// The camera-frame direction (with `z = 1`) through pixel `uv_px`.
     #[inline]
     pub fn unproject(&self, uv_px: Vec2) -> Vec3 {
-        Vec3::new(
-            (uv_px.x - self.cx) / self.fx,
-            (uv_px.y - self.cy) / self.fy,
-            1.0,
-        )
+        Vec3::new((uv_px.x - self.cx) / self.fx, (uv_px.y - self.cy) / self.fy, 1.0)
     }
 
     /// Whether a pixel position lies inside the image, `[0, width) x [0, height)`.
@@ -206,11 +189,7 @@ impl CameraPose {
                 allowed: "[-90, 90] deg",
             });
         }
-        Ok(Self {
-            position,
-            pitch,
-            yaw,
-        })
+        Ok(Self { position, pitch, yaw })
     }
 
     /// The pose at `position` whose optical axis points at `target`.
@@ -319,10 +298,7 @@ pub struct Camera {
 impl Camera {
     /// A camera from intrinsics and extrinsics.
     pub fn new(intrinsics: Intrinsics, camera_from_world: RigidTransform) -> Self {
-        Self {
-            intrinsics,
-            camera_from_world,
-        }
+        Self { intrinsics, camera_from_world }
     }
 
     /// The camera with default intrinsics at `pose`.
@@ -351,8 +327,7 @@ impl Camera {
     /// The pixel of `p_world` when it is in front of the camera and inside the image.
     #[inline]
     pub fn sees(&self, p_world: Vec3) -> Option<Vec2> {
-        self.project(p_world)
-            .filter(|uv| self.intrinsics.contains(*uv))
+        self.project(p_world).filter(|uv| self.intrinsics.contains(*uv))
     }
 
     /// The world-frame ray from the optical centre through pixel `uv_px` (unit direction).

@@ -62,11 +62,8 @@ fn segment_distance_squared(p1: Vec3, q1: Vec3, p2: Vec3, q2: Vec3) -> f32 {
         } else {
             let b = d1.dot(d2);
             let denom = a * e - b * b;
-            let mut s = if denom > EPS * a * e {
-                ((b * f - c * e) / denom).clamp(0.0, 1.0)
-            } else {
-                0.0
-            };
+            let mut s =
+                if denom > EPS * a * e { ((b * f - c * e) / denom).clamp(0.0, 1.0) } else { 0.0 };
             let mut t = (b * s + f) / e;
             if t < 0.0 {
                 t = 0.0;
@@ -140,10 +137,7 @@ impl Capsule {
     /// one).
     pub fn bounding_box(&self) -> Aabb {
         let r = Vec3::splat(self.radius);
-        Aabb {
-            min: self.a.min(self.b) - r,
-            max: self.a.max(self.b) + r,
-        }
+        Aabb { min: self.a.min(self.b) - r, max: self.a.max(self.b) + r }
     }
 
     /// The smallest sphere around the capsule (a cheap first test before the exact one).
@@ -180,16 +174,8 @@ impl Capsule {
 impl RayCast for Capsule {
     fn ray_interval(&self, ray: &Ray) -> Option<(f32, f32)> {
         let caps = hull(
-            Sphere {
-                center: self.a,
-                radius: self.radius,
-            }
-            .ray_interval(ray),
-            Sphere {
-                center: self.b,
-                radius: self.radius,
-            }
-            .ray_interval(ray),
+            Sphere { center: self.a, radius: self.radius }.ray_interval(ray),
+            Sphere { center: self.b, radius: self.radius }.ray_interval(ray),
         );
         hull(caps, self.body_interval(ray))
     }
@@ -212,30 +198,18 @@ impl Aabb {
     /// The smallest box holding every one of `points` (inverted, `min > max`, when there are
     /// none).
     pub fn around(points: impl IntoIterator<Item = Vec3>) -> Aabb {
-        let empty = Aabb {
-            min: Vec3::splat(f32::INFINITY),
-            max: Vec3::splat(f32::NEG_INFINITY),
-        };
-        points.into_iter().fold(empty, |b, p| Aabb {
-            min: b.min.min(p),
-            max: b.max.max(p),
-        })
+        let empty = Aabb { min: Vec3::splat(f32::INFINITY), max: Vec3::splat(f32::NEG_INFINITY) };
+        points.into_iter().fold(empty, |b, p| Aabb { min: b.min.min(p), max: b.max.max(p) })
     }
 
     /// The smallest box holding both `self` and `other`.
     pub fn union(&self, other: &Aabb) -> Aabb {
-        Aabb {
-            min: self.min.min(other.min),
-            max: self.max.max(other.max),
-        }
+        Aabb { min: self.min.min(other.min), max: self.max.max(other.max) }
     }
 
     /// The box grown by `margin` metres on every side.
     pub fn grown(&self, margin: f32) -> Aabb {
-        Aabb {
-            min: self.min - Vec3::splat(margin),
-            max: self.max + Vec3::splat(margin),
-        }
+        Aabb { min: self.min - Vec3::splat(margin), max: self.max + Vec3::splat(margin) }
     }
 
     /// Whether the segment from `p` to `q` meets the box (touching counts): the separating
@@ -299,12 +273,7 @@ impl RayCast for VerticalCylinder {
         } else {
             quadratic_interval(a, o.dot(d), c)?
         };
-        let z = slab(
-            ray.origin.z,
-            ray.direction.z,
-            self.base.z,
-            self.base.z + self.height,
-        )?;
+        let z = slab(ray.origin.z, ray.direction.z, self.base.z, self.base.z + self.height)?;
         intersect(disc, z)
     }
 

@@ -38,10 +38,7 @@ impl TryFrom<RawRigidTransform> for RigidTransform {
 
 impl RigidTransform {
     /// The identity transform.
-    pub const IDENTITY: Self = Self {
-        rotation: Mat3::IDENTITY,
-        translation: Vec3::ZERO,
-    };
+    pub const IDENTITY: Self = Self { rotation: Mat3::IDENTITY, translation: Vec3::ZERO };
 
     /// Builds a transform from a rotation and translation given by a user.
     ///
@@ -52,25 +49,17 @@ impl RigidTransform {
     pub fn try_new(rotation: Mat3, translation: Vec3) -> Result<Self, GeometryError> {
         for value in rotation.to_cols_array() {
             if !value.is_finite() {
-                return Err(GeometryError::NonFinite {
-                    field: "rotation",
-                    value: value.into(),
-                });
+                return Err(GeometryError::NonFinite { field: "rotation", value: value.into() });
             }
         }
         for value in translation.to_array() {
             if !value.is_finite() {
-                return Err(GeometryError::NonFinite {
-                    field: "translation",
-                    value: value.into(),
-                });
+                return Err(GeometryError::NonFinite { field: "translation", value: value.into() });
             }
         }
         let gram = rotation.transpose() * rotation - Mat3::IDENTITY;
-        let orthogonality_error = gram
-            .to_cols_array()
-            .iter()
-            .fold(0.0f32, |worst, entry| worst.max(entry.abs()));
+        let orthogonality_error =
+            gram.to_cols_array().iter().fold(0.0f32, |worst, entry| worst.max(entry.abs()));
         let determinant = rotation.determinant();
         if orthogonality_error > ROTATION_TOLERANCE
             || (determinant - 1.0).abs() > ROTATION_TOLERANCE
@@ -81,10 +70,7 @@ impl RigidTransform {
                 determinant: determinant.into(),
             });
         }
-        Ok(Self {
-            rotation,
-            translation,
-        })
+        Ok(Self { rotation, translation })
     }
 
     /// Applies the transform to a point.
@@ -103,10 +89,7 @@ impl RigidTransform {
     #[inline]
     pub fn inverse(&self) -> Self {
         let rotation = self.rotation.transpose();
-        Self {
-            rotation,
-            translation: -(rotation * self.translation),
-        }
+        Self { rotation, translation: -(rotation * self.translation) }
     }
 
     /// `c_from_a = self * b_from_a` where `self` is `c_from_b`.
@@ -153,10 +136,7 @@ mod tests {
         ));
         assert!(matches!(
             RigidTransform::try_new(Mat3::IDENTITY, Vec3::new(f32::NAN, 0.0, 0.0)),
-            Err(GeometryError::NonFinite {
-                field: "translation",
-                ..
-            })
+            Err(GeometryError::NonFinite { field: "translation", .. })
         ));
     }
 }

@@ -19,12 +19,7 @@ fn solve_block(bencher: Bencher) {
     let scene = ring_scene(5, 4.0, SyntheticNoise::default(), 0);
     let view = |i: usize| {
         let k = scene.keypoints[i][0];
-        NormalBlock::from_view(
-            &scene.projections[i],
-            k.uv_px.x.into(),
-            k.uv_px.y.into(),
-            1.0,
-        )
+        NormalBlock::from_view(&scene.projections[i], k.uv_px.x.into(), k.uv_px.y.into(), 1.0)
     };
     let block = view(0) + view(1) + view(2);
     assert!(block.solve().is_some());
@@ -35,18 +30,9 @@ fn solve_block(bencher: Bencher) {
 fn triangulate_14_joints_5_views(bencher: Bencher, ransac: bool) {
     let scene = ring_scene(5, 4.0, SyntheticNoise::default(), 0);
     let views = scene.views();
-    let config = if ransac {
-        TriangulationConfig::with_ransac()
-    } else {
-        TriangulationConfig::default()
-    };
-    assert!(
-        triangulate(&views, &config)
-            .unwrap()
-            .joints
-            .iter()
-            .all(Option::is_some)
-    );
+    let config =
+        if ransac { TriangulationConfig::with_ransac() } else { TriangulationConfig::default() };
+    assert!(triangulate(&views, &config).unwrap().joints.iter().all(Option::is_some));
     bencher.bench(|| triangulate(black_box(&views), &config).unwrap());
 }
 
@@ -73,13 +59,7 @@ fn ctcr_sampled_one_order(bencher: Bencher, cameras: usize) {
     let mut game =
         TriangulationGame::new(&views, &scene.truth, &config, &RewardConfig::default()).unwrap();
     let method = ShapleyMethod::Sampled(SamplingConfig::default());
-    assert!(
-        ctcr(&mut game, &method)
-            .unwrap()
-            .ctcr
-            .iter()
-            .all(|c| c.is_finite())
-    );
+    assert!(ctcr(&mut game, &method).unwrap().ctcr.iter().all(|c| c.is_finite()));
     bencher.bench_local(|| {
         game.load(black_box(&views), &scene.truth, &config).unwrap();
         ctcr(&mut game, &method).unwrap()

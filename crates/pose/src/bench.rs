@@ -123,11 +123,7 @@ impl CoreReport {
             ],
         ];
         for (n, us) in &self.ctcr_exact_us {
-            rows.push([
-                format!("CTCR exact, {n} cameras"),
-                format!("{us:.2}"),
-                String::new(),
-            ]);
+            rows.push([format!("CTCR exact, {n} cameras"), format!("{us:.2}"), String::new()]);
             if let Some(fast) = self.ctcr_exact_linear_ls_us.get(n) {
                 rows.push([
                     format!("CTCR exact, {n} cameras, linear-LS DLT"),
@@ -174,8 +170,7 @@ fn exact_ctcr_us(
         "exact CTCR lost efficiency"
     );
     Ok(median_call_us(min_time, || {
-        game.load(&views, &scene.truth, config)
-            .expect("valid scene");
+        game.load(&views, &scene.truth, config).expect("valid scene");
         std::hint::black_box(ctcr(&mut game, &ShapleyMethod::Exact).expect("valid game"));
     }))
 }
@@ -202,32 +197,17 @@ fn sampled_report(
             seed: settings.seed,
         });
         let estimate = ctcr(&mut game, &method)?;
-        let max_rel_error = estimate
-            .ctcr
-            .iter()
-            .zip(&exact.ctcr)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f64::max)
-            / scale;
+        let max_rel_error =
+            estimate.ctcr.iter().zip(&exact.ctcr).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max)
+                / scale;
         let us = median_call_us(settings.min_time, || {
             game.load(&views, &scene.truth, plain).expect("valid scene");
             std::hint::black_box(ctcr(&mut game, &method).expect("valid game"));
         });
-        budgets.push(SampledPoint {
-            orders,
-            us,
-            max_rel_error,
-        });
+        budgets.push(SampledPoint { orders, us, max_rel_error });
     }
-    let orders_for_1_percent = budgets
-        .iter()
-        .find(|b| b.max_rel_error <= 0.01)
-        .map(|b| b.orders);
-    Ok(SampledReport {
-        exact_us,
-        budgets,
-        orders_for_1_percent,
-    })
+    let orders_for_1_percent = budgets.iter().find(|b| b.max_rel_error <= 0.01).map(|b| b.orders);
+    Ok(SampledReport { exact_us, budgets, orders_for_1_percent })
 }
 
 /// Times triangulation and CTCR as `settings` say, on one thread.
@@ -246,10 +226,7 @@ pub fn core_report(settings: &CoreSettings) -> Result<CoreReport, PoseError> {
             std::hint::black_box(triangulate(std::hint::black_box(&five_views), config).ok());
         })
     };
-    let linear_ls = TriangulationConfig {
-        solver: DltSolver::LinearLeastSquares,
-        ..plain
-    };
+    let linear_ls = TriangulationConfig { solver: DltSolver::LinearLeastSquares, ..plain };
     let mut ctcr_exact_us = BTreeMap::new();
     let mut ctcr_exact_linear_ls_us = BTreeMap::new();
     for &cameras in &settings.exact_cameras {
@@ -321,9 +298,6 @@ mod tests {
             std::thread::sleep(Duration::from_micros(200));
         });
         assert!(us >= 200.0, "each call sleeps 200 us, measured {us}");
-        assert!(
-            calls >= 7,
-            "warm-up, one timed call and five batches: {calls}"
-        );
+        assert!(calls >= 7, "warm-up, one timed call and five batches: {calls}");
     }
 }

@@ -124,16 +124,10 @@ impl TriangulationGame {
         }
         let joints = joint_count(views)?;
         if views.is_empty() {
-            return Err(PoseError::TooFew {
-                what: "views",
-                got: 0,
-                min: 1,
-            });
+            return Err(PoseError::TooFew { what: "views", got: 0, min: 1 });
         }
         if let Some(joint) = ground_truth.iter().position(|p| !p.is_finite()) {
-            return Err(PoseError::NonFinite {
-                what: format!("ground truth of joint {joint}"),
-            });
+            return Err(PoseError::NonFinite { what: format!("ground truth of joint {joint}") });
         }
         if ground_truth.len() != joints {
             return Err(PoseError::JointCountMismatch {
@@ -160,8 +154,7 @@ impl TriangulationGame {
             self.usable.push(usable);
         }
         self.ground_truth.clear();
-        self.ground_truth
-            .extend(ground_truth.iter().map(|p| p.as_dvec3()));
+        self.ground_truth.extend(ground_truth.iter().map(|p| p.as_dvec3()));
         self.errors.resize(joints, None);
         self.team = None;
         self.running.resize(joints, NormalBlock::default());
@@ -194,9 +187,7 @@ impl TriangulationGame {
         if usable_count < 2 {
             return None;
         }
-        block
-            .solve_with(self.solver)
-            .map(|p| 1000.0 * p.distance(self.ground_truth[joint]))
+        block.solve_with(self.solver).map(|p| 1000.0 * p.distance(self.ground_truth[joint]))
     }
 
     /// Per-joint errors (millimetres, `None` for lost) of the target triangulated from
@@ -234,9 +225,8 @@ impl TriangulationGame {
     /// Solves the whole team's DLT point of each joint from the loaded blocks, once per load.
     fn solve_team(&mut self) {
         if self.team.is_none() {
-            let points = (0..self.joints)
-                .map(|joint| self.point_of(joint, self.usable[joint]))
-                .collect();
+            let points =
+                (0..self.joints).map(|joint| self.point_of(joint, self.usable[joint])).collect();
             self.team = Some(points);
         }
     }
@@ -338,11 +328,7 @@ impl SplitSums {
             }
             sums
         };
-        Self {
-            low: table(&blocks[..low_bits]),
-            high: table(&blocks[low_bits..]),
-            low_bits,
-        }
+        Self { low: table(&blocks[..low_bits]), high: table(&blocks[low_bits..]), low_bits }
     }
 
     #[inline]
@@ -396,10 +382,7 @@ impl TriangulationGame {
 /// See [`shapley`].
 pub fn ctcr(game: &mut TriangulationGame, method: &ShapleyMethod) -> Result<Ctcr, PoseError> {
     let estimate = game.shapley(method)?;
-    Ok(ctcr_from_shapley(
-        estimate,
-        game.value(ViewSet::all(game.players())),
-    ))
+    Ok(ctcr_from_shapley(estimate, game.value(ViewSet::all(game.players()))))
 }
 
 /// CTCR from Shapley values and the grand coalition's value `team_reward`.

@@ -22,11 +22,7 @@ pub fn human_center(joints: &[Option<Vec3>]) -> Option<Vec3> {
         if found.len() % 2 == 1 {
             upper
         } else {
-            let below = lower
-                .iter()
-                .copied()
-                .max_by(f32::total_cmp)
-                .unwrap_or(upper);
+            let below = lower.iter().copied().max_by(f32::total_cmp).unwrap_or(upper);
             0.5 * (below + upper)
         }
     };
@@ -62,10 +58,8 @@ mod tests {
         let yaw = 0.7f32;
         let turn = Quat::from_rotation_z(yaw);
         let offset = Vec3::new(1.0, -2.0, 0.0);
-        let joints: Vec<Option<Vec3>> = rest_pose(1.8)
-            .iter()
-            .map(|p| Some(turn * *p + offset))
-            .collect();
+        let joints: Vec<Option<Vec3>> =
+            rest_pose(1.8).iter().map(|p| Some(turn * *p + offset)).collect();
         let facing_dir = facing(&joints).unwrap();
         assert!((facing_dir - Vec3::new(yaw.cos(), yaw.sin(), 0.0)).length() < 1e-5);
         let center = human_center(&joints).unwrap();
@@ -104,12 +98,7 @@ mod tests {
 
     #[test]
     fn median_ignores_an_outlier() {
-        let joints = [
-            Some(Vec3::ZERO),
-            Some(Vec3::ONE),
-            Some(Vec3::splat(100.0)),
-            None,
-        ];
+        let joints = [Some(Vec3::ZERO), Some(Vec3::ONE), Some(Vec3::splat(100.0)), None];
         assert_eq!(human_center(&joints), Some(Vec3::ONE));
     }
 }

@@ -22,11 +22,7 @@ pub struct OneEuroConfig {
 
 impl Default for OneEuroConfig {
     fn default() -> Self {
-        Self {
-            min_cutoff_hz: 1.0,
-            beta: 1.0,
-            derivative_cutoff_hz: 1.0,
-        }
+        Self { min_cutoff_hz: 1.0, beta: 1.0, derivative_cutoff_hz: 1.0 }
     }
 }
 
@@ -42,11 +38,7 @@ impl OneEuroConfig {
     /// [`PoseSmoother`] lets the time pass and treats the gap as one long step.
     pub fn authors_baseline(dt_s: f32) -> Self {
         let cutoff_hz = 1.0 / (120.0 * dt_s);
-        Self {
-            min_cutoff_hz: cutoff_hz,
-            beta: 100.0,
-            derivative_cutoff_hz: cutoff_hz,
-        }
+        Self { min_cutoff_hz: cutoff_hz, beta: 100.0, derivative_cutoff_hz: cutoff_hz }
     }
 
     /// Checks every field.
@@ -95,11 +87,7 @@ pub struct OneEuroFilter {
 impl OneEuroFilter {
     /// A filter that has seen nothing yet.
     pub fn new(config: OneEuroConfig) -> Self {
-        Self {
-            config,
-            state: None,
-            unseen_s: 0.0,
-        }
+        Self { config, state: None, unseen_s: 0.0 }
     }
 
     /// Filters `x` observed `dt_s` seconds after the previous sample (or the previous
@@ -114,11 +102,7 @@ impl OneEuroFilter {
         let speed = (x - previous) / dt_s;
         let speed = previous_speed.lerp(speed, alpha(c.derivative_cutoff_hz, dt_s));
         let cutoff = Vec3::splat(c.min_cutoff_hz) + c.beta * speed.abs();
-        let a = Vec3::new(
-            alpha(cutoff.x, dt_s),
-            alpha(cutoff.y, dt_s),
-            alpha(cutoff.z, dt_s),
-        );
+        let a = Vec3::new(alpha(cutoff.x, dt_s), alpha(cutoff.y, dt_s), alpha(cutoff.z, dt_s));
         let smoothed = previous + a * (x - previous);
         self.state = Some((smoothed, speed));
         smoothed
@@ -245,9 +229,8 @@ mod tests {
     #[test]
     fn the_authors_baseline_is_their_filter_in_metres_at_the_real_step() {
         let dt = 0.2;
-        let samples_cm: Vec<f32> = (0..40)
-            .map(|k| 120.0 * k as f32 * dt + if k % 3 == 0 { 4.0 } else { -2.0 })
-            .collect();
+        let samples_cm: Vec<f32> =
+            (0..40).map(|k| 120.0 * k as f32 * dt + if k % 3 == 0 { 4.0 } else { -2.0 }).collect();
         let mut ours = OneEuroFilter::new(OneEuroConfig::authors_baseline(dt));
         for (k, expected_cm) in authors_filter(&samples_cm).into_iter().enumerate() {
             let got = ours.filter(Vec3::splat(samples_cm[k] / 100.0), dt);
@@ -296,38 +279,23 @@ mod tests {
         let immediate = no_gap.filter(Vec3::X, dt);
         assert!(after_gap.x > immediate.x, "{after_gap} vs {immediate}");
         smoother.reset();
-        assert_eq!(
-            smoother.step(&[None], dt).unwrap()[0],
-            None,
-            "never seen since reset"
-        );
+        assert_eq!(smoother.step(&[None], dt).unwrap()[0], None, "never seen since reset");
         assert!(smoother.step(&[None, None], dt).is_err());
         // With a fill limit, a joint is filled for that many lost frames in a row, then lost,
         // and filled again after it is seen.
-        let mut limited = PoseSmoother::new(1, OneEuroConfig::default())
-            .unwrap()
-            .fill_limit(Some(2));
+        let mut limited =
+            PoseSmoother::new(1, OneEuroConfig::default()).unwrap().fill_limit(Some(2));
         limited.step(&[Some(Vec3::ONE)], dt).unwrap();
-        let filled: Vec<bool> = (0..4)
-            .map(|_| limited.step(&[None], dt).unwrap()[0].is_some())
-            .collect();
+        let filled: Vec<bool> =
+            (0..4).map(|_| limited.step(&[None], dt).unwrap()[0].is_some()).collect();
         assert_eq!(filled, [true, true, false, false]);
         limited.step(&[Some(Vec3::ONE)], dt).unwrap();
         assert!(limited.step(&[None], dt).unwrap()[0].is_some());
-        let mut never = PoseSmoother::new(1, OneEuroConfig::default())
-            .unwrap()
-            .fill_limit(Some(0));
+        let mut never = PoseSmoother::new(1, OneEuroConfig::default()).unwrap().fill_limit(Some(0));
         never.step(&[Some(Vec3::ONE)], dt).unwrap();
         assert_eq!(never.step(&[None], dt).unwrap()[0], None);
         assert!(
-            PoseSmoother::new(
-                1,
-                OneEuroConfig {
-                    beta: -1.0,
-                    ..OneEuroConfig::default()
-                }
-            )
-            .is_err()
+            PoseSmoother::new(1, OneEuroConfig { beta: -1.0, ..OneEuroConfig::default() }).is_err()
         );
     }
 }

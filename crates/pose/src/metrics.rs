@@ -60,11 +60,7 @@ pub fn joint_errors_mm(
             got: estimate.len(),
         });
     }
-    Ok(estimate
-        .iter()
-        .zip(truth)
-        .map(|(e, t)| e.map(|e| 1000.0 * e.distance(*t)))
-        .collect())
+    Ok(estimate.iter().zip(truth).map(|(e, t)| e.map(|e| 1000.0 * e.distance(*t))).collect())
 }
 
 /// The metrics of one frame.
@@ -93,18 +89,13 @@ impl FrameMetrics {
         let lost_joints = joint_errors_mm.iter().filter(|e| e.is_none()).count();
         let counted: Vec<f32> = match lost {
             LostJoints::Exclude => joint_errors_mm.iter().flatten().copied().collect(),
-            LostJoints::Penalty { error_mm } => joint_errors_mm
-                .iter()
-                .map(|e| e.unwrap_or(error_mm))
-                .collect(),
+            LostJoints::Penalty { error_mm } => {
+                joint_errors_mm.iter().map(|e| e.unwrap_or(error_mm)).collect()
+            }
         };
         let mpjpe_mm =
             (!counted.is_empty()).then(|| counted.iter().sum::<f32>() / counted.len() as f32);
-        Ok(Self {
-            joint_errors_mm,
-            mpjpe_mm,
-            lost_joints,
-        })
+        Ok(Self { joint_errors_mm, mpjpe_mm, lost_joints })
     }
 
     /// Whether every joint is reconstructed and the MPJPE is at most `tau_mm`.
@@ -118,11 +109,8 @@ impl FrameMetrics {
         if self.joint_errors_mm.is_empty() {
             return 0.0;
         }
-        let hits = self
-            .joint_errors_mm
-            .iter()
-            .filter(|e| e.is_some_and(|e| e <= threshold_mm))
-            .count();
+        let hits =
+            self.joint_errors_mm.iter().filter(|e| e.is_some_and(|e| e <= threshold_mm)).count();
         hits as f32 / self.joint_errors_mm.len() as f32
     }
 }
@@ -219,10 +207,7 @@ pub struct MetricSummary {
 impl MetricSummary {
     /// PCK3D at `threshold_mm` (0 when it was not among the accumulator's thresholds).
     pub fn pck3d_at(&self, threshold_mm: f32) -> f64 {
-        self.pck3d
-            .iter()
-            .find(|(t, _)| *t == threshold_mm)
-            .map_or(0.0, |(_, v)| *v)
+        self.pck3d.iter().find(|(t, _)| *t == threshold_mm).map_or(0.0, |(_, v)| *v)
     }
 }
 
@@ -257,12 +242,9 @@ mod tests {
             LostJoints::Exclude,
         )
         .unwrap();
-        let bad = FrameMetrics::new(
-            &[Some(Vec3::new(0.5, 0.0, 0.0)), None],
-            &truth,
-            LostJoints::Exclude,
-        )
-        .unwrap();
+        let bad =
+            FrameMetrics::new(&[Some(Vec3::new(0.5, 0.0, 0.0)), None], &truth, LostJoints::Exclude)
+                .unwrap();
         let empty = FrameMetrics::new(&[None, None], &truth, LostJoints::Exclude).unwrap();
         for frame in [&good, &bad, &empty] {
             acc.push(frame);

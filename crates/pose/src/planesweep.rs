@@ -75,15 +75,7 @@ impl SweepConfig {
     /// [`PoseError::InvalidConfig`] naming the first field out of range.
     pub fn validate(&self) -> Result<(), PoseError> {
         let check = |ok: bool, field: &'static str, value: f64, allowed: &'static str| {
-            if ok {
-                Ok(())
-            } else {
-                Err(PoseError::InvalidConfig {
-                    field,
-                    value,
-                    allowed,
-                })
-            }
+            if ok { Ok(()) } else { Err(PoseError::InvalidConfig { field, value, allowed }) }
         };
         let [near, far] = self.depth_range_m;
         check(near > 0.0, "depth_range_m[0]", near, "> 0 m")?;
@@ -93,18 +85,8 @@ impl SweepConfig {
             far,
             "finite, beyond depth_range_m[0]",
         )?;
-        check(
-            self.coarse_planes >= 3,
-            "coarse_planes",
-            self.coarse_planes as f64,
-            ">= 3",
-        )?;
-        check(
-            self.fine_planes >= 3,
-            "fine_planes",
-            self.fine_planes as f64,
-            ">= 3",
-        )?;
+        check(self.coarse_planes >= 3, "coarse_planes", self.coarse_planes as f64, ">= 3")?;
+        check(self.fine_planes >= 3, "fine_planes", self.fine_planes as f64, ">= 3")?;
         check(
             self.fine_range_m > 0.0 && self.fine_range_m.is_finite(),
             "fine_range_m",
@@ -137,19 +119,12 @@ struct SweepCamera {
 impl SweepCamera {
     /// `None` for a projection whose left 3x3 block is singular.
     fn new(p: &[[f64; 4]; 3]) -> Option<Self> {
-        let m = [
-            [p[0][0], p[0][1], p[0][2]],
-            [p[1][0], p[1][1], p[1][2]],
-            [p[2][0], p[2][1], p[2][2]],
-        ];
+        let m =
+            [[p[0][0], p[0][1], p[0][2]], [p[1][0], p[1][1], p[1][2]], [p[2][0], p[2][1], p[2][2]]];
         let m_inv = invert3(&m)?;
         let p4 = [p[0][3], p[1][3], p[2][3]];
         let centre = mul3(&m_inv, &p4).map(|x| -x);
-        Some(Self {
-            p: *p,
-            centre,
-            m_inv,
-        })
+        Some(Self { p: *p, centre, m_inv })
     }
 
     /// The point at depth `depth` on the ray through pixel `uv`.
@@ -203,13 +178,8 @@ fn usable(views: &[View], joint: usize, min_confidence: f32) -> Vec<Seen> {
         .enumerate()
         .filter_map(|(v, view)| {
             let k = view.keypoints[joint];
-            (k.confidence > min_confidence && k.uv_px.is_finite()).then(|| {
-                (
-                    v,
-                    [f64::from(k.uv_px.x), f64::from(k.uv_px.y)],
-                    f64::from(k.confidence),
-                )
-            })
+            (k.confidence > min_confidence && k.uv_px.is_finite())
+                .then(|| (v, [f64::from(k.uv_px.x), f64::from(k.uv_px.y)], f64::from(k.confidence)))
         })
         .collect()
 }
@@ -285,26 +255,17 @@ impl DepthRegressor for PeakRegressor {
     }
 
     fn joint_planes(&self, scores: &ScoreMatrix) -> Vec<f64> {
-        (0..scores.joints)
-            .map(|j| peak_plane(scores.row(j)))
-            .collect()
+        (0..scores.joints).map(|j| peak_plane(scores.row(j))).collect()
     }
 }
 
 /// The index of the best of `scores`, refined by a parabola through its neighbours.
 pub fn peak_plane(scores: &[f32]) -> f64 {
-    let (best, &top) = scores
-        .iter()
-        .enumerate()
-        .max_by(|a, b| a.1.total_cmp(b.1))
-        .expect("at least three planes");
+    let (best, &top) =
+        scores.iter().enumerate().max_by(|a, b| a.1.total_cmp(b.1)).expect("at least three planes");
     let mut offset = 0.0;
     if best > 0 && best + 1 < scores.len() {
-        let (a, b, c) = (
-            f64::from(scores[best - 1]),
-            f64::from(top),
-            f64::from(scores[best + 1]),
-        );
+        let (a, b, c) = (f64::from(scores[best - 1]), f64::from(top), f64::from(scores[best + 1]));
         let curvature = a - 2.0 * b + c;
         if curvature < 0.0 {
             offset = (0.5 * (a - c) / curvature).clamp(-0.5, 0.5);
@@ -330,19 +291,12 @@ impl Sweeper {
     /// or a projection whose left 3x3 block is singular.
     pub fn new(views: &[View], config: &SweepConfig) -> Result<Self, PoseError> {
         config.validate()?;
-        let joints = views
-            .first()
-            .map(|v| v.keypoints.len())
-            .ok_or(PoseError::TooFew {
-                what: "views",
-                got: 0,
-                min: 1,
-            })?;
-        if let Some((i, v)) = views
-            .iter()
-            .enumerate()
-            .find(|(_, v)| v.keypoints.len() != joints)
-        {
+        let joints = views.first().map(|v| v.keypoints.len()).ok_or(PoseError::TooFew {
+            what: "views",
+            got: 0,
+            min: 1,
+        })?;
+        if let Some((i, v)) = views.iter().enumerate().find(|(_, v)| v.keypoints.len() != joints) {
             return Err(PoseError::JointCountMismatch {
                 what: format!("view {i}"),
                 expected: joints,
@@ -357,15 +311,9 @@ impl Sweeper {
                 })
             })
             .collect::<Result<Vec<_>, _>>()?;
-        let usable_by_joint = (0..joints)
-            .map(|j| usable(views, j, config.min_confidence))
-            .collect();
-        Ok(Self {
-            views: views.len(),
-            cameras,
-            usable_by_joint,
-            config: *config,
-        })
+        let usable_by_joint =
+            (0..joints).map(|j| usable(views, j, config.min_confidence)).collect();
+        Ok(Self { views: views.len(), cameras, usable_by_joint, config: *config })
     }
 
     /// Views (each one a reference in turn).
@@ -385,17 +333,9 @@ impl Sweeper {
             .enumerate()
             .filter_map(|(joint, seen)| {
                 let &(_, uv, confidence) = seen.iter().find(|(v, _, _)| *v == reference)?;
-                let others: Vec<Seen> = seen
-                    .iter()
-                    .copied()
-                    .filter(|(v, _, _)| *v != reference)
-                    .collect();
-                (!others.is_empty()).then_some(SweptJoint {
-                    joint,
-                    uv,
-                    confidence,
-                    others,
-                })
+                let others: Vec<Seen> =
+                    seen.iter().copied().filter(|(v, _, _)| *v != reference).collect();
+                (!others.is_empty()).then_some(SweptJoint { joint, uv, confidence, others })
             })
             .collect()
     }
@@ -429,9 +369,7 @@ impl Sweeper {
     /// The person-level scores of `reference`: every joint on each of the coarse planes.
     pub fn person_scores(&self, reference: usize) -> ScoreMatrix {
         let joints = self.swept_joints(reference);
-        self.scores(reference, &joints, self.config.coarse_planes, |k| {
-            self.coarse_depth(k as f64)
-        })
+        self.scores(reference, &joints, self.config.coarse_planes, |k| self.coarse_depth(k as f64))
     }
 
     /// The joint-level scores of `reference`: each joint on the fine planes around
@@ -486,9 +424,8 @@ impl Sweeper {
         if joints.is_empty() {
             return estimates;
         }
-        let person = self.scores(reference, &joints, self.config.coarse_planes, |k| {
-            self.coarse_depth(k as f64)
-        });
+        let person = self
+            .scores(reference, &joints, self.config.coarse_planes, |k| self.coarse_depth(k as f64));
         let person_depth = self.coarse_depth(regressor.person_plane(&person));
         let fine = self.scores(reference, &joints, self.config.fine_planes, |k| {
             self.fine_depth(person_depth, k as f64)
@@ -518,19 +455,14 @@ impl Sweeper {
     pub fn estimate(&self, regressor: &dyn DepthRegressor) -> Vec<Option<Vec3>> {
         let mut sums = vec![(Vec3::ZERO, 0.0f64); self.joints()];
         for reference in 0..self.views() {
-            for (sum, estimate) in sums
-                .iter_mut()
-                .zip(self.estimate_from(reference, regressor))
-            {
+            for (sum, estimate) in sums.iter_mut().zip(self.estimate_from(reference, regressor)) {
                 if let Some((x, w)) = estimate {
                     sum.0 += x * w as f32;
                     sum.1 += w;
                 }
             }
         }
-        sums.into_iter()
-            .map(|(x, w)| (w > 0.0).then(|| x / w as f32))
-            .collect()
+        sums.into_iter().map(|(x, w)| (w > 0.0).then(|| x / w as f32)).collect()
     }
 }
 
@@ -569,9 +501,8 @@ mod tests {
         for cameras in [2, 3, 5] {
             let scene = ring_scene(cameras, 4.0, CLEAN, 1);
             let swept = plane_sweep(&scene.views(), &SweepConfig::default()).unwrap();
-            let dlt = triangulate(&scene.views(), &TriangulationConfig::default())
-                .unwrap()
-                .positions();
+            let dlt =
+                triangulate(&scene.views(), &TriangulationConfig::default()).unwrap().positions();
             for (j, (s, d)) in swept.iter().zip(&dlt).enumerate() {
                 let (s, d) = (s.expect("every joint seen twice"), d.unwrap());
                 assert!(
@@ -592,18 +523,12 @@ mod tests {
             k.confidence = 0.95;
         }
         let error = |points: Vec<Option<Vec3>>| {
-            points
-                .iter()
-                .zip(&scene.truth)
-                .map(|(p, t)| p.unwrap().distance(*t))
-                .sum::<f32>()
+            points.iter().zip(&scene.truth).map(|(p, t)| p.unwrap().distance(*t)).sum::<f32>()
                 / 14.0
         };
         let swept = error(plane_sweep(&scene.views(), &SweepConfig::default()).unwrap());
         let dlt = error(
-            triangulate(&scene.views(), &TriangulationConfig::default())
-                .unwrap()
-                .positions(),
+            triangulate(&scene.views(), &TriangulationConfig::default()).unwrap().positions(),
         );
         assert!(swept < 0.5 * dlt, "sweep {swept} m against DLT {dlt} m");
     }
@@ -614,11 +539,8 @@ mod tests {
         let views = scene.views();
         let sweeper = Sweeper::new(&views, &SweepConfig::default()).unwrap();
         for reference in 0..4 {
-            let depths: Vec<f64> = scene
-                .truth
-                .iter()
-                .map(|&x| sweeper.depth_of(reference, x))
-                .collect();
+            let depths: Vec<f64> =
+                scene.truth.iter().map(|&x| sweeper.depth_of(reference, x)).collect();
             let person = sweeper.person_scores(reference);
             assert!(person.swept.iter().all(|&s| s));
             let mean = depths.iter().sum::<f64>() / depths.len() as f64;
@@ -631,10 +553,7 @@ mod tests {
             let fine = sweeper.joint_scores(reference, mean);
             for (j, plane) in PeakRegressor.joint_planes(&fine).into_iter().enumerate() {
                 let want = sweeper.fine_plane(mean, depths[j]);
-                assert!(
-                    (plane - want).abs() < 0.05,
-                    "joint {j}: {plane} against {want}"
-                );
+                assert!((plane - want).abs() < 0.05, "joint {j}: {plane} against {want}");
                 assert!((sweeper.fine_depth(mean, want) - depths[j]).abs() < 1e-9);
             }
         }
@@ -648,10 +567,7 @@ mod tests {
         }
         let swept = plane_sweep(&scene.views(), &SweepConfig::default()).unwrap();
         assert!(swept[5].is_none() && swept[4].is_some());
-        let bad = SweepConfig {
-            depth_range_m: [2.0, 1.0],
-            ..SweepConfig::default()
-        };
+        let bad = SweepConfig { depth_range_m: [2.0, 1.0], ..SweepConfig::default() };
         let error = plane_sweep(&scene.views(), &bad).unwrap_err().to_string();
         assert!(error.contains("depth_range_m[1]"), "{error}");
     }

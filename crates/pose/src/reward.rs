@@ -33,10 +33,7 @@ pub struct RewardConfig {
 
 impl Default for RewardConfig {
     fn default() -> Self {
-        Self {
-            gm_scale_mm: 50.0,
-            aggregation: RewardAggregation::PerJoint,
-        }
+        Self { gm_scale_mm: 50.0, aggregation: RewardAggregation::PerJoint }
     }
 }
 
@@ -67,11 +64,7 @@ impl RewardConfig {
     #[inline]
     pub fn geman_mcclure_of_squared(&self, error_squared_mm2: f64) -> f64 {
         let x2 = error_squared_mm2 / (self.gm_scale_mm * self.gm_scale_mm);
-        if x2.is_finite() {
-            2.0 * x2 / (x2 + 4.0)
-        } else {
-            LOST_JOINT_GM
-        }
+        if x2.is_finite() { 2.0 * x2 / (x2 + 4.0) } else { LOST_JOINT_GM }
     }
 
     /// The team reward from per-joint errors (millimetres, `None` for a lost joint) of a set
@@ -122,30 +115,16 @@ mod tests {
     #[test]
     fn team_reward_rules() {
         let config = RewardConfig::default();
-        assert_eq!(
-            config.team_reward(1, &[Some(0.0); 14]),
-            0.0,
-            "one camera scores zero"
-        );
+        assert_eq!(config.team_reward(1, &[Some(0.0); 14]), 0.0, "one camera scores zero");
         assert_eq!(config.team_reward(3, &[Some(0.0); 14]), 1.0);
         assert_eq!(config.team_reward(3, &[None; 14]), -1.0, "all lost");
         let mixed = [Some(50.0), None];
         assert!((config.team_reward(2, &mixed) - (1.0 - (0.4 + 2.0) / 2.0)).abs() < 1e-12);
-        let mpjpe = RewardConfig {
-            aggregation: RewardAggregation::Mpjpe,
-            ..config
-        };
+        let mpjpe = RewardConfig { aggregation: RewardAggregation::Mpjpe, ..config };
         // Errors 0 and 100 mm: per joint 1 - (0 + 1) / 2 = 0.5; MPJPE 50 mm gives 1 - 0.4.
         assert!((config.team_reward(2, &[Some(0.0), Some(100.0)]) - 0.5).abs() < 1e-12);
         assert!((mpjpe.team_reward(2, &[Some(0.0), Some(100.0)]) - 0.6).abs() < 1e-12);
         assert!((mpjpe.team_reward(2, &mixed) - config.team_reward(2, &mixed)).abs() < 1e-12);
-        assert!(
-            RewardConfig {
-                gm_scale_mm: 0.0,
-                ..config
-            }
-            .validate()
-            .is_err()
-        );
+        assert!(RewardConfig { gm_scale_mm: 0.0, ..config }.validate().is_err());
     }
 }

@@ -167,12 +167,7 @@ pub struct SamplingConfig {
 
 impl Default for SamplingConfig {
     fn default() -> Self {
-        Self {
-            min_orders: 1,
-            max_orders: 1,
-            tolerance: 0.0,
-            seed: 0,
-        }
+        Self { min_orders: 1, max_orders: 1, tolerance: 0.0, seed: 0 }
     }
 }
 
@@ -221,11 +216,7 @@ pub struct ShapleyEstimate {
 impl ShapleyEstimate {
     /// Values computed exactly: no standard error, no orders.
     pub fn exact(values: Vec<f64>) -> Self {
-        Self {
-            values,
-            standard_error: None,
-            orders: 0,
-        }
+        Self { values, standard_error: None, orders: 0 }
     }
 }
 
@@ -256,9 +247,7 @@ pub fn sampled_shapley(
     let exact = exact_strata(game);
     if n < 4 {
         // Every stratum is exact.
-        return Ok(ShapleyEstimate::exact(
-            exact.into_iter().map(|s| s / n as f64).collect(),
-        ));
+        return Ok(ShapleyEstimate::exact(exact.into_iter().map(|s| s / n as f64).collect()));
     }
     let mut sampler = CircleSampler::new(n, config.seed);
     loop {
@@ -273,11 +262,7 @@ pub fn sampled_shapley(
             .as_ref()
             .is_some_and(|se| config.tolerance > 0.0 && se.iter().all(|&e| e <= config.tolerance));
         if orders >= config.max_orders || (orders >= config.min_orders && converged) {
-            return Ok(ShapleyEstimate {
-                values: sampler.means(),
-                standard_error,
-                orders,
-            });
+            return Ok(ShapleyEstimate { values: sampler.means(), standard_error, orders });
         }
     }
 }
@@ -360,11 +345,7 @@ impl CircleSampler {
 /// [`PoseError::TooMany`] for a game of more players than a coalition holds.
 pub(crate) fn check_players(n: usize) -> Result<(), PoseError> {
     if n > ViewSet::MAX_VIEWS {
-        return Err(PoseError::TooMany {
-            what: "players",
-            got: n,
-            max: ViewSet::MAX_VIEWS,
-        });
+        return Err(PoseError::TooMany { what: "players", got: n, max: ViewSet::MAX_VIEWS });
     }
     Ok(())
 }
@@ -395,11 +376,8 @@ pub(crate) fn add_circle_samples(
         let arc = &circle[start + 1..start + strata.end];
         game.growing_values(ViewSet::single(circle[start]), arc, grown);
         for k in strata.clone() {
-            let before = if k == 1 {
-                game.value(ViewSet::single(circle[start]))
-            } else {
-                grown[k - 2]
-            };
+            let before =
+                if k == 1 { game.value(ViewSet::single(circle[start])) } else { grown[k - 2] };
             sample[circle[start + k]] += grown[k - 1] - before;
         }
     }
@@ -475,10 +453,7 @@ pub enum ShapleyMethod {
 
 impl Default for ShapleyMethod {
     fn default() -> Self {
-        Self::Auto {
-            max_exact_players: 12,
-            sampling: SamplingConfig::default(),
-        }
+        Self::Auto { max_exact_players: 12, sampling: SamplingConfig::default() }
     }
 }
 
@@ -501,27 +476,14 @@ impl ShapleyMethod {
     pub fn reseeded(&self, mix: u64) -> Self {
         match *self {
             Self::Exact => Self::Exact,
-            Self::Sampled(s) => Self::Sampled(SamplingConfig {
-                seed: s.seed ^ mix,
-                ..s
-            }),
-            Self::Stratified(s) => Self::Stratified(stratified::StratifiedConfig {
-                seed: s.seed ^ mix,
-                ..s
-            }),
-            Self::Kernel(s) => Self::Kernel(kernel::KernelConfig {
-                seed: s.seed ^ mix,
-                ..s
-            }),
-            Self::Auto {
+            Self::Sampled(s) => Self::Sampled(SamplingConfig { seed: s.seed ^ mix, ..s }),
+            Self::Stratified(s) => {
+                Self::Stratified(stratified::StratifiedConfig { seed: s.seed ^ mix, ..s })
+            }
+            Self::Kernel(s) => Self::Kernel(kernel::KernelConfig { seed: s.seed ^ mix, ..s }),
+            Self::Auto { max_exact_players, sampling } => Self::Auto {
                 max_exact_players,
-                sampling,
-            } => Self::Auto {
-                max_exact_players,
-                sampling: SamplingConfig {
-                    seed: sampling.seed ^ mix,
-                    ..sampling
-                },
+                sampling: SamplingConfig { seed: sampling.seed ^ mix, ..sampling },
             },
         }
     }
@@ -541,10 +503,7 @@ pub fn shapley(
         ShapleyMethod::Sampled(config) => sampled_shapley(game, config),
         ShapleyMethod::Stratified(config) => stratified::stratified_shapley(game, config),
         ShapleyMethod::Kernel(config) => kernel::kernel_shapley(game, config),
-        ShapleyMethod::Auto {
-            max_exact_players,
-            sampling,
-        } => {
+        ShapleyMethod::Auto { max_exact_players, sampling } => {
             if game.players() <= (*max_exact_players).min(EXACT_LIMIT) {
                 exact(game)
             } else {

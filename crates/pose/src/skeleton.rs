@@ -150,11 +150,7 @@ pub struct Side<T> {
 /// The 14 joints in skeleton order from the person's left and right sides.
 pub fn from_sides<T: Copy>(left: Side<T>, right: Side<T>) -> [T; JOINT_COUNT] {
     Joint::ALL.map(|joint| {
-        let side = if joint.index().is_multiple_of(2) {
-            &left
-        } else {
-            &right
-        };
+        let side = if joint.index().is_multiple_of(2) { &left } else { &right };
         match joint {
             Joint::LeftShoulder | Joint::RightShoulder => side.shoulder,
             Joint::LeftElbow | Joint::RightElbow => side.elbow,
@@ -177,11 +173,7 @@ pub fn from_sides<T: Copy>(left: Side<T>, right: Side<T>) -> [T; JOINT_COUNT] {
 pub fn rest_pose(height_m: f32) -> [Vec3; JOINT_COUNT] {
     let h = height_m;
     let side = |joint: Joint| {
-        if joint.index().is_multiple_of(2) {
-            1.0
-        } else {
-            -1.0
-        }
+        if joint.index().is_multiple_of(2) { 1.0 } else { -1.0 }
     };
     Joint::ALL.map(|joint| {
         let (forward, half_width, up) = match joint {
@@ -209,10 +201,7 @@ mod tests {
             assert_ne!(joint.mirrored(), *joint);
             assert_eq!(joint.mirrored().coco_sigma(), joint.coco_sigma());
             let (name, mirror) = (joint.name(), joint.mirrored().name());
-            assert_eq!(
-                name.replace("left", "right"),
-                mirror.replace("left", "right")
-            );
+            assert_eq!(name.replace("left", "right"), mirror.replace("left", "right"));
         }
         assert_eq!(Joint::LeftShoulder.coco_index(), 5);
         assert_eq!(Joint::RightAnkle.coco_index(), 16);
@@ -234,10 +223,7 @@ mod tests {
         assert!(reached.iter().all(|&r| r), "one connected skeleton");
         for &(a, b) in &BONES {
             assert_ne!(a, b);
-            let (ma, mb) = (
-                Joint::ALL[a].mirrored().index(),
-                Joint::ALL[b].mirrored().index(),
-            );
+            let (ma, mb) = (Joint::ALL[a].mirrored().index(), Joint::ALL[b].mirrored().index());
             assert!(
                 BONES.contains(&(ma, mb)) || BONES.contains(&(mb, ma)),
                 "the mirror of bone ({a}, {b})"
@@ -274,10 +260,7 @@ mod tests {
             let p = pose[joint.index()];
             assert!(p.z > 0.0 && p.z < 1.75);
             assert_eq!(p.y > 0.0, joint.name().starts_with("left"));
-            assert!(
-                (p + pose[joint.mirrored().index()]).y.abs() < 1e-6,
-                "symmetric"
-            );
+            assert!((p + pose[joint.mirrored().index()]).y.abs() < 1e-6, "symmetric");
         }
     }
 }

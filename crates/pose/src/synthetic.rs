@@ -33,23 +33,14 @@ pub struct SyntheticNoise {
 
 impl SyntheticNoise {
     /// Exact detections: no noise, none dropped, no outliers.
-    pub const NONE: Self = Self {
-        pixel_sigma: 0.0,
-        dropout: 0.0,
-        outlier_rate: 0.0,
-        outlier_px: 0.0,
-    };
+    pub const NONE: Self =
+        Self { pixel_sigma: 0.0, dropout: 0.0, outlier_rate: 0.0, outlier_px: 0.0 };
 }
 
 impl Default for SyntheticNoise {
     /// 2 px noise, 10 % dropped, 5 % outliers up to 40 px.
     fn default() -> Self {
-        Self {
-            pixel_sigma: 2.0,
-            dropout: 0.1,
-            outlier_rate: 0.05,
-            outlier_px: 40.0,
-        }
+        Self { pixel_sigma: 2.0, dropout: 0.1, outlier_rate: 0.05, outlier_px: 40.0 }
     }
 }
 
@@ -107,11 +98,7 @@ pub fn ring_scene(
     let cameras: Vec<Camera> = (0..cameras)
         .map(|i| {
             // Two cameras at a right angle (the paper's pair), more evenly around.
-            let spacing = if cameras == 2 {
-                FRAC_PI_2
-            } else {
-                TAU / cameras as f32
-            };
+            let spacing = if cameras == 2 { FRAC_PI_2 } else { TAU / cameras as f32 };
             let angle = spacing * i as f32 + 0.1;
             let height = if i % 2 == 0 { 2.5 } else { 1.5 };
             let position = Vec3::new(radius_m * angle.cos(), radius_m * angle.sin(), height);
@@ -146,10 +133,5 @@ pub fn ring_scene(
         })
         .collect();
     let projections = cameras.iter().map(Camera::projection_matrix).collect();
-    SyntheticScene {
-        cameras,
-        projections,
-        keypoints,
-        truth,
-    }
+    SyntheticScene { cameras, projections, keypoints, truth }
 }

@@ -23,10 +23,7 @@ impl ViewSet {
     /// When `n > 64`.
     #[inline]
     pub fn all(n: usize) -> Self {
-        assert!(
-            n <= Self::MAX_VIEWS,
-            "a ViewSet holds at most 64 views, got {n}"
-        );
+        assert!(n <= Self::MAX_VIEWS, "a ViewSet holds at most 64 views, got {n}");
         Self(if n == 64 { u64::MAX } else { (1u64 << n) - 1 })
     }
 
@@ -101,10 +98,7 @@ mod tests {
         assert_eq!(set.len(), 3);
         assert!(set.contains(3) && !set.contains(4));
         assert_eq!(set.iter().collect::<Vec<_>>(), vec![0, 3, 5]);
-        assert_eq!(
-            set.without(3).with(1).iter().collect::<Vec<_>>(),
-            vec![0, 1, 5]
-        );
+        assert_eq!(set.without(3).with(1).iter().collect::<Vec<_>>(), vec![0, 1, 5]);
         assert_eq!(ViewSet::all(64).len(), 64);
         assert_eq!(ViewSet::all(3), ViewSet(0b111));
         assert!(ViewSet::EMPTY.is_empty());

@@ -15,26 +15,17 @@ const GOLDEN: u64 = 0x8f7f_a323_c53d_0fc7;
 
 /// FNV-1a over 64-bit words.
 fn fnv(words: impl IntoIterator<Item = u64>) -> u64 {
-    words.into_iter().fold(0xcbf2_9ce4_8422_2325, |hash, word| {
-        (hash ^ word).wrapping_mul(0x0000_0100_0000_01b3)
-    })
+    words
+        .into_iter()
+        .fold(0xcbf2_9ce4_8422_2325, |hash, word| (hash ^ word).wrapping_mul(0x0000_0100_0000_01b3))
 }
 
 #[test]
 fn golden_estimates_digest() {
-    let noise = SyntheticNoise {
-        pixel_sigma: 3.0,
-        dropout: 0.2,
-        outlier_rate: 0.1,
-        outlier_px: 40.0,
-    };
+    let noise =
+        SyntheticNoise { pixel_sigma: 3.0, dropout: 0.2, outlier_rate: 0.1, outlier_px: 40.0 };
     let sampled = |tolerance: f64| {
-        ShapleyMethod::Sampled(SamplingConfig {
-            min_orders: 2,
-            max_orders: 12,
-            tolerance,
-            seed: 5,
-        })
+        ShapleyMethod::Sampled(SamplingConfig { min_orders: 2, max_orders: 12, tolerance, seed: 5 })
     };
     let stratified = |exact_below: usize, antithetic: bool, max_exact_players: usize| {
         ShapleyMethod::Stratified(StratifiedConfig {

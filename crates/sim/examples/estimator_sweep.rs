@@ -22,12 +22,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let seed: u64 = args.next().map_or(Ok(0), |a| a.parse())?;
     let filter = args.next().unwrap_or_default();
     let scene = Arc::new(Scene::builtin("blank")?);
-    let source = GameSource {
-        cameras,
-        games,
-        seed,
-        ..GameSource::default()
-    };
+    let source = GameSource { cameras, games, seed, ..GameSource::default() };
     let mut games = reward_games(&scene, &source)?;
     let reference = reference_ctcr(&mut games, 256)?;
     println!(
@@ -94,10 +89,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     // way in the same run.
     let baseline = stratified(3, 4, true);
     let baseline_us = timed(&mut games, &baseline)?.us_per_step;
-    println!(
-        "{}: {baseline_us:.1} us per step (CPU time, mean)",
-        baseline.name
-    );
+    println!("{}: {baseline_us:.1} us per step (CPU time, mean)", baseline.name);
     if cameras <= activepose_sim::reward_bench::EXACT_REFERENCE_MAX_CAMERAS {
         estimators.push(exact);
     }

@@ -22,12 +22,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let seed: u64 = args.next().map_or(Ok(100), |a| a.parse())?;
     let cameras = 16;
     let scene = Arc::new(Scene::builtin("blank")?);
-    let source = GameSource {
-        cameras,
-        games,
-        seed,
-        ..GameSource::default()
-    };
+    let source = GameSource { cameras, games, seed, ..GameSource::default() };
     let mut variance_by_stratum = vec![0.0; cameras];
     let mut values = Vec::new();
     for game in &mut reward_games(&scene, &source)? {

@@ -27,12 +27,7 @@ pub fn world_steps_per_s(
     shapley: ShapleyMethod,
     min_time: Duration,
 ) -> Result<f64, SimError> {
-    let config = WorldConfig {
-        cameras,
-        humans,
-        shapley,
-        ..WorldConfig::default()
-    };
+    let config = WorldConfig { cameras, humans, shapley, ..WorldConfig::default() };
     let mut world = World::new(scene.clone(), config, 0)?;
     let mut rng = ChaCha8Rng::seed_from_u64(1);
     let mut episode = 0;
@@ -41,9 +36,8 @@ pub fn world_steps_per_s(
             episode += 1;
             world.reset(episode).expect("the crowd fits");
         }
-        let actions: Vec<Vec<usize>> = (0..cameras)
-            .map(|_| (0..3).map(|_| rng.random_range(0..3)).collect())
-            .collect();
+        let actions: Vec<Vec<usize>> =
+            (0..cameras).map(|_| (0..3).map(|_| rng.random_range(0..3)).collect()).collect();
         std::hint::black_box(world.step(&actions).expect("valid actions"));
     });
     Ok(1e6 / us)
@@ -83,12 +77,7 @@ pub fn sim_report(
         }
         table.insert(c, row);
     }
-    Ok(SimReport {
-        scene: scene.config.name.clone(),
-        shapley,
-        env_steps_per_s,
-        table,
-    })
+    Ok(SimReport { scene: scene.config.name.clone(), shapley, env_steps_per_s, table })
 }
 
 #[cfg(test)]
@@ -98,14 +87,9 @@ mod tests {
     #[test]
     fn a_small_sim_report_fills_its_table() {
         let scene = Arc::new(Scene::builtin("blank").unwrap());
-        let report = sim_report(
-            &scene,
-            &[2, 3],
-            &[1],
-            ShapleyMethod::default(),
-            Duration::from_millis(1),
-        )
-        .unwrap();
+        let report =
+            sim_report(&scene, &[2, 3], &[1], ShapleyMethod::default(), Duration::from_millis(1))
+                .unwrap();
         assert_eq!(report.table.len(), 2);
         assert!(report.table.values().all(|row| row[&1] > 0.0));
         assert!(report.env_steps_per_s > 0.0);

@@ -124,18 +124,14 @@ impl BodyPose {
         let radii = shape.capsule_radii();
         // The head capsule runs from just above the neck to just below the crown.
         let head_bottom = self.neck.lerp(self.head_top, 0.35);
-        let head_top = self.neck.lerp(
-            self.head_top,
-            1.0 - radii[0] / self.neck.distance(self.head_top).max(1e-3),
-        );
+        let head_top = self
+            .neck
+            .lerp(self.head_top, 1.0 - radii[0] / self.neck.distance(self.head_top).max(1e-3));
         // The torso from the pelvis to the neck, ends pulled in by its radius.
         let torso_axis = (self.neck - self.pelvis).normalize_or_zero();
         let segments = [
             (head_bottom, head_top),
-            (
-                self.pelvis + 0.5 * radii[1] * torso_axis,
-                self.neck - 0.6 * radii[1] * torso_axis,
-            ),
+            (self.pelvis + 0.5 * radii[1] * torso_axis, self.neck - 0.6 * radii[1] * torso_axis),
             (j(LeftShoulder), j(LeftElbow)),
             (j(RightShoulder), j(RightElbow)),
             (j(LeftElbow), j(LeftWrist)),
@@ -145,11 +141,7 @@ impl BodyPose {
             (j(LeftKnee), j(LeftAnkle)),
             (j(RightKnee), j(RightAnkle)),
         ];
-        std::array::from_fn(|k| Capsule {
-            a: segments[k].0,
-            b: segments[k].1,
-            radius: radii[k],
-        })
+        std::array::from_fn(|k| Capsule { a: segments[k].0, b: segments[k].1, radius: radii[k] })
     }
 
     /// A sphere holding every capsule (a cheap first test for occlusion).

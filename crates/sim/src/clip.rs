@@ -63,38 +63,19 @@ pub const SHIPPED: [(&str, &str); 20] = [
     ("cartwheel", include_str!("../motions/cartwheel.json")),
     ("crawl", include_str!("../motions/crawl.json")),
     ("roll", include_str!("../motions/roll.json")),
-    (
-        "getup_facedown",
-        include_str!("../motions/getup_facedown.json"),
-    ),
+    ("getup_facedown", include_str!("../motions/getup_facedown.json")),
     ("getup_faceup", include_str!("../motions/getup_faceup.json")),
-    (
-        "walker_walk_forward",
-        include_str!("../motions/walker_walk_forward.json"),
-    ),
-    (
-        "walker_turn_left0",
-        include_str!("../motions/walker_turn_left0.json"),
-    ),
-    (
-        "walker_turn_left1",
-        include_str!("../motions/walker_turn_left1.json"),
-    ),
-    (
-        "walker_turn_right0",
-        include_str!("../motions/walker_turn_right0.json"),
-    ),
-    (
-        "walker_turn_right1",
-        include_str!("../motions/walker_turn_right1.json"),
-    ),
+    ("walker_walk_forward", include_str!("../motions/walker_walk_forward.json")),
+    ("walker_turn_left0", include_str!("../motions/walker_turn_left0.json")),
+    ("walker_turn_left1", include_str!("../motions/walker_turn_left1.json")),
+    ("walker_turn_right0", include_str!("../motions/walker_turn_right0.json")),
+    ("walker_turn_right1", include_str!("../motions/walker_turn_right1.json")),
 ];
 
 /// The shipped clips an upright crowd plays in place (the first nine of [`SHIPPED`]; the
 /// acrobatics, floor moves and walks are left out: people walk with the gait model).
-pub const BUILTIN: [&str; 9] = [
-    "walk", "run", "jump", "kick", "punch", "spin", "spinkick", "dance_a", "dance_b",
-];
+pub const BUILTIN: [&str; 9] =
+    ["walk", "run", "jump", "kick", "punch", "spin", "spinkick", "dance_a", "dance_b"];
 
 #[derive(Deserialize)]
 struct ClipFile {
@@ -208,19 +189,12 @@ impl MotionClip {
     /// [`SimError::UnknownScene`]-style error listing the known clips.
     pub fn builtin(name: &str) -> Result<Self, SimError> {
         let (_, text) =
-            SHIPPED
-                .iter()
-                .find(|(n, _)| *n == name)
-                .ok_or_else(|| SimError::InvalidField {
-                    source_name: "motion clips".into(),
-                    field: "clip".into(),
-                    value: name.into(),
-                    allowed: SHIPPED
-                        .iter()
-                        .map(|(n, _)| *n)
-                        .collect::<Vec<_>>()
-                        .join(", "),
-                })?;
+            SHIPPED.iter().find(|(n, _)| *n == name).ok_or_else(|| SimError::InvalidField {
+                source_name: "motion clips".into(),
+                field: "clip".into(),
+                value: name.into(),
+                allowed: SHIPPED.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", "),
+            })?;
         Self::from_deepmimic(name, text)
     }
 
@@ -241,11 +215,7 @@ impl MotionClip {
             allowed: allowed.into(),
         };
         if file.frames.len() < 2 {
-            return Err(fail(
-                "Frames".into(),
-                file.frames.len().to_string(),
-                "at least 2 frames",
-            ));
+            return Err(fail("Frames".into(), file.frames.len().to_string(), "at least 2 frames"));
         }
         let mut times = Vec::with_capacity(file.frames.len());
         let mut raw = Vec::with_capacity(file.frames.len());
@@ -278,10 +248,7 @@ impl MotionClip {
         let lowest = raw
             .iter()
             .flat_map(|s| {
-                [
-                    s.joints[Joint::LeftAnkle.index()].y,
-                    s.joints[Joint::RightAnkle.index()].y,
-                ]
+                [s.joints[Joint::LeftAnkle.index()].y, s.joints[Joint::RightAnkle.index()].y]
             })
             .fold(f32::INFINITY, f32::min)
             - offsets::ANKLE_HEIGHT;
@@ -298,12 +265,7 @@ impl MotionClip {
                 }
             })
             .collect();
-        Ok(Self {
-            name: name.into(),
-            looping: file.looping == "wrap",
-            times,
-            skeletons,
-        })
+        Ok(Self { name: name.into(), looping: file.looping == "wrap", times, skeletons })
     }
 
     /// Length of the clip, seconds.
@@ -327,16 +289,9 @@ impl MotionClip {
         } else {
             t_s.clamp(0.0, duration)
         };
-        let k = self
-            .times
-            .partition_point(|&start| start <= t)
-            .clamp(1, self.times.len() - 1);
+        let k = self.times.partition_point(|&start| start <= t).clamp(1, self.times.len() - 1);
         let (t0, t1) = (self.times[k - 1], self.times[k]);
-        let w = if t1 > t0 {
-            ((t - t0) / (t1 - t0)).clamp(0.0, 1.0)
-        } else {
-            0.0
-        };
+        let w = if t1 > t0 { ((t - t0) / (t1 - t0)).clamp(0.0, 1.0) } else { 0.0 };
         let (a, b) = (&self.skeletons[k - 1], &self.skeletons[k]);
         let scale = height_m / offsets::STATURE;
         let turn = Mat3::from_rotation_z(heading);
@@ -361,30 +316,18 @@ mod tests {
     #[test]
     fn every_shipped_clip_loads_and_keeps_its_bones() {
         assert!(
-            BUILTIN
-                .iter()
-                .zip(SHIPPED)
-                .all(|(crowd, (shipped, _))| *crowd == shipped),
+            BUILTIN.iter().zip(SHIPPED).all(|(crowd, (shipped, _))| *crowd == shipped),
             "the crowd's clips lead SHIPPED"
         );
         for (name, _) in SHIPPED {
             let clip = MotionClip::builtin(name).unwrap();
             assert!(clip.duration() > 0.3, "{name}");
             let first = clip.pose_at(0.0, 1.75, Vec2::ZERO, 0.0, 0.0);
-            let thigh = first
-                .joint(Joint::LeftHip)
-                .distance(first.joint(Joint::LeftKnee));
+            let thigh = first.joint(Joint::LeftHip).distance(first.joint(Joint::LeftKnee));
             for k in 0..20 {
-                let pose = clip.pose_at(
-                    clip.duration() * k as f32 / 20.0,
-                    1.75,
-                    Vec2::ZERO,
-                    0.0,
-                    0.0,
-                );
-                let now = pose
-                    .joint(Joint::LeftHip)
-                    .distance(pose.joint(Joint::LeftKnee));
+                let pose =
+                    clip.pose_at(clip.duration() * k as f32 / 20.0, 1.75, Vec2::ZERO, 0.0, 0.0);
+                let now = pose.joint(Joint::LeftHip).distance(pose.joint(Joint::LeftKnee));
                 // Poses between frames blend joint positions linearly, which shortens bones a
                 // little in fast rotations; the crowd's clips stay within 2 cm, the
                 // acrobatics (a backflip turns 40 deg a frame) within 5 cm.
@@ -404,16 +347,10 @@ mod tests {
 
     #[test]
     fn clips_scale_by_the_humanoid_standing_not_by_their_first_frame() {
-        assert!(
-            (offsets::STATURE - 1.62).abs() < 0.01,
-            "{}",
-            offsets::STATURE
-        );
+        assert!((offsets::STATURE - 1.62).abs() < 0.01, "{}", offsets::STATURE);
         let lying = MotionClip::builtin("crawl").unwrap();
         let pose = lying.pose_at(0.0, 1.75, Vec2::ZERO, 0.0, 0.0);
-        let shin = pose
-            .joint(Joint::LeftKnee)
-            .distance(pose.joint(Joint::LeftAnkle));
+        let shin = pose.joint(Joint::LeftKnee).distance(pose.joint(Joint::LeftAnkle));
         let expected = -offsets::ANKLE.y * 1.75 / offsets::STATURE;
         assert!((shin - expected).abs() < 0.01, "{shin} vs {expected}");
     }
@@ -435,16 +372,11 @@ mod tests {
             let end_s = clip.duration() * 0.99;
             let (start, end) = (facing_at(&clip, 0.0), facing_at(&clip, end_s));
             let turned = start.x * end.y - start.y * end.x;
-            assert!(
-                if left { turned > 0.1 } else { turned < -0.1 },
-                "{name}: {start} -> {end}"
-            );
+            assert!(if left { turned > 0.1 } else { turned < -0.1 }, "{name}: {start} -> {end}");
         }
         let straight = MotionClip::builtin("walker_walk_forward").unwrap();
-        let (start, end) = (
-            facing_at(&straight, 0.0),
-            facing_at(&straight, straight.duration() * 0.99),
-        );
+        let (start, end) =
+            (facing_at(&straight, 0.0), facing_at(&straight, straight.duration() * 0.99));
         assert!(start.dot(end) > 0.95, "{start} -> {end}");
     }
 
@@ -469,9 +401,6 @@ mod tests {
         );
         let facing = activepose_pose::estimate::facing(&pose.joints.map(Some)).unwrap();
         assert!(facing.x > 0.8, "faces forward: {facing}");
-        assert!(
-            pose.pelvis.truncate().distance(Vec2::new(1.0, 2.0)) < 0.4,
-            "in place"
-        );
+        assert!(pose.pelvis.truncate().distance(Vec2::new(1.0, 2.0)) < 0.4, "in place");
     }
 }

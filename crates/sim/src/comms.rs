@@ -42,11 +42,7 @@ impl CommsConfig {
             allowed: allowed.into(),
         };
         if !(0.0..=1.0).contains(&self.loss_probability) {
-            return Err(fail(
-                "loss_probability",
-                self.loss_probability.to_string(),
-                "[0, 1]",
-            ));
+            return Err(fail("loss_probability", self.loss_probability.to_string(), "[0, 1]"));
         }
         if self.delay_steps > 50 {
             return Err(fail("delay_steps", self.delay_steps.to_string(), "0..=50"));
@@ -70,9 +66,7 @@ pub fn received(messages: &[Option<Message>]) -> (Vec<ProjectionMatrix>, Vec<Vec
     messages
         .iter()
         .map(|m| {
-            m.as_ref().map_or(([[0.0; 4]; 3], Vec::new()), |m| {
-                (m.projection, m.detections.clone())
-            })
+            m.as_ref().map_or(([[0.0; 4]; 3], Vec::new()), |m| (m.projection, m.detections.clone()))
         })
         .unzip()
 }
@@ -91,11 +85,7 @@ impl Comms {
     pub fn new(config: CommsConfig, seed: u64) -> Self {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         rng.set_stream(crate::streams::COMMS);
-        Self {
-            config,
-            history: VecDeque::new(),
-            rng,
-        }
+        Self { config, history: VecDeque::new(), rng }
     }
 
     /// Sends this step's broadcast and returns, per agent and per camera, the message it holds
@@ -117,10 +107,7 @@ impl Comms {
                             return Some(broadcast[camera].clone());
                         }
                         let lost = self.rng.random::<f32>() < self.config.loss_probability;
-                        delayed
-                            .as_ref()
-                            .filter(|_| !lost)
-                            .map(|d| d[camera].clone())
+                        delayed.as_ref().filter(|_| !lost).map(|d| d[camera].clone())
                     })
                     .collect()
             })
@@ -133,52 +120,23 @@ mod tests {
     use super::*;
 
     fn message(tag: f64) -> Message {
-        Message {
-            projection: [[tag; 4]; 3],
-            detections: Vec::new(),
-        }
+        Message { projection: [[tag; 4]; 3], detections: Vec::new() }
     }
 
     #[test]
     fn own_messages_arrive_others_are_delayed_or_lost() {
-        let mut comms = Comms::new(
-            CommsConfig {
-                loss_probability: 0.0,
-                delay_steps: 1,
-            },
-            0,
-        );
+        let mut comms = Comms::new(CommsConfig { loss_probability: 0.0, delay_steps: 1 }, 0);
         let first = comms.deliver(vec![message(1.0), message(2.0)]);
         assert_eq!(first[0][0], Some(message(1.0)), "own message at once");
         assert_eq!(first[0][1], None, "the teammate's is still on its way");
         let second = comms.deliver(vec![message(3.0), message(4.0)]);
-        assert_eq!(
-            second[0][1],
-            Some(message(2.0)),
-            "last step's message arrives"
-        );
+        assert_eq!(second[0][1], Some(message(2.0)), "last step's message arrives");
         assert_eq!(second[1][1], Some(message(4.0)));
-        let mut lossy = Comms::new(
-            CommsConfig {
-                loss_probability: 0.5,
-                delay_steps: 0,
-            },
-            1,
-        );
+        let mut lossy = Comms::new(CommsConfig { loss_probability: 0.5, delay_steps: 0 }, 1);
         let received: usize = (0..400)
             .map(|_| lossy.deliver(vec![message(0.0), message(0.0)])[0][1].is_some() as usize)
             .sum();
-        assert!(
-            (150..250).contains(&received),
-            "about half arrive: {received}"
-        );
-        assert!(
-            CommsConfig {
-                loss_probability: 1.5,
-                delay_steps: 0
-            }
-            .validate()
-            .is_err()
-        );
+        assert!((150..250).contains(&received), "about half arrive: {received}");
+        assert!(CommsConfig { loss_probability: 1.5, delay_steps: 0 }.validate().is_err());
     }
 }

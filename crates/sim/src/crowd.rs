@@ -177,9 +177,7 @@ impl Person {
     /// Distance from `point` to the person's vertical centre line (from the ground under
     /// them to the top of the head), metres: how close a camera is to them.
     pub fn body_axis_distance(&self, point: glam::Vec3) -> f32 {
-        let base = self
-            .position
-            .extend(self.pose.head_top.z - self.shape.height);
+        let base = self.position.extend(self.pose.head_top.z - self.shape.height);
         let top = base.with_z(self.pose.head_top.z);
         let t = ((point.z - base.z) / (top.z - base.z)).clamp(0.0, 1.0);
         point.distance(base.lerp(top, t))
@@ -229,10 +227,7 @@ impl Crowd {
         goals.set_stream(crate::streams::CROWD_GOALS);
         let region = scene.config.area.scaled(config.spawn_shrink);
         let clear = |p: Vec2| {
-            scene
-                .obstacles()
-                .iter()
-                .all(|o| o.ground_distance(p) > config.personal_radius_m)
+            scene.obstacles().iter().all(|o| o.ground_distance(p) > config.personal_radius_m)
         };
         let mut people: Vec<Person> = Vec::with_capacity(count);
         for id in 0..count {
@@ -240,9 +235,7 @@ impl Crowd {
                 .map(|_| random_point(&mut spawn, &region))
                 .find(|p| {
                     clear(*p)
-                        && people
-                            .iter()
-                            .all(|q| q.position.distance(*p) >= config.spawn_min_gap_m)
+                        && people.iter().all(|q| q.position.distance(*p) >= config.spawn_min_gap_m)
                 })
                 .ok_or_else(|| SimError::InvalidField {
                     source_name: scene.config.name.clone(),
@@ -295,12 +288,7 @@ impl Crowd {
                 vertices: o.footprint().into_iter().map(to_dodgy).collect(),
             })
             .collect();
-        Ok(Self {
-            people,
-            config: *config,
-            goals,
-            obstacles,
-        })
+        Ok(Self { people, config: *config, goals, obstacles })
     }
 
     /// Everyone, target first.
@@ -364,11 +352,7 @@ impl Crowd {
         let area = scene.config.area;
         let max_turn = self.config.turn_rate_deg_s.to_radians() * dt_s;
         for (person, velocity) in self.people.iter_mut().zip(velocities) {
-            let velocity = if velocity.is_finite() {
-                velocity
-            } else {
-                Vec2::ZERO
-            };
+            let velocity = if velocity.is_finite() { velocity } else { Vec2::ZERO };
             let next = area.clamp(person.position + velocity * dt_s);
             let moved = next - person.position;
             person.velocity = moved / dt_s;
@@ -380,10 +364,7 @@ impl Crowd {
                 person.heading = wrap_angle(person.heading + turn);
             }
             person.phase = (person.phase
-                + self
-                    .config
-                    .gait
-                    .phase_advance(moved.length(), person.shape.height))
+                + self.config.gait.phase_advance(moved.length(), person.shape.height))
             .rem_euclid(std::f32::consts::TAU);
             if let Activity::Performing { time_s, .. } = &mut person.activity {
                 *time_s += dt_s;
@@ -447,11 +428,7 @@ fn pick_goal(rng: &mut ChaCha8Rng, scene: &Scene, config: &CrowdConfig) -> Vec2 
 fn wrap_angle(angle: f32) -> f32 {
     let wrapped =
         (angle + std::f32::consts::PI).rem_euclid(std::f32::consts::TAU) - std::f32::consts::PI;
-    if wrapped <= -std::f32::consts::PI {
-        wrapped + std::f32::consts::TAU
-    } else {
-        wrapped
-    }
+    if wrapped <= -std::f32::consts::PI { wrapped + std::f32::consts::TAU } else { wrapped }
 }
 
 #[cfg(test)]

@@ -188,11 +188,7 @@ pub fn fixed_formation(cameras: usize, intrinsics: Intrinsics) -> Option<Vec<Dro
     let height = 3.0;
     let pitch = (-35f32).to_radians();
     let facing = |position: Vec2, yaw: f32| Drone {
-        pose: CameraPose {
-            position: position.extend(height),
-            pitch,
-            yaw,
-        },
+        pose: CameraPose { position: position.extend(height), pitch, yaw },
         intrinsics,
     };
     let toward_centre = |position: Vec2| facing(position, (-position.y).atan2(-position.x));
@@ -322,10 +318,7 @@ mod tests {
     use super::*;
 
     fn camera_box() -> BoxBounds {
-        BoxBounds {
-            min: [-6.5, -6.5, 0.9],
-            max: [6.5, 6.5, 3.0],
-        }
+        BoxBounds { min: [-6.5, -6.5, 0.9], max: [6.5, 6.5, 3.0] }
     }
 
     #[test]
@@ -342,11 +335,7 @@ mod tests {
         assert_eq!(drone.move_of(&[1, 1, 1], &config), Vec3::ZERO);
         drone.pose.position = Vec3::new(6.4, 0.0, 2.9);
         drone.translate(Vec3::new(0.3, 0.3, 0.3), &camera_box());
-        assert_eq!(
-            drone.pose.position,
-            Vec3::new(6.4, 0.3, 2.9),
-            "x and z would leave the box"
-        );
+        assert_eq!(drone.pose.position, Vec3::new(6.4, 0.3, 2.9), "x and z would leave the box");
     }
 
     #[test]
@@ -362,10 +351,7 @@ mod tests {
             drone.aim_at(target, &config);
         }
         let after = drone.camera().to_camera(target);
-        assert!(
-            after.x.abs() < 1e-3 && after.y.abs() < 1e-3,
-            "centred: {after}"
-        );
+        assert!(after.x.abs() < 1e-3 && after.y.abs() < 1e-3, "centred: {after}");
         assert!(before.x.abs() > 0.5, "it had to turn");
         // One step turns at most 30 degrees.
         let mut sharp = Drone {
@@ -373,15 +359,9 @@ mod tests {
             intrinsics: Intrinsics::default(),
         };
         let (_, d_yaw) = sharp.aim_at(Vec3::new(0.0, 5.0, 0.0), &config);
-        assert!(
-            (d_yaw - 30f32.to_radians()).abs() < 1e-5,
-            "left turn, clipped: {d_yaw}"
-        );
+        assert!((d_yaw - 30f32.to_radians()).abs() < 1e-5, "left turn, clipped: {d_yaw}");
         sharp.turn(2.0, 0.0, &config);
-        assert!(
-            (sharp.pose.pitch - 85f32.to_radians()).abs() < 1e-6,
-            "pitch limit"
-        );
+        assert!((sharp.pose.pitch - 85f32.to_radians()).abs() < 1e-6, "pitch limit");
     }
 
     #[test]
@@ -402,10 +382,7 @@ mod tests {
             pair[0].pose.forward().truncate().normalize(),
             pair[1].pose.forward().truncate().normalize(),
         );
-        assert!(
-            a.dot(b).abs() < 1e-5,
-            "the pair's axes cross at a right angle"
-        );
+        assert!(a.dot(b).abs() < 1e-5, "the pair's axes cross at a right angle");
         assert!(fixed_formation(6, Intrinsics::default()).is_none());
     }
 

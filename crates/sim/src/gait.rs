@@ -199,10 +199,7 @@ mod tests {
         assert!((pose.head_top.z - 1.8).abs() < 0.03);
         // Facing +x, the left side is +y.
         assert!(pose.joint(Joint::LeftShoulder).y > pose.joint(Joint::RightShoulder).y);
-        assert!(
-            pose.joint(Joint::LeftEye).x > pose.pelvis.x,
-            "the eyes are at the front"
-        );
+        assert!(pose.joint(Joint::LeftEye).x > pose.pelvis.x, "the eyes are at the front");
         // Segment lengths are kept.
         let d = |a: Joint, b: Joint| pose.joint(a).distance(pose.joint(b));
         assert!((d(Joint::LeftHip, Joint::LeftKnee) - shape.thigh()).abs() < 1e-4);
@@ -235,15 +232,10 @@ mod tests {
             }
             pelvis_heights.push(pose.pelvis.z - terrain.height(pose.pelvis.truncate()));
         }
-        let bob = pelvis_heights
-            .iter()
-            .fold(f32::NEG_INFINITY, |a, &b| a.max(b))
+        let bob = pelvis_heights.iter().fold(f32::NEG_INFINITY, |a, &b| a.max(b))
             - pelvis_heights.iter().fold(f32::INFINITY, |a, &b| a.min(b));
         assert!(bob > 0.01 && bob < 0.12, "vertical bob {bob} m");
-        assert!(
-            (config.phase_advance(0.8 * 1.7, 1.7) - TAU).abs() < 1e-5,
-            "one stride, one cycle"
-        );
+        assert!((config.phase_advance(0.8 * 1.7, 1.7) - TAU).abs() < 1e-5, "one stride, one cycle");
     }
 
     #[test]

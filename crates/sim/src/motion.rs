@@ -26,11 +26,7 @@ pub struct OcaConfig {
 
 impl Default for OcaConfig {
     fn default() -> Self {
-        Self {
-            height_factor: 1.5,
-            human_radius_m: 1.5,
-            camera_radius_m: 0.9,
-        }
+        Self { height_factor: 1.5, human_radius_m: 1.5, camera_radius_m: 0.9 }
     }
 }
 
@@ -68,11 +64,7 @@ impl MotionConfig {
         if let Some([lo, hi]) = self.noise_range
             && !(0.0 <= lo && lo < hi && hi <= 3.0)
         {
-            return Err(fail(
-                "noise_range",
-                format!("[{lo}, {hi})"),
-                "0 <= lo < hi <= 3",
-            ));
+            return Err(fail("noise_range", format!("[{lo}, {hi})"), "0 <= lo < hi <= 3"));
         }
         if self.delay_steps > 50 {
             return Err(fail("delay_steps", self.delay_steps.to_string(), "0..=50"));
@@ -95,12 +87,7 @@ impl Motion {
     pub fn new(config: MotionConfig, cameras: usize, seed: u64) -> Self {
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         rng.set_stream(crate::streams::MOTION);
-        Self {
-            config,
-            smoothed: vec![Vec3::ZERO; cameras],
-            pending: VecDeque::new(),
-            rng,
-        }
+        Self { config, smoothed: vec![Vec3::ZERO; cameras], pending: VecDeque::new(), rng }
     }
 
     /// The moves executed this step for the commanded `moves` (world frame, metres), given the
@@ -118,10 +105,7 @@ impl Motion {
         } else {
             vec![Vec3::ZERO; moves.len()]
         };
-        let highest = people
-            .iter()
-            .map(|p| p.pose.head_top.z)
-            .fold(f32::NEG_INFINITY, f32::max);
+        let highest = people.iter().map(|p| p.pose.head_top.z).fold(f32::NEG_INFINITY, f32::max);
         due.iter()
             .enumerate()
             .map(|(i, &m)| {
@@ -179,9 +163,7 @@ fn avoid(
         return m;
     }
     let length = m.length().max(step_m);
-    (m + push * step_m)
-        .try_normalize()
-        .map_or(m, |d| d * length)
+    (m + push * step_m).try_normalize().map_or(m, |d| d * length)
 }
 
 #[cfg(test)]
@@ -191,50 +173,25 @@ mod tests {
     #[test]
     fn smoothing_delay_and_noise() {
         let step = Vec3::new(0.3, 0.0, 0.0);
-        let ema = MotionConfig {
-            ema_eta: Some(0.5),
-            ..MotionConfig::default()
-        };
+        let ema = MotionConfig { ema_eta: Some(0.5), ..MotionConfig::default() };
         let mut motion = Motion::new(ema, 1, 0);
-        assert_eq!(
-            motion.execute(&[step], &[Vec3::ZERO], &[], 0.3),
-            vec![0.5 * step]
-        );
-        assert_eq!(
-            motion.execute(&[step], &[Vec3::ZERO], &[], 0.3),
-            vec![0.75 * step]
-        );
-        let delayed = MotionConfig {
-            delay_steps: 1,
-            ..MotionConfig::default()
-        };
+        assert_eq!(motion.execute(&[step], &[Vec3::ZERO], &[], 0.3), vec![0.5 * step]);
+        assert_eq!(motion.execute(&[step], &[Vec3::ZERO], &[], 0.3), vec![0.75 * step]);
+        let delayed = MotionConfig { delay_steps: 1, ..MotionConfig::default() };
         let mut motion = Motion::new(delayed, 1, 0);
-        assert_eq!(
-            motion.execute(&[step], &[Vec3::ZERO], &[], 0.3),
-            vec![Vec3::ZERO]
-        );
+        assert_eq!(motion.execute(&[step], &[Vec3::ZERO], &[], 0.3), vec![Vec3::ZERO]);
         assert_eq!(
             motion.execute(&[-step], &[Vec3::ZERO], &[], 0.3),
             vec![step],
             "last step's command"
         );
-        let noisy = MotionConfig {
-            noise_range: Some([0.8, 1.2]),
-            ..MotionConfig::default()
-        };
+        let noisy = MotionConfig { noise_range: Some([0.8, 1.2]), ..MotionConfig::default() };
         let mut motion = Motion::new(noisy, 1, 0);
         for _ in 0..100 {
             let x = motion.execute(&[step], &[Vec3::ZERO], &[], 0.3)[0].x;
             assert!((0.24..0.36).contains(&x));
         }
-        assert!(
-            MotionConfig {
-                ema_eta: Some(0.0),
-                ..MotionConfig::default()
-            }
-            .validate()
-            .is_err()
-        );
+        assert!(MotionConfig { ema_eta: Some(0.0), ..MotionConfig::default() }.validate().is_err());
     }
 
     #[test]
@@ -244,10 +201,7 @@ mod tests {
             crate::crowd::Crowd::new(&scene, 1, &crate::crowd::CrowdConfig::default(), 0).unwrap();
         let person = crowd.target();
         let camera = person.position.extend(1.0) + Vec3::new(0.5, 0.0, 0.0);
-        let oca = MotionConfig {
-            oca: Some(OcaConfig::default()),
-            ..MotionConfig::default()
-        };
+        let oca = MotionConfig { oca: Some(OcaConfig::default()), ..MotionConfig::default() };
         let mut motion = Motion::new(oca, 1, 0);
         // Commanded towards the person; executed away and up, at the usual length.
         let executed =

@@ -241,19 +241,11 @@ fn box_overlap(a: [f32; 4], b: [f32; 4]) -> f32 {
         - (a[1] - a[3] / 2.0).max(b[1] - b[3] / 2.0))
     .max(0.0);
     let smaller = (a[2] * a[3]).min(b[2] * b[3]);
-    if smaller > 0.0 {
-        (w * h / smaller).min(1.0)
-    } else {
-        0.0
-    }
+    if smaller > 0.0 { (w * h / smaller).min(1.0) } else { 0.0 }
 }
 
 fn uniform(rng: &mut impl Rng, [lo, hi]: [f32; 2]) -> f32 {
-    if hi > lo {
-        rng.random_range(lo..hi)
-    } else {
-        lo
-    }
+    if hi > lo { rng.random_range(lo..hi) } else { lo }
 }
 
 /// Pixels, visibility and box of `person` in `camera`; `None` when no part of them is in the
@@ -275,9 +267,7 @@ fn project(
     }
     // The box covers the in-front parts of the body, clipped to the image.
     let bbox = size::box_of(camera, person, &pixels)?;
-    let own_torso = config
-        .self_occlusion
-        .then(|| person.pose.capsules(&person.shape)[1]);
+    let own_torso = config.self_occlusion.then(|| person.pose.capsules(&person.shape)[1]);
     // The bodies that could hide any of this person's joints from the camera.
     occluders.shadow_masks(
         person.id,
@@ -308,11 +298,7 @@ fn project(
             });
         visible[j] = !by_people && !by_self && !scene.blocked(centre, target);
     }
-    Some(Projection {
-        pixels,
-        visible,
-        bbox,
-    })
+    Some(Projection { pixels, visible, bbox })
 }
 
 #[cfg(test)]

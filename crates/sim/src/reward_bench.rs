@@ -50,14 +50,7 @@ pub struct GameSource {
 
 impl Default for GameSource {
     fn default() -> Self {
-        Self {
-            cameras: 16,
-            humans: 7,
-            games: 50,
-            stride: 20,
-            episode_steps: 100,
-            seed: 0,
-        }
+        Self { cameras: 16, humans: 7, games: 50, stride: 20, episode_steps: 100, seed: 0 }
     }
 }
 
@@ -252,10 +245,7 @@ pub const HYBRID_EXACT_VIEWS: usize = 12;
 pub fn hybrid(exact_below: usize, orders: usize, exact_views: usize) -> Estimator {
     let mut estimator = stratified(exact_below, orders, true);
     estimator.name = format!("{}, joints of <= {exact_views} views exact", estimator.name);
-    estimator.family = format!(
-        "{}, joints of <= {exact_views} views exact",
-        estimator.family
-    );
+    estimator.family = format!("{}, joints of <= {exact_views} views exact", estimator.family);
     if let ShapleyMethod::Stratified(config) = &mut estimator.method {
         config.max_exact_players = exact_views;
     }
@@ -270,10 +260,8 @@ pub fn stratified(exact_below: usize, orders: usize, antithetic: bool) -> Estima
         4 => "up to quadruples",
         _ => "small coalitions",
     };
-    let family = format!(
-        "stratified ({exact} exact){}",
-        if antithetic { " antithetic" } else { "" }
-    );
+    let family =
+        format!("stratified ({exact} exact){}", if antithetic { " antithetic" } else { "" });
     Estimator {
         name: format!(
             "stratified ({exact} exact) x{orders}{}",
@@ -330,12 +318,8 @@ pub fn measure(
             let started = Instant::now();
             let result = ctcr(game, &method).map_err(pose_error)?;
             times_us.push(started.elapsed().as_secs_f64() * 1e6);
-            squared_error += result
-                .ctcr
-                .iter()
-                .zip(exact)
-                .map(|(a, b)| (a - b).powi(2))
-                .sum::<f64>();
+            squared_error +=
+                result.ctcr.iter().zip(exact).map(|(a, b)| (a - b).powi(2)).sum::<f64>();
             squared_value += exact.iter().map(|c| c * c).sum::<f64>();
         }
     }
@@ -350,11 +334,7 @@ pub fn measure(
 }
 
 fn relative(squared_error: f64, squared_value: f64) -> f64 {
-    if squared_value > 0.0 {
-        (squared_error / squared_value).sqrt()
-    } else {
-        0.0
-    }
+    if squared_value > 0.0 { (squared_error / squared_value).sqrt() } else { 0.0 }
 }
 
 fn pose_error(e: activepose_pose::PoseError) -> SimError {
@@ -423,14 +403,8 @@ mod tests {
 
     fn games(cameras: usize, count: usize) -> Vec<TriangulationGame> {
         let scene = Arc::new(Scene::builtin("blank").unwrap());
-        let source = GameSource {
-            cameras,
-            humans: 5,
-            games: count,
-            stride: 5,
-            episode_steps: 20,
-            seed: 3,
-        };
+        let source =
+            GameSource { cameras, humans: 5, games: count, stride: 5, episode_steps: 20, seed: 3 };
         reward_games(&scene, &source).unwrap()
     }
 
@@ -449,10 +423,7 @@ mod tests {
         // Different steps, different games.
         assert_ne!(scores(&first)[0], scores(&first)[1]);
         let scene = Arc::new(Scene::builtin("blank").unwrap());
-        let bad = GameSource {
-            stride: 0,
-            ..GameSource::default()
-        };
+        let bad = GameSource { stride: 0, ..GameSource::default() };
         let error = reward_games(&scene, &bad).unwrap_err().to_string();
         assert!(error.contains("stride"), "{error}");
     }
@@ -469,25 +440,14 @@ mod tests {
             orders: 0,
             method: ShapleyMethod::Exact,
         };
-        assert_eq!(
-            measure(&mut games, &reference, &exact, 1)
-                .unwrap()
-                .relative_rmse,
-            0.0
-        );
+        assert_eq!(measure(&mut games, &reference, &exact, 1).unwrap().relative_rmse, 0.0);
         let one_order = &standard_estimators()[0];
         let sampled = measure(&mut games, &reference, one_order, 2).unwrap();
-        assert!(
-            sampled.relative_rmse > 0.0 && sampled.relative_rmse < 1.0,
-            "{sampled:?}"
-        );
+        assert!(sampled.relative_rmse > 0.0 && sampled.relative_rmse < 1.0, "{sampled:?}");
         assert!(sampled.us_per_step > 0.0);
         // More orders, less error (64 against 1, on the same games).
         let many = &standard_estimators()[3];
         let better = measure(&mut games, &reference, many, 2).unwrap();
-        assert!(
-            better.relative_rmse < sampled.relative_rmse,
-            "{better:?} against {sampled:?}"
-        );
+        assert!(better.relative_rmse < sampled.relative_rmse, "{better:?} against {sampled:?}");
     }
 }

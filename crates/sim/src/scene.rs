@@ -46,10 +46,7 @@ impl Rect {
     pub fn scaled(&self, factor: f32) -> Self {
         let (min, max) = (Vec2::from(self.min), Vec2::from(self.max));
         let (center, half) = (0.5 * (min + max), 0.5 * (max - min) * factor);
-        Self {
-            min: (center - half).to_array(),
-            max: (center + half).to_array(),
-        }
+        Self { min: (center - half).to_array(), max: (center + half).to_array() }
     }
 
     /// Nearest point inside the rectangle.
@@ -202,13 +199,10 @@ impl Scene {
     /// [`SimError::UnknownScene`] for a name that is not built in.
     pub fn builtin(name: &str) -> Result<Self, SimError> {
         let (_, text) =
-            BUILTIN
-                .iter()
-                .find(|(n, _)| *n == name)
-                .ok_or_else(|| SimError::UnknownScene {
-                    name: name.into(),
-                    known: Self::builtin_names().collect::<Vec<_>>().join(", "),
-                })?;
+            BUILTIN.iter().find(|(n, _)| *n == name).ok_or_else(|| SimError::UnknownScene {
+                name: name.into(),
+                known: Self::builtin_names().collect::<Vec<_>>().join(", "),
+            })?;
         Self::from_toml(text, &format!("built-in scene `{name}`"))
     }
 
@@ -270,25 +264,13 @@ impl Scene {
                         max: (c + half).extend(base + size[2]),
                     })
                 }
-                ObstacleConfig::Cylinder {
-                    center,
-                    radius,
-                    height,
-                } => {
+                ObstacleConfig::Cylinder { center, radius, height } => {
                     let c = Vec2::from(center);
-                    Obstacle::Cylinder(VerticalCylinder {
-                        base: terrain.ground(c),
-                        height,
-                        radius,
-                    })
+                    Obstacle::Cylinder(VerticalCylinder { base: terrain.ground(c), height, radius })
                 }
             })
             .collect();
-        Ok(Self {
-            config,
-            terrain,
-            obstacles,
-        })
+        Ok(Self { config, terrain, obstacles })
     }
 
     /// Whether a person in this scene could have a joint at `p` (world frame, metres): at most
@@ -356,34 +338,17 @@ fn validate(config: &SceneConfig, source_name: &str) -> Result<(), SimError> {
             "finite, min < max on x, y and z",
         ));
     }
-    if let TerrainConfig::HeightField {
-        amplitude_m,
-        wavelength_m,
-        ..
-    } = config.terrain
-    {
+    if let TerrainConfig::HeightField { amplitude_m, wavelength_m, .. } = config.terrain {
         if !(0.0..=2.0).contains(&amplitude_m) {
-            return Err(fail(
-                "terrain.amplitude_m",
-                amplitude_m.to_string(),
-                "[0, 2] m",
-            ));
+            return Err(fail("terrain.amplitude_m", amplitude_m.to_string(), "[0, 2] m"));
         }
         if !(0.5..=1000.0).contains(&wavelength_m) {
-            return Err(fail(
-                "terrain.wavelength_m",
-                wavelength_m.to_string(),
-                "[0.5, 1000] m",
-            ));
+            return Err(fail("terrain.wavelength_m", wavelength_m.to_string(), "[0.5, 1000] m"));
         }
     }
     let perception = &config.perception;
     if !(perception.quality > 0.0 && perception.quality <= 10.0) {
-        return Err(fail(
-            "perception.quality",
-            perception.quality.to_string(),
-            "(0, 10]",
-        ));
+        return Err(fail("perception.quality", perception.quality.to_string(), "(0, 10]"));
     }
     if !(0.0..=1.0).contains(&perception.appearance_similarity) {
         return Err(fail(
@@ -410,11 +375,7 @@ fn validate(config: &SceneConfig, source_name: &str) -> Result<(), SimError> {
                     ));
                 }
             }
-            ObstacleConfig::Cylinder {
-                center,
-                radius,
-                height,
-            } => {
+            ObstacleConfig::Cylinder { center, radius, height } => {
                 if !finite(center) {
                     return Err(fail(
                         &format!("obstacles[{i}].center"),
@@ -501,43 +462,22 @@ mod tests {
             );
         }
         assert!(!Scene::builtin("wilderness").unwrap().terrain.is_flat());
-        assert!(matches!(
-            Scene::builtin("moon"),
-            Err(SimError::UnknownScene { .. })
-        ));
+        assert!(matches!(Scene::builtin("moon"), Err(SimError::UnknownScene { .. })));
     }
 
     #[test]
     fn bad_fields_are_named() {
         let text = include_str!("../scenes/school_gym.toml");
         let negative = text.replacen("radius = 0.15", "radius = -0.15", 1);
-        let error = Scene::from_toml(&negative, "my_gym.toml")
-            .unwrap_err()
-            .to_string();
-        assert!(
-            error.starts_with("my_gym.toml: `obstacles[2].radius` = -0.15"),
-            "{error}"
-        );
+        let error = Scene::from_toml(&negative, "my_gym.toml").unwrap_err().to_string();
+        assert!(error.starts_with("my_gym.toml: `obstacles[2].radius` = -0.15"), "{error}");
         let unknown = text.replacen("quality = 1.2", "quality = 1.2\nbrightness = 3", 1);
-        let error = Scene::from_toml(&unknown, "my_gym.toml")
-            .unwrap_err()
-            .to_string();
-        assert!(
-            error.contains("my_gym.toml") && error.contains("brightness"),
-            "{error}"
-        );
-        let similarity = text.replacen(
-            "appearance_similarity = 0.45",
-            "appearance_similarity = 1.5",
-            1,
-        );
-        let error = Scene::from_toml(&similarity, "g.toml")
-            .unwrap_err()
-            .to_string();
-        assert!(
-            error.contains("perception.appearance_similarity"),
-            "{error}"
-        );
+        let error = Scene::from_toml(&unknown, "my_gym.toml").unwrap_err().to_string();
+        assert!(error.contains("my_gym.toml") && error.contains("brightness"), "{error}");
+        let similarity =
+            text.replacen("appearance_similarity = 0.45", "appearance_similarity = 1.5", 1);
+        let error = Scene::from_toml(&similarity, "g.toml").unwrap_err().to_string();
+        assert!(error.contains("perception.appearance_similarity"), "{error}");
     }
 
     #[test]
@@ -545,22 +485,14 @@ mod tests {
         let gym = Scene::builtin("school_gym").unwrap();
         // The vaulting box at (2.5, -2.5), 1.1 m high.
         assert!(gym.blocked(Vec3::new(0.0, -2.5, 0.5), Vec3::new(5.0, -2.5, 0.5)));
-        assert!(
-            !gym.blocked(Vec3::new(0.0, -2.5, 1.5), Vec3::new(5.0, -2.5, 1.5)),
-            "over the top"
-        );
+        assert!(!gym.blocked(Vec3::new(0.0, -2.5, 1.5), Vec3::new(5.0, -2.5, 1.5)), "over the top");
         let vault = gym.obstacles()[4];
         assert!(vault.ground_distance(Vec2::new(2.5, -2.5)) == 0.0);
         assert!((vault.ground_distance(Vec2::new(4.1, -2.5)) - 1.0).abs() < 1e-5);
         let footprint = vault.footprint();
-        let area: f32 = (0..4)
-            .map(|k| footprint[k].perp_dot(footprint[(k + 1) % 4]))
-            .sum::<f32>()
-            / 2.0;
-        assert!(
-            (area - 1.2 * 0.6).abs() < 1e-4,
-            "counter-clockwise, right size: {area}"
-        );
+        let area: f32 =
+            (0..4).map(|k| footprint[k].perp_dot(footprint[(k + 1) % 4])).sum::<f32>() / 2.0;
+        assert!((area - 1.2 * 0.6).abs() < 1e-4, "counter-clockwise, right size: {area}");
     }
 
     /// The gym's walls close the hall all around, outside every box cameras fly in (the
@@ -585,10 +517,7 @@ mod tests {
                 assert!(walls.iter().any(|w| w.blocks(Vec3::Z, out)), "way out {k}");
                 for (i, from) in corners.iter().enumerate() {
                     let to = Vec3::new(5.0 * angle.cos(), 5.0 * angle.sin(), 1.0);
-                    assert!(
-                        !walls.iter().any(|w| w.blocks(*from, to)),
-                        "corner {i} to {to}"
-                    );
+                    assert!(!walls.iter().any(|w| w.blocks(*from, to)), "corner {i} to {to}");
                 }
             }
         }

@@ -29,14 +29,7 @@ mod tests {
     #[test]
     fn the_streams_of_one_program_differ() {
         // What a world draws from one seed, then what a trainer and `bench ctcr` add.
-        let world = [
-            CROWD_SPAWN,
-            CROWD_GOALS,
-            CAMERA_PLACEMENT,
-            DETECTOR,
-            MOTION,
-            COMMS,
-        ];
+        let world = [CROWD_SPAWN, CROWD_GOALS, CAMERA_PLACEMENT, DETECTOR, MOTION, COMMS];
         let programs = [
             [&world[..], &[ROLLOUT_ACTIONS, MINIBATCH_SHUFFLE]].concat(),
             [&world[..], &[REWARD_BENCH_ACTIONS]].concat(),

@@ -41,11 +41,7 @@ impl Terrain {
     pub fn new(config: &TerrainConfig) -> Self {
         match *config {
             TerrainConfig::Flat => Self { waves: Vec::new() },
-            TerrainConfig::HeightField {
-                amplitude_m,
-                wavelength_m,
-                seed,
-            } => {
+            TerrainConfig::HeightField { amplitude_m, wavelength_m, seed } => {
                 let mut rng = ChaCha8Rng::seed_from_u64(seed);
                 let waves = (0..WAVES)
                     .map(|_| {
@@ -63,19 +59,13 @@ impl Terrain {
     /// Ground height at `(x, y)`, metres.
     #[inline]
     pub fn height(&self, xy: Vec2) -> f32 {
-        self.waves
-            .iter()
-            .map(|(k, phase, a)| a * (k.dot(xy) + phase).sin())
-            .sum()
+        self.waves.iter().map(|(k, phase, a)| a * (k.dot(xy) + phase).sin()).sum()
     }
 
     /// Unit upward surface normal at `(x, y)`.
     pub fn normal(&self, xy: Vec2) -> Vec3 {
-        let gradient: Vec2 = self
-            .waves
-            .iter()
-            .map(|(k, phase, a)| *k * (a * (k.dot(xy) + phase).cos()))
-            .sum();
+        let gradient: Vec2 =
+            self.waves.iter().map(|(k, phase, a)| *k * (a * (k.dot(xy) + phase).cos())).sum();
         Vec3::new(-gradient.x, -gradient.y, 1.0).normalize()
     }
 
@@ -117,10 +107,7 @@ mod tests {
                 assert!((field.height(p + Vec2::X * 0.1) - h).abs() <= slope_bound + 1e-6);
             }
         }
-        assert!(
-            spread.1 - spread.0 > 0.1,
-            "the field is not flat: {spread:?}"
-        );
+        assert!(spread.1 - spread.0 > 0.1, "the field is not flat: {spread:?}");
         // The normal is perpendicular to the surface's tangent.
         let p = Vec2::new(0.7, -1.3);
         let eps = 1e-3;

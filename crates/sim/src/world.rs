@@ -187,11 +187,7 @@ impl WorldConfig {
             }
         }
         if !(self.formation_scale > 0.0 && self.formation_scale <= 3.0) {
-            return Err(fail(
-                "formation_scale",
-                self.formation_scale.to_string(),
-                "(0, 3]",
-            ));
+            return Err(fail("formation_scale", self.formation_scale.to_string(), "(0, 3]"));
         }
         if !(self.dt_s > 0.0 && self.dt_s <= 2.0) {
             return Err(fail("dt_s", self.dt_s.to_string(), "(0, 2] s"));
@@ -201,13 +197,9 @@ impl WorldConfig {
         self.comms.validate()?;
         self.crowd.validate()?;
         self.detector.validate()?;
-        self.triangulation.validate().map_err(|e| {
-            fail(
-                "triangulation",
-                e.to_string(),
-                "a valid triangulation config",
-            )
-        })?;
+        self.triangulation
+            .validate()
+            .map_err(|e| fail("triangulation", e.to_string(), "a valid triangulation config"))?;
         self.reward
             .validate()
             .map_err(|e| fail("reward", e.to_string(), "a valid reward config"))?;
@@ -335,12 +327,7 @@ impl World {
         placement.set_stream(crate::streams::CAMERA_PLACEMENT);
         self.detector_rng = ChaCha8Rng::seed_from_u64(seed);
         self.detector_rng.set_stream(crate::streams::DETECTOR);
-        self.drones = start_drones(
-            &self.scene,
-            &self.config,
-            self.crowd.people(),
-            &mut placement,
-        );
+        self.drones = start_drones(&self.scene, &self.config, self.crowd.people(), &mut placement);
         self.motion = Motion::new(self.config.motion, self.config.cameras, seed);
         self.comms = Comms::new(self.config.comms, seed);
         self.steps = 0;
@@ -547,14 +534,10 @@ impl World {
             allowed: "consistent views".into(),
         };
         // The reward's subsets use the DLT (RANSAC is for the team's estimate).
-        let subset_config = TriangulationConfig {
-            ransac: None,
-            ..self.config.triangulation
-        };
+        let subset_config = TriangulationConfig { ransac: None, ..self.config.triangulation };
         let game = match &mut self.game {
             Some(game) => {
-                game.load(&views, &truth, &subset_config)
-                    .map_err(internal)?;
+                game.load(&views, &truth, &subset_config).map_err(internal)?;
                 game
             }
             None => self.game.insert(
@@ -567,9 +550,7 @@ impl World {
         let estimate = if self.config.triangulation.ransac.is_none() {
             game.team_triangulation(&views).positions()
         } else {
-            triangulate(&views, &self.config.triangulation)
-                .map_err(internal)?
-                .positions()
+            triangulate(&views, &self.config.triangulation).map_err(internal)?.positions()
         };
         let plausible = |estimate: &[Option<Vec3>]| -> [Option<Vec3>; JOINT_COUNT] {
             std::array::from_fn(|j| {
@@ -637,11 +618,7 @@ impl World {
         let min_camera_human_distance_m = self
             .drones
             .iter()
-            .flat_map(|d| {
-                people
-                    .iter()
-                    .map(move |p| p.body_axis_distance(d.pose.position))
-            })
+            .flat_map(|d| people.iter().map(move |p| p.body_axis_distance(d.pose.position)))
             .fold(f32::INFINITY, f32::min);
         Ok(StepReport {
             step: self.steps,
@@ -662,13 +639,9 @@ impl World {
 /// The camera box a config flies in.
 fn config_box(scene: &Scene, config: &WorldConfig) -> BoxBounds {
     let area = &scene.config.area;
-    let centre = glam::Vec2::new(
-        0.5 * (area.min[0] + area.max[0]),
-        0.5 * (area.min[1] + area.max[1]),
-    );
-    config
-        .topology
-        .map_or(scene.config.camera_box, |t| t.camera_box(centre))
+    let centre =
+        glam::Vec2::new(0.5 * (area.min[0] + area.max[0]), 0.5 * (area.min[1] + area.max[1]));
+    config.topology.map_or(scene.config.camera_box, |t| t.camera_box(centre))
 }
 
 /// The cameras at the start of an episode.
@@ -680,16 +653,12 @@ fn start_drones(
 ) -> Vec<Drone> {
     let intrinsics = Intrinsics::default();
     let area = &scene.config.area;
-    let centre = Vec3::new(
-        0.5 * (area.min[0] + area.max[0]),
-        0.5 * (area.min[1] + area.max[1]),
-        1.0,
-    );
+    let centre =
+        Vec3::new(0.5 * (area.min[0] + area.max[0]), 0.5 * (area.min[1] + area.max[1]), 1.0);
     match config.placement {
-        Placement::Fixed if config.topology.is_some() => config
-            .topology
-            .map(|t| t.drones(centre.truncate(), intrinsics))
-            .unwrap_or_default(),
+        Placement::Fixed if config.topology.is_some() => {
+            config.topology.map(|t| t.drones(centre.truncate(), intrinsics)).unwrap_or_default()
+        }
         Placement::Fixed => {
             let drones = fixed_formation(config.cameras, intrinsics)
                 .unwrap_or_else(|| ring(config.cameras, centre, intrinsics));
@@ -722,12 +691,8 @@ fn start_drones(
                         )
                     };
                     let clear = |p: Vec3| {
-                        people
-                            .iter()
-                            .all(|h| h.body_axis_distance(p) >= RANDOM_START_CLEARANCE_M)
-                            && placed
-                                .iter()
-                                .all(|q| q.distance(p) >= RANDOM_START_CLEARANCE_M)
+                        people.iter().all(|h| h.body_axis_distance(p) >= RANDOM_START_CLEARANCE_M)
+                            && placed.iter().all(|q| q.distance(p) >= RANDOM_START_CLEARANCE_M)
                     };
                     let mut position = draw();
                     for _ in 1..RANDOM_START_DRAWS {
@@ -739,15 +704,8 @@ fn start_drones(
                     placed.push(position);
                     let limit = config.drone.pitch_limit_deg.to_radians();
                     let pose = CameraPose::looking_at(position, centre)
-                        .map(|p| CameraPose {
-                            pitch: p.pitch.clamp(-limit, limit),
-                            ..p
-                        })
-                        .unwrap_or(CameraPose {
-                            position,
-                            pitch: 0.0,
-                            yaw: 0.0,
-                        });
+                        .map(|p| CameraPose { pitch: p.pitch.clamp(-limit, limit), ..p })
+                        .unwrap_or(CameraPose { position, pitch: 0.0, yaw: 0.0 });
                     Drone { pose, intrinsics }
                 })
                 .collect()
@@ -760,20 +718,10 @@ fn ring(n: usize, centre: Vec3, intrinsics: Intrinsics) -> Vec<Drone> {
     (0..n)
         .map(|k| {
             let angle = -std::f32::consts::FRAC_PI_2 + std::f32::consts::TAU * k as f32 / n as f32;
-            let position = Vec3::new(
-                centre.x + 5.0 * angle.cos(),
-                centre.y + 5.0 * angle.sin(),
-                3.0,
-            );
+            let position =
+                Vec3::new(centre.x + 5.0 * angle.cos(), centre.y + 5.0 * angle.sin(), 3.0);
             let yaw = (centre.y - position.y).atan2(centre.x - position.x);
-            Drone {
-                pose: CameraPose {
-                    position,
-                    pitch: (-35f32).to_radians(),
-                    yaw,
-                },
-                intrinsics,
-            }
+            Drone { pose: CameraPose { position, pitch: (-35f32).to_radians(), yaw }, intrinsics }
         })
         .collect()
 }

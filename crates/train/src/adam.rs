@@ -43,11 +43,7 @@ pub struct AdamSettings {
 
 impl Default for AdamSettings {
     fn default() -> Self {
-        Self {
-            beta_1: 0.9,
-            beta_2: 0.999,
-            epsilon: 1e-8,
-        }
+        Self { beta_1: 0.9, beta_2: 0.999, epsilon: 1e-8 }
     }
 }
 
@@ -116,11 +112,8 @@ struct Gather<'a, G> {
 
 impl<G: PartGradients> ModuleVisitor for Gather<'_, G> {
     fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
-        let grads: Vec<Vec<f32>> = self
-            .parts
-            .iter_mut()
-            .filter_map(|part| part.take::<D>(param.id))
-            .collect();
+        let grads: Vec<Vec<f32>> =
+            self.parts.iter_mut().filter_map(|part| part.take::<D>(param.id)).collect();
         if !grads.is_empty() {
             let values = param.val().inner().flatten(0, D - 1);
             self.slots.push((param.id, values, grads));
@@ -156,11 +149,7 @@ fn read(t: Tensor<1>) -> Vec<f32> {
 /// The factor that brings a gradient of L2 norm `norm` to at most `max_norm`, as PyTorch's
 /// `clip_grad_norm_` (`max_norm / (norm + 1e-6)`, 1 when the norm is within the limit).
 pub fn clip_factor(norm: f32, max_norm: f32) -> f32 {
-    if norm > max_norm {
-        max_norm / (norm + 1e-6)
-    } else {
-        1.0
-    }
+    if norm > max_norm { max_norm / (norm + 1e-6) } else { 1.0 }
 }
 
 const MAGIC: &[u8; 8] = b"APADAM01";
@@ -168,10 +157,7 @@ const MAGIC: &[u8; 8] = b"APADAM01";
 impl Adam {
     /// A fresh optimizer (no moments yet).
     pub fn new(settings: AdamSettings) -> Self {
-        Self {
-            settings,
-            moments: BTreeMap::new(),
-        }
+        Self { settings, moments: BTreeMap::new() }
     }
 
     /// One step from `module`: the gradients of `parts` added in order, clipped to a global L2
@@ -188,10 +174,7 @@ impl Adam {
         learning_rate: f64,
         max_grad_norm: f32,
     ) -> Result<(M, f32), TrainError> {
-        let mut gather = Gather {
-            parts: &mut parts,
-            slots: Vec::new(),
-        };
+        let mut gather = Gather { parts: &mut parts, slots: Vec::new() };
         module.visit(&mut gather);
         let mut slots: Vec<Slot> = gather
             .slots
@@ -205,20 +188,12 @@ impl Adam {
                     }
                 }
                 let square = grad.iter().map(|g| f64::from(*g).powi(2)).sum();
-                Slot {
-                    id,
-                    values: read(values),
-                    grad,
-                    square,
-                }
+                Slot { id, values: read(values), grad, square }
             })
             .collect();
         let norm = slots.iter().map(|s| s.square).sum::<f64>().sqrt() as f32;
         if !norm.is_finite() {
-            return Err(TrainError::NonFinite {
-                what: "losses/grad_norm".into(),
-                value: norm,
-            });
+            return Err(TrainError::NonFinite { what: "losses/grad_norm".into(), value: norm });
         }
         for slot in &slots {
             if let Some(m) = self.moments.get(&slot.id.val())
@@ -256,9 +231,7 @@ impl Adam {
                 .zip(state.second.chunks_mut(CHUNK));
             pieces.extend(chunks.map(|(((p, g), m), v)| (constants, p, g, m, v)));
         }
-        pieces
-            .into_par_iter()
-            .for_each(|(constants, p, g, m, v)| constants.apply(p, g, m, v));
+        pieces.into_par_iter().for_each(|(constants, p, g, m, v)| constants.apply(p, g, m, v));
         let mut updated = HashMap::with_capacity(slots.len());
         for (slot, state) in slots.into_iter().zip(states) {
             self.moments.insert(slot.id.val(), state);
@@ -294,9 +267,7 @@ impl Adam {
             ))
         };
         let mut reader = Reader {
-            rest: bytes
-                .strip_prefix(MAGIC.as_slice())
-                .ok_or_else(|| bad("no APADAM01 header"))?,
+            rest: bytes.strip_prefix(MAGIC.as_slice()).ok_or_else(|| bad("no APADAM01 header"))?,
         };
         let count = reader.word().ok_or_else(|| bad("truncated"))?;
         let mut moments = BTreeMap::new();
@@ -310,14 +281,7 @@ impl Adam {
                     .map(|c| f32::from_le_bytes(c.try_into().expect("4 bytes")))
                     .collect();
                 let (first, second) = floats.split_at(len);
-                Some((
-                    id,
-                    Moments {
-                        time,
-                        first: first.to_vec(),
-                        second: second.to_vec(),
-                    },
-                ))
+                Some((id, Moments { time, first: first.to_vec(), second: second.to_vec() }))
             })()
             .ok_or_else(|| bad("truncated"))?;
             moments.insert(entry.0, entry.1);
@@ -425,9 +389,7 @@ mod tests {
 
     /// One step of `adam` on the fixed loss (`scale` 1, learning rate 1e-2, clip at 50).
     fn step_once(adam: &mut Adam, net: &Tiny, d: &Device) -> Tiny {
-        adam.step(net, vec![grads(net, 1.0, d)], 1e-2, 50.0)
-            .unwrap()
-            .0
+        adam.step(net, vec![grads(net, 1.0, d)], 1e-2, 50.0).unwrap().0
     }
 
     fn values(net: &Tiny) -> Vec<f32> {
@@ -448,10 +410,7 @@ mod tests {
             acc.accumulate(&net, p);
         }
         let mut grads = acc.grads();
-        let (gw, gb) = (
-            grads.remove::<2>(net.w.id).unwrap(),
-            grads.remove::<1>(net.b.id).unwrap(),
-        );
+        let (gw, gb) = (grads.remove::<2>(net.w.id).unwrap(), grads.remove::<1>(net.b.id).unwrap());
         let squares: f64 = [gw.clone().flatten::<1>(0, 1), gb.clone()]
             .into_iter()
             .flat_map(|g| g.into_data().try_into_vec::<f32>().unwrap())
@@ -498,12 +457,9 @@ mod tests {
         let run = |second_scale: f32, max_norm: f32| {
             let net = tiny(&d);
             let mut adam = Adam::new(AdamSettings::default());
-            let (net, _) = adam
-                .step(&net, vec![grads(&net, 1.0, &d)], 1e-2, 1e9)
-                .unwrap();
-            let (net, norm) = adam
-                .step(&net, vec![grads(&net, second_scale, &d)], 1e-2, max_norm)
-                .unwrap();
+            let (net, _) = adam.step(&net, vec![grads(&net, 1.0, &d)], 1e-2, 1e9).unwrap();
+            let (net, norm) =
+                adam.step(&net, vec![grads(&net, second_scale, &d)], 1e-2, max_norm).unwrap();
             (values(&net), norm)
         };
         let (_, norm) = run(1.0, 1e9);
@@ -514,10 +470,7 @@ mod tests {
         let (unclipped, _) = run(1.0, 1e9);
         for ((c, s), u) in clipped.iter().zip(&scaled).zip(&unclipped) {
             assert!((c - s).abs() < 1e-6, "{c} vs {s}");
-            assert!(
-                (c - u).abs() > 1e-5,
-                "clipping changes the step: {c} vs {u}"
-            );
+            assert!((c - u).abs() > 1e-5, "clipping changes the step: {c} vs {u}");
         }
     }
 
@@ -576,9 +529,7 @@ mod tests {
         let mut adam = Adam::new(AdamSettings::default());
         let net = step_once(&mut adam, &net, &d);
         let before = adam.clone();
-        let err = adam
-            .step(&net, vec![grads(&net, f32::NAN, &d)], 1e-2, 50.0)
-            .unwrap_err();
+        let err = adam.step(&net, vec![grads(&net, f32::NAN, &d)], 1e-2, 50.0).unwrap_err();
         assert!(err.to_string().contains("grad_norm"), "{err}");
         assert_eq!(adam, before);
     }

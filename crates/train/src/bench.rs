@@ -14,12 +14,7 @@ use crate::wdl_head::PerHead;
 
 /// The reference's shapes: 3 cameras padded to 8 slots, 7 human slots.
 pub fn reference_shape() -> NetShape {
-    NetShape {
-        observation: 207,
-        state: 165,
-        components: 3,
-        hidden: 128,
-    }
+    NetShape { observation: 207, state: 165, components: 3, hidden: 128 }
 }
 
 /// A minibatch of random data of the reference's sizes (`sequences x steps` samples).
@@ -55,9 +50,7 @@ pub fn synthetic_minibatch(
     }
     let head = |slots: usize, rng: &mut ChaCha8Rng| WdlTargets {
         slots,
-        values: (0..n * slots * 2)
-            .map(|_| rng.random_range(-1.0..1.0))
-            .collect(),
+        values: (0..n * slots * 2).map(|_| rng.random_range(-1.0..1.0)).collect(),
         weights: vec![1.0 / (n * slots) as f32; n * slots],
     };
     let mut targets_rng = ChaCha8Rng::seed_from_u64(seed + 2);
@@ -142,16 +135,10 @@ pub fn minibatch_and_inference(
     learner.sync_acting();
     let agents = 5;
     let mut rng = ChaCha8Rng::seed_from_u64(3);
-    let obs: Vec<f32> = (0..agents * shape.observation)
-        .map(|_| rng.random_range(-1.0..1.0))
-        .collect();
-    let states: Vec<f32> = (0..agents * shape.state)
-        .map(|_| rng.random_range(-1.0..1.0))
-        .collect();
-    let (mut h, mut c) = (
-        vec![0.0; agents * shape.hidden],
-        vec![0.0; agents * shape.hidden],
-    );
+    let obs: Vec<f32> =
+        (0..agents * shape.observation).map(|_| rng.random_range(-1.0..1.0)).collect();
+    let states: Vec<f32> = (0..agents * shape.state).map(|_| rng.random_range(-1.0..1.0)).collect();
+    let (mut h, mut c) = (vec![0.0; agents * shape.hidden], vec![0.0; agents * shape.hidden]);
     let keep = vec![1.0; agents];
     let mut latencies = Vec::new();
     for i in 0..600 {
@@ -189,10 +176,7 @@ pub struct EndToEnd {
 /// # Errors
 /// Env or training errors.
 pub fn end_to_end(iterations: u64, threads: usize) -> Result<EndToEnd, crate::TrainError> {
-    let mut config = crate::config::TrainConfig {
-        threads,
-        ..Default::default()
-    };
+    let mut config = crate::config::TrainConfig { threads, ..Default::default() };
     config.env.world.placement = activepose_sim::world::Placement::Random;
     let scene = std::sync::Arc::new(
         activepose_sim::scene::Scene::builtin("blank")
@@ -249,9 +233,8 @@ pub fn trained_against_fresh(
     let coefficients = reference_coefficients();
     let mut times = [Vec::new(), Vec::new(), Vec::new()];
     for round in 0..steps + 2 {
-        for (k, learner) in [&mut fresh, &mut trained, &mut trained_fresh_adam]
-            .into_iter()
-            .enumerate()
+        for (k, learner) in
+            [&mut fresh, &mut trained, &mut trained_fresh_adam].into_iter().enumerate()
         {
             let start = Instant::now();
             learner.step(&batch, &coefficients, 1e-12, 50.0, threads)?;

@@ -65,10 +65,7 @@ pub struct TrainerFile {
 
 /// Turns an I/O error on `path` into a [`TrainError::Io`] naming the file.
 pub(crate) fn io(path: &Path) -> impl Fn(std::io::Error) -> TrainError + '_ {
-    move |source| TrainError::Io {
-        path: path.display().to_string(),
-        source,
-    }
+    move |source| TrainError::Io { path: path.display().to_string(), source }
 }
 
 /// Writes `bytes` to `path` and syncs it (the files of a checkpoint's partial folder, which is

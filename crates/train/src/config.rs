@@ -100,28 +100,14 @@ pub struct WdlConfig {
 
 impl Default for WdlConfig {
     fn default() -> Self {
-        Self {
-            lambda: 1.0,
-            own: 1.0,
-            peers: 1.0,
-            reward: 1.0,
-            target: 1.0,
-            pedestrians: 0.1,
-        }
+        Self { lambda: 1.0, own: 1.0, peers: 1.0, reward: 1.0, target: 1.0, pedestrians: 0.1 }
     }
 }
 
 impl WdlConfig {
     /// Every head off (the MAPPO and MAPPO+CTCR baselines).
     pub fn off() -> Self {
-        Self {
-            lambda: 0.0,
-            own: 0.0,
-            peers: 0.0,
-            reward: 0.0,
-            target: 0.0,
-            pedestrians: 0.0,
-        }
+        Self { lambda: 0.0, own: 0.0, peers: 0.0, reward: 0.0, target: 0.0, pedestrians: 0.0 }
     }
 
     /// `lambda * coefficient` per head.
@@ -273,9 +259,8 @@ impl TrainConfig {
         let non_negative = named_fields!(p => "ppo."; kl_initial, kl_target, entropy, value_coefficient)
             .into_iter()
             .chain(named_fields!(self.wdl => "wdl."; lambda, own, peers, reward, target, pedestrians));
-        if let Some((field, v)) = non_negative
-            .into_iter()
-            .find(|(_, v)| !(v.is_finite() && *v >= 0.0))
+        if let Some((field, v)) =
+            non_negative.into_iter().find(|(_, v)| !(v.is_finite() && *v >= 0.0))
         {
             return Err(fail(field, v.to_string(), ">= 0 (finite)"));
         }
@@ -307,11 +292,7 @@ impl TrainConfig {
             }
         }
         if !(1..=activepose_sim::world::MAX_CAMERAS).contains(&self.env.world.cameras) {
-            return Err(fail(
-                "env.world.cameras",
-                self.env.world.cameras.to_string(),
-                "1..=32",
-            ));
+            return Err(fail("env.world.cameras", self.env.world.cameras.to_string(), "1..=32"));
         }
         if self.env.max_cameras < self.env.world.cameras {
             return Err(fail(

@@ -19,11 +19,7 @@ pub(crate) fn values(tensor: &FlexTensor) -> Cow<'_, [f32]> {
     match tensor.as_slice::<f32>() {
         Some(slice) => Cow::Borrowed(slice),
         None => Cow::Owned(
-            tensor
-                .to_contiguous()
-                .as_slice::<f32>()
-                .expect("a contiguous f32 tensor")
-                .to_vec(),
+            tensor.to_contiguous().as_slice::<f32>().expect("a contiguous f32 tensor").to_vec(),
         ),
     }
 }
@@ -36,9 +32,7 @@ pub(crate) fn flex(values: Vec<f32>, shape: &[usize]) -> FlexTensor {
 /// Deterministic test values in about `[-scale, scale]`.
 #[cfg(test)]
 pub(crate) fn wave(n: usize, seed: usize, scale: f32) -> Vec<f32> {
-    (0..n)
-        .map(|i| ((((i + seed) * 7919) % 1000) as f32 / 500.0 - 1.0) * scale)
-        .collect()
+    (0..n).map(|i| ((((i + seed) * 7919) % 1000) as f32 / 500.0 - 1.0) * scale).collect()
 }
 
 /// The values of a tensor's gradient in `grads` (tests compare them with a hand-written
@@ -54,10 +48,7 @@ pub(crate) fn gradient_values<const D: usize>(
 /// A tensor's values, row-major (tests).
 #[cfg(test)]
 pub(crate) fn tensor_values<const D: usize>(tensor: burn::tensor::Tensor<D>) -> Vec<f32> {
-    tensor
-        .into_data()
-        .try_into_vec::<f32>()
-        .expect("a float tensor")
+    tensor.into_data().try_into_vec::<f32>().expect("a float tensor")
 }
 
 /// A hand-written kernel that cannot run on the tensors it was given (another backend than

@@ -51,11 +51,8 @@ pub fn advantages(
         next_adv = adv[i];
         next_v = s.value;
     }
-    let returns = adv
-        .iter()
-        .zip(steps)
-        .map(|(a, s)| if s.valid { a + s.value } else { 0.0 })
-        .collect();
+    let returns =
+        adv.iter().zip(steps).map(|(a, s)| if s.valid { a + s.value } else { 0.0 }).collect();
     (adv, returns)
 }
 
@@ -89,13 +86,7 @@ mod tests {
     }
 
     fn step(reward: f32, value: f32) -> GaeStep {
-        GaeStep {
-            reward,
-            value,
-            terminated: false,
-            truncated: false,
-            valid: true,
-        }
+        GaeStep { reward, value, terminated: false, truncated: false, valid: true }
     }
 
     #[test]
@@ -116,13 +107,8 @@ mod tests {
     fn episode_ends_cut_the_sum_and_truncation_bootstraps() {
         let (gamma, lambda) = (0.99, 1.0);
         // Episode A: steps 0-1, terminated at 1; step 2 invalid (reset); episode B: 3-4.
-        let mut steps = vec![
-            step(1.0, 0.5),
-            step(0.5, 0.2),
-            step(0.0, 9.0),
-            step(0.3, 0.1),
-            step(0.2, 0.4),
-        ];
+        let mut steps =
+            vec![step(1.0, 0.5), step(0.5, 0.2), step(0.0, 9.0), step(0.3, 0.1), step(0.2, 0.4)];
         steps[1].terminated = true;
         steps[2].valid = false;
         let (adv, _) = advantages(&steps, 0.8, gamma, lambda);

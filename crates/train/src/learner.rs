@@ -91,9 +91,7 @@ pub struct Learner {
 
 impl std::fmt::Debug for Learner {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
-        f.debug_struct("Learner")
-            .field("shape", &self.shape)
-            .finish_non_exhaustive()
+        f.debug_struct("Learner").field("shape", &self.shape).finish_non_exhaustive()
     }
 }
 
@@ -104,12 +102,7 @@ impl Learner {
         // parameters carry no autodiff state at all.
         let net = PolicyNet::new(&shape, seed, &Device::flex());
         let acting = acting_parts(&net);
-        Self {
-            shape,
-            optimizer: Adam::new(adam),
-            net,
-            acting,
-        }
+        Self { shape, optimizer: Adam::new(adam), net, acting }
     }
 
     /// Parameters in the network.
@@ -160,11 +153,7 @@ impl Network for Learner {
         let out = net_kernel::act(&self.acting, &self.shape, observations, states, keep, h, c);
         *h = out.h;
         *c = out.c;
-        ActOutput {
-            logits: out.logits,
-            values: out.values,
-            target_mdn: out.target_mdn,
-        }
+        ActOutput { logits: out.logits, values: out.values, target_mdn: out.target_mdn }
     }
 
     fn step(
@@ -179,27 +168,19 @@ impl Network for Learner {
         let bounds: Vec<std::ops::Range<usize>> = (0..parts)
             .map(|p| p * batch.sequences / parts..(p + 1) * batch.sequences / parts)
             .collect();
-        let (tensors, ids) = self
-            .net
-            .kernel_parts()
-            .expect("the learner's network is on burn's Flex backend");
+        let (tensors, ids) =
+            self.net.kernel_parts().expect("the learner's network is on burn's Flex backend");
         let ids = ids.into_list();
         let run = |range: std::ops::Range<usize>| {
             let part = batch.sequences_range(range);
             let (stats, grads) =
                 net_kernel::loss_and_gradients(&tensors, &self.shape, &part, coefficients);
-            let grads = ids
-                .iter()
-                .zip(grads.into_list())
-                .filter_map(|(id, g)| Some((*id, g?)))
-                .collect();
+            let grads =
+                ids.iter().zip(grads.into_list()).filter_map(|(id, g)| Some((*id, g?))).collect();
             (PlainGradients(grads), stats)
         };
-        let results: Vec<(PlainGradients, LossStats)> = if parts == 1 {
-            vec![run(bounds[0].clone())]
-        } else {
-            run_parts(&bounds, &run)
-        };
+        let results: Vec<(PlainGradients, LossStats)> =
+            if parts == 1 { vec![run(bounds[0].clone())] } else { run_parts(&bounds, &run) };
         let mut stats = LossStats::default();
         for (_, part) in &results {
             stats.add(part);
@@ -211,9 +192,7 @@ impl Network for Learner {
             });
         }
         let grads: Vec<PlainGradients> = results.into_iter().map(|(g, _)| g).collect();
-        let (net, norm) = self
-            .optimizer
-            .step(&self.net, grads, learning_rate, max_grad_norm)?;
+        let (net, norm) = self.optimizer.step(&self.net, grads, learning_rate, max_grad_norm)?;
         self.net = net;
         Ok((stats, norm))
     }
@@ -239,9 +218,7 @@ impl Network for Learner {
 
 /// The network's parameters as acting reads them (shared with it, not copied).
 fn acting_parts(net: &PolicyNet) -> NetParts<FlexTensor> {
-    net.kernel_parts()
-        .expect("the learner's network is on burn's Flex backend")
-        .0
+    net.kernel_parts().expect("the learner's network is on burn's Flex backend").0
 }
 
 /// Runs `run` on every range, one thread each (rayon's pool), results in range order.
@@ -254,10 +231,8 @@ where
         [one] => vec![run(one.clone())],
         _ => {
             let mid = bounds.len() / 2;
-            let (a, b) = rayon::join(
-                || run_parts(&bounds[..mid], run),
-                || run_parts(&bounds[mid..], run),
-            );
+            let (a, b) =
+                rayon::join(|| run_parts(&bounds[..mid], run), || run_parts(&bounds[mid..], run));
             a.into_iter().chain(b).collect()
         }
     }
@@ -270,25 +245,13 @@ mod tests {
 
     #[test]
     fn splitting_the_minibatch_over_threads_gives_the_same_step() {
-        let shape = NetShape {
-            observation: 6,
-            state: 4,
-            components: 3,
-            hidden: 8,
-        };
+        let shape = NetShape { observation: 6, state: 4, components: 3, hidden: 8 };
         let batch = synthetic_minibatch(&shape, 4, 3, 2);
         let mut one = Learner::new(shape, 3, AdamSettings::default());
         let mut two = Learner::new(shape, 3, AdamSettings::default());
-        let (a, na) = one
-            .step(&batch, &reference_coefficients(), 1e-3, 50.0, 1)
-            .unwrap();
-        let (b, nb) = two
-            .step(&batch, &reference_coefficients(), 1e-3, 50.0, 2)
-            .unwrap();
-        assert!(
-            (a.total - b.total).abs() < 1e-5 * a.total.abs().max(1.0),
-            "{a:?} vs {b:?}"
-        );
+        let (a, na) = one.step(&batch, &reference_coefficients(), 1e-3, 50.0, 1).unwrap();
+        let (b, nb) = two.step(&batch, &reference_coefficients(), 1e-3, 50.0, 2).unwrap();
+        assert!((a.total - b.total).abs() < 1e-5 * a.total.abs().max(1.0), "{a:?} vs {b:?}");
         assert!((na - nb).abs() < 1e-4 * na, "{na} vs {nb}");
         one.sync_acting();
         two.sync_acting();
@@ -305,27 +268,16 @@ mod tests {
 
     #[test]
     fn a_saved_learner_loads_back_identically() {
-        let shape = NetShape {
-            observation: 6,
-            state: 4,
-            components: 3,
-            hidden: 8,
-        };
+        let shape = NetShape { observation: 6, state: 4, components: 3, hidden: 8 };
         let mut learner = Learner::new(shape, 4, AdamSettings::default());
         let batch = synthetic_minibatch(&shape, 2, 3, 5);
-        learner
-            .step(&batch, &reference_coefficients(), 1e-3, 50.0, 1)
-            .unwrap();
+        learner.step(&batch, &reference_coefficients(), 1e-3, 50.0, 1).unwrap();
         let model = learner.model_bytes().unwrap();
         let optimizer = learner.optimizer_bytes().unwrap();
         let mut loaded =
             Learner::from_bytes(shape, AdamSettings::default(), &model, Some(&optimizer)).unwrap();
-        learner
-            .step(&batch, &reference_coefficients(), 1e-3, 50.0, 1)
-            .unwrap();
-        loaded
-            .step(&batch, &reference_coefficients(), 1e-3, 50.0, 1)
-            .unwrap();
+        learner.step(&batch, &reference_coefficients(), 1e-3, 50.0, 1).unwrap();
+        loaded.step(&batch, &reference_coefficients(), 1e-3, 50.0, 1).unwrap();
         assert!(
             learner.model_bytes().unwrap() == loaded.model_bytes().unwrap(),
             "the optimizer state came back too"
@@ -353,12 +305,7 @@ mod record_tests {
 
     #[test]
     fn a_fresh_learners_record_does_not_depend_on_the_device_of_its_parameters() {
-        let shape = NetShape {
-            observation: 6,
-            state: 4,
-            components: 3,
-            hidden: 8,
-        };
+        let shape = NetShape { observation: 6, state: 4, components: 3, hidden: 8 };
         let plain = Learner::new(shape, 9, AdamSettings::default());
         let autodiff = PolicyNet::new(&shape, 9, &Device::flex().autodiff());
         let bytes = autodiff.into_record().into_bytes().unwrap().to_vec();
@@ -373,23 +320,13 @@ mod non_finite_tests {
 
     #[test]
     fn a_nan_loss_is_refused_and_leaves_the_network_unchanged() {
-        let shape = NetShape {
-            observation: 6,
-            state: 4,
-            components: 3,
-            hidden: 8,
-        };
+        let shape = NetShape { observation: 6, state: 4, components: 3, hidden: 8 };
         let mut learner = Learner::new(shape, 1, AdamSettings::default());
         let before = learner.model_bytes().unwrap();
         let mut batch = synthetic_minibatch(&shape, 2, 3, 0);
         batch.returns[4] = f32::NAN;
-        let err = learner
-            .step(&batch, &reference_coefficients(), 1e-3, 50.0, 1)
-            .unwrap_err();
+        let err = learner.step(&batch, &reference_coefficients(), 1e-3, 50.0, 1).unwrap_err();
         assert!(err.to_string().contains("losses/"), "{err}");
-        assert!(
-            learner.model_bytes().unwrap() == before,
-            "no update applied"
-        );
+        assert!(learner.model_bytes().unwrap() == before, "no update applied");
     }
 }

@@ -51,17 +51,9 @@ impl WdlTargets {
     pub(crate) fn or_zeros(&self, n: usize) -> (usize, Cow<'_, [f32]>, Cow<'_, [f32]>) {
         let slots = self.slots.max(1);
         fn filled(v: &[f32], len: usize) -> Cow<'_, [f32]> {
-            if v.is_empty() {
-                Cow::Owned(vec![0.0; len])
-            } else {
-                Cow::Borrowed(v)
-            }
+            if v.is_empty() { Cow::Owned(vec![0.0; len]) } else { Cow::Borrowed(v) }
         }
-        (
-            slots,
-            filled(&self.values, n * slots * 2),
-            filled(&self.weights, n * slots),
-        )
+        (slots, filled(&self.values, n * slots * 2), filled(&self.weights, n * slots))
     }
 }
 
@@ -203,16 +195,12 @@ impl LossStats {
     /// The first term that is not finite, by name.
     pub fn first_non_finite(&self) -> Option<String> {
         let named = named_fields!(self; total, policy, value, kl, entropy);
-        named
-            .iter()
-            .find(|(_, v)| !v.is_finite())
-            .map(|(n, _)| n.to_string())
-            .or_else(|| {
-                self.wdl
-                    .iter()
-                    .find(|(_, v)| !v.is_finite())
-                    .map(|(head, _)| format!("wdl_{}", head.name()))
-            })
+        named.iter().find(|(_, v)| !v.is_finite()).map(|(n, _)| n.to_string()).or_else(|| {
+            self.wdl
+                .iter()
+                .find(|(_, v)| !v.is_finite())
+                .map(|(head, _)| format!("wdl_{}", head.name()))
+        })
     }
 }
 
@@ -243,41 +231,30 @@ pub fn ppo_loss(
     let logits = (logits + tensor2(&batch.logit_mask, n, device)).reshape([n, c, k]);
     let log_p_all = log_softmax(logits, 2);
     let one_hot = tensor2(&batch.action_one_hot, n, device).reshape([n, c, k]);
-    let log_p = (log_p_all.clone() * one_hot)
-        .sum_dim(2)
-        .sum_dim(1)
-        .reshape([n]);
+    let log_p = (log_p_all.clone() * one_hot).sum_dim(2).sum_dim(1).reshape([n]);
     let old_log_p_all = log_softmax(tensor2(&batch.old_logits, n, device).reshape([n, c, k]), 2);
     let old_p = old_log_p_all.clone().exp();
 
     let ratio = (log_p - tensor1(&batch.old_log_prob, device)).exp();
     let advantages = tensor1(&batch.advantages, device);
-    let clipped_ratio = ratio
-        .clone()
-        .clamp(1.0 - coefficients.clip, 1.0 + coefficients.clip);
+    let clipped_ratio = ratio.clone().clamp(1.0 - coefficients.clip, 1.0 + coefficients.clip);
     let surrogate = (ratio.clone() * advantages.clone()).min_pair(clipped_ratio * advantages);
     let policy = (surrogate * weights.clone()).sum().neg();
 
     // KL(old || new); masked choices have old probability 0 and add nothing.
-    let kl_per_sample = (old_p * (old_log_p_all - log_p_all.clone()))
-        .sum_dim(2)
-        .sum_dim(1)
-        .reshape([n]);
+    let kl_per_sample =
+        (old_p * (old_log_p_all - log_p_all.clone())).sum_dim(2).sum_dim(1).reshape([n]);
     let kl = (kl_per_sample * weights.clone()).sum();
-    let entropy_per_sample = (log_p_all.clone().exp() * log_p_all)
-        .sum_dim(2)
-        .sum_dim(1)
-        .reshape([n])
-        .neg();
+    let entropy_per_sample =
+        (log_p_all.clone().exp() * log_p_all).sum_dim(2).sum_dim(1).reshape([n]).neg();
     let entropy = (entropy_per_sample * weights.clone()).sum();
 
     let returns = tensor1(&batch.returns, device);
     let old_values = tensor1(&batch.old_values, device);
     let value_clipped = old_values.clone()
         + (values.clone() - old_values).clamp(-coefficients.value_clip, coefficients.value_clip);
-    let value_error = (values - returns.clone())
-        .square()
-        .max_pair((value_clipped - returns).square());
+    let value_error =
+        (values - returns.clone()).square().max_pair((value_clipped - returns).square());
     let value = (value_error * weights).sum();
 
     let total = policy.clone()
@@ -288,25 +265,10 @@ pub fn ppo_loss(
         let r: Vec<f32> = ratio.into_data().try_into_vec::<f32>().unwrap_or_default();
         r.iter()
             .zip(&batch.weights)
-            .map(|(r, w)| {
-                if (r - 1.0).abs() > coefficients.clip {
-                    *w
-                } else {
-                    0.0
-                }
-            })
+            .map(|(r, w)| if (r - 1.0).abs() > coefficients.clip { *w } else { 0.0 })
             .sum()
     };
-    (
-        total,
-        PpoTerms {
-            policy,
-            kl,
-            value,
-            entropy,
-            clip_fraction,
-        },
-    )
+    (total, PpoTerms { policy, kl, value, entropy, clip_fraction })
 }
 
 /// PPO's loss terms as tensors (before their coefficients).
@@ -357,14 +319,8 @@ pub fn minibatch_loss(
         b,
         t,
     );
-    let (mut total, ppo) = ppo_loss(
-        forward.logits,
-        forward.value,
-        batch,
-        shape.components,
-        coefficients,
-        device,
-    );
+    let (mut total, ppo) =
+        ppo_loss(forward.logits, forward.value, batch, shape.components, coefficients, device);
     let mut wdl_terms: PerHead<Option<Tensor<1>>> = PerHead::default();
     let nll = |head: WdlHead, out: Tensor<2>| {
         let (slots, targets, weights) = batch.wdl[head].or_zeros(n);
@@ -443,16 +399,7 @@ mod tests {
             &device,
         );
         let s = |x: Tensor<1>| x.into_scalar::<f32>();
-        (
-            s(total),
-            [
-                s(t.policy),
-                s(t.kl),
-                s(t.value),
-                s(t.entropy),
-                t.clip_fraction,
-            ],
-        )
+        (s(total), [s(t.policy), s(t.kl), s(t.value), s(t.entropy), t.clip_fraction])
     }
 
     #[test]
@@ -488,25 +435,19 @@ mod tests {
         batch.old_logits = vec![0.3, crate::rollout::MASKED_LOGIT, 0.0];
         let logits = [0.1f32, 5.0, -0.2];
         let masked = tensor2(&logits, 1, &device) + tensor2(&batch.logit_mask, 1, &device);
-        let p = burn::tensor::activation::softmax(masked, 1)
-            .into_data()
-            .try_into_vec::<f32>()
-            .unwrap();
+        let p =
+            burn::tensor::activation::softmax(masked, 1).into_data().try_into_vec::<f32>().unwrap();
         assert_eq!(p[1], 0.0, "a masked choice has probability 0: {p:?}");
         let (total, [_, kl, ..]) = terms(&batch, logits, 0.0, 1000.0);
-        assert!(
-            total.is_finite() && kl.is_finite() && kl >= 0.0,
-            "{total} {kl}"
-        );
+        assert!(total.is_finite() && kl.is_finite() && kl >= 0.0, "{total} {kl}");
     }
 
     #[test]
     fn the_mdn_gradient_matches_finite_differences() {
         let device = Device::flex().autodiff();
         let n = 2;
-        let out: Vec<f32> = (0..n * MDN_OUTPUTS)
-            .map(|i| ((i * 7919 % 101) as f32 / 101.0 - 0.5) * 2.0)
-            .collect();
+        let out: Vec<f32> =
+            (0..n * MDN_OUTPUTS).map(|i| ((i * 7919 % 101) as f32 / 101.0 - 0.5) * 2.0).collect();
         let targets: Vec<f32> = vec![0.3, -0.2, 0.1, 0.4, -0.5, 0.2, 0.05, -0.1];
         let weights = vec![0.25, 0.25, 0.5, 0.0];
         // Through the fused kernel (mdn_kernel), the path training takes.

@@ -192,12 +192,8 @@ pub(crate) fn forward(
         if (0..b).any(|s| keep[s * t + step] != 1.0) {
             for s in 0..b {
                 let k = keep[s * t + step];
-                h[s * hidden..(s + 1) * hidden]
-                    .iter_mut()
-                    .for_each(|x| *x *= k);
-                c[s * hidden..(s + 1) * hidden]
-                    .iter_mut()
-                    .for_each(|x| *x *= k);
+                h[s * hidden..(s + 1) * hidden].iter_mut().for_each(|x| *x *= k);
+                c[s * hidden..(s + 1) * hidden].iter_mut().for_each(|x| *x *= k);
             }
         }
         let mixed = Flex::float_matmul(flex(h.clone(), &[b, hidden]), recurrent.clone());
@@ -206,10 +202,7 @@ pub(crate) fn forward(
             let row = s * t + step;
             let pre = &projected[row * four..(row + 1) * four];
             let rec = &mixed[s * four..(s + 1) * four];
-            let (hs, hr) = (
-                s * hidden..(s + 1) * hidden,
-                row * hidden..(row + 1) * hidden,
-            );
+            let (hs, hr) = (s * hidden..(s + 1) * hidden, row * hidden..(row + 1) * hidden);
             if save {
                 h_in[hr.clone()].copy_from_slice(&h[hs.clone()]);
                 c_in[hr.clone()].copy_from_slice(&c[hs.clone()]);
@@ -235,23 +228,8 @@ pub(crate) fn forward(
             outputs[hr].copy_from_slice(&h[hs]);
         }
     }
-    let saved = Saved {
-        b,
-        t,
-        hidden,
-        gates,
-        h_in,
-        c_in,
-        tanh_c,
-        keep: keep.to_vec(),
-        recurrent,
-    };
-    (
-        saved,
-        flex(outputs, &[n, hidden]),
-        flex(h, &[b, hidden]),
-        flex(c, &[b, hidden]),
-    )
+    let saved = Saved { b, t, hidden, gates, h_in, c_in, tanh_c, keep: keep.to_vec(), recurrent };
+    (saved, flex(outputs, &[n, hidden]), flex(h, &[b, hidden]), flex(c, &[b, hidden]))
 }
 
 /// Gradients of the four inputs given the hidden states' gradient `[b * t, H]`:
@@ -279,12 +257,8 @@ pub(crate) fn backward(
             let act = &saved.gates[row * four..(row + 1) * four];
             let out = &mut step_gates[s * four..(s + 1) * four];
             for j in 0..hidden {
-                let (i, f, g, o) = (
-                    act[j],
-                    act[hidden + j],
-                    act[2 * hidden + j],
-                    act[3 * hidden + j],
-                );
+                let (i, f, g, o) =
+                    (act[j], act[hidden + j], act[2 * hidden + j], act[3 * hidden + j]);
                 let tc = saved.tanh_c[row * hidden + j];
                 let dh = grad_hidden[row * hidden + j] + dh_next[s * hidden + j];
                 let dc = dc_next[s * hidden + j] + dh * o * (1.0 - tc * tc);
@@ -309,12 +283,7 @@ pub(crate) fn backward(
     let grad_gates = flex(grad_gates, &[n, four]);
     let h_in_t = Flex::float_transpose(flex(saved.h_in.clone(), &[n, hidden]));
     let grad_recurrent = Flex::float_matmul(h_in_t, grad_gates.clone());
-    (
-        grad_gates,
-        grad_recurrent,
-        flex(dh_next, &[b, hidden]),
-        flex(dc_next, &[b, hidden]),
-    )
+    (grad_gates, grad_recurrent, flex(dh_next, &[b, hidden]), flex(dc_next, &[b, hidden]))
 }
 
 /// The autodiff node of one LSTM sequence.
@@ -357,11 +326,7 @@ fn tracked(
         t,
         true,
     );
-    let hidden = match LstmBackward
-        .prepare::<NoCheckpointing>(nodes)
-        .compute_bound()
-        .stateful()
-    {
+    let hidden = match LstmBackward.prepare::<NoCheckpointing>(nodes).compute_bound().stateful() {
         OpsKind::Tracked(prep) => prep.finish(Arc::new(saved), hidden),
         OpsKind::UnTracked(prep) => prep.finish(hidden),
     };
@@ -427,10 +392,7 @@ mod tests {
             B,
             T,
             tensor(keep(), [B, T], device),
-            LstmState {
-                h: x.h0.clone(),
-                c: x.c0.clone(),
-            },
+            LstmState { h: x.h0.clone(), c: x.c0.clone() },
         )
     }
 
@@ -484,11 +446,7 @@ mod tests {
     fn the_backward_pass_equals_burns_autodiff_of_the_tensor_formulation() {
         let device = Device::flex().autodiff();
         // A loss that weighs every hidden state differently.
-        let weights = tensor(
-            wave(B * T * H, 5, 1.0),
-            [B * T, H],
-            &Device::flex().autodiff(),
-        );
+        let weights = tensor(wave(B * T * H, 5, 1.0), [B * T, H], &Device::flex().autodiff());
         let x = inputs(&device, true);
         let (hidden, _) = reference(&x, &device);
         let expected = (hidden * weights.clone()).sum().backward();

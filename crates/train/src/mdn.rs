@@ -125,9 +125,8 @@ mod tests {
     fn nll_matches_the_direct_formula() {
         let device = Device::flex();
         let n = 3;
-        let out: Vec<f32> = (0..n * MDN_OUTPUTS)
-            .map(|i| ((i * 7919 % 101) as f32 / 101.0 - 0.5) * 3.0)
-            .collect();
+        let out: Vec<f32> =
+            (0..n * MDN_OUTPUTS).map(|i| ((i * 7919 % 101) as f32 / 101.0 - 0.5) * 3.0).collect();
         // Two targets per sample; the last one of sample 2 is masked.
         let targets: Vec<f32> = (0..n * 2 * 2).map(|i| (i as f32 * 0.37).sin()).collect();
         let weights = vec![0.5, 0.5, 1.0, 0.25, 0.3, 0.0];

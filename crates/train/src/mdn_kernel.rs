@@ -50,13 +50,8 @@ pub fn weighted_nll(
         return Some(Tensor::from_primitive::<Flex>(loss));
     }
     if let Ok(tracked_out) = out.clone().try_into_primitive::<Tracked>() {
-        let (loss, gradient) = loss_and_gradient(
-            &values(tracked_out.primitive()),
-            targets,
-            weights,
-            slots,
-            two_d,
-        );
+        let (loss, gradient) =
+            loss_and_gradient(&values(tracked_out.primitive()), targets, weights, slots, two_d);
         let loss = flex(vec![loss], &[1]);
         let loss = match NllBackward
             .prepare::<NoCheckpointing>([tracked_out.node()])
@@ -94,9 +89,7 @@ pub(crate) fn loss_and_gradient(
         let g = &mut gradient[sample * MDN_OUTPUTS..(sample + 1) * MDN_OUTPUTS];
         let part = |k: usize, v: usize| o[k * COMPONENT_VALUES + v];
         // log softmax of the weight logits.
-        let max = (0..k_count)
-            .map(|k| part(k, 0))
-            .fold(f32::NEG_INFINITY, f32::max);
+        let max = (0..k_count).map(|k| part(k, 0)).fold(f32::NEG_INFINITY, f32::max);
         let sum: f32 = (0..k_count).map(|k| (part(k, 0) - max).exp()).sum();
         let log_sum = max + sum.ln();
         for (k, lp) in log_pi.iter_mut().enumerate() {
@@ -214,14 +207,9 @@ mod tests {
             let b = Tensor::<2>::from_data(TensorData::new(out.clone(), [n, MDN_OUTPUTS]), &device)
                 .require_grad();
             let got = weighted_nll(&b, &targets, &weights, slots, two_d).expect("Flex");
-            let (want, have) = (
-                expected.clone().into_scalar::<f32>(),
-                got.clone().into_scalar::<f32>(),
-            );
-            assert!(
-                (want - have).abs() < 1e-4 * want.abs().max(1.0),
-                "{want} vs {have}"
-            );
+            let (want, have) =
+                (expected.clone().into_scalar::<f32>(), got.clone().into_scalar::<f32>());
+            assert!((want - have).abs() < 1e-4 * want.abs().max(1.0), "{want} vs {have}");
             // Scaled upstream, as the loss's coefficients do.
             let ga = expected.mul_scalar(0.7).backward();
             let gb = got.mul_scalar(0.7).backward();
@@ -242,19 +230,14 @@ mod tests {
     fn the_plain_device_gives_the_same_value() {
         let (n, slots) = (4, 2);
         let (out, targets, weights) = case(n, slots);
-        let plain = Tensor::<2>::from_data(
-            TensorData::new(out.clone(), [n, MDN_OUTPUTS]),
-            &Device::flex(),
-        );
+        let plain =
+            Tensor::<2>::from_data(TensorData::new(out.clone(), [n, MDN_OUTPUTS]), &Device::flex());
         let tracked = Tensor::<2>::from_data(
             TensorData::new(out, [n, MDN_OUTPUTS]),
             &Device::flex().autodiff(),
         );
         let a = weighted_nll(&plain, &targets, &weights, slots, true).unwrap();
         let b = weighted_nll(&tracked, &targets, &weights, slots, true).unwrap();
-        assert_eq!(
-            a.into_scalar::<f32>().to_bits(),
-            b.into_scalar::<f32>().to_bits()
-        );
+        assert_eq!(a.into_scalar::<f32>().to_bits(), b.into_scalar::<f32>().to_bits());
     }
 }

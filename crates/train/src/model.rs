@@ -74,8 +74,7 @@ impl Dense {
     /// `x W + b` on the plain tensors under the parameters (no autodiff: nothing is recorded,
     /// no gradient flows); the same values as [`Dense::forward`] to the bit.
     pub fn forward_constant(&self, x: Tensor<2>) -> Tensor<2> {
-        x.without_autodiff()
-            .matmul(self.weight.val().without_autodiff())
+        x.without_autodiff().matmul(self.weight.val().without_autodiff())
             + self.bias.val().without_autodiff().unsqueeze()
     }
 }
@@ -116,11 +115,7 @@ impl Lstm {
         state: LstmState,
     ) -> (Tensor<2>, LstmState) {
         let projected = self.input.forward(x);
-        let keep_values = keep
-            .clone()
-            .into_data()
-            .try_into_vec::<f32>()
-            .expect("f32 tensor");
+        let keep_values = keep.clone().into_data().try_into_vec::<f32>().expect("f32 tensor");
         let recurrent = self.recurrent.val();
         match crate::lstm_kernel::lstm_sequence(
             &projected,
@@ -131,13 +126,7 @@ impl Lstm {
             b,
             t,
         ) {
-            Some(out) => (
-                out.hidden,
-                LstmState {
-                    h: out.final_h,
-                    c: out.final_c,
-                },
-            ),
+            Some(out) => (out.hidden, LstmState { h: out.final_h, c: out.final_c }),
             None => {
                 crate::flex_kernel::note_fallback(crate::flex_kernel::Fallback::Lstm);
                 Self::forward_tensor_ops(projected, recurrent, b, t, keep, state)
@@ -168,11 +157,7 @@ impl Lstm {
             .collect();
         // Steps where no sequence starts an episode skip the two multiplications by `keep`
         // (x * 1 = x exactly; most steps are such steps).
-        let keep_values = keep
-            .clone()
-            .into_data()
-            .try_into_vec::<f32>()
-            .expect("f32 tensor");
+        let keep_values = keep.clone().into_data().try_into_vec::<f32>().expect("f32 tensor");
         let mut outputs = Vec::with_capacity(t);
         for step in 0..t {
             let (h, c) = if (0..b).all(|s| keep_values[s * t + step] == 1.0) {
@@ -181,11 +166,9 @@ impl Lstm {
                 let k = keep.clone().narrow(1, step, 1);
                 (state.h * k.clone(), state.c * k)
             };
-            let gates = blocks[step / block]
-                .clone()
-                .narrow(1, step % block, 1)
-                .reshape([b, 4 * hidden])
-                + h.matmul(recurrent.clone());
+            let gates =
+                blocks[step / block].clone().narrow(1, step % block, 1).reshape([b, 4 * hidden])
+                    + h.matmul(recurrent.clone());
             let mut chunks = gates.chunk(4, 1).into_iter();
             let (i, f, g, o) = (
                 chunks.next().expect("4 gates"),
@@ -284,11 +267,7 @@ impl WdlHeads {
         let second = relu(first.matmul(second) + second_bias);
         let out = second.matmul(output) + output_bias;
         for (slot, &k) in heads.iter().enumerate() {
-            outputs[k] = Some(
-                out.clone()
-                    .narrow(0, slot, 1)
-                    .reshape([n, crate::mdn::MDN_OUTPUTS]),
-            );
+            outputs[k] = Some(out.clone().narrow(0, slot, 1).reshape([n, crate::mdn::MDN_OUTPUTS]));
         }
         outputs
     }
@@ -302,13 +281,7 @@ fn head_slices<const D: usize>(
     heads: &[usize],
     width: usize,
 ) -> Tensor<D> {
-    Tensor::cat(
-        heads
-            .iter()
-            .map(|&k| fused.clone().narrow(dim, k * width, width))
-            .collect(),
-        dim,
-    )
+    Tensor::cat(heads.iter().map(|&k| fused.clone().narrow(dim, k * width, width)).collect(), dim)
 }
 
 /// Which of the four fused WDL heads a forward pass computes, and what they read.
@@ -368,9 +341,7 @@ impl Init<'_> {
     fn uniform(&mut self, shape: &[usize], fan_in: usize) -> TensorData {
         let bound = 1.0 / (fan_in as f32).sqrt();
         let count = shape.iter().product();
-        let values: Vec<f32> = (0..count)
-            .map(|_| self.rng.random_range(-bound..bound))
-            .collect();
+        let values: Vec<f32> = (0..count).map(|_| self.rng.random_range(-bound..bound)).collect();
         TensorData::new(values, shape.to_vec())
     }
 
@@ -380,19 +351,12 @@ impl Init<'_> {
         // Sequential ids, so two networks of one seed are identical to the byte in their
         // records too, on any device.
         self.next_id += 1;
-        let tensor = if self.device.is_autodiff() {
-            tensor.require_grad()
-        } else {
-            tensor
-        };
+        let tensor = if self.device.is_autodiff() { tensor.require_grad() } else { tensor };
         Param::initialized(ParamId::from(self.next_id), tensor)
     }
 
     fn dense(&mut self, input: usize, output: usize) -> Dense {
-        Dense {
-            weight: self.param([input, output], input),
-            bias: self.param([output], input),
-        }
+        Dense { weight: self.param([input, output], input), bias: self.param([output], input) }
     }
 
     fn mlp(&mut self, sizes: &[usize]) -> Vec<Dense> {
@@ -428,16 +392,9 @@ impl PolicyNet {
     pub fn new(shape: &NetShape, seed: u64, device: &Device) -> Self {
         let h = shape.hidden;
         let e = 3 * h;
-        let mut init = Init {
-            rng: ChaCha8Rng::seed_from_u64(seed),
-            next_id: 0,
-            device,
-        };
+        let mut init = Init { rng: ChaCha8Rng::seed_from_u64(seed), next_id: 0, device };
         let encoder = init.mlp(&[shape.observation, h, h, h]);
-        let lstm = Lstm {
-            input: init.dense(h, 4 * h),
-            recurrent: init.param([h, 4 * h], h),
-        };
+        let lstm = Lstm { input: init.dense(h, 4 * h), recurrent: init.param([h, 4 * h], h) };
         let target_mdn = init.mlp(&[h, h, h, MDN_OUTPUTS]);
         let mdn_embed = init.dense(MDN_OUTPUTS, h);
         let actor = init.mlp(&[e, h, shape.logits()]);
@@ -452,15 +409,7 @@ impl PolicyNet {
             output: init.param([WDL_HEADS, h, MDN_OUTPUTS], h),
             output_bias: init.param([WDL_HEADS, 1, MDN_OUTPUTS], h),
         };
-        Self {
-            encoder,
-            lstm,
-            target_mdn,
-            mdn_embed,
-            actor,
-            critic,
-            wdl,
-        }
+        Self { encoder, lstm, target_mdn, mdn_embed, actor, critic, wdl }
     }
 
     /// The parameters as plain burn-flex tensors (shared, not copied) and their ids, for
@@ -470,18 +419,12 @@ impl PolicyNet {
             p.val().without_autodiff().try_into_primitive::<Flex>().ok()
         }
         fn layer(d: &Dense) -> Option<Layer<FlexTensor>> {
-            Some(Layer {
-                weight: plain(&d.weight)?,
-                bias: plain(&d.bias)?,
-            })
+            Some(Layer { weight: plain(&d.weight)?, bias: plain(&d.bias)? })
         }
         fn layers(ds: &[Dense]) -> Option<Vec<Layer<FlexTensor>>> {
             ds.iter().map(layer).collect()
         }
-        let id = |d: &Dense| Layer {
-            weight: d.weight.id,
-            bias: d.bias.id,
-        };
+        let id = |d: &Dense| Layer { weight: d.weight.id, bias: d.bias.id };
         let ids = |ds: &[Dense]| ds.iter().map(id).collect();
         let w = &self.wdl;
         let tensors = NetParts {
@@ -565,13 +508,7 @@ impl PolicyNet {
             Some(request) => self.wdl.forward(e, request.action_one_hot, request.heads),
             None => Default::default(),
         };
-        Forward {
-            logits,
-            value: value.reshape([n]),
-            target,
-            wdl,
-            state,
-        }
+        Forward { logits, value: value.reshape([n]), target, wdl, state }
     }
 }
 
@@ -580,23 +517,16 @@ mod tests {
     use super::*;
 
     fn shape() -> NetShape {
-        NetShape {
-            observation: 11,
-            state: 7,
-            components: 3,
-            hidden: 8,
-        }
+        NetShape { observation: 11, state: 7, components: 3, hidden: 8 }
     }
 
     fn run(net: &PolicyNet, b: usize, t: usize, keep: Vec<f32>) -> Vec<f32> {
         let device = Device::flex();
         let s = shape();
-        let obs: Vec<f32> = (0..b * t * s.observation)
-            .map(|i| ((i * 37 % 17) as f32 / 17.0) - 0.5)
-            .collect();
-        let st: Vec<f32> = (0..b * t * s.state)
-            .map(|i| ((i * 11 % 13) as f32 / 13.0) - 0.5)
-            .collect();
+        let obs: Vec<f32> =
+            (0..b * t * s.observation).map(|i| ((i * 37 % 17) as f32 / 17.0) - 0.5).collect();
+        let st: Vec<f32> =
+            (0..b * t * s.state).map(|i| ((i * 11 % 13) as f32 / 13.0) - 0.5).collect();
         let zeros = LstmState {
             h: Tensor::zeros([b, s.hidden], &device),
             c: Tensor::zeros([b, s.hidden], &device),
@@ -637,12 +567,7 @@ mod gradient_tests {
     use super::*;
 
     fn shape() -> NetShape {
-        NetShape {
-            observation: 5,
-            state: 3,
-            components: 3,
-            hidden: 4,
-        }
+        NetShape { observation: 5, state: 3, components: 3, hidden: 4 }
     }
 
     /// `sum(w * forward(x))` over every output the losses read (logits, value, target MDN,
@@ -659,17 +584,13 @@ mod gradient_tests {
         );
         let one_hot = Tensor::from_data(
             TensorData::new(
-                (0..n * 9)
-                    .map(|i| if i % 4 == 0 { 1.0 } else { 0.0 })
-                    .collect(),
+                (0..n * 9).map(|i| if i % 4 == 0 { 1.0 } else { 0.0 }).collect(),
                 [n, 9],
             ),
             device,
         );
-        let keep = Tensor::from_data(
-            TensorData::new(vec![1.0, 1.0, 0.0, 1.0, 1.0, 1.0], [b, t]),
-            device,
-        );
+        let keep =
+            Tensor::from_data(TensorData::new(vec![1.0, 1.0, 0.0, 1.0, 1.0, 1.0], [b, t]), device);
         let zeros = LstmState {
             h: Tensor::zeros([b, s.hidden], device),
             c: Tensor::zeros([b, s.hidden], device),
@@ -678,10 +599,7 @@ mod gradient_tests {
             obs,
             states,
             keep,
-            Some(WdlRequest {
-                action_one_hot: one_hot,
-                heads: [true; WDL_HEADS],
-            }),
+            Some(WdlRequest { action_one_hot: one_hot, heads: [true; WDL_HEADS] }),
             TargetOutput::Differentiable,
             zeros,
             b,
@@ -689,10 +607,7 @@ mod gradient_tests {
         );
         let w = |len: usize, k: f32| {
             Tensor::<1>::from_data(
-                TensorData::new(
-                    (0..len).map(|i| ((i as f32 + k) * 0.77).cos()).collect(),
-                    [len],
-                ),
+                TensorData::new((0..len).map(|i| ((i as f32 + k) * 0.77).cos()).collect(), [len]),
                 device,
             )
         };
@@ -714,9 +629,8 @@ mod gradient_tests {
         let ad = Device::flex().autodiff();
         let plain = Device::flex();
         let net = PolicyNet::new(&s, 7, &ad);
-        let obs: Vec<f32> = (0..b * t * s.observation)
-            .map(|i| ((i * 13 % 7) as f32 / 7.0) - 0.4)
-            .collect();
+        let obs: Vec<f32> =
+            (0..b * t * s.observation).map(|i| ((i * 13 % 7) as f32 / 7.0) - 0.4).collect();
         let x = Tensor::<2>::from_data(TensorData::new(obs.clone(), [b * t, s.observation]), &ad)
             .require_grad();
         let grads = scalar(&net, x.clone(), &ad, b, t).backward();
@@ -756,9 +670,7 @@ mod gradient_tests {
         let run = |target: TargetOutput| {
             let obs = Tensor::<2>::from_data(
                 TensorData::new(
-                    (0..n * s.observation)
-                        .map(|i| (i as f32 * 0.37).sin())
-                        .collect(),
+                    (0..n * s.observation).map(|i| (i as f32 * 0.37).sin()).collect(),
                     [n, s.observation],
                 ),
                 &ad,
@@ -785,10 +697,7 @@ mod gradient_tests {
         assert!(!constant.target.is_autodiff(), "nothing of it is recorded");
         let grads = (constant.logits.sum() + constant.value.sum()).backward();
         assert!(net.target_mdn[0].weight.val().grad(&grads).is_none());
-        assert!(
-            net.mdn_embed.weight.val().grad(&grads).is_some(),
-            "the feedback still trains"
-        );
+        assert!(net.mdn_embed.weight.val().grad(&grads).is_some(), "the feedback still trains");
     }
 
     #[test]
@@ -799,17 +708,12 @@ mod gradient_tests {
         let h = s.hidden;
         let n = 3;
         let e = Tensor::<2>::from_data(
-            TensorData::new(
-                (0..n * 3 * h).map(|i| (i as f32 * 0.1).sin()).collect(),
-                [n, 3 * h],
-            ),
+            TensorData::new((0..n * 3 * h).map(|i| (i as f32 * 0.1).sin()).collect(), [n, 3 * h]),
             &device,
         );
         let a = Tensor::<2>::from_data(
             TensorData::new(
-                (0..n * 9)
-                    .map(|i| if i % 3 == 1 { 1.0 } else { 0.0 })
-                    .collect(),
+                (0..n * 9).map(|i| if i % 3 == 1 { 1.0 } else { 0.0 }).collect(),
                 [n, 9],
             ),
             &device,
@@ -817,9 +721,7 @@ mod gradient_tests {
         let fused = net.wdl.forward(e.clone(), a.clone(), [true; WDL_HEADS]);
         let w = &net.wdl;
         for head in 0..WDL_HEADS {
-            let mut first = e
-                .clone()
-                .matmul(w.first_embedding.val().narrow(1, head * h, h))
+            let mut first = e.clone().matmul(w.first_embedding.val().narrow(1, head * h, h))
                 + w.first_bias.val().narrow(0, head * h, h).unsqueeze();
             if head == 0 {
                 first = first + a.clone().matmul(w.first_action.val());
@@ -829,17 +731,9 @@ mod gradient_tests {
                     + w.second_bias.val().narrow(0, head, 1).reshape([1, h]),
             );
             let out = second.matmul(w.output.val().narrow(0, head, 1).reshape([h, MDN_OUTPUTS]))
-                + w.output_bias
-                    .val()
-                    .narrow(0, head, 1)
-                    .reshape([1, MDN_OUTPUTS]);
+                + w.output_bias.val().narrow(0, head, 1).reshape([1, MDN_OUTPUTS]);
             let separate = out.into_data().try_into_vec::<f32>().unwrap();
-            let part = fused[head]
-                .clone()
-                .unwrap()
-                .into_data()
-                .try_into_vec::<f32>()
-                .unwrap();
+            let part = fused[head].clone().unwrap().into_data().try_into_vec::<f32>().unwrap();
             for (x, y) in separate.iter().zip(&part) {
                 assert!((x - y).abs() < 1e-5, "head {head}: {x} vs {y}");
             }
@@ -851,10 +745,7 @@ mod gradient_tests {
                 if let Some(out) = subset[head].clone() {
                     let values = out.into_data().try_into_vec::<f32>().unwrap();
                     for (x, y) in values.iter().zip(&part) {
-                        assert!(
-                            (x - y).abs() < 1e-5,
-                            "mask {mask:04b}, head {head}: {x} vs {y}"
-                        );
+                        assert!((x - y).abs() < 1e-5, "mask {mask:04b}, head {head}: {x} vs {y}");
                     }
                 }
             }

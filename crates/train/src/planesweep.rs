@@ -88,10 +88,7 @@ impl Batch {
     fn new(samples: &[Sample], indices: &[usize], sweep: &SweepConfig, device: &Device) -> Self {
         let b = indices.len();
         let gather = |f: &dyn Fn(&Sample) -> &[f32]| -> Vec<f32> {
-            indices
-                .iter()
-                .flat_map(|&i| f(&samples[i]).iter().copied())
-                .collect()
+            indices.iter().flat_map(|&i| f(&samples[i]).iter().copied()).collect()
         };
         let t3 = |v: Vec<f32>, planes: usize| {
             Tensor::<3>::from_data(TensorData::new(v, [b, JOINT_COUNT, planes]), device)
@@ -101,10 +98,7 @@ impl Batch {
         };
         Self {
             person: t3(gather(&|s| &s.person), sweep.coarse_planes),
-            person_planes: t2(
-                indices.iter().map(|&i| samples[i].person_plane).collect(),
-                1,
-            ),
+            person_planes: t2(indices.iter().map(|&i| samples[i].person_plane).collect(), 1),
             joint: t3(gather(&|s| &s.joint), sweep.fine_planes),
             joint_planes: t2(gather(&|s| &s.joint_planes), JOINT_COUNT),
             joint_mask: t2(gather(&|s| &s.joint_mask), JOINT_COUNT),
@@ -161,10 +155,7 @@ fn depth_errors(
             joints += f64::from(*m);
         }
     }
-    (
-        coarse * person / samples.len().max(1) as f64,
-        fine * joint / f64::max(joints, 1.0),
-    )
+    (coarse * person / samples.len().max(1) as f64, fine * joint / f64::max(joints, 1.0))
 }
 
 /// The held-out steps' MPJPE (mm) of one estimator of the target's joints.
@@ -192,10 +183,7 @@ fn sweep_estimate(
 }
 
 fn io(path: &Path) -> impl Fn(std::io::Error) -> TrainError + '_ {
-    move |source| TrainError::Io {
-        path: path.display().to_string(),
-        source,
-    }
+    move |source| TrainError::Io { path: path.display().to_string(), source }
 }
 
 /// Trains (or continues) the run in `options.out`, calling `progress` after every epoch.
@@ -220,10 +208,7 @@ pub fn train_planesweep(
             let saved: Checkpoint = serde_json::from_str(&text).map_err(|e| {
                 TrainError::Checkpoint(format!("{}: {e}", out.join(CHECKPOINT).display()))
             })?;
-            let same = PlanesweepConfig {
-                epochs: config.epochs,
-                ..saved.config.clone()
-            };
+            let same = PlanesweepConfig { epochs: config.epochs, ..saved.config.clone() };
             if saved.format != CHECKPOINT_FORMAT || same != *config {
                 return Err(TrainError::Checkpoint(format!(
                     "{} holds a run of another config (only `epochs` may change when a run continues)",
@@ -231,12 +216,7 @@ pub fn train_planesweep(
                 )));
             }
             let adam = Adam::from_bytes(adam_settings, &unhex(&saved.adam)?)?;
-            (
-                SweepModule::from_net(&saved.model, &device),
-                adam,
-                saved.epoch,
-                saved.metrics,
-            )
+            (SweepModule::from_net(&saved.model, &device), adam, saved.epoch, saved.metrics)
         }
         Err(e) if e.kind() == std::io::ErrorKind::NotFound => (
             SweepModule::new(JOINT_COUNT, &config.network, config.seed, &device),
@@ -248,9 +228,7 @@ pub fn train_planesweep(
     };
     write_atomically(
         &out.join("config.toml"),
-        toml::to_string(config)
-            .expect("a config serialises")
-            .as_bytes(),
+        toml::to_string(config).expect("a config serialises").as_bytes(),
     )?;
     let scene_ref = &scene;
     let sweep = config.sweep;
@@ -279,16 +257,11 @@ pub fn train_planesweep(
     let (peak_person_m, peak_joint_m) = depth_errors(&PeakRegressor, &held_samples, &sweep);
     let peak_mpjpe_mm = mpjpe_mm(&held_steps, |s| sweep_estimate(s, &sweep, &PeakRegressor));
     let dlt_mpjpe_mm = mpjpe_mm(&held_steps, |s| {
-        triangulate(
-            &views_of(&s.projections, &s.keypoints),
-            &TriangulationConfig::default(),
-        )
-        .map_or_else(|_| vec![None; JOINT_COUNT], |t| t.positions())
+        triangulate(&views_of(&s.projections, &s.keypoints), &TriangulationConfig::default())
+            .map_or_else(|_| vec![None; JOINT_COUNT], |t| t.positions())
     });
     let started = Instant::now();
-    let stop_at = options
-        .max_epochs
-        .map_or(config.epochs, |m| config.epochs.min(epoch + m));
+    let stop_at = options.max_epochs.map_or(config.epochs, |m| config.epochs.min(epoch + m));
     while epoch < stop_at {
         let mut order: Vec<usize> = (0..samples.len()).collect();
         let mut rng = ChaCha8Rng::seed_from_u64(
@@ -301,10 +274,7 @@ pub fn train_planesweep(
         for chunk in order.chunks(config.batch) {
             let batch = Batch::new(&samples, chunk, &sweep, &device);
             let (person, joint) = losses(&module, batch, &sweep);
-            let (p, j) = (
-                person.clone().into_scalar::<f32>(),
-                joint.clone().into_scalar::<f32>(),
-            );
+            let (p, j) = (person.clone().into_scalar::<f32>(), joint.clone().into_scalar::<f32>());
             if !(p.is_finite() && j.is_finite()) {
                 return Err(TrainError::NonFinite {
                     what: format!("plane-sweep loss at epoch {}", epoch + 1),
@@ -312,12 +282,8 @@ pub fn train_planesweep(
                 });
             }
             let grads = GradientsParams::from_grads((person + joint).backward(), &module);
-            let (next, _) = adam.step(
-                &module,
-                vec![grads],
-                config.learning_rate,
-                config.max_grad_norm,
-            )?;
+            let (next, _) =
+                adam.step(&module, vec![grads], config.learning_rate, config.max_grad_norm)?;
             module = next;
             person_sum += f64::from(p);
             joint_sum += f64::from(j);
@@ -368,9 +334,7 @@ pub fn train_planesweep(
     };
     write_atomically(
         &out.join("summary.json"),
-        serde_json::to_string_pretty(&summary)
-            .expect("a summary serialises")
-            .as_bytes(),
+        serde_json::to_string_pretty(&summary).expect("a summary serialises").as_bytes(),
     )?;
     Ok(summary)
 }

@@ -137,22 +137,13 @@ impl Policy for LearnedPolicy {
         let states: Vec<f32> = (0..agents).flat_map(|_| state.iter().copied()).collect();
         let keep = vec![if self.first_step { 0.0 } else { 1.0 }; agents];
         self.first_step = false;
-        let out = self
-            .learner
-            .act(&flat, &states, &keep, &mut self.h, &mut self.c);
+        let out = self.learner.act(&flat, &states, &keep, &mut self.h, &mut self.c);
         let logits_len = shape.logits();
         let masking = env.config().action_masking;
-        self.predictions = out
-            .target_mdn
-            .chunks(crate::mdn::MDN_OUTPUTS)
-            .map(predict)
-            .collect();
+        self.predictions = out.target_mdn.chunks(crate::mdn::MDN_OUTPUTS).map(predict).collect();
         let area = &env.world().scene().config.area;
-        self.predictions_m = self
-            .predictions
-            .iter()
-            .map(|&p| area_from_normalised(p, area))
-            .collect();
+        self.predictions_m =
+            self.predictions.iter().map(|&p| area_from_normalised(p, area)).collect();
         (0..agents)
             .map(|agent| {
                 let mut logits = out.logits[agent * logits_len..(agent + 1) * logits_len].to_vec();
@@ -201,10 +192,7 @@ mod tests {
 
     #[test]
     fn normalised_predictions_land_back_in_the_walking_area() {
-        let area = Rect {
-            min: [-4.0, -2.0],
-            max: [6.0, 2.0],
-        };
+        let area = Rect { min: [-4.0, -2.0], max: [6.0, 2.0] };
         assert_eq!(area_from_normalised([-1.0, -1.0], &area), [-4.0, -2.0]);
         assert_eq!(area_from_normalised([1.0, 1.0], &area), [6.0, 2.0]);
         assert_eq!(area_from_normalised([0.0, 0.5], &area), [1.0, 1.0]);

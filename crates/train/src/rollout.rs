@@ -297,17 +297,11 @@ impl Collector {
             actions: vec![1usize; seqs * self.shape.components],
         };
         // Each instance's crowd size (the target included) over the fragment.
-        let humans: Vec<usize> = self
-            .envs
-            .envs()
-            .iter()
-            .map(|e| e.world().config().humans)
-            .collect();
+        let humans: Vec<usize> =
+            self.envs.envs().iter().map(|e| e.world().config().humans).collect();
         for t in 0..steps {
             self.act(learner, t, &mut inputs, &mut r);
-            self.envs
-                .step(&inputs.actions, &mut self.buffers)
-                .map_err(crate::TrainError::Env)?;
+            self.envs.step(&inputs.actions, &mut self.buffers).map_err(crate::TrainError::Env)?;
             self.record_outcomes(t, &humans, &mut r);
             self.track_episodes(&humans, &mut r);
         }
@@ -315,13 +309,8 @@ impl Collector {
         // advanced: the next iteration acts on these observations again).
         self.agent_inputs(&mut inputs.states, &mut inputs.keep);
         let (mut h, mut c) = (self.h.clone(), self.c.clone());
-        let out = learner.act(
-            &self.buffers.observations,
-            &inputs.states,
-            &inputs.keep,
-            &mut h,
-            &mut c,
-        );
+        let out =
+            learner.act(&self.buffers.observations, &inputs.states, &inputs.keep, &mut h, &mut c);
         r.next_values.copy_from_slice(&out.values);
         Ok(r)
     }
@@ -331,11 +320,8 @@ impl Collector {
     fn empty_rollout(&self, steps: usize) -> Rollout {
         let a = self.agents;
         let seqs = self.envs.instances() * a;
-        let (obs_len, state_len, logits_len) = (
-            self.shape.observation,
-            self.shape.state,
-            self.shape.logits(),
-        );
+        let (obs_len, state_len, logits_len) =
+            (self.shape.observation, self.shape.state, self.shape.logits());
         let n = seqs * steps;
         let slots_peers = a.saturating_sub(1);
         let slots_ped = MAX_HUMANS - 1;
@@ -373,11 +359,8 @@ impl Collector {
     /// `inputs.actions`, and what the learner needs of the step (inputs, logits, log-prob,
     /// value) recorded in `r`.
     fn act(&mut self, learner: &dyn Network, t: usize, inputs: &mut ActingInputs, r: &mut Rollout) {
-        let (obs_len, state_len, logits_len) = (
-            self.shape.observation,
-            self.shape.state,
-            self.shape.logits(),
-        );
+        let (obs_len, state_len, logits_len) =
+            (self.shape.observation, self.shape.state, self.shape.logits());
         self.agent_inputs(&mut inputs.states, &mut inputs.keep);
         self.logit_mask(&mut inputs.mask);
         let out = learner.act(
@@ -524,17 +507,7 @@ mod tests {
     #[test]
     fn masked_choices_are_never_picked() {
         let mut rng = ChaCha8Rng::seed_from_u64(0);
-        let logits = [
-            0.0,
-            MASKED_LOGIT,
-            0.5,
-            MASKED_LOGIT,
-            MASKED_LOGIT,
-            2.0,
-            1.0,
-            1.0,
-            1.0,
-        ];
+        let logits = [0.0, MASKED_LOGIT, 0.5, MASKED_LOGIT, MASKED_LOGIT, 2.0, 1.0, 1.0, 1.0];
         let mut seen = [[0usize; 3]; 3];
         for _ in 0..3000 {
             let (c, lp) = choose(&logits, Some(&mut rng));

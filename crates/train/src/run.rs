@@ -95,11 +95,8 @@ fn kept_rows(path: &Path, last: u64) -> Result<Vec<String>, TrainError> {
     let mut lines = text.lines();
     let mut rows = vec![lines.next().unwrap_or_default().to_owned()];
     for line in lines {
-        let iteration: u64 = line
-            .split(',')
-            .next()
-            .and_then(|c| c.parse().ok())
-            .unwrap_or(u64::MAX);
+        let iteration: u64 =
+            line.split(',').next().and_then(|c| c.parse().ok()).unwrap_or(u64::MAX);
         if iteration <= last {
             rows.push(line.to_owned());
         }
@@ -125,13 +122,7 @@ fn curve_points(rows: &[String]) -> Vec<[f64; 5]> {
         .filter_map(|r| {
             let cells: Vec<&str> = r.split(',').collect();
             let get = |i: usize| cells.get(i).and_then(|c| c.parse::<f64>().ok());
-            Some([
-                get(steps)?,
-                get(mpjpe)?,
-                get(success)?,
-                get(roll)?,
-                get(update)?,
-            ])
+            Some([get(steps)?, get(mpjpe)?, get(success)?, get(roll)?, get(update)?])
         })
         .collect()
 }
@@ -174,11 +165,7 @@ pub fn write_training_curves(dir: &Path, rows: &[String], name: &str) -> Result<
         x_title: "env steps".into(),
         y_title: y.into(),
         curves: vec![
-            Curve {
-                name: format!("{name} (per iteration)"),
-                points: series(k),
-                band: Vec::new(),
-            },
+            Curve { name: format!("{name} (per iteration)"), points: series(k), band: Vec::new() },
             Curve {
                 name: format!("{name} (median of {window})"),
                 points: smoothed(&series(k), window),
@@ -195,12 +182,7 @@ pub fn write_training_curves(dir: &Path, rows: &[String], name: &str) -> Result<
         "curves",
         &[
             panel("Target MPJPE", "MPJPE (mm)", 1, mpjpe_cap),
-            panel(
-                "Success rate (MPJPE <= 200 mm)",
-                "success rate",
-                2,
-                Some(1.0),
-            ),
+            panel("Success rate (MPJPE <= 200 mm)", "success rate", 2, Some(1.0)),
         ],
     )?;
     Ok(())
@@ -244,9 +226,7 @@ pub fn train(
     let out = &options.out;
     let metrics_path = out.join("metrics.csv");
     if !options.resume && metrics_path.exists() {
-        return Err(TrainError::RunExists {
-            path: out.display().to_string(),
-        });
+        return Err(TrainError::RunExists { path: out.display().to_string() });
     }
     fs::create_dir_all(out).map_err(io(out))?;
     let mut trainer = Trainer::new(config.clone(), scene)?;
@@ -261,13 +241,10 @@ pub fn train(
     )?;
     let mut rows = kept_rows(&metrics_path, trainer.iteration())?;
     checkpoint::write_atomically(&metrics_path, (rows.join("\n") + "\n").as_bytes())?;
-    let mut metrics = fs::OpenOptions::new()
-        .append(true)
-        .open(&metrics_path)
-        .map_err(io(&metrics_path))?;
-    let name = out
-        .file_name()
-        .map_or_else(|| "run".to_owned(), |n| n.to_string_lossy().into_owned());
+    let mut metrics =
+        fs::OpenOptions::new().append(true).open(&metrics_path).map_err(io(&metrics_path))?;
+    let name =
+        out.file_name().map_or_else(|| "run".to_owned(), |n| n.to_string_lossy().into_owned());
     let mut done_here = 0u64;
     while !trainer.finished() && options.max_iterations.is_none_or(|m| done_here < m) {
         let m = trainer.iterate()?;
@@ -291,16 +268,8 @@ pub fn train(
     let points = curve_points(&rows);
     let tail: Vec<&[f64; 5]> = points.iter().rev().take(10).collect();
     let mean = |k: usize| {
-        let v: Vec<f64> = tail
-            .iter()
-            .map(|p| p[k])
-            .filter(|x| x.is_finite())
-            .collect();
-        if v.is_empty() {
-            f32::NAN
-        } else {
-            (v.iter().sum::<f64>() / v.len() as f64) as f32
-        }
+        let v: Vec<f64> = tail.iter().map(|p| p[k]).filter(|x| x.is_finite()).collect();
+        if v.is_empty() { f32::NAN } else { (v.iter().sum::<f64>() / v.len() as f64) as f32 }
     };
     let summary = RunSummary {
         env_steps: trainer.env_steps(),

@@ -29,11 +29,7 @@ pub struct MethodRuns {
 /// The panels: `(metrics.csv column, title, axis title)`.
 const PANELS: [(&str, &str, &str); 8] = [
     ("pose/mpjpe_mm", "Target MPJPE", "MPJPE (mm)"),
-    (
-        "pose/success_rate",
-        "Success rate (MPJPE <= 200 mm)",
-        "success rate",
-    ),
+    ("pose/success_rate", "Success rate (MPJPE <= 200 mm)", "success rate"),
     ("charts/episodic_return", "Episodic return", "return"),
     ("losses/value_loss", "Value loss", "loss"),
     ("losses/approx_kl", "Approximate KL", "KL"),
@@ -57,19 +53,13 @@ fn panel_columns(run: &Path) -> Result<Vec<Vec<(f64, f64)>>, TrainError> {
     let mut lines = text.lines();
     let header: Vec<&str> = lines.next().unwrap_or_default().split(',').collect();
     let position = |key: &str| {
-        header
-            .iter()
-            .position(|h| *h == key)
-            .ok_or_else(|| TrainError::Contents {
-                path: path.display().to_string(),
-                problem: format!("no column `{key}` (columns: {})", header.join(", ")),
-            })
+        header.iter().position(|h| *h == key).ok_or_else(|| TrainError::Contents {
+            path: path.display().to_string(),
+            problem: format!("no column `{key}` (columns: {})", header.join(", ")),
+        })
     };
     let steps = position("global_step")?;
-    let values = PANELS
-        .iter()
-        .map(|(key, _, _)| position(key))
-        .collect::<Result<Vec<_>, _>>()?;
+    let values = PANELS.iter().map(|(key, _, _)| position(key)).collect::<Result<Vec<_>, _>>()?;
     let mut columns = vec![Vec::new(); values.len()];
     for line in lines {
         let cells: Vec<&str> = line.split(',').collect();
@@ -102,10 +92,8 @@ fn method_curve(name: &str, runs: &[Vec<(f64, f64)>]) -> Option<Curve> {
             }
         }
     }
-    let points = at
-        .iter()
-        .map(|(x, ys)| (*x as f64, ys.iter().sum::<f64>() / ys.len() as f64))
-        .collect();
+    let points =
+        at.iter().map(|(x, ys)| (*x as f64, ys.iter().sum::<f64>() / ys.len() as f64)).collect();
     let band = at
         .iter()
         .map(|(x, ys)| {
@@ -114,11 +102,7 @@ fn method_curve(name: &str, runs: &[Vec<(f64, f64)>]) -> Option<Curve> {
             (*x as f64, lo, hi)
         })
         .collect();
-    Some(Curve {
-        name: method_curve_name(name, runs.len()),
-        points,
-        band,
-    })
+    Some(Curve { name: method_curve_name(name, runs.len()), points, band })
 }
 
 /// A method's legend name: its name and how many seeds its curve holds.
@@ -154,10 +138,8 @@ pub fn write_seed_curves(
         let mut curves = Vec::new();
         let mut all = Vec::new();
         for (method, method_columns) in methods.iter().zip(&columns) {
-            let runs: Vec<Vec<(f64, f64)>> = method_columns
-                .iter()
-                .map(|run| run[panel].clone())
-                .collect();
+            let runs: Vec<Vec<(f64, f64)>> =
+                method_columns.iter().map(|run| run[panel].clone()).collect();
             all.extend(runs.iter().flatten().map(|p| p.1));
             // An empty curve keeps the method's place, so its colour is the same in every panel.
             curves.push(method_curve(&method.name, &runs).unwrap_or_else(|| Curve {
@@ -193,10 +175,8 @@ mod tests {
     use super::*;
 
     fn run_dir(tag: &str, rows: &[(u64, f64, f64)]) -> PathBuf {
-        let dir = std::env::temp_dir().join(format!(
-            "activepose-seed-curves-{}-{tag}",
-            std::process::id()
-        ));
+        let dir = std::env::temp_dir()
+            .join(format!("activepose-seed-curves-{}-{tag}", std::process::id()));
         std::fs::create_dir_all(&dir).unwrap();
         let mut text = String::from(
             "iteration,global_step,charts/episodic_return,pose/mpjpe_mm,pose/success_rate,losses/value_loss,losses/approx_kl,losses/wdl_target,losses/wdl_own,losses/wdl_peers\n",
@@ -231,14 +211,8 @@ mod tests {
         ];
         let mappo = run_dir("m0", &[(700, 120.0, 0.0), (1400, 110.0, 0.0)]);
         let methods = [
-            MethodRuns {
-                name: "Ours".into(),
-                runs: ours.to_vec(),
-            },
-            MethodRuns {
-                name: "MAPPO".into(),
-                runs: vec![mappo.clone()],
-            },
+            MethodRuns { name: "Ours".into(), runs: ours.to_vec() },
+            MethodRuns { name: "MAPPO".into(), runs: vec![mappo.clone()] },
         ];
         let out = ours[0].join("figure");
         let files = write_seed_curves(&out, "learning_curves", &methods).unwrap();
@@ -247,17 +221,9 @@ mod tests {
         assert!(svg.contains("Ours (2 seeds)") && svg.contains("MAPPO (1 seed)"));
         assert!(svg.contains("WDL: target-head NLL"));
 
-        let missing = MethodRuns {
-            name: "gone".into(),
-            runs: vec![mappo.join("nowhere")],
-        };
-        let error = write_seed_curves(&out, "x", &[missing])
-            .unwrap_err()
-            .to_string();
-        assert!(
-            error.contains("nowhere") && error.contains("metrics.csv"),
-            "{error}"
-        );
+        let missing = MethodRuns { name: "gone".into(), runs: vec![mappo.join("nowhere")] };
+        let error = write_seed_curves(&out, "x", &[missing]).unwrap_err().to_string();
+        assert!(error.contains("nowhere") && error.contains("metrics.csv"), "{error}");
         for dir in ours.iter().chain([&mappo]) {
             std::fs::remove_dir_all(dir).unwrap();
         }

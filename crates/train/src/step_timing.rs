@@ -74,16 +74,8 @@ impl StepTiming {
                 "3.97",
             ),
             ("policy inference, every agent", self.policy_ms, "40.76"),
-            (
-                "camera moves and the crowd's walk (simulator only)",
-                self.motion_ms,
-                "-",
-            ),
-            (
-                "reward: every coalition and CTCR (training only)",
-                self.reward_ms,
-                "-",
-            ),
+            ("camera moves and the crowd's walk (simulator only)", self.motion_ms, "-"),
+            ("reward: every coalition and CTCR (training only)", self.reward_ms, "-"),
         ]
     }
 }
@@ -106,9 +98,7 @@ pub fn time_steps(
     config.world.cameras = cameras;
     config.world.humans = humans;
     let mut env = CrowdPoseEnv::new(scene, config, seed)?;
-    policy
-        .check_fits(&env)
-        .map_err(TrainError::PolicyMismatch)?;
+    policy.check_fits(&env).map_err(TrainError::PolicyMismatch)?;
     env.time_stages(true);
     let (mut env_s, mut policy_s) = (0.0, 0.0);
     let mut episodes = 0;
@@ -129,10 +119,7 @@ pub fn time_steps(
         running = !(step.terminations[0] || step.truncations[0]);
         observations = step.observations;
     }
-    let stages = *env
-        .world()
-        .stage_times()
-        .expect("timing was switched on above");
+    let stages = *env.world().stage_times().expect("timing was switched on above");
     let per_step_ms = |seconds: f64| 1000.0 * seconds / steps.max(1) as f64;
     Ok(StepTiming {
         cameras,

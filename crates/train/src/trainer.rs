@@ -138,10 +138,7 @@ impl IterationMetrics {
             ("losses/entropy", l.entropy.to_string()),
             ("losses/approx_kl", l.kl.to_string()),
             ("losses/clipfrac", l.clip_fraction.to_string()),
-            (
-                "losses/explained_variance",
-                self.explained_variance.to_string(),
-            ),
+            ("losses/explained_variance", self.explained_variance.to_string()),
             ("losses/kl_coeff", self.kl_coeff.to_string()),
             ("losses/grad_norm", self.grad_norm.to_string()),
         ]
@@ -149,9 +146,7 @@ impl IterationMetrics {
         .map(|(name, value)| (name.to_string(), value))
         .collect();
         columns.extend(
-            l.wdl
-                .iter()
-                .map(|(head, w)| (format!("losses/wdl_{}", head.name()), w.to_string())),
+            l.wdl.iter().map(|(head, w)| (format!("losses/wdl_{}", head.name()), w.to_string())),
         );
         columns.push(("time/rollout_s".into(), format!("{:.3}", self.rollout_s)));
         columns.push(("time/update_s".into(), format!("{:.3}", self.update_s)));
@@ -160,11 +155,8 @@ impl IterationMetrics {
 
     /// The CSV header: the names of [`IterationMetrics::columns`].
     pub fn csv_header() -> String {
-        let names: Vec<String> = IterationMetrics::default()
-            .columns()
-            .into_iter()
-            .map(|(name, _)| name)
-            .collect();
+        let names: Vec<String> =
+            IterationMetrics::default().columns().into_iter().map(|(name, _)| name).collect();
         names.join(",")
     }
 
@@ -189,19 +181,9 @@ struct RolloutSummary {
 
 impl RolloutSummary {
     fn of(rollout: &Rollout) -> Self {
-        let finite: Vec<f32> = rollout
-            .step_mpjpe_mm
-            .iter()
-            .copied()
-            .filter(|m| m.is_finite())
-            .collect();
-        let counted = rollout
-            .valid
-            .iter()
-            .step_by(rollout.agents)
-            .filter(|&&v| v)
-            .count()
-            .max(1);
+        let finite: Vec<f32> =
+            rollout.step_mpjpe_mm.iter().copied().filter(|m| m.is_finite()).collect();
+        let counted = rollout.valid.iter().step_by(rollout.agents).filter(|&&v| v).count().max(1);
         let success = finite.iter().filter(|&&m| m <= 200.0).count();
         let valid_rewards: Vec<(f32, f32)> = rollout
             .valid
@@ -211,11 +193,7 @@ impl RolloutSummary {
             .map(|(_, (r, t))| (*r, *t))
             .collect();
         let mean = |v: &[f32]| {
-            if v.is_empty() {
-                f32::NAN
-            } else {
-                v.iter().sum::<f32>() / v.len() as f32
-            }
+            if v.is_empty() { f32::NAN } else { v.iter().sum::<f32>() / v.len() as f32 }
         };
         let episodes = &rollout.episodes;
         Self {
@@ -299,10 +277,7 @@ pub fn training_envs(config: &TrainConfig, scene: Arc<Scene>) -> Result<VecEnv, 
 
 /// Adam's settings of a config.
 pub fn adam_settings(config: &TrainConfig) -> AdamSettings {
-    AdamSettings {
-        epsilon: config.ppo.adam_epsilon,
-        ..AdamSettings::default()
-    }
+    AdamSettings { epsilon: config.ppo.adam_epsilon, ..AdamSettings::default() }
 }
 
 impl Trainer {
@@ -411,9 +386,7 @@ impl Trainer {
     pub fn iterate(&mut self) -> Result<IterationMetrics, TrainError> {
         let start = Instant::now();
         // Collect: every instance steps `fragment_steps` with the acting network.
-        let rollout = self
-            .collector
-            .collect(&self.learner, self.config.ppo.fragment_steps)?;
+        let rollout = self.collector.collect(&self.learner, self.config.ppo.fragment_steps)?;
         let rollout_s = start.elapsed().as_secs_f32();
         // Advantages (GAE) and value targets.
         let learning_rate = self.config.learning_rate(self.env_steps);
@@ -504,11 +477,7 @@ impl Trainer {
     /// explained variance of the targets by the critic.
     fn advantages(&mut self, r: &Rollout) -> (Vec<f32>, Vec<f32>, f32) {
         let (gamma, lambda) = (self.config.ppo.gamma, self.config.ppo.gae_lambda);
-        let norm = self
-            .config
-            .ppo
-            .value_normalization
-            .then_some(self.value_norm);
+        let norm = self.config.ppo.value_normalization.then_some(self.value_norm);
         let denorm = |v: f32| norm.map_or(v, |n| n.denormalise(v));
         let n = r.sequences * r.steps;
         let mut adv = vec![0.0; n];
@@ -530,14 +499,11 @@ impl Trainer {
             ret[range].copy_from_slice(&t);
         }
         // Explained variance in return units, over valid samples.
-        let pairs: Vec<(f32, f32)> = (0..n)
-            .filter(|&k| r.valid[k])
-            .map(|k| (ret[k], denorm(r.values[k])))
-            .collect();
+        let pairs: Vec<(f32, f32)> =
+            (0..n).filter(|&k| r.valid[k]).map(|k| (ret[k], denorm(r.values[k]))).collect();
         let explained = explained_variance(&pairs);
         if self.config.ppo.value_normalization {
-            self.value_norm
-                .update((0..n).filter(|&k| r.valid[k]).map(|k| ret[k]));
+            self.value_norm.update((0..n).filter(|&k| r.valid[k]).map(|k| ret[k]));
             let updated = self.value_norm;
             for (k, v) in ret.iter_mut().enumerate() {
                 if r.valid[k] {
@@ -556,19 +522,11 @@ pub fn explained_variance(pairs: &[(f32, f32)]) -> f32 {
     }
     let n = pairs.len() as f64;
     let mean_t = pairs.iter().map(|p| p.0 as f64).sum::<f64>() / n;
-    let var_t = pairs
-        .iter()
-        .map(|p| (p.0 as f64 - mean_t).powi(2))
-        .sum::<f64>()
-        / n;
+    let var_t = pairs.iter().map(|p| (p.0 as f64 - mean_t).powi(2)).sum::<f64>() / n;
     let diffs: Vec<f64> = pairs.iter().map(|p| (p.0 - p.1) as f64).collect();
     let mean_d = diffs.iter().sum::<f64>() / n;
     let var_d = diffs.iter().map(|d| (d - mean_d).powi(2)).sum::<f64>() / n;
-    if var_t == 0.0 {
-        f32::NAN
-    } else {
-        (1.0 - var_d / var_t) as f32
-    }
+    if var_t == 0.0 { f32::NAN } else { (1.0 - var_d / var_t) as f32 }
 }
 
 /// The minibatch of sequences `chunk` of a rollout, with its sample weights and WDL targets.
@@ -601,27 +559,16 @@ pub fn assemble(
     let valid: Vec<bool> = samples.iter().map(|&k| r.valid[k]).collect();
     let count = valid.iter().filter(|&&v| v).count();
     let per_valid = if count > 0 { 1.0 / count as f32 } else { 0.0 };
-    let weights: Vec<f32> = valid
-        .iter()
-        .map(|&v| if v { per_valid } else { 0.0 })
-        .collect();
+    let weights: Vec<f32> = valid.iter().map(|&v| if v { per_valid } else { 0.0 }).collect();
     let old_log_prob = gather(&r.log_prob, 1);
     let raw_logits = gather(&r.logits, logits);
     let mask = gather(&r.logit_mask, logits);
     let old_logits: Vec<f32> = raw_logits.iter().zip(&mask).map(|(l, m)| l + m).collect();
 
-    let one_slot = |values: Vec<f32>| WdlTargets {
-        slots: 1,
-        values,
-        weights: weights.clone(),
-    };
+    let one_slot = |values: Vec<f32>| WdlTargets { slots: 1, values, weights: weights.clone() };
     let peers_slots = r.agents.saturating_sub(1);
     let peers = if peers_slots == 0 {
-        WdlTargets {
-            slots: 1,
-            values: vec![0.0; n * 2],
-            weights: vec![0.0; n],
-        }
+        WdlTargets { slots: 1, values: vec![0.0; n * 2], weights: vec![0.0; n] }
     } else {
         WdlTargets {
             slots: peers_slots,
@@ -632,25 +579,16 @@ pub fn assemble(
                 .collect(),
         }
     };
-    let reward_values: Vec<f32> = samples
-        .iter()
-        .flat_map(|&k| [r.team_rewards[k], 0.0])
-        .collect();
+    let reward_values: Vec<f32> = samples.iter().flat_map(|&k| [r.team_rewards[k], 0.0]).collect();
     let slots_ped = MAX_HUMANS - 1;
     let present: Vec<usize> = samples
         .iter()
         .map(|&k| {
-            r.pedestrians_present[k * slots_ped..(k + 1) * slots_ped]
-                .iter()
-                .filter(|&&p| p)
-                .count()
+            r.pedestrians_present[k * slots_ped..(k + 1) * slots_ped].iter().filter(|&&p| p).count()
         })
         .collect();
-    let with_pedestrians = samples
-        .iter()
-        .zip(&present)
-        .filter(|(k, p)| r.valid[**k] && **p > 0)
-        .count();
+    let with_pedestrians =
+        samples.iter().zip(&present).filter(|(k, p)| r.valid[**k] && **p > 0).count();
     let mut ped_weights = vec![0.0; n * slots_ped];
     for (row, &k) in samples.iter().enumerate() {
         if r.valid[k] && present[row] > 0 {

@@ -29,21 +29,12 @@ pub enum WdlHead {
 
 impl WdlHead {
     /// Every head, in the order of [`PerHead`] and of the metrics' columns.
-    pub const ALL: [WdlHead; 5] = [
-        WdlHead::Own,
-        WdlHead::Peers,
-        WdlHead::Reward,
-        WdlHead::Target,
-        WdlHead::Pedestrians,
-    ];
+    pub const ALL: [WdlHead; 5] =
+        [WdlHead::Own, WdlHead::Peers, WdlHead::Reward, WdlHead::Target, WdlHead::Pedestrians];
 
     /// The heads of the fused MLP, in their order inside it (the target's is not one).
-    pub const FUSED: [WdlHead; WDL_HEADS] = [
-        WdlHead::Own,
-        WdlHead::Peers,
-        WdlHead::Reward,
-        WdlHead::Pedestrians,
-    ];
+    pub const FUSED: [WdlHead; WDL_HEADS] =
+        [WdlHead::Own, WdlHead::Peers, WdlHead::Reward, WdlHead::Pedestrians];
 
     /// Its name in configs and metrics (`losses/wdl_<name>`).
     pub const fn name(self) -> &'static str {
@@ -116,10 +107,7 @@ mod tests {
         assert_eq!(names.0, ["own", "peers", "reward", "target", "pedestrians"]);
         assert!(!WdlHead::FUSED.contains(&WdlHead::Target));
         assert_eq!(
-            WdlHead::ALL
-                .iter()
-                .filter(|h| !h.predicts_position())
-                .collect::<Vec<_>>(),
+            WdlHead::ALL.iter().filter(|h| !h.predicts_position()).collect::<Vec<_>>(),
             [&WdlHead::Reward]
         );
     }

@@ -27,12 +27,7 @@ static ALLOCATOR: Cap<System> = Cap::new(System, usize::MAX);
 /// Bytes still allocated after the 5th and after the 50th minibatch step of a tiny network with
 /// the WDL coefficients `wdl` (two threads, as training runs).
 fn live_bytes_after_steps(wdl: [f32; 5]) -> (isize, isize) {
-    let shape = NetShape {
-        observation: 11,
-        state: 7,
-        components: 3,
-        hidden: 8,
-    };
+    let shape = NetShape { observation: 11, state: 7, components: 3, hidden: 8 };
     let batch = synthetic_minibatch(&shape, 4, 5, 3);
     let coefficients = activepose_train::loss::LossCoefficients {
         wdl: activepose_train::wdl_head::PerHead(wdl),
@@ -41,9 +36,7 @@ fn live_bytes_after_steps(wdl: [f32; 5]) -> (isize, isize) {
     let mut learner = Learner::new(shape, 0, AdamSettings::default());
     let mut after = Vec::new();
     for step in 1..=50 {
-        learner
-            .step(&batch, &coefficients, 1e-3, 0.5, 2)
-            .expect("finite losses");
+        learner.step(&batch, &coefficients, 1e-3, 0.5, 2).expect("finite losses");
         if step == 5 || step == 50 {
             after.push(ALLOCATOR.allocated() as isize);
         }

@@ -42,12 +42,7 @@ fn fresh_dir(name: &str) -> PathBuf {
 }
 
 fn options(out: &Path, resume: bool, max_iterations: Option<u64>) -> RunOptions {
-    RunOptions {
-        out: out.to_owned(),
-        resume,
-        command: "test".into(),
-        max_iterations,
-    }
+    RunOptions { out: out.to_owned(), resume, command: "test".into(), max_iterations }
 }
 
 /// metrics.csv without its wall-time columns (SPS and the timings).
@@ -74,22 +69,15 @@ fn metrics_without_times(dir: &Path) -> Vec<String> {
 
 fn final_model(dir: &Path) -> Vec<u8> {
     let latest = std::fs::read_to_string(dir.join("checkpoints/latest")).unwrap();
-    std::fs::read(
-        dir.join("checkpoints")
-            .join(latest.trim())
-            .join("model.bpk"),
-    )
-    .unwrap()
+    std::fs::read(dir.join("checkpoints").join(latest.trim()).join("model.bpk")).unwrap()
 }
 
 #[test]
 fn a_smoke_run_writes_its_files_with_finite_losses() {
     let dir = fresh_dir("smoke");
     let mut seen = Vec::new();
-    let summary = train(tiny(1), scene(), &options(&dir, false, None), |m| {
-        seen.push(m.clone())
-    })
-    .unwrap();
+    let summary =
+        train(tiny(1), scene(), &options(&dir, false, None), |m| seen.push(m.clone())).unwrap();
     assert_eq!(summary.iterations, 3);
     assert_eq!(summary.env_steps, 30);
     assert!(summary.finished);
@@ -105,18 +93,10 @@ fn a_smoke_run_writes_its_files_with_finite_losses() {
         );
         assert!(m.grad_norm.is_finite() && m.grad_norm > 0.0);
     }
-    assert!(
-        seen.iter().any(|m| m.episodes > 0),
-        "episodes of 7 steps end within 15"
-    );
-    for file in [
-        "config.toml",
-        "command.txt",
-        "metrics.csv",
-        "curves.png",
-        "curves.svg",
-        "summary.json",
-    ] {
+    assert!(seen.iter().any(|m| m.episodes > 0), "episodes of 7 steps end within 15");
+    for file in
+        ["config.toml", "command.txt", "metrics.csv", "curves.png", "curves.svg", "summary.json"]
+    {
         assert!(dir.join(file).is_file(), "{file}");
     }
     let header = std::fs::read_to_string(dir.join("metrics.csv")).unwrap();
@@ -136,10 +116,7 @@ fn a_smoke_run_writes_its_files_with_finite_losses() {
         "losses/wdl_own",
         "losses/wdl_pedestrians",
     ] {
-        assert!(
-            header.lines().next().unwrap().split(',').any(|h| h == key),
-            "{key}"
-        );
+        assert!(header.lines().next().unwrap().split(',').any(|h| h == key), "{key}");
     }
     assert_eq!(header.lines().count(), 4, "a header and 3 rows");
     let checkpoints: Vec<_> = std::fs::read_dir(dir.join("checkpoints"))
@@ -171,33 +148,25 @@ fn a_smoke_run_writes_its_files_with_finite_losses() {
     // The same predictions in metres, for the viewer: one per camera, finite, the inverse of
     // the state's normalisation over the walking area.
     let area = &env.world().scene().config.area;
-    let metres = policy
-        .predicted_target()
-        .expect("a learned policy predicts");
+    let metres = policy.predicted_target().expect("a learned policy predicts");
     assert_eq!(metres.len(), 2);
     for (m, p) in metres.iter().zip(policy.target_predictions()) {
         for axis in 0..2 {
             let (lo, hi) = (area.min[axis], area.max[axis]);
             let back = (m[axis] - lo) / ((hi - lo) / 2.0) - 1.0;
-            assert!(
-                m[axis].is_finite() && (back - p[axis]).abs() < 1e-4,
-                "{m:?} vs {p:?}"
-            );
+            assert!(m[axis].is_finite() && (back - p[axis]).abs() < 1e-4, "{m:?} vs {p:?}");
         }
     }
     policy.reset(5);
-    assert!(
-        policy.predicted_target().is_none(),
-        "a reset forgets the last prediction"
-    );
+    assert!(policy.predicted_target().is_none(), "a reset forgets the last prediction");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
 /// FNV-1a over bytes.
 fn fnv(bytes: impl IntoIterator<Item = u8>) -> u64 {
-    bytes.into_iter().fold(0xcbf2_9ce4_8422_2325, |h, b| {
-        (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3)
-    })
+    bytes
+        .into_iter()
+        .fold(0xcbf2_9ce4_8422_2325, |h, b| (h ^ u64::from(b)).wrapping_mul(0x0100_0000_01b3))
 }
 
 /// The digest of a tiny run (`tiny(2)`: 2 cameras, CTCR, WDL, 3 iterations): its final model's
@@ -234,10 +203,7 @@ fn one_seed_gives_identical_runs_and_resume_equals_uninterrupted() {
     train(tiny(2), scene(), &options(&whole, false, None), |_| {}).unwrap();
     train(tiny(2), scene(), &options(&again, false, None), |_| {}).unwrap();
     assert_eq!(metrics_without_times(&whole), metrics_without_times(&again));
-    assert!(
-        final_model(&whole) == final_model(&again),
-        "same seed, same network"
-    );
+    assert!(final_model(&whole) == final_model(&again), "same seed, same network");
 
     // Stop after 1 iteration, then after one more; rows written after the last checkpoint
     // (none here) would be dropped; resume runs to the end.
@@ -245,14 +211,8 @@ fn one_seed_gives_identical_runs_and_resume_equals_uninterrupted() {
     train(tiny(2), scene(), &options(&pieces, true, Some(1)), |_| {}).unwrap();
     let summary = train(tiny(2), scene(), &options(&pieces, true, None), |_| {}).unwrap();
     assert_eq!(summary.iterations, 3);
-    assert_eq!(
-        metrics_without_times(&pieces),
-        metrics_without_times(&whole)
-    );
-    assert!(
-        final_model(&pieces) == final_model(&whole),
-        "resumed = uninterrupted, bit for bit"
-    );
+    assert_eq!(metrics_without_times(&pieces), metrics_without_times(&whole));
+    assert!(final_model(&pieces) == final_model(&whole), "resumed = uninterrupted, bit for bit");
 
     // Another seed differs.
     let other = fresh_dir("other");
@@ -304,18 +264,11 @@ fn the_full_action_space_value_normalisation_and_switched_off_heads_train() {
     c.wdl.pedestrians = 0.0;
     c.env.action_masking = true;
     let mut seen = Vec::new();
-    train(c, scene(), &options(&dir, false, None), |m| {
-        seen.push(m.clone())
-    })
-    .unwrap();
+    train(c, scene(), &options(&dir, false, None), |m| seen.push(m.clone())).unwrap();
     for m in &seen {
         assert!(m.losses.total.is_finite() && m.losses.value.is_finite());
         assert_eq!(m.losses.wdl[WdlHead::Own], 0.0, "the own head is off");
-        assert_eq!(
-            m.losses.wdl[WdlHead::Pedestrians],
-            0.0,
-            "the pedestrians head is off"
-        );
+        assert_eq!(m.losses.wdl[WdlHead::Pedestrians], 0.0, "the pedestrians head is off");
         assert!(
             m.losses.wdl[WdlHead::Peers] != 0.0 && m.losses.wdl[WdlHead::Target] != 0.0,
             "the others train"
@@ -342,18 +295,12 @@ fn a_sixteen_camera_team_trains_with_its_padding_and_sampled_ctcr() {
     // CTCR by the stratified estimator, as a config file would ask for it.
     c.env.world.shapley = toml::from_str("[stratified]\norders = 1").unwrap();
     let mut seen = Vec::new();
-    train(c, scene(), &options(&dir, false, None), |m| {
-        seen.push(m.clone())
-    })
-    .unwrap();
+    train(c, scene(), &options(&dir, false, None), |m| seen.push(m.clone())).unwrap();
     assert_eq!(seen.len(), 3);
     assert!(seen.iter().all(|m| m.losses.total.is_finite()));
     // The policy's network is sized for 16 padded cameras and flies the team.
     let mut policy = LearnedPolicy::load(&dir, "sixteen", ActionChoice::Greedy).unwrap();
-    assert_eq!(
-        policy.info().shape.observation,
-        activepose_env::observation::observation_len(16)
-    );
+    assert_eq!(policy.info().shape.observation, activepose_env::observation::observation_len(16));
     let mut env = CrowdPoseEnv::new(scene(), policy.info().env.clone(), 1).unwrap();
     let (obs, _) = env.reset(Some(2), None).unwrap();
     policy.reset(2);
@@ -383,10 +330,7 @@ fn file_errors_keep_the_systems_error_as_their_source() {
     // A metrics.csv that is a folder: it exists but cannot be read.
     std::fs::create_dir_all(dir.join("metrics.csv")).unwrap();
     let error = activepose_train::run::redraw_training_curves(&dir).unwrap_err();
-    assert!(
-        matches!(error, activepose_train::TrainError::Io { .. }),
-        "{error:?}"
-    );
+    assert!(matches!(error, activepose_train::TrainError::Io { .. }), "{error:?}");
     assert!(error.to_string().contains("metrics.csv"), "{error}");
     let source = error.source().expect("the system's error is the source");
     assert!(source.downcast_ref::<std::io::Error>().is_some());
@@ -394,12 +338,7 @@ fn file_errors_keep_the_systems_error_as_their_source() {
     let empty = fresh_dir("io-missing");
     std::fs::create_dir_all(&empty).unwrap();
     let error = activepose_train::run::redraw_training_curves(&empty).unwrap_err();
-    assert!(
-        error
-            .to_string()
-            .contains("a run folder holds its metrics.csv"),
-        "{error}"
-    );
+    assert!(error.to_string().contains("a run folder holds its metrics.csv"), "{error}");
     for d in [dir, empty] {
         std::fs::remove_dir_all(d).unwrap();
     }

@@ -10,10 +10,7 @@ use glam::{Vec2, Vec3};
 /// the world frame).
 pub fn world_from_camera(camera: &Camera) -> ([f32; 3], [[f32; 3]; 3]) {
     let world = camera.camera_from_world.inverse();
-    (
-        world.translation.to_array(),
-        world.rotation.to_cols_array_2d(),
-    )
+    (world.translation.to_array(), world.rotation.to_cols_array_2d())
 }
 
 /// The four corners of the image, seen `depth_m` in front of the camera, in the world frame
@@ -32,12 +29,7 @@ pub fn frustum_corners(camera: &Camera, depth_m: f32) -> [Vec3; 4] {
 pub fn clip_to_image(a: Vec2, b: Vec2, width: f32, height: f32) -> Option<[Vec2; 2]> {
     let d = b - a;
     let (mut t0, mut t1) = (0.0f32, 1.0f32);
-    for (p, q) in [
-        (-d.x, a.x),
-        (d.x, width - a.x),
-        (-d.y, a.y),
-        (d.y, height - a.y),
-    ] {
+    for (p, q) in [(-d.x, a.x), (d.x, width - a.x), (-d.y, a.y), (d.y, height - a.y)] {
         if p == 0.0 {
             if q < 0.0 {
                 return None;
@@ -78,10 +70,7 @@ pub fn known_bones(joints: &[Option<Vec3>]) -> Vec<[Vec3; 2]> {
 
 /// The bones of a complete skeleton.
 pub fn bones(joints: &[Vec3]) -> Vec<[Vec3; 2]> {
-    BONES
-        .iter()
-        .filter_map(|&(a, b)| Some([*joints.get(a)?, *joints.get(b)?]))
-        .collect()
+    BONES.iter().filter_map(|&(a, b)| Some([*joints.get(a)?, *joints.get(b)?])).collect()
 }
 
 /// Smallest distance from a camera centre to a person, metres, estimated from joints alone
@@ -94,11 +83,9 @@ pub fn min_camera_person_distance(centres: &[Vec3], people: &[Vec<Vec3>]) -> Opt
         .iter()
         .filter(|joints| !joints.is_empty())
         .flat_map(|joints| {
-            let middle = hips
-                .iter()
-                .filter_map(|&h| joints.get(h))
-                .fold(Vec3::ZERO, |sum, &j| sum + j)
-                / hips.len() as f32;
+            let middle =
+                hips.iter().filter_map(|&h| joints.get(h)).fold(Vec3::ZERO, |sum, &j| sum + j)
+                    / hips.len() as f32;
             let low = joints.iter().map(|j| j.z).fold(f32::INFINITY, f32::min);
             let high = joints.iter().map(|j| j.z).fold(f32::NEG_INFINITY, f32::max);
             centres.iter().map(move |c| {
@@ -158,14 +145,8 @@ pub(crate) mod tests {
         let inside = [Vec2::new(10.0, 10.0), Vec2::new(100.0, 50.0)];
         assert_eq!(clip_to_image(inside[0], inside[1], w, h), Some(inside));
         let across = clip_to_image(Vec2::new(-100.0, 120.0), Vec2::new(400.0, 120.0), w, h);
-        assert_eq!(
-            across,
-            Some([Vec2::new(0.0, 120.0), Vec2::new(320.0, 120.0)])
-        );
-        assert_eq!(
-            clip_to_image(Vec2::new(-10.0, -10.0), Vec2::new(-1.0, 300.0), w, h),
-            None
-        );
+        assert_eq!(across, Some([Vec2::new(0.0, 120.0), Vec2::new(320.0, 120.0)]));
+        assert_eq!(clip_to_image(Vec2::new(-10.0, -10.0), Vec2::new(-1.0, 300.0), w, h), None);
         assert_eq!(
             clip_to_image(Vec2::new(10.0, 250.0), Vec2::new(300.0, 250.0), w, h),
             None,
@@ -178,10 +159,7 @@ pub(crate) mod tests {
         let cam = camera();
         let person: Vec<Vec3> = activepose_pose::skeleton::rest_pose(1.75).to_vec();
         assert_eq!(projected_bones(&cam, &person).len(), BONES.len());
-        let behind: Vec<Vec3> = person
-            .iter()
-            .map(|j| *j - Vec3::new(10.0, 0.0, 0.0))
-            .collect();
+        let behind: Vec<Vec3> = person.iter().map(|j| *j - Vec3::new(10.0, 0.0, 0.0)).collect();
         assert!(projected_bones(&cam, &behind).is_empty());
         for [a, b] in projected_bones(&cam, &person) {
             for p in [a, b] {

@@ -37,11 +37,7 @@ pub fn find(explicit: Option<&Path>) -> anyhow::Result<PathBuf> {
         });
     }
     let on_path = std::env::var_os("PATH")
-        .map(|paths| {
-            std::env::split_paths(&paths)
-                .map(|p| p.join("rerun"))
-                .collect::<Vec<_>>()
-        })
+        .map(|paths| std::env::split_paths(&paths).map(|p| p.join("rerun")).collect::<Vec<_>>())
         .unwrap_or_default();
     let installed = std::env::var_os("HOME").map(|home| PathBuf::from(home).join(INSTALLED));
     installed
@@ -92,11 +88,7 @@ pub fn disable_analytics(rerun: &Path) -> anyhow::Result<()> {
         .stdout(std::process::Stdio::null())
         .status()
         .with_context(|| format!("running {} analytics disable", rerun.display()))?;
-    anyhow::ensure!(
-        status.success(),
-        "`{} analytics disable` failed ({status})",
-        rerun.display()
-    );
+    anyhow::ensure!(status.success(), "`{} analytics disable` failed ({status})", rerun.display());
     eprintln!("rerun's usage analytics: disabled (`rerun analytics disable`; see README.md)");
     Ok(())
 }

@@ -52,9 +52,7 @@ pub fn blueprint(cameras: usize, play: PlayState) -> Blueprint {
         .with_origin(format!("/{}", paths::WORLD))
         .with_contents(contents_3d);
     let plot = |name: &str, origin: &str| -> ContainerLike {
-        TimeSeriesView::new(name)
-            .with_origin(format!("/{origin}"))
-            .into()
+        TimeSeriesView::new(name).with_origin(format!("/{origin}")).into()
     };
     let plots = Grid::new([
         plot("target MPJPE (mm)", paths::MPJPE),

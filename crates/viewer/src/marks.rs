@@ -88,10 +88,7 @@ pub fn image_marks(
         let (label, box_colour) = if d.identity == d.true_identity {
             (format!("id {}", d.identity), colour)
         } else {
-            (
-                format!("id {} (is {})", d.identity, d.true_identity),
-                palette::DROPPED,
-            )
+            (format!("id {} (is {})", d.identity, d.true_identity), palette::DROPPED)
         };
         marks.boxes.push(([xc, yc], [w, h], label, box_colour));
     }
@@ -102,10 +99,7 @@ pub fn image_marks(
 pub fn cross(p: Vec2, half_px: f32) -> [[Vec2; 2]; 2] {
     [
         [p - Vec2::splat(half_px), p + Vec2::splat(half_px)],
-        [
-            p + Vec2::new(-half_px, half_px),
-            p + Vec2::new(half_px, -half_px),
-        ],
+        [p + Vec2::new(-half_px, half_px), p + Vec2::new(half_px, -half_px)],
     ]
 }
 
@@ -147,37 +141,23 @@ mod tests {
             visible,
             bbox: [160.0, 120.0, 40.0, 100.0],
         };
-        let marks = image_marks(
-            &cam,
-            std::slice::from_ref(&detection),
-            std::slice::from_ref(&person),
-            0.3,
-        );
+        let marks =
+            image_marks(&cam, std::slice::from_ref(&detection), std::slice::from_ref(&person), 0.3);
         assert_eq!(marks.seen.len(), 11);
         assert!(marks.seen.iter().all(|(_, c)| *c == palette::TARGET));
-        assert_eq!(
-            marks.occluded,
-            vec![Vec2::new(keypoints[3][0], keypoints[3][1])]
-        );
+        assert_eq!(marks.occluded, vec![Vec2::new(keypoints[3][0], keypoints[3][1])]);
         // The unreported wrist is drawn where it really was, the hip's weak guess where the
         // detector put it.
         let truth = cam.project(person[4]).unwrap();
         assert_eq!(marks.dropped.len(), 2);
         assert!(marks.dropped[0].distance(truth) < 1e-3);
-        assert_eq!(
-            marks.dropped[1],
-            Vec2::new(keypoints[6][0], keypoints[6][1])
-        );
+        assert_eq!(marks.dropped[1], Vec2::new(keypoints[6][0], keypoints[6][1]));
         // The bones of unused joints go: left elbow-wrist, and the left hip's three
         // (shoulder, other hip, knee); the other 11 stay.
         assert_eq!(marks.bones.len(), BONES.len() - 4);
         assert_eq!(marks.boxes[0].2, "id 0");
 
-        let wrong = DetectionRecord {
-            identity: 0,
-            true_identity: 1,
-            ..detection
-        };
+        let wrong = DetectionRecord { identity: 0, true_identity: 1, ..detection };
         let marks = image_marks(&cam, &[wrong], &[person.clone(), person], 0.3);
         assert_eq!(marks.boxes[0].2, "id 0 (is 1)");
         assert_eq!(marks.boxes[0].3, palette::DROPPED);
@@ -192,22 +172,15 @@ mod tests {
         use activepose_sim::scene::Scene;
         use activepose_sim::world::{World, WorldConfig};
         let scene = std::sync::Arc::new(Scene::builtin("blank").unwrap());
-        let config = WorldConfig {
-            cameras: 3,
-            humans: 7,
-            ..WorldConfig::default()
-        };
+        let config = WorldConfig { cameras: 3, humans: 7, ..WorldConfig::default() };
         let mut world = World::new(scene, config, 2).unwrap();
         let (mut seen, mut occluded, mut dropped) = (0, 0, 0);
         for _ in 0..40 {
             let actions = vec![vec![1; 3]; 3];
             let report = world.step(&actions).unwrap();
             let record = StepRecord::new(&world, &report, &actions, vec![], &[], None);
-            let people: Vec<Vec<Vec3>> = record
-                .people
-                .iter()
-                .map(|p| p.iter().map(|&j| Vec3::from(j)).collect())
-                .collect();
+            let people: Vec<Vec<Vec3>> =
+                record.people.iter().map(|p| p.iter().map(|&j| Vec3::from(j)).collect()).collect();
             for (raw, detections) in record.cameras.iter().zip(&record.detections) {
                 let camera = camera_of(raw, centred_image_size(raw)).unwrap();
                 let marks = image_marks(&camera, detections, &people, 0.3);
@@ -216,10 +189,7 @@ mod tests {
                 dropped += marks.dropped.len();
             }
         }
-        assert!(
-            seen > 0 && occluded > 0 && dropped > 0,
-            "{seen} {occluded} {dropped}"
-        );
+        assert!(seen > 0 && occluded > 0 && dropped > 0, "{seen} {occluded} {dropped}");
     }
 
     #[test]

@@ -50,11 +50,7 @@ const CAMERAS: [Rgb; 7] = [
 
 /// The colour of person or detected identity `id` (0: the target).
 pub fn person(id: usize) -> Rgb {
-    if id == 0 {
-        TARGET
-    } else {
-        PEOPLE[(id - 1) % PEOPLE.len()]
-    }
+    if id == 0 { TARGET } else { PEOPLE[(id - 1) % PEOPLE.len()] }
 }
 
 /// The colour of camera `i`.
@@ -76,15 +72,7 @@ mod tests {
         let others: Vec<Rgb> = (1..=PEOPLE.len())
             .map(person)
             .chain((0..CAMERAS.len()).map(camera))
-            .chain([
-                GRID,
-                AREA,
-                OBSTACLE,
-                OCCLUDED,
-                DROPPED,
-                TEAM_REWARD,
-                MIN_DISTANCE,
-            ])
+            .chain([GRID, AREA, OBSTACLE, OCCLUDED, DROPPED, TEAM_REWARD, MIN_DISTANCE])
             .collect();
         for key in [TARGET, ESTIMATE, PREDICTED] {
             for other in &others {

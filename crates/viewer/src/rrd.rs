@@ -49,10 +49,7 @@ pub fn write(
         )
     })?;
     let cameras = record.steps.first().map_or(0, |s| s.cameras.len());
-    let name = out
-        .file_name()
-        .map(|n| n.to_string_lossy().into_owned())
-        .unwrap_or_default();
+    let name = out.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
     let partial = out.with_file_name(format!(".{name}.partial"));
     let stream = rerun::RecordingStreamBuilder::new("activepose")
         .recording_name(format!(
@@ -69,9 +66,7 @@ pub fn write(
     stream.set_log_time_enabled(false);
     log_episode(&stream, recording, record)
         .with_context(|| format!("writing {}", partial.display()))?;
-    stream
-        .flush_blocking()
-        .with_context(|| format!("writing {}", partial.display()))?;
+    stream.flush_blocking().with_context(|| format!("writing {}", partial.display()))?;
     // The file sink writes the footer when the stream is dropped.
     drop(stream);
     std::fs::rename(&partial, out)
@@ -103,10 +98,7 @@ fn log_episode(
         stream.set_time_sequence("step", step.step as i64);
         // The prediction made when the next step's actions were chosen, from what the cameras
         // saw at this step: where the target will be next.
-        let next = record
-            .steps
-            .get(k + 1)
-            .and_then(|s| s.predicted_target.as_deref());
+        let next = record.steps.get(k + 1).and_then(|s| s.predicted_target.as_deref());
         let cameras = cameras_of(recording, step)?;
         log_step(stream, step, &cameras, next, threshold)?;
     }
@@ -146,10 +138,7 @@ fn log_static(
     if let Some(scene) = scene_of(recording) {
         let shapes = super::scene::scene_shapes(&scene);
         let strips = |lines: &[Vec<Vec3>]| -> Vec<Vec<[f32; 3]>> {
-            lines
-                .iter()
-                .map(|l| l.iter().map(|p| p.to_array()).collect())
-                .collect()
+            lines.iter().map(|l| l.iter().map(|p| p.to_array()).collect()).collect()
         };
         stream.log_static(
             "world/ground/grid",
@@ -212,18 +201,11 @@ fn log_static(
     for (path, name, rgb) in [
         (paths::MPJPE, "target MPJPE (mm)", palette::ESTIMATE),
         (paths::TEAM_REWARD, "team reward", palette::TEAM_REWARD),
-        (
-            paths::MIN_DISTANCE,
-            "closest camera (m)",
-            palette::MIN_DISTANCE,
-        ),
+        (paths::MIN_DISTANCE, "closest camera (m)", palette::MIN_DISTANCE),
     ] {
         stream.log_static(
             path,
-            &SeriesLines::new()
-                .with_colors([colour(rgb)])
-                .with_names([name])
-                .with_widths([2.0]),
+            &SeriesLines::new().with_colors([colour(rgb)]).with_names([name]).with_widths([2.0]),
         )?;
     }
     Ok(())
@@ -234,17 +216,11 @@ fn points(p: &[Vec3]) -> Vec<[f32; 3]> {
 }
 
 fn segments_3d(bones: &[[Vec3; 2]]) -> Vec<Vec<[f32; 3]>> {
-    bones
-        .iter()
-        .map(|[a, b]| vec![a.to_array(), b.to_array()])
-        .collect()
+    bones.iter().map(|[a, b]| vec![a.to_array(), b.to_array()]).collect()
 }
 
 fn segments_2d(segments: &[[Vec2; 2]]) -> Vec<Vec<[f32; 2]>> {
-    segments
-        .iter()
-        .map(|[a, b]| vec![a.to_array(), b.to_array()])
-        .collect()
+    segments.iter().map(|[a, b]| vec![a.to_array(), b.to_array()]).collect()
 }
 
 fn log_step(
@@ -254,19 +230,13 @@ fn log_step(
     predicted_next: Option<&[[f32; 2]]>,
     threshold: f32,
 ) -> anyhow::Result<()> {
-    let people: Vec<Vec<Vec3>> = step
-        .people
-        .iter()
-        .map(|p| p.iter().map(|&j| Vec3::from(j)).collect())
-        .collect();
+    let people: Vec<Vec<Vec3>> =
+        step.people.iter().map(|p| p.iter().map(|&j| Vec3::from(j)).collect()).collect();
     let target = &people[0];
     let centres: Vec<Vec3> = cameras.iter().map(Camera::center).collect();
     for (i, camera) in cameras.iter().enumerate() {
         let (t, cols) = world_from_camera(camera);
-        stream.log(
-            paths::camera(i),
-            &Transform3D::from_translation_mat3x3(t, cols),
-        )?;
+        stream.log(paths::camera(i), &Transform3D::from_translation_mat3x3(t, cols))?;
     }
     // Camera ids beside the frustums, a little in front of each centre.
     let label_at: Vec<[f32; 3]> = cameras
@@ -293,9 +263,7 @@ fn log_step(
     )?;
     stream.log(
         "world/people/target/joints",
-        &Points3D::new(points(target))
-            .with_colors([colour(palette::TARGET)])
-            .with_radii([0.04]),
+        &Points3D::new(points(target)).with_colors([colour(palette::TARGET)]).with_radii([0.04]),
     )?;
     let centroid = target.iter().fold(Vec3::ZERO, |sum, &j| sum + j) / target.len() as f32;
     let top = target.iter().map(|j| j.z).fold(f32::MIN, f32::max);
@@ -322,11 +290,8 @@ fn log_step(
             .with_radii([0.018]),
     )?;
     // The team's reconstruction: only the joints it found, bones between found joints.
-    let estimate: Vec<Option<Vec3>> = step
-        .target_estimate
-        .iter()
-        .map(|p| p.map(Vec3::from))
-        .collect();
+    let estimate: Vec<Option<Vec3>> =
+        step.target_estimate.iter().map(|p| p.map(Vec3::from)).collect();
     let found: Vec<Vec3> = estimate.iter().flatten().copied().collect();
     stream.log(
         "world/team/estimate/bones",
@@ -336,38 +301,27 @@ fn log_step(
     )?;
     stream.log(
         "world/team/estimate/joints",
-        &Points3D::new(points(&found))
-            .with_colors([colour(palette::ESTIMATE)])
-            .with_radii([0.025]),
+        &Points3D::new(points(&found)).with_colors([colour(palette::ESTIMATE)]).with_radii([0.025]),
     )?;
     // Where the policy expects the target next: on the ground under it, one per camera.
     let feet = target.iter().map(|j| j.z).fold(f32::INFINITY, f32::min);
-    let predicted: Vec<[f32; 3]> = predicted_next
-        .unwrap_or_default()
-        .iter()
-        .map(|&[x, y]| [x, y, feet])
-        .collect();
+    let predicted: Vec<[f32; 3]> =
+        predicted_next.unwrap_or_default().iter().map(|&[x, y]| [x, y, feet]).collect();
     stream.log(
         "world/team/predicted_next",
-        &Points3D::new(predicted)
-            .with_colors([colour(palette::PREDICTED)])
-            .with_radii([0.08]),
+        &Points3D::new(predicted).with_colors([colour(palette::PREDICTED)]).with_radii([0.08]),
     )?;
     for (i, camera) in cameras.iter().enumerate() {
         log_image(stream, i, camera, step, &people, threshold)?;
     }
     let mpjpe = FrameMetrics::new(&estimate, target, LostJoints::Exclude)?.mpjpe_mm;
-    stream.log(
-        paths::MPJPE,
-        &Scalars::single(mpjpe.map_or(f64::NAN, f64::from)),
-    )?;
+    stream.log(paths::MPJPE, &Scalars::single(mpjpe.map_or(f64::NAN, f64::from)))?;
     stream.log(paths::TEAM_REWARD, &Scalars::single(step.team_reward))?;
     for (i, ctcr) in step.ctcr.iter().enumerate() {
         stream.log(format!("{}/cam{i}", paths::CTCR), &Scalars::single(*ctcr))?;
     }
-    let closest = step
-        .min_camera_human_distance_m
-        .or_else(|| min_camera_person_distance(&centres, &people));
+    let closest =
+        step.min_camera_human_distance_m.or_else(|| min_camera_person_distance(&centres, &people));
     if let Some(d) = closest {
         stream.log(paths::MIN_DISTANCE, &Scalars::single(f64::from(d)))?;
     }
@@ -387,11 +341,7 @@ fn log_image(
     let image = paths::image(i);
     let (mut truth, mut truth_colours) = (Vec::new(), Vec::new());
     for (h, person) in people.iter().enumerate() {
-        let (rgb, alpha) = if h == 0 {
-            (palette::TARGET, 110)
-        } else {
-            (palette::OCCLUDED, 60)
-        };
+        let (rgb, alpha) = if h == 0 { (palette::TARGET, 110) } else { (palette::OCCLUDED, 60) };
         for segment in projected_bones(camera, person) {
             truth.push(segment);
             truth_colours.push(faint(rgb, alpha));

@@ -31,9 +31,7 @@ pub fn scene_shapes(scene: &Scene) -> SceneShapes {
     let on_ground = |p: Vec2| p.extend(scene.terrain.height(p));
     let polyline = |a: Vec2, b: Vec2| {
         let samples = ((b - a).length() * SAMPLES_PER_M).ceil().max(1.0) as usize;
-        (0..=samples)
-            .map(|k| on_ground(a.lerp(b, k as f32 / samples as f32)))
-            .collect::<Vec<_>>()
+        (0..=samples).map(|k| on_ground(a.lerp(b, k as f32 / samples as f32))).collect::<Vec<_>>()
     };
     let extent = scene.config.area.scaled(GRID_MARGIN);
     let (min, max) = (Vec2::from(extent.min), Vec2::from(extent.max));
@@ -42,9 +40,8 @@ pub fn scene_shapes(scene: &Scene) -> SceneShapes {
         let last = (hi / GRID_STEP_M).floor() as i32;
         (first..=last).map(|k| k as f32 * GRID_STEP_M)
     };
-    let mut grid: Vec<Vec<Vec3>> = lines(min.x, max.x)
-        .map(|x| polyline(Vec2::new(x, min.y), Vec2::new(x, max.y)))
-        .collect();
+    let mut grid: Vec<Vec<Vec3>> =
+        lines(min.x, max.x).map(|x| polyline(Vec2::new(x, min.y), Vec2::new(x, max.y))).collect();
     grid.extend(lines(min.y, max.y).map(|y| polyline(Vec2::new(min.x, y), Vec2::new(max.x, y))));
     let area = &scene.config.area;
     let corners = [
@@ -61,16 +58,10 @@ pub fn scene_shapes(scene: &Scene) -> SceneShapes {
         }
         outline.extend(side);
     }
-    let mut shapes = SceneShapes {
-        grid,
-        area: outline,
-        ..SceneShapes::default()
-    };
+    let mut shapes = SceneShapes { grid, area: outline, ..SceneShapes::default() };
     for obstacle in scene.obstacles() {
         match obstacle {
-            Obstacle::Box(b) => shapes
-                .boxes
-                .push((b.min.to_array(), (b.max - b.min).to_array())),
+            Obstacle::Box(b) => shapes.boxes.push((b.min.to_array(), (b.max - b.min).to_array())),
             Obstacle::Cylinder(c) => shapes.cylinders.push((
                 (c.base + 0.5 * c.height * Vec3::Z).to_array(),
                 c.height,
@@ -89,10 +80,7 @@ mod tests {
     fn the_gym_has_its_obstacles_and_a_grid_over_its_area() {
         let scene = Scene::builtin("school_gym").unwrap();
         let shapes = scene_shapes(&scene);
-        assert_eq!(
-            shapes.boxes.len() + shapes.cylinders.len(),
-            scene.obstacles().len()
-        );
+        assert_eq!(shapes.boxes.len() + shapes.cylinders.len(), scene.obstacles().len());
         assert!(!shapes.grid.is_empty());
         let area = scene.config.area;
         let first = shapes.area[0];

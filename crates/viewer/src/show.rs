@@ -43,16 +43,11 @@ pub fn show(recording: &Recording, episode: usize, options: &ShowOptions) -> any
     };
     let (path, temporary) = match &options.save {
         Some(path) => (path.clone(), false),
-        None => (
-            std::env::temp_dir().join(format!("activepose-view-{}.rrd", std::process::id())),
-            true,
-        ),
+        None => {
+            (std::env::temp_dir().join(format!("activepose-view-{}.rrd", std::process::id())), true)
+        }
     };
-    let play = if options.at_end {
-        PlayState::Following
-    } else {
-        PlayState::Paused
-    };
+    let play = if options.at_end { PlayState::Following } else { PlayState::Paused };
     rrd::write(recording, episode, &path, play)?;
     if !temporary {
         println!("wrote {}", path.display());

@@ -10,20 +10,13 @@ use serde_json::Value;
 mod viewer;
 
 fn activepose(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_activepose"))
-        .args(args)
-        .output()
-        .expect("the binary runs")
+    Command::new(env!("CARGO_BIN_EXE_activepose")).args(args).output().expect("the binary runs")
 }
 
 /// [`activepose`], asserting that it succeeded (its stderr is the failure's message).
 fn activepose_ok(args: &[&str]) -> Output {
     let out = activepose(args);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     out
 }
 
@@ -45,11 +38,7 @@ fn scratch(name: &str) -> PathBuf {
 }
 
 fn json(output: &Output) -> Value {
-    assert!(
-        output.status.success(),
-        "failed: {}",
-        String::from_utf8_lossy(&output.stderr)
-    );
+    assert!(output.status.success(), "failed: {}", String::from_utf8_lossy(&output.stderr));
     serde_json::from_slice(&output.stdout).expect("JSON on standard output")
 }
 
@@ -80,10 +69,7 @@ fn synth_then_triangulate_reconstructs_every_joint() {
         "--output",
         result.to_str().unwrap(),
     ]);
-    assert!(
-        out.stdout.is_empty(),
-        "with --output nothing goes to stdout"
-    );
+    assert!(out.stdout.is_empty(), "with --output nothing goes to stdout");
     let value: Value = serde_json::from_str(&std::fs::read_to_string(&result).unwrap()).unwrap();
     let truth: Value = serde_json::from_str(&std::fs::read_to_string(&input).unwrap()).unwrap();
     let joints = value["joints"].as_array().unwrap();
@@ -103,17 +89,9 @@ fn synth_then_triangulate_reconstructs_every_joint() {
     assert!(mean < 0.15, "mean error {mean} m: {errors:?}");
     assert_eq!(value["reprojection_error_px"].as_array().unwrap().len(), 14);
     assert!(value["views_used"][0].as_array().unwrap().len() >= 2);
-    let leftovers: Vec<_> = std::fs::read_dir(&dir)
-        .unwrap()
-        .filter_map(Result::ok)
-        .map(|e| e.file_name())
-        .collect();
-    assert!(
-        leftovers
-            .iter()
-            .all(|n| !n.to_string_lossy().ends_with(".partial")),
-        "{leftovers:?}"
-    );
+    let leftovers: Vec<_> =
+        std::fs::read_dir(&dir).unwrap().filter_map(Result::ok).map(|e| e.file_name()).collect();
+    assert!(leftovers.iter().all(|n| !n.to_string_lossy().ends_with(".partial")), "{leftovers:?}");
 }
 
 #[test]
@@ -122,18 +100,10 @@ fn ctcr_scores_add_up_to_the_team_reward() {
     let input = synth(&dir, 4);
     let value = json(&activepose(&["ctcr", "--input", input.to_str().unwrap()]));
     let team = value["team_reward"].as_f64().unwrap();
-    let shapley: Vec<f64> = value["shapley"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|v| v.as_f64().unwrap())
-        .collect();
-    let ctcr: Vec<f64> = value["ctcr"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|v| v.as_f64().unwrap())
-        .collect();
+    let shapley: Vec<f64> =
+        value["shapley"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+    let ctcr: Vec<f64> =
+        value["ctcr"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
     assert_eq!(shapley.len(), 4);
     assert!((shapley.iter().sum::<f64>() - team).abs() < 1e-9);
     for (c, phi) in ctcr.iter().zip(&shapley) {
@@ -153,19 +123,11 @@ fn ctcr_scores_add_up_to_the_team_reward() {
         "2",
     ]));
     assert_eq!(sampled["method"], "sampled");
-    let errors: Vec<f64> = sampled["standard_error"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|v| v.as_f64().unwrap())
-        .collect();
+    let errors: Vec<f64> =
+        sampled["standard_error"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
     assert_eq!(errors.len(), 14);
-    let phi_sum: f64 = sampled["shapley"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|v| v.as_f64().unwrap())
-        .sum();
+    let phi_sum: f64 =
+        sampled["shapley"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).sum();
     let spread: f64 = errors.iter().map(|e| e * e).sum::<f64>().sqrt();
     let team = sampled["team_reward"].as_f64().unwrap();
     assert!(
@@ -197,10 +159,7 @@ fn bad_input_names_the_field_and_exits_2() {
     let bad = dir.join("bad_rotation.json");
     std::fs::write(&bad, value.to_string()).unwrap();
     let message = refused(&["triangulate", "--input", bad.to_str().unwrap()]);
-    assert!(
-        message.contains("bad_rotation.json: cameras[1].R"),
-        "{message}"
-    );
+    assert!(message.contains("bad_rotation.json: cameras[1].R"), "{message}");
 
     let mut no_truth: Value = serde_json::from_str(&text).unwrap();
     no_truth.as_object_mut().unwrap().remove("ground_truth");
@@ -208,19 +167,10 @@ fn bad_input_names_the_field_and_exits_2() {
     std::fs::write(&path, no_truth.to_string()).unwrap();
     assert!(refused(&["ctcr", "--input", path.to_str().unwrap()]).contains("ground_truth"));
 
-    refused(&[
-        "triangulate",
-        "--input",
-        dir.join("missing.json").to_str().unwrap(),
-    ]);
+    refused(&["triangulate", "--input", dir.join("missing.json").to_str().unwrap()]);
     assert!(
-        refused(&[
-            "ctcr",
-            "--input",
-            input.to_str().unwrap(),
-            "--gm-scale-mm=-1",
-        ])
-        .contains("gm_scale_mm")
+        refused(&["ctcr", "--input", input.to_str().unwrap(), "--gm-scale-mm=-1",])
+            .contains("gm_scale_mm")
     );
     refused(&["synth", "--cameras", "1"]);
 
@@ -228,13 +178,8 @@ fn bad_input_names_the_field_and_exits_2() {
     let config = dir.join("bad_eval.toml");
     std::fs::write(&config, "episodes = 0\n").unwrap();
     let out = dir.join("bad_eval");
-    let message = refused(&[
-        "eval",
-        "--config",
-        config.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let message =
+        refused(&["eval", "--config", config.to_str().unwrap(), "--out", out.to_str().unwrap()]);
     assert_eq!(message.matches("bad_eval.toml").count(), 1, "{message}");
     assert!(message.contains("episodes"), "{message}");
 }
@@ -265,27 +210,14 @@ fn bench_core_reports_every_key() {
     assert!(sampled["exact_us"].as_f64().unwrap() > 0.0);
     let budgets = sampled["budgets"].as_array().unwrap();
     assert_eq!(budgets.len(), 2);
-    assert!(
-        budgets
-            .iter()
-            .all(|b| b["max_rel_error"].as_f64().unwrap() < 1.0)
-    );
+    assert!(budgets.iter().all(|b| b["max_rel_error"].as_f64().unwrap() < 1.0));
     refused(&["bench", "core", "--exact-cameras", "1"]);
 }
 
 #[test]
 fn bench_ctcr_scores_every_estimator_against_the_exact_value_on_world_games() {
-    let out = activepose(&[
-        "bench",
-        "ctcr",
-        "--json",
-        "--cameras",
-        "8",
-        "--games",
-        "3",
-        "--humans",
-        "4",
-    ]);
+    let out =
+        activepose(&["bench", "ctcr", "--json", "--cameras", "8", "--games", "3", "--humans", "4"]);
     let teams = json(&out);
     let team = &teams.as_array().unwrap()[0];
     assert_eq!(team["cameras"], 8);
@@ -367,10 +299,7 @@ fn enum_flags_take_their_names_and_list_them() {
         (["eval", "--learned-actions", "best"], "sampled"),
     ] {
         let stderr = refused(&args);
-        assert!(
-            stderr.contains(args[2]) && stderr.contains(allowed),
-            "{args:?}: {stderr}"
-        );
+        assert!(stderr.contains(args[2]) && stderr.contains(allowed), "{args:?}: {stderr}");
     }
 }
 
@@ -409,23 +338,13 @@ fn simulate_reports_the_paper_metrics() {
     assert_eq!(fixed["steps"], 120);
     let success = fixed["success_rate_200mm"].as_f64().unwrap();
     assert!((0.0..=1.0).contains(&success));
-    assert_eq!(
-        run("4", "fixed"),
-        fixed,
-        "the same seed gives the same numbers"
-    );
+    assert_eq!(run("4", "fixed"), fixed, "the same seed gives the same numbers");
     let random = run("3", "random");
     assert_ne!(random["mpjpe_mm"], fixed["mpjpe_mm"]);
-    assert!(
-        refused(&["simulate", "--scene", "moon"]).contains("blank"),
-        "lists the known scenes"
-    );
+    assert!(refused(&["simulate", "--scene", "moon"]).contains("blank"), "lists the known scenes");
     // Bad flags are named with their value and what is allowed.
     for (flags, expected) in [
-        (
-            &["--cams", "40"][..],
-            "--cams: 40 is outside the allowed range 1..=32",
-        ),
+        (&["--cams", "40"][..], "--cams: 40 is outside the allowed range 1..=32"),
         (
             &["--cams", "6", "--topology", "octagon8"][..],
             "--cams: 6 is outside the allowed range 8, the size of --topology octagon8",
@@ -473,12 +392,7 @@ fn bench_sim_reports_steps_per_second() {
     ]));
     assert_eq!(value["shapley"]["stratified"]["antithetic"], true);
     assert!(value["table"]["16"]["2"].as_f64().unwrap() > 0.0);
-    let out = activepose(&[
-        "bench",
-        "sim",
-        "--shapley",
-        "{ stratified = { orders = 0 } }",
-    ]);
+    let out = activepose(&["bench", "sim", "--shapley", "{ stratified = { orders = 0 } }"]);
     assert_ne!(out.status.code(), Some(0));
     assert!(String::from_utf8_lossy(&out.stderr).contains("orders"));
     let out = activepose(&["bench", "sim", "--shapley", "{ kernel = { pairs = 0 } }"]);
@@ -515,10 +429,7 @@ fn recording_rechecks_with_ctcr() {
     let steps = recording["episodes"][0]["steps"].as_array().unwrap();
     assert_eq!(steps.len(), 6);
     assert!(steps[0]["min_camera_human_distance_m"].as_f64().unwrap() > 0.0);
-    assert!(
-        steps[0].get("predicted_target").is_none(),
-        "fixed cameras predict nothing"
-    );
+    assert!(steps[0].get("predicted_target").is_none(), "fixed cameras predict nothing");
     for step in steps {
         // Rebuild the target's views from the recording and score them with `ctcr`.
         let views: Vec<Value> = step["detections"]
@@ -538,20 +449,11 @@ fn recording_rechecks_with_ctcr() {
         let file = dir.join("step.json");
         std::fs::write(&file, input.to_string()).unwrap();
         let scored = json(&activepose(&["ctcr", "--input", file.to_str().unwrap()]));
-        let (a, b) = (
-            scored["team_reward"].as_f64().unwrap(),
-            step["team_reward"].as_f64().unwrap(),
-        );
-        assert!(
-            (a - b).abs() < 1e-6,
-            "step {}: ctcr says {a}, the recording {b}",
-            step["step"]
-        );
-        for (x, y) in scored["ctcr"]
-            .as_array()
-            .unwrap()
-            .iter()
-            .zip(step["ctcr"].as_array().unwrap())
+        let (a, b) =
+            (scored["team_reward"].as_f64().unwrap(), step["team_reward"].as_f64().unwrap());
+        assert!((a - b).abs() < 1e-6, "step {}: ctcr says {a}, the recording {b}", step["step"]);
+        for (x, y) in
+            scored["ctcr"].as_array().unwrap().iter().zip(step["ctcr"].as_array().unwrap())
         {
             assert!((x.as_f64().unwrap() - y.as_f64().unwrap()).abs() < 1e-6);
         }
@@ -562,22 +464,13 @@ fn recording_rechecks_with_ctcr() {
 fn calibrate_reports_each_height_band_beside_its_published_ranges() {
     let value = json(&activepose(&["calibrate", "--views", "30"]));
     let rows = value.as_array().unwrap();
-    let labels: Vec<&str> = rows
-        .iter()
-        .map(|r| r["band"]["label"].as_str().unwrap())
-        .collect();
+    let labels: Vec<&str> = rows.iter().map(|r| r["band"]["label"].as_str().unwrap()).collect();
     assert_eq!(labels, ["<32", "32-64", "64-128", ">128"]);
     let field =
         |name: &str| -> Vec<f64> { rows.iter().map(|r| r[name].as_f64().unwrap()).collect() };
     let (ap, miss) = (field("keypoint_ap"), field("miss_rate"));
-    assert!(
-        ap.windows(2).all(|w| w[0] < w[1]),
-        "AP grows with size: {ap:?}"
-    );
-    assert!(
-        miss.windows(2).all(|w| w[0] >= w[1]),
-        "misses fall with size: {miss:?}"
-    );
+    assert!(ap.windows(2).all(|w| w[0] < w[1]), "AP grows with size: {ap:?}");
+    assert!(miss.windows(2).all(|w| w[0] >= w[1]), "misses fall with size: {miss:?}");
     for row in rows {
         let published = row["band"]["published_keypoint_ap"].as_array().unwrap();
         assert_eq!(published.len(), 2);
@@ -590,28 +483,12 @@ fn calibrate_reports_each_height_band_beside_its_published_ranges() {
     }
     // crowd_pose_v2's detector, issue 12's fit, misses fewer of the people between 64 and
     // 128 px tall than the refit (its miss curve was steeper).
-    let v2 = json(&activepose(&[
-        "calibrate",
-        "--views",
-        "30",
-        "--detector-model",
-        "crowd-pose-v2",
-    ]));
+    let v2 =
+        json(&activepose(&["calibrate", "--views", "30", "--detector-model", "crowd-pose-v2"]));
     assert!(v2[2]["miss_rate"].as_f64().unwrap() < miss[2]);
-    let before = json(&activepose(&[
-        "calibrate",
-        "--views",
-        "30",
-        "--detector-model",
-        "size-independent",
-    ]));
-    assert!(
-        before
-            .as_array()
-            .unwrap()
-            .iter()
-            .all(|r| r["miss_rate"].as_f64().unwrap() == 0.0)
-    );
+    let before =
+        json(&activepose(&["calibrate", "--views", "30", "--detector-model", "size-independent"]));
+    assert!(before.as_array().unwrap().iter().all(|r| r["miss_rate"].as_f64().unwrap() == 0.0));
     refused(&["calibrate", "--distances-m", "0"]);
 }
 
@@ -649,11 +526,7 @@ fn eval_writes_every_table() {
         "--keep-recordings",
         "1",
     ]);
-    assert!(
-        run.status.success(),
-        "{}",
-        String::from_utf8_lossy(&run.stderr)
-    );
+    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
     // Each method's best and worst of its 4 episodes, recorded.
     let mut kept: Vec<String> = std::fs::read_dir(out.join("recordings"))
         .unwrap()
@@ -661,33 +534,16 @@ fn eval_writes_every_table() {
         .collect();
     kept.sort();
     assert_eq!(kept.len(), 4, "{kept:?}");
-    assert!(
-        kept[0].starts_with("fixed-best-blank-") && kept[0].ends_with(".json"),
-        "{kept:?}"
-    );
-    assert!(
-        kept.iter()
-            .any(|k| k.starts_with("rule-based-worst-blank-")),
-        "{kept:?}"
-    );
+    assert!(kept[0].starts_with("fixed-best-blank-") && kept[0].ends_with(".json"), "{kept:?}");
+    assert!(kept.iter().any(|k| k.starts_with("rule-based-worst-blank-")), "{kept:?}");
     let text = std::fs::read_to_string(out.join("recordings").join(&kept[0])).unwrap();
     let recording: Value = serde_json::from_str(&text).unwrap();
     assert_eq!(recording["policy"], "Fixed");
-    assert_eq!(
-        recording["episodes"][0]["steps"].as_array().unwrap().len(),
-        8
-    );
+    assert_eq!(recording["episodes"][0]["steps"].as_array().unwrap().len(), 8);
     let episodes = std::fs::read_to_string(out.join("episodes.csv")).unwrap();
-    assert_eq!(
-        episodes.lines().count(),
-        1 + 2 * 2 * 2,
-        "header and one row per episode"
-    );
+    assert_eq!(episodes.lines().count(), 1 + 2 * 2 * 2, "header and one row per episode");
     let summary = std::fs::read_to_string(out.join("summary.md")).unwrap();
-    assert!(
-        summary.contains("| cameras | Fixed | Rule-based |"),
-        "{summary}"
-    );
+    assert!(summary.contains("| cameras | Fixed | Rule-based |"), "{summary}");
     assert!(
         std::fs::read_to_string(out.join("command.txt"))
             .unwrap()
@@ -708,14 +564,8 @@ fn eval_writes_every_table() {
     assert!(histograms.starts_with("method,team,metric,bin_low,bin_high,count\n"));
     std::fs::write(&config, "cameras = [99]\n").unwrap();
     assert!(
-        refused(&[
-            "eval",
-            "--config",
-            config.to_str().unwrap(),
-            "--out",
-            out.to_str().unwrap(),
-        ])
-        .contains("cameras")
+        refused(&["eval", "--config", config.to_str().unwrap(), "--out", out.to_str().unwrap(),])
+            .contains("cameras")
     );
 }
 
@@ -806,11 +656,7 @@ fn train_then_fly_and_evaluate_the_checkpoint() {
         activepose(&args)
     };
     let out = train(&[]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     for file in [
         "metrics.csv",
         "curves.png",
@@ -823,17 +669,10 @@ fn train_then_fly_and_evaluate_the_checkpoint() {
         assert!(run.join(file).is_file(), "{file}");
     }
     let out = train(&[]);
-    assert_eq!(
-        out.status.code(),
-        Some(2),
-        "an existing run is not overwritten"
-    );
+    assert_eq!(out.status.code(), Some(2), "an existing run is not overwritten");
     assert!(String::from_utf8_lossy(&out.stderr).contains("--resume"));
     let out = train(&["--resume"]);
-    assert!(
-        out.status.success(),
-        "a finished run resumes to its end at once"
-    );
+    assert!(out.status.success(), "a finished run resumes to its end at once");
 
     let bad = dir.join("bad.toml");
     std::fs::write(&bad, "[ppo]\nclip = 2.0\n").unwrap();
@@ -912,10 +751,7 @@ fn train_then_fly_and_evaluate_the_checkpoint() {
         "--quiet",
     ]);
     let printed = String::from_utf8_lossy(&out.stdout);
-    assert!(
-        printed.contains("Tiny") && printed.contains("MPJPE"),
-        "{printed}"
-    );
+    assert!(printed.contains("Tiny") && printed.contains("MPJPE"), "{printed}");
 }
 
 #[test]
@@ -964,11 +800,7 @@ fn train_seed_flag_overrides_the_configs_seed_and_is_recorded() {
 
     // The two seeds as one method's learning curves, beside a second method.
     let runs = |names: &[&str]| {
-        names
-            .iter()
-            .map(|n| dir.join(n).display().to_string())
-            .collect::<Vec<_>>()
-            .join(",")
+        names.iter().map(|n| dir.join(n).display().to_string()).collect::<Vec<_>>().join(",")
     };
     let figure = dir.join("figure");
     activepose_ok(&[
@@ -983,14 +815,8 @@ fn train_seed_flag_overrides_the_configs_seed_and_is_recorded() {
     let svg = std::fs::read_to_string(figure.join("learning_curves.svg")).unwrap();
     assert!(svg.contains("Tiny (2 seeds)") && svg.contains("Again (1 seed)"));
     assert!(
-        refused(&[
-            "curves",
-            "--method",
-            "no-runs",
-            "--out",
-            figure.to_str().unwrap(),
-        ])
-        .contains("NAME=RUN_DIR")
+        refused(&["curves", "--method", "no-runs", "--out", figure.to_str().unwrap(),])
+            .contains("NAME=RUN_DIR")
     );
 
     // A run's own curves, drawn again from its metrics.csv, are the run's drawing.
@@ -1006,29 +832,17 @@ fn train_seed_flag_overrides_the_configs_seed_and_is_recorded() {
 
 #[test]
 fn bench_train_reports_the_trainer_figures() {
-    let report = json(&activepose(&[
-        "bench",
-        "train",
-        "--steps",
-        "1",
-        "--iterations",
-        "0",
-        "--json",
-    ]));
+    let report =
+        json(&activepose(&["bench", "train", "--steps", "1", "--iterations", "0", "--json"]));
     for key in ["minibatch_step_ms", "inference_5_agents_us", "parameters"] {
-        assert!(
-            report[key].as_f64().is_some_and(|v| v > 0.0),
-            "{key}: {report}"
-        );
+        assert!(report[key].as_f64().is_some_and(|v| v > 0.0), "{key}: {report}");
     }
 }
 
 #[test]
 fn bench_step_splits_a_step_into_its_stages() {
-    let checkpoint = concat!(
-        env!("CARGO_MANIFEST_DIR"),
-        "/../../results/train/ctcr_wdl_3cams/checkpoint"
-    );
+    let checkpoint =
+        concat!(env!("CARGO_MANIFEST_DIR"), "/../../results/train/ctcr_wdl_3cams/checkpoint");
     let report = json(&activepose(&[
         "bench",
         "step",
@@ -1056,10 +870,7 @@ fn bench_step_splits_a_step_into_its_stages() {
         sum += ms;
     }
     let total = report["total_ms"].as_f64().unwrap();
-    assert!(
-        (sum - total).abs() < 1e-6 * total.max(1.0),
-        "{sum} against {total}"
-    );
+    assert!((sum - total).abs() < 1e-6 * total.max(1.0), "{sum} against {total}");
     let out = activepose(&["bench", "step", "--checkpoint", "no/such/checkpoint"]);
     assert!(!out.status.success());
     assert!(String::from_utf8_lossy(&out.stderr).contains("no/such/checkpoint"));
@@ -1078,13 +889,7 @@ fn view_says_how_to_build_the_viewer() {
     );
     let out = activepose(&["simulate", "--steps", "1", "--episodes", "1", "--view"]);
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        !out.status.success() && stderr.contains("`viewer` feature"),
-        "{stderr}"
-    );
+    assert!(!out.status.success() && stderr.contains("`viewer` feature"), "{stderr}");
     let stderr = refused(&["simulate", "--steps", "1", "--episodes", "1", "--at-end"]);
-    assert!(
-        stderr.contains("--at-end") && stderr.contains("--view"),
-        "{stderr}"
-    );
+    assert!(stderr.contains("--at-end") && stderr.contains("--view"), "{stderr}");
 }

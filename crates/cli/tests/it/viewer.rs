@@ -18,9 +18,7 @@ fn rerun_binary() -> PathBuf {
     if let Some(path) = std::env::var_os("ACTIVEPOSE_RERUN") {
         return path.into();
     }
-    let home = std::env::var_os("HOME")
-        .map(PathBuf::from)
-        .unwrap_or_default();
+    let home = std::env::var_os("HOME").map(PathBuf::from).unwrap_or_default();
     let venv = home.join(".cache/activepose/rerun-0.36.3");
     // The real binary inside the package, not the Python wrapper (killing the wrapper on a
     // timeout would leave the viewer running).
@@ -29,11 +27,7 @@ fn rerun_binary() -> PathBuf {
         .into_iter()
         .flatten()
         .flatten()
-        .map(|python| {
-            python
-                .path()
-                .join("site-packages/rerun_sdk/rerun_cli/rerun")
-        })
+        .map(|python| python.path().join("site-packages/rerun_sdk/rerun_cli/rerun"))
         .find(|p| p.is_file());
     inside.unwrap_or_else(|| {
         let on_path = Command::new("rerun").arg("--version").output();
@@ -63,11 +57,7 @@ fn episode_rrd(dir: &Path, steps: usize) -> PathBuf {
         "--record",
         recording.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let rrd = dir.join("out.rrd");
     let out = activepose(&[
         "view",
@@ -76,17 +66,10 @@ fn episode_rrd(dir: &Path, steps: usize) -> PathBuf {
         rrd.to_str().unwrap(),
         "--at-end",
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let size = std::fs::metadata(&rrd).map(|m| m.len()).unwrap_or(0);
     assert!(size > 10_000, "{} has {size} bytes", rrd.display());
-    assert!(
-        !dir.join(".out.rrd.partial").exists(),
-        "the partial file was renamed"
-    );
+    assert!(!dir.join(".out.rrd.partial").exists(), "the partial file was renamed");
     rrd
 }
 
@@ -141,11 +124,7 @@ impl Shot {
                 _ => [px[0], px[0], px[0], 255],
             })
             .collect();
-        Shot {
-            width: info.width as usize,
-            height: info.height as usize,
-            rgba,
-        }
+        Shot { width: info.width as usize, height: info.height as usize, rgba }
     }
 
     /// Pixels within 40 per channel of `rgb` in the region given as fractions of the
@@ -241,17 +220,10 @@ fn a_recorded_episode_verifies_and_renders_in_every_view() {
     let version = String::from_utf8_lossy(&version.stdout).into_owned();
     assert!(version.contains("0.36.3"), "{}: {version}", rerun.display());
     // Whichever binary this is, its usage analytics go off before it shows anything.
-    let analytics = Command::new(&rerun)
-        .args(["analytics", "disable"])
-        .output()
-        .unwrap();
+    let analytics = Command::new(&rerun).args(["analytics", "disable"]).output().unwrap();
     assert!(analytics.status.success(), "rerun analytics disable failed");
 
-    let verify = Command::new(&rerun)
-        .args(["rrd", "verify"])
-        .arg(&rrd)
-        .output()
-        .unwrap();
+    let verify = Command::new(&rerun).args(["rrd", "verify"]).arg(&rrd).output().unwrap();
     let report = String::from_utf8_lossy(&verify.stderr);
     assert!(
         verify.status.success() && report.contains("verified without error"),
@@ -280,17 +252,9 @@ fn a_recorded_episode_verifies_and_renders_in_every_view() {
         }
         let log = dir.join(format!("viewer-{attempt}.log"));
         let (ok, stderr) = run_with_timeout(command, Duration::from_secs(120), &log);
-        assert!(
-            ok && shot_path.is_file(),
-            "headless screenshot (attempt {attempt}): {stderr}"
-        );
+        assert!(ok && shot_path.is_file(), "headless screenshot (attempt {attempt}): {stderr}");
         let shot = Shot::read(&shot_path);
-        assert!(
-            shot.width >= 1280 && shot.height >= 800,
-            "{}x{}",
-            shot.width,
-            shot.height
-        );
+        assert!(shot.width >= 1280 && shot.height >= 800, "{}x{}", shot.width, shot.height);
         failures = missing(&shot);
         if failures.is_empty() {
             return;
@@ -308,10 +272,7 @@ fn bad_requests_name_the_problem() {
     let out = activepose(&["view", missing.to_str().unwrap(), "--save", "x.rrd"]);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{stderr}");
-    assert!(
-        stderr.contains("missing.json") && stderr.contains("cannot read"),
-        "{stderr}"
-    );
+    assert!(stderr.contains("missing.json") && stderr.contains("cannot read"), "{stderr}");
 
     let recording = dir.join("rec.json");
     let out = activepose(&[
@@ -327,11 +288,7 @@ fn bad_requests_name_the_problem() {
         "--record",
         recording.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
     let rrd = dir.join("e.rrd");
     let out = activepose(&[
         "view",
@@ -343,10 +300,7 @@ fn bad_requests_name_the_problem() {
     ]);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{stderr}");
-    assert!(
-        stderr.contains("--episode") && stderr.contains("0..=1"),
-        "{stderr}"
-    );
+    assert!(stderr.contains("--episode") && stderr.contains("0..=1"), "{stderr}");
     // Episode 1 converts.
     let out = activepose(&[
         "view",
@@ -356,31 +310,15 @@ fn bad_requests_name_the_problem() {
         "--save",
         rrd.to_str().unwrap(),
     ]);
-    assert!(
-        out.status.success() && rrd.is_file(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
+    assert!(out.status.success() && rrd.is_file(), "{}", String::from_utf8_lossy(&out.stderr));
 
     let broken = dir.join("broken.json");
     let text = std::fs::read_to_string(&recording).unwrap();
-    std::fs::write(
-        &broken,
-        text.replacen("\"people\":[[", "\"people\":[[[9,9,9],", 1),
-    )
-    .unwrap();
-    let out = activepose(&[
-        "view",
-        broken.to_str().unwrap(),
-        "--save",
-        rrd.to_str().unwrap(),
-    ]);
+    std::fs::write(&broken, text.replacen("\"people\":[[", "\"people\":[[[9,9,9],", 1)).unwrap();
+    let out = activepose(&["view", broken.to_str().unwrap(), "--save", rrd.to_str().unwrap()]);
     let stderr = String::from_utf8_lossy(&out.stderr);
     assert_eq!(out.status.code(), Some(2), "{stderr}");
-    assert!(
-        stderr.contains("episodes[0].steps[0].people[0]"),
-        "{stderr}"
-    );
+    assert!(stderr.contains("episodes[0].steps[0].people[0]"), "{stderr}");
 
     // Viewing (no --save) needs the viewer binary; a wrong one is named with the fix.
     let out = Command::new(env!("CARGO_BIN_EXE_activepose"))
@@ -389,10 +327,7 @@ fn bad_requests_name_the_problem() {
         .output()
         .unwrap();
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        !out.status.success() && stderr.contains("no-rerun-here"),
-        "{stderr}"
-    );
+    assert!(!out.status.success() && stderr.contains("no-rerun-here"), "{stderr}");
     // The native viewer needs a display: without one it fails before converting anything.
     let out = Command::new(env!("CARGO_BIN_EXE_activepose"))
         .args(["view", recording.to_str().unwrap()])
@@ -407,8 +342,5 @@ fn bad_requests_name_the_problem() {
     );
     let out = activepose(&["simulate", "--steps", "1", "--episodes", "1", "--web"]);
     let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        stderr.contains("--web") && stderr.contains("--view"),
-        "{stderr}"
-    );
+    assert!(stderr.contains("--web") && stderr.contains("--view"), "{stderr}");
 }

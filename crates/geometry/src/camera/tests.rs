@@ -2,13 +2,7 @@ use super::*;
 use proptest::prelude::*;
 
 fn pose_strategy() -> impl Strategy<Value = CameraPose> {
-    (
-        -6.0f32..6.0,
-        -6.0f32..6.0,
-        0.5f32..4.0,
-        -1.5f32..1.5,
-        -7.0f32..7.0,
-    )
+    (-6.0f32..6.0, -6.0f32..6.0, 0.5f32..4.0, -1.5f32..1.5, -7.0f32..7.0)
         .prop_map(|(x, y, z, pitch, yaw)| CameraPose::new(Vec3::new(x, y, z), pitch, yaw).unwrap())
 }
 
@@ -55,17 +49,10 @@ fn points_behind_or_not_finite_do_not_project() {
     let pose = CameraPose::new(Vec3::ZERO, 0.0, 0.0).unwrap();
     let camera = Camera::from_pose(Intrinsics::default(), &pose);
     assert!(camera.project(Vec3::new(-1.0, 0.0, 0.0)).is_none());
-    assert!(
-        camera.project(Vec3::new(0.0, 1.0, 0.0)).is_none(),
-        "on the camera plane"
-    );
+    assert!(camera.project(Vec3::new(0.0, 1.0, 0.0)).is_none(), "on the camera plane");
     assert!(camera.project(Vec3::new(f32::NAN, 0.0, 0.0)).is_none());
     assert!(camera.project(Vec3::new(f32::INFINITY, 0.0, 0.0)).is_none());
-    assert!(
-        camera
-            .ray_through_pixel(glam::Vec2::new(f32::NAN, 1.0))
-            .is_none()
-    );
+    assert!(camera.ray_through_pixel(glam::Vec2::new(f32::NAN, 1.0)).is_none());
 }
 
 #[test]
@@ -76,10 +63,7 @@ fn bad_numbers_are_rejected_with_the_field_name() {
     ));
     assert!(matches!(
         CameraPose::new(Vec3::new(0.0, f32::NAN, 0.0), 0.0, 0.0),
-        Err(GeometryError::NonFinite {
-            field: "position.y",
-            ..
-        })
+        Err(GeometryError::NonFinite { field: "position.y", .. })
     ));
     assert!(matches!(
         Intrinsics::try_new(-1.0, 160.0, 160.0, 120.0, 320, 240),
@@ -87,18 +71,12 @@ fn bad_numbers_are_rejected_with_the_field_name() {
     ));
     assert!(matches!(
         Intrinsics::from_horizontal_fov(320, 240, 3.2),
-        Err(GeometryError::OutOfRange {
-            field: "horizontal_fov",
-            ..
-        })
+        Err(GeometryError::OutOfRange { field: "horizontal_fov", .. })
     ));
     assert!(CameraPose::looking_at(Vec3::ONE, Vec3::ONE).is_err());
     assert!(matches!(
         CameraPose::looking_at(Vec3::ONE, Vec3::new(f32::INFINITY, 0.0, 0.0)),
-        Err(GeometryError::NonFinite {
-            field: "target.x",
-            ..
-        })
+        Err(GeometryError::NonFinite { field: "target.x", .. })
     ));
 }
 
@@ -110,10 +88,7 @@ fn general_intrinsics_round_trip() {
     for (u, v) in [(10.0, 20.0), (320.5, 199.0), (630.0, 390.0)] {
         let ray = camera.ray_through_pixel(glam::Vec2::new(u, v)).unwrap();
         let uv = camera.project(ray.point_at(3.0)).unwrap();
-        assert!(
-            (uv - glam::Vec2::new(u, v)).length() < 1e-2,
-            "{uv} vs ({u}, {v})"
-        );
+        assert!((uv - glam::Vec2::new(u, v)).length() < 1e-2, "{uv} vs ({u}, {v})");
     }
     let r = camera.camera_from_world.rotation;
     let expected =
@@ -180,12 +155,7 @@ fn deserialising_checks_the_values() {
             .unwrap_err();
     assert!(error.to_string().contains("pitch"), "{error}");
     let k = r#"{"fx": 0, "fy": 160, "cx": 160, "cy": 120, "width_px": 320, "height_px": 240}"#;
-    assert!(
-        serde_json::from_str::<Intrinsics>(k)
-            .unwrap_err()
-            .to_string()
-            .contains("fx")
-    );
+    assert!(serde_json::from_str::<Intrinsics>(k).unwrap_err().to_string().contains("fx"));
     let scaled = r#"{"rotation": [2, 0, 0, 0, 1, 0, 0, 0, 1], "translation": [0, 0, 0]}"#;
     assert!(
         serde_json::from_str::<RigidTransform>(scaled)

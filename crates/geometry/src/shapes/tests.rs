@@ -5,41 +5,23 @@ use proptest::prelude::*;
 /// inside the shape. Exact casts must agree with it to about the step size.
 fn marched_toi(shape: &impl RayCast, ray: &Ray, max_toi: f32, step: f32) -> Option<f32> {
     let steps = (max_toi / step).ceil() as usize;
-    (0..=steps)
-        .map(|i| i as f32 * step)
-        .find(|&t| shape.contains_point(ray.point_at(t)))
+    (0..=steps).map(|i| i as f32 * step).find(|&t| shape.contains_point(ray.point_at(t)))
 }
 
 fn ray_strategy() -> impl Strategy<Value = Ray> {
-    (
-        prop::array::uniform3(-3.0f32..3.0),
-        prop::array::uniform3(-1.0f32..1.0),
-    )
-        .prop_filter_map("non-zero direction", |(o, d)| {
-            Ray::new(Vec3::from(o), Vec3::from(d))
-        })
+    (prop::array::uniform3(-3.0f32..3.0), prop::array::uniform3(-1.0f32..1.0))
+        .prop_filter_map("non-zero direction", |(o, d)| Ray::new(Vec3::from(o), Vec3::from(d)))
 }
 
 /// A capsule with its end points in a 3 m cube and a radius of 5 to 60 cm.
 fn capsule_strategy() -> impl Strategy<Value = Capsule> {
-    (
-        prop::array::uniform3(-1.5f32..1.5),
-        prop::array::uniform3(-1.5f32..1.5),
-        0.05f32..0.6,
-    )
-        .prop_map(|(a, b, radius)| Capsule {
-            a: Vec3::from(a),
-            b: Vec3::from(b),
-            radius,
-        })
+    (prop::array::uniform3(-1.5f32..1.5), prop::array::uniform3(-1.5f32..1.5), 0.05f32..0.6)
+        .prop_map(|(a, b, radius)| Capsule { a: Vec3::from(a), b: Vec3::from(b), radius })
 }
 
 /// A segment's two end points in a 6 m cube.
 fn segment_strategy() -> impl Strategy<Value = (Vec3, Vec3)> {
-    (
-        prop::array::uniform3(-3.0f32..3.0),
-        prop::array::uniform3(-3.0f32..3.0),
-    )
+    (prop::array::uniform3(-3.0f32..3.0), prop::array::uniform3(-3.0f32..3.0))
         .prop_map(|(p, q)| (Vec3::from(p), Vec3::from(q)))
 }
 
@@ -66,14 +48,7 @@ fn check_against_marching(shape: &impl RayCast, ray: &Ray) -> Result<(), TestCas
 
 /// Whether `p` is within a hair of the shape (for grazing hits the march skips).
 fn grazing(shape: &impl RayCast, p: Vec3) -> bool {
-    let offsets = [
-        Vec3::X,
-        Vec3::NEG_X,
-        Vec3::Y,
-        Vec3::NEG_Y,
-        Vec3::Z,
-        Vec3::NEG_Z,
-    ];
+    let offsets = [Vec3::X, Vec3::NEG_X, Vec3::Y, Vec3::NEG_Y, Vec3::Z, Vec3::NEG_Z];
     offsets.iter().any(|o| shape.contains_point(p + 1e-3 * *o))
 }
 
@@ -193,41 +168,25 @@ proptest! {
 
 #[test]
 fn capsule_hits_from_the_side_along_the_axis_and_from_inside() {
-    let capsule = Capsule {
-        a: Vec3::new(0.0, 0.0, 0.0),
-        b: Vec3::new(0.0, 0.0, 1.0),
-        radius: 0.2,
-    };
+    let capsule = Capsule { a: Vec3::new(0.0, 0.0, 0.0), b: Vec3::new(0.0, 0.0, 1.0), radius: 0.2 };
     let side = Ray::new(Vec3::new(-2.0, 0.0, 0.5), Vec3::X).unwrap();
     assert!((capsule.cast_ray(&side, 10.0, true).unwrap() - 1.8).abs() < 1e-5);
-    assert!(
-        capsule.cast_ray(&side, 1.7, true).is_none(),
-        "beyond max_toi"
-    );
+    assert!(capsule.cast_ray(&side, 1.7, true).is_none(), "beyond max_toi");
     let along_axis = Ray::new(Vec3::new(0.0, 0.0, 3.0), Vec3::NEG_Z).unwrap();
     assert!((capsule.cast_ray(&along_axis, 10.0, true).unwrap() - 1.8).abs() < 1e-5);
     let inside = Ray::new(Vec3::new(0.0, 0.0, 0.5), Vec3::X).unwrap();
     assert_eq!(capsule.cast_ray(&inside, 10.0, true), Some(0.0));
     assert!((capsule.cast_ray(&inside, 10.0, false).unwrap() - 0.2).abs() < 1e-5);
     let away = Ray::new(Vec3::new(1.0, 0.0, 0.5), Vec3::X).unwrap();
-    assert!(
-        capsule.cast_ray(&away, 10.0, true).is_none(),
-        "shape behind the ray"
-    );
+    assert!(capsule.cast_ray(&away, 10.0, true).is_none(), "shape behind the ray");
     let (segment, length) =
         Ray::between(Vec3::new(-1.0, 0.0, 1.3), Vec3::new(1.0, 0.0, 1.3)).unwrap();
-    assert!(
-        !capsule.intersects_ray(&segment, length),
-        "passes over the top cap"
-    );
+    assert!(!capsule.intersects_ray(&segment, length), "passes over the top cap");
 }
 
 #[test]
 fn segments_through_beside_and_along_a_box() {
-    let aabb = Aabb {
-        min: Vec3::ZERO,
-        max: Vec3::ONE,
-    };
+    let aabb = Aabb { min: Vec3::ZERO, max: Vec3::ONE };
     let through = (Vec3::new(-1.0, 0.5, 0.5), Vec3::new(2.0, 0.5, 0.5));
     assert!(aabb.intersects_segment(through.0, through.1));
     assert!(
@@ -238,29 +197,19 @@ fn segments_through_beside_and_along_a_box() {
         !aabb.intersects_segment(Vec3::new(-1.0, -0.5, 0.5), Vec3::new(0.5, -1.5, 0.5)),
         "passes by a corner (only a cross axis separates)"
     );
-    assert!(
-        aabb.intersects_segment(Vec3::splat(0.2), Vec3::splat(0.3)),
-        "inside"
-    );
+    assert!(aabb.intersects_segment(Vec3::splat(0.2), Vec3::splat(0.3)), "inside");
     assert!(
         aabb.intersects_segment(Vec3::new(1.0, 0.0, -1.0), Vec3::new(1.0, 0.0, 2.0)),
         "along an edge"
     );
-    let both = aabb.union(&Aabb {
-        min: Vec3::splat(2.0),
-        max: Vec3::splat(3.0),
-    });
+    let both = aabb.union(&Aabb { min: Vec3::splat(2.0), max: Vec3::splat(3.0) });
     assert_eq!((both.min, both.max), (Vec3::ZERO, Vec3::splat(3.0)));
 }
 
 #[test]
 fn degenerate_capsule_is_a_sphere() {
     let point = Vec3::new(1.0, 1.0, 1.0);
-    let capsule = Capsule {
-        a: point,
-        b: point,
-        radius: 0.5,
-    };
+    let capsule = Capsule { a: point, b: point, radius: 0.5 };
     let ray = Ray::new(Vec3::new(1.0, 1.0, -2.0), Vec3::Z).unwrap();
     assert!((capsule.cast_ray(&ray, 10.0, true).unwrap() - 2.5).abs() < 1e-5);
 }

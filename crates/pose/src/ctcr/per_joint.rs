@@ -70,10 +70,7 @@ impl JointGame<'_> {
     #[inline]
     fn gm_of_pair(&self, blocks: [&NormalBlock; 2], players: [usize; 2]) -> [f64; 2] {
         let [a, b] = NormalBlock::solve_pair(blocks, self.game.solver);
-        [
-            self.gm_of_solution(a, players[0]),
-            self.gm_of_solution(b, players[1]),
-        ]
+        [self.gm_of_solution(a, players[0]), self.gm_of_solution(b, players[1])]
     }
 }
 
@@ -118,9 +115,7 @@ impl CoalitionGame for JointGame<'_> {
         let sum = |coalition: ViewSet| {
             coalition
                 .iter()
-                .fold(NormalBlock::default(), |block, player| {
-                    block + self.block(player)
-                })
+                .fold(NormalBlock::default(), |block, player| block + self.block(player))
         };
         // Two coalitions at a time, solved side by side.
         for (values, pair) in out.chunks_mut(2).zip(coalitions.chunks(2)) {
@@ -234,11 +229,7 @@ impl JointGame<'_> {
             scratch.weights[u] = shapley_weights(u);
         }
         scratch.phi.resize(u, 0.0);
-        shapley_from_values_into(
-            &scratch.values[..size],
-            &scratch.weights[u],
-            &mut scratch.phi,
-        );
+        shapley_from_values_into(&scratch.values[..size], &scratch.weights[u], &mut scratch.phi);
     }
 
     /// [`Self::exact_into`] for games of more than [`LOW_TABLE_BITS`] players (correct from 2
@@ -304,11 +295,8 @@ impl JointGame<'_> {
         }
         scratch.phi.clear();
         scratch.phi.extend((0..u).map(|i| {
-            let (sums, bit) = if i < low_bits {
-                (&scratch.by_low, i)
-            } else {
-                (&scratch.by_high, i - low_bits)
-            };
+            let (sums, bit) =
+                if i < low_bits { (&scratch.by_low, i) } else { (&scratch.by_high, i - low_bits) };
             let holding: f64 = sums
                 .iter()
                 .enumerate()
@@ -375,11 +363,7 @@ pub(super) fn per_joint_shapley(
         let usable = game.usable[joint];
         let (lost_usable, lost_other) = scratch.lost[usable.len()];
         for (view, value) in values.iter_mut().enumerate() {
-            let lost = if usable.contains(view) {
-                lost_usable
-            } else {
-                lost_other
-            };
+            let lost = if usable.contains(view) { lost_usable } else { lost_other };
             *value -= LOST_JOINT_GM * lost / joints;
         }
         members.clear();
@@ -389,12 +373,7 @@ pub(super) fn per_joint_shapley(
         }
         member_blocks.clear();
         member_blocks.extend(members.iter().map(|&view| *game.block(joint, view)));
-        let mut joint_game = JointGame {
-            game,
-            joint,
-            members: &members,
-            blocks: &member_blocks,
-        };
+        let mut joint_game = JointGame { game, joint, members: &members, blocks: &member_blocks };
         let exact = match method {
             ShapleyMethod::Exact => true,
             ShapleyMethod::Sampled(_) => false,
@@ -402,9 +381,9 @@ pub(super) fn per_joint_shapley(
             ShapleyMethod::Stratified(config) => {
                 joint_game.members.len() <= config.max_exact_players
             }
-            ShapleyMethod::Auto {
-                max_exact_players, ..
-            } => joint_game.members.len() <= (*max_exact_players).min(crate::shapley::EXACT_LIMIT),
+            ShapleyMethod::Auto { max_exact_players, .. } => {
+                joint_game.members.len() <= (*max_exact_players).min(crate::shapley::EXACT_LIMIT)
+            }
         };
         if exact && joint_game.members.len() <= EXACT_JOINT_MAX {
             joint_game.exact_into(scratch);
@@ -428,11 +407,7 @@ pub(super) fn per_joint_shapley(
         }
     }
     let standard_error = variance.map(|v| v.into_iter().map(f64::sqrt).collect());
-    Ok(ShapleyEstimate {
-        values,
-        standard_error,
-        orders,
-    })
+    Ok(ShapleyEstimate { values, standard_error, orders })
 }
 
 #[cfg(test)]
@@ -447,12 +422,8 @@ mod tests {
         use crate::reward::RewardConfig;
         use crate::synthetic::{SyntheticNoise, ring_scene};
         use crate::triangulation::TriangulationConfig;
-        let noise = SyntheticNoise {
-            pixel_sigma: 3.0,
-            dropout: 0.2,
-            outlier_rate: 0.15,
-            outlier_px: 40.0,
-        };
+        let noise =
+            SyntheticNoise { pixel_sigma: 3.0, dropout: 0.2, outlier_rate: 0.15, outlier_px: 40.0 };
         let mut scratch = Scratch::default();
         let mut checked = 0;
         for cameras in [2, 3, 6, 9, 14] {
@@ -471,22 +442,15 @@ mod tests {
                 }
                 let blocks: Vec<NormalBlock> =
                     members.iter().map(|&v| *game.block(joint, v)).collect();
-                let mut joint_game = JointGame {
-                    game: &game,
-                    joint,
-                    members: &members,
-                    blocks: &blocks,
-                };
+                let mut joint_game =
+                    JointGame { game: &game, joint, members: &members, blocks: &blocks };
                 joint_game.exact_fused(&mut scratch);
                 let mut values = Vec::new();
                 (0..1u64 << members.len())
                     .for_each(|bits| values.push(joint_game.value(ViewSet(bits))));
                 let reference = crate::shapley::shapley_from_values(members.len(), &values);
                 for (a, b) in scratch.phi.iter().zip(&reference) {
-                    assert!(
-                        (a - b).abs() < 1e-12,
-                        "{cameras} cameras, joint {joint}: {a} vs {b}"
-                    );
+                    assert!((a - b).abs() < 1e-12, "{cameras} cameras, joint {joint}: {a} vs {b}");
                 }
                 checked += 1;
             }
@@ -506,17 +470,12 @@ mod tests {
                 self.n
             }
             fn value(&mut self, s: ViewSet) -> f64 {
-                f64::from(u8::from(
-                    s.len() >= 2 && s.intersection(self.usable).len() <= 1,
-                ))
+                f64::from(u8::from(s.len() >= 2 && s.intersection(self.usable).len() <= 1))
             }
         }
         for n in 1..=7 {
             for u in 0..=n {
-                let mut game = Lost {
-                    n,
-                    usable: ViewSet::all(u),
-                };
+                let mut game = Lost { n, usable: ViewSet::all(u) };
                 let exact = exact_shapley(&mut game, 12).unwrap();
                 let (usable, other) = lost_joint_shapley(n, u);
                 for (i, value) in exact.iter().enumerate() {

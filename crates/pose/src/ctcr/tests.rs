@@ -100,10 +100,7 @@ proptest! {
 
 #[test]
 fn two_cameras_both_get_the_team_reward() {
-    let noise = SyntheticNoise {
-        dropout: 0.0,
-        ..SyntheticNoise::default()
-    };
+    let noise = SyntheticNoise { dropout: 0.0, ..SyntheticNoise::default() };
     let scene = ring_scene(2, 4.0, noise, 5);
     let result = ctcr(&mut game_of(&scene), &ShapleyMethod::Exact).unwrap();
     assert!(result.team_reward > 0.0);
@@ -127,14 +124,8 @@ fn a_blind_camera_earns_least() {
     let mut scene = ring_scene(4, 4.0, SyntheticNoise::default(), 2);
     scene.keypoints[3] = vec![Keypoint::MISSING; 14];
     let result = ctcr(&mut game_of(&scene), &ShapleyMethod::Exact).unwrap();
-    let best_other = result.ctcr[..3]
-        .iter()
-        .copied()
-        .fold(f64::INFINITY, f64::min);
-    assert!(
-        result.ctcr[3] < 0.0,
-        "pairing with a blind camera loses every joint"
-    );
+    let best_other = result.ctcr[..3].iter().copied().fold(f64::INFINITY, f64::min);
+    assert!(result.ctcr[3] < 0.0, "pairing with a blind camera loses every joint");
     assert!(result.ctcr[3] < best_other);
 }
 
@@ -145,35 +136,21 @@ fn sampled_ctcr_approaches_exact_on_a_big_team() {
     let exact = exact_shapley(&mut game, 12).unwrap();
     let scale = exact.iter().map(|v| v.abs()).fold(0.0, f64::max);
     let error = |orders: usize, game: &mut TriangulationGame| {
-        let config = SamplingConfig {
-            min_orders: orders,
-            max_orders: orders,
-            tolerance: 0.0,
-            seed: 17,
-        };
+        let config =
+            SamplingConfig { min_orders: orders, max_orders: orders, tolerance: 0.0, seed: 17 };
         let sampled = ctcr(game, &ShapleyMethod::Sampled(config)).unwrap();
-        let error = sampled
-            .shapley
-            .iter()
-            .zip(&exact)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f64::max)
-            / scale;
+        let error =
+            sampled.shapley.iter().zip(&exact).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max)
+                / scale;
         (error, sampled)
     };
     let (one, _) = error(1, &mut game);
     let (many, estimate) = error(64, &mut game);
-    assert!(
-        many < one / 3.0 && many < 0.06,
-        "64 orders: {many}, one: {one}"
-    );
+    assert!(many < one / 3.0 && many < 0.06, "64 orders: {many}, one: {one}");
     // The reported standard errors cover the actual errors.
     let se = estimate.standard_error.unwrap();
     for i in 0..12 {
-        assert!(
-            (estimate.shapley[i] - exact[i]).abs() < 4.0 * se[i],
-            "camera {i}"
-        );
+        assert!((estimate.shapley[i] - exact[i]).abs() < 4.0 * se[i], "camera {i}");
     }
 }
 
@@ -207,12 +184,7 @@ fn bad_game_input_is_an_error() {
     ));
     let ransac = TriangulationConfig::with_ransac();
     assert!(matches!(
-        TriangulationGame::new(
-            &scene.views(),
-            &scene.truth,
-            &ransac,
-            &RewardConfig::default()
-        ),
+        TriangulationGame::new(&scene.views(), &scene.truth, &ransac, &RewardConfig::default()),
         Err(PoseError::Unsupported { .. })
     ));
     assert!(matches!(
@@ -230,12 +202,7 @@ fn bad_game_input_is_an_error() {
 fn sampled_ctcr_is_bit_identical_for_a_seed() {
     let scene = ring_scene(14, 4.0, SyntheticNoise::default(), 8);
     let run = |seed: u64| {
-        let sampling = SamplingConfig {
-            min_orders: 2,
-            max_orders: 2,
-            tolerance: 0.0,
-            seed,
-        };
+        let sampling = SamplingConfig { min_orders: 2, max_orders: 2, tolerance: 0.0, seed };
         let result = ctcr(&mut game_of(&scene), &ShapleyMethod::Sampled(sampling)).unwrap();
         result.ctcr.iter().map(|c| c.to_bits()).collect::<Vec<_>>()
     };
@@ -248,15 +215,9 @@ fn stratified_ctcr_is_exact_on_small_joint_games_and_unbiased_and_efficient_on_l
     use crate::shapley::stratified::StratifiedConfig;
     let scene = ring_scene(8, 4.0, SyntheticNoise::default(), 2);
     let exact = ctcr(&mut game_of(&scene), &ShapleyMethod::Exact).unwrap();
-    let small = ctcr(
-        &mut game_of(&scene),
-        &ShapleyMethod::Stratified(StratifiedConfig::default()),
-    )
-    .unwrap();
-    assert_eq!(
-        small.shapley, exact.shapley,
-        "8 views: every joint game is exact"
-    );
+    let small = ctcr(&mut game_of(&scene), &ShapleyMethod::Stratified(StratifiedConfig::default()))
+        .unwrap();
+    assert_eq!(small.shapley, exact.shapley, "8 views: every joint game is exact");
     let scene = ring_scene(11, 4.0, SyntheticNoise::default(), 4);
     let mut game = game_of(&scene);
     let exact = ctcr(&mut game, &ShapleyMethod::Exact).unwrap();
@@ -272,10 +233,7 @@ fn stratified_ctcr_is_exact_on_small_joint_games_and_unbiased_and_efficient_on_l
         };
         let estimate = ctcr(&mut game, &ShapleyMethod::Stratified(config)).unwrap();
         let total: f64 = estimate.shapley.iter().sum();
-        assert!(
-            (total - exact.team_reward).abs() < 1e-9,
-            "efficient: {total}"
-        );
+        assert!((total - exact.team_reward).abs() < 1e-9, "efficient: {total}");
         for (i, v) in estimate.shapley.iter().enumerate() {
             sum[i] += v;
             sum_squares[i] += v * v;

@@ -47,10 +47,8 @@ impl ConvLayer {
                 let w = &self.weight[(o * self.inputs + i) * self.kernel..][..self.kernel];
                 for (t, &wt) in w.iter().enumerate() {
                     // Output plane p reads input plane p + t - half.
-                    let (from, to) = (
-                        half.saturating_sub(t),
-                        (planes + half).saturating_sub(t).min(planes),
-                    );
+                    let (from, to) =
+                        (half.saturating_sub(t), (planes + half).saturating_sub(t).min(planes));
                     for p in from..to {
                         row[p] += wt * x[p + t - half];
                     }
@@ -271,10 +269,7 @@ mod tests {
             let x: Vec<f32> = (0..3 * planes).map(|i| (i as f32 * 0.21).cos()).collect();
             let (got, want) = (l.forward(&x, planes), reference(&l, &x, planes));
             for (g, w) in got.iter().zip(&want) {
-                assert!(
-                    (g - w).abs() < 1e-5,
-                    "kernel {kernel}: {got:?} against {want:?}"
-                );
+                assert!((g - w).abs() < 1e-5, "kernel {kernel}: {got:?} against {want:?}");
             }
         }
     }
@@ -293,22 +288,12 @@ mod tests {
             format: SWEEP_NET_FORMAT.into(),
             joints: 3,
             sweep: SweepConfig::default(),
-            person: ConvStack {
-                layers: vec![layer(3, 4, 3, 0.0), layer(5, 1, 3, 1.0)],
-            },
-            joint: ConvStack {
-                layers: vec![layer(3, 3, 3, 0.0)],
-            },
+            person: ConvStack { layers: vec![layer(3, 4, 3, 0.0), layer(5, 1, 3, 1.0)] },
+            joint: ConvStack { layers: vec![layer(3, 3, 3, 0.0)] },
         };
         let error = net.validate().unwrap_err().to_string();
-        assert!(
-            error.contains("person: layer 0 gives 4 channels, layer 1 takes 5"),
-            "{error}"
-        );
-        let other = SweepNet {
-            format: "activepose-planesweep/0".into(),
-            ..net
-        };
+        assert!(error.contains("person: layer 0 gives 4 channels, layer 1 takes 5"), "{error}");
+        let other = SweepNet { format: "activepose-planesweep/0".into(), ..net };
         assert!(other.validate().unwrap_err().to_string().contains("format"));
     }
 }

@@ -45,13 +45,7 @@ pub struct KernelConfig {
 
 impl Default for KernelConfig {
     fn default() -> Self {
-        Self {
-            max_exact_players: 0,
-            exact_sizes: 3,
-            pairs: 64,
-            sampled_matrix: false,
-            seed: 0,
-        }
+        Self { max_exact_players: 0, exact_sizes: 3, pairs: 64, sampled_matrix: false, seed: 0 }
     }
 }
 
@@ -100,11 +94,7 @@ pub fn kernel_shapley(
     let n = game.players();
     config.validate()?;
     if n > 63 {
-        return Err(PoseError::TooMany {
-            what: "players for KernelSHAP",
-            got: n,
-            max: 63,
-        });
+        return Err(PoseError::TooMany { what: "players for KernelSHAP", got: n, max: 63 });
     }
     let full = ViewSet((1u64 << n) - 1);
     let empty = game.value(ViewSet(0));
@@ -208,11 +198,7 @@ pub fn kernel_shapley(
             what: "KernelSHAP with a sampled matrix that is singular (too few pairs)",
         })?;
         let solve = |x: &[f64]| -> Vec<f64> {
-            cholesky
-                .solve(&DVector::from_column_slice(x))
-                .iter()
-                .copied()
-                .collect()
+            cholesky.solve(&DVector::from_column_slice(x)).iter().copied().collect()
         };
         (solve(&b), solve(&ones_vector))
     } else {
@@ -225,16 +211,8 @@ pub fn kernel_shapley(
         (solve(&b), solve(&ones_vector))
     };
     let lambda = (a_inv_b.iter().sum::<f64>() - grand) / a_inv_1.iter().sum::<f64>();
-    let values = a_inv_b
-        .iter()
-        .zip(&a_inv_1)
-        .map(|(x, y)| x - lambda * y)
-        .collect();
-    Ok(ShapleyEstimate {
-        values,
-        standard_error: None,
-        orders: config.pairs,
-    })
+    let values = a_inv_b.iter().zip(&a_inv_1).map(|(x, y)| x - lambda * y).collect();
+    Ok(ShapleyEstimate { values, standard_error: None, orders: config.pairs })
 }
 
 #[cfg(test)]
@@ -251,11 +229,7 @@ mod tests {
         }
         fn value(&mut self, coalition: ViewSet) -> f64 {
             let sum: f64 = coalition.iter().map(|p| self.0[p]).sum();
-            let bonus = if coalition.contains(0) && coalition.contains(1) {
-                0.3
-            } else {
-                0.0
-            };
+            let bonus = if coalition.contains(0) && coalition.contains(1) { 0.3 } else { 0.0 };
             sum.sqrt() + bonus
         }
     }
@@ -268,10 +242,7 @@ mod tests {
     fn enumerating_every_size_is_exact() {
         for n in [2, 3, 5, 7] {
             let exact = exact_shapley(&mut game(n), 12).unwrap();
-            let config = KernelConfig {
-                exact_sizes: 3,
-                ..KernelConfig::default()
-            };
+            let config = KernelConfig { exact_sizes: 3, ..KernelConfig::default() };
             let estimate = kernel_shapley(&mut game(n), &config).unwrap();
             for (a, b) in estimate.values.iter().zip(&exact) {
                 assert!((a - b).abs() < 1e-10, "{n} players: {a} vs {b}");
@@ -297,10 +268,7 @@ mod tests {
             };
             let estimate = kernel_shapley(&mut game(n), &config).unwrap();
             let sum: f64 = estimate.values.iter().sum();
-            assert!(
-                (sum - grand).abs() < 1e-9,
-                "not efficient: {sum} vs {grand}"
-            );
+            assert!((sum - grand).abs() < 1e-9, "not efficient: {sum} vs {grand}");
             for (i, v) in estimate.values.iter().enumerate() {
                 mean[i] += v / runs as f64;
                 square[i] += v * v / runs as f64;
@@ -333,10 +301,7 @@ mod tests {
         for (a, b) in estimate.values.iter().zip(&exact) {
             assert!((a - b).abs() < 0.05 * b.abs(), "{a} vs {b}");
         }
-        let bad = KernelConfig {
-            exact_sizes: 7,
-            ..config
-        };
+        let bad = KernelConfig { exact_sizes: 7, ..config };
         let error = kernel_shapley(&mut game(n), &bad).unwrap_err().to_string();
         assert!(error.contains("exact_sizes"), "{error}");
         let none = KernelConfig { pairs: 0, ..config };

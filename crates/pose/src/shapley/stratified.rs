@@ -43,13 +43,7 @@ pub struct StratifiedConfig {
 
 impl Default for StratifiedConfig {
     fn default() -> Self {
-        Self {
-            max_exact_players: 10,
-            exact_below: 3,
-            orders: 4,
-            antithetic: false,
-            seed: 0,
-        }
+        Self { max_exact_players: 10, exact_below: 3, orders: 4, antithetic: false, seed: 0 }
     }
 }
 
@@ -74,11 +68,7 @@ impl StratifiedConfig {
             });
         }
         if self.orders == 0 {
-            return Err(PoseError::InvalidConfig {
-                field: "orders",
-                value: 0.0,
-                allowed: ">= 1",
-            });
+            return Err(PoseError::InvalidConfig { field: "orders", value: 0.0, allowed: ">= 1" });
         }
         Ok(())
     }
@@ -201,11 +191,7 @@ impl ColexRanks {
 
     /// `sum over the members c_0 < c_1 < ... of C(c_m, m + 1)`.
     fn rank(&self, subset: ViewSet) -> usize {
-        subset
-            .iter()
-            .enumerate()
-            .map(|(m, c)| self.binomials[c * self.width + m + 1])
-            .sum()
+        subset.iter().enumerate().map(|(m, c)| self.binomials[c * self.width + m + 1]).sum()
     }
 }
 
@@ -244,12 +230,8 @@ mod tests {
     use crate::synthetic::{SyntheticNoise, ring_scene};
 
     fn ring_game(cameras: usize, seed: u64) -> TriangulationGame {
-        let noise = SyntheticNoise {
-            pixel_sigma: 3.0,
-            dropout: 0.3,
-            outlier_rate: 0.1,
-            outlier_px: 40.0,
-        };
+        let noise =
+            SyntheticNoise { pixel_sigma: 3.0, dropout: 0.3, outlier_rate: 0.1, outlier_px: 40.0 };
         ring_scene(cameras, 4.0, noise, seed).game().unwrap()
     }
 
@@ -294,31 +276,19 @@ mod tests {
     fn estimates_are_efficient_and_exact_when_every_stratum_is() {
         let mut game = ring_game(9, 5);
         let all = game.value(ViewSet::all(9)) - game.value(ViewSet::EMPTY);
-        let sampled = StratifiedConfig {
-            max_exact_players: 0,
-            ..StratifiedConfig::default()
-        };
+        let sampled = StratifiedConfig { max_exact_players: 0, ..StratifiedConfig::default() };
         let estimate = stratified_shapley(&mut game, &sampled).unwrap();
         assert!(estimate.orders > 0);
         assert!((estimate.values.iter().sum::<f64>() - all).abs() < 1e-12);
         let mut small = ring_game(5, 5);
         let exact = exact_shapley(&mut small, 12).unwrap();
-        let config = StratifiedConfig {
-            exact_below: 4,
-            ..sampled
-        };
+        let config = StratifiedConfig { exact_below: 4, ..sampled };
         let estimate = stratified_shapley(&mut small, &config).unwrap();
-        assert_eq!(
-            estimate.orders, 0,
-            "strata 0..=3 and 4 are all of a 5-player game"
-        );
+        assert_eq!(estimate.orders, 0, "strata 0..=3 and 4 are all of a 5-player game");
         for (e, x) in estimate.values.iter().zip(&exact) {
             assert!((e - x).abs() < 1e-12, "{e} against {x}");
         }
-        let bad = StratifiedConfig {
-            orders: 0,
-            ..StratifiedConfig::default()
-        };
+        let bad = StratifiedConfig { orders: 0, ..StratifiedConfig::default() };
         assert!(stratified_shapley(&mut small, &bad).is_err());
     }
 
@@ -338,11 +308,7 @@ mod tests {
             for k in 0..=n {
                 let subsets: Vec<u64> = subsets_of_size(n, k).collect();
                 assert_eq!(subsets.len() as f64, binomial(n, k), "n {n} k {k}");
-                assert!(
-                    subsets
-                        .iter()
-                        .all(|b| b.count_ones() as usize == k && *b < 1 << n)
-                );
+                assert!(subsets.iter().all(|b| b.count_ones() as usize == k && *b < 1 << n));
                 assert!(subsets.windows(2).all(|w| w[0] < w[1]));
             }
         }

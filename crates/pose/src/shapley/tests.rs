@@ -109,85 +109,48 @@ proptest! {
 fn sampling_is_unbiased_and_converges() {
     let mut rng = ChaCha8Rng::seed_from_u64(7);
     let n = 7;
-    let mut values: Vec<f64> = (0..1 << n)
-        .map(|_| rand::RngExt::random_range(&mut rng, -1.0..1.0))
-        .collect();
+    let mut values: Vec<f64> =
+        (0..1 << n).map(|_| rand::RngExt::random_range(&mut rng, -1.0..1.0)).collect();
     values[0] = 0.0;
     let mut game = TableGame { n, values };
     let exact = exact_shapley(&mut game, 12).unwrap();
     let error_with = |orders: usize, seed: u64, game: &mut TableGame| {
-        let config = SamplingConfig {
-            min_orders: orders,
-            max_orders: orders,
-            tolerance: 0.0,
-            seed,
-        };
+        let config =
+            SamplingConfig { min_orders: orders, max_orders: orders, tolerance: 0.0, seed };
         let estimate = sampled_shapley(game, &config).unwrap();
-        estimate
-            .values
-            .iter()
-            .zip(&exact)
-            .map(|(a, b)| (a - b).abs())
-            .fold(0.0, f64::max)
+        estimate.values.iter().zip(&exact).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max)
     };
     // Unbiased: the mean of many one-order estimates approaches the exact value.
     let runs = 400;
     let mut mean = vec![0.0; n];
     for seed in 0..runs {
-        let config = SamplingConfig {
-            seed,
-            ..SamplingConfig::default()
-        };
+        let config = SamplingConfig { seed, ..SamplingConfig::default() };
         let estimate = sampled_shapley(&mut game, &config).unwrap();
         for (m, v) in mean.iter_mut().zip(&estimate.values) {
             *m += v / runs as f64;
         }
     }
-    let bias = mean
-        .iter()
-        .zip(&exact)
-        .map(|(a, b)| (a - b).abs())
-        .fold(0.0, f64::max);
+    let bias = mean.iter().zip(&exact).map(|(a, b)| (a - b).abs()).fold(0.0, f64::max);
     let single = error_with(1, 0, &mut game);
-    assert!(
-        bias < single / 5.0,
-        "bias {bias} vs one-order error {single}"
-    );
+    assert!(bias < single / 5.0, "bias {bias} vs one-order error {single}");
     // More orders, smaller error; the standard error covers it.
     let many = error_with(256, 1, &mut game);
-    assert!(
-        many < error_with(4, 1, &mut game),
-        "error must shrink with the budget"
-    );
-    let config = SamplingConfig {
-        min_orders: 256,
-        max_orders: 256,
-        tolerance: 0.0,
-        seed: 1,
-    };
+    assert!(many < error_with(4, 1, &mut game), "error must shrink with the budget");
+    let config = SamplingConfig { min_orders: 256, max_orders: 256, tolerance: 0.0, seed: 1 };
     let estimate = sampled_shapley(&mut game, &config).unwrap();
     let se = estimate.standard_error.unwrap();
     for i in 0..n {
-        assert!(
-            (estimate.values[i] - exact[i]).abs() < 5.0 * se[i] + 1e-12,
-            "player {i}"
-        );
+        assert!((estimate.values[i] - exact[i]).abs() < 5.0 * se[i] + 1e-12, "player {i}");
     }
 }
 
 #[test]
 fn tolerance_stops_early() {
     let n = 6;
-    let values = (0..1u64 << n)
-        .map(|s| (s.count_ones() as f64).sqrt() + (s % 3) as f64 * 0.01)
-        .collect();
+    let values =
+        (0..1u64 << n).map(|s| (s.count_ones() as f64).sqrt() + (s % 3) as f64 * 0.01).collect();
     let mut game = TableGame { n, values };
-    let config = SamplingConfig {
-        min_orders: 2,
-        max_orders: 10_000,
-        tolerance: 1e-3,
-        seed: 3,
-    };
+    let config = SamplingConfig { min_orders: 2, max_orders: 10_000, tolerance: 1e-3, seed: 3 };
     let estimate = sampled_shapley(&mut game, &config).unwrap();
     assert!(estimate.orders >= 2 && estimate.orders < 10_000);
     assert!(estimate.standard_error.unwrap().iter().all(|&e| e <= 1e-3));
@@ -195,26 +158,12 @@ fn tolerance_stops_early() {
 
 #[test]
 fn exact_refuses_games_past_its_limit() {
-    let mut game = TableGame {
-        n: 13,
-        values: vec![0.0; 1 << 13],
-    };
+    let mut game = TableGame { n: 13, values: vec![0.0; 1 << 13] };
     assert!(matches!(
         exact_shapley(&mut game, 12),
-        Err(PoseError::TooMany {
-            got: 13,
-            max: 12,
-            ..
-        })
+        Err(PoseError::TooMany { got: 13, max: 12, .. })
     ));
     let auto = shapley(&mut game, &ShapleyMethod::default()).unwrap();
     assert_eq!(auto.orders, 1, "13 players go to the sampler by default");
-    assert!(
-        SamplingConfig {
-            min_orders: 0,
-            ..SamplingConfig::default()
-        }
-        .validate()
-        .is_err()
-    );
+    assert!(SamplingConfig { min_orders: 0, ..SamplingConfig::default() }.validate().is_err());
 }

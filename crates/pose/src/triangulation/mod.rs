@@ -57,10 +57,7 @@ pub struct Keypoint {
 
 impl Keypoint {
     /// A keypoint that was not detected.
-    pub const MISSING: Self = Self {
-        uv_px: Vec2::ZERO,
-        confidence: 0.0,
-    };
+    pub const MISSING: Self = Self { uv_px: Vec2::ZERO, confidence: 0.0 };
 
     /// A keypoint detected at `uv_px` with `confidence`.
     pub const fn detected(uv_px: Vec2, confidence: f32) -> Self {
@@ -135,10 +132,7 @@ impl Default for TriangulationConfig {
 impl TriangulationConfig {
     /// The default with RANSAC switched on at its default settings.
     pub fn with_ransac() -> Self {
-        Self {
-            ransac: Some(RansacConfig::default()),
-            ..Self::default()
-        }
+        Self { ransac: Some(RansacConfig::default()), ..Self::default() }
     }
 
     /// Checks every field.
@@ -343,10 +337,7 @@ pub fn views_of<'a>(
     projections
         .iter()
         .zip(keypoints)
-        .map(|(projection, k)| View {
-            projection,
-            keypoints: k.as_ref(),
-        })
+        .map(|(projection, k)| View { projection, keypoints: k.as_ref() })
         .collect()
 }
 

@@ -63,12 +63,7 @@ impl NormalBlock {
     /// The full symmetric matrix, row major.
     pub fn to_matrix(&self) -> [[f64; 4]; 4] {
         let [m00, m01, m02, m03, m11, m12, m13, m22, m23, m33] = self.0;
-        [
-            [m00, m01, m02, m03],
-            [m01, m11, m12, m13],
-            [m02, m12, m22, m23],
-            [m03, m13, m23, m33],
-        ]
+        [[m00, m01, m02, m03], [m01, m11, m12, m13], [m02, m12, m22, m23], [m03, m13, m23, m33]]
     }
 
     /// The DLT point: the homogeneous null vector of the block, de-homogenised. `None` when
@@ -143,13 +138,8 @@ impl NormalBlock {
         let inverse = adjugate.map(|i| i * inv_det);
         let a_inv_b = y * inv_det;
         let start = if x1.is_finite() { x1 } else { -a_inv_b };
-        match (Refinement {
-            inverse,
-            b,
-            a_inv_b,
-            inv_schur: det / schur_det,
-        })
-        .finish(-a_inv_b, start, ratio)
+        match (Refinement { inverse, b, a_inv_b, inv_schur: det / schur_det })
+            .finish(-a_inv_b, start, ratio)
         {
             Some((point, true)) => Some(point),
             // Two nearly equal smallest eigenvalues (an inconsistent view pushing the point far
@@ -201,9 +191,7 @@ impl NormalBlock {
         let mut solutions = [None; 2];
         if solver == DltSolver::LinearLeastSquares {
             for (l, solution) in solutions.iter_mut().enumerate() {
-                *solution = (regular >> l & 1 == 1)
-                    .then(|| x0(l))
-                    .filter(|p| p.is_finite());
+                *solution = (regular >> l & 1 == 1).then(|| x0(l)).filter(|p| p.is_finite());
             }
             return solutions;
         }
@@ -221,9 +209,8 @@ impl NormalBlock {
         let ratio = (schur_det * (i00 + i11 + i22) / (det * det)).min(f64x2::splat(0.999));
         let tolerance_squared = f64x2::splat(REFINEMENT_TOLERANCE_M * REFINEMENT_TOLERANCE_M);
         let slack = f64x2::ONE - ratio;
-        let converged_1 = (step_squared * ratio * ratio)
-            .simd_le(tolerance_squared * slack * slack)
-            .to_bitmask();
+        let converged_1 =
+            (step_squared * ratio * ratio).simd_le(tolerance_squared * slack * slack).to_bitmask();
         let exact = (schur_det.is_nan() | schur_det.simd_le(f64x2::splat(1e-14) * m33.abs() * det))
             .to_bitmask();
         let x1_lanes = x1.map(f64x2::to_array);
@@ -247,11 +234,8 @@ impl NormalBlock {
         }
         // The second step, as `second_step` does it.
         let x1 = x1_lanes.map(f64x2::new);
-        let start = [
-            x1[0] + adj_y[0] * scaled,
-            x1[1] + adj_y[1] * scaled,
-            x1[2] + adj_y[2] * scaled,
-        ];
+        let start =
+            [x1[0] + adj_y[0] * scaled, x1[1] + adj_y[1] * scaled, x1[2] + adj_y[2] * scaled];
         let adj_x1 = a_inv_wide(&adjugate, &x1);
         let factor = schur_det / (det * (det - dot_wide(&b, &adj_x1)));
         let x2 = [

@@ -30,12 +30,7 @@ pub struct RansacConfig {
 
 impl Default for RansacConfig {
     fn default() -> Self {
-        Self {
-            reprojection_threshold_px: 5.0,
-            max_exhaustive_views: 8,
-            sampled_pairs: 64,
-            seed: 0,
-        }
+        Self { reprojection_threshold_px: 5.0, max_exhaustive_views: 8, sampled_pairs: 64, seed: 0 }
     }
 }
 

@@ -4,10 +4,7 @@ use activepose_geometry::{Camera, CameraPose, Intrinsics};
 use proptest::prelude::*;
 
 fn camera_at(position: Vec3, target: Vec3) -> Camera {
-    Camera::from_pose(
-        Intrinsics::default(),
-        &CameraPose::looking_at(position, target).unwrap(),
-    )
+    Camera::from_pose(Intrinsics::default(), &CameraPose::looking_at(position, target).unwrap())
 }
 
 /// Views of one point from cameras at `positions`, all aimed at `aim`, with exact pixels.
@@ -19,27 +16,15 @@ fn exact_views(
     let cameras: Vec<Camera> = positions.iter().map(|p| camera_at(*p, aim)).collect();
     let keypoints = cameras
         .iter()
-        .map(|c| {
-            vec![
-                c.project(point)
-                    .map_or(Keypoint::MISSING, |uv| Keypoint::detected(uv, 1.0)),
-            ]
-        })
+        .map(|c| vec![c.project(point).map_or(Keypoint::MISSING, |uv| Keypoint::detected(uv, 1.0))])
         .collect();
-    (
-        cameras.iter().map(Camera::projection_matrix).collect(),
-        keypoints,
-    )
+    (cameras.iter().map(Camera::projection_matrix).collect(), keypoints)
 }
 
 /// Three cameras 3 m around a joint at 1 m height, 2 m up, each seeing it exactly.
 fn three_exact_views() -> (Vec<ProjectionMatrix>, Vec<Vec<Keypoint>>) {
     let point = Vec3::new(0.0, 0.0, 1.0);
-    let positions = [
-        Vec3::new(3.0, 0.0, 2.0),
-        Vec3::new(0.0, 3.0, 2.0),
-        Vec3::new(-3.0, 0.0, 2.0),
-    ];
+    let positions = [Vec3::new(3.0, 0.0, 2.0), Vec3::new(0.0, 3.0, 2.0), Vec3::new(-3.0, 0.0, 2.0)];
     exact_views(&positions, point, point)
 }
 
@@ -47,10 +32,7 @@ fn views<'a>(projections: &'a [ProjectionMatrix], keypoints: &'a [Vec<Keypoint>]
     projections
         .iter()
         .zip(keypoints)
-        .map(|(projection, k)| View {
-            projection,
-            keypoints: k,
-        })
+        .map(|(projection, k)| View { projection, keypoints: k })
         .collect()
 }
 
@@ -171,19 +153,13 @@ fn too_few_confident_views_lose_the_joint() {
 #[test]
 fn weighting_by_confidence_trusts_confident_views() {
     let point = Vec3::new(0.0, 0.0, 1.0);
-    let positions = [
-        Vec3::new(3.0, 0.0, 2.0),
-        Vec3::new(0.0, 3.0, 2.0),
-        Vec3::new(-3.0, 0.5, 2.0),
-    ];
+    let positions = [Vec3::new(3.0, 0.0, 2.0), Vec3::new(0.0, 3.0, 2.0), Vec3::new(-3.0, 0.5, 2.0)];
     let (p, mut k) = exact_views(&positions, point, point);
     // A barely confident view, 15 px off.
     k[2][0] = Keypoint::detected(k[2][0].uv_px + Vec2::new(15.0, 0.0), 0.35);
     let uniform = triangulate(&views(&p, &k), &TriangulationConfig::default()).unwrap();
-    let weighted = TriangulationConfig {
-        weighting: Weighting::Confidence,
-        ..TriangulationConfig::default()
-    };
+    let weighted =
+        TriangulationConfig { weighting: Weighting::Confidence, ..TriangulationConfig::default() };
     for view in k.iter_mut().take(2) {
         view[0].confidence = 1.0;
     }
@@ -199,12 +175,8 @@ fn weighting_by_confidence_trusts_confident_views() {
 
 #[test]
 fn ransac_rejects_a_confident_outlier() {
-    let noise = SyntheticNoise {
-        pixel_sigma: 1.0,
-        dropout: 0.0,
-        outlier_rate: 0.0,
-        outlier_px: 0.0,
-    };
+    let noise =
+        SyntheticNoise { pixel_sigma: 1.0, dropout: 0.0, outlier_rate: 0.0, outlier_px: 0.0 };
     let mut scene = ring_scene(5, 4.0, noise, 3);
     for joint in 0..14 {
         scene.keypoints[joint % 5][joint].uv_px += Vec2::new(35.0, -20.0);
@@ -226,10 +198,7 @@ fn ransac_rejects_a_confident_outlier() {
         mean_error(&plain)
     );
     for (joint, found) in ransac.joints.iter().enumerate() {
-        assert!(
-            !found.unwrap().views.contains(joint % 5),
-            "joint {joint} kept the outlier view"
-        );
+        assert!(!found.unwrap().views.contains(joint % 5), "joint {joint} kept the outlier view");
     }
 }
 
@@ -279,36 +248,20 @@ fn inconsistent_input_is_an_error() {
     views[1].keypoints = &scene.keypoints[1][..5];
     assert!(matches!(
         triangulate(&views, &TriangulationConfig::default()),
-        Err(PoseError::JointCountMismatch {
-            expected: 14,
-            got: 5,
-            ..
-        })
+        Err(PoseError::JointCountMismatch { expected: 14, got: 5, .. })
+    ));
+    let bad = TriangulationConfig { min_confidence: 1.5, ..TriangulationConfig::default() };
+    assert!(matches!(
+        bad.validate(),
+        Err(PoseError::InvalidConfig { field: "min_confidence", .. })
     ));
     let bad = TriangulationConfig {
-        min_confidence: 1.5,
+        ransac: Some(RansacConfig { reprojection_threshold_px: -1.0, ..RansacConfig::default() }),
         ..TriangulationConfig::default()
     };
     assert!(matches!(
         bad.validate(),
-        Err(PoseError::InvalidConfig {
-            field: "min_confidence",
-            ..
-        })
-    ));
-    let bad = TriangulationConfig {
-        ransac: Some(RansacConfig {
-            reprojection_threshold_px: -1.0,
-            ..RansacConfig::default()
-        }),
-        ..TriangulationConfig::default()
-    };
-    assert!(matches!(
-        bad.validate(),
-        Err(PoseError::InvalidConfig {
-            field: "ransac.reprojection_threshold_px",
-            ..
-        })
+        Err(PoseError::InvalidConfig { field: "ransac.reprojection_threshold_px", .. })
     ));
 }
 
@@ -319,29 +272,19 @@ fn linear_least_squares_is_exact_without_noise_and_close_with_it() {
         ..TriangulationConfig::default()
     };
     let scene = ring_scene(4, 4.0, SyntheticNoise::NONE, 0);
-    for (found, truth) in triangulate(&scene.views(), &linear)
-        .unwrap()
-        .joints
-        .iter()
-        .zip(&scene.truth)
+    for (found, truth) in
+        triangulate(&scene.views(), &linear).unwrap().joints.iter().zip(&scene.truth)
     {
         assert!((found.unwrap().position - *truth).length() < 1e-4);
     }
-    let noise = SyntheticNoise {
-        dropout: 0.0,
-        outlier_rate: 0.0,
-        ..SyntheticNoise::default()
-    };
+    let noise = SyntheticNoise { dropout: 0.0, outlier_rate: 0.0, ..SyntheticNoise::default() };
     let scene = ring_scene(4, 4.0, noise, 1);
     let svd = triangulate(&scene.views(), &TriangulationConfig::default()).unwrap();
     let fast = triangulate(&scene.views(), &linear).unwrap();
     for ((a, b), truth) in svd.joints.iter().zip(&fast.joints).zip(&scene.truth) {
         let (a, b) = (a.unwrap().position, b.unwrap().position);
         // Both are within the noise of the truth, and much closer to each other.
-        assert!(
-            (a - b).length() < 0.2 * (a - *truth).length().max(1e-3),
-            "{a} {b} {truth}"
-        );
+        assert!((a - b).length() < 0.2 * (a - *truth).length().max(1e-3), "{a} {b} {truth}");
     }
 }
 
@@ -381,10 +324,7 @@ fn non_finite_keypoints_are_not_used() {
     k[0][0].confidence = f32::NAN;
     k[1][0].uv_px.x = f32::INFINITY;
     for weighting in [Weighting::Uniform, Weighting::Confidence] {
-        let config = TriangulationConfig {
-            weighting,
-            ..TriangulationConfig::default()
-        };
+        let config = TriangulationConfig { weighting, ..TriangulationConfig::default() };
         let result = triangulate(&views(&p, &k), &config).unwrap();
         assert_eq!(result.joints[0], None, "one usable view left");
     }
@@ -411,18 +351,12 @@ fn a_fit_behind_the_cameras_is_lost() {
             )]
         })
         .collect();
-    let result = triangulate(
-        &views(&projections, &keypoints),
-        &TriangulationConfig::default(),
-    )
-    .unwrap();
+    let result =
+        triangulate(&views(&projections, &keypoints), &TriangulationConfig::default()).unwrap();
     assert_eq!(result.joints[0], None, "no camera sees a point behind it");
     let kept = triangulate(
         &views(&projections, &keypoints),
-        &TriangulationConfig {
-            reject_behind_cameras: false,
-            ..TriangulationConfig::default()
-        },
+        &TriangulationConfig { reject_behind_cameras: false, ..TriangulationConfig::default() },
     )
     .unwrap();
     let joint = kept.joints[0].expect("kept when cheirality is off (crowd_pose_v1..v3)");
@@ -437,12 +371,9 @@ fn a_fit_behind_the_cameras_is_lost() {
         .iter()
         .map(|camera| vec![Keypoint::detected(camera.project(behind).unwrap(), 0.9)])
         .collect();
-    let joint = triangulate(
-        &views(&projections, &keypoints),
-        &TriangulationConfig::default(),
-    )
-    .unwrap()
-    .joints[0]
+    let joint = triangulate(&views(&projections, &keypoints), &TriangulationConfig::default())
+        .unwrap()
+        .joints[0]
         .expect("in front of both cameras");
     assert!((joint.position - behind).length() < 1e-3);
 }
@@ -451,12 +382,8 @@ fn a_fit_behind_the_cameras_is_lost() {
 fn an_outlier_pushing_the_point_far_away_still_matches_the_svd() {
     // Two views, one an outlier: the two smallest singular values nearly coincide and the DLT
     // point lies metres away, where inverse iteration crawls (found by proptest).
-    let noise = SyntheticNoise {
-        pixel_sigma: 3.0,
-        dropout: 0.0,
-        outlier_rate: 0.1,
-        outlier_px: 30.0,
-    };
+    let noise =
+        SyntheticNoise { pixel_sigma: 3.0, dropout: 0.0, outlier_rate: 0.1, outlier_px: 30.0 };
     let scene = ring_scene(2, 3.5, noise, 2587);
     let views = scene.views();
     let config = TriangulationConfig::default();

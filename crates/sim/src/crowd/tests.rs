@@ -13,10 +13,7 @@ fn min_gap(crowd: &Crowd) -> f32 {
 
 /// A crowd of `people` who all walk to goals (no clip actors), spawned from `seed`.
 fn walkers(scene: &Scene, people: usize, seed: u64) -> Crowd {
-    let config = CrowdConfig {
-        clip_share: 0.0,
-        ..CrowdConfig::default()
-    };
+    let config = CrowdConfig { clip_share: 0.0, ..CrowdConfig::default() };
     Crowd::new(scene, people, &config, seed).unwrap()
 }
 
@@ -29,12 +26,7 @@ fn spawn_respects_the_area_the_gap_and_the_obstacles() {
         let region = scene.config.area.scaled(0.9);
         for person in crowd.people() {
             assert!(region.contains(person.position), "{name}: spawned outside");
-            assert!(
-                scene
-                    .obstacles()
-                    .iter()
-                    .all(|o| o.ground_distance(person.position) > 0.3)
-            );
+            assert!(scene.obstacles().iter().all(|o| o.ground_distance(person.position) > 0.3));
             assert!((0.5..=1.5).contains(&person.preferred_speed));
             assert!((1.55..=1.95).contains(&person.shape.height));
         }
@@ -76,19 +68,12 @@ fn a_crowd_walks_without_collisions_or_leaving_the_area() {
         for person in crowd.people() {
             assert!(scene.config.area.contains(person.position));
             assert!(person.velocity.length() <= 1.5 + 1e-3);
-            let inside = scene
-                .obstacles()
-                .iter()
-                .any(|o| o.ground_distance(person.position) < 0.1);
+            let inside = scene.obstacles().iter().any(|o| o.ground_distance(person.position) < 0.1);
             assert!(!inside, "walked into an obstacle at {}", person.position);
         }
     }
     assert!(closest >= 0.45, "people overlapped: {closest} m");
-    let moved = crowd
-        .people()
-        .iter()
-        .zip(&start)
-        .all(|(p, s)| p.position.distance(*s) > 0.5);
+    let moved = crowd.people().iter().zip(&start).all(|(p, s)| p.position.distance(*s) > 0.5);
     assert!(moved, "everyone walks somewhere");
 }
 
@@ -103,13 +88,7 @@ fn the_same_seed_gives_the_same_crowd_bit_for_bit() {
         crowd
             .people()
             .iter()
-            .flat_map(|p| {
-                p.pose
-                    .joints
-                    .iter()
-                    .flat_map(|j| j.to_array())
-                    .map(f32::to_bits)
-            })
+            .flat_map(|p| p.pose.joints.iter().flat_map(|j| j.to_array()).map(f32::to_bits))
             .collect::<Vec<_>>()
     };
     assert_eq!(run(5), run(5));
@@ -121,28 +100,9 @@ fn bad_configs_are_refused() {
     let scene = Scene::builtin("blank").unwrap();
     // The message names the bound that is wrong.
     for (config, wrong) in [
-        (
-            CrowdConfig {
-                speed_min: 2.0,
-                speed_max: 1.0,
-                ..CrowdConfig::default()
-            },
-            "speed_max",
-        ),
-        (
-            CrowdConfig {
-                speed_min: 0.0,
-                ..CrowdConfig::default()
-            },
-            "speed_min",
-        ),
-        (
-            CrowdConfig {
-                height_max: 3.0,
-                ..CrowdConfig::default()
-            },
-            "height_max",
-        ),
+        (CrowdConfig { speed_min: 2.0, speed_max: 1.0, ..CrowdConfig::default() }, "speed_max"),
+        (CrowdConfig { speed_min: 0.0, ..CrowdConfig::default() }, "speed_min"),
+        (CrowdConfig { height_max: 3.0, ..CrowdConfig::default() }, "height_max"),
     ] {
         match Crowd::new(&scene, 3, &config, 0) {
             Err(SimError::InvalidField { field, .. }) => assert_eq!(field, wrong),
@@ -150,10 +110,7 @@ fn bad_configs_are_refused() {
         }
     }
     assert!(Crowd::new(&scene, 0, &CrowdConfig::default(), 0).is_err());
-    let tight = CrowdConfig {
-        spawn_min_gap_m: 5.0,
-        ..CrowdConfig::default()
-    };
+    let tight = CrowdConfig { spawn_min_gap_m: 5.0, ..CrowdConfig::default() };
     assert!(Crowd::new(&scene, 7, &tight, 0).is_err(), "no room");
     assert!((wrap_angle(3.0 * std::f32::consts::PI) - std::f32::consts::PI).abs() < 1e-5);
 }
@@ -161,22 +118,11 @@ fn bad_configs_are_refused() {
 #[test]
 fn performers_act_in_place_and_the_target_walks() {
     let scene = Scene::builtin("blank").unwrap();
-    let config = CrowdConfig {
-        clip_share: 1.0,
-        ..CrowdConfig::default()
-    };
+    let config = CrowdConfig { clip_share: 1.0, ..CrowdConfig::default() };
     let mut crowd = Crowd::new(&scene, 5, &config, 2).unwrap();
     assert_eq!(crowd.target().activity, Activity::Walking);
-    assert!(
-        crowd.people()[1..]
-            .iter()
-            .all(|p| matches!(p.activity, Activity::Performing { .. }))
-    );
-    let start: Vec<_> = crowd
-        .people()
-        .iter()
-        .map(|p| (p.position, p.pose))
-        .collect();
+    assert!(crowd.people()[1..].iter().all(|p| matches!(p.activity, Activity::Performing { .. })));
+    let start: Vec<_> = crowd.people().iter().map(|p| (p.position, p.pose)).collect();
     for _ in 0..10 {
         crowd.step(&scene, 0.2);
     }
@@ -185,12 +131,5 @@ fn performers_act_in_place_and_the_target_walks() {
         assert_ne!(person.pose.joints, pose.joints, "and move their bodies");
     }
     assert!(crowd.target().position != start[0].0, "the target walks");
-    assert!(
-        CrowdConfig {
-            clip_share: 1.5,
-            ..CrowdConfig::default()
-        }
-        .validate()
-        .is_err()
-    );
+    assert!(CrowdConfig { clip_share: 1.5, ..CrowdConfig::default() }.validate().is_err());
 }

@@ -142,9 +142,7 @@ pub struct CalibrationSetup {
 impl Default for CalibrationSetup {
     fn default() -> Self {
         Self {
-            distances_m: vec![
-                1.6, 1.8, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 10.0, 12.0, 14.0,
-            ],
+            distances_m: vec![1.6, 1.8, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 10.0, 12.0, 14.0],
             views: 200,
             camera_height_m: 1.5,
             seed: 0,
@@ -196,11 +194,7 @@ pub fn calibrate(
         allowed: allowed.into(),
     };
     config.validate()?;
-    if let Some(d) = setup
-        .distances_m
-        .iter()
-        .find(|d| !(**d > 0.5 && **d < 100.0))
-    {
+    if let Some(d) = setup.distances_m.iter().find(|d| !(**d > 0.5 && **d < 100.0)) {
         return Err(fail("distances_m", d.to_string(), "(0.5, 100) m"));
     }
     if setup.views == 0 {
@@ -229,9 +223,8 @@ pub fn calibrate(
             let Some(bbox) = person_box(&camera, person) else {
                 continue;
             };
-            let Some(band) = HEIGHT_BANDS
-                .iter()
-                .position(|b| b.min_px <= bbox[3] && bbox[3] < b.max_px)
+            let Some(band) =
+                HEIGHT_BANDS.iter().position(|b| b.min_px <= bbox[3] && bbox[3] < b.max_px)
             else {
                 continue;
             };

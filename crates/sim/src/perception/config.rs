@@ -184,10 +184,9 @@ impl DetectorConfig {
                 return Err(fail(field, value.to_string(), "[0, inf)"));
             }
         }
-        for (field, value, hi) in [
-            ("size_exponent", self.size_exponent, 8.0),
-            ("miss_slope", self.miss_slope, 16.0),
-        ] {
+        for (field, value, hi) in
+            [("size_exponent", self.size_exponent, 8.0), ("miss_slope", self.miss_slope, 16.0)]
+        {
             if !(value > 0.0 && value <= hi) {
                 return Err(fail(field, value.to_string(), &format!("(0, {hi}]")));
             }

@@ -58,10 +58,7 @@ impl Occluders {
                 }
             })
             .collect();
-        Self {
-            bodies,
-            bounds: bounds.chunks(AABB8_LANES).map(Aabb8::new).collect(),
-        }
+        Self { bodies, bounds: bounds.chunks(AABB8_LANES).map(Aabb8::new).collect() }
     }
 
     /// Whether the segment from `from` to `to` passes through the body of anyone but `except`:
@@ -105,17 +102,12 @@ impl Occluders {
     /// bodies in the masks.
     #[inline]
     pub fn blocked_among(&self, masks: &[u32], from: Vec3, to: Vec3) -> bool {
-        self.bounds
-            .iter()
-            .zip(masks)
-            .enumerate()
-            .any(|(group, (bounds, &mask))| {
-                mask != 0 && {
-                    let bodies = &self.bodies[group * AABB8_LANES..];
-                    bits(bounds.segment_hits(from, to) & mask)
-                        .any(|lane| bodies[lane].hides(from, to))
-                }
-            })
+        self.bounds.iter().zip(masks).enumerate().any(|(group, (bounds, &mask))| {
+            mask != 0 && {
+                let bodies = &self.bodies[group * AABB8_LANES..];
+                bits(bounds.segment_hits(from, to) & mask).any(|lane| bodies[lane].hides(from, to))
+            }
+        })
     }
 
     /// The body in the way of a sight line that [`Occluders::blocked_among`] calls blocked,
@@ -223,9 +215,6 @@ mod tests {
             }
         }
         // The crowd hides a fair share of the sight lines, so both answers were exercised.
-        assert!(
-            blocked * 20 > lines && blocked * 2 < lines,
-            "{blocked} of {lines}"
-        );
+        assert!(blocked * 20 > lines && blocked * 2 < lines, "{blocked} of {lines}");
     }
 }

@@ -17,11 +17,7 @@ pub(super) fn box_of(
     pixels: &[Option<Vec2>],
 ) -> Option<[f32; 4]> {
     let intrinsics = &camera.intrinsics;
-    let outline = pixels
-        .iter()
-        .flatten()
-        .copied()
-        .chain(camera.project(person.pose.head_top));
+    let outline = pixels.iter().flatten().copied().chain(camera.project(person.pose.head_top));
     let (mut lo, mut hi) = (Vec2::splat(f32::INFINITY), Vec2::splat(f32::NEG_INFINITY));
     for uv in outline {
         lo = lo.min(uv);
@@ -68,11 +64,7 @@ impl SizeTerms {
         } else {
             0.0
         };
-        Self {
-            noise_factor: 1.0 + ratio,
-            smallness: ratio / (1.0 + ratio),
-            miss_probability,
-        }
+        Self { noise_factor: 1.0 + ratio, smallness: ratio / (1.0 + ratio), miss_probability }
     }
 }
 
@@ -100,13 +92,6 @@ mod tests {
         assert!(large.noise_factor < 1.011 && large.smallness < 0.011);
         assert!(large.miss_probability < 1e-4);
         let off = SizeTerms::new(&DetectorConfig::size_independent(), 20.0);
-        assert_eq!(
-            off,
-            SizeTerms {
-                noise_factor: 1.0,
-                smallness: 0.0,
-                miss_probability: 0.0
-            }
-        );
+        assert_eq!(off, SizeTerms { noise_factor: 1.0, smallness: 0.0, miss_probability: 0.0 });
     }
 }

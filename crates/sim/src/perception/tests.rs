@@ -8,15 +8,8 @@ use rand_chacha::ChaCha8Rng;
 
 fn person_at(id: usize, position: Vec2, scene: &Scene) -> Person {
     let shape = BodyShape::new(1.75);
-    let pose = walking_pose(
-        &shape,
-        &GaitConfig::default(),
-        0.0,
-        0.0,
-        position,
-        0.0,
-        &scene.terrain,
-    );
+    let pose =
+        walking_pose(&shape, &GaitConfig::default(), 0.0, 0.0, position, 0.0, &scene.terrain);
     Person {
         id: HumanId(id),
         shape,
@@ -32,19 +25,13 @@ fn person_at(id: usize, position: Vec2, scene: &Scene) -> Person {
 }
 
 fn camera_at(position: Vec3, target: Vec3) -> Camera {
-    Camera::from_pose(
-        Intrinsics::default(),
-        &CameraPose::looking_at(position, target).unwrap(),
-    )
+    Camera::from_pose(Intrinsics::default(), &CameraPose::looking_at(position, target).unwrap())
 }
 
 /// The target at the origin, person 1 two metres in front of it, and a camera 5 m out at
 /// chest height looking through person 1 at the target.
 fn one_behind_the_other(scene: &Scene) -> ([Person; 2], Camera) {
-    let people = [
-        person_at(0, Vec2::ZERO, scene),
-        person_at(1, Vec2::new(2.0, 0.0), scene),
-    ];
+    let people = [person_at(0, Vec2::ZERO, scene), person_at(1, Vec2::new(2.0, 0.0), scene)];
     let camera = camera_at(Vec3::new(5.0, 0.0, 1.2), Vec3::new(0.0, 0.0, 1.0));
     (people, camera)
 }
@@ -71,16 +58,9 @@ fn a_lone_person_in_view_is_seen_whole_with_small_noise() {
     for (keypoint, joint) in d.keypoints.iter().zip(people[0].pose.joints) {
         let truth = camera.project(joint).unwrap();
         assert!(keypoint.confidence > 0.3);
-        assert!(
-            keypoint.uv_px.distance(truth) < 12.0,
-            "noise within a few sigma"
-        );
+        assert!(keypoint.uv_px.distance(truth) < 12.0, "noise within a few sigma");
     }
-    assert!(
-        d.bbox[3] > 60.0 && d.bbox[3] < 240.0,
-        "box height {}",
-        d.bbox[3]
-    );
+    assert!(d.bbox[3] > 60.0 && d.bbox[3] < 240.0, "box height {}", d.bbox[3]);
 }
 
 #[test]
@@ -88,19 +68,10 @@ fn a_person_in_front_hides_the_one_behind() {
     let scene = Scene::builtin("blank").unwrap();
     let (people, camera) = one_behind_the_other(&scene);
     let mut rng = ChaCha8Rng::seed_from_u64(1);
-    let config = DetectorConfig {
-        occluded_miss_probability: 0.0,
-        ..DetectorConfig::default()
-    };
+    let config = DetectorConfig { occluded_miss_probability: 0.0, ..DetectorConfig::default() };
     let detections = detect(&camera, &people, &scene, &config, &mut rng);
-    let target = detections
-        .iter()
-        .find(|d| d.true_identity == HumanId(0))
-        .unwrap();
-    let front = detections
-        .iter()
-        .find(|d| d.true_identity == HumanId(1))
-        .unwrap();
+    let target = detections.iter().find(|d| d.true_identity == HumanId(0)).unwrap();
+    let front = detections.iter().find(|d| d.true_identity == HumanId(1)).unwrap();
     let hidden = target.visible.iter().filter(|v| !**v).count();
     assert!(hidden >= 8, "only {hidden} of 14 joints hidden");
     assert!(front.visible.iter().filter(|v| **v).count() >= 12);
@@ -111,10 +82,7 @@ fn a_person_in_front_hides_the_one_behind() {
         .zip(&target.visible)
         .filter(|(k, v)| !**v && k.confidence < 0.3)
         .count();
-    assert!(
-        dropped * 2 >= hidden,
-        "{dropped} of {hidden} hidden joints dropped"
-    );
+    assert!(dropped * 2 >= hidden, "{dropped} of {hidden} hidden joints dropped");
 }
 
 /// With self-occlusion on, a camera at a person's side loses some far-side limb joints behind
@@ -126,15 +94,9 @@ fn the_own_torso_hides_far_side_limbs_when_self_occlusion_is_on() {
     let people = [person_at(0, Vec2::ZERO, &scene)];
     let mut hidden_on = 0;
     for (side, camera_height) in [(4.0, 1.0), (-4.0, 1.0), (4.0, 1.4), (-4.0, 0.8)] {
-        let camera = camera_at(
-            Vec3::new(0.0, side, camera_height),
-            Vec3::new(0.0, 0.0, 1.0),
-        );
+        let camera = camera_at(Vec3::new(0.0, side, camera_height), Vec3::new(0.0, 0.0, 1.0));
         let visible = |self_occlusion: bool| {
-            let config = DetectorConfig {
-                self_occlusion,
-                ..DetectorConfig::default()
-            };
+            let config = DetectorConfig { self_occlusion, ..DetectorConfig::default() };
             let mut rng = ChaCha8Rng::seed_from_u64(2);
             detect(&camera, &people, &scene, &config, &mut rng)[0].visible
         };
@@ -153,10 +115,7 @@ fn the_own_torso_hides_far_side_limbs_when_self_occlusion_is_on() {
                 "{joint:?}: a torso joint is never hidden by its own torso"
             );
             let y = people[0].pose.joints[joint.index()].y;
-            assert!(
-                y * side < 0.0,
-                "{joint:?} at y = {y} is on the camera's side"
-            );
+            assert!(y * side < 0.0, "{joint:?} at y = {y} is on the camera's side");
         }
     }
     assert!(hidden_on >= 4, "side views hide far limbs: {hidden_on}");
@@ -181,10 +140,7 @@ fn confident_guesses_for_hidden_joints_land_on_the_occluder() {
         };
         let mut rng = ChaCha8Rng::seed_from_u64(4);
         let detections = detect(&camera, &people, &scene, &config, &mut rng);
-        let target = detections
-            .into_iter()
-            .find(|d| d.true_identity == HumanId(0))
-            .unwrap();
+        let target = detections.into_iter().find(|d| d.true_identity == HumanId(0)).unwrap();
         (0..JOINT_COUNT)
             .filter(|&j| !target.visible[j])
             .map(|j| {
@@ -192,25 +148,14 @@ fn confident_guesses_for_hidden_joints_land_on_the_occluder() {
                 let occluder = camera.project(people[1].pose.joints[j]).unwrap();
                 let guess = target.keypoints[j];
                 assert!(guess.confidence >= 0.5, "confident: {guess:?}");
-                (
-                    guess.uv_px.distance(own),
-                    guess.uv_px.distance(occluder),
-                    target.bbox[3],
-                )
+                (guess.uv_px.distance(own), guess.uv_px.distance(occluder), target.bbox[3])
             })
             .collect::<Vec<_>>()
     };
     let on_occluder = guesses(1.0);
-    assert!(
-        on_occluder.len() >= 8,
-        "{} hidden joints",
-        on_occluder.len()
-    );
+    assert!(on_occluder.len() >= 8, "{} hidden joints", on_occluder.len());
     for (_, to_occluder, _) in &on_occluder {
-        assert!(
-            *to_occluder < 12.0,
-            "{to_occluder} px from the occluder's joint"
-        );
+        assert!(*to_occluder < 12.0, "{to_occluder} px from the occluder's joint");
     }
     // The two people's joints are far enough apart in the image to tell the guesses apart.
     let to_own: f32 = on_occluder.iter().map(|g| g.0).sum();
@@ -231,13 +176,7 @@ fn obstacles_hide_joints_behind_them() {
     let people = [person_at(0, Vec2::new(2.5, -1.2), &scene)];
     let camera = camera_at(Vec3::new(2.5, -5.0, 1.0), Vec3::new(2.5, -1.2, 0.8));
     let mut rng = ChaCha8Rng::seed_from_u64(2);
-    let detections = detect(
-        &camera,
-        &people,
-        &scene,
-        &DetectorConfig::default(),
-        &mut rng,
-    );
+    let detections = detect(&camera, &people, &scene, &DetectorConfig::default(), &mut rng);
     let d = &detections[0];
     assert!(
         !d.visible[Joint::LeftAnkle.index()] && !d.visible[Joint::RightKnee.index()],
@@ -256,13 +195,7 @@ fn error_grows_with_distance_and_tiny_people_are_missed() {
         let mut sum = 0.0;
         let mut count = 0.0;
         for _ in 0..200 {
-            for d in detect(
-                &camera,
-                &people,
-                &scene,
-                &DetectorConfig::default(),
-                &mut rng,
-            ) {
+            for d in detect(&camera, &people, &scene, &DetectorConfig::default(), &mut rng) {
                 for (k, joint) in d.keypoints.iter().zip(people[0].pose.joints) {
                     let depth = camera.to_camera(joint).z;
                     sum += k.uv_px.distance(camera.project(joint).unwrap()) * depth
@@ -280,16 +213,7 @@ fn error_grows_with_distance_and_tiny_people_are_missed() {
     );
     let far_camera = camera_at(Vec3::new(60.0, 0.0, 1.5), Vec3::new(0.0, 0.0, 1.0));
     let mut rng = ChaCha8Rng::seed_from_u64(4);
-    assert!(
-        detect(
-            &far_camera,
-            &people,
-            &scene,
-            &DetectorConfig::default(),
-            &mut rng
-        )
-        .is_empty()
-    );
+    assert!(detect(&far_camera, &people, &scene, &DetectorConfig::default(), &mut rng).is_empty());
 }
 
 #[test]
@@ -297,13 +221,7 @@ fn reid_mislabels_more_when_people_look_alike() {
     let mut scene = Scene::builtin("blank").unwrap();
     let people: Vec<Person> = (0..5)
         // Staggered in depth, 30 cm apart sideways: their boxes overlap.
-        .map(|i| {
-            person_at(
-                i,
-                Vec2::new(1.0 * i as f32 - 2.0, 0.3 * i as f32 - 0.6),
-                &scene,
-            )
-        })
+        .map(|i| person_at(i, Vec2::new(1.0 * i as f32 - 2.0, 0.3 * i as f32 - 0.6), &scene))
         .collect();
     let camera = camera_at(Vec3::new(6.0, 0.0, 3.0), Vec3::new(0.0, 0.0, 1.0));
     let mut mislabelled = |similarity: f32| {
@@ -311,15 +229,10 @@ fn reid_mislabels_more_when_people_look_alike() {
         let mut rng = ChaCha8Rng::seed_from_u64(5);
         let mut wrong = 0;
         for _ in 0..200 {
-            let config = DetectorConfig {
-                occluded_miss_probability: 0.0,
-                ..DetectorConfig::default()
-            };
+            let config =
+                DetectorConfig { occluded_miss_probability: 0.0, ..DetectorConfig::default() };
             let detections = detect(&camera, &people, &scene, &config, &mut rng);
-            wrong += detections
-                .iter()
-                .filter(|d| d.identity != d.true_identity)
-                .count();
+            wrong += detections.iter().filter(|d| d.identity != d.true_identity).count();
             let mut ids: Vec<_> = detections.iter().map(|d| d.identity).collect();
             ids.sort();
             ids.dedup();
@@ -328,17 +241,9 @@ fn reid_mislabels_more_when_people_look_alike() {
         wrong
     };
     let (distinct, alike) = (mislabelled(0.0), mislabelled(1.0));
+    assert!(alike > 3 * distinct.max(1), "{distinct} vs {alike} mislabelled");
     assert!(
-        alike > 3 * distinct.max(1),
-        "{distinct} vs {alike} mislabelled"
-    );
-    assert!(
-        DetectorConfig {
-            swap_probability: 2.0,
-            ..DetectorConfig::default()
-        }
-        .validate()
-        .is_err()
+        DetectorConfig { swap_probability: 2.0, ..DetectorConfig::default() }.validate().is_err()
     );
 }
 
@@ -359,11 +264,7 @@ fn the_box_broadphase_changes_no_visibility() {
         }
         let people = crowd.people();
         let angle = seed as f32;
-        let position = Vec3::new(
-            6.0 * angle.cos(),
-            6.0 * angle.sin(),
-            0.9 + 0.1 * seed as f32,
-        );
+        let position = Vec3::new(6.0 * angle.cos(), 6.0 * angle.sin(), 0.9 + 0.1 * seed as f32);
         let camera = camera_at(position, Vec3::new(0.0, 0.0, 1.0));
         let mut rng = ChaCha8Rng::seed_from_u64(seed);
         for detection in detect(&camera, people, &scene, &config, &mut rng) {
@@ -396,19 +297,13 @@ fn keypoint_similarity_and_ap() {
     assert!((object_keypoint_similarity(&exact, &truth, 5000.0, 0.3) - 1.0).abs() < 1e-6);
     let missed: [Keypoint; JOINT_COUNT] =
         std::array::from_fn(|j| Keypoint::detected(truth[j].unwrap(), 0.1));
-    assert_eq!(
-        object_keypoint_similarity(&missed, &truth, 5000.0, 0.3),
-        0.0
-    );
+    assert_eq!(object_keypoint_similarity(&missed, &truth, 5000.0, 0.3), 0.0);
     let off: [Keypoint; JOINT_COUNT] =
         std::array::from_fn(|j| Keypoint::detected(truth[j].unwrap() + Vec2::new(20.0, 0.0), 0.9));
     let oks = object_keypoint_similarity(&off, &truth, 5000.0, 0.3);
     assert!(oks > 0.0 && oks < 1.0);
     assert_eq!(keypoint_ap(&[1.0, 1.0]), 1.0);
-    assert!(
-        (keypoint_ap(&[0.72]) - 0.5).abs() < 1e-6,
-        "passes 0.50..0.70: 5 of 10 thresholds"
-    );
+    assert!((keypoint_ap(&[0.72]) - 0.5).abs() < 1e-6, "passes 0.50..0.70: 5 of 10 thresholds");
 }
 
 #[test]
@@ -487,10 +382,7 @@ fn visible_joints_have_a_heavy_tail_of_confident_wrong_guesses() {
         gross as f32 / count as f32
     };
     let (none, some) = (gross_share(0.0), gross_share(0.07));
-    assert!(
-        none < 0.02,
-        "only the Gaussian's own tail without outliers: {none}"
-    );
+    assert!(none < 0.02, "only the Gaussian's own tail without outliers: {none}");
     assert!(
         (some - none - 0.07).abs() < 0.015,
         "tail share {some} over the Gaussian's {none}, expected 0.07 more"
@@ -508,18 +400,11 @@ fn reid_errors_per_band_follow_the_scene() {
     let config = DetectorConfig::default();
     let p = config.reid_base_error + config.reid_similarity_error;
     let expected = 2.0 * p * (1.0 - p);
-    let setup = calibration::CalibrationSetup {
-        views: 100,
-        ..calibration::CalibrationSetup::default()
-    };
+    let setup =
+        calibration::CalibrationSetup { views: 100, ..calibration::CalibrationSetup::default() };
     let mut pooled = (0.0, 0);
     for report in calibration::calibrate(&scene, &config, &setup).unwrap() {
-        assert!(
-            report.reid_views >= 20,
-            "{}: {} views",
-            report.band.label,
-            report.reid_views
-        );
+        assert!(report.reid_views >= 20, "{}: {} views", report.band.label, report.reid_views);
         assert!(report.band.published_reid_error_rate.is_none());
         pooled.0 += report.reid_error_rate * report.reid_views as f32;
         pooled.1 += report.reid_views;
@@ -532,14 +417,8 @@ fn reid_errors_per_band_follow_the_scene() {
     );
     scene.config.perception.appearance_similarity = 0.0;
     let distinct = calibration::calibrate(&scene, &config, &setup).unwrap();
-    let errors: f32 = distinct
-        .iter()
-        .map(|r| r.reid_error_rate * r.reid_views as f32)
-        .sum();
-    assert!(
-        errors < 0.5 * rate * pooled.1 as f32,
-        "fewer errors when people look unlike"
-    );
+    let errors: f32 = distinct.iter().map(|r| r.reid_error_rate * r.reid_views as f32).sum();
+    assert!(errors < 0.5 * rate * pooled.1 as f32, "fewer errors when people look unlike");
 }
 
 #[test]
@@ -547,10 +426,8 @@ fn the_size_independent_model_misses_nobody_above_the_cut() {
     // The model before issue 12, kept for before/after comparisons: no misses by size and
     // the same confidence at every size.
     let scene = Scene::builtin("blank").unwrap();
-    let setup = calibration::CalibrationSetup {
-        views: 40,
-        ..calibration::CalibrationSetup::default()
-    };
+    let setup =
+        calibration::CalibrationSetup { views: 40, ..calibration::CalibrationSetup::default() };
     let config = DetectorConfig::size_independent();
     for report in calibration::calibrate(&scene, &config, &setup).unwrap() {
         assert_eq!(report.miss_rate, 0.0, "{:?}", report.band.label);
@@ -597,52 +474,33 @@ fn hidden_joints_lower_the_confidence_of_the_visible_ones() {
 fn detector_config_errors_name_the_field_and_range() {
     for (config, field, allowed) in [
         (
-            DetectorConfig {
-                size_exponent: 0.0,
-                ..DetectorConfig::default()
-            },
+            DetectorConfig { size_exponent: 0.0, ..DetectorConfig::default() },
             "size_exponent",
             "(0, 8]",
         ),
         (
-            DetectorConfig {
-                miss_half_height_px: -1.0,
-                ..DetectorConfig::default()
-            },
+            DetectorConfig { miss_half_height_px: -1.0, ..DetectorConfig::default() },
             "miss_half_height_px",
             "[0, inf)",
         ),
         (
-            DetectorConfig {
-                visible_outlier_probability: -0.1,
-                ..DetectorConfig::default()
-            },
+            DetectorConfig { visible_outlier_probability: -0.1, ..DetectorConfig::default() },
             "visible_outlier_probability",
             "[0, 1]",
         ),
         (
-            DetectorConfig {
-                small_outlier_probability: 1.5,
-                ..DetectorConfig::default()
-            },
+            DetectorConfig { small_outlier_probability: 1.5, ..DetectorConfig::default() },
             "small_outlier_probability",
             "[0, 1]",
         ),
         (
-            DetectorConfig {
-                miss_slope: f32::NAN,
-                ..DetectorConfig::default()
-            },
+            DetectorConfig { miss_slope: f32::NAN, ..DetectorConfig::default() },
             "miss_slope",
             "(0, 16]",
         ),
     ] {
         match config.validate() {
-            Err(SimError::InvalidField {
-                field: f,
-                allowed: a,
-                ..
-            }) => {
+            Err(SimError::InvalidField { field: f, allowed: a, .. }) => {
                 assert_eq!((f.as_str(), a.as_str()), (field, allowed));
             }
             other => panic!("{field}: {other:?}"),

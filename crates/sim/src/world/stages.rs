@@ -42,9 +42,7 @@ pub(crate) struct Stopwatch {
 impl Stopwatch {
     /// A stopwatch started now when `on`, or one that always reads 0.
     pub(crate) fn start(on: bool) -> Self {
-        Self {
-            last: on.then(Instant::now),
-        }
+        Self { last: on.then(Instant::now) }
     }
 
     /// Seconds since the previous lap (or the start); 0 when off.

@@ -2,16 +2,7 @@ use super::*;
 
 fn world(scene: &str, cameras: usize, humans: usize, seed: u64) -> World {
     let scene = Arc::new(Scene::builtin(scene).unwrap());
-    World::new(
-        scene,
-        WorldConfig {
-            cameras,
-            humans,
-            ..WorldConfig::default()
-        },
-        seed,
-    )
-    .unwrap()
+    World::new(scene, WorldConfig { cameras, humans, ..WorldConfig::default() }, seed).unwrap()
 }
 
 fn stay(cameras: usize) -> Vec<Vec<usize>> {
@@ -33,10 +24,7 @@ fn run(world: &mut World, steps: usize) -> (f64, f64) {
             }
         }
     }
-    (
-        sum / count.max(1) as f64,
-        lost as f64 / (steps * JOINT_COUNT) as f64,
-    )
+    (sum / count.max(1) as f64, lost as f64 / (steps * JOINT_COUNT) as f64)
 }
 
 /// The bits of a step's team reward, CTCR and target estimate, appended to `bits`.
@@ -59,9 +47,8 @@ fn the_same_seed_gives_the_same_episode_bit_for_bit() {
         let mut w = world("urban_street", 4, 5, seed);
         let mut bits = Vec::new();
         for k in 0..40 {
-            let actions: Vec<Vec<usize>> = (0..4)
-                .map(|i| vec![(k + i) % 3, (k * 7 + i) % 3, (k * 3 + 2 * i) % 3])
-                .collect();
+            let actions: Vec<Vec<usize>> =
+                (0..4).map(|i| vec![(k + i) % 3, (k * 7 + i) % 3, (k * 3 + 2 * i) % 3]).collect();
             push_report_bits(&w.step(&actions).unwrap(), &mut bits);
         }
         bits
@@ -74,14 +61,8 @@ fn the_same_seed_gives_the_same_episode_bit_for_bit() {
 fn more_fixed_cameras_see_the_target_better() {
     let (two, two_lost) = run(&mut world("blank", 2, 6, 1), 150);
     let (five, five_lost) = run(&mut world("blank", 5, 6, 1), 150);
-    assert!(
-        five < two,
-        "5 cameras {five:.1} mm vs 2 cameras {two:.1} mm"
-    );
-    assert!(
-        five_lost <= two_lost,
-        "lost joints: {five_lost} vs {two_lost}"
-    );
+    assert!(five < two, "5 cameras {five:.1} mm vs 2 cameras {two:.1} mm");
+    assert!(five_lost <= two_lost, "lost joints: {five_lost} vs {two_lost}");
 }
 
 #[test]
@@ -112,10 +93,7 @@ fn cameras_stay_in_the_box_and_keep_the_target_in_view() {
     let target = world.crowd().target().pose.center();
     for drone in world.drones() {
         let uv = drone.camera().project(target);
-        assert!(
-            uv.is_some_and(|uv| drone.intrinsics.contains(uv)),
-            "target out of view: {uv:?}"
-        );
+        assert!(uv.is_some_and(|uv| drone.intrinsics.contains(uv)), "target out of view: {uv:?}");
     }
 }
 
@@ -134,42 +112,22 @@ fn rewards_are_consistent() {
 #[test]
 fn bad_actions_and_configs_are_errors() {
     let mut world = world("blank", 3, 2, 0);
-    assert!(matches!(
-        world.step(&stay(2)),
-        Err(SimError::InvalidField { .. })
-    ));
+    assert!(matches!(world.step(&stay(2)), Err(SimError::InvalidField { .. })));
     let bad = vec![vec![1, 1, 1], vec![1, 3, 1], vec![1, 1, 1]];
     let error = world.step(&bad).unwrap_err().to_string();
-    assert!(
-        error.contains("actions[1][1]") && error.contains("0..3"),
-        "{error}"
-    );
+    assert!(error.contains("actions[1][1]") && error.contains("0..3"), "{error}");
     let scene = Arc::new(Scene::builtin("blank").unwrap());
     assert!(
-        World::new(
-            scene.clone(),
-            WorldConfig {
-                humans: 8,
-                ..WorldConfig::default()
-            },
-            0
-        )
-        .is_err()
+        World::new(scene.clone(), WorldConfig { humans: 8, ..WorldConfig::default() }, 0).is_err()
     );
     // A CTCR estimator's bad setting is refused when the world is made, not at its first step.
-    let kernel = activepose_pose::shapley::kernel::KernelConfig {
-        pairs: 0,
-        ..Default::default()
-    };
+    let kernel = activepose_pose::shapley::kernel::KernelConfig { pairs: 0, ..Default::default() };
     let config = WorldConfig {
         shapley: activepose_pose::shapley::ShapleyMethod::Kernel(kernel),
         ..WorldConfig::default()
     };
     let error = World::new(scene, config, 0).err().unwrap().to_string();
-    assert!(
-        error.contains("shapley") && error.contains("kernel.pairs"),
-        "{error}"
-    );
+    assert!(error.contains("shapley") && error.contains("kernel.pairs"), "{error}");
 }
 
 #[test]
@@ -193,40 +151,20 @@ fn a_cloned_world_can_try_actions_and_come_back() {
 fn lost_messages_leave_each_agent_with_its_own_view() {
     let scene = Arc::new(Scene::builtin("blank").unwrap());
     let run = |comms: crate::comms::CommsConfig| {
-        let config = WorldConfig {
-            cameras: 4,
-            humans: 1,
-            comms,
-            ..WorldConfig::default()
-        };
+        let config = WorldConfig { cameras: 4, humans: 1, comms, ..WorldConfig::default() };
         let mut world = World::new(scene.clone(), config, 4).unwrap();
-        (0..10)
-            .map(|_| world.step(&stay(4)).unwrap())
-            .collect::<Vec<_>>()
+        (0..10).map(|_| world.step(&stay(4)).unwrap()).collect::<Vec<_>>()
     };
     let lossless = run(crate::comms::CommsConfig::default());
     assert!(lossless.iter().all(|r| r.agent_messages.is_empty()));
-    assert!(
-        lossless
-            .iter()
-            .any(|r| r.target_estimate.iter().any(Option::is_some))
-    );
+    assert!(lossless.iter().any(|r| r.target_estimate.iter().any(Option::is_some)));
     // Every teammate's message lost: one view cannot triangulate anything.
-    let deaf = run(crate::comms::CommsConfig {
-        loss_probability: 1.0,
-        delay_steps: 0,
-    });
-    assert!(
-        deaf.iter()
-            .all(|r| r.target_estimate.iter().all(Option::is_none))
-    );
+    let deaf = run(crate::comms::CommsConfig { loss_probability: 1.0, delay_steps: 0 });
+    assert!(deaf.iter().all(|r| r.target_estimate.iter().all(Option::is_none)));
     // The reward is the simulator's: it still sees every camera.
     assert_eq!(deaf[0].team_reward, lossless[0].team_reward);
     // Late messages: on the first step nothing from teammates has arrived yet.
-    let late = run(crate::comms::CommsConfig {
-        loss_probability: 0.0,
-        delay_steps: 2,
-    });
+    let late = run(crate::comms::CommsConfig { loss_probability: 0.0, delay_steps: 2 });
     assert!(late[0].target_estimate.iter().all(Option::is_none));
     assert!(late[5].target_estimate.iter().any(Option::is_some));
 }
@@ -239,9 +177,7 @@ fn a_topology_must_match_the_team_size() {
         topology: Some(crate::drone::Topology::Octagon8),
         ..WorldConfig::default()
     };
-    let error = World::new(scene.clone(), config, 0)
-        .unwrap_err()
-        .to_string();
+    let error = World::new(scene.clone(), config, 0).unwrap_err().to_string();
     assert!(error.contains("topology"), "{error}");
     let config = WorldConfig {
         cameras: 8,
@@ -264,10 +200,7 @@ fn the_larger_topologies_fly_in_their_wider_box() {
     assert_eq!((b.min[0], b.max[2]), (-10.0, 4.0));
     for drone in world.drones() {
         let p = drone.pose.position;
-        assert!(
-            (0..3).all(|k| p[k] >= b.min[k] && p[k] <= b.max[k]),
-            "{p} outside"
-        );
+        assert!((0..3).all(|k| p[k] >= b.min[k] && p[k] <= b.max[k]), "{p} outside");
     }
     let report = world.step(&stay(16)).unwrap();
     assert!(report.box_overshoot_m.iter().all(|o| *o == 0.0));
@@ -276,32 +209,17 @@ fn the_larger_topologies_fly_in_their_wider_box() {
 #[test]
 fn a_bad_gait_is_refused() {
     let scene = Arc::new(Scene::builtin("blank").unwrap());
-    let gait = crate::gait::GaitConfig {
-        stride_per_height: 0.0,
-        ..Default::default()
-    };
-    let crowd = crate::crowd::CrowdConfig {
-        gait,
-        ..Default::default()
-    };
-    let error = World::new(
-        scene,
-        WorldConfig {
-            crowd,
-            ..WorldConfig::default()
-        },
-        0,
-    )
-    .unwrap_err()
-    .to_string();
+    let gait = crate::gait::GaitConfig { stride_per_height: 0.0, ..Default::default() };
+    let crowd = crate::crowd::CrowdConfig { gait, ..Default::default() };
+    let error = World::new(scene, WorldConfig { crowd, ..WorldConfig::default() }, 0)
+        .unwrap_err()
+        .to_string();
     assert!(error.contains("stride_per_height"), "{error}");
 }
 
 /// FNV-1a over 64-bit words.
 fn fnv(words: impl IntoIterator<Item = u64>) -> u64 {
-    words.into_iter().fold(0xcbf2_9ce4_8422_2325, |h, w| {
-        (h ^ w).wrapping_mul(0x0100_0000_01b3)
-    })
+    words.into_iter().fold(0xcbf2_9ce4_8422_2325, |h, w| (h ^ w).wrapping_mul(0x0100_0000_01b3))
 }
 
 /// The digest of one fixed episode (urban_street, 3 cameras, 4 people, seed 7, 25 steps of
@@ -309,21 +227,15 @@ fn fnv(words: impl IntoIterator<Item = u64>) -> u64 {
 /// made it when `keep_implausible`.
 fn episode_digest(detector: DetectorConfig, keep_implausible: bool) -> u64 {
     let scene = Arc::new(Scene::builtin("urban_street").unwrap());
-    let mut config = WorldConfig {
-        cameras: 3,
-        humans: 4,
-        detector,
-        ..WorldConfig::default()
-    };
+    let mut config = WorldConfig { cameras: 3, humans: 4, detector, ..WorldConfig::default() };
     if keep_implausible {
         config = config.keeping_implausible_joints();
     }
     let mut world = World::new(scene, config, 7).unwrap();
     let mut words = Vec::new();
     for k in 0..25usize {
-        let actions: Vec<Vec<usize>> = (0..3)
-            .map(|i| vec![(k + i) % 3, (2 * k + i) % 3, (k / 2 + i) % 3])
-            .collect();
+        let actions: Vec<Vec<usize>> =
+            (0..3).map(|i| vec![(k + i) % 3, (2 * k + i) % 3, (k / 2 + i) % 3]).collect();
         push_report_bits(&world.step(&actions).unwrap(), &mut words);
         words.extend(
             world
@@ -362,10 +274,7 @@ fn golden_episode_digest() {
 /// of its joints is implausible).
 #[test]
 fn golden_digests_of_earlier_versions() {
-    assert_eq!(
-        episode_digest(DetectorConfig::crowd_pose_v2(), true),
-        GOLDEN_CROWD_POSE_V2
-    );
+    assert_eq!(episode_digest(DetectorConfig::crowd_pose_v2(), true), GOLDEN_CROWD_POSE_V2);
     assert_eq!(episode_digest(DetectorConfig::default(), true), GOLDEN);
 }
 
@@ -375,29 +284,17 @@ fn golden_digests_of_earlier_versions() {
 #[test]
 fn implausible_joints_are_lost_and_the_others_kept() {
     let scene = Arc::new(Scene::builtin("blank").unwrap());
-    let config = WorldConfig {
-        cameras: 3,
-        humans: 6,
-        aim: AimSource::Off,
-        ..WorldConfig::default()
-    };
+    let config =
+        WorldConfig { cameras: 3, humans: 6, aim: AimSource::Off, ..WorldConfig::default() };
     let (mut dropped, mut kept) = (0, 0);
     for seed in 0..6 {
         let mut checked = World::new(scene.clone(), config.clone(), seed).unwrap();
-        let mut unchecked = World::new(
-            scene.clone(),
-            config.clone().keeping_implausible_joints(),
-            seed,
-        )
-        .unwrap();
+        let mut unchecked =
+            World::new(scene.clone(), config.clone().keeping_implausible_joints(), seed).unwrap();
         for _ in 0..150 {
             let a = checked.step(&stay(3)).unwrap();
             let b = unchecked.step(&stay(3)).unwrap();
-            assert_eq!(
-                a.team_reward.to_bits(),
-                b.team_reward.to_bits(),
-                "the reward is unchanged"
-            );
+            assert_eq!(a.team_reward.to_bits(), b.team_reward.to_bits(), "the reward is unchanged");
             for (x, y) in a.target_estimate.iter().zip(&b.target_estimate) {
                 match (x, y) {
                     (Some(x), Some(y)) => {
@@ -418,19 +315,13 @@ fn implausible_joints_are_lost_and_the_others_kept() {
             }
         }
     }
-    assert!(
-        dropped > 0,
-        "these episodes hold implausible joints ({kept} kept)"
-    );
+    assert!(dropped > 0, "these episodes hold implausible joints ({kept} kept)");
     assert!(dropped * 100 < kept, "{dropped} dropped, {kept} kept");
 }
 
 /// Whether `p` is in front of every camera of `world`.
 fn in_front_of_all(world: &World, p: Vec3) -> bool {
-    world
-        .drones()
-        .iter()
-        .all(|d| d.camera().to_camera(p).z > 0.0)
+    world.drones().iter().all(|d| d.camera().to_camera(p).z > 0.0)
 }
 
 const GOLDEN: u64 = 0x574b_56d3_8570_ac18;
@@ -488,13 +379,7 @@ fn a_world_holds_up_to_32_cameras_on_its_ring() {
         }
     }
     let scene = Arc::new(Scene::builtin("blank").unwrap());
-    let config = WorldConfig {
-        cameras: MAX_CAMERAS + 1,
-        ..WorldConfig::default()
-    };
+    let config = WorldConfig { cameras: MAX_CAMERAS + 1, ..WorldConfig::default() };
     let error = World::new(scene, config, 0).unwrap_err().to_string();
-    assert!(
-        error.contains("cameras") && error.contains("1..=32"),
-        "{error}"
-    );
+    assert!(error.contains("cameras") && error.contains("1..=32"), "{error}");
 }

@@ -42,16 +42,9 @@ pub(crate) fn matmul_nt(a: &FlexTensor, b: &FlexTensor) -> FlexTensor {
 /// The values of a fresh product, to change in place.
 pub(crate) fn owned(t: &mut FlexTensor) -> &mut [f32] {
     let len = t.layout().shape().num_elements();
-    assert!(
-        t.is_contiguous(),
-        "an in-place pass needs a contiguous tensor"
-    );
+    assert!(t.is_contiguous(), "an in-place pass needs a contiguous tensor");
     let storage = t.storage_mut::<f32>();
-    assert_eq!(
-        storage.len(),
-        len,
-        "an in-place pass needs a tensor that owns its buffer"
-    );
+    assert_eq!(storage.len(), len, "an in-place pass needs a tensor that owns its buffer");
     storage
 }
 
@@ -124,21 +117,15 @@ pub(crate) fn mlp_backward(
     last_relu: bool,
     input_grad: bool,
 ) -> (Vec<DenseGrads>, Option<FlexTensor>) {
-    let mut grads: Vec<DenseGrads> = (0..layers.len())
-        .map(|_| Layer {
-            weight: Vec::new(),
-            bias: Vec::new(),
-        })
-        .collect();
+    let mut grads: Vec<DenseGrads> =
+        (0..layers.len()).map(|_| Layer { weight: Vec::new(), bias: Vec::new() }).collect();
     for i in (0..layers.len()).rev() {
         if i + 1 < layers.len() || last_relu {
             relu_backward(&mut grad, &outputs[i]);
         }
         let input = if i == 0 { x } else { &outputs[i - 1] };
-        grads[i] = DenseGrads {
-            weight: into_vec(matmul_tn(input, &grad)),
-            bias: column_sums(&grad),
-        };
+        grads[i] =
+            DenseGrads { weight: into_vec(matmul_tn(input, &grad)), bias: column_sums(&grad) };
         if i > 0 || input_grad {
             grad = matmul_nt(&grad, &layers[i].weight);
         } else {
@@ -150,11 +137,7 @@ pub(crate) fn mlp_backward(
 
 /// A tensor's values as an owned vector (moved out when nothing else holds them).
 pub(crate) fn into_vec(t: FlexTensor) -> Vec<f32> {
-    let t = if t.is_contiguous() {
-        t
-    } else {
-        t.to_contiguous()
-    };
+    let t = if t.is_contiguous() { t } else { t.to_contiguous() };
     t.into_data().try_into_vec::<f32>().expect("an f32 tensor")
 }
 

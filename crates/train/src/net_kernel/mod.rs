@@ -157,15 +157,8 @@ pub fn act(
     h: &[f32],
     c: &[f32],
 ) -> ActOutputs {
-    let inputs = PolicyInputs {
-        observations,
-        states,
-        keep,
-        h0: h,
-        c0: c,
-        sequences: keep.len(),
-        steps: 1,
-    };
+    let inputs =
+        PolicyInputs { observations, states, keep, h0: h, c0: c, sequences: keep.len(), steps: 1 };
     let (forward, final_h, final_c) = Forward::policy(p, shape, &inputs, false);
     let read = |t: &FlexTensor| values(t).into_owned();
     ActOutputs {
@@ -247,17 +240,11 @@ impl Forward {
         };
         let (mut forward, _, _) = Self::policy(p, shape, &inputs, true);
         let action_one_hot = flex(batch.action_one_hot.clone(), &[batch.len(), shape.logits()]);
-        let active: Vec<usize> = (0..WDL_HEADS)
-            .filter(|&k| c.wdl[WdlHead::FUSED[k]] != 0.0)
-            .collect();
+        let active: Vec<usize> =
+            (0..WDL_HEADS).filter(|&k| c.wdl[WdlHead::FUSED[k]] != 0.0).collect();
         if !active.is_empty() {
-            let (first, heads) = Self::wdl_forward(
-                p,
-                shape.hidden,
-                &active,
-                &forward.embedding,
-                &action_one_hot,
-            );
+            let (first, heads) =
+                Self::wdl_forward(p, shape.hidden, &active, &forward.embedding, &action_one_hot);
             forward.wdl_first = first;
             forward.wdl = heads;
         }
@@ -326,10 +313,7 @@ impl Forward {
         active: &[usize],
         embedding: &FlexTensor,
         action_one_hot: &FlexTensor,
-    ) -> (
-        Option<(FlexTensor, FlexTensor)>,
-        Vec<(usize, FlexTensor, FlexTensor)>,
-    ) {
+    ) -> (Option<(FlexTensor, FlexTensor)>, Vec<(usize, FlexTensor, FlexTensor)>) {
         let w = &p.wdl;
         let m = active.len();
         let (weights, bias) = if m == WDL_HEADS {
@@ -343,20 +327,14 @@ impl Forward {
                 .iter()
                 .flat_map(|&k| values(&w[FIRST_BIAS].narrow(0, k * h, h)).into_owned())
                 .collect();
-            (
-                concat_columns(&weights.iter().collect::<Vec<_>>()),
-                flex(bias, &[m * h]),
-            )
+            (concat_columns(&weights.iter().collect::<Vec<_>>()), flex(bias, &[m * h]))
         };
         let mut first = matmul(embedding, &weights);
         if active[0] == 0 {
             add_bias(&mut first, &bias, false);
             let own = matmul(action_one_hot, &w[FIRST_ACTION]);
             let own = values(&own);
-            for (row, o) in owned(&mut first)
-                .chunks_exact_mut(m * h)
-                .zip(own.chunks_exact(h))
-            {
+            for (row, o) in owned(&mut first).chunks_exact_mut(m * h).zip(own.chunks_exact(h)) {
                 for (x, o) in row[..h].iter_mut().zip(o) {
                     *x += *o;
                 }
@@ -372,17 +350,9 @@ impl Forward {
             .enumerate()
             .map(|(slot, &k)| {
                 let mut second = matmul(&first.narrow(1, slot * h, h), &head(&w[SECOND], k));
-                add_bias(
-                    &mut second,
-                    &head(&w[SECOND_BIAS], k).reshape([h].into()),
-                    true,
-                );
+                add_bias(&mut second, &head(&w[SECOND_BIAS], k).reshape([h].into()), true);
                 let mut out = matmul(&second, &head(&w[OUTPUT], k));
-                add_bias(
-                    &mut out,
-                    &head(&w[OUTPUT_BIAS], k).reshape([MDN_OUTPUTS].into()),
-                    false,
-                );
+                add_bias(&mut out, &head(&w[OUTPUT_BIAS], k).reshape([MDN_OUTPUTS].into()), false);
                 (k, second, out)
             })
             .collect();
@@ -424,17 +394,9 @@ impl Forward {
             owned(&mut grad).iter_mut().for_each(|g| *g *= c.wdl[head]);
             grad
         };
-        let target = (c.wdl[WdlHead::Target] != 0.0).then(|| {
-            nll(
-                WdlHead::Target,
-                self.target_mdn.last().expect("three layers"),
-            )
-        });
-        let wdl = self
-            .wdl
-            .iter()
-            .map(|(k, _, out)| nll(WdlHead::FUSED[*k], out))
-            .collect();
+        let target = (c.wdl[WdlHead::Target] != 0.0)
+            .then(|| nll(WdlHead::Target, self.target_mdn.last().expect("three layers")));
+        let wdl = self.wdl.iter().map(|(k, _, out)| nll(WdlHead::FUSED[*k], out)).collect();
         stats.total = total;
         let grads = OutputGrads {
             logits: flex(ppo.grad_logits, &[n, shape.logits()]),
@@ -454,27 +416,12 @@ impl Forward {
         let h = shape.hidden;
         let e = 3 * h;
         // The embedding's gradient from its three readers: actor, critic, WDL heads.
-        let (actor, d_embedding) = mlp_backward(
-            &p.actor,
-            &self.embedding,
-            &self.actor,
-            g.logits,
-            false,
-            true,
-        );
+        let (actor, d_embedding) =
+            mlp_backward(&p.actor, &self.embedding, &self.actor, g.logits, false, true);
         let mut d_embedding = d_embedding.expect("asked for");
-        let (critic, d_critic_input) = mlp_backward(
-            &p.critic,
-            &self.critic_input,
-            &self.critic,
-            g.values,
-            false,
-            true,
-        );
-        add_into(
-            &mut d_embedding,
-            &columns(&d_critic_input.expect("asked for"), 0, e),
-        );
+        let (critic, d_critic_input) =
+            mlp_backward(&p.critic, &self.critic_input, &self.critic, g.values, false, true);
+        add_into(&mut d_embedding, &columns(&d_critic_input.expect("asked for"), 0, e));
         let wdl = self.wdl_backward(p, shape, g.wdl, &mut d_embedding);
         // The embedding's three blocks.
         let mut d_z = columns(&d_embedding, 0, h);
@@ -500,12 +447,7 @@ impl Forward {
                 add_into(&mut d_hidden, &d_in.expect("asked for"));
                 grads.into_iter().map(some).collect()
             }
-            None => (0..p.target_mdn.len())
-                .map(|_| Layer {
-                    weight: None,
-                    bias: None,
-                })
-                .collect(),
+            None => (0..p.target_mdn.len()).map(|_| Layer { weight: None, bias: None }).collect(),
         };
         // The LSTM, then its input projection.
         let (d_projected, d_recurrent, _, _) = crate::lstm_kernel::backward(&self.lstm, &d_hidden);
@@ -515,14 +457,8 @@ impl Forward {
             bias: Some(column_sums(&d_projected)),
         };
         add_into(&mut d_z, &matmul_nt(&d_projected, &p.lstm_input.weight));
-        let (encoder, _) = mlp_backward(
-            &p.encoder,
-            &self.observations,
-            &self.encoder,
-            d_z,
-            true,
-            false,
-        );
+        let (encoder, _) =
+            mlp_backward(&p.encoder, &self.observations, &self.encoder, d_z, true, false);
         NetParts {
             encoder: encoder.into_iter().map(some).collect(),
             lstm_input,
@@ -570,9 +506,8 @@ impl Forward {
                 .copy_from_slice(&values(&matmul_tn(&first_k, &d_hidden)));
             second_bias[k * h..(k + 1) * h].copy_from_slice(&column_sums(&d_hidden));
             let d_first_k = matmul_nt(&d_hidden, &head(&w[SECOND], k));
-            for (row, src) in d_first
-                .chunks_exact_mut(m * h)
-                .zip(values(&d_first_k).chunks_exact(h))
+            for (row, src) in
+                d_first.chunks_exact_mut(m * h).zip(values(&d_first_k).chunks_exact(h))
             {
                 row[slot * h..(slot + 1) * h].copy_from_slice(src);
             }
@@ -586,9 +521,8 @@ impl Forward {
         let mut first_embedding = vec![0.0f32; e * heads];
         let mut first_bias = vec![0.0f32; heads];
         for (slot, (k, _, _)) in self.wdl.iter().enumerate() {
-            for (row, src) in first_embedding
-                .chunks_exact_mut(heads)
-                .zip(values(&d_weights).chunks_exact(m * h))
+            for (row, src) in
+                first_embedding.chunks_exact_mut(heads).zip(values(&d_weights).chunks_exact(m * h))
             {
                 row[k * h..(k + 1) * h].copy_from_slice(&src[slot * h..(slot + 1) * h]);
             }
@@ -598,9 +532,7 @@ impl Forward {
         // The own head (the first active one, when active) also reads the action one-hot.
         if WdlHead::FUSED[self.wdl[0].0] == WdlHead::Own {
             grads[FIRST_ACTION] = Some(into_vec(matmul_tn(
-                self.action_one_hot
-                    .as_ref()
-                    .expect("set with the WDL heads"),
+                self.action_one_hot.as_ref().expect("set with the WDL heads"),
                 &d_first.narrow(1, 0, h),
             )));
         }
@@ -616,10 +548,7 @@ impl Forward {
 
 /// A layer's gradients, both present.
 fn some(layer: DenseGrads) -> Layer<Option<Vec<f32>>> {
-    Layer {
-        weight: Some(layer.weight),
-        bias: Some(layer.bias),
-    }
+    Layer { weight: Some(layer.weight), bias: Some(layer.bias) }
 }
 
 #[cfg(test)]

@@ -70,10 +70,8 @@ pub(crate) fn ppo_terms(
     for (s, &v) in values.iter().enumerate() {
         let row = s * width..(s + 1) * width;
         let w = batch.weights[s];
-        for ((m, l), mask) in masked
-            .iter_mut()
-            .zip(&logits[row.clone()])
-            .zip(&batch.logit_mask[row.clone()])
+        for ((m, l), mask) in
+            masked.iter_mut().zip(&logits[row.clone()]).zip(&batch.logit_mask[row.clone()])
         {
             *m = l + mask;
         }
@@ -82,13 +80,8 @@ pub(crate) fn ppo_terms(
         for comp in 0..components {
             let r = comp * k..(comp + 1) * k;
             log_softmax(&masked[r.clone()], &mut lp[r.clone()]);
-            log_softmax(
-                &batch.old_logits[s * width..][r.clone()],
-                &mut old_lp[r.clone()],
-            );
-            log_p += (comp * k..(comp + 1) * k)
-                .map(|j| lp[j] * one_hot[j])
-                .sum::<f32>();
+            log_softmax(&batch.old_logits[s * width..][r.clone()], &mut old_lp[r.clone()]);
+            log_p += (comp * k..(comp + 1) * k).map(|j| lp[j] * one_hot[j]).sum::<f32>();
         }
         // The clipped surrogate.
         let advantage = batch.advantages[s];
@@ -97,11 +90,7 @@ pub(crate) fn ppo_terms(
         let (plain, cut) = (ratio * advantage, clip_ratio * advantage);
         policy -= w * plain.min(cut);
         let inside = (1.0 - c.clip..=1.0 + c.clip).contains(&ratio);
-        let d_ratio = if plain <= cut || inside {
-            advantage
-        } else {
-            0.0
-        };
+        let d_ratio = if plain <= cut || inside { advantage } else { 0.0 };
         let d_log_p = -w * d_ratio * ratio;
         if (ratio - 1.0).abs() > c.clip {
             clipped += w;

@@ -12,12 +12,7 @@ use crate::loss::{minibatch_loss, ppo_loss};
 use crate::model::{LstmState, PolicyNet, TargetOutput, WdlRequest};
 
 fn shape() -> NetShape {
-    NetShape {
-        observation: 7,
-        state: 5,
-        components: 3,
-        hidden: 8,
-    }
+    NetShape { observation: 7, state: 5, components: 3, hidden: 8 }
 }
 
 /// Every parameter's gradient by burn's autodiff, by id.
@@ -44,10 +39,7 @@ fn autodiff(
     let device = Device::flex().autodiff();
     let (loss, stats) = minibatch_loss(net, &shape(), batch, c, &device);
     let mut grads = GradientsParams::from_grads(loss.backward(), net);
-    let mut read = ReadGrads {
-        grads: &mut grads,
-        out: HashMap::new(),
-    };
+    let mut read = ReadGrads { grads: &mut grads, out: HashMap::new() };
     net.visit(&mut read);
     (stats, read.out)
 }
@@ -106,10 +98,7 @@ fn assert_same(
     let mut have_ids: Vec<u64> = have.keys().map(|id| id.val()).collect();
     want_ids.sort_unstable();
     have_ids.sort_unstable();
-    assert_eq!(
-        want_ids, have_ids,
-        "{name}: the parameters that get a gradient"
-    );
+    assert_eq!(want_ids, have_ids, "{name}: the parameters that get a gradient");
     let mut nonzero = 0;
     for (id, w) in want {
         let h = &have[id];
@@ -124,11 +113,7 @@ fn assert_same(
         nonzero += usize::from(w.iter().any(|v| v.abs() > 1e-4));
     }
     // Vacuous on all-zero gradients: most parameters must really have one.
-    assert!(
-        nonzero * 2 > want.len(),
-        "{name}: {nonzero} of {} nonzero",
-        want.len()
-    );
+    assert!(nonzero * 2 > want.len(), "{name}: {nonzero} of {} nonzero", want.len());
 }
 
 /// A minibatch with episode starts, masked choices and clipped ratios in it.
@@ -139,9 +124,7 @@ fn batch(seed: u64) -> Minibatch {
     batch.initial_h = wave(3 * s.hidden, 1, 0.5);
     batch.initial_c = wave(3 * s.hidden, 2, 0.5);
     // One masked choice (never the action taken) in sample 2's first component.
-    let taken = (0..3)
-        .position(|j| batch.action_one_hot[2 * s.logits() + j] == 1.0)
-        .unwrap();
+    let taken = (0..3).position(|j| batch.action_one_hot[2 * s.logits() + j] == 1.0).unwrap();
     let masked = (taken + 1) % 3;
     batch.logit_mask[2 * s.logits() + masked] = crate::rollout::MASKED_LOGIT;
     batch.old_logits[2 * s.logits() + masked] = crate::rollout::MASKED_LOGIT;
@@ -156,28 +139,18 @@ fn batch(seed: u64) -> Minibatch {
 #[test]
 fn the_whole_networks_gradients_equal_burns_autodiff_for_every_head_setting() {
     let device = Device::flex().autodiff();
-    let base = LossCoefficients {
-        entropy: 0.05,
-        value_clip: 0.02,
-        ..reference_coefficients()
-    };
+    let base = LossCoefficients { entropy: 0.05, value_clip: 0.02, ..reference_coefficients() };
     let settings: [(&str, [f32; 5]); 5] = [
         ("all heads", [1.0, 1.0, 1.0, 1.0, 0.1]),
         ("WDL off", [0.0; 5]),
         ("target head off", [1.0, 1.0, 1.0, 0.0, 0.1]),
         ("target head only", [0.0, 0.0, 0.0, 1.0, 0.0]),
-        (
-            "own head off, peers and pedestrians",
-            [0.0, 0.5, 0.0, 1.0, 0.3],
-        ),
+        ("own head off, peers and pedestrians", [0.0, 0.5, 0.0, 1.0, 0.3]),
     ];
     for (seed, (name, wdl)) in settings.into_iter().enumerate() {
         let net = PolicyNet::new(&shape(), 10 + seed as u64, &device);
         let batch = batch(seed as u64);
-        let c = LossCoefficients {
-            wdl: crate::wdl_head::PerHead(wdl),
-            ..base
-        };
+        let c = LossCoefficients { wdl: crate::wdl_head::PerHead(wdl), ..base };
         assert_same(name, &autodiff(&net, &batch, &c), &kernel(&net, &batch, &c));
     }
 }
@@ -197,15 +170,9 @@ fn the_kernels_forward_outputs_equal_the_tensor_formulation() {
         t2(&batch.observations, n),
         t2(&batch.states, n),
         t2(&batch.keep, b),
-        Some(WdlRequest {
-            action_one_hot: t2(&batch.action_one_hot, n),
-            heads: [true; 4],
-        }),
+        Some(WdlRequest { action_one_hot: t2(&batch.action_one_hot, n), heads: [true; 4] }),
         TargetOutput::Differentiable,
-        LstmState {
-            h: t2(&batch.initial_h, b),
-            c: t2(&batch.initial_c, b),
-        },
+        LstmState { h: t2(&batch.initial_h, b), c: t2(&batch.initial_c, b) },
         b,
         t,
     );
@@ -217,10 +184,7 @@ fn the_kernels_forward_outputs_equal_the_tensor_formulation() {
         &want.value.into_data().try_into_vec::<f32>().unwrap(),
         &values(have.critic.last().unwrap()),
     );
-    assert_close(
-        &read2(want.target),
-        &values(have.target_mdn.last().unwrap()),
-    );
+    assert_close(&read2(want.target), &values(have.target_mdn.last().unwrap()));
     for (k, out) in want.wdl.into_iter().enumerate() {
         let (slot, _, mine) = &have.wdl[k];
         assert_eq!(*slot, k);
@@ -234,11 +198,7 @@ fn ppos_gradients_equal_burns_autodiff_of_the_tensor_formulation() {
     let device = Device::flex().autodiff();
     let batch = batch(3);
     let n = batch.len();
-    let c = LossCoefficients {
-        entropy: 0.05,
-        value_clip: 0.02,
-        ..reference_coefficients()
-    };
+    let c = LossCoefficients { entropy: 0.05, value_clip: 0.02, ..reference_coefficients() };
     let logits_values = wave(n * s.logits(), 4, 1.5);
     let value_values: Vec<f32> = batch
         .old_values
@@ -246,21 +206,12 @@ fn ppos_gradients_equal_burns_autodiff_of_the_tensor_formulation() {
         .enumerate()
         .map(|(i, v)| v + if i % 3 == 0 { -0.06 } else { 0.005 })
         .collect();
-    let logits = Tensor::<2>::from_data(
-        TensorData::new(logits_values.clone(), [n, s.logits()]),
-        &device,
-    )
-    .require_grad();
+    let logits =
+        Tensor::<2>::from_data(TensorData::new(logits_values.clone(), [n, s.logits()]), &device)
+            .require_grad();
     let value =
         Tensor::<1>::from_data(TensorData::new(value_values.clone(), [n]), &device).require_grad();
-    let (total, terms) = ppo_loss(
-        logits.clone(),
-        value.clone(),
-        &batch,
-        s.components,
-        &c,
-        &device,
-    );
+    let (total, terms) = ppo_loss(logits.clone(), value.clone(), &batch, s.components, &c, &device);
     let grads = total.backward();
     let mine = ppo::ppo_terms(&logits_values, &value_values, &batch, s.components, &c);
     let scalar = |x: Tensor<1>| x.into_scalar::<f32>();
@@ -289,16 +240,10 @@ fn an_mlps_gradients_equal_burns_autodiff() {
     let device = Device::flex().autodiff();
     let (n, sizes) = (5, [4, 6, 3]);
     let plain = |v: Vec<f32>, s: &[usize]| flex(v, s);
-    let weights: Vec<Vec<f32>> = sizes
-        .windows(2)
-        .enumerate()
-        .map(|(i, w)| wave(w[0] * w[1], 10 + i, 0.8))
-        .collect();
-    let biases: Vec<Vec<f32>> = sizes[1..]
-        .iter()
-        .enumerate()
-        .map(|(i, &o)| wave(o, 20 + i, 0.3))
-        .collect();
+    let weights: Vec<Vec<f32>> =
+        sizes.windows(2).enumerate().map(|(i, w)| wave(w[0] * w[1], 10 + i, 0.8)).collect();
+    let biases: Vec<Vec<f32>> =
+        sizes[1..].iter().enumerate().map(|(i, &o)| wave(o, 20 + i, 0.3)).collect();
     let x = wave(n * sizes[0], 1, 1.0);
     let upstream = wave(n * sizes[2], 2, 1.0);
     for last_relu in [false, true] {
@@ -306,9 +251,8 @@ fn an_mlps_gradients_equal_burns_autodiff() {
         let t = |v: &[f32], s: Vec<usize>| {
             Tensor::<2>::from_data(TensorData::new(v.to_vec(), s), &device).require_grad()
         };
-        let ws: Vec<Tensor<2>> = (0..2)
-            .map(|i| t(&weights[i], vec![sizes[i], sizes[i + 1]]))
-            .collect();
+        let ws: Vec<Tensor<2>> =
+            (0..2).map(|i| t(&weights[i], vec![sizes[i], sizes[i + 1]])).collect();
         let bs: Vec<Tensor<1>> = (0..2)
             .map(|i| {
                 Tensor::<1>::from_data(TensorData::new(biases[i].clone(), [sizes[i + 1]]), &device)
@@ -352,11 +296,7 @@ fn an_mlps_gradients_equal_burns_autodiff() {
             check(read2(ws[i].grad(&grads)), &mine[i].weight, "weight");
             check(read1(bs[i].grad(&grads)), &mine[i].bias, "bias");
         }
-        check(
-            read2(input.grad(&grads)),
-            &values(&d_input.unwrap()),
-            "input",
-        );
+        check(read2(input.grad(&grads)), &values(&d_input.unwrap()), "input");
     }
 }
 
@@ -372,10 +312,7 @@ fn acting_equals_the_tensor_formulation() {
     let h = wave(agents * s.hidden, 3, 0.7);
     let c = wave(agents * s.hidden, 4, 0.9);
     let t2 = |v: &[f32]| {
-        Tensor::<2>::from_data(
-            TensorData::new(v.to_vec(), [agents, v.len() / agents]),
-            &device,
-        )
+        Tensor::<2>::from_data(TensorData::new(v.to_vec(), [agents, v.len() / agents]), &device)
     };
     let want = net.forward(
         t2(&observations),
@@ -383,10 +320,7 @@ fn acting_equals_the_tensor_formulation() {
         t2(&keep),
         None,
         TargetOutput::Differentiable,
-        LstmState {
-            h: t2(&h),
-            c: t2(&c),
-        },
+        LstmState { h: t2(&h), c: t2(&c) },
         agents,
         1,
     );
@@ -394,10 +328,7 @@ fn acting_equals_the_tensor_formulation() {
     let have = act(&tensors, &s, &observations, &states, &keep, &h, &c);
     let read2 = |x: Tensor<2>| x.into_data().try_into_vec::<f32>().unwrap();
     assert_close(&read2(want.logits), &have.logits);
-    assert_close(
-        &want.value.into_data().try_into_vec::<f32>().unwrap(),
-        &have.values,
-    );
+    assert_close(&want.value.into_data().try_into_vec::<f32>().unwrap(), &have.values);
     assert_close(&read2(want.target), &have.target_mdn);
     assert_close(&read2(want.state.h), &have.h);
     assert_close(&read2(want.state.c), &have.c);

@@ -90,11 +90,7 @@ impl PlanesweepConfig {
             ));
         }
         if self.humans.is_empty() || self.humans.iter().any(|h| !(1..=7).contains(h)) {
-            return Err(fail(
-                "humans",
-                format!("{:?}", self.humans),
-                "at least one, each 1..=7",
-            ));
+            return Err(fail("humans", format!("{:?}", self.humans), "at least one, each 1..=7"));
         }
         let positive = named_fields!(self; episodes, held_out_episodes, steps, sample_every,
             epochs, batch, checkpoint_every)
@@ -104,18 +100,10 @@ impl PlanesweepConfig {
             return Err(fail(field, value.to_string(), ">= 1"));
         }
         if self.episodes >= 100_000 || self.held_out_episodes >= 100_000 {
-            return Err(fail(
-                "episodes",
-                self.episodes.to_string(),
-                "< 100000 (seed blocks)",
-            ));
+            return Err(fail("episodes", self.episodes.to_string(), "< 100000 (seed blocks)"));
         }
         if self.network.kernel.is_multiple_of(2) {
-            return Err(fail(
-                "network.kernel",
-                self.network.kernel.to_string(),
-                "odd",
-            ));
+            return Err(fail("network.kernel", self.network.kernel.to_string(), "odd"));
         }
         if !(self.jitter_m >= 0.0 && self.jitter_m < 0.5 * self.sweep.fine_range_m) {
             return Err(fail(
@@ -125,18 +113,12 @@ impl PlanesweepConfig {
             ));
         }
         if !(self.learning_rate > 0.0 && self.learning_rate < 1.0) {
-            return Err(fail(
-                "learning_rate",
-                self.learning_rate.to_string(),
-                "(0, 1)",
-            ));
+            return Err(fail("learning_rate", self.learning_rate.to_string(), "(0, 1)"));
         }
         if self.max_grad_norm.is_nan() || self.max_grad_norm <= 0.0 {
             return Err(fail("max_grad_norm", self.max_grad_norm.to_string(), "> 0"));
         }
-        self.sweep
-            .validate()
-            .map_err(|e| fail("sweep", e.to_string(), "a valid sweep"))
+        self.sweep.validate().map_err(|e| fail("sweep", e.to_string(), "a valid sweep"))
     }
 
     /// The training (or held-out) episodes: every team size, crowd size and episode index.
@@ -151,11 +133,7 @@ impl PlanesweepConfig {
         for &cameras in &self.cameras {
             for &humans in &self.humans {
                 for _ in 0..count {
-                    out.push(Episode {
-                        cameras,
-                        humans,
-                        seed,
-                    });
+                    out.push(Episode { cameras, humans, seed });
                     seed += 1;
                 }
             }

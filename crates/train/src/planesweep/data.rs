@@ -129,25 +129,13 @@ pub fn samples_of(
     for reference in 0..sweeper.views() {
         let person = sweeper.person_scores(reference);
         // The jitter is drawn for every reference, so one view's absence moves no other's.
-        let jitter = if jitter_m > 0.0 {
-            rng.random_range(-jitter_m..jitter_m)
-        } else {
-            0.0
-        };
+        let jitter = if jitter_m > 0.0 { rng.random_range(-jitter_m..jitter_m) } else { 0.0 };
         if !person.any_swept() {
             continue;
         }
-        let depths: Vec<f64> = step
-            .truth
-            .iter()
-            .map(|&x| sweeper.depth_of(reference, x))
-            .collect();
-        let swept: Vec<f64> = depths
-            .iter()
-            .zip(&person.swept)
-            .filter(|(_, s)| **s)
-            .map(|(d, _)| *d)
-            .collect();
+        let depths: Vec<f64> = step.truth.iter().map(|&x| sweeper.depth_of(reference, x)).collect();
+        let swept: Vec<f64> =
+            depths.iter().zip(&person.swept).filter(|(_, s)| **s).map(|(d, _)| *d).collect();
         let person_depth = swept.iter().sum::<f64>() / swept.len() as f64;
         let person_plane = sweeper.coarse_plane(person_depth);
         if !(0.0..=(sweep.coarse_planes - 1) as f64).contains(&person_plane) {
@@ -156,10 +144,8 @@ pub fn samples_of(
         let centre = person_depth + jitter;
         let joint = sweeper.joint_scores(reference, centre);
         let last = (sweep.fine_planes - 1) as f64;
-        let joint_planes: Vec<f64> = depths
-            .iter()
-            .map(|&d| sweeper.fine_plane(centre, d))
-            .collect();
+        let joint_planes: Vec<f64> =
+            depths.iter().map(|&d| sweeper.fine_plane(centre, d)).collect();
         let joint_mask = joint_planes
             .iter()
             .zip(&joint.swept)
@@ -169,10 +155,7 @@ pub fn samples_of(
             person: person.values,
             person_plane: person_plane as f32,
             joint: joint.values,
-            joint_planes: joint_planes
-                .iter()
-                .map(|&p| p.clamp(0.0, last) as f32)
-                .collect(),
+            joint_planes: joint_planes.iter().map(|&p| p.clamp(0.0, last) as f32).collect(),
             joint_mask,
         });
     }

@@ -26,11 +26,7 @@ pub struct NetworkShape {
 
 impl Default for NetworkShape {
     fn default() -> Self {
-        Self {
-            channels: 16,
-            layers: 3,
-            kernel: 5,
-        }
+        Self { channels: 16, layers: 3, kernel: 5 }
     }
 }
 
@@ -57,11 +53,7 @@ fn widths(joints: usize, outputs: usize, shape: &NetworkShape) -> Vec<(usize, us
     (0..shape.layers)
         .map(|l| {
             let inputs = if l == 0 { joints } else { shape.channels };
-            let out = if l + 1 == shape.layers {
-                outputs
-            } else {
-                shape.channels
-            };
+            let out = if l + 1 == shape.layers { outputs } else { shape.channels };
             (inputs, out)
         })
         .collect()
@@ -74,11 +66,7 @@ fn param<const D: usize>(
     device: &Device,
 ) -> Param<Tensor<D>> {
     let tensor = Tensor::<D>::from_data(TensorData::new(values, shape), device);
-    let tensor = if device.is_autodiff() {
-        tensor.require_grad()
-    } else {
-        tensor
-    };
+    let tensor = if device.is_autodiff() { tensor.require_grad() } else { tensor };
     Param::initialized(ParamId::from(id), tensor)
 }
 
@@ -214,33 +202,18 @@ mod tests {
     fn the_exported_net_gives_the_modules_planes() {
         let device = Device::flex();
         let (joints, planes) = (4, 12);
-        let shape = NetworkShape {
-            channels: 6,
-            layers: 3,
-            kernel: 3,
-        };
+        let shape = NetworkShape { channels: 6, layers: 3, kernel: 3 };
         let module = SweepModule::new(joints, &shape, 7, &device);
-        let sweep = SweepConfig {
-            coarse_planes: planes,
-            fine_planes: planes,
-            ..SweepConfig::default()
-        };
+        let sweep =
+            SweepConfig { coarse_planes: planes, fine_planes: planes, ..SweepConfig::default() };
         let net = module.to_net(joints, &sweep);
         net.validate().unwrap();
-        let scores: Vec<f32> = (0..joints * planes)
-            .map(|i| ((i as f32) * 0.61).sin().abs())
-            .collect();
-        let matrix = ScoreMatrix {
-            joints,
-            planes,
-            values: scores.clone(),
-            swept: vec![true; joints],
-        };
+        let scores: Vec<f32> =
+            (0..joints * planes).map(|i| ((i as f32) * 0.61).sin().abs()).collect();
+        let matrix =
+            ScoreMatrix { joints, planes, values: scores.clone(), swept: vec![true; joints] };
         let batch = || {
-            Tensor::<3>::from_data(
-                TensorData::new(scores.clone(), [1, joints, planes]),
-                &device,
-            )
+            Tensor::<3>::from_data(TensorData::new(scores.clone(), [1, joints, planes]), &device)
         };
         let person = values(module.person_planes(batch()));
         assert!((person[0] as f64 - net.person_plane(&matrix)).abs() < 1e-4);

@@ -95,10 +95,7 @@ pub(super) fn write_curves(out: &Path, metrics: &[EpochMetrics]) -> Result<(), T
     use activepose_eval::plots::{Curve, CurvePanel, write_curves};
     let curve = |name: &str, value: &dyn Fn(&EpochMetrics) -> Option<f64>| Curve {
         name: name.to_owned(),
-        points: metrics
-            .iter()
-            .filter_map(|m| Some((m.epoch as f64, value(m)?)))
-            .collect(),
+        points: metrics.iter().filter_map(|m| Some((m.epoch as f64, value(m)?))).collect(),
         band: Vec::new(),
     };
     let depth = |title: &str,
@@ -116,18 +113,8 @@ pub(super) fn write_curves(out: &Path, metrics: &[EpochMetrics]) -> Result<(), T
         y_cap: None,
     };
     let panels = [
-        depth(
-            "Person level",
-            |m| m.train_person_m,
-            |m| m.held_out_person_m,
-            |m| m.peak_person_m,
-        ),
-        depth(
-            "Joint level",
-            |m| m.train_joint_m,
-            |m| m.held_out_joint_m,
-            |m| m.peak_joint_m,
-        ),
+        depth("Person level", |m| m.train_person_m, |m| m.held_out_person_m, |m| m.peak_person_m),
+        depth("Joint level", |m| m.train_joint_m, |m| m.held_out_joint_m, |m| m.peak_joint_m),
         CurvePanel {
             title: "Held-out MPJPE of the target".into(),
             x_title: "epoch".into(),
@@ -146,11 +133,8 @@ pub(super) fn write_curves(out: &Path, metrics: &[EpochMetrics]) -> Result<(), T
 
 /// Writes `metrics.csv` (one row per epoch, the columns of [`EpochMetrics::columns`]).
 pub(super) fn write_metrics(out: &Path, metrics: &[EpochMetrics]) -> Result<(), TrainError> {
-    let header: Vec<&str> = EpochMetrics::default()
-        .columns()
-        .into_iter()
-        .map(|(name, _)| name)
-        .collect();
+    let header: Vec<&str> =
+        EpochMetrics::default().columns().into_iter().map(|(name, _)| name).collect();
     let mut csv = header.join(",") + "\n";
     for m in metrics {
         let values: Vec<String> = m.columns().into_iter().map(|(_, value)| value).collect();
