@@ -100,28 +100,19 @@ impl CoreReport {
     /// The report as table rows: `[measurement, microseconds per step, max relative error]`
     /// (the error empty where there is none), in the order measured.
     pub fn rows(&self) -> Vec<[String; 3]> {
-        let mut rows: Vec<[String; 3]> = vec![
-            [
-                "triangulate, 14 joints, 5 views (DLT)".into(),
-                format!("{:.2}", self.triangulate_14j_5views_us),
-                String::new(),
-            ],
-            [
-                "triangulate, 14 joints, 5 views (RANSAC)".into(),
-                format!("{:.2}", self.triangulate_14j_5views_ransac_us),
-                String::new(),
-            ],
-            [
-                "plane sweep, 14 joints, 5 views".into(),
-                format!("{:.2}", self.plane_sweep_14j_5views_us),
-                String::new(),
-            ],
-            [
-                "PlaneSweepPose (sweep + depth networks), 14 joints, 5 views".into(),
-                format!("{:.2}", self.plane_sweep_net_14j_5views_us),
-                String::new(),
-            ],
+        let single = [
+            ("triangulate, 14 joints, 5 views (DLT)", self.triangulate_14j_5views_us),
+            ("triangulate, 14 joints, 5 views (RANSAC)", self.triangulate_14j_5views_ransac_us),
+            ("plane sweep, 14 joints, 5 views", self.plane_sweep_14j_5views_us),
+            (
+                "PlaneSweepPose (sweep + depth networks), 14 joints, 5 views",
+                self.plane_sweep_net_14j_5views_us,
+            ),
         ];
+        let mut rows: Vec<[String; 3]> = single
+            .iter()
+            .map(|(label, us)| [(*label).to_owned(), format!("{us:.2}"), String::new()])
+            .collect();
         for (n, us) in &self.ctcr_exact_us {
             rows.push([format!("CTCR exact, {n} cameras"), format!("{us:.2}"), String::new()]);
             if let Some(fast) = self.ctcr_exact_linear_ls_us.get(n) {

@@ -64,3 +64,15 @@ pub enum PoseError {
         what: String,
     },
 }
+
+/// `Ok` when `ok` holds, else [`PoseError::InvalidConfig`] for `field` = `value` with the
+/// `allowed` range in words: one line per field in a config's `validate`, which stops at the
+/// first bad field.
+pub(crate) fn check(
+    ok: bool,
+    field: &'static str,
+    value: f64,
+    allowed: &'static str,
+) -> Result<(), PoseError> {
+    if ok { Ok(()) } else { Err(PoseError::InvalidConfig { field, value, allowed }) }
+}

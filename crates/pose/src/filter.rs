@@ -5,6 +5,7 @@ use glam::Vec3;
 use serde::{Deserialize, Serialize};
 
 use crate::PoseError;
+use crate::error::check;
 
 /// One Euro filter parameters. Defaults: 1.0, 1.0, 1.0, the numbers the authors' code
 /// gives; in that code they acted on centimetres at a nominal 120 Hz, which
@@ -50,22 +51,10 @@ impl OneEuroConfig {
             ("min_cutoff_hz", self.min_cutoff_hz),
             ("derivative_cutoff_hz", self.derivative_cutoff_hz),
         ] {
-            if !(value > 0.0 && value.is_finite()) {
-                return Err(PoseError::InvalidConfig {
-                    field,
-                    value: value.into(),
-                    allowed: "(0, inf) Hz",
-                });
-            }
+            check(value > 0.0 && value.is_finite(), field, value.into(), "(0, inf) Hz")?;
         }
-        if !(self.beta >= 0.0 && self.beta.is_finite()) {
-            return Err(PoseError::InvalidConfig {
-                field: "beta",
-                value: self.beta.into(),
-                allowed: "[0, inf)",
-            });
-        }
-        Ok(())
+        let beta = self.beta;
+        check(beta >= 0.0 && beta.is_finite(), "beta", beta.into(), "[0, inf)")
     }
 }
 
@@ -171,13 +160,7 @@ impl PoseSmoother {
                 got: frame.len(),
             });
         }
-        if !(dt_s > 0.0 && dt_s.is_finite()) {
-            return Err(PoseError::InvalidConfig {
-                field: "dt_s",
-                value: dt_s.into(),
-                allowed: "(0, inf) s",
-            });
-        }
+        check(dt_s > 0.0 && dt_s.is_finite(), "dt_s", dt_s.into(), "(0, inf) s")?;
         let limit = self.fill_limit.unwrap_or(usize::MAX);
         Ok(self
             .filters

@@ -32,6 +32,7 @@ use glam::Vec3;
 use serde::{Deserialize, Serialize};
 
 use crate::PoseError;
+use crate::error::check;
 use crate::triangulation::View;
 
 mod net;
@@ -74,9 +75,6 @@ impl SweepConfig {
     /// # Errors
     /// [`PoseError::InvalidConfig`] naming the first field out of range.
     pub fn validate(&self) -> Result<(), PoseError> {
-        let check = |ok: bool, field: &'static str, value: f64, allowed: &'static str| {
-            if ok { Ok(()) } else { Err(PoseError::InvalidConfig { field, value, allowed }) }
-        };
         let [near, far] = self.depth_range_m;
         check(near > 0.0, "depth_range_m[0]", near, "> 0 m")?;
         check(

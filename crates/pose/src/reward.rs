@@ -4,6 +4,7 @@
 use serde::{Deserialize, Serialize};
 
 use crate::PoseError;
+use crate::error::check;
 
 /// Geman-McClure value of a lost joint (the function's supremum).
 pub const LOST_JOINT_GM: f64 = 2.0;
@@ -43,14 +44,8 @@ impl RewardConfig {
     /// # Errors
     /// [`PoseError::InvalidConfig`] for a non-positive or non-finite `gm_scale_mm`.
     pub fn validate(&self) -> Result<(), PoseError> {
-        if !(self.gm_scale_mm > 0.0 && self.gm_scale_mm.is_finite()) {
-            return Err(PoseError::InvalidConfig {
-                field: "gm_scale_mm",
-                value: self.gm_scale_mm,
-                allowed: "(0, inf) mm",
-            });
-        }
-        Ok(())
+        let scale = self.gm_scale_mm;
+        check(scale > 0.0 && scale.is_finite(), "gm_scale_mm", scale, "(0, inf) mm")
     }
 
     /// `GM(e) = 2 (e/c)^2 / ((e/c)^2 + 4)` for an error in millimetres; in `[0, 2)`.

@@ -25,6 +25,7 @@ use rand::seq::SliceRandom;
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
+use crate::error::check;
 use crate::{PoseError, ViewSet};
 
 /// Largest game [`exact_shapley`] accepts: it stores `2^n` values (`2^24` is 128 MiB).
@@ -177,28 +178,10 @@ impl SamplingConfig {
     /// # Errors
     /// [`PoseError::InvalidConfig`] naming the first bad field.
     pub fn validate(&self) -> Result<(), PoseError> {
-        if self.min_orders == 0 {
-            return Err(PoseError::InvalidConfig {
-                field: "min_orders",
-                value: 0.0,
-                allowed: ">= 1",
-            });
-        }
-        if self.max_orders < self.min_orders {
-            return Err(PoseError::InvalidConfig {
-                field: "max_orders",
-                value: self.max_orders as f64,
-                allowed: ">= min_orders",
-            });
-        }
-        if !(self.tolerance >= 0.0 && self.tolerance.is_finite()) {
-            return Err(PoseError::InvalidConfig {
-                field: "tolerance",
-                value: self.tolerance,
-                allowed: "[0, inf)",
-            });
-        }
-        Ok(())
+        let (min, max, tolerance) = (self.min_orders, self.max_orders, self.tolerance);
+        check(min >= 1, "min_orders", 0.0, ">= 1")?;
+        check(max >= min, "max_orders", max as f64, ">= min_orders")?;
+        check(tolerance >= 0.0 && tolerance.is_finite(), "tolerance", tolerance, "[0, inf)")
     }
 }
 

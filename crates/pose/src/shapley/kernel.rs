@@ -22,6 +22,7 @@ use serde::{Deserialize, Serialize};
 
 use super::stratified::{binomial, subsets_of_size};
 use super::{CoalitionGame, ShapleyEstimate};
+use crate::error::check;
 use crate::{PoseError, ViewSet};
 
 /// Settings of [`kernel_shapley`].
@@ -55,28 +56,11 @@ impl KernelConfig {
     /// # Errors
     /// [`PoseError::InvalidConfig`] naming the first bad field.
     pub fn validate(&self) -> Result<(), PoseError> {
-        if self.max_exact_players > super::EXACT_LIMIT {
-            return Err(PoseError::InvalidConfig {
-                field: "kernel.max_exact_players",
-                value: self.max_exact_players as f64,
-                allowed: "0..=24",
-            });
-        }
-        if self.exact_sizes > 6 {
-            return Err(PoseError::InvalidConfig {
-                field: "kernel.exact_sizes",
-                value: self.exact_sizes as f64,
-                allowed: "0..=6",
-            });
-        }
-        if self.pairs == 0 {
-            return Err(PoseError::InvalidConfig {
-                field: "kernel.pairs",
-                value: 0.0,
-                allowed: ">= 1",
-            });
-        }
-        Ok(())
+        let players = self.max_exact_players;
+        check(players <= super::EXACT_LIMIT, "kernel.max_exact_players", players as f64, "0..=24")?;
+        let sizes = self.exact_sizes;
+        check(sizes <= 6, "kernel.exact_sizes", sizes as f64, "0..=6")?;
+        check(self.pairs >= 1, "kernel.pairs", 0.0, ">= 1")
     }
 }
 

@@ -18,6 +18,7 @@ use serde::{Deserialize, Serialize};
 use super::{
     CircleSampler, CoalitionGame, EXACT_LIMIT, ShapleyEstimate, check_players, exact_shapley,
 };
+use crate::error::check;
 use crate::{PoseError, ViewSet};
 
 /// Budget of [`stratified_shapley`].
@@ -53,24 +54,11 @@ impl StratifiedConfig {
     /// # Errors
     /// [`PoseError::InvalidConfig`] naming the first bad field.
     pub fn validate(&self) -> Result<(), PoseError> {
-        if self.max_exact_players > EXACT_LIMIT {
-            return Err(PoseError::InvalidConfig {
-                field: "max_exact_players",
-                value: self.max_exact_players as f64,
-                allowed: "0..=24",
-            });
-        }
-        if !(1..=6).contains(&self.exact_below) {
-            return Err(PoseError::InvalidConfig {
-                field: "exact_below",
-                value: self.exact_below as f64,
-                allowed: "1..=6",
-            });
-        }
-        if self.orders == 0 {
-            return Err(PoseError::InvalidConfig { field: "orders", value: 0.0, allowed: ">= 1" });
-        }
-        Ok(())
+        let players = self.max_exact_players;
+        check(players <= EXACT_LIMIT, "max_exact_players", players as f64, "0..=24")?;
+        let below = self.exact_below;
+        check((1..=6).contains(&below), "exact_below", below as f64, "1..=6")?;
+        check(self.orders >= 1, "orders", 0.0, ">= 1")
     }
 }
 

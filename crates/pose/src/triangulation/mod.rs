@@ -44,6 +44,7 @@ use activepose_geometry::ProjectionMatrix;
 pub use normal::NormalBlock;
 pub use ransac::RansacConfig;
 
+use crate::error::check;
 use crate::{PoseError, ViewSet};
 
 /// One detected 2D joint.
@@ -140,13 +141,8 @@ impl TriangulationConfig {
     /// # Errors
     /// [`PoseError::InvalidConfig`] naming the first bad field.
     pub fn validate(&self) -> Result<(), PoseError> {
-        if !(0.0..1.0).contains(&self.min_confidence) {
-            return Err(PoseError::InvalidConfig {
-                field: "min_confidence",
-                value: self.min_confidence.into(),
-                allowed: "[0, 1)",
-            });
-        }
+        let confidence = self.min_confidence;
+        check((0.0..1.0).contains(&confidence), "min_confidence", confidence.into(), "[0, 1)")?;
         self.ransac.as_ref().map_or(Ok(()), RansacConfig::validate)
     }
 

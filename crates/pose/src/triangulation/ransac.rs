@@ -9,6 +9,7 @@ use super::{
     TriangulatedJoint, TriangulationConfig, View, dlt, reprojection_error_px, triangulate_views,
     usable_views,
 };
+use crate::error::check;
 use crate::{PoseError, ViewSet};
 
 /// Settings of RANSAC triangulation.
@@ -40,28 +41,16 @@ impl RansacConfig {
     /// # Errors
     /// [`PoseError::InvalidConfig`] naming the first bad field.
     pub fn validate(&self) -> Result<(), PoseError> {
-        if !(self.reprojection_threshold_px > 0.0 && self.reprojection_threshold_px.is_finite()) {
-            return Err(PoseError::InvalidConfig {
-                field: "ransac.reprojection_threshold_px",
-                value: self.reprojection_threshold_px.into(),
-                allowed: "(0, inf) px",
-            });
-        }
-        if self.max_exhaustive_views < 2 {
-            return Err(PoseError::InvalidConfig {
-                field: "ransac.max_exhaustive_views",
-                value: self.max_exhaustive_views as f64,
-                allowed: ">= 2",
-            });
-        }
-        if self.sampled_pairs == 0 {
-            return Err(PoseError::InvalidConfig {
-                field: "ransac.sampled_pairs",
-                value: 0.0,
-                allowed: ">= 1",
-            });
-        }
-        Ok(())
+        let threshold = self.reprojection_threshold_px;
+        check(
+            threshold > 0.0 && threshold.is_finite(),
+            "ransac.reprojection_threshold_px",
+            threshold.into(),
+            "(0, inf) px",
+        )?;
+        let views = self.max_exhaustive_views;
+        check(views >= 2, "ransac.max_exhaustive_views", views as f64, ">= 2")?;
+        check(self.sampled_pairs >= 1, "ransac.sampled_pairs", 0.0, ">= 1")
     }
 }
 
