@@ -147,6 +147,17 @@ pub struct Side<T> {
     pub eye: T,
 }
 
+impl<T> Side<T> {
+    /// A side from its arm (shoulder, elbow, wrist), its leg (hip, knee, ankle) and its eye.
+    pub fn from_limbs(
+        [shoulder, elbow, wrist]: [T; 3],
+        [hip, knee, ankle]: [T; 3],
+        eye: T,
+    ) -> Self {
+        Self { shoulder, elbow, wrist, hip, knee, ankle, eye }
+    }
+}
+
 /// The 14 joints in skeleton order from the person's left and right sides.
 pub fn from_sides<T: Copy>(left: Side<T>, right: Side<T>) -> [T; JOINT_COUNT] {
     Joint::ALL.map(|joint| {

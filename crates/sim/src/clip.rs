@@ -114,6 +114,25 @@ fn quat(values: &[f32]) -> Quat {
     Quat::from_xyzw(values[1], values[2], values[3], values[0]).normalize()
 }
 
+/// Forward kinematics of a leg or an arm: its first joint (hip, shoulder) at `offset` in its
+/// parent's frame (`parent` at `parent_at`), turned by `rotation`; the middle joint (knee,
+/// elbow) one bone on, bent by `bend` radians about its `z` axis; the last one bone further.
+fn two_bone_chain(
+    parent: Quat,
+    parent_at: Vec3,
+    offset: Vec3,
+    rotation: Quat,
+    bend: f32,
+    bones: [Vec3; 2],
+) -> [Vec3; 3] {
+    let first_rotation = parent * rotation;
+    let first_at = parent_at + parent * offset;
+    let middle_rotation = first_rotation * Quat::from_rotation_z(bend);
+    let middle_at = first_at + first_rotation * bones[0];
+    let last_at = middle_at + middle_rotation * bones[1];
+    [first_at, middle_at, last_at]
+}
+
 /// Forward kinematics of one frame, humanoid frame.
 fn skeleton(frame: &[f32]) -> Skeleton {
     let root_position = Vec3::new(frame[1], frame[2], frame[3]);
@@ -123,51 +142,25 @@ fn skeleton(frame: &[f32]) -> Skeleton {
     let chest_at = root_position + root * offsets::CHEST;
     let neck_at = chest_at + chest * offsets::NECK;
     let leg = |hip_offset: Vec3, hip: &[f32], knee: f32| {
-        let hip_rotation = root * quat(hip);
-        let hip_at = root_position + root * hip_offset;
-        let knee_rotation = hip_rotation * Quat::from_rotation_z(knee);
-        let knee_at = hip_at + hip_rotation * offsets::KNEE;
-        let ankle_at = knee_at + knee_rotation * offsets::ANKLE;
-        (hip_at, knee_at, ankle_at)
+        let bones = [offsets::KNEE, offsets::ANKLE];
+        two_bone_chain(root, root_position, hip_offset, quat(hip), knee, bones)
     };
     let arm = |shoulder_offset: Vec3, shoulder: &[f32], elbow: f32| {
-        let shoulder_rotation = chest * quat(shoulder);
-        let shoulder_at = chest_at + chest * shoulder_offset;
-        let elbow_rotation = shoulder_rotation * Quat::from_rotation_z(elbow);
-        let elbow_at = shoulder_at + shoulder_rotation * offsets::ELBOW;
-        let wrist_at = elbow_at + elbow_rotation * offsets::WRIST;
-        (shoulder_at, elbow_at, wrist_at)
+        let bones = [offsets::ELBOW, offsets::WRIST];
+        two_bone_chain(chest, chest_at, shoulder_offset, quat(shoulder), elbow, bones)
     };
     let mirror = Vec3::new(1.0, 1.0, -1.0);
-    let (right_hip, right_knee, right_ankle) = leg(offsets::RIGHT_HIP, &frame[16..20], frame[20]);
-    let (right_shoulder, right_elbow, right_wrist) =
-        arm(offsets::RIGHT_SHOULDER, &frame[25..29], frame[29]);
-    let (left_hip, left_knee, left_ankle) =
-        leg(offsets::RIGHT_HIP * mirror, &frame[30..34], frame[34]);
-    let (left_shoulder, left_elbow, left_wrist) =
-        arm(offsets::RIGHT_SHOULDER * mirror, &frame[39..43], frame[43]);
-    let right_eye = neck_at + neck * offsets::RIGHT_EYE;
-    let left_eye = neck_at + neck * (offsets::RIGHT_EYE * mirror);
-    let joints = from_sides(
-        Side {
-            shoulder: left_shoulder,
-            elbow: left_elbow,
-            wrist: left_wrist,
-            hip: left_hip,
-            knee: left_knee,
-            ankle: left_ankle,
-            eye: left_eye,
-        },
-        Side {
-            shoulder: right_shoulder,
-            elbow: right_elbow,
-            wrist: right_wrist,
-            hip: right_hip,
-            knee: right_knee,
-            ankle: right_ankle,
-            eye: right_eye,
-        },
+    let right = Side::from_limbs(
+        arm(offsets::RIGHT_SHOULDER, &frame[25..29], frame[29]),
+        leg(offsets::RIGHT_HIP, &frame[16..20], frame[20]),
+        neck_at + neck * offsets::RIGHT_EYE,
     );
+    let left = Side::from_limbs(
+        arm(offsets::RIGHT_SHOULDER * mirror, &frame[39..43], frame[43]),
+        leg(offsets::RIGHT_HIP * mirror, &frame[30..34], frame[34]),
+        neck_at + neck * (offsets::RIGHT_EYE * mirror),
+    );
+    let joints = from_sides(left, right);
     Skeleton {
         joints,
         neck: neck_at,
@@ -208,11 +201,8 @@ impl MotionClip {
             source_name: format!("clip `{name}`"),
             message: e.to_string(),
         })?;
-        let fail = |field: String, value: String, allowed: &str| SimError::InvalidField {
-            source_name: format!("clip `{name}`"),
-            field,
-            value,
-            allowed: allowed.into(),
+        let fail = |field: String, value: String, allowed: &str| {
+            SimError::invalid_field(format!("clip `{name}`"), field, value, allowed)
         };
         if file.frames.len() < 2 {
             return Err(fail("Frames".into(), file.frames.len().to_string(), "at least 2 frames"));

@@ -35,11 +35,8 @@ impl CommsConfig {
     /// # Errors
     /// [`SimError::InvalidField`] naming the first bad field.
     pub fn validate(&self) -> Result<(), SimError> {
-        let fail = |field: &str, value: String, allowed: &str| SimError::InvalidField {
-            source_name: "comms config".into(),
-            field: field.into(),
-            value,
-            allowed: allowed.into(),
+        let fail = |field: &str, value: String, allowed: &str| {
+            SimError::invalid_field("comms config", field, value, allowed)
         };
         if !(0.0..=1.0).contains(&self.loss_probability) {
             return Err(fail("loss_probability", self.loss_probability.to_string(), "[0, 1]"));

@@ -78,11 +78,8 @@ impl CrowdConfig {
     /// # Errors
     /// [`SimError::InvalidField`] naming the first bad field.
     pub fn validate(&self) -> Result<(), SimError> {
-        let fail = |field: &str, value: f32, allowed: &str| SimError::InvalidField {
-            source_name: "crowd config".into(),
-            field: field.into(),
-            value: value.to_string(),
-            allowed: allowed.into(),
+        let fail = |field: &str, value: f32, allowed: &str| {
+            SimError::invalid_field("crowd config", field, value, allowed)
         };
         // Each bound on its own, so the message names the field that is wrong.
         if !(self.speed_min > 0.0 && self.speed_min <= 5.0) {

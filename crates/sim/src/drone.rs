@@ -67,11 +67,8 @@ impl DroneConfig {
     /// # Errors
     /// [`SimError::InvalidField`] naming the first bad field.
     pub fn validate(&self) -> Result<(), SimError> {
-        let fail = |field: &str, value: f32, allowed: &str| SimError::InvalidField {
-            source_name: "drone config".into(),
-            field: field.into(),
-            value: value.to_string(),
-            allowed: allowed.into(),
+        let fail = |field: &str, value: f32, allowed: &str| {
+            SimError::invalid_field("drone config", field, value, allowed)
         };
         if !(self.move_step_m > 0.0 && self.move_step_m <= 2.0) {
             return Err(fail("move_step_m", self.move_step_m, "(0, 2] m"));

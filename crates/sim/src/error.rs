@@ -34,3 +34,20 @@ pub enum SimError {
         known: String,
     },
 }
+
+impl SimError {
+    /// [`SimError::InvalidField`]: `field` of `source_name` is `value`, outside `allowed`.
+    pub fn invalid_field(
+        source_name: impl Into<String>,
+        field: impl Into<String>,
+        value: impl ToString,
+        allowed: impl Into<String>,
+    ) -> Self {
+        Self::InvalidField {
+            source_name: source_name.into(),
+            field: field.into(),
+            value: value.to_string(),
+            allowed: allowed.into(),
+        }
+    }
+}

@@ -107,7 +107,7 @@ pub fn walking_pose(
             + rad(config.knee_swing_deg) * leg_phase.cos().max(0.0).powi(2);
         let knee = hip + shape.thigh() * sagittal(flexion);
         let ankle = knee + shape.shank() * sagittal(flexion - knee_bend);
-        (hip, knee, ankle)
+        [hip, knee, ankle]
     };
     let lean = rad(config.lean_deg);
     let neck =
@@ -120,41 +120,20 @@ pub fn walking_pose(
         let elbow = shoulder + shape.upper_arm() * (sagittal(swing) + abduction).normalize();
         let bend = swing + config.elbow_bend_deg.to_radians() + 0.5 * rad(config.elbow_bend_deg);
         let wrist = elbow + shape.forearm() * (sagittal(bend) + abduction).normalize();
-        (shoulder, elbow, wrist)
+        [shoulder, elbow, wrist]
     };
     // Left leg leads at phase 0; each arm swings with the opposite leg.
-    let (left_hip, left_knee, left_ankle) = leg(1.0, phase);
-    let (right_hip, right_knee, right_ankle) = leg(-1.0, phase + PI);
-    let (left_shoulder, left_elbow, left_wrist) = arm(1.0, phase + PI);
-    let (right_shoulder, right_elbow, right_wrist) = arm(-1.0, phase);
     let face = neck + Vec3::new(0.05 * h, 0.0, shape.eye_height() - shape.shoulder_height());
     let eye = |side: f32| face + Vec3::new(0.0, side * 0.018 * h, 0.0);
-    let local: [Vec3; JOINT_COUNT] = from_sides(
-        Side {
-            shoulder: left_shoulder,
-            elbow: left_elbow,
-            wrist: left_wrist,
-            hip: left_hip,
-            knee: left_knee,
-            ankle: left_ankle,
-            eye: eye(1.0),
-        },
-        Side {
-            shoulder: right_shoulder,
-            elbow: right_elbow,
-            wrist: right_wrist,
-            hip: right_hip,
-            knee: right_knee,
-            ankle: right_ankle,
-            eye: eye(-1.0),
-        },
-    );
+    let left = Side::from_limbs(arm(1.0, phase + PI), leg(1.0, phase), eye(1.0));
+    let right = Side::from_limbs(arm(-1.0, phase), leg(-1.0, phase + PI), eye(-1.0));
+    let local: [Vec3; JOINT_COUNT] = from_sides(left, right);
     let head_top = neck + Vec3::new(0.02 * h, 0.0, h - shape.shoulder_height());
     // To the world: turn to the heading, then lift the pelvis until the lower foot stands on
     // the ground under it.
     let turn = Mat3::from_rotation_z(heading);
     let place = |p: Vec3| turn * p + root.extend(0.0);
-    let pelvis_height = [left_ankle, right_ankle]
+    let pelvis_height = [left.ankle, right.ankle]
         .iter()
         .map(|a| {
             let world = place(*a);
@@ -175,22 +154,16 @@ mod tests {
     use super::*;
     use crate::terrain::TerrainConfig;
 
-    fn flat() -> Terrain {
-        Terrain::new(&TerrainConfig::Flat)
+    /// [`walking_pose`] with the default gait on flat ground.
+    fn on_flat(shape: &BodyShape, phase: f32, speed: f32, root: Vec2, heading: f32) -> BodyPose {
+        let flat = Terrain::new(&TerrainConfig::Flat);
+        walking_pose(shape, &GaitConfig::default(), phase, speed, root, heading, &flat)
     }
 
     #[test]
     fn standing_matches_the_anthropometric_heights() {
         let shape = BodyShape::new(1.8);
-        let pose = walking_pose(
-            &shape,
-            &GaitConfig::default(),
-            0.3,
-            0.0,
-            Vec2::new(1.0, 2.0),
-            0.0,
-            &flat(),
-        );
+        let pose = on_flat(&shape, 0.3, 0.0, Vec2::new(1.0, 2.0), 0.0);
         let z = |j: Joint| pose.joint(j).z;
         assert!((z(Joint::LeftAnkle) - shape.ankle_height()).abs() < 0.01);
         assert!((z(Joint::LeftHip) - shape.hip_height()).abs() < 0.02);
@@ -241,15 +214,7 @@ mod tests {
     #[test]
     fn the_heading_turns_the_whole_body() {
         let shape = BodyShape::new(1.75);
-        let pose = walking_pose(
-            &shape,
-            &GaitConfig::default(),
-            1.0,
-            1.0,
-            Vec2::ZERO,
-            std::f32::consts::FRAC_PI_2,
-            &flat(),
-        );
+        let pose = on_flat(&shape, 1.0, 1.0, Vec2::ZERO, std::f32::consts::FRAC_PI_2);
         // Facing +y: the left side is -x.
         assert!(pose.joint(Joint::LeftHip).x < pose.joint(Joint::RightHip).x);
         let facing = activepose_pose::estimate::facing(&pose.joints.map(Some)).unwrap();

@@ -50,11 +50,8 @@ impl MotionConfig {
     /// # Errors
     /// [`SimError::InvalidField`] naming the first bad field.
     pub fn validate(&self) -> Result<(), SimError> {
-        let fail = |field: &str, value: String, allowed: &str| SimError::InvalidField {
-            source_name: "motion config".into(),
-            field: field.into(),
-            value,
-            allowed: allowed.into(),
+        let fail = |field: &str, value: String, allowed: &str| {
+            SimError::invalid_field("motion config", field, value, allowed)
         };
         if let Some(eta) = self.ema_eta
             && !(eta > 0.0 && eta <= 1.0)

@@ -67,7 +67,9 @@ struct Projection {
     bbox: [f32; 4],
 }
 
-/// Detects every person in one camera's image.
+/// Detects every person in one camera's image: [`detect_people`], then [`reid_relabel`]. A
+/// world builds its people's [`Occluders`] once per step for all its cameras and calls the two
+/// itself.
 ///
 /// # Panics
 /// Never on valid worlds; a person entirely behind the camera is simply not detected.
@@ -78,21 +80,7 @@ pub fn detect(
     config: &DetectorConfig,
     rng: &mut impl Rng,
 ) -> Vec<Detection> {
-    detect_among(camera, people, &Occluders::new(people), scene, config, rng)
-}
-
-/// [`detect`] with the bodies of `people` already built (one [`Occluders`] serves every
-/// camera of a step); `occluders` must be those of `people`: [`detect_people`], then
-/// [`reid_relabel`].
-pub fn detect_among<R: Rng>(
-    camera: &Camera,
-    people: &[Person],
-    occluders: &Occluders,
-    scene: &Scene,
-    config: &DetectorConfig,
-    rng: &mut R,
-) -> Vec<Detection> {
-    let mut detections = detect_people(camera, people, occluders, scene, config, rng);
+    let mut detections = detect_people(camera, people, &Occluders::new(people), scene, config, rng);
     reid_relabel(&mut detections, scene, config, rng);
     detections
 }

@@ -310,11 +310,8 @@ impl Scene {
 }
 
 fn validate(config: &SceneConfig, source_name: &str) -> Result<(), SimError> {
-    let fail = |field: &str, value: String, allowed: &str| SimError::InvalidField {
-        source_name: source_name.into(),
-        field: field.into(),
-        value,
-        allowed: allowed.into(),
+    let fail = |field: &str, value: String, allowed: &str| {
+        SimError::invalid_field(source_name, field, value, allowed)
     };
     let finite = |values: &[f32]| values.iter().all(|v| v.is_finite());
     let area = &config.area;

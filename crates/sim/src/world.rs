@@ -166,11 +166,8 @@ impl WorldConfig {
     /// # Errors
     /// [`SimError::InvalidField`] naming the first bad field.
     pub fn validate(&self) -> Result<(), SimError> {
-        let fail = |field: &str, value: String, allowed: &str| SimError::InvalidField {
-            source_name: "world config".into(),
-            field: field.into(),
-            value,
-            allowed: allowed.into(),
+        let fail = |field: &str, value: String, allowed: &str| {
+            SimError::invalid_field("world config", field, value, allowed)
         };
         check_humans(self.humans)?;
         if !(1..=MAX_CAMERAS).contains(&self.cameras) {
@@ -450,11 +447,8 @@ impl World {
 
     fn check_actions(&self, actions: &[Vec<usize>]) -> Result<(), SimError> {
         let nvec = self.config.action_space.nvec();
-        let fail = |field: String, value: String, allowed: String| SimError::InvalidField {
-            source_name: "actions".into(),
-            field,
-            value,
-            allowed,
+        let fail = |field: String, value: String, allowed: String| {
+            SimError::invalid_field("actions", field, value, allowed)
         };
         if actions.len() != self.drones.len() {
             return Err(fail(

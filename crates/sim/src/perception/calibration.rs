@@ -187,11 +187,8 @@ pub fn calibrate(
     config: &DetectorConfig,
     setup: &CalibrationSetup,
 ) -> Result<Vec<BandReport>, SimError> {
-    let fail = |field: &str, value: String, allowed: &str| SimError::InvalidField {
-        source_name: "calibration setup".into(),
-        field: field.into(),
-        value,
-        allowed: allowed.into(),
+    let fail = |field: &str, value: String, allowed: &str| {
+        SimError::invalid_field("calibration setup", field, value, allowed)
     };
     config.validate()?;
     if let Some(d) = setup.distances_m.iter().find(|d| !(**d > 0.5 && **d < 100.0)) {

@@ -171,11 +171,8 @@ impl DetectorConfig {
     /// # Errors
     /// [`SimError::InvalidField`] naming the first bad field, its value and the allowed range.
     pub fn validate(&self) -> Result<(), SimError> {
-        let fail = |field: &str, value: String, allowed: &str| SimError::InvalidField {
-            source_name: "detector config".into(),
-            field: field.into(),
-            value,
-            allowed: allowed.into(),
+        let fail = |field: &str, value: String, allowed: &str| {
+            SimError::invalid_field("detector config", field, value, allowed)
         };
         for (field, value) in named_fields!(self; noise_scale, pixel_floor_px, size_reference_px,
             min_box_height_px, miss_half_height_px)

@@ -322,20 +322,16 @@ fn each_height_band_scores_inside_its_published_ranges() {
         for report in &bands {
             let band = &report.band;
             assert!(report.views >= 50, "{}: {} views", band.label, report.views);
-            let [lo, hi] = band.published_keypoint_ap;
-            assert!(
-                (lo..=hi).contains(&report.keypoint_ap),
-                "seed {seed}, band {}: keypoint AP {} outside [{lo}, {hi}]",
-                band.label,
-                report.keypoint_ap
-            );
-            let [lo, hi] = band.published_miss_rate;
-            assert!(
-                (lo..=hi).contains(&report.miss_rate),
-                "seed {seed}, band {}: miss rate {} outside [{lo}, {hi}]",
-                band.label,
-                report.miss_rate
-            );
+            for (what, [lo, hi], value) in [
+                ("keypoint AP", band.published_keypoint_ap, report.keypoint_ap),
+                ("miss rate", band.published_miss_rate, report.miss_rate),
+            ] {
+                assert!(
+                    (lo..=hi).contains(&value),
+                    "seed {seed}, band {}: {what} {value} outside [{lo}, {hi}]",
+                    band.label
+                );
+            }
         }
         for pair in bands.windows(2) {
             assert!(

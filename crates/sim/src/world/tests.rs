@@ -1,8 +1,14 @@
 use super::*;
+use crate::drone::Topology;
 
 fn world(scene: &str, cameras: usize, humans: usize, seed: u64) -> World {
     let scene = Arc::new(Scene::builtin(scene).unwrap());
     World::new(scene, WorldConfig { cameras, humans, ..WorldConfig::default() }, seed).unwrap()
+}
+
+/// The default world config with `cameras` cameras flying `topology`.
+fn in_topology(cameras: usize, topology: Topology) -> WorldConfig {
+    WorldConfig { cameras, topology: Some(topology), ..WorldConfig::default() }
 }
 
 fn stay(cameras: usize) -> Vec<Vec<usize>> {
@@ -172,29 +178,17 @@ fn lost_messages_leave_each_agent_with_its_own_view() {
 #[test]
 fn a_topology_must_match_the_team_size() {
     let scene = Arc::new(Scene::builtin("blank").unwrap());
-    let config = WorldConfig {
-        cameras: 5,
-        topology: Some(crate::drone::Topology::Octagon8),
-        ..WorldConfig::default()
-    };
+    let config = in_topology(5, Topology::Octagon8);
     let error = World::new(scene.clone(), config, 0).unwrap_err().to_string();
     assert!(error.contains("topology"), "{error}");
-    let config = WorldConfig {
-        cameras: 8,
-        topology: Some(crate::drone::Topology::Octagon8),
-        ..WorldConfig::default()
-    };
+    let config = in_topology(8, Topology::Octagon8);
     assert_eq!(World::new(scene, config, 0).unwrap().drones().len(), 8);
 }
 
 #[test]
 fn the_larger_topologies_fly_in_their_wider_box() {
     let scene = Arc::new(Scene::builtin("blank").unwrap());
-    let config = WorldConfig {
-        cameras: 16,
-        topology: Some(crate::drone::Topology::HighOuterRing16),
-        ..WorldConfig::default()
-    };
+    let config = in_topology(16, Topology::HighOuterRing16);
     let mut world = World::new(scene, config, 0).unwrap();
     let b = *world.camera_box();
     assert_eq!((b.min[0], b.max[2]), (-10.0, 4.0));
