@@ -10,7 +10,7 @@ use serde::Serialize;
 
 use crate::input::InputError;
 use crate::output;
-use crate::triangulate_command::{IoArgs, TriangulationArgs};
+use crate::triangulate_command::MultiviewArgs;
 use activepose_formats::multiview;
 
 /// Help text of the command (`--help`): what it reads and writes.
@@ -30,9 +30,7 @@ reconstruct. Full description: docs/cli-formats.md."#;
 #[derive(Debug, clap::Args)]
 pub struct Args {
     #[command(flatten)]
-    pub io: IoArgs,
-    #[command(flatten)]
-    pub triangulation: TriangulationArgs,
+    pub views: MultiviewArgs,
     /// Geman-McClure scale c, millimetres.
     #[arg(long, default_value_t = 50.0)]
     pub gm_scale_mm: f64,
@@ -80,11 +78,11 @@ struct Output {
 /// # Errors
 /// Bad input or flags ([`InputError`]) and output failures.
 pub fn run(args: &Args) -> anyhow::Result<()> {
-    let input = multiview::read(&args.io.input)?;
+    let input = multiview::read(&args.views.input)?;
     let flag_error = |message: String| InputError { location: "flags".into(), message };
     let Some(truth) = input.ground_truth.as_deref() else {
         return Err(InputError {
-            location: args.io.input.display().to_string(),
+            location: args.views.input.display().to_string(),
             message:
                 "`ctcr` needs \"ground_truth\": [[x, y, z], ...] (one point per joint, metres)"
                     .into(),
@@ -94,7 +92,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     if args.orders == 0 {
         return Err(flag_error("--orders must be at least 1".into()).into());
     }
-    let triangulation = args.triangulation.config();
+    let triangulation = args.views.config();
     let aggregation = match args.aggregation {
         AggregationArg::PerJoint => RewardAggregation::PerJoint,
         AggregationArg::Mpjpe => RewardAggregation::Mpjpe,
@@ -126,5 +124,5 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         orders: scores.orders,
         standard_error: scores.standard_error,
     };
-    output::write_json(&output, args.io.output.as_deref())
+    output::write_json(&output, args.views.output.as_deref())
 }

@@ -1,7 +1,5 @@
 //! `activepose eval`: run a sweep from a config file and write its tables.
 
-use std::path::PathBuf;
-
 use activepose_eval::output::{SweepFiles, write_sweep};
 use activepose_eval::{
     EpisodeRow, EvalConfig, EvalError, PolicyLoader, best_and_worst, record_episode,
@@ -20,12 +18,8 @@ use crate::input::InputError;
 /// Configs: `configs/eval/`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// The sweep (TOML; see `configs/eval/` and the `activepose_eval::EvalConfig` docs).
-    #[arg(long)]
-    pub config: PathBuf,
-    /// Output folder (created if missing).
-    #[arg(long)]
-    pub out: PathBuf,
+    #[command(flatten)]
+    pub paths: flags::ConfigAndOut,
     /// Hide the progress bar.
     #[arg(long)]
     pub quiet: bool,
@@ -46,8 +40,8 @@ pub struct Args {
 /// # Errors
 /// A bad config (exit 2) or a failure writing the outputs.
 pub fn run(args: &Args) -> anyhow::Result<()> {
-    let name = args.config.display().to_string();
-    let config = flags::config(&args.config, EvalConfig::from_toml)?;
+    let name = args.paths.config.display().to_string();
+    let config = flags::config(&args.paths.config, EvalConfig::from_toml)?;
     let total = config.episode_count();
     let bar = if args.quiet { ProgressBar::hidden() } else { ProgressBar::new(total as u64) };
     bar.set_style(
@@ -63,19 +57,20 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     })?;
     bar.finish_and_clear();
     let command = flags::command_line();
-    let SweepFiles { summary, figures } = write_sweep(&args.out, &name, &command, &config, &rows)?;
+    let SweepFiles { summary, figures } =
+        write_sweep(&args.paths.out, &name, &command, &config, &rows)?;
     let kept = keep_recordings(args, &config, &loader, &rows, &command)?;
     print!("{}", activepose_eval::console_table(&summary, &config));
     println!(
         "{} episodes and {} figures written to {}",
         rows.len(),
         figures.len(),
-        args.out.display()
+        args.paths.out.display()
     );
     if kept > 0 {
         println!(
             "{kept} recordings written to {} (view one with `activepose view FILE`)",
-            args.out.join("recordings").display()
+            args.paths.out.join("recordings").display()
         );
     }
     Ok(())
@@ -94,7 +89,7 @@ fn keep_recordings(
     if chosen.is_empty() {
         return Ok(0);
     }
-    let folder = args.out.join("recordings");
+    let folder = args.paths.out.join("recordings");
     std::fs::create_dir_all(&folder).with_context(|| format!("creating {}", folder.display()))?;
     for (rank, row) in &chosen {
         let recording = record_episode(config, Some(loader), row, command)

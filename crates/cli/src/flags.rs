@@ -1,5 +1,6 @@
-//! Checks of command-line flags: every error names the flag, the value given and what is
-//! allowed (`error: --cams: 30 is outside the allowed range 1..=24`).
+//! Flags shared by several commands, and checks of command-line flags: every error names the
+//! flag, the value given and what is allowed (`error: --cams: 30 is outside the allowed range
+//! 1..=24`).
 
 use std::fmt::Display;
 use std::ops::RangeInclusive;
@@ -9,6 +10,19 @@ use activepose_sim::scene::Scene;
 use activepose_train::TrainError;
 
 use crate::input::InputError;
+
+/// The `--config` file and `--out` folder of the commands a config drives (`eval`, `train`,
+/// `train-planesweep`); each command's help names its folder of example configs.
+#[derive(Debug, clap::Args)]
+pub struct ConfigAndOut {
+    /// The config (TOML; examples under `configs/<command>/`, every field in the docs of the
+    /// config's type).
+    #[arg(long)]
+    pub config: std::path::PathBuf,
+    /// The output folder (created if missing).
+    #[arg(long)]
+    pub out: std::path::PathBuf,
+}
 
 /// Reads the config file at `path` and parses it with `parse(text, file name)`; a config that
 /// does not parse is an [`InputError`] naming the file (exit 2).

@@ -1,8 +1,6 @@
 //! `activepose train-planesweep`: train PlaneSweepPose's depth networks (the learned
 //! fixed-camera baseline) on the detector model's 2D poses of fixed cameras.
 
-use std::path::PathBuf;
-
 use activepose_train::TrainError;
 use activepose_train::planesweep::{PlanesweepConfig, PlanesweepOptions, train_planesweep};
 
@@ -17,12 +15,8 @@ use crate::flags;
 /// change). Configs: `configs/planesweep/`.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// The run's config (TOML; see `configs/planesweep/` and `activepose_train::planesweep`).
-    #[arg(long)]
-    pub config: PathBuf,
-    /// The run's folder (created if missing; a run already there is continued).
-    #[arg(long)]
-    pub out: PathBuf,
+    #[command(flatten)]
+    pub paths: flags::ConfigAndOut,
     /// Stop after this many epochs of this invocation (checkpointed).
     #[arg(long)]
     pub epochs: Option<usize>,
@@ -37,13 +31,14 @@ pub struct Args {
 /// A bad config or a folder holding another config's run (exit 2), or a failure while
 /// training (exit 1, the last checkpoint intact).
 pub fn run(args: &Args) -> anyhow::Result<()> {
-    let config = flags::config(&args.config, PlanesweepConfig::from_toml)?;
+    let config = flags::config(&args.paths.config, PlanesweepConfig::from_toml)?;
     if let Some(0) = args.epochs {
         return Err(flags::out_of_range("epochs", 0, ">= 1").into());
     }
-    let scene = flags::config_scene(&args.config, &config.scene)?;
+    let scene = flags::config_scene(&args.paths.config, &config.scene)?;
     let command = flags::command_line();
-    let options = PlanesweepOptions { out: args.out.clone(), max_epochs: args.epochs, command };
+    let options =
+        PlanesweepOptions { out: args.paths.out.clone(), max_epochs: args.epochs, command };
     let total = config.epochs;
     let mm = |v: Option<f64>| v.map_or("-".to_owned(), |v| format!("{v:.1}"));
     let summary = train_planesweep(&config, scene, &options, |m| {
@@ -62,7 +57,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     })
     .map_err(|e| {
         let users = matches!(e, TrainError::Checkpoint(_));
-        flags::training_error(e, users, &args.out, &args.config)
+        flags::training_error(e, users, &args.paths.out, &args.paths.config)
     })?;
     println!(
         "{} of {total} epochs ({}) on {} samples, {} held out: files in {}",
@@ -70,7 +65,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         if summary.finished { "finished" } else { "resumable" },
         summary.training_samples,
         summary.held_out_samples,
-        args.out.display()
+        args.paths.out.display()
     );
     Ok(())
 }

@@ -1,7 +1,5 @@
 //! `activepose train`: train the camera policy (MAPPO with CTCR and WDL) from a config.
 
-use std::path::PathBuf;
-
 use activepose_train::TrainError;
 use activepose_train::config::TrainConfig;
 use activepose_train::run::{RunOptions, train};
@@ -16,12 +14,8 @@ use crate::flags;
 /// would.
 #[derive(Debug, clap::Args)]
 pub struct Args {
-    /// The run's config (TOML; see `configs/train/` and the `activepose_train::config` docs).
-    #[arg(long)]
-    pub config: PathBuf,
-    /// The run's folder (created if missing).
-    #[arg(long)]
-    pub out: PathBuf,
+    #[command(flatten)]
+    pub paths: flags::ConfigAndOut,
     /// Continue the run in `--out` from its newest checkpoint.
     #[arg(long)]
     pub resume: bool,
@@ -45,14 +39,14 @@ pub struct Args {
 /// A bad config (exit 2), a run folder that already holds a run (exit 2), or a failure while
 /// training (exit 1, the newest checkpoint intact).
 pub fn run(args: &Args) -> anyhow::Result<()> {
-    let mut config = flags::config(&args.config, TrainConfig::from_toml)?;
+    let mut config = flags::config(&args.paths.config, TrainConfig::from_toml)?;
     if let Some(seed) = args.seed {
         config.seed = seed;
     }
     if let Some(0) = args.iterations {
         return Err(flags::out_of_range("iterations", 0, ">= 1").into());
     }
-    let scene = flags::config_scene(&args.config, &config.scene)?;
+    let scene = flags::config_scene(&args.paths.config, &config.scene)?;
     if config.threads > 0 {
         // Rollouts and the split minibatch run on rayon's global pool.
         let _ = rayon::ThreadPoolBuilder::new().num_threads(config.threads).build_global();
@@ -68,7 +62,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         .expect("valid template"),
     );
     let options = RunOptions {
-        out: args.out.clone(),
+        out: args.paths.out.clone(),
         resume: args.resume,
         command,
         max_iterations: args.iterations,
@@ -84,7 +78,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
     let summary = result.map_err(|e| {
         let users = matches!(e, TrainError::RunExists { .. })
             || (args.resume && matches!(e, TrainError::Checkpoint(_)));
-        flags::training_error(e, users, &args.out, &args.config)
+        flags::training_error(e, users, &args.paths.out, &args.paths.config)
     })?;
     println!(
         "{} env steps in {} iterations ({}; {:.0} s this run): MPJPE {:.1} mm, success rate {:.3} over the last 10 iterations; files in {}",
@@ -94,7 +88,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         summary.wall_time_s,
         summary.final_mpjpe_mm,
         summary.final_success_rate,
-        args.out.display()
+        args.paths.out.display()
     );
     Ok(())
 }

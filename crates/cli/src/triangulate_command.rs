@@ -25,9 +25,7 @@ degenerate geometry). Full description: docs/cli-formats.md."#;
 #[derive(Debug, clap::Args)]
 pub struct Args {
     #[command(flatten)]
-    pub io: IoArgs,
-    #[command(flatten)]
-    pub triangulation: TriangulationArgs,
+    pub views: MultiviewArgs,
     /// Reject outlier views with RANSAC over view pairs.
     #[arg(long)]
     pub ransac: bool,
@@ -36,20 +34,16 @@ pub struct Args {
     pub ransac_threshold_px: f32,
 }
 
-/// Where a command reads its input and writes its result.
+/// Options of the commands that triangulate a multi-view file (`triangulate`, `ctcr`): where
+/// they read it, how they triangulate it and where they write their result.
 #[derive(Debug, clap::Args)]
-pub struct IoArgs {
+pub struct MultiviewArgs {
     /// Input JSON file (`-` for standard input).
     #[arg(long)]
     pub input: PathBuf,
     /// Write the result here instead of standard output.
     #[arg(long)]
     pub output: Option<PathBuf>,
-}
-
-/// Options shared by the commands that triangulate.
-#[derive(Debug, clap::Args)]
-pub struct TriangulationArgs {
     /// Keypoints are used only with a confidence strictly above this.
     #[arg(long, default_value_t = 0.3)]
     pub min_confidence: f32,
@@ -79,7 +73,7 @@ pub enum WeightingArg {
     Confidence,
 }
 
-impl TriangulationArgs {
+impl MultiviewArgs {
     /// The triangulation settings these flags describe (without RANSAC).
     pub fn config(&self) -> TriangulationConfig {
         let weighting = match self.weighting {
@@ -112,8 +106,8 @@ struct Output {
 /// # Errors
 /// Bad input or flags ([`input::InputError`]) and output failures.
 pub fn run(args: &Args) -> anyhow::Result<()> {
-    let input = activepose_formats::multiview::read(&args.io.input)?;
-    let mut config = args.triangulation.config();
+    let input = activepose_formats::multiview::read(&args.views.input)?;
+    let mut config = args.views.config();
     if args.ransac {
         config.ransac = Some(RansacConfig {
             reprojection_threshold_px: args.ransac_threshold_px,
@@ -137,5 +131,5 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
             .map(|j| j.map_or_else(Vec::new, |j| j.views.iter().collect()))
             .collect(),
     };
-    output::write_json(&output, args.io.output.as_deref())
+    output::write_json(&output, args.views.output.as_deref())
 }

@@ -502,12 +502,18 @@ mod tests {
         assert!(values.iter().all(|v| v.is_finite()));
     }
 
-    #[test]
-    fn moments_round_trip_through_bytes_and_bad_bytes_are_refused() {
+    /// A device, and an optimizer after one step of a tiny network, with the network it made.
+    fn after_one_step() -> (Device, Adam, Tiny) {
         let d = device();
         let net = tiny(&d);
         let mut adam = Adam::new(AdamSettings::default());
         let net = step_once(&mut adam, &net, &d);
+        (d, adam, net)
+    }
+
+    #[test]
+    fn moments_round_trip_through_bytes_and_bad_bytes_are_refused() {
+        let (d, mut adam, net) = after_one_step();
         let bytes = adam.to_bytes();
         let back = Adam::from_bytes(AdamSettings::default(), &bytes).unwrap();
         assert_eq!(back, adam);
@@ -524,10 +530,7 @@ mod tests {
 
     #[test]
     fn a_non_finite_gradient_changes_nothing() {
-        let d = device();
-        let net = tiny(&d);
-        let mut adam = Adam::new(AdamSettings::default());
-        let net = step_once(&mut adam, &net, &d);
+        let (d, mut adam, net) = after_one_step();
         let before = adam.clone();
         let err = adam.step(&net, vec![grads(&net, f32::NAN, &d)], 1e-2, 50.0).unwrap_err();
         assert!(err.to_string().contains("grad_norm"), "{err}");

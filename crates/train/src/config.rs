@@ -178,16 +178,23 @@ impl Default for TrainConfig {
     }
 }
 
+/// `text` parsed as a `T` ([`TrainError::Parse`], with the field's path, naming `source_name`
+/// when it does not parse); the config types' `from_toml` then check their ranges.
+pub(crate) fn parse_toml<T: serde::de::DeserializeOwned>(
+    text: &str,
+    source_name: &str,
+) -> Result<T, TrainError> {
+    toml::from_str(text)
+        .map_err(|e| TrainError::Parse { source_name: source_name.into(), message: e.to_string() })
+}
+
 impl TrainConfig {
     /// A config from TOML text (`source_name` names it in errors), validated.
     ///
     /// # Errors
     /// [`TrainError::Parse`] (with the field's path) and [`TrainError::InvalidConfig`].
     pub fn from_toml(text: &str, source_name: &str) -> Result<Self, TrainError> {
-        let config: Self = toml::from_str(text).map_err(|e| TrainError::Parse {
-            source_name: source_name.into(),
-            message: e.to_string(),
-        })?;
+        let config: Self = parse_toml(text, source_name)?;
         config.validate(source_name)?;
         Ok(config)
     }

@@ -230,24 +230,14 @@ pub fn train_planesweep(
         &out.join("config.toml"),
         toml::to_string(config).expect("a config serialises").as_bytes(),
     )?;
-    let scene_ref = &scene;
     let sweep = config.sweep;
-    let (_, samples) = data::make(
-        scene_ref,
-        &config.episodes(false),
-        config.steps,
-        config.sample_every,
-        &sweep,
-        config.jitter_m,
-    )?;
-    let (held_steps, held_samples) = data::make(
-        scene_ref,
-        &config.episodes(true),
-        config.steps,
-        config.sample_every,
-        &sweep,
-        config.jitter_m,
-    )?;
+    // The training (`held_out` false) or held-out episodes' steps and samples.
+    let make = |held_out: bool| {
+        let episodes = config.episodes(held_out);
+        data::make(&scene, &episodes, config.steps, config.sample_every, &sweep, config.jitter_m)
+    };
+    let (_, samples) = make(false)?;
+    let (held_steps, held_samples) = make(true)?;
     if samples.is_empty() || held_samples.is_empty() {
         return Err(TrainError::Contents {
             path: config.scene.clone(),

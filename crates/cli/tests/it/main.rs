@@ -1,6 +1,7 @@
 //! Smoke tests of every `activepose` command: run the binary on tiny inputs and check what it
 //! writes and how it exits.
 
+use std::ffi::{OsStr, OsString};
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
@@ -9,24 +10,85 @@ use serde_json::Value;
 #[cfg(feature = "viewer")]
 mod viewer;
 
+/// An `activepose` command line, built a piece at a time ([`cli`], then [`Cli::words`],
+/// [`Cli::path`] and [`Cli::arg`]) and run by [`Cli::output`] or one of the checks on it.
+struct Cli {
+    args: Vec<OsString>,
+}
+
+/// The command line `activepose WORDS`: fixed words, split on white space.
+fn cli(words: &str) -> Cli {
+    Cli { args: Vec::new() }.words(words)
+}
+
+impl Cli {
+    /// Adds fixed words, split on white space (none for an empty string).
+    fn words(mut self, words: &str) -> Self {
+        self.args.extend(words.split_whitespace().map(OsString::from));
+        self
+    }
+
+    /// Adds `flag path`, the path as one argument (spaces and all).
+    fn path(self, flag: &str, path: &Path) -> Self {
+        self.arg(flag).arg(path)
+    }
+
+    /// Adds one argument as it is: a value with spaces in it, or one the test computes.
+    fn arg(mut self, arg: impl AsRef<OsStr>) -> Self {
+        self.args.push(arg.as_ref().to_owned());
+        self
+    }
+
+    /// Runs the binary, whatever its exit: the one place a test starts it.
+    fn output(&self) -> Output {
+        let mut command = Command::new(env!("CARGO_BIN_EXE_activepose"));
+        command.args(&self.args).output().expect("the binary runs")
+    }
+
+    /// [`Cli::output`]'s exit code (none when a signal ended it) and stderr, whatever the exit.
+    fn exit(&self) -> (Option<i32>, String) {
+        let out = self.output();
+        (out.status.code(), String::from_utf8_lossy(&out.stderr).into_owned())
+    }
+
+    /// [`Cli::output`], asserting that it succeeded (its stderr is the failure's message).
+    fn ok(&self) -> Output {
+        let out = self.output();
+        assert!(out.status.success(), "{:?}: {}", self.args, String::from_utf8_lossy(&out.stderr));
+        out
+    }
+
+    /// [`Cli::ok`]'s standard output, parsed as JSON.
+    fn json(&self) -> Value {
+        serde_json::from_slice(&self.ok().stdout).expect("JSON on standard output")
+    }
+
+    /// [`Cli::exit`], asserting that it failed (any exit but 0); returns its stderr.
+    fn fails(&self) -> String {
+        let (code, stderr) = self.exit();
+        assert_ne!(code, Some(0), "{:?} succeeded: {stderr}", self.args);
+        stderr
+    }
+
+    /// [`Cli::exit`], asserting that it refused its input (exit 2); returns its stderr, the
+    /// message that names the problem.
+    fn refused(&self) -> String {
+        let (code, stderr) = self.exit();
+        assert_eq!(code, Some(2), "{:?}: {stderr}", self.args);
+        stderr
+    }
+}
+
+/// `activepose COMMAND --config CONFIG --out OUT`: a command that reads a config and writes a
+/// directory (`eval`, `train`, `train-planesweep`).
+fn configured(command: &str, config: &Path, out: &Path) -> Cli {
+    cli(command).path("--config", config).path("--out", out)
+}
+
+/// `activepose ARGS`, run whatever its exit (the viewer's tests, `viewer.rs`, use it).
+#[cfg(feature = "viewer")]
 fn activepose(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_activepose")).args(args).output().expect("the binary runs")
-}
-
-/// [`activepose`], asserting that it succeeded (its stderr is the failure's message).
-fn activepose_ok(args: &[&str]) -> Output {
-    let out = activepose(args);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
-    out
-}
-
-/// [`activepose`], asserting that it refused its input (exit 2); returns its stderr, the
-/// message that names the problem.
-fn refused(args: &[&str]) -> String {
-    let out = activepose(args);
-    let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
-    assert_eq!(out.status.code(), Some(2), "{args:?}: {stderr}");
-    stderr
+    Cli { args: args.iter().map(OsString::from).collect() }.output()
 }
 
 /// A fresh directory under the target dir for one test's files.
@@ -37,22 +99,15 @@ fn scratch(name: &str) -> PathBuf {
     dir
 }
 
-fn json(output: &Output) -> Value {
-    assert!(output.status.success(), "failed: {}", String::from_utf8_lossy(&output.stderr));
-    serde_json::from_slice(&output.stdout).expect("JSON on standard output")
+/// The JSON file at `path`, parsed.
+fn read_json(path: &Path) -> Value {
+    serde_json::from_str(&std::fs::read_to_string(path).unwrap()).unwrap()
 }
 
+/// `synth`'s problem with `cameras` cameras (seed 3), written to `dir`; returns its path.
 fn synth(dir: &Path, cameras: usize) -> PathBuf {
     let path = dir.join(format!("cams{cameras}.json"));
-    activepose_ok(&[
-        "synth",
-        "--cameras",
-        &cameras.to_string(),
-        "--seed",
-        "3",
-        "--output",
-        path.to_str().unwrap(),
-    ]);
+    cli(&format!("synth --cameras {cameras} --seed 3")).path("--output", &path).ok();
     path
 }
 
@@ -61,17 +116,10 @@ fn synth_then_triangulate_reconstructs_every_joint() {
     let dir = scratch("triangulate");
     let input = synth(&dir, 5);
     let result = dir.join("out.json");
-    let out = activepose_ok(&[
-        "triangulate",
-        "--input",
-        input.to_str().unwrap(),
-        "--ransac",
-        "--output",
-        result.to_str().unwrap(),
-    ]);
+    let out = cli("triangulate --ransac").path("--input", &input).path("--output", &result).ok();
     assert!(out.stdout.is_empty(), "with --output nothing goes to stdout");
-    let value: Value = serde_json::from_str(&std::fs::read_to_string(&result).unwrap()).unwrap();
-    let truth: Value = serde_json::from_str(&std::fs::read_to_string(&input).unwrap()).unwrap();
+    let value = read_json(&result);
+    let truth = read_json(&input);
     let joints = value["joints"].as_array().unwrap();
     assert_eq!(joints.len(), 14);
     let errors: Vec<f64> = joints
@@ -98,7 +146,7 @@ fn synth_then_triangulate_reconstructs_every_joint() {
 fn ctcr_scores_add_up_to_the_team_reward() {
     let dir = scratch("ctcr");
     let input = synth(&dir, 4);
-    let value = json(&activepose(&["ctcr", "--input", input.to_str().unwrap()]));
+    let value = cli("ctcr").path("--input", &input).json();
     let team = value["team_reward"].as_f64().unwrap();
     let shapley: Vec<f64> =
         value["shapley"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
@@ -113,15 +161,7 @@ fn ctcr_scores_add_up_to_the_team_reward() {
     assert_eq!(value["method"], "exact");
     // A team past --max-exact is sampled, with standard errors.
     let big = synth(&dir, 14);
-    let sampled = json(&activepose(&[
-        "ctcr",
-        "--input",
-        big.to_str().unwrap(),
-        "--max-exact",
-        "8",
-        "--orders",
-        "2",
-    ]));
+    let sampled = cli("ctcr --max-exact 8 --orders 2").path("--input", &big).json();
     assert_eq!(sampled["method"], "sampled");
     let errors: Vec<f64> =
         sampled["standard_error"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
@@ -135,17 +175,7 @@ fn ctcr_scores_add_up_to_the_team_reward() {
         "sum {phi_sum} vs r(N) {team} (se {spread})"
     );
     // A tolerance stops early, within the order budget.
-    let early = json(&activepose(&[
-        "ctcr",
-        "--input",
-        big.to_str().unwrap(),
-        "--max-exact",
-        "8",
-        "--orders",
-        "300",
-        "--tolerance",
-        "0.3",
-    ]));
+    let early = cli("ctcr --max-exact 8 --orders 300 --tolerance 0.3").path("--input", &big).json();
     assert!(early["orders"].as_u64().unwrap() < 300, "{early}");
 }
 
@@ -158,48 +188,33 @@ fn bad_input_names_the_field_and_exits_2() {
     value["cameras"][1]["R"][0][0] = Value::from(3.0);
     let bad = dir.join("bad_rotation.json");
     std::fs::write(&bad, value.to_string()).unwrap();
-    let message = refused(&["triangulate", "--input", bad.to_str().unwrap()]);
+    let message = cli("triangulate").path("--input", &bad).refused();
     assert!(message.contains("bad_rotation.json: cameras[1].R"), "{message}");
 
     let mut no_truth: Value = serde_json::from_str(&text).unwrap();
     no_truth.as_object_mut().unwrap().remove("ground_truth");
     let path = dir.join("no_truth.json");
     std::fs::write(&path, no_truth.to_string()).unwrap();
-    assert!(refused(&["ctcr", "--input", path.to_str().unwrap()]).contains("ground_truth"));
+    assert!(cli("ctcr").path("--input", &path).refused().contains("ground_truth"));
 
-    refused(&["triangulate", "--input", dir.join("missing.json").to_str().unwrap()]);
-    assert!(
-        refused(&["ctcr", "--input", input.to_str().unwrap(), "--gm-scale-mm=-1",])
-            .contains("gm_scale_mm")
-    );
-    refused(&["synth", "--cameras", "1"]);
+    cli("triangulate").path("--input", &dir.join("missing.json")).refused();
+    assert!(cli("ctcr --gm-scale-mm=-1").path("--input", &input).refused().contains("gm_scale_mm"));
+    cli("synth --cameras 1").refused();
 
     // A bad config is named once, with its field.
     let config = dir.join("bad_eval.toml");
     std::fs::write(&config, "episodes = 0\n").unwrap();
     let out = dir.join("bad_eval");
-    let message =
-        refused(&["eval", "--config", config.to_str().unwrap(), "--out", out.to_str().unwrap()]);
+    let message = configured("eval", &config, &out).refused();
     assert_eq!(message.matches("bad_eval.toml").count(), 1, "{message}");
     assert!(message.contains("episodes"), "{message}");
 }
 
 #[test]
 fn bench_core_reports_every_key() {
-    let out = activepose(&[
-        "bench",
-        "core",
-        "--json",
-        "--exact-cameras",
-        "3,5",
-        "--sampled-cameras",
-        "6",
-        "--orders",
-        "1,2",
-        "--min-time-ms",
-        "5",
-    ]);
-    let value = json(&out);
+    let value = cli("bench core --json --exact-cameras 3,5 --sampled-cameras 6")
+        .words("--orders 1,2 --min-time-ms 5")
+        .json();
     assert!(value["triangulate_14j_5views_us"].as_f64().unwrap() > 0.0);
     assert!(value["triangulate_14j_5views_ransac_us"].as_f64().unwrap() > 0.0);
     assert!(value["plane_sweep_14j_5views_us"].as_f64().unwrap() > 0.0);
@@ -211,14 +226,12 @@ fn bench_core_reports_every_key() {
     let budgets = sampled["budgets"].as_array().unwrap();
     assert_eq!(budgets.len(), 2);
     assert!(budgets.iter().all(|b| b["max_rel_error"].as_f64().unwrap() < 1.0));
-    refused(&["bench", "core", "--exact-cameras", "1"]);
+    cli("bench core --exact-cameras 1").refused();
 }
 
 #[test]
 fn bench_ctcr_scores_every_estimator_against_the_exact_value_on_world_games() {
-    let out =
-        activepose(&["bench", "ctcr", "--json", "--cameras", "8", "--games", "3", "--humans", "4"]);
-    let teams = json(&out);
+    let teams = cli("bench ctcr --json --cameras 8 --games 3 --humans 4").json();
     let team = &teams.as_array().unwrap()[0];
     assert_eq!(team["cameras"], 8);
     assert_eq!(team["reference"]["method"], "exact");
@@ -241,7 +254,7 @@ fn bench_ctcr_scores_every_estimator_against_the_exact_value_on_world_games() {
         error_of("kernel (pairs and triples enumerated, sampled matrix) x512 pairs")
             < error_of("permutation x1")
     );
-    assert!(refused(&["bench", "ctcr", "--cameras", "40"]).contains("4..=32"));
+    assert!(cli("bench ctcr --cameras 40").refused().contains("4..=32"));
 }
 
 /// `simulate` runs its episodes through `eval`'s episode runner: a scripted episode is the
@@ -255,32 +268,13 @@ fn a_simulated_episode_is_the_one_eval_scores() {
         "methods = [\"fixed\", \"random\"]\nscenes = [\"blank\"]\ncameras = [3]\nhumans = [4]\nepisodes = 1\nsteps = 40\nseed = 7\n",
     )
     .unwrap();
-    activepose_ok(&[
-        "eval",
-        "--config",
-        config.to_str().unwrap(),
-        "--out",
-        dir.join("out").to_str().unwrap(),
-    ]);
+    configured("eval", &config, &dir.join("out")).ok();
     let episodes = std::fs::read_to_string(dir.join("out/episodes.csv")).unwrap();
     for (line, policy) in episodes.lines().skip(1).zip(["fixed", "random"]) {
         let sweep_mpjpe: f64 = line.split(',').nth(7).unwrap().parse().unwrap();
-        let simulated = json(&activepose(&[
-            "simulate",
-            "--cams",
-            "3",
-            "--humans",
-            "4",
-            "--policy",
-            policy,
-            "--episodes",
-            "1",
-            "--steps",
-            "40",
-            "--seed",
-            "7",
-            "--json",
-        ]));
+        let simulated = cli(&format!("simulate --cams 3 --humans 4 --policy {policy}"))
+            .words("--episodes 1 --steps 40 --seed 7 --json")
+            .json();
         let mpjpe = simulated["mpjpe_mm"].as_f64().unwrap();
         assert!(
             (mpjpe - sweep_mpjpe).abs() < 5e-4,
@@ -293,37 +287,22 @@ fn a_simulated_episode_is_the_one_eval_scores() {
 /// is refused (exit 2) with the names allowed.
 #[test]
 fn enum_flags_take_their_names_and_list_them() {
-    for (args, allowed) in [
-        (["simulate", "--topology", "ring9"], "three-rings24"),
-        (["simulate", "--detector-model", "v9"], "crowd-pose-v2"),
-        (["eval", "--learned-actions", "best"], "sampled"),
+    for (flag, value, allowed) in [
+        ("simulate --topology", "ring9", "three-rings24"),
+        ("simulate --detector-model", "v9", "crowd-pose-v2"),
+        ("eval --learned-actions", "best", "sampled"),
     ] {
-        let stderr = refused(&args);
-        assert!(stderr.contains(args[2]) && stderr.contains(allowed), "{args:?}: {stderr}");
+        let stderr = cli(flag).arg(value).refused();
+        assert!(stderr.contains(value) && stderr.contains(allowed), "{flag} {value}: {stderr}");
     }
 }
 
 #[test]
 fn simulate_reports_the_paper_metrics() {
     let run = |cams: &str, policy: &str| {
-        json(&activepose(&[
-            "simulate",
-            "--scene",
-            "blank",
-            "--cams",
-            cams,
-            "--humans",
-            "4",
-            "--policy",
-            policy,
-            "--episodes",
-            "2",
-            "--steps",
-            "60",
-            "--seed",
-            "3",
-            "--json",
-        ]))
+        cli(&format!("simulate --scene blank --cams {cams} --humans 4 --policy {policy}"))
+            .words("--episodes 2 --steps 60 --seed 3 --json")
+            .json()
     };
     let fixed = run("4", "fixed");
     for key in [
@@ -341,87 +320,49 @@ fn simulate_reports_the_paper_metrics() {
     assert_eq!(run("4", "fixed"), fixed, "the same seed gives the same numbers");
     let random = run("3", "random");
     assert_ne!(random["mpjpe_mm"], fixed["mpjpe_mm"]);
-    assert!(refused(&["simulate", "--scene", "moon"]).contains("blank"), "lists the known scenes");
+    assert!(cli("simulate --scene moon").refused().contains("blank"), "lists the known scenes");
     // Bad flags are named with their value and what is allowed.
     for (flags, expected) in [
-        (&["--cams", "40"][..], "--cams: 40 is outside the allowed range 1..=32"),
+        ("--cams 40", "--cams: 40 is outside the allowed range 1..=32"),
         (
-            &["--cams", "6", "--topology", "octagon8"][..],
+            "--cams 6 --topology octagon8",
             "--cams: 6 is outside the allowed range 8, the size of --topology octagon8",
         ),
-        (
-            &["--formation-scale", "5"][..],
-            "--formation-scale: 5 is outside the allowed range (0, 3]",
-        ),
-        (&["--scene", "missing.toml"][..], "--scene: missing.toml: "),
+        ("--formation-scale 5", "--formation-scale: 5 is outside the allowed range (0, 3]"),
+        ("--scene missing.toml", "--scene: missing.toml: "),
     ] {
-        let stderr = refused(&[&["simulate", "--steps", "1"][..], flags].concat());
-        assert!(stderr.contains(expected), "{flags:?}: {stderr}");
+        let stderr = cli("simulate --steps 1").words(flags).refused();
+        assert!(stderr.contains(expected), "{flags}: {stderr}");
     }
 }
 
 #[test]
 fn bench_sim_reports_steps_per_second() {
-    let value = json(&activepose(&[
-        "bench",
-        "sim",
-        "--json",
-        "--cameras",
-        "2",
-        "--humans",
-        "1",
-        "--min-time-ms",
-        "5",
-    ]));
+    let value = cli("bench sim --json --cameras 2 --humans 1 --min-time-ms 5").json();
     assert!(value["env_steps_per_s"].as_f64().unwrap() > 0.0);
     assert!(value["table"]["2"]["1"].as_f64().unwrap() > 0.0);
     // With the stratified estimator chosen on the command line, at 16 cameras.
     let stratified = "{ stratified = { max_exact_players = 0, orders = 1, antithetic = true } }";
-    let value = json(&activepose(&[
-        "bench",
-        "sim",
-        "--json",
-        "--cameras",
-        "16",
-        "--humans",
-        "2",
-        "--min-time-ms",
-        "5",
-        "--shapley",
-        stratified,
-    ]));
+    let value = cli("bench sim --json --cameras 16 --humans 2 --min-time-ms 5 --shapley")
+        .arg(stratified)
+        .json();
     assert_eq!(value["shapley"]["stratified"]["antithetic"], true);
     assert!(value["table"]["16"]["2"].as_f64().unwrap() > 0.0);
-    let out = activepose(&["bench", "sim", "--shapley", "{ stratified = { orders = 0 } }"]);
-    assert_ne!(out.status.code(), Some(0));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("orders"));
-    let out = activepose(&["bench", "sim", "--shapley", "{ kernel = { pairs = 0 } }"]);
-    assert_ne!(out.status.code(), Some(0));
-    assert!(String::from_utf8_lossy(&out.stderr).contains("kernel.pairs"));
-    let out = activepose(&["bench", "sim", "--shapley", "\"guess\""]);
-    assert!(String::from_utf8_lossy(&out.stderr).contains("--shapley"));
+    let shapley = |setting: &str| cli("bench sim --shapley").arg(setting);
+    assert!(shapley("{ stratified = { orders = 0 } }").fails().contains("orders"));
+    assert!(shapley("{ kernel = { pairs = 0 } }").fails().contains("kernel.pairs"));
+    let (_, stderr) = shapley("\"guess\"").exit();
+    assert!(stderr.contains("--shapley"));
 }
 
 #[test]
 fn recording_rechecks_with_ctcr() {
     let dir = scratch("record");
     let path = dir.join("run.json");
-    activepose_ok(&[
-        "simulate",
-        "--cams",
-        "3",
-        "--humans",
-        "4",
-        "--episodes",
-        "1",
-        "--steps",
-        "6",
-        "--seed",
-        "5",
-        "--record",
-        path.to_str().unwrap(),
-    ]);
-    let recording: Value = serde_json::from_str(&std::fs::read_to_string(&path).unwrap()).unwrap();
+    cli("simulate --cams 3 --humans 4 --episodes 1 --steps 6 --seed 5")
+        .path("--record", &path)
+        .ok();
+    let recording = read_json(&path);
     assert_eq!(recording["format"], "activepose-recording/1");
     assert_eq!(recording["scene_config"]["name"], "blank");
     assert_eq!(recording["image_sizes"][2], serde_json::json!([320, 240]));
@@ -448,7 +389,7 @@ fn recording_rechecks_with_ctcr() {
         let input = serde_json::json!({ "cameras": step["cameras"], "views": views, "ground_truth": step["people"][0] });
         let file = dir.join("step.json");
         std::fs::write(&file, input.to_string()).unwrap();
-        let scored = json(&activepose(&["ctcr", "--input", file.to_str().unwrap()]));
+        let scored = cli("ctcr").path("--input", &file).json();
         let (a, b) =
             (scored["team_reward"].as_f64().unwrap(), step["team_reward"].as_f64().unwrap());
         assert!((a - b).abs() < 1e-6, "step {}: ctcr says {a}, the recording {b}", step["step"]);
@@ -462,7 +403,7 @@ fn recording_rechecks_with_ctcr() {
 
 #[test]
 fn calibrate_reports_each_height_band_beside_its_published_ranges() {
-    let value = json(&activepose(&["calibrate", "--views", "30"]));
+    let value = cli("calibrate --views 30").json();
     let rows = value.as_array().unwrap();
     let labels: Vec<&str> = rows.iter().map(|r| r["band"]["label"].as_str().unwrap()).collect();
     assert_eq!(labels, ["<32", "32-64", "64-128", ">128"]);
@@ -483,29 +424,17 @@ fn calibrate_reports_each_height_band_beside_its_published_ranges() {
     }
     // crowd_pose_v2's detector, issue 12's fit, misses fewer of the people between 64 and
     // 128 px tall than the refit (its miss curve was steeper).
-    let v2 =
-        json(&activepose(&["calibrate", "--views", "30", "--detector-model", "crowd-pose-v2"]));
+    let v2 = cli("calibrate --views 30 --detector-model crowd-pose-v2").json();
     assert!(v2[2]["miss_rate"].as_f64().unwrap() < miss[2]);
-    let before =
-        json(&activepose(&["calibrate", "--views", "30", "--detector-model", "size-independent"]));
+    let before = cli("calibrate --views 30 --detector-model size-independent").json();
     assert!(before.as_array().unwrap().iter().all(|r| r["miss_rate"].as_f64().unwrap() == 0.0));
-    refused(&["calibrate", "--distances-m", "0"]);
+    cli("calibrate --distances-m 0").refused();
 }
 
 #[test]
 fn simulate_runs_the_larger_topologies() {
-    let value = json(&activepose(&[
-        "simulate",
-        "--topology",
-        "octagon8",
-        "--humans",
-        "3",
-        "--episodes",
-        "1",
-        "--steps",
-        "10",
-        "--json",
-    ]));
+    let value =
+        cli("simulate --topology octagon8 --humans 3 --episodes 1 --steps 10 --json").json();
     assert_eq!(value["cams"], 8);
     assert_eq!(value["steps"], 10);
 }
@@ -516,17 +445,7 @@ fn eval_writes_every_table() {
     let config = dir.join("sweep.toml");
     std::fs::write(&config, "methods = [\"fixed\", \"rule_based\"]\nscenes = [\"blank\"]\ncameras = [2, 3]\nhumans = [3]\nepisodes = 2\nsteps = 8\n").unwrap();
     let out = dir.join("out");
-    let run = activepose(&[
-        "eval",
-        "--config",
-        config.to_str().unwrap(),
-        "--out",
-        out.to_str().unwrap(),
-        "--quiet",
-        "--keep-recordings",
-        "1",
-    ]);
-    assert!(run.status.success(), "{}", String::from_utf8_lossy(&run.stderr));
+    configured("eval", &config, &out).words("--quiet --keep-recordings 1").ok();
     // Each method's best and worst of its 4 episodes, recorded.
     let mut kept: Vec<String> = std::fs::read_dir(out.join("recordings"))
         .unwrap()
@@ -536,8 +455,7 @@ fn eval_writes_every_table() {
     assert_eq!(kept.len(), 4, "{kept:?}");
     assert!(kept[0].starts_with("fixed-best-blank-") && kept[0].ends_with(".json"), "{kept:?}");
     assert!(kept.iter().any(|k| k.starts_with("rule-based-worst-blank-")), "{kept:?}");
-    let text = std::fs::read_to_string(out.join("recordings").join(&kept[0])).unwrap();
-    let recording: Value = serde_json::from_str(&text).unwrap();
+    let recording = read_json(&out.join("recordings").join(&kept[0]));
     assert_eq!(recording["policy"], "Fixed");
     assert_eq!(recording["episodes"][0]["steps"].as_array().unwrap().len(), 8);
     let episodes = std::fs::read_to_string(out.join("episodes.csv")).unwrap();
@@ -563,10 +481,7 @@ fn eval_writes_every_table() {
     let histograms = std::fs::read_to_string(out.join("histograms.csv")).unwrap();
     assert!(histograms.starts_with("method,team,metric,bin_low,bin_high,count\n"));
     std::fs::write(&config, "cameras = [99]\n").unwrap();
-    assert!(
-        refused(&["eval", "--config", config.to_str().unwrap(), "--out", out.to_str().unwrap(),])
-            .contains("cameras")
-    );
+    assert!(configured("eval", &config, &out).refused().contains("cameras"));
 }
 
 /// A run of 2 iterations of 2 instances x 4 steps, 2 cameras, a small network.
@@ -593,14 +508,7 @@ fn train_planesweep_writes_a_model_eval_reads_and_names_bad_configs() {
     let text = "scene = \"blank\"\ncameras = [3]\nhumans = [1]\nepisodes = 1\nheld_out_episodes = 1\nsteps = 30\nsample_every = 3\njitter_m = 0.2\nepochs = 2\nbatch = 8\nlearning_rate = 1e-3\nmax_grad_norm = 10.0\ncheckpoint_every = 1\n[sweep]\ncoarse_planes = 16\nfine_planes = 16\n[network]\nchannels = 4\nlayers = 2\nkernel = 3\n";
     std::fs::write(&config, text).unwrap();
     let run = dir.join("run");
-    let out = activepose_ok(&[
-        "train-planesweep",
-        "--config",
-        config.to_str().unwrap(),
-        "--out",
-        run.to_str().unwrap(),
-        "--quiet",
-    ]);
+    let out = configured("train-planesweep", &config, &run).words("--quiet").ok();
     let printed = String::from_utf8_lossy(&out.stdout);
     assert!(printed.contains("2 of 2 epochs (finished)"), "{printed}");
     let model = run.join("model.json");
@@ -613,28 +521,12 @@ fn train_planesweep_writes_a_model_eval_reads_and_names_bad_configs() {
         ),
     )
     .unwrap();
-    activepose_ok(&[
-        "eval",
-        "--config",
-        eval.to_str().unwrap(),
-        "--out",
-        dir.join("eval").to_str().unwrap(),
-        "--quiet",
-    ]);
+    configured("eval", &eval, &dir.join("eval")).words("--quiet").ok();
     let summary = std::fs::read_to_string(dir.join("eval/summary.csv")).unwrap();
     assert!(summary.contains("Fixed+PlaneSweep"), "{summary}");
     // A bad field is named, and exits 2.
     std::fs::write(&config, text.replace("epochs = 2", "epochs = 0")).unwrap();
-    assert!(
-        refused(&[
-            "train-planesweep",
-            "--config",
-            config.to_str().unwrap(),
-            "--out",
-            dir.join("bad").to_str().unwrap(),
-        ])
-        .contains("epochs")
-    );
+    assert!(configured("train-planesweep", &config, &dir.join("bad")).refused().contains("epochs"));
 }
 
 #[test]
@@ -643,20 +535,8 @@ fn train_then_fly_and_evaluate_the_checkpoint() {
     let config = dir.join("tiny.toml");
     std::fs::write(&config, TINY_TRAIN).unwrap();
     let run = dir.join("run");
-    let train = |extra: &[&str]| {
-        let mut args = vec![
-            "train",
-            "--config",
-            config.to_str().unwrap(),
-            "--out",
-            run.to_str().unwrap(),
-            "--quiet",
-        ];
-        args.extend_from_slice(extra);
-        activepose(&args)
-    };
-    let out = train(&[]);
-    assert!(out.status.success(), "{}", String::from_utf8_lossy(&out.stderr));
+    let train = || configured("train", &config, &run).words("--quiet");
+    train().ok();
     for file in [
         "metrics.csv",
         "curves.png",
@@ -668,62 +548,27 @@ fn train_then_fly_and_evaluate_the_checkpoint() {
     ] {
         assert!(run.join(file).is_file(), "{file}");
     }
-    let out = train(&[]);
-    assert_eq!(out.status.code(), Some(2), "an existing run is not overwritten");
-    assert!(String::from_utf8_lossy(&out.stderr).contains("--resume"));
-    let out = train(&["--resume"]);
-    assert!(out.status.success(), "a finished run resumes to its end at once");
+    // An existing run is not overwritten (exit 2), and the message names --resume.
+    assert!(train().refused().contains("--resume"));
+    // A finished run resumes to its end at once.
+    train().words("--resume").ok();
 
     let bad = dir.join("bad.toml");
     std::fs::write(&bad, "[ppo]\nclip = 2.0\n").unwrap();
-    let err = refused(&[
-        "train",
-        "--config",
-        bad.to_str().unwrap(),
-        "--out",
-        dir.join("x").to_str().unwrap(),
-    ]);
+    let err = configured("train", &bad, &dir.join("x")).refused();
     assert!(
         err.contains("bad.toml") && err.contains("ppo.clip") && err.contains("(0, 1)"),
         "{err}"
     );
 
-    let flown = json(&activepose(&[
-        "simulate",
-        "--policy",
-        run.to_str().unwrap(),
-        "--cams",
-        "2",
-        "--humans",
-        "3",
-        "--episodes",
-        "1",
-        "--steps",
-        "8",
-        "--seed",
-        "1",
-        "--json",
-    ]));
+    let fly = |words: &str| cli("simulate").path("--policy", &run).words(words);
+    let flown = fly("--cams 2 --humans 3 --episodes 1 --steps 8 --seed 1 --json").json();
     assert_eq!(flown["steps"], 8);
     assert_eq!(flown["cams"], 2);
     let recorded = dir.join("learned.json");
-    let out = activepose(&[
-        "simulate",
-        "--policy",
-        run.to_str().unwrap(),
-        "--cams",
-        "2",
-        "--steps",
-        "3",
-        "--episodes",
-        "1",
-        "--record",
-        recorded.to_str().unwrap(),
-    ]);
-    assert!(out.status.success());
+    fly("--cams 2 --steps 3 --episodes 1").path("--record", &recorded).ok();
     // The learned policy's target-MDN predictions, in metres near the walking area.
-    let recording: Value =
-        serde_json::from_str(&std::fs::read_to_string(&recorded).unwrap()).unwrap();
+    let recording = read_json(&recorded);
     for step in recording["episodes"][0]["steps"].as_array().unwrap() {
         let predicted = step["predicted_target"].as_array().unwrap();
         assert_eq!(predicted.len(), 2);
@@ -742,14 +587,7 @@ fn train_then_fly_and_evaluate_the_checkpoint() {
         ),
     )
     .unwrap();
-    let out = activepose_ok(&[
-        "eval",
-        "--config",
-        eval.to_str().unwrap(),
-        "--out",
-        dir.join("eval").to_str().unwrap(),
-        "--quiet",
-    ]);
+    let out = configured("eval", &eval, &dir.join("eval")).words("--quiet").ok();
     let printed = String::from_utf8_lossy(&out.stdout);
     assert!(printed.contains("Tiny") && printed.contains("MPJPE"), "{printed}");
 }
@@ -759,24 +597,15 @@ fn train_seed_flag_overrides_the_configs_seed_and_is_recorded() {
     let dir = scratch("train-seed");
     let config = dir.join("tiny.toml");
     std::fs::write(&config, TINY_TRAIN).unwrap();
-    let train = |run: &str, extra: &[&str]| {
+    let train = |run: &str, extra: &str| {
         let run = dir.join(run);
-        let mut args = vec![
-            "train",
-            "--config",
-            config.to_str().unwrap(),
-            "--out",
-            run.to_str().unwrap(),
-            "--quiet",
-        ];
-        args.extend_from_slice(extra);
-        activepose_ok(&args);
+        configured("train", &config, &run).words("--quiet").words(extra).ok();
         let resolved = std::fs::read_to_string(run.join("config.toml")).unwrap();
         let metrics = std::fs::read_to_string(run.join("metrics.csv")).unwrap();
         (resolved, metrics)
     };
-    let (config_5, metrics_5) = train("from-config", &[]);
-    let (config_7, metrics_7) = train("seed-7", &["--seed", "7"]);
+    let (config_5, metrics_5) = train("from-config", "");
+    let (config_7, metrics_7) = train("seed-7", "--seed 7");
     assert!(config_5.lines().any(|l| l == "seed = 5"), "{config_5}");
     assert!(config_7.lines().any(|l| l == "seed = 7"), "{config_7}");
     // The columns before the timings (SPS and the time/ columns differ run to run).
@@ -795,7 +624,7 @@ fn train_seed_flag_overrides_the_configs_seed_and_is_recorded() {
         learned(&metrics_7),
         "another seed gives another run (return, loss)"
     );
-    let (again_7, _) = train("seed-7-again", &["--seed", "7"]);
+    let (again_7, _) = train("seed-7-again", "--seed 7");
     assert_eq!(config_7, again_7);
 
     // The two seeds as one method's learning curves, beside a second method.
@@ -803,37 +632,30 @@ fn train_seed_flag_overrides_the_configs_seed_and_is_recorded() {
         names.iter().map(|n| dir.join(n).display().to_string()).collect::<Vec<_>>().join(",")
     };
     let figure = dir.join("figure");
-    activepose_ok(&[
-        "curves",
-        "--method",
-        &format!("Tiny={}", runs(&["from-config", "seed-7"])),
-        "--method",
-        &format!("Again={}", runs(&["seed-7-again"])),
-        "--out",
-        figure.to_str().unwrap(),
-    ]);
+    cli("curves --method")
+        .arg(format!("Tiny={}", runs(&["from-config", "seed-7"])))
+        .words("--method")
+        .arg(format!("Again={}", runs(&["seed-7-again"])))
+        .path("--out", &figure)
+        .ok();
     let svg = std::fs::read_to_string(figure.join("learning_curves.svg")).unwrap();
     assert!(svg.contains("Tiny (2 seeds)") && svg.contains("Again (1 seed)"));
     assert!(
-        refused(&["curves", "--method", "no-runs", "--out", figure.to_str().unwrap(),])
-            .contains("NAME=RUN_DIR")
+        cli("curves --method no-runs").path("--out", &figure).refused().contains("NAME=RUN_DIR")
     );
 
     // A run's own curves, drawn again from its metrics.csv, are the run's drawing.
     let run = dir.join("seed-7");
     let drawn = std::fs::read(run.join("curves.svg")).unwrap();
     std::fs::remove_file(run.join("curves.svg")).unwrap();
-    activepose_ok(&["curves", "--redraw", run.to_str().unwrap()]);
+    cli("curves").path("--redraw", &run).ok();
     assert_eq!(std::fs::read(run.join("curves.svg")).unwrap(), drawn);
-    let out = activepose(&["curves", "--redraw", dir.join("nothing").to_str().unwrap()]);
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("metrics.csv"));
+    assert!(cli("curves").path("--redraw", &dir.join("nothing")).fails().contains("metrics.csv"));
 }
 
 #[test]
 fn bench_train_reports_the_trainer_figures() {
-    let report =
-        json(&activepose(&["bench", "train", "--steps", "1", "--iterations", "0", "--json"]));
+    let report = cli("bench train --steps 1 --iterations 0 --json").json();
     for key in ["minibatch_step_ms", "inference_5_agents_us", "parameters"] {
         assert!(report[key].as_f64().is_some_and(|v| v > 0.0), "{key}: {report}");
     }
@@ -841,17 +663,11 @@ fn bench_train_reports_the_trainer_figures() {
 
 #[test]
 fn bench_step_splits_a_step_into_its_stages() {
-    let checkpoint =
-        concat!(env!("CARGO_MANIFEST_DIR"), "/../../results/train/ctcr_wdl_3cams/checkpoint");
-    let report = json(&activepose(&[
-        "bench",
-        "step",
-        "--json",
-        "--steps",
-        "40",
-        "--checkpoint",
-        checkpoint,
-    ]));
+    let checkpoint = Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../results/train/ctcr_wdl_3cams/checkpoint"
+    ));
+    let report = cli("bench step --json --steps 40").path("--checkpoint", checkpoint).json();
     assert_eq!(report["cameras"], 5, "{report}");
     assert_eq!(report["steps"], 40, "{report}");
     let stages = [
@@ -871,25 +687,22 @@ fn bench_step_splits_a_step_into_its_stages() {
     }
     let total = report["total_ms"].as_f64().unwrap();
     assert!((sum - total).abs() < 1e-6 * total.max(1.0), "{sum} against {total}");
-    let out = activepose(&["bench", "step", "--checkpoint", "no/such/checkpoint"]);
-    assert!(!out.status.success());
-    assert!(String::from_utf8_lossy(&out.stderr).contains("no/such/checkpoint"));
+    let stderr = cli("bench step --checkpoint no/such/checkpoint").fails();
+    assert!(stderr.contains("no/such/checkpoint"));
 }
 
 #[cfg(not(feature = "viewer"))]
 #[test]
 fn view_says_how_to_build_the_viewer() {
     let dir = scratch("no-viewer");
-    let out = activepose(&["view", dir.join("rec.json").to_str().unwrap()]);
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert_eq!(out.status.code(), Some(1), "{stderr}");
+    let (code, stderr) = cli("view").arg(dir.join("rec.json")).exit();
+    assert_eq!(code, Some(1), "{stderr}");
     assert!(
         stderr.contains("without the `viewer` feature") && stderr.contains("--features viewer"),
         "{stderr}"
     );
-    let out = activepose(&["simulate", "--steps", "1", "--episodes", "1", "--view"]);
-    let stderr = String::from_utf8_lossy(&out.stderr);
-    assert!(!out.status.success() && stderr.contains("`viewer` feature"), "{stderr}");
-    let stderr = refused(&["simulate", "--steps", "1", "--episodes", "1", "--at-end"]);
+    let stderr = cli("simulate --steps 1 --episodes 1 --view").fails();
+    assert!(stderr.contains("`viewer` feature"), "{stderr}");
+    let stderr = cli("simulate --steps 1 --episodes 1 --at-end").refused();
     assert!(stderr.contains("--at-end") && stderr.contains("--view"), "{stderr}");
 }

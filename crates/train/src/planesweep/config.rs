@@ -62,10 +62,7 @@ impl PlanesweepConfig {
     /// # Errors
     /// [`TrainError::Parse`] or [`TrainError::InvalidConfig`] naming the field.
     pub fn from_toml(text: &str, name: &str) -> Result<Self, TrainError> {
-        let config: Self = toml::from_str(text).map_err(|e| TrainError::Parse {
-            source_name: name.to_owned(),
-            message: e.to_string(),
-        })?;
+        let config: Self = crate::config::parse_toml(text, name)?;
         config.validate(name)?;
         Ok(config)
     }
