@@ -105,6 +105,9 @@ planesweep_methods=()
 if [ -f "$PLANESWEEP_MODEL" ]; then
   planesweep_methods=("{ fixed_planesweep = { model = \"$PLANESWEEP_MODEL\" } }")
 fi
+# The evaluation protocol of the sweeps (all but the per-scene tables): 10 episodes of 500 steps
+# from evaluation seed 0 (the seeds of each run's own evaluation; tuning used 1000..).
+PROTOCOL=$'episodes = 10\nsteps = 500\nseed = 0'
 machine="$(lscpu 2>/dev/null | sed -n 's/^Model name: *//p' | head -1), $(nproc) logical cores"
 run_eval() { # CONFIG OUT -> activepose eval, its wall time and machine in OUT/wall_time.txt
   local start=$SECONDS
@@ -155,9 +158,7 @@ mkdir -p "$out"
   echo 'scenes = ["blank"]'
   echo "cameras = [3]"
   echo "humans = [1, 2, 3, 4, 5, 6]"
-  echo "episodes = 10"
-  echo "steps = 500"
-  echo "seed = 0"
+  echo "$PROTOCOL"
 } > "$out/eval.toml"
 run_eval "$out/eval.toml" "$out/eval"
 python3 scripts/table1.py "$out/eval" "$OURS" > /dev/null
@@ -227,7 +228,8 @@ fi
 if finished results/train/ctcr_wdl_3cams; then
   ours_methods+=('{ learned = { name = "Ours (3-camera model)", checkpoint = "results/train/ctcr_wdl_3cams/checkpoint" } }')
 fi
-write_sweep() { # OUT HEADER METHODS... -> OUT/eval.toml (the sweep's settings come on stdin)
+sweep() { # OUT HEADER METHODS... -> OUT/eval.toml (the sweep's settings come on stdin), then
+  # activepose eval of it into OUT/eval
   local dir="$1" header="$2"
   shift 2
   mkdir -p "$dir"
@@ -238,6 +240,7 @@ write_sweep() { # OUT HEADER METHODS... -> OUT/eval.toml (the sweep's settings c
     echo "]"
     cat
   } > "$dir/eval.toml"
+  run_eval "$dir/eval.toml" "$dir/eval"
 }
 sweep_readme() { # OUT TITLE TEXT -> OUT/README.md around the sweep's summary
   {
@@ -257,17 +260,14 @@ sweep_readme() { # OUT TITLE TEXT -> OUT/README.md around the sweep's summary
 # Figure 4: team size (2..5 cameras) and crowd size (1..6 people), Blank.
 section_figure4() {
 out=results/figure4
-write_sweep "$out" "# Figure 4 (written by scripts/reproduce-paper.sh): Blank, 2..5 cameras, 1..6 people, 10
+sweep "$out" "# Figure 4 (written by scripts/reproduce-paper.sh): Blank, 2..5 cameras, 1..6 people, 10
 # episodes of 500 steps each from seed 0; learned policies act greedily." \
-  '"fixed"' '"fixed_ransac"' '"rule_based"' "$tuned" "${ours_methods[@]}" <<'TOML'
+  '"fixed"' '"fixed_ransac"' '"rule_based"' "$tuned" "${ours_methods[@]}" <<TOML
 scenes = ["blank"]
 cameras = [2, 3, 4, 5]
 humans = [1, 2, 3, 4, 5, 6]
-episodes = 10
-steps = 500
-seed = 0
+$PROTOCOL
 TOML
-run_eval "$out/eval.toml" "$out/eval"
 # Each team size's table, with the 95 % interval of every method's difference to ours.
 per_size=""
 for cameras in 2 3 4 5; do
@@ -283,10 +283,10 @@ sweep_readme "$out" "Figure 4: accuracy against team size and crowd size" \
 # only) beside Blank, 6 people, 3..5 cameras, and Figure 7.
 section_scenes() {
 out=results/scenes
-write_sweep "$out" "# Per-scene tables (written by scripts/reproduce-paper.sh): four scenes, 3..5 cameras, 6 people,
+sweep "$out" "# Per-scene tables (written by scripts/reproduce-paper.sh): four scenes, 3..5 cameras, 6 people,
 # 20 episodes of 500 steps each from seed 0 (the fixed-camera sweep's seeds); learned policies
 # trained in Blank only, acting greedily." \
-  '"fixed"' '"fixed_ransac"' '"fixed_ransac_ts"' "${planesweep_methods[@]}" '"rule_based"' "$tuned" "${ours_methods[@]}" <<'TOML'
+  '"fixed"' '"fixed_ransac"' '"fixed_ransac_ts"' "${planesweep_methods[@]}" '"rule_based"' "$tuned" "${ours_methods[@]}" <<TOML
 scenes = ["blank", "school_gym", "urban_street", "wilderness"]
 cameras = [3, 4, 5]
 humans = [6]
@@ -294,7 +294,6 @@ episodes = 20
 steps = 500
 seed = 0
 TOML
-run_eval "$out/eval.toml" "$out/eval"
 sweep_readme "$out" "Scenes the policy never saw" \
   "Figure 7: [figure7_scenes.png](eval/figure7_scenes.png). The larger fixed topologies (6..24 passive cameras) against these 5 active ones: [topologies.md](topologies.md)."
 python3 scripts/topologies-table.py results/baselines/topologies/summary.csv "$out/eval/summary.csv" > "$out/topologies.md"
@@ -318,17 +317,14 @@ for entry in "${ABLATION[@]}"; do
 done
 mkdir -p "$out"
 if [ ${#ablation_methods[@]} -gt 0 ]; then
-  write_sweep "$out" "# The WDL ablation (written by scripts/reproduce-paper.sh): 2 cameras, four scenes, 1..6 people,
+  sweep "$out" "# The WDL ablation (written by scripts/reproduce-paper.sh): 2 cameras, four scenes, 1..6 people,
 # 10 episodes of 500 steps each from seed 0; policies trained in Blank, acting greedily." \
-    '"rule_based"' "$tuned" "${ablation_methods[@]}" <<'TOML'
+    '"rule_based"' "$tuned" "${ablation_methods[@]}" <<TOML
 scenes = ["blank", "school_gym", "urban_street", "wilderness"]
 cameras = [2]
 humans = [1, 2, 3, 4, 5, 6]
-episodes = 10
-steps = 500
-seed = 0
+$PROTOCOL
 TOML
-  run_eval "$out/eval.toml" "$out/eval"
   ablation_scenes=(blank school_gym urban_street wilderness)
   for scene in "${ablation_scenes[@]}"; do
     python3 scripts/table1.py "$out/eval" "CTCR + WDL (ours)" --scene "$scene" > /dev/null
@@ -365,19 +361,16 @@ section_ransac() {
 out=results/ransac
 mkdir -p "$out"
 if finished "results/train/$RANSAC_RUN"; then
-  write_sweep "$out" "# RANSAC (written by scripts/reproduce-paper.sh): Blank, 3 cameras, 1..6 people, 10 episodes of
+  sweep "$out" "# RANSAC (written by scripts/reproduce-paper.sh): Blank, 3 cameras, 1..6 people, 10 episodes of
 # 500 steps each from seed 0; learned policies act greedily." \
     '"fixed_ransac"' "${ours_seeds[@]}" \
     '{ learned = { name = "Ours flown with RANSAC", checkpoint = "results/train/ctcr_wdl_3cams/checkpoint", ransac = true } }' \
-    "{ learned = { name = \"Ours trained with RANSAC\", checkpoint = \"results/train/$RANSAC_RUN/checkpoint\", ransac = true } }" <<'TOML'
+    "{ learned = { name = \"Ours trained with RANSAC\", checkpoint = \"results/train/$RANSAC_RUN/checkpoint\", ransac = true } }" <<TOML
 scenes = ["blank"]
 cameras = [3]
 humans = [1, 2, 3, 4, 5, 6]
-episodes = 10
-steps = 500
-seed = 0
+$PROTOCOL
 TOML
-  run_eval "$out/eval.toml" "$out/eval"
   python3 scripts/table1.py "$out/eval" "$OURS" > /dev/null
   {
     echo "# Ours trained with RANSAC triangulation: 3 cameras, Blank, mean over 1..6 people"
@@ -410,19 +403,16 @@ for setting in plain ema noise ema_noise oca action_masking; do
   esac
   # A top-level key must come before the first table.
   if [ "$setting" = action_masking ]; then top="$extra" tables=""; else top="" tables="$extra"; fi
-  write_sweep "$out/$setting" "# Robustness, setting $setting (written by scripts/reproduce-paper.sh): Blank, 3 cameras,
+  sweep "$out/$setting" "# Robustness, setting $setting (written by scripts/reproduce-paper.sh): Blank, 3 cameras,
 # 1..6 people, 10 episodes of 500 steps each from seed 0; learned policies act greedily." \
     '"rule_based"' "$tuned" "${ours_seeds[@]}" <<TOML
 scenes = ["blank"]
 cameras = [3]
 humans = [1, 2, 3, 4, 5, 6]
-episodes = 10
-steps = 500
-seed = 0
+$PROTOCOL
 $top
 $tables
 TOML
-  run_eval "$out/$setting/eval.toml" "$out/$setting/eval"
   settings+=("$setting=$out/$setting/eval")
 done
 {
@@ -476,19 +466,16 @@ if [ "$methods_done" -lt 2 ]; then
   echo "wrote $out/README.md"
   return
 fi
-write_sweep "$out" "# Large teams (written by scripts/reproduce-paper.sh): Blank, 8 cameras on the ring and the
+sweep "$out" "# Large teams (written by scripts/reproduce-paper.sh): Blank, 8 cameras on the ring and the
 # 8- and 16-camera fixed topologies, 1..6 people, 10 episodes of 500 steps each from seed 0;
 # learned policies act greedily." \
-  '"fixed"' '"fixed_ransac"' '"rule_based"' "$tuned" "${large_methods[@]}" <<'TOML'
+  '"fixed"' '"fixed_ransac"' '"rule_based"' "$tuned" "${large_methods[@]}" <<TOML
 scenes = ["blank"]
 cameras = [8]
 topologies = ["octagon8", "double_octagon16", "two_octagons16", "high_outer_ring16"]
 humans = [1, 2, 3, 4, 5, 6]
-episodes = 10
-steps = 500
-seed = 0
+$PROTOCOL
 TOML
-run_eval "$out/eval.toml" "$out/eval"
 local ours_large="$(entry_name "${LARGE_TEAMS[0]}"), 8 cameras"
 python3 scripts/table1.py "$out/eval" "$ours_large" --by-team > /dev/null
 "$bin" curves "${curves[@]}" --out "$out" --figure learning_curves > /dev/null

@@ -30,6 +30,18 @@ def run(path):
     return out.stdout, rows
 
 
+def run_on_rows(path, fields, rows, args, table):
+    """Writes `rows` (columns `fields`) as the sweep, runs the script against "Ours" with 100
+    resamples and `args`, and returns the rows of the table file `table` by method."""
+    with open(path / "episodes.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=fields)
+        w.writeheader()
+        w.writerows(rows)
+    subprocess.run([sys.executable, str(SCRIPT), str(path), "Ours", "--resamples", "100", *args],
+                   capture_output=True, text=True, check=True)
+    return {r["method"]: r for r in csv.DictReader(open(path / table))}
+
+
 def test_differences_to_ours_and_seed_means(tmp_path):
     methods = {}
     for seed in range(3):
@@ -71,13 +83,8 @@ def test_a_scene_keeps_its_episodes_only(tmp_path):
                     rows.append({"method": method, "scene": scene, "humans": humans, "seed": episode,
                                  "mpjpe_mm": base + offset + humans, "success_rate_200mm": 0.5,
                                  "pck3d_150mm": 0.5})
-    with open(tmp_path / "episodes.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=["method", "scene", *FIELDS[1:]])
-        w.writeheader()
-        w.writerows(rows)
-    subprocess.run([sys.executable, str(SCRIPT), str(tmp_path), "Ours", "--resamples", "100", "--scene", "wilderness"],
-                   capture_output=True, text=True, check=True)
-    table = {r["method"]: r for r in csv.DictReader(open(tmp_path / "table1_wilderness.csv"))}
+    table = run_on_rows(tmp_path, ["method", "scene", *FIELDS[1:]], rows, ["--scene", "wilderness"],
+                        "table1_wilderness.csv")
     assert abs(float(table["Ours"]["mpjpe_mm_mean"]) - 101.5) < 1e-9
     assert table["Ours"]["episodes"] == "8"
     assert (tmp_path / "table1_wilderness.md").read_text().startswith("Wilderness, mean over the people counts")
@@ -95,13 +102,8 @@ def test_a_team_size_keeps_its_episodes_only(tmp_path):
                     rows.append({"method": method, "scene": "blank", "cameras": cameras, "humans": humans,
                                  "seed": episode, "mpjpe_mm": base + offset + humans,
                                  "success_rate_200mm": 0.5, "pck3d_150mm": 0.5})
-    with open(tmp_path / "episodes.csv", "w", newline="") as f:
-        w = csv.DictWriter(f, fieldnames=["method", "scene", "cameras", *FIELDS[1:]])
-        w.writeheader()
-        w.writerows(rows)
-    subprocess.run([sys.executable, str(SCRIPT), str(tmp_path), "Ours", "--resamples", "100", "--cameras", "5"],
-                   capture_output=True, text=True, check=True)
-    table = {r["method"]: r for r in csv.DictReader(open(tmp_path / "table1_5cams.csv"))}
+    table = run_on_rows(tmp_path, ["method", "scene", "cameras", *FIELDS[1:]], rows, ["--cameras", "5"],
+                        "table1_5cams.csv")
     assert abs(float(table["Ours"]["mpjpe_mm_mean"]) - 41.5) < 1e-9
     assert abs(float(table["Fixed"]["mpjpe_mm_diff_lo"]) - 40.0) < 1e-9
     assert (tmp_path / "table1_5cams.md").read_text().startswith("Blank, 5 cameras, mean over")

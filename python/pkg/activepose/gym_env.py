@@ -22,13 +22,14 @@ from gymnasium.spaces import Box, MultiDiscrete
 from . import _activepose
 from ._activepose import StepResult
 from ._config import build_env, reset_options_json, reset_seed
+from ._wrapped import WrapsEnv
 from .pettingzoo_env import agent_info
 
 #: The id `import activepose` registers with Gymnasium.
 GYM_ID = "activepose/CrowdPoseSingle-v2"
 
 
-class CrowdPoseSingleAgentEnv(gymnasium.Env[np.ndarray, np.ndarray]):
+class CrowdPoseSingleAgentEnv(WrapsEnv, gymnasium.Env[np.ndarray, np.ndarray]):
     """One learned camera (`learner`) in a team whose other cameras follow a scripted policy
     (`teammates`: `"rule_based"`, `"fixed"`, `"random"` or `"oracle"`).
 
@@ -71,16 +72,6 @@ class CrowdPoseSingleAgentEnv(gymnasium.Env[np.ndarray, np.ndarray]):
         self.observation_space = Box(-bound, bound, (self._env.observation_len,), np.float32)
         self.action_space = MultiDiscrete(self._env.nvec)
         self._last: StepResult | None = None
-
-    @property
-    def raw(self) -> _activepose.Env:
-        """The Rust environment underneath."""
-        return self._env
-
-    @property
-    def last_result(self) -> StepResult | None:
-        """Everything the last `reset` or `step` returned, every camera's outputs included."""
-        return self._last
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None

@@ -19,9 +19,9 @@ import numpy as np
 from gymnasium.spaces import Box, MultiDiscrete
 from pettingzoo import ParallelEnv
 
-from . import _activepose
 from ._activepose import ENV_ID, SHAPED_TERMS, StepResult, WrongShapeError
 from ._config import build_env, reset_options_json, reset_seed
+from ._wrapped import WrapsEnv
 
 AgentID = str
 
@@ -67,7 +67,7 @@ def agent_infos(result: StepResult, agents: list[AgentID]) -> dict[AgentID, dict
     }
 
 
-class CrowdPoseParallelEnv(ParallelEnv[AgentID, np.ndarray, np.ndarray]):
+class CrowdPoseParallelEnv(WrapsEnv, ParallelEnv[AgentID, np.ndarray, np.ndarray]):
     """Camera drones capturing a walking person's 3D pose (`crowd_pose_v4`), PettingZoo's
     parallel API over the Rust environment.
 
@@ -118,17 +118,6 @@ class CrowdPoseParallelEnv(ParallelEnv[AgentID, np.ndarray, np.ndarray]):
         #: The centralised critic's state space (`state()`).
         self.state_space = Box(-bound, bound, (self._env.state_len,), np.float32)
         self._last: StepResult | None = None
-
-    @property
-    def raw(self) -> _activepose.Env:
-        """The Rust environment underneath (for scripted policies and extra queries)."""
-        return self._env
-
-    @property
-    def last_result(self) -> StepResult | None:
-        """Everything the last `reset` or `step` returned, as numpy arrays (the target's
-        estimate and truth included); `None` before the first reset."""
-        return self._last
 
     def observation_space(self, agent: AgentID) -> Box:
         """The observation space of `agent` (the same object on every call)."""
