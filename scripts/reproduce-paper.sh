@@ -286,7 +286,7 @@ out=results/scenes
 sweep "$out" "# Per-scene tables (written by scripts/reproduce-paper.sh): four scenes, 3..5 cameras, 6 people,
 # 20 episodes of 500 steps each from seed 0 (the fixed-camera sweep's seeds); learned policies
 # trained in Blank only, acting greedily." \
-  '"fixed"' '"fixed_ransac"' '"fixed_ransac_ts"' "${planesweep_methods[@]}" '"rule_based"' "$tuned" "${ours_methods[@]}" <<TOML
+  '"fixed"' '"fixed_ransac"' '"fixed_ransac_ts"' "${planesweep_methods[@]}" '"rule_based"' "$tuned" "${ours_methods[@]}" <<'TOML'
 scenes = ["blank", "school_gym", "urban_street", "wilderness"]
 cameras = [3, 4, 5]
 humans = [6]

@@ -12,14 +12,16 @@ use activepose_train::TrainError;
 use crate::input::InputError;
 
 /// The `--config` file and `--out` folder of the commands a config drives (`eval`, `train`,
-/// `train-planesweep`); each command's help names its folder of example configs.
+/// `train-planesweep`).
 #[derive(Debug, clap::Args)]
 pub struct ConfigAndOut {
-    /// The config (TOML; examples under `configs/<command>/`, every field in the docs of the
-    /// config's type).
+    /// The config (TOML). Examples: `configs/eval/` (eval), `configs/train/` (train),
+    /// `configs/planesweep/` (train-planesweep); every field is described in the docs of its
+    /// config type (`EvalConfig`, `TrainConfig`, `PlanesweepConfig`).
     #[arg(long)]
     pub config: std::path::PathBuf,
-    /// The output folder (created if missing).
+    /// The output folder (created if missing). `train-planesweep` continues a run it finds
+    /// there, `train` does with `--resume`.
     #[arg(long)]
     pub out: std::path::PathBuf,
 }
