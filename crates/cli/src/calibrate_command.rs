@@ -7,6 +7,8 @@ use anyhow::Context;
 
 use crate::flags;
 
+/// Keypoint AP of the detector model on clean views (COCO-style).
+///
 /// Keypoint AP (COCO OKS with the segment area, thresholds 0.50..0.95), miss rate, median
 /// pixel error and mean confidence of the detector model on clean views (one person, nobody
 /// else, cameras all around at the given distances), and the ReID error rate of the same

@@ -6,6 +6,8 @@ use activepose_train::seed_curves::{MethodRuns, write_seed_curves};
 
 use crate::input::InputError;
 
+/// Draw learning curves of several methods over their training seeds.
+///
 /// Draw the learning curves of several methods into one figure: per method the mean over its
 /// seeds' runs (each a running median of 10 iterations) with the band from the lowest to the
 /// highest seed, against env steps; panels for MPJPE, success rate, return, value loss, KL

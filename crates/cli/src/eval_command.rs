@@ -12,7 +12,9 @@ use indicatif::{ProgressBar, ProgressStyle};
 use crate::flags;
 use crate::input::InputError;
 
-/// Run every method x scene x team x people x seed of a sweep (episodes in parallel) and write
+/// Run a sweep of methods x scenes x team sizes x people x seeds into tables.
+///
+/// Runs every method x scene x team x people x seed of a sweep (episodes in parallel) and writes
 /// `episodes.csv`, `summary.csv`, `summary.md`, `histograms.csv`, the figures (PNG and SVG),
 /// the resolved `config.toml` and the `command.txt` that made them into the output folder.
 /// Configs: `configs/eval/`.

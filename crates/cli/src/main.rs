@@ -45,19 +45,13 @@ enum Command {
     /// Score each camera's contribution (Shapley value and CTCR) to a reconstruction.
     #[command(long_about = ctcr_command::LONG_ABOUT)]
     Ctcr(ctcr_command::Args),
-    /// Run a sweep of methods x scenes x team sizes x people x seeds into tables.
     Eval(eval_command::Args),
     /// Run scripted cameras in the simulated crowd and report the paper's metrics.
     Simulate(simulate_command::Args),
-    /// Write a synthetic multi-view input file (to try the other commands on).
     Synth(synth_command::Args),
-    /// Train the camera policy (MAPPO with CTCR and world-dynamics learning) from a config.
     Train(train_command::Args),
-    /// Train PlaneSweepPose's depth networks (the learned fixed-camera baseline).
     TrainPlanesweep(planesweep_command::Args),
-    /// Draw learning curves of several methods over their training seeds.
     Curves(curves_command::Args),
-    /// Keypoint AP of the detector model on clean views (COCO-style).
     Calibrate(calibrate_command::Args),
     /// Measure the speed of the core computations.
     Bench(bench::Args),

@@ -6,6 +6,8 @@ use activepose_train::planesweep::{PlanesweepConfig, PlanesweepOptions, train_pl
 
 use crate::flags;
 
+/// Train PlaneSweepPose's depth networks (the learned fixed-camera baseline).
+///
 /// Train PlaneSweepPose (Lin and Lee, CVPR 2021): its person- and joint-level 1D
 /// convolutional depth networks, on the plane-sweep scores of 2D poses that the simulator's
 /// detector model makes for fixed cameras. Writes `model.json` (read by `activepose eval`'s

@@ -8,6 +8,8 @@ use activepose_formats::camera::CameraRecord as RawCamera;
 use activepose_formats::multiview::{RawInput, RawView};
 use activepose_pose::synthetic::{SyntheticNoise, ring_scene};
 
+/// Write a synthetic multi-view input file (to try the other commands on).
+///
 /// Write a synthetic input file for `triangulate` and `ctcr`: a 1.75 m person standing at
 /// the origin, seen by cameras on a ring (alternately 2.5 m and 1.5 m high, aimed at the
 /// person), with Gaussian pixel noise, dropped keypoints and confident outliers. The file

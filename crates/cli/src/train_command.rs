@@ -7,6 +7,8 @@ use indicatif::{ProgressBar, ProgressStyle};
 
 use crate::flags;
 
+/// Train the camera policy (MAPPO with CTCR and world-dynamics learning) from a config.
+///
 /// Train the shared camera policy with MAPPO (rewards: team, CTCR or shaped; with or without
 /// the world-dynamics heads) and write metrics.csv, training curves, checkpoints and the
 /// resolved config into the output folder. Configs: `configs/train/`. A run can be stopped at

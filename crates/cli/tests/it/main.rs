@@ -706,3 +706,24 @@ fn view_says_how_to_build_the_viewer() {
     let stderr = cli("simulate --steps 1 --episodes 1 --at-end").refused();
     assert!(stderr.contains("--at-end") && stderr.contains("--view"), "{stderr}");
 }
+
+/// `COMMAND --help` shows the command's whole description (what it writes, where its example
+/// configs are), while `activepose --help` lists every command by its one-line summary.
+#[test]
+fn each_command_help_shows_its_long_description() {
+    let help = |words: &str| String::from_utf8(cli(words).ok().stdout).unwrap();
+    for (command, long_part) in [
+        ("eval", "Configs: `configs/eval/`"),
+        ("train", "Configs: `configs/train/`"),
+        ("train-planesweep", "Configs: `configs/planesweep/`"),
+        ("synth", "The file holds the ground truth too"),
+        ("curves", "panels for MPJPE"),
+        ("calibrate", "ReID error rate"),
+    ] {
+        let text = help(&format!("{command} --help"));
+        assert!(text.contains(long_part), "{command} --help lacks {long_part:?}:\n{text}");
+    }
+    let list = help("--help");
+    assert!(list.contains("Draw learning curves of several methods over their training seeds"));
+    assert!(!list.contains("panels for MPJPE"), "the list shows summaries only:\n{list}");
+}
