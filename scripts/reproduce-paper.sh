@@ -305,6 +305,7 @@ section_wdl_ablation() {
 out=results/wdl_ablation
 ablation_methods=()
 ablation_runs=()
+ablation_dirs=()
 for entry in "${ABLATION[@]}"; do
   for seed in $(entry_seeds "$entry"); do
     dir="$(run_dir "$(entry_config "$entry")" "$seed")"
@@ -312,6 +313,7 @@ for entry in "${ABLATION[@]}"; do
       # "<name> seed K": scripts/table1.py pools a method's seeds.
       ablation_methods+=("{ learned = { name = \"$(entry_name "$entry") seed $seed\", checkpoint = \"$dir/checkpoint\" } }")
       ablation_runs+=("\`${dir#results/train/}\`")
+      ablation_dirs+=("$dir")
     fi
   done
 done
@@ -329,6 +331,8 @@ TOML
   for scene in "${ablation_scenes[@]}"; do
     python3 scripts/table1.py "$out/eval" "CTCR + WDL (ours)" --scene "$scene" > /dev/null
   done
+  python3 scripts/lost-starts.py "${ablation_dirs[@]}" > "$out/lost_starts.md"
+  python3 scripts/lost-starts.py "${ablation_dirs[@]}" --seeds 1000-1039 > "$out/lost_starts_1000-1039.md"
   {
     echo "# The WDL ablation: 2 cameras, four scenes, 1..6 people"
     echo
@@ -337,6 +341,7 @@ TOML
     echo "Each learned method is the final policy of each of its finished runs (trained in Blank): ${ablation_runs[*]}."
     echo "A method's value is the mean over its training seeds (the tables' \`seeds\` column); with one seed the intervals are over evaluation episodes only, with more over seeds and episodes (scripts/table1.py)."
     echo "Figure 7 of the ablation: [figure7_scenes.png](eval/figure7_scenes.png)."
+    echo "The starts the WDL variants never recover from, and what their cameras saw there: [lost_starts.md](lost_starts.md), on the evaluation seeds, and [lost_starts_1000-1039.md](lost_starts_1000-1039.md), on 40 seeds no evaluation uses (\`scripts/lost-starts.py\`)."
     for scene in "${ablation_scenes[@]}"; do
       echo
       echo "## $scene"
