@@ -59,8 +59,8 @@ RANSAC_RUN=ctcr_wdl_ransac_3cams
 # Large teams: ours at 8 cameras trained on exact CTCR and on the stratified estimator at its
 # 16-camera budget (legend name|config|training seeds; 300k env steps each).
 LARGE_TEAMS=(
-  "Ours (exact CTCR)|ctcr_wdl_8cams_exact|0 1"
-  "Ours (stratified CTCR)|ctcr_wdl_8cams_stratified|0 1"
+  "Ours (exact CTCR)|ctcr_wdl_8cams_exact|0 1 2"
+  "Ours (stratified CTCR)|ctcr_wdl_8cams_stratified|0 1 2"
 )
 
 source scripts/lib/activepose-bin.sh  # ACTIVEPOSE_BIN, or this checkout's release build
