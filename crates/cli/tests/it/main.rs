@@ -711,7 +711,11 @@ fn view_says_how_to_build_the_viewer() {
 /// configs are), while `activepose --help` lists every command by its one-line summary.
 #[test]
 fn each_command_help_shows_its_long_description() {
-    let help = |words: &str| String::from_utf8(cli(words).ok().stdout).unwrap();
+    // The help is wrapped to the terminal's width: compare with white space folded.
+    let help = |words: &str| {
+        let text = String::from_utf8(cli(words).ok().stdout).unwrap();
+        text.split_whitespace().collect::<Vec<_>>().join(" ")
+    };
     for (command, long_part) in [
         ("eval", "Configs: `configs/eval/`"),
         ("train", "Configs: `configs/train/`"),
