@@ -27,6 +27,7 @@ import os
 import subprocess
 import sys
 import tempfile
+import tomllib
 from pathlib import Path
 
 
@@ -38,8 +39,6 @@ def camera_centre(camera: dict) -> tuple[float, float, float]:
 
 def team_size(run: Path) -> int:
     """The cameras a run trained with (its resolved `config.toml`, `[env.world] cameras`)."""
-    import tomllib
-
     config = tomllib.loads((run / "config.toml").read_text())
     return int(config["env"]["world"]["cameras"])
 

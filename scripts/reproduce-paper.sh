@@ -148,19 +148,13 @@ done
 # evaluation; tuning used 1000..).
 section_table1() {
 out=results/table1
-mkdir -p "$out"
-{
-  echo "# Table 1 (written by scripts/reproduce-paper.sh): Blank, 3 cameras, 1..6 people, 10"
-  echo "# episodes of 500 steps each from seed 0; learned policies act greedily."
-  echo "methods = ["
-  for m in "${methods[@]}"; do echo "  $m,"; done
-  echo "]"
-  echo 'scenes = ["blank"]'
-  echo "cameras = [3]"
-  echo "humans = [1, 2, 3, 4, 5, 6]"
-  echo "$PROTOCOL"
-} > "$out/eval.toml"
-run_eval "$out/eval.toml" "$out/eval"
+sweep "$out" "# Table 1 (written by scripts/reproduce-paper.sh): Blank, 3 cameras, 1..6 people, 10
+# episodes of 500 steps each from seed 0; learned policies act greedily." "${methods[@]}" <<TOML
+scenes = ["blank"]
+cameras = [3]
+humans = [1, 2, 3, 4, 5, 6]
+$PROTOCOL
+TOML
 python3 scripts/table1.py "$out/eval" "$OURS" > /dev/null
 # The same sweep at equal safety: obstacle-collision avoidance on for every method (the paper's
 # OCA settings), so flying closer cannot buy accuracy with near misses.

@@ -181,13 +181,14 @@ impl MotionClip {
     /// # Errors
     /// [`SimError::UnknownScene`]-style error listing the known clips.
     pub fn builtin(name: &str) -> Result<Self, SimError> {
-        let (_, text) =
-            SHIPPED.iter().find(|(n, _)| *n == name).ok_or_else(|| SimError::InvalidField {
-                source_name: "motion clips".into(),
-                field: "clip".into(),
-                value: name.into(),
-                allowed: SHIPPED.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", "),
-            })?;
+        let (_, text) = SHIPPED.iter().find(|(n, _)| *n == name).ok_or_else(|| {
+            SimError::invalid_field(
+                "motion clips",
+                "clip",
+                name,
+                SHIPPED.iter().map(|(n, _)| *n).collect::<Vec<_>>().join(", "),
+            )
+        })?;
         Self::from_deepmimic(name, text)
     }
 

@@ -210,12 +210,7 @@ impl Crowd {
     ) -> Result<Self, SimError> {
         config.validate()?;
         if !(1..=64).contains(&count) {
-            return Err(SimError::InvalidField {
-                source_name: "crowd".into(),
-                field: "humans".into(),
-                value: count.to_string(),
-                allowed: "1..=64".into(),
-            });
+            return Err(SimError::invalid_field("crowd", "humans", count, "1..=64"));
         }
         // Separate streams: changing how goals are drawn leaves the spawn unchanged.
         let mut spawn = ChaCha8Rng::seed_from_u64(seed);
@@ -234,11 +229,13 @@ impl Crowd {
                     clear(*p)
                         && people.iter().all(|q| q.position.distance(*p) >= config.spawn_min_gap_m)
                 })
-                .ok_or_else(|| SimError::InvalidField {
-                    source_name: scene.config.name.clone(),
-                    field: "humans".into(),
-                    value: count.to_string(),
-                    allowed: "few enough to place them all apart in the walking area".into(),
+                .ok_or_else(|| {
+                    SimError::invalid_field(
+                        scene.config.name.clone(),
+                        "humans",
+                        count,
+                        "few enough to place them all apart in the walking area",
+                    )
                 })?;
             let heading = spawn.random_range(-std::f32::consts::PI..std::f32::consts::PI);
             let shape = BodyShape::new(spawn.random_range(config.height_min..=config.height_max));

@@ -64,12 +64,12 @@ impl GaitConfig {
             ("gait.reference_speed", self.reference_speed),
         ] {
             if !(value > 0.0 && value.is_finite()) {
-                return Err(crate::SimError::InvalidField {
-                    source_name: "crowd config".into(),
-                    field: field.into(),
-                    value: value.to_string(),
-                    allowed: "(0, inf)".into(),
-                });
+                return Err(crate::SimError::invalid_field(
+                    "crowd config",
+                    field,
+                    value,
+                    "(0, inf)",
+                ));
             }
         }
         Ok(())

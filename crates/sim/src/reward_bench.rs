@@ -64,12 +64,12 @@ pub fn reward_games(
     source: &GameSource,
 ) -> Result<Vec<TriangulationGame>, SimError> {
     if source.stride == 0 || source.stride > source.episode_steps {
-        return Err(SimError::InvalidField {
-            source_name: "reward bench".into(),
-            field: "stride".into(),
-            value: source.stride.to_string(),
-            allowed: format!("1..={} (the episode's steps)", source.episode_steps),
-        });
+        return Err(SimError::invalid_field(
+            "reward bench",
+            "stride",
+            source.stride,
+            format!("1..={} (the episode's steps)", source.episode_steps),
+        ));
     }
     let config = WorldConfig {
         cameras: source.cameras,
@@ -338,12 +338,7 @@ fn relative(squared_error: f64, squared_value: f64) -> f64 {
 }
 
 fn pose_error(e: activepose_pose::PoseError) -> SimError {
-    SimError::InvalidField {
-        source_name: "reward bench".into(),
-        field: "game".into(),
-        value: e.to_string(),
-        allowed: "a game the estimator accepts".into(),
-    }
+    SimError::invalid_field("reward bench", "game", e, "a game the estimator accepts")
 }
 
 /// The reference of one team size, without its per-game values.

@@ -212,12 +212,7 @@ fn check_humans(humans: usize) -> Result<(), SimError> {
     if (1..=7).contains(&humans) {
         Ok(())
     } else {
-        Err(SimError::InvalidField {
-            source_name: "world config".into(),
-            field: "humans".into(),
-            value: humans.to_string(),
-            allowed: "1..=7".into(),
-        })
+        Err(SimError::invalid_field("world config", "humans", humans, "1..=7"))
     }
 }
 
@@ -521,11 +516,8 @@ impl World {
         let target_keypoints = labelled_keypoints(&detections, HumanId(0));
         let views = views_of(&projections, &target_keypoints);
         let truth = self.crowd.target().pose.joints;
-        let internal = |e: activepose_pose::PoseError| SimError::InvalidField {
-            source_name: "world".into(),
-            field: "triangulation".into(),
-            value: e.to_string(),
-            allowed: "consistent views".into(),
+        let internal = |e: activepose_pose::PoseError| {
+            SimError::invalid_field("world", "triangulation", e, "consistent views")
         };
         // The reward's subsets use the DLT (RANSAC is for the team's estimate).
         let subset_config = TriangulationConfig { ransac: None, ..self.config.triangulation };
