@@ -1,9 +1,11 @@
 #!/usr/bin/env python3
 """Which evaluation starts a learned policy never recovers from, and what it sees there.
 
-Flies each run's final policy (`RUN/checkpoint`) with `activepose simulate` over evaluation
-seeds (Blank, the run's team size, one person: the seeds the WDL ablation loses are lost at
-every crowd size) and reads each episode's recording:
+Flies each run's final policy (`RUN/checkpoint`, in the env version it was trained on) with
+`activepose simulate` over evaluation seeds (Blank, the run's team size, one person: the seeds
+the WDL ablation loses are lost at every crowd size) and reads each episode's recording. A
+scripted method is named `POLICY:CAMERAS[:ENV]` instead of a run folder (`rule-based:2`, in
+crowd-pose-v5 unless ENV says `crowd-pose-v4`).
 
 - `seen at start`: how many cameras detect the target (ReID label 0) at the first step;
 - `first 2-view step`: the first step at which two or more cameras detect it (a triangulation
@@ -15,7 +17,8 @@ every crowd size) and reads each episode's recording:
   against the box picks the same move again and again and goes nowhere. The summary counts an
   episode as ending parked when no camera moved 0.3 m (one move of the default drone) there.
 
-Usage: scripts/lost-starts.py RUN_DIR... [--seeds 0-9] [--steps 500] [--bin PATH] > table.md
+Usage: scripts/lost-starts.py RUN_DIR|POLICY:CAMERAS[:ENV]... [--seeds 0-9] [--steps 500]
+       [--bin PATH] > table.md
 The markdown goes to standard output; every episode is made by the printed command.
 """
 
@@ -66,12 +69,27 @@ def episode_facts(recording: dict) -> dict:
     }
 
 
-def print_summary(rows: list[tuple[str, int, dict]]) -> None:
+def flown(entry: str) -> tuple[str, list[str]]:
+    """A run folder or a scripted method: its name in the tables and its `simulate` flags."""
+    run = Path(entry)
+    if run.is_dir():
+        if not (run / "checkpoint").is_dir():
+            raise SystemExit(f"error: {run}: no checkpoint/ folder (a finished run's final policy)")
+        return run.name, ["--cams", str(team_size(run)), "--policy", str(run / "checkpoint")]
+    parts = entry.split(":")
+    if len(parts) not in (2, 3) or not parts[1].isdigit():
+        raise SystemExit(f"error: {entry}: neither a run folder nor POLICY:CAMERAS[:ENV]")
+    env = parts[2] if len(parts) == 3 else "crowd-pose-v5"
+    name = f"{parts[0]} ({parts[1]} cameras)"
+    return name, ["--cams", parts[1], "--policy", parts[0], "--env-version", env]
+
+
+def print_summary(rows: list[tuple[str, int, dict]], envs: dict[str, str]) -> None:
     """One line per run: its lost episodes, what their cameras saw at the start, and whether
     they ended parked (moved less than one move of the default drone, 0.3 m, over the last 100
     steps)."""
-    print("| run | lost episodes (seeds) | lost with at most one camera seeing the target at the start | lost episodes ending parked | recovered from at most one camera at the start |")
-    print("|---|---|---:|---:|---:|")
+    print("| run | env | lost episodes (seeds) | lost with at most one camera seeing the target at the start | lost episodes ending parked | recovered from at most one camera at the start |")
+    print("|---|---|---|---:|---:|---:|")
     for name in dict.fromkeys(r[0] for r in rows):
         mine = [(seed, f) for n, seed, f in rows if n == name]
         lost = [(seed, f) for seed, f in mine if f["reconstructed"] == 0.0]
@@ -79,12 +97,14 @@ def print_summary(rows: list[tuple[str, int, dict]]) -> None:
         parked = [f for _, f in lost if f["moved_m"] < 0.3]
         recovered = [f for _, f in mine if f["reconstructed"] > 0.0 and f["seen_at_start"] <= 1]
         seeds = ", ".join(str(seed) for seed, _ in lost) or "none"
-        print(f"| {name} | {len(lost)} of {len(mine)} ({seeds}) | {len(few)} of {len(lost)} | {len(parked)} of {len(lost)} | {len(recovered)} |")
+        print(f"| {name} | {envs[name]} | {len(lost)} of {len(mine)} ({seeds}) | {len(few)} of {len(lost)} | {len(parked)} of {len(lost)} | {len(recovered)} |")
 
 
 def main() -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("runs", nargs="+", type=Path, help="run folders (results/train/NAME)")
+    parser.add_argument(
+        "runs", nargs="+", help="run folders (results/train/NAME) or scripted POLICY:CAMERAS[:ENV]"
+    )
     parser.add_argument("--seeds", default="0-9", help="evaluation seeds, FIRST-LAST")
     parser.add_argument("--steps", type=int, default=500, help="steps per episode")
     parser.add_argument(
@@ -104,23 +124,20 @@ def main() -> int:
         "(one move of the default drone) over its last 100 steps."
     )
     print()
-    rows = []
+    rows, envs = [], {}
     with tempfile.TemporaryDirectory() as scratch:
-        for run in args.runs:
-            if not (run / "checkpoint").is_dir():
-                print(f"error: {run}: no checkpoint/ folder (a finished run's final policy)", file=sys.stderr)
-                return 2
-            cameras = team_size(run)
+        for entry in args.runs:
+            name, flags = flown(entry)
             for seed in range(first, last + 1):
                 path = Path(scratch) / "episode.json"
                 command = [
-                    args.bin, "simulate", "--cams", str(cameras), "--humans", "1",
-                    "--policy", str(run / "checkpoint"), "--episodes", "1",
-                    "--steps", str(args.steps), "--seed", str(seed), "--record", str(path),
+                    args.bin, "simulate", *flags, "--humans", "1", "--episodes", "1",
+                    "--steps", str(args.steps), "--seed", str(seed), "--record", str(path), "--json",
                 ]
-                subprocess.run(command, check=True, stdout=subprocess.DEVNULL)
-                rows.append((run.name, seed, episode_facts(json.loads(path.read_text()))))
-    print_summary(rows)
+                report = subprocess.run(command, check=True, capture_output=True, text=True).stdout
+                envs[name] = json.loads(report).get("env", "crowd_pose_v4")
+                rows.append((name, seed, episode_facts(json.loads(path.read_text()))))
+    print_summary(rows, envs)
     print()
     print("| run | seed | seen at start | first 2-view step | reconstructed | moved in last 100 steps (m) | distinct actions in last 100 steps |")
     print("|---|---:|---:|---:|---:|---:|---:|")
@@ -134,7 +151,8 @@ def main() -> int:
     print(
         f"Made by `scripts/lost-starts.py {' '.join(str(r) for r in args.runs)} --seeds {args.seeds} "
         f"--steps {args.steps}`: `activepose simulate --cams N --humans 1 --policy RUN/checkpoint "
-        f"--episodes 1 --steps {args.steps} --seed S --record ...` per run and seed."
+        f"--episodes 1 --steps {args.steps} --seed S --record ... --json` per run and seed (a "
+        f"scripted method: `--policy POLICY --env-version ENV`)."
     )
     return 0
 

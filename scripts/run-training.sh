@@ -5,22 +5,25 @@
 # summary.json, the final checkpoint's policy (model.bpk, policy.json, config.toml) and an
 # evaluation against fixed, rule-based and random cameras, with a README naming what made
 # them. ID is NAME for the config's own seed (0 in every committed config) and NAME-seedK for
-# `--seed K` with another K.
+# `--seed K` with another K; `--tag T` appends -T (runs of another env version beside the
+# committed ones: `--tag v5`).
 # The evaluation is EVAL_CONFIG when given; otherwise results/train/ID/eval.toml, written here:
 # the run's policy (greedy) beside fixed, rule-based and random cameras, Blank, the run's
 # camera count, 1..6 people, 10 episodes each of 500 steps from seed 0 (the evaluation seeds
-# of every learned method, never trained on: training seeds its environments otherwise).
-# Usage: [ACTIVEPOSE_BIN=path] scripts/run-training.sh NAME [--seed K] [--eval EVAL_CONFIG]
+# of every learned method, never trained on: training seeds its environments otherwise), in
+# the env version the run trained on (crowd_pose_v4 for runs made before versions were recorded).
+# Usage: [ACTIVEPOSE_BIN=path] scripts/run-training.sh NAME [--seed K] [--tag T] [--eval EVAL_CONFIG]
 set -euo pipefail
 cd "$(dirname "$0")/.."
-usage="usage: scripts/run-training.sh NAME [--seed K] [--eval EVAL_CONFIG]"
+usage="usage: scripts/run-training.sh NAME [--seed K] [--tag T] [--eval EVAL_CONFIG]"
 invocation="scripts/run-training.sh $*"
 name="${1:?$usage}"
 shift
-seed="" eval_config=""
+seed="" eval_config="" tag=""
 while [ $# -gt 0 ]; do
   case "$1" in
     --seed) seed="${2:?$usage}"; shift 2 ;;
+    --tag) tag="${2:?$usage}"; shift 2 ;;
     --eval) eval_config="${2:?$usage}"; shift 2 ;;
     *) echo "$usage" >&2; exit 2 ;;
   esac
@@ -33,6 +36,10 @@ if [ -n "$seed" ]; then
   [[ "$seed" =~ ^[0-9]+$ ]] || { echo "--seed: $seed is not a non-negative integer" >&2; exit 2; }
   seed_args=(--seed "$seed")
   if [ "$seed" != "$config_seed" ]; then id="$name-seed$seed"; fi
+fi
+if [ -n "$tag" ]; then
+  [[ "$tag" =~ ^[A-Za-z0-9_]+$ ]] || { echo "--tag: $tag is not a word of letters, digits and _" >&2; exit 2; }
+  id="$id-$tag"
 fi
 run="runs/$id"
 out="results/train/$id"
@@ -54,10 +61,13 @@ if [ -z "$eval_config" ]; then
   python3 - "$run/config.toml" "$id" "$out" "$eval_config" <<'PY'
 import sys, tomllib
 resolved, run_id, out, path = sys.argv[1:5]
-cameras = tomllib.load(open(resolved, "rb"))["env"]["world"]["cameras"]
+env = tomllib.load(open(resolved, "rb"))["env"]
+cameras = env["world"]["cameras"]
+version = env.get("version", "crowd_pose_v4")
 open(path, "w").write(f"""# Written by scripts/run-training.sh: the policy of run `{run_id}` (greedy actions) against
 # fixed, rule-based and random cameras on the same seeds, Blank, {cameras} cameras, 1..6 people,
-# 10 episodes each; episodes start in the paper's formation.
+# 10 episodes each, in the env the run trained on; episodes start in the paper's formation.
+env_version = "{version}"
 methods = [
   "fixed",
   "rule_based",
@@ -87,7 +97,18 @@ out, name, eval_config, run_id, invocation = sys.argv[1:6]
 s = json.load(open(f"{out}/summary.json"))
 brief = open(f"{out}/eval/brief.txt").read().rstrip()
 import tomllib
-cameras = tomllib.load(open(f"{out}/config.toml", "rb"))["env"]["world"]["cameras"]
+env = tomllib.load(open(f"{out}/config.toml", "rb"))["env"]
+cameras = env["world"]["cameras"]
+version = env.get("version", "crowd_pose_v4")
+aim = env["world"].get("aim", "estimate")
+masking = "on" if env.get("action_masking") else "off"
+protocol = (f"{version}; cameras aim at "
+            + ("the target's true centre (the authors' protocol, which a deployed team cannot follow)"
+               if aim == "ground_truth" else "the team's own estimate")
+            + f"; action masking {masking} in training")
+import subprocess
+safety = subprocess.run([sys.executable, "scripts/safety-table.py", f"{out}/eval"],
+                        check=True, capture_output=True, text=True).stdout.strip()
 
 # Per method: episodes in which the target was never reconstructed, and the metrics of the
 # others (a policy can fail to find the target at all, or track it well once found).
@@ -125,6 +146,7 @@ checkpoints), then `activepose eval --config {eval_config} --out {out}/eval`.
 | what | value |
 |---|---|
 | config | `configs/train/{name}.toml` (resolved: `config.toml`) |
+| env | {protocol} |
 | env steps | {s['env_steps']:,} in {s['iterations']} iterations ({'finished' if s['finished'] else 'not finished'}) |
 | seed | {s['seed']} |
 | training time | {s['total_train_time_s'] / 60:.1f} minutes of rollouts and updates (sum over the invocations) |
@@ -151,6 +173,14 @@ Episodes in which the target was never reconstructed (no two cameras saw it at o
 whole episode), and the other episodes' means (from `eval/episodes.csv`):
 
 {acquisition}
+
+## Safety (`scripts/safety-table.py {out}/eval`)
+
+Per method, the closest camera-to-person approach of each episode (its mean and the smallest)
+and the share of steps in which a camera came within 0.5 m of a person. With action masking no
+camera moves inside the safe distance; what remains is people walking into a hovering camera.
+
+{safety}
 """
 open(f"{out}/README.md", "w").write(text)
 

@@ -76,7 +76,9 @@ def test_the_script_flies_a_committed_policy_and_tabulates_it():
     rows = [line.split("|")[1:-1] for line in out.splitlines() if line.startswith("| mappo_ctcr_2cams |")]
     assert len(rows) == 3, out  # the summary line, then one line per seed
     # CTCR alone finds the target from both starts: one camera sees it at first, two by step 3.
-    assert rows[0][1].strip() == "0 of 2 (none)", out
+    # A policy trained before env versions were recorded flies in crowd_pose_v4.
+    assert rows[0][1].strip() == "crowd_pose_v4", out
+    assert rows[0][2].strip() == "0 of 2 (none)", out
     for seed, row in zip((0, 1), rows[1:]):
         cells = [c.strip() for c in row]
         assert cells[1:4] == [str(seed), "1", "3"], out

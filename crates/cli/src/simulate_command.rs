@@ -2,8 +2,8 @@
 
 use std::sync::Arc;
 
-use activepose_baselines::{Fixed, Policy, RandomMoves};
-use activepose_env::{CrowdPoseEnv, EnvConfig};
+use activepose_baselines::{Fixed, Policy, RandomMoves, RuleBasedFormation};
+use activepose_env::{CrowdPoseEnv, EnvConfig, EnvVersion};
 use activepose_eval::{ObservedStep, PooledMetrics, PooledScore, Scoring, run_policy};
 use activepose_formats::recording::{EpisodeRecord, Recording, StepRecord};
 use activepose_pose::triangulation::TriangulationConfig;
@@ -29,9 +29,10 @@ pub struct Args {
     #[arg(long, default_value_t = 6)]
     pub humans: usize,
     /// The cameras' policy: `fixed` (the paper's formation, never moving or turning),
-    /// `random` (uniformly random moves, aiming by the rule), or the path of a trained
-    /// checkpoint (`activepose train`'s folder or one of its checkpoints), flown through the
-    /// environment with its most likely actions.
+    /// `random` (uniformly random moves, aiming by the rule), `rule-based` (the paper's
+    /// formation following the team's estimate, 2.5 m away and 2.5 m high), or the path of a
+    /// trained checkpoint (`activepose train`'s folder or one of its checkpoints), flown
+    /// through the environment it was trained in with its most likely actions.
     #[arg(long, default_value = "fixed")]
     pub policy: String,
     /// Episodes to run: episode k runs with seed + k, as `eval` runs its episodes (the
@@ -57,6 +58,10 @@ pub struct Args {
     /// Triangulate the team's estimate with RANSAC.
     #[arg(long)]
     pub ransac: bool,
+    /// The env version scripted cameras fly in: `crowd-pose-v5` (the default: masking on,
+    /// the deployed team's aiming) or `crowd-pose-v4`. A checkpoint flies in its own.
+    #[arg(long, value_parser = flags::serde_name::<EnvVersion>, default_value = "crowd-pose-v5")]
+    pub env_version: EnvVersion,
     /// The detector model: `fitted` (the default), `crowd-pose-v2` (issue 12's fit) or
     /// `size-independent` (crowd_pose_v1's), for before/after comparisons.
     #[arg(long, value_parser = flags::serde_name::<DetectorModel>, default_value = "fitted")]
@@ -85,6 +90,8 @@ pub enum PolicyArg {
     Fixed,
     /// Uniformly random moves, aiming by the rule at the team's estimate of the target.
     Random,
+    /// The rule-based formation at the paper's distance and height.
+    RuleBased,
     /// A trained checkpoint.
     Learned(std::path::PathBuf),
 }
@@ -94,6 +101,7 @@ impl PolicyArg {
         match value {
             "fixed" => PolicyArg::Fixed,
             "random" => PolicyArg::Random,
+            "rule-based" | "rule_based" => PolicyArg::RuleBased,
             path => PolicyArg::Learned(path.into()),
         }
     }
@@ -101,6 +109,8 @@ impl PolicyArg {
 
 #[derive(Debug, Serialize)]
 struct Report {
+    /// The env id the episodes ran in.
+    env: String,
     scene: String,
     cams: usize,
     humans: usize,
@@ -145,15 +155,23 @@ fn flight(
             learned.check_fits(&env).map_err(policy_error)?;
             (env, Box::new(learned))
         }
-        PolicyArg::Random | PolicyArg::Fixed => {
+        PolicyArg::Random | PolicyArg::Fixed | PolicyArg::RuleBased => {
             // The baselines' policies, as `eval` flies them.
-            let policy: Box<dyn Policy> = if *choice == PolicyArg::Random {
-                Box::new(RandomMoves::default())
-            } else {
-                Box::new(Fixed)
+            let policy: Box<dyn Policy> = match choice {
+                PolicyArg::Random => Box::new(RandomMoves::default()),
+                PolicyArg::RuleBased => Box::new(RuleBasedFormation::default()),
+                _ => Box::new(Fixed),
             };
             let max_cameras = world.cameras.max(EnvConfig::default().max_cameras);
-            let env = new_env(EnvConfig { world, max_cameras, ..EnvConfig::default() })?;
+            let version = args.env_version;
+            let action_masking = version == EnvVersion::CrowdPoseV5;
+            let env = new_env(EnvConfig {
+                version,
+                world,
+                max_cameras,
+                action_masking,
+                ..EnvConfig::default()
+            })?;
             (env, policy)
         }
     })
@@ -248,6 +266,7 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         _ => None,
     };
     let report = Report {
+        env: env.id().to_owned(),
         scene: env.world().scene().config.name.clone(),
         cams,
         humans: args.humans,

@@ -1,17 +1,17 @@
-//! `CrowdPoseEnv` (`crowd_pose_v4`): the parallel multi-agent environment.
+//! `CrowdPoseEnv` (`crowd_pose_v5`): the parallel multi-agent environment.
 
 use std::sync::Arc;
 
-use activepose_sim::drone::{Drone, DroneConfig};
+use activepose_sim::drone::DroneConfig;
 use activepose_sim::scene::{BoxBounds, Scene};
 use activepose_sim::world::{Placement, StepReport, World, WorldConfig};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
-use crate::observation::{self, MAX_HUMANS, team_estimates};
+use crate::observation::{self, MAX_HUMANS};
 use crate::shaped::{ShapedConfig, ShapedTerms, shaped_terms};
-use crate::{EnvError, Space, StreamState};
+use crate::{EnvError, EnvVersion, Space, StreamState};
 
 /// Which reward the agents receive (all are computed and reported in the infos).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
@@ -36,6 +36,10 @@ pub enum RewardKind {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct EnvConfig {
+    /// The env version whose rules apply (default crowd_pose_v5). `crowd_pose_v4` replays
+    /// that version whole: its observation and masking rules, and its world
+    /// ([`WorldConfig::crowd_pose_v4`], which the env applies to `world` when it is built).
+    pub version: EnvVersion,
     /// The world (cameras, people, detector, reward).
     pub world: WorldConfig,
     /// Steps after which an episode is truncated. Paper: 500.
@@ -50,16 +54,23 @@ pub struct EnvConfig {
     /// Teammate slots of the observation (teams up to this size share one policy).
     pub max_cameras: usize,
     /// Masked actions would bring a camera closer than this to a person's centre line, metres.
+    /// Default 0.8 m: the radius of the authors' anti-collision penalty (-5 per person closer
+    /// than 0.8 m), the distance their code treats as a collision with a person.
     pub human_safe_distance_m: f32,
-    /// Masked actions would bring two cameras closer than this, metres.
+    /// Masked actions would bring two cameras closer than this, metres. Default 0.9 m: the
+    /// camera-to-camera radius of the authors' avoidance force.
     pub camera_safe_distance_m: f32,
     /// Action masking (AM, the paper's safety module): when on, the environment applies the
     /// action mask to the actions it is given. A masked choice becomes resting (choice 1);
     /// if the allowed choices together would still break the box or a safe distance (a
-    /// diagonal move past a person), moving components are set to rest, first to last, until
-    /// the move is safe. The actions applied are what the critic's state shows as the last
-    /// actions. Off by default: the mask is then only reported in the infos, for a policy to
-    /// apply to its own distribution.
+    /// diagonal move past a person, or two cameras closing in on each other), moving
+    /// components are set to rest, first to last, until the move is safe. The actions applied
+    /// are what the critic's state shows as the last actions. **On by default** (crowd_pose_v5:
+    /// the paper's safe distance is kept in training and evaluation, for every method, so
+    /// accuracy is always compared at the same safety). Off (the authors' released
+    /// experiment, and crowd_pose_v4's default), the mask is only reported in the infos, for a
+    /// policy to apply to its own distribution; people can walk into a hovering camera either
+    /// way.
     pub action_masking: bool,
     /// The shaped rewards' settings.
     pub shaped: ShapedConfig,
@@ -68,6 +79,7 @@ pub struct EnvConfig {
 impl Default for EnvConfig {
     fn default() -> Self {
         Self {
+            version: EnvVersion::CrowdPoseV5,
             world: WorldConfig::default(),
             max_episode_steps: 500,
             lost_share_threshold: 0.55,
@@ -76,9 +88,21 @@ impl Default for EnvConfig {
             max_cameras: 8,
             human_safe_distance_m: 0.8,
             camera_safe_distance_m: 0.9,
-            action_masking: false,
+            action_masking: true,
             shaped: ShapedConfig::default(),
         }
+    }
+}
+
+impl EnvConfig {
+    /// This config as crowd_pose_v4 ran it: its observation and masking rules, its world
+    /// ([`WorldConfig::crowd_pose_v4`]: aiming at the latest estimate, people's estimates
+    /// unfiltered). `action_masking` is left as it is (crowd_pose_v4's default was off).
+    /// Replays crowd_pose_v4's episodes bit for bit.
+    pub fn crowd_pose_v4(mut self) -> Self {
+        self.version = EnvVersion::CrowdPoseV4;
+        self.world = self.world.crowd_pose_v4();
+        self
     }
 }
 
@@ -231,6 +255,11 @@ impl CrowdPoseEnv {
             )
             .into());
         }
+        let mut config = config;
+        if config.version == EnvVersion::CrowdPoseV4 {
+            // crowd_pose_v4's world rules come with its version.
+            config.world = config.world.crowd_pose_v4();
+        }
         let world = World::new(scene, config.world.clone(), seed)?;
         let cameras = config.world.cameras;
         Ok(Self {
@@ -244,9 +273,10 @@ impl CrowdPoseEnv {
         })
     }
 
-    /// The environment id; bumped whenever a change could alter learning results.
+    /// The environment id of this env's version (`crowd_pose_v5`); bumped whenever a change
+    /// could alter learning results.
     pub fn id(&self) -> &'static str {
-        crate::ENV_ID
+        self.config.version.id()
     }
 
     /// Every agent that can appear (all cameras).
@@ -419,9 +449,7 @@ impl CrowdPoseEnv {
             self.check_action(agent, action)?;
         }
         let actions: Vec<Vec<usize>> = if self.config.action_masking {
-            (0..actions.len())
-                .map(|agent| self.masked_action(agent, &actions[agent]))
-                .collect::<Result<_, _>>()?
+            self.masked_actions(actions)?
         } else {
             actions.to_vec()
         };
@@ -486,32 +514,19 @@ impl CrowdPoseEnv {
 
     fn observations(&self, report: &StepReport) -> Vec<Vec<f32>> {
         let drones = self.world.drones();
-        let cameras: Vec<_> = drones.iter().map(Drone::camera).collect();
-        // The world's crowd size (a reset option may have changed the config's for this episode).
-        let humans = self.world.config().humans;
-        let triangulation = &self.config.world.triangulation;
-        // With perfect messages every agent holds the same broadcast, so one estimate serves all.
-        let shared = report.agent_messages.is_empty().then(|| {
-            let projections: Vec<_> = cameras.iter().map(|c| c.projection_matrix()).collect();
-            team_estimates(&projections, &report.detections, humans, triangulation)
-        });
         let len = observation::observation_len(self.config.max_cameras);
         (0..drones.len())
             .map(|agent| {
-                let estimates = shared.clone().unwrap_or_else(|| {
-                    let (projections, detections) =
-                        activepose_sim::comms::received(&report.agent_messages[agent]);
-                    team_estimates(&projections, &detections, humans, triangulation)
-                });
                 let mut out = vec![0.0; len];
                 observation::write_observation(
                     &mut out,
                     agent,
                     &report.detections[agent],
-                    &estimates,
+                    &report.people_estimates[agent],
+                    self.config.version,
                     self.config.max_cameras,
                     &self.world,
-                    &cameras[agent],
+                    &drones[agent].camera(),
                 );
                 out
             })
@@ -556,7 +571,7 @@ impl CrowdPoseEnv {
                 let allowed = component >= 3 || choice == 1 || {
                     let mut action = vec![1; nvec.len()];
                     action[component] = choice;
-                    self.move_is_safe(agent, &action)
+                    self.move_is_safe(agent, &action, &self.camera_positions())
                 };
                 mask.push(allowed);
             }
@@ -572,6 +587,41 @@ impl CrowdPoseEnv {
     /// [`EnvError::WrongShape`] for an agent that does not exist or an action of the wrong
     /// length, [`EnvError::ActionOutOfRange`] for a choice out of range.
     pub fn masked_action(&self, agent: usize, action: &[usize]) -> Result<Vec<usize>, EnvError> {
+        self.masked_action_among(agent, action, &self.camera_positions())
+    }
+
+    /// What [`EnvConfig::action_masking`] makes of every agent's action. crowd_pose_v5 judges
+    /// the cameras in order, each against where the cameras before it will be once they have
+    /// made their allowed moves and where the later ones stand now, so no two cameras end a
+    /// step inside their safe distance through moving; crowd_pose_v4 judged each against where
+    /// the others stood.
+    fn masked_actions(&self, actions: &[Vec<usize>]) -> Result<Vec<Vec<usize>>, EnvError> {
+        let mut cameras = self.camera_positions();
+        let drone_config = &self.config.world.drone;
+        let mut masked = Vec::with_capacity(actions.len());
+        for (agent, action) in actions.iter().enumerate() {
+            let allowed = self.masked_action_among(agent, action, &cameras)?;
+            if self.config.version != EnvVersion::CrowdPoseV4 {
+                let drone = &self.world.drones()[agent];
+                cameras[agent] = drone.pose.position + drone.move_of(&allowed, drone_config);
+            }
+            masked.push(allowed);
+        }
+        Ok(masked)
+    }
+
+    /// Every camera's position now.
+    fn camera_positions(&self) -> Vec<glam::Vec3> {
+        self.world.drones().iter().map(|d| d.pose.position).collect()
+    }
+
+    /// [`CrowdPoseEnv::masked_action`] with the other cameras at `cameras`.
+    fn masked_action_among(
+        &self,
+        agent: usize,
+        action: &[usize],
+        cameras: &[glam::Vec3],
+    ) -> Result<Vec<usize>, EnvError> {
         self.check_action(agent, action)?;
         let mask = self.action_mask(agent).unwrap_or_default();
         let nvec = self.config.world.action_space.nvec();
@@ -586,7 +636,7 @@ impl CrowdPoseEnv {
             })
             .collect();
         for component in 0..3 {
-            if self.move_is_safe(agent, &masked) {
+            if self.move_is_safe(agent, &masked, cameras) {
                 break;
             }
             masked[component] = 1;
@@ -625,10 +675,9 @@ impl CrowdPoseEnv {
     /// Whether `agent`'s translation by `action` (the world's nominal move, before smoothing,
     /// noise and avoidance) ends inside the camera box, at least
     /// [`EnvConfig::human_safe_distance_m`] from every person's centre line and
-    /// [`EnvConfig::camera_safe_distance_m`] from every other camera as they stand now.
-    fn move_is_safe(&self, agent: usize, action: &[usize]) -> bool {
-        let drones = self.world.drones();
-        let drone = &drones[agent];
+    /// [`EnvConfig::camera_safe_distance_m`] from every other camera at `cameras`.
+    fn move_is_safe(&self, agent: usize, action: &[usize], cameras: &[glam::Vec3]) -> bool {
+        let drone = &self.world.drones()[agent];
         let drone_config: &DroneConfig = &self.config.world.drone;
         let bounds: &BoxBounds = self.world.camera_box();
         let next = drone.pose.position + drone.move_of(action, drone_config);
@@ -639,8 +688,8 @@ impl CrowdPoseEnv {
             .people()
             .iter()
             .all(|p| p.body_axis_distance(next) >= self.config.human_safe_distance_m);
-        let clear_of_cameras = drones.iter().enumerate().all(|(j, other)| {
-            j == agent || next.distance(other.pose.position) >= self.config.camera_safe_distance_m
+        let clear_of_cameras = cameras.iter().enumerate().all(|(j, &other)| {
+            j == agent || next.distance(other) >= self.config.camera_safe_distance_m
         });
         inside && clear_of_people && clear_of_cameras
     }

@@ -1,4 +1,4 @@
-//! The multi-agent environment `crowd_pose_v4`: camera drones capturing a target walking in a
+//! The multi-agent environment `crowd_pose_v5`: camera drones capturing a target walking in a
 //! crowd, with the parallel API of PettingZoo.
 //!
 //! ```
@@ -39,8 +39,41 @@ pub use error::EnvError;
 pub use spaces::Space;
 pub use stream::StreamState;
 
-/// The environment id; the version is bumped whenever a change could alter learning results.
-/// v4: the team's estimate drops joints no person could have (behind a camera that saw them,
+/// The environment id of the default config; the version is bumped whenever a change could
+/// alter learning results ([`EnvVersion`] replays the previous one).
+/// v5: what a deployed team can do: a camera keeps its own box of a person the team did not
+/// reconstruct in its observation, turns to centre the target's box when the team has no
+/// estimate (`AimSource::Estimate`), one estimate per step serves observation, aiming, reward
+/// and evaluation, and action masking keeps the safe distances by default; v4: the team's estimate drops joints no person could have (behind a camera that saw them,
 /// or metres outside the scene: `WorldConfig::reject_implausible_joints`); v3: the detector
 /// refitted to the corrected evidence; v2: the detector's fit of issue 12.
-pub const ENV_ID: &str = "crowd_pose_v4";
+pub const ENV_ID: &str = "crowd_pose_v5";
+
+/// The env version whose rules an [`EnvConfig`] follows where versions differ inside the env
+/// (the world's own differences are world settings, which [`EnvConfig::crowd_pose_v4`] sets
+/// too).
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum EnvVersion {
+    /// crowd_pose_v4: a person the team did not reconstruct has an all-zero observation slot,
+    /// and action masking judges every camera's move against where the others stand now.
+    #[serde(rename = "crowd_pose_v4")]
+    CrowdPoseV4,
+    /// crowd_pose_v5 (**default**): this camera's box and IoT of a person stay in the slot
+    /// whenever it detected them (the 3D values and the depth are zero when not
+    /// reconstructed), and action masking judges the cameras' moves in order, each against
+    /// the moves already allowed to the cameras before it, so that no two cameras can close in
+    /// on each other in one step.
+    #[default]
+    #[serde(rename = "crowd_pose_v5")]
+    CrowdPoseV5,
+}
+
+impl EnvVersion {
+    /// The env id of this version (`crowd_pose_v5`).
+    pub fn id(self) -> &'static str {
+        match self {
+            EnvVersion::CrowdPoseV4 => "crowd_pose_v4",
+            EnvVersion::CrowdPoseV5 => ENV_ID,
+        }
+    }
+}

@@ -6,9 +6,13 @@
 //!   (slot 0 is the target): world centre (3), world facing (3), centre in this camera's frame
 //!   (3), facing in this camera's frame (3), this camera's box `(xc, yc, w, h)` (4), depth of
 //!   the centre (1), IoT (1: the box's overlap with the target's box over the target box's
-//!   area). Centre and facing come from the team's triangulation, not the ground truth; a
-//!   person the team has not reconstructed is all zeros, and the box values are zero where
-//!   this camera did not detect them;
+//!   area). Centre, facing and depth come from the agent's estimate of the person in the
+//!   world's step report (`StepReport::people_estimates`: the team's triangulation, never the
+//!   ground truth) and are zero when the team did not reconstruct the person. The box and
+//!   IoT come from this camera's own detection of the person (by its ReID label) and are zero
+//!   when it did not detect them. crowd_pose_v5 keeps them whenever this camera detected the
+//!   person, reconstructed or not (as the authors' code does); crowd_pose_v4
+//!   ([`EnvVersion::CrowdPoseV4`](crate::EnvVersion::CrowdPoseV4)) zeroes the whole slot of a person not reconstructed;
 //! - `max_cameras` teammate slots of 9 values (own camera first), zero-padded, so one policy
 //!   serves every team size.
 //!
@@ -17,14 +21,14 @@
 //! topology's wider one where there is one), the image, `+-10` m sideways and
 //! `[0, 20]` m ahead in camera frames.
 
-use activepose_geometry::{Camera, ProjectionMatrix};
-use activepose_pose::estimate::{facing, human_center};
-use activepose_pose::triangulation::{TriangulationConfig, triangulate, views_of};
+use activepose_geometry::Camera;
 use activepose_sim::crowd::HumanId;
 use activepose_sim::drone::Drone;
-use activepose_sim::perception::{Detection, labelled_keypoints};
+use activepose_sim::perception::Detection;
 use activepose_sim::scene::BoxBounds;
-use activepose_sim::world::World;
+use activepose_sim::world::{PersonEstimate, World};
+
+use crate::EnvVersion;
 use glam::Vec3;
 
 /// Most people an observation holds.
@@ -103,33 +107,6 @@ pub fn denormalise(p: f32, lo: f32, hi: f32) -> f32 {
     lo + (p + 1.0) * (hi - lo) / 2.0
 }
 
-/// The team's estimate of one person: centre and (when found) facing.
-#[derive(Debug, Clone, Copy, PartialEq)]
-pub struct HumanEstimate {
-    /// Median of the triangulated joints, metres.
-    pub centre: Vec3,
-    /// Unit facing direction, when the shoulders or hips were reconstructed.
-    pub facing: Option<Vec3>,
-}
-
-/// The team's estimate of every labelled person from the detections each camera sent (with
-/// the projection matrix it had when it detected).
-pub fn team_estimates(
-    projections: &[ProjectionMatrix],
-    detections: &[Vec<Detection>],
-    humans: usize,
-    config: &TriangulationConfig,
-) -> Vec<Option<HumanEstimate>> {
-    (0..humans)
-        .map(|h| {
-            let keypoints = labelled_keypoints(detections, HumanId(h));
-            let views = views_of(projections, &keypoints);
-            let joints = triangulate(&views, config).ok()?.positions();
-            Some(HumanEstimate { centre: human_center(&joints)?, facing: facing(&joints) })
-        })
-        .collect()
-}
-
 /// The 9 features of a camera; its position is normalised by `camera_box`, the box the
 /// cameras fly in (the scene's, or a larger topology's wider one).
 pub fn camera_features(
@@ -155,15 +132,19 @@ pub fn camera_features(
     ]
 }
 
-/// Writes one agent's observation into `out` (length [`observation_len`]).
+/// Writes one agent's observation into `out` (length [`observation_len`]): `detections` are
+/// its own camera's, `estimates` its estimate of every person by label
+/// (`StepReport::people_estimates[agent]`).
 ///
 /// # Panics
 /// When `out` has the wrong length.
+#[allow(clippy::too_many_arguments)]
 pub fn write_observation(
     out: &mut [f32],
     agent: usize,
     detections: &[Detection],
-    estimates: &[Option<HumanEstimate>],
+    estimates: &[Option<PersonEstimate>],
+    version: EnvVersion,
     max_cameras: usize,
     world: &World,
     camera: &Camera,
@@ -181,29 +162,36 @@ pub fn write_observation(
     let image = (camera.intrinsics.width_px as f32, camera.intrinsics.height_px as f32);
     let target_box = detections.iter().find(|d| d.identity == HumanId(0)).map(|d| d.bbox);
     for (h, estimate) in estimates.iter().enumerate().take(MAX_HUMANS) {
-        let Some(estimate) = estimate else { continue };
+        if estimate.is_none() && version == EnvVersion::CrowdPoseV4 {
+            continue;
+        }
         let slot = &mut out
             [CAMERA_FEATURES + h * HUMAN_FEATURES..CAMERA_FEATURES + (h + 1) * HUMAN_FEATURES];
-        let c = estimate.centre;
-        let f = estimate.facing.unwrap_or(Vec3::ZERO);
-        let c_cam = camera.to_camera(c);
-        let f_cam = camera.camera_from_world.transform_vector(f);
-        slot[..6].copy_from_slice(&[
-            normalise(c.x, area.min[0], area.max[0]),
-            normalise(c.y, area.min[1], area.max[1]),
-            normalise(c.z, -1.0, 3.0),
-            f.x,
-            f.y,
-            f.z,
-        ]);
-        slot[6..12].copy_from_slice(&[
-            normalise(c_cam.x, -10.0, 10.0),
-            normalise(c_cam.y, -10.0, 10.0),
-            normalise(c_cam.z, 0.0, 20.0),
-            f_cam.x,
-            f_cam.y,
-            f_cam.z,
-        ]);
+        // Depth in this camera's frame, when reconstructed (slot 16).
+        let mut depth = None;
+        if let Some(estimate) = estimate {
+            let c = estimate.centre;
+            let f = estimate.facing.unwrap_or(Vec3::ZERO);
+            let c_cam = camera.to_camera(c);
+            let f_cam = camera.camera_from_world.transform_vector(f);
+            slot[..6].copy_from_slice(&[
+                normalise(c.x, area.min[0], area.max[0]),
+                normalise(c.y, area.min[1], area.max[1]),
+                normalise(c.z, -1.0, 3.0),
+                f.x,
+                f.y,
+                f.z,
+            ]);
+            slot[6..12].copy_from_slice(&[
+                normalise(c_cam.x, -10.0, 10.0),
+                normalise(c_cam.y, -10.0, 10.0),
+                normalise(c_cam.z, 0.0, 20.0),
+                f_cam.x,
+                f_cam.y,
+                f_cam.z,
+            ]);
+            depth = Some(normalise(c_cam.z, 0.0, 20.0));
+        }
         if let Some(d) = detections.iter().find(|d| d.identity == HumanId(h)) {
             let [xc, yc, w, hgt] = d.bbox;
             slot[12..18].copy_from_slice(&[
@@ -211,7 +199,7 @@ pub fn write_observation(
                 normalise(yc, 0.0, image.1),
                 normalise(w, 0.0, image.0),
                 normalise(hgt, 0.0, image.1),
-                normalise(c_cam.z, 0.0, 20.0),
+                depth.unwrap_or(0.0),
                 target_box.map_or(0.0, |t| intersection_over_target(d.bbox, t)),
             ]);
         }

@@ -3,9 +3,10 @@
 
 use std::path::PathBuf;
 
+use activepose_env::EnvVersion;
 use activepose_sim::drone::Topology;
 use activepose_sim::motion::MotionConfig;
-use activepose_sim::world::MAX_CAMERAS;
+use activepose_sim::world::{AimSource, MAX_CAMERAS};
 use serde::{Deserialize, Serialize};
 
 use crate::EvalError;
@@ -184,6 +185,16 @@ impl Team {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct EvalConfig {
+    /// The env version every episode runs in (`crowd_pose_v5`, the default, or
+    /// `crowd_pose_v4` to replay results made on it). A learned policy runs only in the
+    /// version it was trained in.
+    pub env_version: EnvVersion,
+    /// What the moving methods' cameras aim at (passive cameras never aim): `estimate` (the
+    /// default: what a deployed team can do, crowd_pose_v4's latest-estimate rule in that
+    /// version) or `ground_truth`, the authors' protocol (their evaluation aims every camera
+    /// at the target's true centre, as their training does), which a deployed team cannot
+    /// follow; tables made under it say so.
+    pub aim: AimSource,
     /// Methods compared.
     pub methods: Vec<Method>,
     /// Scenes (built-in names or TOML paths).
@@ -218,13 +229,16 @@ pub struct EvalConfig {
     /// Action masking (AM, the paper's safety module) for every method: the env turns each
     /// choice that would bring a camera within the safe distance of a person or another
     /// camera, or out of the box, into rest before executing it; learned policies also mask
-    /// their own logits. Default: off.
-    pub action_masking: bool,
+    /// their own logits. Absent: the env version's default (on in crowd_pose_v5, so every
+    /// method is compared at the same safety; off in crowd_pose_v4).
+    pub action_masking: Option<bool>,
 }
 
 impl Default for EvalConfig {
     fn default() -> Self {
         Self {
+            env_version: EnvVersion::default(),
+            aim: AimSource::Estimate,
             methods: vec![
                 Method::Fixed,
                 Method::FixedRansac,
@@ -243,7 +257,7 @@ impl Default for EvalConfig {
             rule_based_height_m: 2.5,
             ts_fill_frames: None,
             motion: MotionConfig::default(),
-            action_masking: false,
+            action_masking: None,
         }
     }
 }
@@ -260,6 +274,28 @@ impl EvalConfig {
         })?;
         config.validate(source_name)?;
         Ok(config)
+    }
+
+    /// Whether every method's moves are masked: `action_masking`, or the env version's
+    /// default (on in crowd_pose_v5).
+    pub fn masking(&self) -> bool {
+        self.action_masking.unwrap_or(self.env_version == EnvVersion::CrowdPoseV5)
+    }
+
+    /// A line naming the protocol the sweep's tables were made under: env version, aiming
+    /// and masking.
+    pub fn protocol_line(&self) -> String {
+        let aim = match self.aim {
+            AimSource::GroundTruth => {
+                "cameras aim at the target's true centre (the authors' protocol, which a deployed team cannot follow)"
+            }
+            AimSource::Off => "no camera aims",
+            AimSource::Estimate | AimSource::LatestEstimate => {
+                "cameras aim at the team's own estimate (what a deployed team can do)"
+            }
+        };
+        let masking = if self.masking() { "on" } else { "off" };
+        format!("Env {}; {aim}; action masking {masking}.", self.env_version.id())
     }
 
     /// The teams of the sweep: the formations of `cameras`, then `topologies`.
@@ -299,6 +335,13 @@ impl EvalConfig {
                 "methods/scenes/cameras+topologies/humans",
                 "an empty list".into(),
                 "at least one entry each",
+            ));
+        }
+        if self.aim == AimSource::LatestEstimate && self.env_version != EnvVersion::CrowdPoseV4 {
+            return Err(fail(
+                "aim",
+                "latest_estimate".into(),
+                "estimate or ground_truth (crowd_pose_v4's rule comes with env_version = \"crowd_pose_v4\")",
             ));
         }
         if let Some(c) = self.cameras.iter().find(|c| !(1..=MAX_CAMERAS).contains(*c)) {

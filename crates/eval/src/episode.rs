@@ -142,7 +142,7 @@ pub(crate) fn env_config(setting: &Setting<'_>, config: &EvalConfig) -> EnvConfi
             Team::Topology(t) => Some(t),
             Team::Formation(_) => None,
         },
-        aim: if method.is_fixed() { AimSource::Off } else { AimSource::Estimate },
+        aim: if method.is_fixed() { AimSource::Off } else { config.aim },
         triangulation: if method.uses_ransac() {
             TriangulationConfig::with_ransac()
         } else {
@@ -152,11 +152,12 @@ pub(crate) fn env_config(setting: &Setting<'_>, config: &EvalConfig) -> EnvConfi
         ..WorldConfig::default()
     };
     EnvConfig {
+        version: config.env_version,
         world,
         max_episode_steps: config.steps,
         lost_patience: config.steps + 1,
         max_cameras: cameras.max(8),
-        action_masking: config.action_masking,
+        action_masking: config.masking(),
         ..EnvConfig::default()
     }
 }
@@ -287,11 +288,7 @@ impl Scoring {
                 let estimate = plane_sweep_with(&views, &net.sweep, net.as_ref()).map_err(|e| {
                     EvalError::Policy { method: "Fixed+PlaneSweep".into(), message: e.to_string() }
                 })?;
-                let reject = world.config().reject_implausible_joints;
-                estimate
-                    .into_iter()
-                    .map(|p| p.filter(|&p| !reject || world.scene().could_hold_joint(p)))
-                    .collect()
+                world.plausible(&estimate).to_vec()
             }
         })
     }

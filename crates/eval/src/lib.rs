@@ -538,9 +538,15 @@ mod tests {
             humans: vec![6],
             episodes: 3,
             steps: 60,
+            action_masking: Some(false),
             ..EvalConfig::default()
         };
-        let masked = EvalConfig { action_masking: true, ..config.clone() };
+        // Masking is crowd_pose_v5's default, and off by default in crowd_pose_v4.
+        let masked = EvalConfig { action_masking: None, ..config.clone() };
+        assert!(masked.masking());
+        let v4 =
+            EvalConfig { env_version: activepose_env::EnvVersion::CrowdPoseV4, ..masked.clone() };
+        assert!(!v4.masking());
         let scene = Arc::new(Scene::builtin("blank").unwrap());
         let setting = episode::Setting {
             scene: &scene,

@@ -64,11 +64,12 @@ pub fn write_sweep(
         (
             "summary.md",
             format!(
-                "# Evaluation: {name}\n\nMade by `{command}`. Mean ± standard deviation over {} episodes of {} steps per setting (seeds {} to {}).\n\n{}",
+                "# Evaluation: {name}\n\nMade by `{command}`. Mean ± standard deviation over {} episodes of {} steps per setting (seeds {} to {}). {}\n\n{}",
                 config.episodes,
                 config.steps,
                 config.seed,
                 config.seed + config.episodes as u64 - 1,
+                config.protocol_line(),
                 summary_markdown(&summary, &pooled, config)
             ),
         ),

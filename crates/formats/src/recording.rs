@@ -10,7 +10,7 @@ use std::path::Path;
 
 use activepose_pose::skeleton::JOINT_COUNT;
 use activepose_sim::scene::SceneConfig;
-use activepose_sim::world::{StepReport, World};
+use activepose_sim::world::{AimedAt, StepReport, World};
 use glam::Vec3;
 use serde::{Deserialize, Serialize};
 
@@ -92,6 +92,13 @@ pub struct StepRecord {
     /// policies that do not predict).
     #[serde(default, skip_serializing_if = "Option::is_none")]
     pub predicted_target: Option<Vec<[f32; 2]>>,
+    /// Per camera, what its rule-based aiming turned it to at the start of this step:
+    /// `estimate` (the team's estimate of the target), `own_box` (the target's box in its
+    /// own image), `last_estimate`, `held` (nothing to turn to), `ground_truth` (the authors'
+    /// protocol) or `off` (no aiming). Optional: absent in recordings made before
+    /// crowd_pose_v5.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub aimed_at: Option<Vec<AimedAt>>,
 }
 
 /// One detected person in one camera.
@@ -221,6 +228,7 @@ impl StepRecord {
             ctcr: report.ctcr.clone(),
             min_camera_human_distance_m: Some(report.min_camera_human_distance_m),
             predicted_target,
+            aimed_at: Some(report.aimed_at.clone()),
         }
     }
 }
@@ -316,6 +324,9 @@ fn check_step(
     ] {
         count(field, got, cameras, "one per camera")?;
     }
+    if let Some(aimed) = &step.aimed_at {
+        count("aimed_at", aimed.len(), cameras, "one per camera")?;
+    }
     if let Some(predicted) = &step.predicted_target {
         count("predicted_target", predicted.len(), cameras, "one per camera")?;
     }
@@ -386,6 +397,17 @@ mod tests {
         let stricter =
             v1().replace(r#""world":{}"#, r#""world":{"triangulation":{"min_confidence":0.5}}"#);
         assert_eq!(parse("r.json", &stricter).unwrap().triangulation_threshold(), 0.5);
+    }
+
+    #[test]
+    fn each_cameras_aim_source_is_recorded_and_checked() {
+        let aimed = v1().replace(r#""ctcr":[0.5]"#, r#""ctcr":[0.5],"aimed_at":["own_box"]"#);
+        let recording = parse("r.json", &aimed).unwrap();
+        assert_eq!(recording.episodes[0].steps[0].aimed_at, Some(vec![AimedAt::OwnBox]));
+        assert!(parse("old.json", &v1()).unwrap().episodes[0].steps[0].aimed_at.is_none());
+        let two = aimed.replace(r#"["own_box"]"#, r#"["own_box","held"]"#);
+        let e = parse("r.json", &two).unwrap_err().to_string();
+        assert!(e.contains("steps[0].aimed_at") && e.contains("one per camera"), "{e}");
     }
 
     #[test]

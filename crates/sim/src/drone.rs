@@ -153,7 +153,14 @@ impl Drone {
     /// the yaw error is `atan2(x, z)` (to the right) and the pitch error
     /// `atan2(y, sqrt(x^2 + z^2))` (downwards). Returns `(d_pitch, d_yaw)` applied, radians.
     pub fn aim_at(&mut self, aim: Vec3, config: &DroneConfig) -> (f32, f32) {
-        let p = self.camera().to_camera(aim);
+        self.aim_along(self.camera().to_camera(aim), config)
+    }
+
+    /// The rule-based aiming towards a direction `p` given in this camera's frame (`x` right,
+    /// `y` down, `z` forward; any length), with the gain and per-step limit of
+    /// [`Drone::aim_at`]: what turning to centre a pixel is, with `p` the pixel's ray.
+    /// Returns `(d_pitch, d_yaw)` applied, radians.
+    pub fn aim_along(&mut self, p: Vec3, config: &DroneConfig) -> (f32, f32) {
         if !p.is_finite() || p.length_squared() < 1e-12 {
             return (0.0, 0.0);
         }

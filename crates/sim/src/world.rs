@@ -39,7 +39,13 @@ use crate::perception::{
 };
 use crate::scene::{BoxBounds, Scene};
 
+mod aim;
+mod estimate;
 mod stages;
+pub use aim::AimedAt;
+use aim::{AimMemory, AimTarget};
+pub use estimate::PersonEstimate;
+use estimate::{people_estimates, triangulate_labelled};
 pub use stages::StageTimes;
 use stages::Stopwatch;
 
@@ -68,14 +74,23 @@ pub const RANDOM_START_CLEARANCE_M: f32 = 1.0;
 /// crowded to clear).
 const RANDOM_START_DRAWS: usize = 100;
 
-/// What the rule-based aiming points cameras at.
+/// What the rule-based aiming points cameras at (translation action space; see
+/// [`AimedAt`] for what each camera turned to in a step).
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum AimSource {
-    /// The team's latest estimate of the target's centre (what a real team knows). **Default.**
+    /// What a deployed team can do (crowd_pose_v5, **default**): the team's estimate of the
+    /// target's centre when the last perception made one; otherwise the target's box in the
+    /// camera's own image (it turns to centre it); otherwise its last estimate, for at most
+    /// [`WorldConfig::aim_memory_steps`] steps; otherwise it holds.
     #[default]
     Estimate,
-    /// The previous step's true centre of the target (the authors' code).
+    /// crowd_pose_v4's aiming: the team's latest estimate however old, holding before the
+    /// first (a camera that alone sees the target does not turn to it).
+    LatestEstimate,
+    /// The previous step's true centre of the target: the authors' protocol, in their
+    /// training and evaluation alike (`rule_based_rot` with `use_gt3d`), which a deployed team
+    /// cannot follow.
     GroundTruth,
     /// No aiming: cameras keep their orientation (passive, fixed cameras).
     Off,
@@ -100,6 +115,11 @@ pub struct WorldConfig {
     pub action_space: ActionSpace,
     /// What the rule-based aiming follows (translation action space).
     pub aim: AimSource,
+    /// With [`AimSource::Estimate`], how many steps after its last estimate of the target a
+    /// camera that neither has a new one nor sees the target still turns to that estimate
+    /// (0..=1000). Default 10 (2 s at 5 Hz: a walker at the crowd's top speed, 1.5 m/s, is
+    /// 3 m from it by then).
+    pub aim_memory_steps: usize,
     /// Seconds per step (the control rate's inverse). Default 0.2 s (5 Hz).
     pub dt_s: f32,
     /// Camera motion.
@@ -121,6 +141,10 @@ pub struct WorldConfig {
     /// pipeline does. The reward's subset fits keep such points: their error saturates the
     /// Geman-McClure term at a lost joint's value.
     pub reject_implausible_joints: bool,
+    /// crowd_pose_v4 and earlier: the people's estimates in the report (what observations
+    /// show) keep the implausible joints that the target's estimate drops, as those versions
+    /// triangulated them a second time without the filter. Default false: one estimate.
+    pub people_keep_implausible_joints: bool,
     /// The team reward.
     pub reward: RewardConfig,
     /// How CTCR is computed.
@@ -137,6 +161,7 @@ impl Default for WorldConfig {
             topology: None,
             action_space: ActionSpace::Translation,
             aim: AimSource::Estimate,
+            aim_memory_steps: 10,
             dt_s: 0.2,
             drone: DroneConfig::default(),
             motion: MotionConfig::default(),
@@ -145,6 +170,7 @@ impl Default for WorldConfig {
             detector: DetectorConfig::default(),
             triangulation: TriangulationConfig::default(),
             reject_implausible_joints: true,
+            people_keep_implausible_joints: false,
             reward: RewardConfig::default(),
             shapley: ShapleyMethod::default(),
         }
@@ -152,9 +178,21 @@ impl Default for WorldConfig {
 }
 
 impl WorldConfig {
+    /// This config with the world of crowd_pose_v4: cameras aim at the team's latest estimate
+    /// however old ([`AimSource::LatestEstimate`] for [`AimSource::Estimate`]) and the
+    /// people's estimates keep the implausible joints ([`WorldConfig::people_keep_implausible_joints`]).
+    /// It replays crowd_pose_v4's episodes bit for bit.
+    pub fn crowd_pose_v4(mut self) -> Self {
+        if self.aim == AimSource::Estimate {
+            self.aim = AimSource::LatestEstimate;
+        }
+        self.people_keep_implausible_joints = true;
+        self
+    }
+
     /// This config with the team's estimate made as crowd_pose_v1..v3 made it: every DLT point
-    /// kept, behind a camera or outside the scene (with the detector of its version, this
-    /// replays those versions' episodes bit for bit).
+    /// kept, behind a camera or outside the scene (with [`WorldConfig::crowd_pose_v4`] and the
+    /// detector of its version, this replays those versions' episodes bit for bit).
     pub fn keeping_implausible_joints(mut self) -> Self {
         self.triangulation.reject_behind_cameras = false;
         self.reject_implausible_joints = false;
@@ -185,6 +223,9 @@ impl WorldConfig {
         }
         if !(self.formation_scale > 0.0 && self.formation_scale <= 3.0) {
             return Err(fail("formation_scale", self.formation_scale.to_string(), "(0, 3]"));
+        }
+        if self.aim_memory_steps > 1000 {
+            return Err(fail("aim_memory_steps", self.aim_memory_steps.to_string(), "0..=1000"));
         }
         if !(self.dt_s > 0.0 && self.dt_s <= 2.0) {
             return Err(fail("dt_s", self.dt_s.to_string(), "(0, 2] s"));
@@ -224,8 +265,17 @@ pub struct StepReport {
     /// Each camera's detections.
     pub detections: Vec<Vec<Detection>>,
     /// The team's triangulated target: what every agent computes from the broadcast (with
-    /// lossy or late messages, agent 0's local estimate).
+    /// lossy or late messages, agent 0's local estimate), joints no person could have
+    /// dropped ([`World::plausible`]).
     pub target_estimate: [Option<Vec3>; JOINT_COUNT],
+    /// Per agent, its estimate of every person by label (`0..humans`, the target first;
+    /// `None`: not triangulated), made from the detections it holds with the same rule as
+    /// `target_estimate`: slot 0 is the centre and facing of `target_estimate` for agent 0,
+    /// and of each agent's own target estimate for the others. What observations show.
+    pub people_estimates: Vec<Vec<Option<PersonEstimate>>>,
+    /// Per camera, what its rule-based aiming turned it to at the start of this step
+    /// ([`AimedAt::Held`] in the first observation, before any step).
+    pub aimed_at: Vec<AimedAt>,
     /// With imperfect messages, per agent and per camera the message it held this step
     /// (`None`: lost or late); empty when every message arrives at once.
     pub agent_messages: Vec<Vec<Option<Message>>>,
@@ -255,8 +305,9 @@ pub struct World {
     /// Detector noise stream (separate, so that switching noise off leaves the crowd alone).
     detector_rng: ChaCha8Rng,
     steps: usize,
-    /// Per agent, its latest local estimate of the target's centre (the aiming point).
-    target_centre_estimate: Vec<Option<Vec3>>,
+    /// Per agent, what its aiming remembers: its latest estimate of the target's centre and
+    /// the target's box in its own image at the last perception.
+    aim_memory: Vec<AimMemory>,
     game: Option<TriangulationGame>,
     motion: Motion,
     comms: Comms,
@@ -282,7 +333,7 @@ impl World {
             scene,
             config,
             steps: 0,
-            target_centre_estimate: Vec::new(),
+            aim_memory: Vec::new(),
             game: None,
             comms: Comms::new(CommsConfig::default(), seed),
             motion: Motion::new(MotionConfig::default(), 0, seed),
@@ -323,7 +374,7 @@ impl World {
         self.motion = Motion::new(self.config.motion, self.config.cameras, seed);
         self.comms = Comms::new(self.config.comms, seed);
         self.steps = 0;
-        self.target_centre_estimate = vec![None; self.config.cameras];
+        self.aim_memory = vec![AimMemory::default(); self.config.cameras];
         Ok(())
     }
 
@@ -368,7 +419,14 @@ impl World {
     /// Agent `agent`'s latest local estimate of the target's centre (what its rule-based
     /// aiming follows); `None` before it first reconstructed the target.
     pub fn target_centre_estimate(&self, agent: usize) -> Option<Vec3> {
-        self.target_centre_estimate.get(agent).copied().flatten()
+        self.aim_memory.get(agent).and_then(|m| m.estimate).map(|(centre, _)| centre)
+    }
+
+    /// `joints` with every joint no person could have lost ([`Scene::could_hold_joint`]) when
+    /// [`WorldConfig::reject_implausible_joints`] is on: the filter of the team's estimate,
+    /// for any estimate of the target made from this world's views.
+    pub fn plausible(&self, joints: &[Option<Vec3>]) -> [Option<Vec3>; JOINT_COUNT] {
+        plausible(joints, &self.scene, self.config.reject_implausible_joints)
     }
 
     /// Switches the timing of [`World::step`]'s stages on (from zero) or off. Timing changes
@@ -393,13 +451,25 @@ impl World {
         let mut watch = Stopwatch::start(self.stage_times.is_some());
         let truth_centre =
             (self.config.aim == AimSource::GroundTruth).then(|| self.crowd.target().pose.center());
-        let aims: Vec<Option<Vec3>> = (0..self.drones.len())
-            .map(|agent| match self.config.aim {
-                AimSource::Estimate => self.target_centre_estimate[agent],
-                AimSource::GroundTruth => truth_centre,
-                AimSource::Off => None,
+        let source = match self.config.action_space {
+            ActionSpace::Translation => self.config.aim,
+            ActionSpace::Full => AimSource::Off,
+        };
+        let (aims, aimed_at): (Vec<Option<AimTarget>>, Vec<AimedAt>) = self
+            .aim_memory
+            .iter()
+            .zip(&self.drones)
+            .map(|(memory, drone)| {
+                aim::choose(
+                    source,
+                    memory,
+                    self.steps,
+                    self.config.aim_memory_steps,
+                    truth_centre,
+                    &drone.intrinsics,
+                )
             })
-            .collect();
+            .unzip();
         let commanded: Vec<Vec3> = self
             .drones
             .iter()
@@ -419,13 +489,15 @@ impl World {
         {
             let overshoot = drone.translate(step, &self.camera_box);
             overshoots.push(overshoot);
-            match self.config.action_space {
-                ActionSpace::Translation => {
-                    if let Some(aim) = aim {
-                        drone.aim_at(aim, &self.config.drone);
-                    }
+            match (self.config.action_space, aim) {
+                (ActionSpace::Full, _) => drone.rotate_by_action(action, &self.config.drone),
+                (ActionSpace::Translation, Some(AimTarget::Point(p))) => {
+                    drone.aim_at(p, &self.config.drone);
                 }
-                ActionSpace::Full => drone.rotate_by_action(action, &self.config.drone),
+                (ActionSpace::Translation, Some(AimTarget::Direction(d))) => {
+                    drone.aim_along(d, &self.config.drone);
+                }
+                (ActionSpace::Translation, None) => {}
             }
         }
         self.crowd.step(&self.scene, self.config.dt_s);
@@ -437,6 +509,7 @@ impl World {
         }
         let mut report = self.perceive(&mut watch)?;
         report.box_overshoot_m = overshoots;
+        report.aimed_at = aimed_at;
         Ok(report)
     }
 
@@ -538,14 +611,15 @@ impl World {
         } else {
             triangulate(&views, &self.config.triangulation).map_err(internal)?.positions()
         };
-        let plausible = |estimate: &[Option<Vec3>]| -> [Option<Vec3>; JOINT_COUNT] {
-            std::array::from_fn(|j| {
-                estimate[j].filter(|&p| {
-                    !self.config.reject_implausible_joints || self.scene.could_hold_joint(p)
-                })
-            })
+        let target: [Option<Vec3>; JOINT_COUNT] = std::array::from_fn(|j| estimate[j]);
+        let (scene, reject) = (&self.scene, self.config.reject_implausible_joints);
+        let keep_people = self.config.people_keep_implausible_joints;
+        let filter = |joints: &[Option<Vec3>; JOINT_COUNT]| plausible(joints, scene, reject);
+        let people_filter = |joints: &[Option<Vec3>; JOINT_COUNT]| {
+            if keep_people { *joints } else { plausible(joints, scene, reject) }
         };
-        let mut target_estimate = plausible(&estimate);
+        let humans = self.config.humans;
+        let triangulation = &self.config.triangulation;
         // What each agent holds: everything at once with perfect messages, else what arrived.
         let agent_messages = if self.config.comms.is_perfect() {
             Vec::new()
@@ -560,33 +634,46 @@ impl World {
                 .collect();
             self.comms.deliver(broadcast)
         };
-        if agent_messages.is_empty() {
-            // Every agent holds the same estimate: one centre serves them all.
-            if let Some(centre) = human_center(&target_estimate) {
-                self.target_centre_estimate.fill(Some(centre));
-            }
+        // Each agent's estimate of the target, then of every person.
+        let (agent_targets, people_estimates): (Vec<_>, Vec<_>) = if agent_messages.is_empty() {
+            // Every agent holds the same broadcast: one estimate serves them all.
+            let people = people_estimates(
+                &projections,
+                &detections,
+                humans,
+                &target,
+                triangulation,
+                people_filter,
+            );
+            (vec![filter(&target)], vec![people; cameras.len()])
         } else {
-            let agent_estimates: Vec<[Option<Vec3>; JOINT_COUNT]> = agent_messages
+            agent_messages
                 .iter()
                 .map(|messages| {
                     let (projections, detections) = crate::comms::received(messages);
-                    let keypoints = labelled_keypoints(&detections, HumanId(0));
-                    let positions = triangulate(
-                        &views_of(&projections, &keypoints),
-                        &self.config.triangulation,
-                    )
-                    .map(|t| t.positions())
-                    .unwrap_or_else(|_| vec![None; JOINT_COUNT]);
-                    plausible(&positions)
+                    let target =
+                        triangulate_labelled(&projections, &detections, HumanId(0), triangulation);
+                    let people = people_estimates(
+                        &projections,
+                        &detections,
+                        humans,
+                        &target,
+                        triangulation,
+                        people_filter,
+                    );
+                    (filter(&target), people)
                 })
-                .collect();
-            for (aim, estimate) in self.target_centre_estimate.iter_mut().zip(&agent_estimates) {
-                if let Some(centre) = human_center(estimate) {
-                    *aim = Some(centre);
-                }
+                .unzip()
+        };
+        // With imperfect messages the reported estimate is agent 0's.
+        let target_estimate = agent_targets[0];
+        for (agent, memory) in self.aim_memory.iter_mut().enumerate() {
+            let own = agent_targets.get(agent).unwrap_or(&target_estimate);
+            if let Some(centre) = human_center(own) {
+                memory.estimate = Some((centre, self.steps));
             }
-            // With imperfect messages the reported estimate is agent 0's.
-            target_estimate = agent_estimates[0];
+            memory.target_box =
+                detections[agent].iter().find(|d| d.identity == HumanId(0)).map(|d| d.bbox);
         }
         let joint_errors_mm =
             std::array::from_fn(|j| target_estimate[j].map(|p| 1000.0 * p.distance(truth[j])));
@@ -610,6 +697,8 @@ impl World {
             step: self.steps,
             detections,
             target_estimate,
+            people_estimates,
+            aimed_at: vec![AimedAt::Held; self.drones.len()],
             agent_messages,
             target_truth: truth,
             joint_errors_mm,
@@ -620,6 +709,11 @@ impl World {
             box_overshoot_m: vec![0.0; self.drones.len()],
         })
     }
+}
+
+/// `joints` with the joints no person could have lost, when `reject` ([`World::plausible`]).
+fn plausible(joints: &[Option<Vec3>], scene: &Scene, reject: bool) -> [Option<Vec3>; JOINT_COUNT] {
+    std::array::from_fn(|j| joints[j].filter(|&p| !reject || scene.could_hold_joint(p)))
 }
 
 /// The camera box a config flies in.

@@ -180,12 +180,25 @@ fn parse<T: for<'de> Deserialize<'de>>(path: &Path) -> Result<T, TrainError> {
         .map_err(|e| TrainError::Checkpoint(format!("{}: {e}", path.display())))
 }
 
+/// A checkpoint's `policy.json`. One written before env versions were recorded (its env
+/// settings have no `version`) was trained on crowd_pose_v4 and is read as such.
+fn read_policy_info(path: &Path) -> Result<PolicyInfo, TrainError> {
+    let mut info: PolicyInfo = parse(path)?;
+    let text = fs::read_to_string(path).map_err(io(path))?;
+    let raw: serde_json::Value = serde_json::from_str(&text)
+        .map_err(|e| TrainError::Checkpoint(format!("{}: {e}", path.display())))?;
+    if raw.pointer("/env/version").is_none() {
+        info.env = info.env.crowd_pose_v4();
+    }
+    Ok(info)
+}
+
 /// Reads a checkpoint's policy: its network (without optimizer state) and [`PolicyInfo`].
 ///
 /// # Errors
 /// Missing or unreadable files.
 pub fn load_policy(checkpoint: &Path) -> Result<(Learner, PolicyInfo), TrainError> {
-    let info: PolicyInfo = parse(&checkpoint.join("policy.json"))?;
+    let info = read_policy_info(&checkpoint.join("policy.json"))?;
     let model = read(&checkpoint.join("model.bpk"))?;
     let learner = Learner::from_bytes(info.shape, Default::default(), &model, None)?;
     Ok((learner, info))
@@ -199,6 +212,17 @@ pub fn resume(run_dir: &Path, trainer: &mut Trainer) -> Result<PathBuf, TrainErr
     let dir = locate(run_dir)?;
     let saved =
         fs::read_to_string(dir.join("config.toml")).map_err(io(&dir.join("config.toml")))?;
+    let saved_table: toml::Table = toml::from_str(&saved).map_err(|e| {
+        TrainError::Checkpoint(format!("{}: {e}", dir.join("config.toml").display()))
+    })?;
+    if saved_table.get("env").and_then(|env| env.get("version")).is_none() {
+        return Err(TrainError::Checkpoint(format!(
+            "{} was made on crowd_pose_v4, before env versions were recorded; this version \
+             resumes only runs that name theirs (evaluate its policy with env_version = \
+             \"crowd_pose_v4\", or start the run afresh)",
+            dir.display()
+        )));
+    }
     let saved: TrainConfig = toml::from_str(&saved).map_err(|e| {
         TrainError::Checkpoint(format!("{}: {e}", dir.join("config.toml").display()))
     })?;
@@ -217,7 +241,7 @@ pub fn resume(run_dir: &Path, trainer: &mut Trainer) -> Result<PathBuf, TrainErr
         )));
     }
     let file: TrainerFile = parse(&dir.join("trainer.json"))?;
-    let info: PolicyInfo = parse(&dir.join("policy.json"))?;
+    let info = read_policy_info(&dir.join("policy.json"))?;
     let learner = Learner::from_bytes(
         info.shape,
         adam_settings(trainer.config()),

@@ -72,11 +72,21 @@ impl LearnedPolicy {
         &self.info
     }
 
-    /// Whether the policy can drive `env`'s team: same observation, state and action sizes.
+    /// Whether the policy can drive `env`'s team: the env version it was trained on, same
+    /// observation, state and action sizes.
     ///
     /// # Errors
     /// A message naming the mismatch.
     pub fn check_fits(&self, env: &CrowdPoseEnv) -> Result<(), String> {
+        let (trained, flown) = (self.info.env.version, env.config().version);
+        if trained != flown {
+            return Err(format!(
+                "the policy was trained on {} but the env is {}: evaluate it with env_version = \"{}\"",
+                trained.id(),
+                flown.id(),
+                trained.id()
+            ));
+        }
         let shape = &self.info.shape;
         let wanted = net_shape_for(env.config(), shape.hidden);
         let sizes = [

@@ -171,7 +171,7 @@ fn fnv(bytes: impl IntoIterator<Item = u8>) -> u64 {
 
 /// The digest of a tiny run (`tiny(2)`: 2 cameras, CTCR, WDL, 3 iterations): its final model's
 /// bytes and its metrics without the wall-time columns.
-const GOLDEN_TRAINING: u64 = 0xd3c1_3df2_2234_63e3;
+const GOLDEN_TRAINING: u64 = 0xc537_343c_76f8_744a;
 
 /// A golden digest of a tiny training run: it changes whenever anything alters what training
 /// computes (the env, the network, the losses, the optimizer, the metrics), which must then be

@@ -7,6 +7,22 @@ use glam::{Vec2, Vec3};
 
 use super::palette::{self, Rgb};
 use activepose_formats::recording::DetectionRecord;
+use activepose_sim::world::AimedAt;
+
+/// Camera `i`'s label beside its frustum: its id and, where the recording says, what its
+/// aiming turned it to this step (`cam 1 · own box`).
+pub fn camera_label(i: usize, aimed: Option<AimedAt>) -> String {
+    let what = match aimed {
+        None => return format!("cam {i}"),
+        Some(AimedAt::Estimate) => "estimate",
+        Some(AimedAt::OwnBox) => "own box",
+        Some(AimedAt::LastEstimate) => "last estimate",
+        Some(AimedAt::Held) => "held",
+        Some(AimedAt::GroundTruth) => "ground truth",
+        Some(AimedAt::Off) => return format!("cam {i}"),
+    };
+    format!("cam {i} · {what}")
+}
 
 /// How a detection reported one joint, as triangulation sees it: a keypoint counts only when
 /// its confidence is above the triangulation threshold (`TriangulationConfig::min_confidence`,
@@ -107,6 +123,14 @@ pub fn cross(p: Vec2, half_px: f32) -> [[Vec2; 2]; 2] {
 mod tests {
     use super::*;
     use crate::geometry::tests::camera;
+
+    #[test]
+    fn a_cameras_label_says_what_it_aimed_at() {
+        assert_eq!(camera_label(2, None), "cam 2");
+        assert_eq!(camera_label(1, Some(AimedAt::OwnBox)), "cam 1 · own box");
+        assert_eq!(camera_label(0, Some(AimedAt::GroundTruth)), "cam 0 · ground truth");
+        assert_eq!(camera_label(0, Some(AimedAt::Off)), "cam 0");
+    }
 
     #[test]
     fn joints_are_marked_by_the_triangulation_threshold_then_visibility() {

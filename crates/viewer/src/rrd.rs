@@ -249,7 +249,10 @@ fn log_step(
     stream.log(
         "world/camera_labels",
         &Points3D::new(label_at)
-            .with_labels((0..cameras.len()).map(|i| format!("cam {i}")))
+            .with_labels(
+                (0..cameras.len())
+                    .map(|i| super::marks::camera_label(i, step.aimed_at.as_ref().map(|a| a[i]))),
+            )
             .with_colors((0..cameras.len()).map(|i| colour(palette::camera(i))))
             .with_radii([Radius::new_ui_points(2.0)])
             .with_show_labels(true),

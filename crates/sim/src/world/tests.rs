@@ -217,14 +217,10 @@ fn fnv(words: impl IntoIterator<Item = u64>) -> u64 {
 }
 
 /// The digest of one fixed episode (urban_street, 3 cameras, 4 people, seed 7, 25 steps of
-/// fixed actions) with the detector `detector`, the team's estimate made as crowd_pose_v1..v3
-/// made it when `keep_implausible`.
-fn episode_digest(detector: DetectorConfig, keep_implausible: bool) -> u64 {
+/// fixed actions) in a world of `config` (its team and crowd set here).
+fn episode_digest(config: WorldConfig) -> u64 {
     let scene = Arc::new(Scene::builtin("urban_street").unwrap());
-    let mut config = WorldConfig { cameras: 3, humans: 4, detector, ..WorldConfig::default() };
-    if keep_implausible {
-        config = config.keeping_implausible_joints();
-    }
+    let config = WorldConfig { cameras: 3, humans: 4, ..config };
     let mut world = World::new(scene, config, 7).unwrap();
     let mut words = Vec::new();
     for k in 0..25usize {
@@ -251,7 +247,7 @@ fn episode_digest(detector: DetectorConfig, keep_implausible: bool) -> u64 {
 /// value. It holds on one machine kind (libm's sin/cos/exp may round differently elsewhere).
 #[test]
 fn golden_episode_digest() {
-    let digest = episode_digest(DetectorConfig::default(), false);
+    let digest = episode_digest(WorldConfig::default());
     if std::env::var_os("GOLDEN_PRINT").is_some() {
         println!("golden digest: {digest:#018x}");
     }
@@ -261,15 +257,20 @@ fn golden_episode_digest() {
     );
 }
 
-/// `DetectorConfig::crowd_pose_v2()` with the estimate of crowd_pose_v1..v3
-/// ([`WorldConfig::keeping_implausible_joints`]) replays crowd_pose_v2's episodes bit for bit:
-/// the same episode gives crowd_pose_v2's golden digest (the value `GOLDEN` had before issue
-/// 18). The default detector so gives crowd_pose_v3's, which this episode shares with v4 (none
-/// of its joints is implausible).
+/// Each earlier version's world replays its episodes bit for bit: crowd_pose_v4's
+/// ([`WorldConfig::crowd_pose_v4`]) gives its golden digest (the value `GOLDEN` had before
+/// crowd_pose_v5); with the estimate of crowd_pose_v1..v3
+/// ([`WorldConfig::keeping_implausible_joints`]) the default detector gives crowd_pose_v3's,
+/// which this episode shares with v4 (none of its joints is implausible), and
+/// `DetectorConfig::crowd_pose_v2()` crowd_pose_v2's (the value `GOLDEN` had before issue 18).
 #[test]
 fn golden_digests_of_earlier_versions() {
-    assert_eq!(episode_digest(DetectorConfig::crowd_pose_v2(), true), GOLDEN_CROWD_POSE_V2);
-    assert_eq!(episode_digest(DetectorConfig::default(), true), GOLDEN);
+    let v4 = WorldConfig::default().crowd_pose_v4();
+    assert_eq!(episode_digest(v4.clone()), GOLDEN_CROWD_POSE_V4);
+    assert_eq!(episode_digest(v4.clone().keeping_implausible_joints()), GOLDEN_CROWD_POSE_V4);
+    let detector = DetectorConfig::crowd_pose_v2();
+    let v2 = WorldConfig { detector, ..v4 }.keeping_implausible_joints();
+    assert_eq!(episode_digest(v2), GOLDEN_CROWD_POSE_V2);
 }
 
 /// Fixed cameras, Blank, 3 cameras, 6 people: two views that disagree (one holds a
@@ -318,7 +319,10 @@ fn in_front_of_all(world: &World, p: Vec3) -> bool {
     world.drones().iter().all(|d| d.camera().to_camera(p).z > 0.0)
 }
 
-const GOLDEN: u64 = 0x574b_56d3_8570_ac18;
+const GOLDEN: u64 = 0x6a23_a309_09b2_f8b2;
+
+/// crowd_pose_v4's golden digest (commit a617454), which crowd_pose_v3 shares here.
+const GOLDEN_CROWD_POSE_V4: u64 = 0x574b_56d3_8570_ac18;
 
 /// crowd_pose_v2's golden digest (commit 3f49980).
 const GOLDEN_CROWD_POSE_V2: u64 = 0x0630_5ad0_6818_7780;
@@ -376,4 +380,76 @@ fn a_world_holds_up_to_32_cameras_on_its_ring() {
     let config = WorldConfig { cameras: MAX_CAMERAS + 1, ..WorldConfig::default() };
     let error = World::new(scene, config, 0).unwrap_err().to_string();
     assert!(error.contains("cameras") && error.contains("1..=32"), "{error}");
+}
+
+/// The camera of a one-camera team (it can never triangulate) that sees the target at the
+/// start, holding its position, in Blank with the target alone, from `seed`: whether the
+/// target stayed in its image (a true joint inside it) at each of 100 steps, and what it
+/// aimed at.
+fn lone_camera_keeps_in_view(aim: AimSource, seed: u64) -> (Vec<bool>, Vec<AimedAt>) {
+    let scene = Arc::new(Scene::builtin("blank").unwrap());
+    let config = WorldConfig { cameras: 1, humans: 1, aim, ..WorldConfig::default() };
+    let mut world = World::new(scene, config, seed).unwrap();
+    let mut in_view = Vec::new();
+    let mut aimed = Vec::new();
+    for _ in 0..100 {
+        let report = world.step(&stay(1)).unwrap();
+        let camera = world.drones()[0].camera();
+        in_view.push(world.crowd().target().pose.joints.iter().any(|&j| camera.sees(j).is_some()));
+        aimed.push(report.aimed_at[0]);
+        assert!(report.target_estimate.iter().all(Option::is_none), "one camera triangulates");
+    }
+    (in_view, aimed)
+}
+
+/// A camera that alone sees the target turns to centre its box and keeps it in view for 100
+/// steps while it walks (no policy: the camera only rests); crowd_pose_v4's aiming, which has
+/// no estimate to turn to, loses it from view in the same episodes.
+#[test]
+fn a_camera_that_alone_sees_the_target_keeps_it_in_view() {
+    let scene = Arc::new(Scene::builtin("blank").unwrap());
+    let (mut checked, mut lost_by_v4) = (0, 0);
+    for seed in 0..12 {
+        let config = WorldConfig { cameras: 1, humans: 1, ..WorldConfig::default() };
+        let first = World::new(scene.clone(), config, seed).unwrap().observe().unwrap();
+        if first.detections[0].iter().all(|d| d.identity != HumanId(0)) {
+            continue;
+        }
+        let (v5, aimed) = lone_camera_keeps_in_view(AimSource::Estimate, seed);
+        assert!(v5.iter().all(|&seen| seen), "seed {seed}: lost from view at {:?}", v5);
+        assert!(aimed.contains(&AimedAt::OwnBox), "seed {seed}: {aimed:?}");
+        assert!(aimed.iter().all(|a| matches!(a, AimedAt::OwnBox | AimedAt::Held)));
+        let (v4, aimed) = lone_camera_keeps_in_view(AimSource::LatestEstimate, seed);
+        assert!(aimed.iter().all(|&a| a == AimedAt::Held), "v4 has nothing to aim at");
+        lost_by_v4 += usize::from(v4.iter().any(|&seen| !seen));
+        checked += 1;
+    }
+    assert!(checked >= 4, "{checked} episodes start with the camera seeing the target");
+    assert!(lost_by_v4 >= 1, "v4's aiming loses the target from view in {lost_by_v4}");
+}
+
+/// The report's estimate of person 0 is the target's estimate, and every agent's list holds
+/// one entry per person; a person's entry is the centre of their triangulated joints.
+#[test]
+fn the_reports_people_estimates_are_the_one_estimate() {
+    for comms in [CommsConfig::default(), CommsConfig { loss_probability: 0.3, delay_steps: 1 }] {
+        let scene = Arc::new(Scene::builtin("urban_street").unwrap());
+        let config = WorldConfig { cameras: 4, humans: 6, comms, ..WorldConfig::default() };
+        let mut world = World::new(scene, config, 3).unwrap();
+        let mut reconstructed = 0;
+        for _ in 0..60 {
+            let report = world.step(&stay(4)).unwrap();
+            assert_eq!(report.people_estimates.len(), 4);
+            assert!(report.people_estimates.iter().all(|people| people.len() == 6));
+            let target = PersonEstimate::of(&report.target_estimate);
+            assert_eq!(report.people_estimates[0][0], target);
+            reconstructed += usize::from(target.is_some());
+            for people in &report.people_estimates {
+                for estimate in people.iter().flatten() {
+                    assert!(world.scene().could_hold_joint(estimate.centre));
+                }
+            }
+        }
+        assert!(reconstructed > 30, "{reconstructed}");
+    }
 }
