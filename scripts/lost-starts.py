@@ -80,8 +80,7 @@ def flown(entry: str) -> tuple[str, list[str]]:
     if len(parts) not in (2, 3) or not parts[1].isdigit():
         raise SystemExit(f"error: {entry}: neither a run folder nor POLICY:CAMERAS[:ENV]")
     env = parts[2] if len(parts) == 3 else "crowd-pose-v5"
-    name = f"{parts[0]} ({parts[1]} cameras)"
-    return name, ["--cams", parts[1], "--policy", parts[0], "--env-version", env]
+    return entry, ["--cams", parts[1], "--policy", parts[0], "--env-version", env]
 
 
 def print_summary(rows: list[tuple[str, int, dict]], envs: dict[str, str]) -> None:

@@ -88,6 +88,17 @@ mkdir -p "$out/checkpoint"
 checkpoint="$run/checkpoints/$(cat "$run/checkpoints/latest")"
 for f in model.bpk policy.json config.toml; do cp "$checkpoint/$f" "$out/checkpoint/$f"; done
 for f in metrics.csv curves.png curves.svg config.toml command.txt summary.json; do cp "$run/$f" "$out/$f"; done
+# The env the run trained in, named in summary.json (trainers before crowd_pose_v5 wrote no
+# `env`; the resolved config says it: no `version` there is crowd_pose_v4).
+python3 - "$out" <<'PY'
+import json, sys, tomllib
+out = sys.argv[1]
+summary = json.load(open(f"{out}/summary.json"))
+if "env" not in summary:
+    version = tomllib.load(open(f"{out}/config.toml", "rb"))["env"].get("version", "crowd_pose_v4")
+    summary = {"env": version, **summary}
+    open(f"{out}/summary.json", "w").write(json.dumps(summary, indent=2) + "\n")
+PY
 mkdir -p "$out/eval"
 "$bin" eval --config "$eval_config" --out "$out/eval" --quiet | tee "$out/eval/brief.txt"
 

@@ -185,6 +185,7 @@ mod tests {
     use super::*;
     use activepose_baselines::RuleBasedFormation;
     use activepose_sim::drone::Topology;
+    use activepose_sim::world::AimSource;
     use behaviour::Behaviour;
 
     fn tiny() -> EvalConfig {
@@ -527,6 +528,41 @@ mod tests {
         let twice = r#"methods = [{ learned_per_team = { name = "Ours", checkpoints = [{ cameras = 2, checkpoint = "a" }, { cameras = 2, checkpoint = "b" }] } }]"#;
         let error = EvalConfig::from_toml(twice, "p.toml").unwrap_err().to_string();
         assert!(error.contains("2 cameras twice"), "{error}");
+    }
+
+    /// The authors' protocol is a named setting: moving cameras aim at the target's true
+    /// centre, passive ones never aim, and the sweep's tables say so; crowd_pose_v4's aiming
+    /// comes only with that version.
+    #[test]
+    fn the_authors_ground_truth_aiming_is_a_named_setting_that_tables_name() {
+        let config = EvalConfig::from_toml(
+            "aim = \"ground_truth\"\nmethods = [\"fixed\", \"rule_based\"]",
+            "gt.toml",
+        )
+        .unwrap();
+        let scene = Arc::new(Scene::builtin("blank").unwrap());
+        let setting = |method| episode::Setting {
+            scene: &scene,
+            method,
+            team: Team::Formation(3),
+            humans: 6,
+            seed: 0,
+        };
+        let moving = episode::env_config(&setting(&Method::RuleBased), &config);
+        assert_eq!(moving.world.aim, AimSource::GroundTruth);
+        assert!(moving.action_masking, "crowd_pose_v5 masks every method");
+        let passive = episode::env_config(&setting(&Method::Fixed), &config);
+        assert_eq!(passive.world.aim, AimSource::Off);
+        assert!(
+            config.protocol_line().contains("the authors' protocol"),
+            "{}",
+            config.protocol_line()
+        );
+        assert!(EvalConfig::default().protocol_line().contains("crowd_pose_v5"));
+        let v4_rule = EvalConfig::from_toml("aim = \"latest_estimate\"", "v4.toml");
+        assert!(v4_rule.unwrap_err().to_string().contains("env_version"));
+        let v4 = "env_version = \"crowd_pose_v4\"\naim = \"latest_estimate\"";
+        assert!(!EvalConfig::from_toml(v4, "v4.toml").unwrap().masking());
     }
 
     #[test]

@@ -48,6 +48,8 @@ pub struct RunOptions {
 /// `summary.json`.
 #[derive(Debug, Clone, Serialize)]
 pub struct RunSummary {
+    /// The env id the run trained in (`crowd_pose_v5`).
+    pub env: String,
     /// Env steps trained.
     pub env_steps: u64,
     /// Iterations done.
@@ -272,6 +274,7 @@ pub fn train(
         if v.is_empty() { f32::NAN } else { (v.iter().sum::<f64>() / v.len() as f64) as f32 }
     };
     let summary = RunSummary {
+        env: config.env.version.id().to_owned(),
         env_steps: trainer.env_steps(),
         iterations: trainer.iteration(),
         finished: trainer.finished(),

@@ -731,3 +731,37 @@ fn each_command_help_shows_its_long_description() {
     assert!(list.contains("Draw learning curves of several methods over their training seeds"));
     assert!(!list.contains("panels for MPJPE"), "the list shows summaries only:\n{list}");
 }
+
+/// Every policy flies in the env version it was trained in: a checkpoint written before
+/// versions were recorded is crowd_pose_v4's (simulate flies it there), and `eval` refuses to
+/// fly it in crowd_pose_v5 with a message naming the setting that would; scripted cameras fly
+/// in crowd_pose_v5 unless told otherwise.
+#[test]
+fn a_policy_flies_only_in_the_env_version_it_was_trained_in() {
+    let checkpoint = Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../results/train/mappo_ctcr_2cams/checkpoint"
+    ));
+    let flown = cli("simulate --cams 2 --humans 1 --episodes 1 --steps 5 --json")
+        .path("--policy", checkpoint)
+        .json();
+    assert_eq!(flown["env"], "crowd_pose_v4");
+    let scripted = cli("simulate --cams 2 --humans 1 --episodes 1 --steps 5 --json --policy rule-based");
+    assert_eq!(scripted.json()["env"], "crowd_pose_v5");
+    let v4 = cli("simulate --cams 2 --humans 1 --episodes 1 --steps 5 --json --policy rule-based")
+        .words("--env-version crowd-pose-v4");
+    assert_eq!(v4.json()["env"], "crowd_pose_v4");
+    let dir = scratch("env-versions");
+    let eval = dir.join("eval.toml");
+    let methods = format!(
+        "methods = [{{ learned = {{ name = \"Old\", checkpoint = \"{}\" }} }}]\ncameras = [2]\nhumans = [1]\nepisodes = 1\nsteps = 5\n",
+        checkpoint.display()
+    );
+    std::fs::write(&eval, &methods).unwrap();
+    let stderr = configured("eval", &eval, &dir.join("v5")).words("--quiet").fails();
+    assert!(stderr.contains("crowd_pose_v4") && stderr.contains("env_version"), "{stderr}");
+    std::fs::write(&eval, format!("env_version = \"crowd_pose_v4\"\n{methods}")).unwrap();
+    configured("eval", &eval, &dir.join("v4")).words("--quiet").ok();
+    let summary = std::fs::read_to_string(dir.join("v4/summary.md")).unwrap();
+    assert!(summary.contains("Env crowd_pose_v4") && summary.contains("masking off"), "{summary}");
+}
