@@ -3,7 +3,7 @@
 //! caller passes back in `out=` to be reused.
 
 use activepose_env::EnvConfig;
-use activepose_env::observation::{observation_len, state_len};
+use activepose_env::observation::{observation_len_of, state_len};
 use activepose_env::vector::{VecBuffersMut, VecEnv, VecEnvSnapshot};
 use numpy::prelude::*;
 use numpy::{PyArray1, PyArray2, PyArray3, PyArray4, PyReadonlyArrayDyn};
@@ -139,7 +139,7 @@ impl PyVecEnv {
             .transpose()?;
         let components = config.world.action_space.nvec().len();
         Ok(Self {
-            observation_len: observation_len(config.max_cameras),
+            observation_len: observation_len_of(&config),
             state_len: state_len(config.max_cameras, components),
             nvec: config.world.action_space.nvec().to_vec(),
             inner: VecEnv::new(scene, &config, instances, mix_humans).map_err(env_err)?,

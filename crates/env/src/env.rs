@@ -72,6 +72,11 @@ pub struct EnvConfig {
     /// policy to apply to its own distribution; people can walk into a hovering camera either
     /// way.
     pub action_masking: bool,
+    /// Whether each person's observation slot ends in a 0/1 "reconstructed" value (1 when
+    /// the team triangulated the person), so that a policy can tell a person it knows nothing
+    /// of in 3D from one at the area's centre (the observation grows by 7 values). Default
+    /// off, as the authors' network reads the 18 values alone.
+    pub observe_reconstructed: bool,
     /// The shaped rewards' settings.
     pub shaped: ShapedConfig,
 }
@@ -89,6 +94,7 @@ impl Default for EnvConfig {
             human_safe_distance_m: 0.8,
             camera_safe_distance_m: 0.9,
             action_masking: true,
+            observe_reconstructed: false,
             shaped: ShapedConfig::default(),
         }
     }
@@ -289,9 +295,10 @@ impl CrowdPoseEnv {
         if self.running { self.possible_agents() } else { Vec::new() }
     }
 
-    /// The same for every agent: a Box of [`observation::observation_len`] values in `[-2, 2]`.
+    /// The same for every agent: a Box of [`observation::observation_len_of`] values in
+    /// `[-2, 2]`.
     pub fn observation_space(&self, _agent: usize) -> Space {
-        let n = observation::observation_len(self.config.max_cameras);
+        let n = observation::observation_len_of(&self.config);
         Space::Box { low: vec![-observation::BOUND; n], high: vec![observation::BOUND; n] }
     }
 
@@ -514,7 +521,8 @@ impl CrowdPoseEnv {
 
     fn observations(&self, report: &StepReport) -> Vec<Vec<f32>> {
         let drones = self.world.drones();
-        let len = observation::observation_len(self.config.max_cameras);
+        let len = observation::observation_len_of(&self.config);
+        let layout = observation::ObservationLayout::of(&self.config);
         (0..drones.len())
             .map(|agent| {
                 let mut out = vec![0.0; len];
@@ -523,8 +531,7 @@ impl CrowdPoseEnv {
                     agent,
                     &report.detections[agent],
                     &report.people_estimates[agent],
-                    self.config.version,
-                    self.config.max_cameras,
+                    layout,
                     &self.world,
                     &drones[agent].camera(),
                 );

@@ -12,7 +12,7 @@
 //!   IoT come from this camera's own detection of the person (by its ReID label) and are zero
 //!   when it did not detect them. crowd_pose_v5 keeps them whenever this camera detected the
 //!   person, reconstructed or not (as the authors' code does); crowd_pose_v4
-//!   ([`EnvVersion::CrowdPoseV4`](crate::EnvVersion::CrowdPoseV4)) zeroes the whole slot of a person not reconstructed;
+//!   ([`EnvVersion::CrowdPoseV4`]) zeroes the whole slot of a person not reconstructed;
 //! - `max_cameras` teammate slots of 9 values (own camera first), zero-padded, so one policy
 //!   serves every team size.
 //!
@@ -40,9 +40,21 @@ pub const HUMAN_FEATURES: usize = 18;
 /// Largest magnitude of a normalised value.
 pub const BOUND: f32 = 2.0;
 
-/// Observation length for a padding of `max_cameras`.
+/// Observation length for a padding of `max_cameras` (without the per-slot "reconstructed"
+/// value: [`observation_len_of`] for a config's).
 pub fn observation_len(max_cameras: usize) -> usize {
     CAMERA_FEATURES + MAX_HUMANS * HUMAN_FEATURES + CAMERA_FEATURES * max_cameras
+}
+
+/// Values per human slot of `config`'s observation: [`HUMAN_FEATURES`], plus one when
+/// `observe_reconstructed` adds the 0/1 "reconstructed" value.
+pub fn human_slot_len(config: &crate::EnvConfig) -> usize {
+    HUMAN_FEATURES + usize::from(config.observe_reconstructed)
+}
+
+/// Observation length of `config`'s envs.
+pub fn observation_len_of(config: &crate::EnvConfig) -> usize {
+    CAMERA_FEATURES + MAX_HUMANS * human_slot_len(config) + CAMERA_FEATURES * config.max_cameras
 }
 
 /// State length for a padding of `max_cameras` and `components` action components: every
@@ -132,7 +144,30 @@ pub fn camera_features(
     ]
 }
 
-/// Writes one agent's observation into `out` (length [`observation_len`]): `detections` are
+/// How an env lays out its observations.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub struct ObservationLayout {
+    /// Which version's slot rule applies.
+    pub version: EnvVersion,
+    /// Teammate slots.
+    pub max_cameras: usize,
+    /// Whether each human slot ends in a 0/1 "reconstructed" value
+    /// (`EnvConfig::observe_reconstructed`).
+    pub reconstructed_value: bool,
+}
+
+impl ObservationLayout {
+    /// The layout of `config`'s envs.
+    pub fn of(config: &crate::EnvConfig) -> Self {
+        Self {
+            version: config.version,
+            max_cameras: config.max_cameras,
+            reconstructed_value: config.observe_reconstructed,
+        }
+    }
+}
+
+/// Writes one agent's observation into `out` (length [`observation_len_of`]): `detections` are
 /// its own camera's, `estimates` its estimate of every person by label
 /// (`StepReport::people_estimates[agent]`).
 ///
@@ -144,13 +179,15 @@ pub fn write_observation(
     agent: usize,
     detections: &[Detection],
     estimates: &[Option<PersonEstimate>],
-    version: EnvVersion,
-    max_cameras: usize,
+    layout: ObservationLayout,
     world: &World,
     camera: &Camera,
 ) {
+    let ObservationLayout { version, max_cameras, reconstructed_value } = layout;
+    let slot_len = HUMAN_FEATURES + usize::from(reconstructed_value);
     let drones = world.drones();
-    assert_eq!(out.len(), observation_len(max_cameras), "observation buffer length");
+    let expected = CAMERA_FEATURES + MAX_HUMANS * slot_len + CAMERA_FEATURES * max_cameras;
+    assert_eq!(out.len(), expected, "observation buffer length");
     out.fill(0.0);
     out[..CAMERA_FEATURES].copy_from_slice(&camera_features(
         &drones[agent],
@@ -165,8 +202,7 @@ pub fn write_observation(
         if estimate.is_none() && version == EnvVersion::CrowdPoseV4 {
             continue;
         }
-        let slot = &mut out
-            [CAMERA_FEATURES + h * HUMAN_FEATURES..CAMERA_FEATURES + (h + 1) * HUMAN_FEATURES];
+        let slot = &mut out[CAMERA_FEATURES + h * slot_len..CAMERA_FEATURES + (h + 1) * slot_len];
         // Depth in this camera's frame, when reconstructed (slot 16).
         let mut depth = None;
         if let Some(estimate) = estimate {
@@ -191,6 +227,9 @@ pub fn write_observation(
                 f_cam.z,
             ]);
             depth = Some(normalise(c_cam.z, 0.0, 20.0));
+            if reconstructed_value {
+                slot[HUMAN_FEATURES] = 1.0;
+            }
         }
         if let Some(d) = detections.iter().find(|d| d.identity == HumanId(h)) {
             let [xc, yc, w, hgt] = d.bbox;
@@ -204,7 +243,7 @@ pub fn write_observation(
             ]);
         }
     }
-    let teammates = CAMERA_FEATURES + MAX_HUMANS * HUMAN_FEATURES;
+    let teammates = CAMERA_FEATURES + MAX_HUMANS * slot_len;
     let order = std::iter::once(agent).chain((0..drones.len()).filter(|&j| j != agent));
     for (slot, j) in order.take(max_cameras).enumerate() {
         let start = teammates + slot * CAMERA_FEATURES;

@@ -27,7 +27,7 @@ use rayon::prelude::*;
 
 use activepose_sim::scene::Scene;
 
-use crate::observation::{observation_len, state_len};
+use crate::observation::{observation_len_of, state_len};
 use crate::{CrowdPoseEnv, EnvConfig, EnvError, EnvSnapshot, Restored};
 
 /// Contiguous per-step outputs, instance-major then agent-major (`[instance][agent][...]`).
@@ -141,19 +141,21 @@ impl VecEnv {
         };
         let sizes = |e: &CrowdPoseEnv| {
             let c = e.config();
-            (c.world.cameras, c.max_cameras, c.world.action_space)
+            (c.world.cameras, c.max_cameras, c.world.action_space, c.observe_reconstructed)
         };
-        let (agents, max_cameras, action_space) = sizes(first);
+        let (agents, max_cameras, action_space, _) = sizes(first);
         if let Some(k) = envs.iter().position(|e| sizes(e) != sizes(first)) {
             return Err(EnvError::WrongShape {
-                what: format!("instance {k}'s cameras, max_cameras or action space"),
+                what: format!(
+                    "instance {k}'s cameras, max_cameras, action space or observe_reconstructed"
+                ),
                 got: envs[k].config().world.cameras,
                 expected: agents,
             });
         }
         Ok(Self {
             needs_reset: vec![false; envs.len()],
-            observation_len: observation_len(max_cameras),
+            observation_len: observation_len_of(first.config()),
             state_len: state_len(max_cameras, action_space.nvec().len()),
             mask_len: action_space.nvec().iter().sum(),
             agents,

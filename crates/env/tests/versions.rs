@@ -195,3 +195,49 @@ fn no_camera_ever_moves_inside_a_safe_distance() {
         assert!(moves > 100 * cameras, "{moves} moves");
     }
 }
+
+/// `observe_reconstructed` ends every person's slot in a 0/1 value that says whether the team
+/// triangulated them, and leaves the other 18 values of the slot as they were.
+#[test]
+fn the_reconstructed_value_marks_the_slots_the_team_triangulated() {
+    use activepose_env::observation::{CAMERA_FEATURES, HUMAN_FEATURES, MAX_HUMANS};
+    let scene = Arc::new(Scene::builtin("urban_street").unwrap());
+    let world = WorldConfig { cameras: 3, humans: 6, ..WorldConfig::default() };
+    let plain = EnvConfig { world, ..EnvConfig::default() };
+    let flagged = EnvConfig { observe_reconstructed: true, ..plain.clone() };
+    let mut a = CrowdPoseEnv::new(scene.clone(), plain, 2).unwrap();
+    let mut b = CrowdPoseEnv::new(scene, flagged.clone(), 2).unwrap();
+    let n = activepose_env::observation::observation_len_of(&flagged);
+    assert_eq!(n, activepose_env::observation::observation_len(8) + MAX_HUMANS);
+    assert_eq!(
+        b.observation_space(0),
+        activepose_env::Space::Box { low: vec![-2.0; n], high: vec![2.0; n] }
+    );
+    a.reset(Some(2), None).unwrap();
+    b.reset(Some(2), None).unwrap();
+    let (mut known, mut unknown) = (0, 0);
+    for _ in 0..60 {
+        let stay = vec![vec![1, 1, 1]; 3];
+        let plain = a.step(&stay).unwrap();
+        let (flagged, report) = b.step_with_report(&stay).unwrap();
+        for agent in 0..3 {
+            let (x, y) = (&plain.observations[agent], &flagged.observations[agent]);
+            assert_eq!(y.len(), n);
+            for h in 0..MAX_HUMANS {
+                let (p, q) = (
+                    CAMERA_FEATURES + h * HUMAN_FEATURES,
+                    CAMERA_FEATURES + h * (HUMAN_FEATURES + 1),
+                );
+                assert_eq!(x[p..p + HUMAN_FEATURES], y[q..q + HUMAN_FEATURES]);
+                let reconstructed =
+                    report.people_estimates[agent].get(h).is_some_and(Option::is_some);
+                assert_eq!(y[q + HUMAN_FEATURES], f32::from(u8::from(reconstructed)));
+                known += usize::from(reconstructed);
+                unknown += usize::from(!reconstructed);
+            }
+            let teammates = CAMERA_FEATURES + MAX_HUMANS * HUMAN_FEATURES;
+            assert_eq!(x[teammates..], y[teammates + MAX_HUMANS..]);
+        }
+    }
+    assert!(known > 100 && unknown > 100, "{known} reconstructed, {unknown} not");
+}

@@ -5,7 +5,7 @@ use std::sync::Arc;
 use std::time::Instant;
 
 use activepose_env::StreamState;
-use activepose_env::observation::{MAX_HUMANS, observation_len, state_len};
+use activepose_env::observation::{MAX_HUMANS, observation_len_of, state_len};
 use activepose_env::vector::VecEnv;
 use activepose_sim::scene::Scene;
 use rand::SeedableRng;
@@ -246,7 +246,7 @@ pub fn net_shape(config: &TrainConfig) -> NetShape {
 pub fn net_shape_for(env: &activepose_env::EnvConfig, hidden: usize) -> NetShape {
     let components = env.world.action_space.nvec().len();
     NetShape {
-        observation: observation_len(env.max_cameras),
+        observation: observation_len_of(env),
         state: state_len(env.max_cameras, components),
         components,
         hidden,

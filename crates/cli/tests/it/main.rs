@@ -746,7 +746,8 @@ fn a_policy_flies_only_in_the_env_version_it_was_trained_in() {
         .path("--policy", checkpoint)
         .json();
     assert_eq!(flown["env"], "crowd_pose_v4");
-    let scripted = cli("simulate --cams 2 --humans 1 --episodes 1 --steps 5 --json --policy rule-based");
+    let scripted =
+        cli("simulate --cams 2 --humans 1 --episodes 1 --steps 5 --json --policy rule-based");
     assert_eq!(scripted.json()["env"], "crowd_pose_v5");
     let v4 = cli("simulate --cams 2 --humans 1 --episodes 1 --steps 5 --json --policy rule-based")
         .words("--env-version crowd-pose-v4");
