@@ -18,7 +18,8 @@ use crate::flags;
 pub struct Args {
     #[command(flatten)]
     pub paths: flags::ConfigAndOut,
-    /// Continue the run in `--out` from its newest checkpoint.
+    /// Continue the run in `--out` from its newest whole checkpoint (a torn one is passed over
+    /// for the one before it, saying so on stderr).
     #[arg(long)]
     pub resume: bool,
     /// Stop after this many iterations of this invocation (checkpointed; continue with

@@ -77,7 +77,8 @@ pub enum TrainError {
     /// A burn record could not be written or read.
     #[error("record: {0}")]
     Record(String),
-    /// A checkpoint that does not fit, or is missing.
+    /// A checkpoint that does not fit, is missing, or is torn (a file missing, empty, or not
+    /// as its `digest.json` records).
     #[error("checkpoint: {0}")]
     Checkpoint(String),
     /// The run folder already holds a run.

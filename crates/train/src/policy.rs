@@ -12,7 +12,7 @@ use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 
 use crate::TrainError;
-use crate::checkpoint::{PolicyInfo, load_policy, locate};
+use crate::checkpoint::{PolicyInfo, locate, read_policy};
 use crate::learner::{Learner, Network};
 use crate::mdn::predict;
 use crate::rollout::{MASKED_LOGIT, choose};
@@ -47,12 +47,13 @@ pub struct LearnedPolicy {
 
 impl LearnedPolicy {
     /// The policy of the checkpoint at `path` (a checkpoint directory, or a run directory
-    /// whose newest checkpoint is used), named `name` in tables.
+    /// whose newest whole checkpoint is used: [`crate::checkpoint::locate`]), named `name` in
+    /// tables.
     ///
     /// # Errors
-    /// No readable checkpoint there.
+    /// No readable checkpoint there, or a torn one (naming the file).
     pub fn load(path: &Path, name: &str, choice: ActionChoice) -> Result<Self, TrainError> {
-        let (learner, info) = load_policy(&locate(path)?)?;
+        let (learner, info) = read_policy(&locate(path)?)?;
         Ok(Self {
             name: name.to_owned(),
             learner,

@@ -9,9 +9,10 @@
 //! | `checkpoints/` | the newest checkpoints ([`crate::checkpoint`]) |
 //! | `summary.json` | env steps, iterations, seed, wall time and machine, at the end |
 //!
-//! `--resume` continues from the newest checkpoint: rows of `metrics.csv` written after it
-//! are dropped (they will be made again, identically), so the run ends as an uninterrupted
-//! one would (wall-time columns aside).
+//! `--resume` continues from the newest whole checkpoint (a torn newest one is passed over for
+//! the one before it, and stderr says so: [`crate::checkpoint`]): rows of `metrics.csv`
+//! written after it are dropped (they will be made again, identically), so the run ends as an
+//! uninterrupted one would (wall-time columns aside).
 
 use std::fs;
 use std::io::Write;
@@ -28,15 +29,16 @@ use crate::checkpoint::{self, io};
 use crate::config::TrainConfig;
 use crate::trainer::{IterationMetrics, Trainer};
 
-/// Checkpoints kept in a run's directory.
-pub const KEEP_CHECKPOINTS: usize = 2;
+/// Checkpoints kept in a run's directory: the newest and one to fall back to should it be
+/// torn ([`checkpoint::MIN_KEEP`]).
+pub const KEEP_CHECKPOINTS: usize = checkpoint::MIN_KEEP;
 
 /// How to run.
 #[derive(Debug, Clone)]
 pub struct RunOptions {
     /// The run's directory.
     pub out: PathBuf,
-    /// Continue from the newest checkpoint in `out`.
+    /// Continue from the newest whole checkpoint in `out`.
     pub resume: bool,
     /// The command line, for `command.txt`.
     pub command: String,

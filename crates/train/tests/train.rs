@@ -1,5 +1,6 @@
 //! End-to-end tests of the trainer on a tiny run: the files it writes, finite losses,
-//! determinism, resume, and a checkpoint driving the env as a policy.
+//! determinism, resume (from a torn checkpoint's predecessor too), and a checkpoint driving
+//! the env as a policy.
 
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
@@ -7,6 +8,7 @@ use std::sync::Arc;
 use activepose_baselines::Policy;
 use activepose_env::{CrowdPoseEnv, RewardKind};
 use activepose_sim::scene::Scene;
+use activepose_train::checkpoint::{self, DigestFile};
 use activepose_train::config::TrainConfig;
 use activepose_train::policy::{ActionChoice, LearnedPolicy};
 use activepose_train::run::{RunOptions, train};
@@ -225,10 +227,12 @@ fn one_seed_gives_identical_runs_and_resume_equals_uninterrupted() {
     let err = train(changed, scene(), &options(&pieces, true, None), |_| {}).unwrap_err();
     assert!(err.to_string().contains("another config"), "{err}");
 
-    // A checkpoint of the burn-optimizer era (optimizer.bpk) is refused with the reason.
+    // A checkpoint of the burn-optimizer era (optimizer.bpk, and no digest.json then) is
+    // refused with the reason.
     let newest = std::fs::read_to_string(pieces.join("checkpoints/latest")).unwrap();
     let newest = pieces.join("checkpoints").join(newest.trim());
     std::fs::rename(newest.join("optimizer.bin"), newest.join("optimizer.bpk")).unwrap();
+    std::fs::remove_file(newest.join("digest.json")).unwrap();
     let err = train(tiny(2), scene(), &options(&pieces, true, None), |_| {}).unwrap_err();
     assert!(err.to_string().contains("optimizer.bpk"), "{err}");
     for d in [whole, again, pieces, other] {
@@ -342,4 +346,163 @@ fn file_errors_keep_the_systems_error_as_their_source() {
     for d in [dir, empty] {
         std::fs::remove_dir_all(d).unwrap();
     }
+}
+
+/// Copies the folder `from` to `to` (made afresh), recursively.
+fn copy_dir(from: &Path, to: &Path) {
+    let _ = std::fs::remove_dir_all(to);
+    std::fs::create_dir_all(to).unwrap();
+    for entry in std::fs::read_dir(from).unwrap() {
+        let entry = entry.unwrap();
+        let target = to.join(entry.file_name());
+        if entry.file_type().unwrap().is_dir() {
+            copy_dir(&entry.path(), &target);
+        } else {
+            std::fs::copy(entry.path(), &target).unwrap();
+        }
+    }
+}
+
+/// The checkpoint of iteration `iteration` in the run `run`.
+fn checkpoint_of(run: &Path, iteration: u64) -> PathBuf {
+    run.join("checkpoints").join(format!("iter-{iteration:06}"))
+}
+
+/// Cuts `file` to `bytes` long.
+fn cut(file: &Path, bytes: u64) {
+    std::fs::OpenOptions::new().write(true).open(file).unwrap().set_len(bytes).unwrap();
+}
+
+/// Overwrites 4 bytes in the middle of `file` with their complements (the length stays).
+fn flip_middle(file: &Path) {
+    let mut bytes = std::fs::read(file).unwrap();
+    let middle = bytes.len() / 2;
+    for b in &mut bytes[middle..middle + 4] {
+        *b = !*b;
+    }
+    std::fs::write(file, bytes).unwrap();
+}
+
+/// A way to tear a checkpoint: its name, what it does to the checkpoint's folder, the file it
+/// tears and a word of what the error says is wrong.
+type Tear = (&'static str, fn(&Path), &'static str, &'static str);
+
+const TEARS: [Tear; 5] = [
+    (
+        "truncated",
+        |dir| {
+            let file = dir.join("model.bpk");
+            cut(&file, std::fs::metadata(&file).unwrap().len() / 2);
+        },
+        "model.bpk",
+        "truncated",
+    ),
+    ("zero-length", |dir| cut(&dir.join("model.bpk"), 0), "model.bpk", "empty"),
+    ("flipped", |dir| flip_middle(&dir.join("model.bpk")), "model.bpk", "SHA-256"),
+    (
+        "deleted",
+        |dir| std::fs::remove_file(dir.join("optimizer.bin")).unwrap(),
+        "optimizer.bin",
+        "missing",
+    ),
+    ("trainer", |dir| flip_middle(&dir.join("trainer.json")), "trainer.json", "SHA-256"),
+];
+
+/// A checkpoint records every file's length and SHA-256; with its newest checkpoint torn in
+/// any of five ways, a run falls back to the one before: `find` names the torn file and the
+/// checkpoint used, the policy comes from it, the torn checkpoint given directly is refused
+/// naming the file, and `resume` trains again from it to a run bit-identical to the
+/// uninterrupted one (metrics rows after it dropped), its remade newest checkpoint whole.
+#[test]
+fn a_torn_newest_checkpoint_falls_back_to_the_previous_one() {
+    let whole = fresh_dir("torn-whole");
+    train(tiny(2), scene(), &options(&whole, false, None), |_| {}).unwrap();
+    let digest: DigestFile = serde_json::from_str(
+        &std::fs::read_to_string(checkpoint_of(&whole, 3).join("digest.json")).unwrap(),
+    )
+    .unwrap();
+    let listed: Vec<&str> = digest.files.keys().map(String::as_str).collect();
+    assert_eq!(
+        listed,
+        ["config.toml", "model.bpk", "optimizer.bin", "policy.json", "trainer.json"]
+    );
+    let model = std::fs::read(checkpoint_of(&whole, 3).join("model.bpk")).unwrap();
+    assert_eq!(digest.files["model.bpk"].bytes, model.len() as u64);
+    assert_eq!(digest.files["model.bpk"].sha256, checkpoint::sha256_hex(&model));
+    for (name, tear, file, problem) in TEARS {
+        let run = fresh_dir(&format!("torn-{name}"));
+        copy_dir(&whole, &run);
+        let (newest, previous) = (checkpoint_of(&run, 3), checkpoint_of(&run, 2));
+        tear(&newest);
+        let found = checkpoint::find(&run).unwrap();
+        assert_eq!(found.dir, previous, "{name}");
+        assert_eq!(found.passed_over.len(), 1, "{name}");
+        assert_eq!(found.passed_over[0].file, newest.join(file), "{name}");
+        let note = found.fallback_note().unwrap();
+        for said in [file, problem, "iter-000003", "iter-000002"] {
+            assert!(note.contains(said), "{name}: {note} names {said}");
+        }
+        let policy = LearnedPolicy::load(&run, "fallback", ActionChoice::Greedy).unwrap();
+        assert_eq!(policy.info().iteration, 2, "{name}");
+        let err = LearnedPolicy::load(&newest, "torn", ActionChoice::Greedy).unwrap_err();
+        let message = err.to_string();
+        assert!(message.contains(file) && message.contains(problem), "{name}: {message}");
+
+        let summary = train(tiny(2), scene(), &options(&run, true, None), |_| {}).unwrap();
+        assert_eq!(summary.iterations, 3, "{name}");
+        assert_eq!(metrics_without_times(&run), metrics_without_times(&whole), "{name}");
+        assert!(final_model(&run) == final_model(&whole), "{name}: resumed = uninterrupted");
+        checkpoint::verify(&newest).unwrap();
+        std::fs::remove_dir_all(run).unwrap();
+    }
+    std::fs::remove_dir_all(whole).unwrap();
+}
+
+/// A run whose checkpoints are all torn is refused by `resume` and as a policy, naming every
+/// torn file; a `latest` naming a missing checkpoint counts as torn.
+#[test]
+fn a_run_with_every_checkpoint_torn_is_refused_naming_the_files() {
+    let run = fresh_dir("torn-both");
+    train(tiny(2), scene(), &options(&run, false, Some(2)), |_| {}).unwrap();
+    cut(&checkpoint_of(&run, 2).join("model.bpk"), 10);
+    std::fs::remove_file(checkpoint_of(&run, 1).join("policy.json")).unwrap();
+    let err = train(tiny(2), scene(), &options(&run, true, None), |_| {}).unwrap_err();
+    let message = err.to_string();
+    assert!(message.contains("no whole checkpoint"), "{message}");
+    for file in
+        [checkpoint_of(&run, 2).join("model.bpk"), checkpoint_of(&run, 1).join("policy.json")]
+    {
+        assert!(message.contains(&file.display().to_string()), "{message} names {file:?}");
+    }
+    let err = LearnedPolicy::load(&run, "torn", ActionChoice::Greedy).unwrap_err();
+    assert!(err.to_string().contains("no whole checkpoint"), "{err}");
+    std::fs::remove_dir_all(checkpoint_of(&run, 2)).unwrap();
+    let err = checkpoint::find(&run).unwrap_err().to_string();
+    assert!(err.contains("iter-000002: no such checkpoint folder"), "{err}");
+    std::fs::remove_dir_all(run).unwrap();
+}
+
+/// A committed checkpoint (written before digests: model.bpk, policy.json and config.toml
+/// only) is whole and loads as before; a copy of it with an empty model.bpk is refused naming
+/// the file.
+#[test]
+fn a_committed_checkpoint_without_a_digest_still_loads() {
+    let committed = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../results/train/mappo_ctcr_2cams/checkpoint");
+    assert!(!committed.join("digest.json").exists());
+    checkpoint::verify(&committed).unwrap();
+    let found = checkpoint::find(&committed).unwrap();
+    assert_eq!(found.dir, committed);
+    assert!(found.fallback_note().is_none());
+    let (_, info) = checkpoint::load_policy(&committed).unwrap();
+    let policy = LearnedPolicy::load(&committed, "old", ActionChoice::Greedy).unwrap();
+    assert_eq!(policy.info(), &info);
+    assert_eq!(info.env.version, activepose_env::EnvVersion::CrowdPoseV4);
+
+    let copy = fresh_dir("torn-committed");
+    copy_dir(&committed, &copy);
+    cut(&copy.join("model.bpk"), 0);
+    let err = LearnedPolicy::load(&copy, "old", ActionChoice::Greedy).unwrap_err().to_string();
+    assert!(err.contains("model.bpk") && err.contains("empty"), "{err}");
+    std::fs::remove_dir_all(copy).unwrap();
 }

@@ -592,6 +592,56 @@ fn train_then_fly_and_evaluate_the_checkpoint() {
     assert!(printed.contains("Tiny") && printed.contains("MPJPE"), "{printed}");
 }
 
+/// A torn newest checkpoint (4 bytes in the middle of its model.bpk overwritten) is passed
+/// over: `simulate --policy RUN`, `eval` and `train --resume` say on stderr which file is torn
+/// and which checkpoint they use instead; the torn checkpoint given directly is refused (exit
+/// 2) naming the file and what is wrong; the resumed run's remade checkpoint is whole.
+#[test]
+fn a_torn_checkpoint_is_passed_over_saying_so() {
+    let dir = scratch("torn");
+    let config = dir.join("tiny.toml");
+    std::fs::write(&config, TINY_TRAIN).unwrap();
+    let run = dir.join("run");
+    configured("train", &config, &run).words("--quiet").ok();
+    let newest = run.join("checkpoints/iter-000002");
+    let model = newest.join("model.bpk");
+    let mut bytes = std::fs::read(&model).unwrap();
+    let middle = bytes.len() / 2;
+    for b in &mut bytes[middle..middle + 4] {
+        *b = !*b;
+    }
+    std::fs::write(&model, bytes).unwrap();
+    let stderr = |out: Output| String::from_utf8_lossy(&out.stderr).into_owned();
+    let names_the_fallback = |said: &str| {
+        said.contains(&model.display().to_string())
+            && said.contains("SHA-256")
+            && said.contains(&run.join("checkpoints/iter-000001").display().to_string())
+    };
+    let fly = || cli("simulate --cams 2 --humans 1 --episodes 1 --steps 3 --json");
+    let said = stderr(fly().path("--policy", &run).ok());
+    assert!(names_the_fallback(&said), "{said}");
+    let said = fly().path("--policy", &newest).refused();
+    assert!(said.contains(&model.display().to_string()) && said.contains("SHA-256"), "{said}");
+
+    let eval = dir.join("eval.toml");
+    std::fs::write(
+        &eval,
+        format!(
+            "methods = [{{ learned = {{ name = \"Tiny\", checkpoint = \"{}\" }} }}]\ncameras = [2]\nhumans = [1]\nepisodes = 2\nsteps = 3\n",
+            run.display()
+        ),
+    )
+    .unwrap();
+    let said = stderr(configured("eval", &eval, &dir.join("eval")).words("--quiet").ok());
+    assert!(names_the_fallback(&said), "{said}");
+    assert_eq!(said.matches("passed over").count(), 1, "said once, not per episode: {said}");
+
+    let said = stderr(configured("train", &config, &run).words("--quiet --resume").ok());
+    assert!(names_the_fallback(&said) && said.contains("trained again"), "{said}");
+    let said = stderr(fly().path("--policy", &newest).ok());
+    assert!(!said.contains("passed over"), "the remade checkpoint is whole: {said}");
+}
+
 #[test]
 fn train_seed_flag_overrides_the_configs_seed_and_is_recorded() {
     let dir = scratch("train-seed");
@@ -746,7 +796,8 @@ fn a_policy_flies_only_in_the_env_version_it_was_trained_in() {
         .path("--policy", checkpoint)
         .json();
     assert_eq!(flown["env"], "crowd_pose_v4");
-    let scripted = cli("simulate --cams 2 --humans 1 --episodes 1 --steps 5 --json --policy rule-based");
+    let scripted =
+        cli("simulate --cams 2 --humans 1 --episodes 1 --steps 5 --json --policy rule-based");
     assert_eq!(scripted.json()["env"], "crowd_pose_v5");
     let v4 = cli("simulate --cams 2 --humans 1 --episodes 1 --steps 5 --json --policy rule-based")
         .words("--env-version crowd-pose-v4");
