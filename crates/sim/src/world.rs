@@ -635,16 +635,14 @@ impl World {
             self.comms.deliver(broadcast)
         };
         // Each agent's estimate of the target, then of every person.
+        let everyone = |projections: &[ProjectionMatrix],
+                        detections: &[Vec<Detection>],
+                        target: &[Option<Vec3>; JOINT_COUNT]| {
+            people_estimates(projections, detections, humans, target, triangulation, people_filter)
+        };
         let (agent_targets, people_estimates): (Vec<_>, Vec<_>) = if agent_messages.is_empty() {
             // Every agent holds the same broadcast: one estimate serves them all.
-            let people = people_estimates(
-                &projections,
-                &detections,
-                humans,
-                &target,
-                triangulation,
-                people_filter,
-            );
+            let people = everyone(&projections, &detections, &target);
             (vec![filter(&target)], vec![people; cameras.len()])
         } else {
             agent_messages
@@ -653,15 +651,7 @@ impl World {
                     let (projections, detections) = crate::comms::received(messages);
                     let target =
                         triangulate_labelled(&projections, &detections, HumanId(0), triangulation);
-                    let people = people_estimates(
-                        &projections,
-                        &detections,
-                        humans,
-                        &target,
-                        triangulation,
-                        people_filter,
-                    );
-                    (filter(&target), people)
+                    (filter(&target), everyone(&projections, &detections, &target))
                 })
                 .unzip()
         };
