@@ -38,19 +38,35 @@ python3 scripts/lost-starts.py "${runs[@]}" "${scripted[@]}" --seeds 1000-1039 >
     python3 scripts/safety-table.py "$run/eval"
   done
 } > "$out/safety.md"
+# The 0/1 "reconstructed" value (EnvConfig::observe_reconstructed), measured at one seed
+# against the same seed without it: learning curves in blocks of 100 iterations.
+flagged=results/train/ctcr_wdl_2cams_reconstructed-seed2-v5
+[ -d "$flagged/checkpoint" ] || { echo "no $flagged/checkpoint: train it first (configs/train/ctcr_wdl_2cams_reconstructed.toml)" >&2; exit 2; }
+python3 scripts/compare-curves.py --block 100 "without=results/train/ctcr_wdl_2cams-seed2-v5" "with=$flagged" > "$out/reconstructed_curves.md"
 python3 - "$out" "${runs[@]}" <<'PY'
 import json, re, sys
 out, runs = sys.argv[1], sys.argv[2:]
 
 def summary_line(path):
-    text = open(path).read()
-    return [l for l in text.splitlines() if l.startswith("| ") and not l.startswith("| run ") and "---" not in l]
+    """The rows of the first table of a lost-starts file (one per run: its summary)."""
+    lines = open(path).read().split("\n\n")
+    table = next(block for block in lines if block.startswith("| run | env |"))
+    return table.splitlines()[2:]
 
-rows = []
-for run in runs:
-    s = json.load(open(f"{run}/summary.json"))
-    env = "crowd_pose_v5" if run.endswith("-v5") else "crowd_pose_v4"
-    rows.append(f"| `{run}` | {env} | {s['seed']} | {s['env_steps']:,} | {s['total_train_time_s'] / 60:.1f} |")
+
+import csv, math
+scripted_methods = {"Fixed", "Rule-based", "Random", "Oracle"}
+
+
+def evaluation(run):
+    """The learned method's evaluation: mean over crowd sizes of the per-size MPJPE and success
+    rate means (as run-training.sh reports them), and its episodes never reconstructed."""
+    summary = [r for r in csv.DictReader(open(f"{run}/eval/summary.csv")) if r["method"] not in scripted_methods]
+    episodes = [r for r in csv.DictReader(open(f"{run}/eval/episodes.csv")) if r["method"] not in scripted_methods]
+    mean = lambda key: sum(float(r[key]) for r in summary) / len(summary)
+    never = sum(float(r["lost_joint_ratio"]) >= 1.0 for r in episodes)
+    return mean("mpjpe_mm_mean"), mean("success_rate_mean"), never, len(episodes)
+
 import importlib.util
 spec = importlib.util.spec_from_file_location("safety", "scripts/safety-table.py")
 safety_module = importlib.util.module_from_spec(spec)
@@ -62,6 +78,13 @@ for run in runs:
     for method, (mean, smallest, share) in safety_module.sweep_safety(f"{run}/eval").items():
         if method not in scripted:
             safety.append(f"| `{run}` | {env} | {mean:.2f} | {smallest:.2f} | {100 * share:.1f} % |")
+def run_row(run):
+    s = json.load(open(f"{run}/summary.json"))
+    mpjpe, success, never, count = evaluation(run)
+    return f"| `{run}` | {s.get('env', 'crowd_pose_v4')} | {s['seed']} | {s['env_steps']:,} | {s['total_train_time_s'] / 60:.1f} | {mpjpe:.1f} | {success:.3f} | {never} of {count} |"
+
+
+flag_rows = [run_row(r) for r in ("results/train/ctcr_wdl_2cams-seed2-v5", "results/train/ctcr_wdl_2cams_reconstructed-seed2-v5")]
 lost = summary_line(f"{out}/lost_starts.md")
 held_out = summary_line(f"{out}/lost_starts_1000-1039.md")
 text = f"""# What a deployed team can do: crowd_pose_v5 against crowd_pose_v4
@@ -74,9 +97,16 @@ the target to centre its box; it also masks every move into a safe distance, in 
 evaluation. The two v4 runs that lost the most and one CTCR-alone run were trained again on v5
 from the same configs and seeds.
 
-| run | env | training seed | env steps | training time (min) |
-|---|---|---:|---:|---:|
-{chr(10).join(rows)}
+Each run's own evaluation (`RUN/eval`: Blank, 2 cameras, 1..6 people, 10 episodes each from
+seed 0, greedy actions, in the env it was trained on): MPJPE and success rate are the means over
+crowd sizes of each size's mean, as the run's README gives them (MPJPE over the episodes with a
+reconstruction, success over all, a lost episode counting as failure); "never reconstructed"
+counts the episodes in which no joint of the target was ever triangulated. Training times are
+as the machine's sharing left them.
+
+| run | env | training seed | env steps | training time (min) | MPJPE (mm) | success (200 mm) | episodes never reconstructed |
+|---|---|---:|---:|---:|---:|---:|---:|
+{chr(10).join(run_row(r) for r in runs)}
 
 ## Lost episodes, evaluation seeds 0..9 ([lost_starts.md](lost_starts.md))
 
@@ -92,6 +122,22 @@ lost when no step reconstructs a joint of the target.
 | run | env | lost episodes (seeds) | lost with at most one camera seeing the target at the start | lost episodes ending parked | recovered from at most one camera at the start |
 |---|---|---|---:|---:|---:|
 {chr(10).join(held_out)}
+
+## The 0/1 "reconstructed" value ([reconstructed_curves.md](reconstructed_curves.md))
+
+Whether a 0/1 value per person slot saying "the team triangulated this person"
+(`observe_reconstructed = true`, `configs/train/ctcr_wdl_2cams_reconstructed.toml`) helps the
+policy tell a person it knows nothing of in 3D from one at the area's centre: one run at
+training seed 2 against `ctcr_wdl_2cams-seed2-v5` (the same config and seed without it).
+
+| run | env | training seed | env steps | training time (min) | MPJPE (mm) | success (200 mm) | episodes never reconstructed |
+|---|---|---:|---:|---:|---:|---:|---:|
+{chr(10).join(flag_rows)}
+
+Learning curves (training episodes, sampled actions), means over blocks of 100 iterations, by
+`scripts/compare-curves.py --block 100`:
+
+{open(f"{out}/reconstructed_curves.md").read().strip()}
 
 ## Safety of the learned policies ([safety.md](safety.md): every method of each run's evaluation)
 

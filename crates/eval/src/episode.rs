@@ -131,6 +131,19 @@ fn load_learned(
     })
 }
 
+/// The checkpoint a learned method flies this setting's team with (`None`: a scripted method,
+/// or a per-team method without a policy for the team).
+fn learned_checkpoint<'a>(setting: &Setting<'a>) -> Option<&'a std::path::Path> {
+    match setting.method {
+        Method::Learned { checkpoint, .. } => Some(checkpoint),
+        Method::LearnedPerTeam { checkpoints, .. } => checkpoints
+            .iter()
+            .find(|c| c.cameras == setting.team.cameras())
+            .map(|c| c.checkpoint.as_path()),
+        _ => None,
+    }
+}
+
 /// The environment of one setting: passive cameras do not aim, RANSAC where the method says.
 pub(crate) fn env_config(setting: &Setting<'_>, config: &EvalConfig) -> EnvConfig {
     let method = setting.method;
@@ -373,7 +386,16 @@ pub(crate) fn run_episode(
     observe: Option<&mut dyn FnMut(&ObservedStep<'_>)>,
 ) -> Result<EpisodeRow, EvalError> {
     let seed = setting.seed;
-    let mut env = CrowdPoseEnv::new(setting.scene.clone(), env_config(setting, config), seed)?;
+    let mut env_settings = env_config(setting, config);
+    if let (Some(loader), Some(checkpoint)) = (loader, learned_checkpoint(setting)) {
+        loader.observe_as_trained(checkpoint, &mut env_settings).map_err(|message| {
+            EvalError::Policy {
+                method: setting.method.name().to_owned(),
+                message: format!("{}: {message}", checkpoint.display()),
+            }
+        })?;
+    }
+    let mut env = CrowdPoseEnv::new(setting.scene.clone(), env_settings, seed)?;
     let mut policy = policy_of(setting.method, &env, config, loader)?;
     let dt = env.config().world.dt_s;
     let scoring = match setting.method {

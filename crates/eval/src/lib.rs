@@ -120,6 +120,20 @@ pub trait PolicyLoader: Sync {
     /// # Errors
     /// A message saying why the checkpoint cannot drive this team.
     fn load(&self, checkpoint: &Path, env: &CrowdPoseEnv) -> Result<Box<dyn Policy>, String>;
+
+    /// Sets, in `env`, the settings of the env the policy at `checkpoint` was trained in that
+    /// shape what it observes (`EnvConfig::observe_reconstructed`), before the episode's env
+    /// is built. Default: none.
+    ///
+    /// # Errors
+    /// A message saying why the checkpoint cannot be read.
+    fn observe_as_trained(
+        &self,
+        _checkpoint: &Path,
+        _env: &mut activepose_env::EnvConfig,
+    ) -> Result<(), String> {
+        Ok(())
+    }
 }
 
 /// Runs every episode of the sweep in parallel; `progress` is called once per finished

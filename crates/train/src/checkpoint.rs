@@ -467,6 +467,15 @@ fn read_policy_info(path: &Path) -> Result<PolicyInfo, TrainError> {
     Ok(info)
 }
 
+/// What the policy of the checkpoint at `path` (a checkpoint, or a run's newest whole one,
+/// [`find`]) was trained with, without reading its network.
+///
+/// # Errors
+/// As [`find`], or an unreadable `policy.json`.
+pub fn policy_info(path: &Path) -> Result<PolicyInfo, TrainError> {
+    read_policy_info(&find(path)?.dir.join("policy.json"))
+}
+
 /// Reads a checkpoint's policy: its network (without optimizer state) and [`PolicyInfo`].
 ///
 /// # Errors

@@ -187,6 +187,16 @@ pub struct CheckpointLoader {
 }
 
 impl PolicyLoader for CheckpointLoader {
+    fn observe_as_trained(
+        &self,
+        checkpoint: &Path,
+        env: &mut activepose_env::EnvConfig,
+    ) -> Result<(), String> {
+        let info = crate::checkpoint::policy_info(checkpoint).map_err(|e| e.to_string())?;
+        env.observe_reconstructed = info.env.observe_reconstructed;
+        Ok(())
+    }
+
     fn load(&self, checkpoint: &Path, env: &CrowdPoseEnv) -> Result<Box<dyn Policy>, String> {
         let name = checkpoint.display().to_string();
         let policy =

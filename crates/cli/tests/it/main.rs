@@ -816,3 +816,29 @@ fn a_policy_flies_only_in_the_env_version_it_was_trained_in() {
     let summary = std::fs::read_to_string(dir.join("v4/summary.md")).unwrap();
     assert!(summary.contains("Env crowd_pose_v4") && summary.contains("masking off"), "{summary}");
 }
+
+/// A policy trained with the 0/1 "reconstructed" value in its observation is flown by `eval`
+/// and `simulate` with that value (its observation is 7 values longer than the default).
+#[test]
+fn a_policy_trained_with_the_reconstructed_value_is_evaluated_with_it() {
+    let dir = scratch("reconstructed-value");
+    let config = dir.join("tiny.toml");
+    let text = TINY_TRAIN.replace("[env]\n", "[env]\nobserve_reconstructed = true\n");
+    std::fs::write(&config, text).unwrap();
+    let run = dir.join("run");
+    configured("train", &config, &run).words("--quiet").ok();
+    let eval = dir.join("eval.toml");
+    std::fs::write(
+        &eval,
+        format!(
+            "methods = [{{ learned = {{ name = \"Flagged\", checkpoint = \"{}\" }} }}]\ncameras = [2]\nhumans = [2]\nepisodes = 1\nsteps = 5\n",
+            run.display()
+        ),
+    )
+    .unwrap();
+    let out = configured("eval", &eval, &dir.join("eval")).words("--quiet").ok();
+    assert!(String::from_utf8_lossy(&out.stdout).contains("Flagged"));
+    let flown =
+        cli("simulate --cams 2 --humans 2 --episodes 1 --steps 5 --json").path("--policy", &run);
+    assert_eq!(flown.json()["env"], "crowd_pose_v5");
+}
