@@ -8,25 +8,44 @@ use crate::skeleton::Joint;
 /// when no joint is reconstructed. With an even count the median is the mean of the two
 /// middle values.
 pub fn human_center(joints: &[Option<Vec3>]) -> Option<Vec3> {
-    let found: Vec<Vec3> = joints.iter().flatten().copied().collect();
-    if found.is_empty() {
+    // A skeleton's worth of joints stays on the stack (this runs for every person and agent
+    // of every step); longer inputs go to the heap.
+    const ON_STACK: usize = 32;
+    let count = joints.iter().flatten().count();
+    if count == 0 {
         return None;
     }
-    let mut values = Vec::with_capacity(found.len());
+    let mut stack = [0f32; ON_STACK];
+    let mut heap = Vec::new();
+    let values: &mut [f32] = if count <= ON_STACK {
+        &mut stack[..count]
+    } else {
+        heap.resize(count, 0.0);
+        &mut heap
+    };
     let mut median = |axis: usize| {
-        values.clear();
-        values.extend(found.iter().map(|p| p[axis]));
-        let mid = values.len() / 2;
-        // The order statistics a full sort would put at `mid` (and just below it).
-        let (lower, &mut upper, _) = values.select_nth_unstable_by(mid, f32::total_cmp);
-        if found.len() % 2 == 1 {
-            upper
-        } else {
-            let below = lower.iter().copied().max_by(f32::total_cmp).unwrap_or(upper);
-            0.5 * (below + upper)
+        for (value, p) in values.iter_mut().zip(joints.iter().flatten()) {
+            *value = p[axis];
         }
+        median_of(values)
     };
     Some(Vec3::new(median(0), median(1), median(2)))
+}
+
+/// The median of `values` (not empty), reordering them: the middle value in `f32::total_cmp`
+/// order, or for an even count the mean of the two middle ones.
+fn median_of(values: &mut [f32]) -> f32 {
+    // Insertion sort: a few comparisons for a skeleton's joints, and the same order
+    // statistics as any other sort by the same total order.
+    for i in 1..values.len() {
+        let mut j = i;
+        while j > 0 && values[j - 1].total_cmp(&values[j]).is_gt() {
+            values.swap(j - 1, j);
+            j -= 1;
+        }
+    }
+    let mid = values.len() / 2;
+    if values.len() % 2 == 1 { values[mid] } else { 0.5 * (values[mid - 1] + values[mid]) }
 }
 
 /// Unit horizontal facing direction of a 14-joint pose: `normalize(cross(h, up))` with

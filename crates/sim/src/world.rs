@@ -657,10 +657,11 @@ impl World {
         };
         // With imperfect messages the reported estimate is agent 0's.
         let target_estimate = agent_targets[0];
+        // Each agent's target centre (one shared by all with perfect messages).
+        let centres: Vec<Option<Vec3>> = agent_targets.iter().map(|t| human_center(t)).collect();
         for (agent, memory) in self.aim_memory.iter_mut().enumerate() {
-            let own = agent_targets.get(agent).unwrap_or(&target_estimate);
-            if let Some(centre) = human_center(own) {
-                memory.estimate = Some((centre, self.steps));
+            if let Some(centre) = centres.get(agent).unwrap_or(&centres[0]) {
+                memory.estimate = Some((*centre, self.steps));
             }
             memory.target_box =
                 detections[agent].iter().find(|d| d.identity == HumanId(0)).map(|d| d.bbox);
