@@ -11,7 +11,10 @@
 # under ${CARGO_TARGET_DIR:-target}-base) and the working tree, then
 # - runs `activepose bench sim --cameras 5 --humans 7 --json` ROUNDS times (default 5),
 #   alternating the two binaries so that both see the same machine load, and prints each
-#   one's median env steps/s and their ratio;
+#   one's median env steps/s and their ratio (the world alone: since crowd_pose_v5 the world
+#   also makes every person's estimate, which the env made before);
+# - times whole env steps the same way (`activepose simulate`, random moves, each binary's
+#   default env);
 # - when valgrind is installed, counts the instructions per env step of one fixed
 #   `activepose simulate` run (blank, 5 cameras, 7 people, random moves, 2 x 500 steps,
 #   seed 1) with callgrind: a measure that shared or throttled CPUs do not blur;
@@ -55,6 +58,32 @@ base = [float(x) for x in sys.argv[1].split()]
 new = [float(x) for x in sys.argv[2].split()]
 b, n = statistics.median(base), statistics.median(new)
 print(f"bench sim, 5 cameras, 7 people, one thread, median of {len(base)} alternating runs:")
+print(f"  {sys.argv[3]}: {b:.0f} env steps/s   (runs: {', '.join(f'{x:.0f}' for x in base)})")
+print(f"  working tree: {n:.0f} env steps/s   (runs: {', '.join(f'{x:.0f}' for x in new)})")
+print(f"  ratio: {n / b:.3f}")
+EOF
+
+# Whole env steps (world, observations, masks, rewards; what training, evaluation and Python
+# run), each binary's default env: `simulate` of 4 x 500 steps, alternating, timed.
+env_steps_per_s() {
+  local start end
+  start=$(date +%s.%N)
+  "$1" simulate --scene blank --cams 5 --humans 7 --policy random --episodes 4 --steps 500 --seed 2 --json >/dev/null
+  end=$(date +%s.%N)
+  python3 -c "print(2000 / ($end - $start))"
+}
+base_env=()
+new_env=()
+for _ in $(seq "$rounds"); do
+  base_env+=("$(env_steps_per_s "$base")")
+  new_env+=("$(env_steps_per_s "$new")")
+done
+python3 - "${base_env[*]}" "${new_env[*]}" "$base_rev" <<'EOF'
+import statistics, sys
+base = [float(x) for x in sys.argv[1].split()]
+new = [float(x) for x in sys.argv[2].split()]
+b, n = statistics.median(base), statistics.median(new)
+print(f"simulate (whole env steps, random moves, 5 cameras, 7 people, 4 x 500 steps), median of {len(base)} alternating runs:")
 print(f"  {sys.argv[3]}: {b:.0f} env steps/s   (runs: {', '.join(f'{x:.0f}' for x in base)})")
 print(f"  working tree: {n:.0f} env steps/s   (runs: {', '.join(f'{x:.0f}' for x in new)})")
 print(f"  ratio: {n / b:.3f}")
