@@ -88,16 +88,19 @@ def main():
         ]
     lines += [
         "",
-        "## Training runs (`scripts/run-training.sh NAME [--seed K]`)",
+        "## Training runs (`scripts/run-training.sh NAME [--seed K] [--tag T]`)",
         "",
-        "| run | config | seed | env steps | finished | training time (min) | threads | machine | evaluation |",
-        "|---|---|---:|---:|---|---:|---:|---|---|",
+        "The env each run trained in: every run without a tag was made on crowd_pose_v4; the `-v5` runs",
+        "are crowd_pose_v5's first ([deployed_team](deployed_team/README.md)).",
+        "",
+        "| run | env | config | seed | env steps | finished | training time (min) | threads | machine | evaluation |",
+        "|---|---|---|---:|---:|---|---:|---:|---|---|",
     ]
     for folder in sorted(p for p in (RESULTS / "train").iterdir() if (p / "summary.json").exists()):
         s = json.load(open(folder / "summary.json"))
         config = read(folder / "command.txt").split("--config ")[-1].split()[0]
         lines.append(
-            f"| [{folder.name}]({folder.relative_to(RESULTS)}/README.md) | `{config}` | {s['seed']} | {s['env_steps']:,} | "
+            f"| [{folder.name}]({folder.relative_to(RESULTS)}/README.md) | {s.get('env', 'crowd_pose_v4')} | `{config}` | {s['seed']} | {s['env_steps']:,} | "
             f"{'yes' if s['finished'] else 'no'} | {s['total_train_time_s'] / 60:.1f} | {s['threads']} | {s['machine']} | "
             f"[eval/summary.md]({folder.relative_to(RESULTS)}/eval/summary.md) |"
         )
