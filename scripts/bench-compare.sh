@@ -42,29 +42,34 @@ fi
 base="$base_target/release/activepose"
 new="$new_target/release/activepose"
 
-steps_per_s() {
-  "$1" bench sim --cameras 5 --humans 7 --min-time-ms 2000 --json |
-    python3 -c 'import json, sys; print(json.load(sys.stdin)["env_steps_per_s"])'
-}
-base_runs=()
-new_runs=()
-for _ in $(seq "$rounds"); do
-  base_runs+=("$(steps_per_s "$base")")
-  new_runs+=("$(steps_per_s "$new")")
-done
-python3 - "${base_runs[*]}" "${new_runs[*]}" "$base_rev" <<'EOF'
+# compare TITLE MEASURE: runs `MEASURE BINARY` (prints env steps/s) ROUNDS times per binary,
+# alternating so that both see the same machine load, and prints each median and their ratio.
+compare() {
+  local title="$1" measure="$2" base_runs=() new_runs=()
+  for _ in $(seq "$rounds"); do
+    base_runs+=("$("$measure" "$base")")
+    new_runs+=("$("$measure" "$new")")
+  done
+  python3 - "${base_runs[*]}" "${new_runs[*]}" "$base_rev" "$title" <<'EOF'
 import statistics, sys
 base = [float(x) for x in sys.argv[1].split()]
 new = [float(x) for x in sys.argv[2].split()]
 b, n = statistics.median(base), statistics.median(new)
-print(f"bench sim, 5 cameras, 7 people, one thread, median of {len(base)} alternating runs:")
+print(f"{sys.argv[4]}, median of {len(base)} alternating runs:")
 print(f"  {sys.argv[3]}: {b:.0f} env steps/s   (runs: {', '.join(f'{x:.0f}' for x in base)})")
 print(f"  working tree: {n:.0f} env steps/s   (runs: {', '.join(f'{x:.0f}' for x in new)})")
 print(f"  ratio: {n / b:.3f}")
 EOF
+}
+
+steps_per_s() {
+  "$1" bench sim --cameras 5 --humans 7 --min-time-ms 2000 --json |
+    python3 -c 'import json, sys; print(json.load(sys.stdin)["env_steps_per_s"])'
+}
+compare "bench sim, 5 cameras, 7 people, one thread" steps_per_s
 
 # Whole env steps (world, observations, masks, rewards; what training, evaluation and Python
-# run), each binary's default env: `simulate` of 4 x 500 steps, alternating, timed.
+# run), each binary's default env: `simulate` of 4 x 500 steps, timed.
 env_steps_per_s() {
   local start end
   start=$(date +%s.%N)
@@ -72,22 +77,7 @@ env_steps_per_s() {
   end=$(date +%s.%N)
   python3 -c "print(2000 / ($end - $start))"
 }
-base_env=()
-new_env=()
-for _ in $(seq "$rounds"); do
-  base_env+=("$(env_steps_per_s "$base")")
-  new_env+=("$(env_steps_per_s "$new")")
-done
-python3 - "${base_env[*]}" "${new_env[*]}" "$base_rev" <<'EOF'
-import statistics, sys
-base = [float(x) for x in sys.argv[1].split()]
-new = [float(x) for x in sys.argv[2].split()]
-b, n = statistics.median(base), statistics.median(new)
-print(f"simulate (whole env steps, random moves, 5 cameras, 7 people, 4 x 500 steps), median of {len(base)} alternating runs:")
-print(f"  {sys.argv[3]}: {b:.0f} env steps/s   (runs: {', '.join(f'{x:.0f}' for x in base)})")
-print(f"  working tree: {n:.0f} env steps/s   (runs: {', '.join(f'{x:.0f}' for x in new)})")
-print(f"  ratio: {n / b:.3f}")
-EOF
+compare "simulate (whole env steps, random moves, 5 cameras, 7 people, 4 x 500 steps)" env_steps_per_s
 
 simulate=(simulate --scene blank --cams 5 --humans 7 --policy random --episodes 2 --steps 500 --seed 1 --json)
 if command -v valgrind >/dev/null; then

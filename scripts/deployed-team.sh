@@ -55,14 +55,19 @@ def summary_line(path):
 
 
 import csv, math
-scripted_methods = {"Fixed", "Rule-based", "Random", "Oracle"}
+scripted = {"Fixed", "Rule-based", "Random", "Oracle"}
+
+
+def env_of(run):
+    """The env a run trained in (its summary.json; runs before versions were named: v4)."""
+    return json.load(open(f"{run}/summary.json")).get("env", "crowd_pose_v4")
 
 
 def evaluation(run):
     """The learned method's evaluation: mean over crowd sizes of the per-size MPJPE and success
     rate means (as run-training.sh reports them), and its episodes never reconstructed."""
-    summary = [r for r in csv.DictReader(open(f"{run}/eval/summary.csv")) if r["method"] not in scripted_methods]
-    episodes = [r for r in csv.DictReader(open(f"{run}/eval/episodes.csv")) if r["method"] not in scripted_methods]
+    summary = [r for r in csv.DictReader(open(f"{run}/eval/summary.csv")) if r["method"] not in scripted]
+    episodes = [r for r in csv.DictReader(open(f"{run}/eval/episodes.csv")) if r["method"] not in scripted]
     mean = lambda key: sum(float(r[key]) for r in summary) / len(summary)
     never = sum(float(r["lost_joint_ratio"]) >= 1.0 for r in episodes)
     return mean("mpjpe_mm_mean"), mean("success_rate_mean"), never, len(episodes)
@@ -71,17 +76,16 @@ import importlib.util
 spec = importlib.util.spec_from_file_location("safety", "scripts/safety-table.py")
 safety_module = importlib.util.module_from_spec(spec)
 spec.loader.exec_module(safety_module)
-scripted = {"Fixed", "Rule-based", "Random", "Oracle"}
 safety = []
 for run in runs:
-    env = "crowd_pose_v5" if run.endswith("-v5") else "crowd_pose_v4"
+    env = env_of(run)
     for method, (mean, smallest, share) in safety_module.sweep_safety(f"{run}/eval").items():
         if method not in scripted:
             safety.append(f"| `{run}` | {env} | {mean:.2f} | {smallest:.2f} | {100 * share:.1f} % |")
 def run_row(run):
     s = json.load(open(f"{run}/summary.json"))
     mpjpe, success, never, count = evaluation(run)
-    return f"| `{run}` | {s.get('env', 'crowd_pose_v4')} | {s['seed']} | {s['env_steps']:,} | {s['total_train_time_s'] / 60:.1f} | {mpjpe:.1f} | {success:.3f} | {never} of {count} |"
+    return f"| `{run}` | {env_of(run)} | {s['seed']} | {s['env_steps']:,} | {s['total_train_time_s'] / 60:.1f} | {mpjpe:.1f} | {success:.3f} | {never} of {count} |"
 
 
 flag_rows = [run_row(r) for r in ("results/train/ctcr_wdl_2cams-seed2-v5", "results/train/ctcr_wdl_2cams_reconstructed-seed2-v5")]

@@ -164,7 +164,7 @@ fn flight(
             };
             let max_cameras = world.cameras.max(EnvConfig::default().max_cameras);
             let version = args.env_version;
-            let action_masking = version == EnvVersion::CrowdPoseV5;
+            let action_masking = version.masks_by_default();
             let env = new_env(EnvConfig {
                 version,
                 world,

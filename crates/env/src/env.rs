@@ -93,7 +93,7 @@ impl Default for EnvConfig {
             max_cameras: 8,
             human_safe_distance_m: 0.8,
             camera_safe_distance_m: 0.9,
-            action_masking: true,
+            action_masking: EnvVersion::CrowdPoseV5.masks_by_default(),
             observe_reconstructed: false,
             shaped: ShapedConfig::default(),
         }
@@ -521,11 +521,10 @@ impl CrowdPoseEnv {
 
     fn observations(&self, report: &StepReport) -> Vec<Vec<f32>> {
         let drones = self.world.drones();
-        let len = observation::observation_len_of(&self.config);
         let layout = observation::ObservationLayout::of(&self.config);
         (0..drones.len())
             .map(|agent| {
-                let mut out = vec![0.0; len];
+                let mut out = vec![0.0; layout.len()];
                 observation::write_observation(
                     &mut out,
                     agent,
@@ -572,13 +571,14 @@ impl CrowdPoseEnv {
     pub fn action_mask(&self, agent: usize) -> Option<Vec<bool>> {
         self.world.drones().get(agent)?;
         let nvec = self.config.world.action_space.nvec();
+        let cameras = self.camera_positions();
         let mut mask = Vec::with_capacity(nvec.iter().sum());
         for (component, &choices) in nvec.iter().enumerate() {
             for choice in 0..choices {
                 let allowed = component >= 3 || choice == 1 || {
                     let mut action = vec![1; nvec.len()];
                     action[component] = choice;
-                    self.move_is_safe(agent, &action, &self.camera_positions())
+                    self.move_is_safe(agent, &action, &cameras)
                 };
                 mask.push(allowed);
             }

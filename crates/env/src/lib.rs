@@ -69,6 +69,12 @@ pub enum EnvVersion {
 }
 
 impl EnvVersion {
+    /// Whether this version's envs mask actions unless told otherwise (crowd_pose_v5: yes,
+    /// crowd_pose_v4: no).
+    pub fn masks_by_default(self) -> bool {
+        self == EnvVersion::CrowdPoseV5
+    }
+
     /// The env id of this version (`crowd_pose_v5`).
     pub fn id(self) -> &'static str {
         match self {

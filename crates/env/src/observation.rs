@@ -43,18 +43,17 @@ pub const BOUND: f32 = 2.0;
 /// Observation length for a padding of `max_cameras` (without the per-slot "reconstructed"
 /// value: [`observation_len_of`] for a config's).
 pub fn observation_len(max_cameras: usize) -> usize {
-    CAMERA_FEATURES + MAX_HUMANS * HUMAN_FEATURES + CAMERA_FEATURES * max_cameras
-}
-
-/// Values per human slot of `config`'s observation: [`HUMAN_FEATURES`], plus one when
-/// `observe_reconstructed` adds the 0/1 "reconstructed" value.
-pub fn human_slot_len(config: &crate::EnvConfig) -> usize {
-    HUMAN_FEATURES + usize::from(config.observe_reconstructed)
+    let layout = ObservationLayout {
+        version: EnvVersion::default(),
+        max_cameras,
+        reconstructed_value: false,
+    };
+    layout.len()
 }
 
 /// Observation length of `config`'s envs.
 pub fn observation_len_of(config: &crate::EnvConfig) -> usize {
-    CAMERA_FEATURES + MAX_HUMANS * human_slot_len(config) + CAMERA_FEATURES * config.max_cameras
+    ObservationLayout::of(config).len()
 }
 
 /// State length for a padding of `max_cameras` and `components` action components: every
@@ -165,6 +164,22 @@ impl ObservationLayout {
             reconstructed_value: config.observe_reconstructed,
         }
     }
+
+    /// Values per human slot: [`HUMAN_FEATURES`], plus the "reconstructed" value when there is
+    /// one.
+    pub fn slot_len(&self) -> usize {
+        HUMAN_FEATURES + usize::from(self.reconstructed_value)
+    }
+
+    /// The observation's length: own camera, [`MAX_HUMANS`] slots, `max_cameras` teammates.
+    pub fn len(&self) -> usize {
+        CAMERA_FEATURES + MAX_HUMANS * self.slot_len() + CAMERA_FEATURES * self.max_cameras
+    }
+
+    /// Whether the observation holds nothing (never: it always holds the own camera).
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
 }
 
 /// Writes one agent's observation into `out` (length [`observation_len_of`]): `detections` are
@@ -173,7 +188,6 @@ impl ObservationLayout {
 ///
 /// # Panics
 /// When `out` has the wrong length.
-#[allow(clippy::too_many_arguments)]
 pub fn write_observation(
     out: &mut [f32],
     agent: usize,
@@ -184,10 +198,9 @@ pub fn write_observation(
     camera: &Camera,
 ) {
     let ObservationLayout { version, max_cameras, reconstructed_value } = layout;
-    let slot_len = HUMAN_FEATURES + usize::from(reconstructed_value);
+    let slot_len = layout.slot_len();
     let drones = world.drones();
-    let expected = CAMERA_FEATURES + MAX_HUMANS * slot_len + CAMERA_FEATURES * max_cameras;
-    assert_eq!(out.len(), expected, "observation buffer length");
+    assert_eq!(out.len(), layout.len(), "observation buffer length");
     out.fill(0.0);
     out[..CAMERA_FEATURES].copy_from_slice(&camera_features(
         &drones[agent],

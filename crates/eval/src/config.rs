@@ -279,7 +279,7 @@ impl EvalConfig {
     /// Whether every method's moves are masked: `action_masking`, or the env version's
     /// default (on in crowd_pose_v5).
     pub fn masking(&self) -> bool {
-        self.action_masking.unwrap_or(self.env_version == EnvVersion::CrowdPoseV5)
+        self.action_masking.unwrap_or(self.env_version.masks_by_default())
     }
 
     /// A line naming the protocol the sweep's tables were made under: env version, aiming

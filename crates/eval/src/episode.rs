@@ -100,16 +100,14 @@ fn policy_of(
         }
         Method::Random => Box::new(RandomMoves::default()),
         Method::Oracle => Box::new(OneStepOracle::new(config.oracle_samples)),
-        Method::Learned { name, checkpoint, .. } => load_learned(name, checkpoint, env, loader)?,
-        Method::LearnedPerTeam { name, checkpoints } => {
+        Method::Learned { name, .. } | Method::LearnedPerTeam { name, .. } => {
             let cameras = env.config().world.cameras;
-            let team = checkpoints.iter().find(|c| c.cameras == cameras).ok_or_else(|| {
-                EvalError::Policy {
+            let checkpoint =
+                learned_checkpoint(method, cameras).ok_or_else(|| EvalError::Policy {
                     method: name.clone(),
                     message: format!("no policy for {cameras} cameras"),
-                }
-            })?;
-            load_learned(name, &team.checkpoint, env, loader)?
+                })?;
+            load_learned(name, checkpoint, env, loader)?
         }
     })
 }
@@ -131,15 +129,14 @@ fn load_learned(
     })
 }
 
-/// The checkpoint a learned method flies this setting's team with (`None`: a scripted method,
-/// or a per-team method without a policy for the team).
-fn learned_checkpoint<'a>(setting: &Setting<'a>) -> Option<&'a std::path::Path> {
-    match setting.method {
+/// The checkpoint `method` flies a team of `cameras` with (`None`: a scripted method, or a
+/// per-team method without a policy for that size).
+fn learned_checkpoint(method: &Method, cameras: usize) -> Option<&std::path::Path> {
+    match method {
         Method::Learned { checkpoint, .. } => Some(checkpoint),
-        Method::LearnedPerTeam { checkpoints, .. } => checkpoints
-            .iter()
-            .find(|c| c.cameras == setting.team.cameras())
-            .map(|c| c.checkpoint.as_path()),
+        Method::LearnedPerTeam { checkpoints, .. } => {
+            checkpoints.iter().find(|c| c.cameras == cameras).map(|c| c.checkpoint.as_path())
+        }
         _ => None,
     }
 }
@@ -387,7 +384,8 @@ pub(crate) fn run_episode(
 ) -> Result<EpisodeRow, EvalError> {
     let seed = setting.seed;
     let mut env_settings = env_config(setting, config);
-    if let (Some(loader), Some(checkpoint)) = (loader, learned_checkpoint(setting)) {
+    let checkpoint = learned_checkpoint(setting.method, setting.team.cameras());
+    if let (Some(loader), Some(checkpoint)) = (loader, checkpoint) {
         loader.observe_as_trained(checkpoint, &mut env_settings).map_err(|message| {
             EvalError::Policy {
                 method: setting.method.name().to_owned(),

@@ -485,6 +485,16 @@ fn eval_writes_every_table() {
 }
 
 /// A run of 2 iterations of 2 instances x 4 steps, 2 cameras, a small network.
+/// An eval config of 2 cameras flying the policy at `checkpoint` as `name`, after the methods
+/// `scripted` (TOML, each followed by `, `), with `[humans, episodes, steps]`.
+fn learned_sweep(scripted: &str, name: &str, checkpoint: &Path, sizes: [usize; 3]) -> String {
+    let [humans, episodes, steps] = sizes;
+    format!(
+        "methods = [{scripted}{{ learned = {{ name = \"{name}\", checkpoint = \"{}\" }} }}]\ncameras = [2]\nhumans = [{humans}]\nepisodes = {episodes}\nsteps = {steps}\n",
+        checkpoint.display()
+    )
+}
+
 const TINY_TRAIN: &str = r#"
 seed = 5
 total_env_steps = 16
@@ -579,14 +589,7 @@ fn train_then_fly_and_evaluate_the_checkpoint() {
     }
 
     let eval = dir.join("eval.toml");
-    std::fs::write(
-        &eval,
-        format!(
-            "methods = [\"fixed\", {{ learned = {{ name = \"Tiny\", checkpoint = \"{}\" }} }}]\ncameras = [2]\nhumans = [2]\nepisodes = 1\nsteps = 10\n",
-            run.display()
-        ),
-    )
-    .unwrap();
+    std::fs::write(&eval, learned_sweep("\"fixed\", ", "Tiny", &run, [2, 1, 10])).unwrap();
     let out = configured("eval", &eval, &dir.join("eval")).words("--quiet").ok();
     let printed = String::from_utf8_lossy(&out.stdout);
     assert!(printed.contains("Tiny") && printed.contains("MPJPE"), "{printed}");
@@ -624,14 +627,7 @@ fn a_torn_checkpoint_is_passed_over_saying_so() {
     assert!(said.contains(&model.display().to_string()) && said.contains("SHA-256"), "{said}");
 
     let eval = dir.join("eval.toml");
-    std::fs::write(
-        &eval,
-        format!(
-            "methods = [{{ learned = {{ name = \"Tiny\", checkpoint = \"{}\" }} }}]\ncameras = [2]\nhumans = [1]\nepisodes = 2\nsteps = 3\n",
-            run.display()
-        ),
-    )
-    .unwrap();
+    std::fs::write(&eval, learned_sweep("", "Tiny", &run, [1, 2, 3])).unwrap();
     let said = stderr(configured("eval", &eval, &dir.join("eval")).words("--quiet").ok());
     assert!(names_the_fallback(&said), "{said}");
     assert_eq!(said.matches("passed over").count(), 1, "said once, not per episode: {said}");
@@ -804,10 +800,7 @@ fn a_policy_flies_only_in_the_env_version_it_was_trained_in() {
     assert_eq!(v4.json()["env"], "crowd_pose_v4");
     let dir = scratch("env-versions");
     let eval = dir.join("eval.toml");
-    let methods = format!(
-        "methods = [{{ learned = {{ name = \"Old\", checkpoint = \"{}\" }} }}]\ncameras = [2]\nhumans = [1]\nepisodes = 1\nsteps = 5\n",
-        checkpoint.display()
-    );
+    let methods = learned_sweep("", "Old", checkpoint, [1, 1, 5]);
     std::fs::write(&eval, &methods).unwrap();
     let stderr = configured("eval", &eval, &dir.join("v5")).words("--quiet").fails();
     assert!(stderr.contains("crowd_pose_v4") && stderr.contains("env_version"), "{stderr}");
@@ -828,14 +821,7 @@ fn a_policy_trained_with_the_reconstructed_value_is_evaluated_with_it() {
     let run = dir.join("run");
     configured("train", &config, &run).words("--quiet").ok();
     let eval = dir.join("eval.toml");
-    std::fs::write(
-        &eval,
-        format!(
-            "methods = [{{ learned = {{ name = \"Flagged\", checkpoint = \"{}\" }} }}]\ncameras = [2]\nhumans = [2]\nepisodes = 1\nsteps = 5\n",
-            run.display()
-        ),
-    )
-    .unwrap();
+    std::fs::write(&eval, learned_sweep("", "Flagged", &run, [2, 1, 5])).unwrap();
     let out = configured("eval", &eval, &dir.join("eval")).words("--quiet").ok();
     assert!(String::from_utf8_lossy(&out.stdout).contains("Flagged"));
     let flown =
