@@ -47,9 +47,12 @@ phases = [
     ("rest of the step (the threads' hand-off, loss sums)", [r"Network>::step", r"learner::run_parts"]),
 ]
 kinds = [
-    ("matrix products (gemm kernels and packing)", [r"gemm", r"pack_generic"]),
+    ("matrix products (gemm kernels and packing; since 2026-12-25 `products`, under pulp)",
+     [r"gemm", r"pack_generic", r"pulp::", r"train::products::"]),
     ("allocation, zeroing, page faults, freeing", [r"^mi_", r"^_mi_", r"^__mi", r"malloc", r"FlexTensor::empty",
-                                                   r"clear_page", r"page_fault", r"memset"]),
+                                                   r"clear_page", r"page_fault", r"memset", r"init_pages"]),
+    ("one thread waiting for the other (rayon's sleep and spin, yields)",
+     [r"rayon_core::sleep", r"wait_until", r"sched_yield", r"futex", r"__schedule", r"finish_task_switch"]),
     ("memory copies", [r"memmove", r"memcpy"]),
     ("exp, tanh, log (libm)", [r"expf", r"expm1", r"tanh", r"logf", r"^__exp", r"^__log"]),
 ]
@@ -91,7 +94,9 @@ for stack in stacks:
     in_step += 1
     counts[phase] += 1
     # The kind of work: what the frames below the innermost function of this project do.
-    ours = next((j for j, f in enumerate(frames) if f.startswith("activepose")), len(frames))
+    # (`products` counts as a library here: it is what the first kind names.)
+    ours = next((j for j, f in enumerate(frames) if f.startswith("activepose")
+                 and not re.search(r"train::products::", f)), len(frames))
     kind = first_match(frames[:ours], kinds)
     kind_counts[len(kinds) if kind is None else kind] += 1
 print(f"Minibatch step (median of {bench['minibatch_steps_timed']}): {bench['minibatch_step_ms']:.1f} ms; "

@@ -150,7 +150,8 @@ impl Network for Learner {
         h: &mut Vec<f32>,
         c: &mut Vec<f32>,
     ) -> ActOutput {
-        let out = net_kernel::act(&self.acting, &self.shape, observations, states, keep, h, c);
+        let params = self.acting.map(net_kernel::view);
+        let out = net_kernel::act(&params, &self.shape, observations, states, keep, h, c);
         *h = out.h;
         *c = out.c;
         ActOutput { logits: out.logits, values: out.values, target_mdn: out.target_mdn }
@@ -171,10 +172,11 @@ impl Network for Learner {
         let (tensors, ids) =
             self.net.kernel_parts().expect("the learner's network is on burn's Flex backend");
         let ids = ids.into_list();
+        let params = tensors.map(net_kernel::view);
         let run = |range: std::ops::Range<usize>| {
             let part = batch.sequences_range(range);
             let (stats, grads) =
-                net_kernel::loss_and_gradients(&tensors, &self.shape, &part, coefficients);
+                net_kernel::loss_and_gradients(&params, &self.shape, &part, coefficients);
             let grads =
                 ids.iter().zip(grads.into_list()).filter_map(|(id, g)| Some((*id, g?))).collect();
             (PlainGradients(grads), stats)

@@ -27,6 +27,7 @@ pub mod model;
 pub mod net_kernel;
 pub mod planesweep;
 pub mod policy;
+pub mod products;
 pub mod rollout;
 pub mod run;
 pub mod seed_curves;

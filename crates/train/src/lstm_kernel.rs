@@ -28,10 +28,10 @@ use burn::backend::autodiff::checkpoint::strategy::NoCheckpointing;
 use burn::backend::autodiff::grads::Gradients;
 use burn::backend::autodiff::ops::{Backward, Ops, OpsKind};
 use burn::backend::flex::FlexTensor;
-use burn::backend::ops::FloatTensorOps;
 use burn::tensor::Tensor;
 
 use crate::flex_kernel::{Tracked, TrackedTensor, flex, values};
+use crate::products::{self, MatRef};
 
 /// Outputs of [`lstm_sequence`].
 #[derive(Debug)]
@@ -96,11 +96,13 @@ fn plain(
         h0.clone().try_into_primitive::<Flex>(),
         c0.clone().try_into_primitive::<Flex>(),
     ) {
-        let (_, hidden, final_h, final_c) = forward(&p, w, &h, &c, keep, b, t, false);
+        let hidden_width = w.layout().shape()[0];
+        let (_, hidden, final_h, final_c) =
+            forward(&values(&p), recurrent_view(&w), &values(&h), &values(&c), keep, b, t, false);
         return Some(SequenceOutput {
-            hidden: Tensor::from_primitive::<Flex>(hidden),
-            final_h: Tensor::from_primitive::<Flex>(final_h),
-            final_c: Tensor::from_primitive::<Flex>(final_c),
+            hidden: Tensor::from_primitive::<Flex>(flex(hidden, &[b * t, hidden_width])),
+            final_h: Tensor::from_primitive::<Flex>(flex(final_h, &[b, hidden_width])),
+            final_c: Tensor::from_primitive::<Flex>(flex(final_c, &[b, hidden_width])),
         });
     }
     None
@@ -124,8 +126,14 @@ pub(crate) struct Saved {
     tanh_c: Vec<f32>,
     /// The episode-start mask, `[b * t]`.
     keep: Vec<f32>,
-    /// The recurrent weights `[H, 4H]`.
-    recurrent: FlexTensor,
+    /// The recurrent weights' transpose `[4H, H]`, row-major.
+    recurrent_t: Vec<f32>,
+}
+
+/// A Flex tensor of the recurrent weights `[H, 4H]` as a matrix view.
+fn recurrent_view(w: &FlexTensor) -> MatRef<'_> {
+    let shape = w.layout().shape();
+    MatRef::new(w.as_slice::<f32>().expect("contiguous recurrent weights"), shape[0], shape[1])
 }
 
 /// burn-flex's sigmoid (`activation.rs`), the same branches, so the bits agree.
@@ -159,33 +167,35 @@ pub(crate) fn tanh(x: f32) -> f32 {
     }
 }
 
-/// The forward pass: returns what the backward pass needs (empty vectors without `save`), the
-/// hidden states `[b * t, H]` and the final `h` and `c`.
+/// The forward pass: returns what the backward pass needs (empty without `save`), the
+/// hidden states `[b * t, H]` and the final `h` and `c` (`[b, H]`), all row-major;
+/// `projected` is `[b * t, 4H]`, `recurrent` `[H, 4H]`, `h0` and `c0` `[b, H]`.
 #[allow(clippy::too_many_arguments)]
 pub(crate) fn forward(
-    projected: &FlexTensor,
-    recurrent: FlexTensor,
-    h0: &FlexTensor,
-    c0: &FlexTensor,
+    projected: &[f32],
+    recurrent: MatRef<'_>,
+    h0: &[f32],
+    c0: &[f32],
     keep: &[f32],
     b: usize,
     t: usize,
     save: bool,
-) -> (Saved, FlexTensor, FlexTensor, FlexTensor) {
-    let hidden = recurrent.layout().shape()[0];
+) -> (Saved, Vec<f32>, Vec<f32>, Vec<f32>) {
+    let hidden = recurrent.rows();
     let four = 4 * hidden;
-    let projected = values(projected);
+    assert_eq!(recurrent.cols(), four, "the recurrent weights are [H, 4H]");
     assert_eq!(projected.len(), b * t * four, "projected is [b * t, 4H]");
     assert_eq!(keep.len(), b * t, "keep is [b, t]");
     let n = b * t;
     let saved_len = |len: usize| if save { len } else { 0 };
-    let mut gates = vec![0.0f32; saved_len(n * four)];
-    let mut h_in = vec![0.0f32; saved_len(n * hidden)];
-    let mut c_in = vec![0.0f32; saved_len(n * hidden)];
-    let mut tanh_c = vec![0.0f32; saved_len(n * hidden)];
-    let mut outputs = vec![0.0f32; n * hidden];
-    let mut h = values(h0).into_owned();
-    let mut c = values(c0).into_owned();
+    let mut gates = crate::net_kernel::zeroed(saved_len(n * four));
+    let mut h_in = crate::net_kernel::zeroed(saved_len(n * hidden));
+    let mut c_in = crate::net_kernel::zeroed(saved_len(n * hidden));
+    let mut tanh_c = crate::net_kernel::zeroed(saved_len(n * hidden));
+    let mut outputs = crate::net_kernel::zeroed(n * hidden);
+    let mut h = h0.to_vec();
+    let mut c = c0.to_vec();
+    let mut mixed = crate::net_kernel::zeroed(b * four);
     for step in 0..t {
         // The cut at episode starts, as the tensor formulation does it: skipped when no
         // sequence starts (x * 1 = x), else a multiplication by 0 or 1.
@@ -196,8 +206,7 @@ pub(crate) fn forward(
                 c[s * hidden..(s + 1) * hidden].iter_mut().for_each(|x| *x *= k);
             }
         }
-        let mixed = Flex::float_matmul(flex(h.clone(), &[b, hidden]), recurrent.clone());
-        let mixed = values(&mixed);
+        products::matmul_into(&mut mixed, MatRef::new(&h, b, hidden), recurrent);
         for s in 0..b {
             let row = s * t + step;
             let pre = &projected[row * four..(row + 1) * four];
@@ -228,29 +237,42 @@ pub(crate) fn forward(
             outputs[hr].copy_from_slice(&h[hs]);
         }
     }
-    let saved = Saved { b, t, hidden, gates, h_in, c_in, tanh_c, keep: keep.to_vec(), recurrent };
-    (saved, flex(outputs, &[n, hidden]), flex(h, &[b, hidden]), flex(c, &[b, hidden]))
+    // Transposed once into a buffer of its own, for the backward pass's 25 small
+    // `[B, 4H] x [4H, H]` products (a transposed view would be copied on each of them).
+    let recurrent_t = if save { transposed(recurrent) } else { Vec::new() };
+    let saved = Saved { b, t, hidden, gates, h_in, c_in, tanh_c, keep: keep.to_vec(), recurrent_t };
+    (saved, outputs, h, c)
+}
+
+/// `m^T`, row-major (`m` a whole row-major matrix).
+fn transposed(m: MatRef<'_>) -> Vec<f32> {
+    let (rows, cols) = (m.rows(), m.cols());
+    let data = m.as_contiguous().expect("a whole row-major matrix");
+    let mut out = crate::net_kernel::zeroed(rows * cols);
+    for (r, row) in data.chunks_exact(cols).enumerate() {
+        for (c, v) in row.iter().enumerate() {
+            out[c * rows + r] = *v;
+        }
+    }
+    out
 }
 
 /// Gradients of the four inputs given the hidden states' gradient `[b * t, H]`:
-/// `(projected [b * t, 4H], recurrent [H, 4H], h0 [b, H], c0 [b, H])`.
+/// `(projected [b * t, 4H], recurrent [H, 4H], h0 [b, H], c0 [b, H])`, row-major.
 pub(crate) fn backward(
     saved: &Saved,
-    grad_hidden: &FlexTensor,
-) -> (FlexTensor, FlexTensor, FlexTensor, FlexTensor) {
+    grad_hidden: &[f32],
+) -> (Vec<f32>, Vec<f32>, Vec<f32>, Vec<f32>) {
     let Saved { b, t, hidden, .. } = *saved;
     let four = 4 * hidden;
     let n = b * t;
-    let grad_hidden = values(grad_hidden);
-    // Transposed into a buffer of its own: a transposed view as the right operand of the 25
-    // small `[B, 4H] x [4H, H]` products made each of them about 5x slower (gemm repacks a
-    // strided operand on every call).
-    let recurrent_t = Flex::float_transpose(saved.recurrent.clone()).to_contiguous();
-    let mut grad_gates = vec![0.0f32; n * four];
-    let mut step_gates = vec![0.0f32; b * four];
-    let mut grad_c_in = vec![0.0f32; b * hidden];
-    let mut dh_next = vec![0.0f32; b * hidden];
-    let mut dc_next = vec![0.0f32; b * hidden];
+    let recurrent_t = MatRef::new(&saved.recurrent_t, four, hidden);
+    let mut grad_gates = crate::net_kernel::zeroed(n * four);
+    let mut step_gates = crate::net_kernel::zeroed(b * four);
+    let mut grad_c_in = crate::net_kernel::zeroed(b * hidden);
+    let mut dh_next = crate::net_kernel::zeroed(b * hidden);
+    let mut dc_next = crate::net_kernel::zeroed(b * hidden);
+    let mut dh_in = crate::net_kernel::zeroed(b * hidden);
     for step in (0..t).rev() {
         for s in 0..b {
             let row = s * t + step;
@@ -270,8 +292,7 @@ pub(crate) fn backward(
             }
             grad_gates[row * four..(row + 1) * four].copy_from_slice(out);
         }
-        let dh_in = Flex::float_matmul(flex(step_gates.clone(), &[b, four]), recurrent_t.clone());
-        let dh_in = values(&dh_in);
+        products::matmul_into(&mut dh_in, MatRef::new(&step_gates, b, four), recurrent_t);
         for s in 0..b {
             let k = saved.keep[s * t + step];
             for j in 0..hidden {
@@ -280,10 +301,11 @@ pub(crate) fn backward(
             }
         }
     }
-    let grad_gates = flex(grad_gates, &[n, four]);
-    let h_in_t = Flex::float_transpose(flex(saved.h_in.clone(), &[n, hidden]));
-    let grad_recurrent = Flex::float_matmul(h_in_t, grad_gates.clone());
-    (grad_gates, grad_recurrent, flex(dh_next, &[b, hidden]), flex(dc_next, &[b, hidden]))
+    let grad_recurrent = products::matmul(
+        MatRef::new(&saved.h_in, n, hidden).t(),
+        MatRef::new(&grad_gates, n, four),
+    );
+    (grad_gates, grad_recurrent, dh_next, dc_next)
 }
 
 /// The autodiff node of one LSTM sequence.
@@ -295,11 +317,18 @@ impl Backward<Flex, 4> for LstmBackward {
 
     fn backward(self, ops: Ops<Self::State, 4>, grads: &mut Gradients, _: &mut Checkpointer) {
         let grad_hidden = grads.consume::<Flex>(&ops.node);
-        let (projected, recurrent, h0, c0) = backward(&ops.state, &grad_hidden);
+        let saved = &ops.state;
+        let (projected, recurrent, h0, c0) = backward(saved, &values(&grad_hidden));
+        let (n, hidden) = (saved.b * saved.t, saved.hidden);
         let [p, w, h, c] = ops.parents;
-        for (parent, grad) in [(p, projected), (w, recurrent), (h, h0), (c, c0)] {
+        for (parent, grad, shape) in [
+            (p, projected, [n, 4 * hidden]),
+            (w, recurrent, [hidden, 4 * hidden]),
+            (h, h0, [saved.b, hidden]),
+            (c, c0, [saved.b, hidden]),
+        ] {
             if let Some(node) = parent {
-                grads.register::<Flex>(node.id, grad);
+                grads.register::<Flex>(node.id, flex(grad, &shape));
             }
         }
     }
@@ -316,16 +345,19 @@ fn tracked(
     t: usize,
 ) -> SequenceOutput {
     let nodes = [projected.node(), recurrent.node(), h0.node(), c0.node()];
+    let hidden_width = recurrent.primitive().layout().shape()[0];
     let (saved, hidden, final_h, final_c) = forward(
-        projected.primitive(),
-        recurrent.primitive().clone(),
-        h0.primitive(),
-        c0.primitive(),
+        &values(projected.primitive()),
+        recurrent_view(recurrent.primitive()),
+        &values(h0.primitive()),
+        &values(c0.primitive()),
         keep,
         b,
         t,
         true,
     );
+    let hidden = flex(hidden, &[b * t, hidden_width]);
+    let (final_h, final_c) = (flex(final_h, &[b, hidden_width]), flex(final_c, &[b, hidden_width]));
     let hidden = match LstmBackward.prepare::<NoCheckpointing>(nodes).compute_bound().stateful() {
         OpsKind::Tracked(prep) => prep.finish(Arc::new(saved), hidden),
         OpsKind::UnTracked(prep) => prep.finish(hidden),

@@ -58,7 +58,10 @@ pub fn weighted_nll(
             .compute_bound()
             .stateful()
         {
-            OpsKind::Tracked(prep) => prep.finish(Arc::new(gradient), loss),
+            OpsKind::Tracked(prep) => {
+                let n = gradient.len() / MDN_OUTPUTS;
+                prep.finish(Arc::new(flex(gradient, &[n, MDN_OUTPUTS])), loss)
+            }
             OpsKind::UnTracked(prep) => prep.finish(loss),
         };
         return Some(Tensor::from_primitive::<Tracked>(loss));
@@ -66,21 +69,21 @@ pub fn weighted_nll(
     None
 }
 
-/// The loss and its gradient with respect to `out` (`[n, 80]`, as a Flex tensor).
+/// The loss and its gradient with respect to `out` (`[n, 80]`, row-major).
 pub(crate) fn loss_and_gradient(
     out: &[f32],
     targets: &[f32],
     weights: &[f32],
     slots: usize,
     two_d: bool,
-) -> (f32, FlexTensor) {
+) -> (f32, Vec<f32>) {
     let n = out.len() / MDN_OUTPUTS;
     assert_eq!(out.len(), n * MDN_OUTPUTS, "MDN outputs are [n, 80]");
     assert_eq!(targets.len(), n * slots * 2, "targets are [n, slots, 2]");
     assert_eq!(weights.len(), n * slots, "weights are [n, slots]");
     let (lo, hi) = LOG_SIGMA_RANGE;
     let k_count = MDN_COMPONENTS;
-    let mut gradient = vec![0.0f32; out.len()];
+    let mut gradient = crate::net_kernel::zeroed(out.len());
     let mut total = 0.0f64;
     let mut log_pi = [0.0f32; MDN_COMPONENTS];
     let mut log_p = [0.0f32; MDN_COMPONENTS];
@@ -149,7 +152,6 @@ pub(crate) fn loss_and_gradient(
             g[k * COMPONENT_VALUES] += weight_sum * lp.exp();
         }
     }
-    let gradient = flex(gradient, &[n, MDN_OUTPUTS]);
     (total as f32, gradient)
 }
 

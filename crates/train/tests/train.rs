@@ -173,14 +173,15 @@ fn fnv(bytes: impl IntoIterator<Item = u8>) -> u64 {
 
 /// The digest of a tiny run (`tiny(2)`: 2 cameras, CTCR, WDL, 3 iterations): its final model's
 /// bytes and its metrics without the wall-time columns.
-const GOLDEN_TRAINING: u64 = 0xc537_343c_76f8_744a;
+const GOLDEN_TRAINING: u64 = 0x27ab_0385_ec34_4064;
 
 /// A golden digest of a tiny training run: it changes whenever anything alters what training
 /// computes (the env, the network, the losses, the optimizer, the metrics), which must then be
 /// a deliberate change; a refactor must leave it as it is. Regenerate with
 /// `GOLDEN_PRINT=1 cargo test -p activepose-train --test train golden -- --nocapture` and paste
-/// the printed value. It holds on one machine kind (libm's functions may round differently
-/// elsewhere).
+/// the printed value. It holds on any x86-64 machine: the products give the same bits on
+/// every instruction set (`activepose_train::products`), and `.ci/run` runs this test on the
+/// portable path too (`ACTIVEPOSE_PORTABLE_LANES=1`), which gives this value as well.
 #[test]
 fn golden_training_digest() {
     let dir = fresh_dir("golden");

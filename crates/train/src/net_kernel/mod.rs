@@ -1,6 +1,6 @@
 //! One minibatch part's loss and every parameter's gradient, by hand: the whole network
 //! ([`crate::model::PolicyNet`]) and the whole loss ([`crate::loss::minibatch_loss`]) forward
-//! and backward on burn-flex tensors, with no autodiff graph.
+//! and backward on plain row-major `f32` matrices, with no autodiff graph.
 //!
 //! Through burn's autodiff, a minibatch step records about 150 nodes per thread, allocates a
 //! tensor for every intermediate of every node (bias adds, ReLUs, the concatenation of the
@@ -13,7 +13,8 @@
 //! (`ppo`).
 //!
 //! The mathematics is that of the tensor formulation (`model` and `loss`): forward products
-//! on the same shapes and in the same order, so the forward outputs agree with it to float
+//! on the same shapes ([`crate::products`]: one thread, each element summed in one fixed
+//! order, so the same bits on every CPU), so the forward outputs agree with it to float
 //! tolerance (tested; the LSTM's `tanh` is its own, within 3 units in the last place, and
 //! without it the outputs were the same to the bit), and every parameter's gradient equal to burn's
 //! autodiff of the tensor formulation to float tolerance (tested for every block and the
@@ -24,16 +25,16 @@
 mod dense;
 mod ppo;
 
-use burn::backend::flex::FlexTensor;
+pub(crate) use dense::zeroed;
 
-use crate::flex_kernel::{flex, values};
 use crate::loss::{LossCoefficients, LossStats, Minibatch};
 use crate::mdn::MDN_OUTPUTS;
 use crate::model::{NetShape, WDL_HEADS};
+use crate::products::MatRef;
 use crate::wdl_head::WdlHead;
 use dense::{
-    DenseGrads, add_bias, add_into, column_sums, columns, concat_columns, dense_forward, dims,
-    into_vec, matmul, matmul_nt, matmul_tn, mlp_backward, mlp_forward, owned, relu_backward,
+    DenseGrads, Mat, add_bias, add_into, column_sums, columns, concat_columns, dense_forward,
+    matmul, matmul_nt, matmul_tn, mlp_backward, mlp_forward, relu_backward,
 };
 
 /// A dense layer's two parameters (tensors, ids or gradients).
@@ -45,8 +46,9 @@ pub struct Layer<T> {
     pub bias: T,
 }
 
-/// Something per parameter of [`crate::model::PolicyNet`] (its tensors, its ids or its
-/// gradients), field for field.
+/// Something per parameter of [`crate::model::PolicyNet`] (its tensors, views of its values,
+/// its ids or its gradients), field for field. As views ([`MatRef`]) a bias is `[1, out]` and
+/// a fused `[4, a, b]` parameter is `[4 a, b]`.
 #[derive(Debug, Clone, PartialEq)]
 pub struct NetParts<T> {
     /// The encoder's three layers.
@@ -70,6 +72,22 @@ pub struct NetParts<T> {
 }
 
 impl<T> NetParts<T> {
+    /// `f` of every part, field for field.
+    pub fn map<'a, U>(&'a self, f: impl Fn(&'a T) -> U) -> NetParts<U> {
+        let layer = |l: &'a Layer<T>| Layer { weight: f(&l.weight), bias: f(&l.bias) };
+        let layers = |ls: &'a [Layer<T>]| ls.iter().map(layer).collect();
+        NetParts {
+            encoder: layers(&self.encoder),
+            lstm_input: layer(&self.lstm_input),
+            lstm_recurrent: f(&self.lstm_recurrent),
+            target_mdn: layers(&self.target_mdn),
+            mdn_embed: layer(&self.mdn_embed),
+            actor: layers(&self.actor),
+            critic: layers(&self.critic),
+            wdl: std::array::from_fn(|i| f(&self.wdl[i])),
+        }
+    }
+
     /// Every part, in the network's field order.
     pub fn into_list(self) -> Vec<T> {
         let mut list = Vec::new();
@@ -91,6 +109,18 @@ impl<T> NetParts<T> {
     }
 }
 
+/// A burn-flex parameter as the kernel's view: `[n]` as `[1, n]`, `[a, b]` as it is,
+/// `[h, a, b]` as `[h a, b]`.
+///
+/// # Panics
+/// When the tensor is not a contiguous `f32` tensor (a parameter always is).
+pub fn view(tensor: &burn::backend::flex::FlexTensor) -> MatRef<'_> {
+    let shape = tensor.layout().shape();
+    let values = tensor.as_slice::<f32>().expect("a parameter is a contiguous f32 tensor");
+    let cols = shape.last().copied().unwrap_or(1);
+    MatRef::new(values, values.len() / cols.max(1), cols)
+}
+
 /// Indices of the fused WDL parameters in [`NetParts::wdl`].
 const FIRST_EMBEDDING: usize = 0;
 const FIRST_ACTION: usize = 1;
@@ -104,7 +134,7 @@ const OUTPUT_BIAS: usize = 6;
 /// parameters `p`, and the gradient of its total for every parameter that gets one (`None`
 /// for those that do not, as burn's autodiff leaves them).
 pub fn loss_and_gradients(
-    p: &NetParts<FlexTensor>,
+    p: &NetParts<MatRef<'_>>,
     shape: &NetShape,
     batch: &Minibatch,
     c: &LossCoefficients,
@@ -149,7 +179,7 @@ pub struct ActOutputs {
 /// [`crate::model::PolicyNet::forward`] to float tolerance (tested), with fewer operations, and
 /// the same to the bit as the training step's forward pass (one code path).
 pub fn act(
-    p: &NetParts<FlexTensor>,
+    p: &NetParts<MatRef<'_>>,
     shape: &NetShape,
     observations: &[f32],
     states: &[f32],
@@ -160,71 +190,76 @@ pub fn act(
     let inputs =
         PolicyInputs { observations, states, keep, h0: h, c0: c, sequences: keep.len(), steps: 1 };
     let (forward, final_h, final_c) = Forward::policy(p, shape, &inputs, false);
-    let read = |t: &FlexTensor| values(t).into_owned();
+    let Forward { mut actor, mut critic, mut target_mdn, .. } = forward;
+    let last = |outputs: &mut Vec<Mat>| outputs.pop().expect("two or more layers").into_data();
     ActOutputs {
-        logits: read(forward.actor.last().expect("two actor layers")),
-        values: read(forward.critic.last().expect("two critic layers")),
-        target_mdn: read(forward.target_mdn.last().expect("three layers")),
-        h: into_vec(final_h),
-        c: into_vec(final_c),
+        logits: last(&mut actor),
+        values: last(&mut critic),
+        target_mdn: last(&mut target_mdn),
+        h: final_h,
+        c: final_c,
     }
 }
 
 /// The activations of one forward pass that the backward pass reads.
 struct Forward {
     /// `[n, observation]`.
-    observations: FlexTensor,
+    observations: Mat,
     /// Every encoder layer's output; the last is `z` `[n, H]`.
-    encoder: Vec<FlexTensor>,
+    encoder: Vec<Mat>,
     /// The LSTM's saved gate activations.
     lstm: crate::lstm_kernel::Saved,
     /// The hidden states `[n, H]`.
-    hidden: FlexTensor,
+    hidden: Mat,
     /// Every target-MDN layer's output; the last is the prediction `[n, 80]`.
-    target_mdn: Vec<FlexTensor>,
+    target_mdn: Vec<Mat>,
     /// `relu(embed(prediction))` `[n, H]`.
-    feedback: FlexTensor,
+    feedback: Mat,
     /// `[z, h, feedback]` `[n, 3H]`.
-    embedding: FlexTensor,
+    embedding: Mat,
     /// `[embedding, state]` `[n, 3H + state]`.
-    critic_input: FlexTensor,
+    critic_input: Mat,
     /// The actor's layer outputs; the last is the logits.
-    actor: Vec<FlexTensor>,
+    actor: Vec<Mat>,
     /// The critic's layer outputs; the last is the values `[n, 1]`.
-    critic: Vec<FlexTensor>,
-    /// The active fused heads' first layers on the embedding, side by side `[3H, mH]` (the
-    /// parameter itself when all four are active), and their output after ReLU `[n, mH]`;
-    /// `None` when no head is active.
-    wdl_first: Option<(FlexTensor, FlexTensor)>,
+    critic: Vec<Mat>,
+    /// The active fused heads' first layers on the embedding, side by side `[3H, mH]` (`None`
+    /// when all four are active: the parameter itself is read), and their output after ReLU
+    /// `[n, mH]`; the outer `None` when no head is active.
+    wdl_first: Option<(Option<Mat>, Mat)>,
     /// Per active fused head: its index (0..4), second-layer output (after ReLU) and MDN
     /// output `[n, 80]`.
-    wdl: Vec<(usize, FlexTensor, FlexTensor)>,
+    wdl: Vec<(usize, Mat, Mat)>,
     /// `[n, logits]` one-hot of the actions (read by the own head; `None` when acting).
-    action_one_hot: Option<FlexTensor>,
+    action_one_hot: Option<Mat>,
 }
 
-/// A `[heads, a, b]` parameter's slice of head `k` as `[a, b]`.
-fn head(fused: &FlexTensor, k: usize) -> FlexTensor {
-    let shape = fused.layout().shape();
-    let (a, b) = (shape[1], shape[2]);
-    fused.narrow(0, k, 1).reshape([a, b].into())
+/// A `[heads * a, b]` view of a fused parameter: head `k`'s `[a, b]`.
+fn head<'a>(fused: MatRef<'a>, k: usize) -> MatRef<'a> {
+    let a = fused.rows() / WDL_HEADS;
+    fused.rows_range(k * a, a)
+}
+
+/// A fused bias `[heads, b]`: head `k`'s values.
+fn head_bias<'a>(fused: MatRef<'a>, k: usize) -> &'a [f32] {
+    head(fused, k).as_contiguous().expect("a parameter is contiguous")
 }
 
 /// The gradients of the loss with respect to the network's outputs.
 struct OutputGrads {
     /// `[n, logits]`.
-    logits: FlexTensor,
+    logits: Mat,
     /// `[n, 1]`.
-    values: FlexTensor,
+    values: Mat,
     /// The target MDN's `[n, 80]`, when its loss is on.
-    target: Option<FlexTensor>,
+    target: Option<Mat>,
     /// Per entry of [`Forward::wdl`], its head's `[n, 80]`.
-    wdl: Vec<FlexTensor>,
+    wdl: Vec<Mat>,
 }
 
 impl Forward {
     fn run(
-        p: &NetParts<FlexTensor>,
+        p: &NetParts<MatRef<'_>>,
         shape: &NetShape,
         batch: &Minibatch,
         c: &LossCoefficients,
@@ -239,7 +274,7 @@ impl Forward {
             steps: batch.steps,
         };
         let (mut forward, _, _) = Self::policy(p, shape, &inputs, true);
-        let action_one_hot = flex(batch.action_one_hot.clone(), &[batch.len(), shape.logits()]);
+        let action_one_hot = Mat::new(batch.action_one_hot.clone(), batch.len(), shape.logits());
         let active: Vec<usize> =
             (0..WDL_HEADS).filter(|&k| c.wdl[WdlHead::FUSED[k]] != 0.0).collect();
         if !active.is_empty() {
@@ -256,35 +291,38 @@ impl Forward {
     /// activations saved for a backward pass when `save`; also returns the LSTM's final state
     /// (`[sequences, H]` each).
     fn policy(
-        p: &NetParts<FlexTensor>,
+        p: &NetParts<MatRef<'_>>,
         shape: &NetShape,
         x: &PolicyInputs<'_>,
         save: bool,
-    ) -> (Self, FlexTensor, FlexTensor) {
-        let (b, t, h) = (x.sequences, x.steps, shape.hidden);
+    ) -> (Self, Vec<f32>, Vec<f32>) {
+        let (b, t) = (x.sequences, x.steps);
         let n = b * t;
-        let observations = flex(x.observations.to_vec(), &[n, shape.observation]);
-        let encoder = mlp_forward(&p.encoder, &observations, true);
+        let mut observations = Mat::zeros(n, shape.observation);
+        observations.data.copy_from_slice(x.observations);
+        let encoder = mlp_forward(&p.encoder, observations.view(), true);
         let z = encoder.last().expect("three encoder layers");
-        let projected = dense_forward(&p.lstm_input, z, false);
+        let projected = dense_forward(&p.lstm_input, z.view(), false);
         let (lstm, hidden, final_h, final_c) = crate::lstm_kernel::forward(
-            &projected,
-            p.lstm_recurrent.clone(),
-            &flex(x.h0.to_vec(), &[b, h]),
-            &flex(x.c0.to_vec(), &[b, h]),
+            &projected.data,
+            p.lstm_recurrent,
+            x.h0,
+            x.c0,
             x.keep,
             b,
             t,
             save,
         );
-        let target_mdn = mlp_forward(&p.target_mdn, &hidden, false);
+        let hidden = Mat::new(hidden, n, shape.hidden);
+        let target_mdn = mlp_forward(&p.target_mdn, hidden.view(), false);
         let prediction = target_mdn.last().expect("three target-MDN layers");
-        let feedback = dense_forward(&p.mdn_embed, prediction, true);
+        let feedback = dense_forward(&p.mdn_embed, prediction.view(), true);
         let embedding = concat_columns(&[z, &hidden, &feedback]);
-        let actor = mlp_forward(&p.actor, &embedding, false);
-        let states = flex(x.states.to_vec(), &[n, shape.state]);
+        let actor = mlp_forward(&p.actor, embedding.view(), false);
+        let mut states = Mat::zeros(n, shape.state);
+        states.data.copy_from_slice(x.states);
         let critic_input = concat_columns(&[&embedding, &states]);
-        let critic = mlp_forward(&p.critic, &critic_input, false);
+        let critic = mlp_forward(&p.critic, critic_input.view(), false);
         let forward = Self {
             observations,
             encoder,
@@ -308,33 +346,35 @@ impl Forward {
     /// then each head's second and output layers.
     #[allow(clippy::type_complexity)]
     fn wdl_forward(
-        p: &NetParts<FlexTensor>,
+        p: &NetParts<MatRef<'_>>,
         h: usize,
         active: &[usize],
-        embedding: &FlexTensor,
-        action_one_hot: &FlexTensor,
-    ) -> (Option<(FlexTensor, FlexTensor)>, Vec<(usize, FlexTensor, FlexTensor)>) {
+        embedding: &Mat,
+        action_one_hot: &Mat,
+    ) -> (Option<(Option<Mat>, Mat)>, Vec<(usize, Mat, Mat)>) {
         let w = &p.wdl;
         let m = active.len();
-        let (weights, bias) = if m == WDL_HEADS {
-            (w[FIRST_EMBEDDING].clone(), w[FIRST_BIAS].clone())
+        let all_bias = w[FIRST_BIAS].as_contiguous().expect("a parameter is contiguous");
+        let (weights, bias): (Option<Mat>, Vec<f32>) = if m == WDL_HEADS {
+            (None, all_bias.to_vec())
         } else {
-            let weights: Vec<FlexTensor> = active
-                .iter()
-                .map(|&k| w[FIRST_EMBEDDING].narrow(1, k * h, h).to_contiguous())
-                .collect();
-            let bias: Vec<f32> = active
-                .iter()
-                .flat_map(|&k| values(&w[FIRST_BIAS].narrow(0, k * h, h)).into_owned())
-                .collect();
-            (concat_columns(&weights.iter().collect::<Vec<_>>()), flex(bias, &[m * h]))
+            let e = w[FIRST_EMBEDDING].rows();
+            let mut weights = Vec::with_capacity(e * m * h);
+            let all = w[FIRST_EMBEDDING].as_contiguous().expect("a parameter is contiguous");
+            for row in all.chunks_exact(WDL_HEADS * h) {
+                for &k in active {
+                    weights.extend_from_slice(&row[k * h..(k + 1) * h]);
+                }
+            }
+            let bias = active.iter().flat_map(|&k| all_bias[k * h..(k + 1) * h].to_vec()).collect();
+            (Some(Mat::new(weights, e, m * h)), bias)
         };
-        let mut first = matmul(embedding, &weights);
+        let first_weights = weights.as_ref().map_or(w[FIRST_EMBEDDING], Mat::view);
+        let mut first = matmul(embedding.view(), first_weights);
         if active[0] == 0 {
             add_bias(&mut first, &bias, false);
-            let own = matmul(action_one_hot, &w[FIRST_ACTION]);
-            let own = values(&own);
-            for (row, o) in owned(&mut first).chunks_exact_mut(m * h).zip(own.chunks_exact(h)) {
+            let own = matmul(action_one_hot.view(), w[FIRST_ACTION]);
+            for (row, o) in first.data.chunks_exact_mut(m * h).zip(own.data.chunks_exact(h)) {
                 for (x, o) in row[..h].iter_mut().zip(o) {
                     *x += *o;
                 }
@@ -349,10 +389,10 @@ impl Forward {
             .iter()
             .enumerate()
             .map(|(slot, &k)| {
-                let mut second = matmul(&first.narrow(1, slot * h, h), &head(&w[SECOND], k));
-                add_bias(&mut second, &head(&w[SECOND_BIAS], k).reshape([h].into()), true);
-                let mut out = matmul(&second, &head(&w[OUTPUT], k));
-                add_bias(&mut out, &head(&w[OUTPUT_BIAS], k).reshape([MDN_OUTPUTS].into()), false);
+                let mut second = matmul(first.view().columns(slot * h, h), head(w[SECOND], k));
+                add_bias(&mut second, head_bias(w[SECOND_BIAS], k), true);
+                let mut out = matmul(second.view(), head(w[OUTPUT], k));
+                add_bias(&mut out, head_bias(w[OUTPUT_BIAS], k), false);
                 (k, second, out)
             })
             .collect();
@@ -369,7 +409,7 @@ impl Forward {
         let n = batch.len();
         let logits = self.actor.last().expect("two actor layers");
         let value = self.critic.last().expect("two critic layers");
-        let ppo = ppo::ppo_terms(&values(logits), &values(value), batch, shape.components, c);
+        let ppo = ppo::ppo_terms(&logits.data, &value.data, batch, shape.components, c);
         let mut stats = LossStats {
             policy: ppo.policy,
             value: ppo.value,
@@ -380,10 +420,10 @@ impl Forward {
         };
         let mut total = ppo.policy + c.kl * ppo.kl + c.value * ppo.value - c.entropy * ppo.entropy;
         // One head's NLL and its gradient scaled by the head's coefficient.
-        let mut nll = |head: WdlHead, out: &FlexTensor| {
+        let mut nll = |head: WdlHead, out: &Mat| {
             let (slots, targets, weights) = batch.wdl[head].or_zeros(n);
             let (loss, mut grad) = crate::mdn_kernel::loss_and_gradient(
-                &values(out),
+                &out.data,
                 &targets,
                 &weights,
                 slots,
@@ -391,16 +431,16 @@ impl Forward {
             );
             stats.wdl[head] = loss;
             total += c.wdl[head] * loss;
-            owned(&mut grad).iter_mut().for_each(|g| *g *= c.wdl[head]);
-            grad
+            grad.iter_mut().for_each(|g| *g *= c.wdl[head]);
+            Mat::new(grad, n, MDN_OUTPUTS)
         };
         let target = (c.wdl[WdlHead::Target] != 0.0)
             .then(|| nll(WdlHead::Target, self.target_mdn.last().expect("three layers")));
         let wdl = self.wdl.iter().map(|(k, _, out)| nll(WdlHead::FUSED[*k], out)).collect();
         stats.total = total;
         let grads = OutputGrads {
-            logits: flex(ppo.grad_logits, &[n, shape.logits()]),
-            values: flex(ppo.grad_values, &[n, 1]),
+            logits: Mat::new(ppo.grad_logits, n, shape.logits()),
+            values: Mat::new(ppo.grad_values, n, 1),
             target,
             wdl,
         };
@@ -409,7 +449,7 @@ impl Forward {
 
     fn backward(
         &self,
-        p: &NetParts<FlexTensor>,
+        p: &NetParts<MatRef<'_>>,
         shape: &NetShape,
         g: OutputGrads,
     ) -> NetParts<Option<Vec<f32>>> {
@@ -417,10 +457,10 @@ impl Forward {
         let e = 3 * h;
         // The embedding's gradient from its three readers: actor, critic, WDL heads.
         let (actor, d_embedding) =
-            mlp_backward(&p.actor, &self.embedding, &self.actor, g.logits, false, true);
+            mlp_backward(&p.actor, self.embedding.view(), &self.actor, g.logits, false, true);
         let mut d_embedding = d_embedding.expect("asked for");
         let (critic, d_critic_input) =
-            mlp_backward(&p.critic, &self.critic_input, &self.critic, g.values, false, true);
+            mlp_backward(&p.critic, self.critic_input.view(), &self.critic, g.values, false, true);
         add_into(&mut d_embedding, &columns(&d_critic_input.expect("asked for"), 0, e));
         let wdl = self.wdl_backward(p, shape, g.wdl, &mut d_embedding);
         // The embedding's three blocks.
@@ -428,17 +468,17 @@ impl Forward {
         let mut d_hidden = columns(&d_embedding, h, h);
         let mut d_feedback = columns(&d_embedding, 2 * h, h);
         // The feedback: its input (the prediction) is detached, so only the embed layer learns.
-        relu_backward(&mut d_feedback, &self.feedback);
+        relu_backward(&mut d_feedback, &self.feedback.data);
         let prediction = self.target_mdn.last().expect("three layers");
         let mdn_embed = Layer {
-            weight: Some(into_vec(matmul_tn(prediction, &d_feedback))),
+            weight: Some(matmul_tn(prediction.view(), d_feedback.view()).into_data()),
             bias: Some(column_sums(&d_feedback)),
         };
         let target_mdn = match g.target {
             Some(d_target) => {
                 let (grads, d_in) = mlp_backward(
                     &p.target_mdn,
-                    &self.hidden,
+                    self.hidden.view(),
                     &self.target_mdn,
                     d_target,
                     false,
@@ -450,19 +490,21 @@ impl Forward {
             None => (0..p.target_mdn.len()).map(|_| Layer { weight: None, bias: None }).collect(),
         };
         // The LSTM, then its input projection.
-        let (d_projected, d_recurrent, _, _) = crate::lstm_kernel::backward(&self.lstm, &d_hidden);
+        let (d_projected, d_recurrent, _, _) =
+            crate::lstm_kernel::backward(&self.lstm, &d_hidden.data);
+        let d_projected = Mat::new(d_projected, d_hidden.rows, 4 * h);
         let z = self.encoder.last().expect("three layers");
         let lstm_input = Layer {
-            weight: Some(into_vec(matmul_tn(z, &d_projected))),
+            weight: Some(matmul_tn(z.view(), d_projected.view()).into_data()),
             bias: Some(column_sums(&d_projected)),
         };
-        add_into(&mut d_z, &matmul_nt(&d_projected, &p.lstm_input.weight));
+        add_into(&mut d_z, &matmul_nt(d_projected.view(), p.lstm_input.weight));
         let (encoder, _) =
-            mlp_backward(&p.encoder, &self.observations, &self.encoder, d_z, true, false);
+            mlp_backward(&p.encoder, self.observations.view(), &self.encoder, d_z, true, false);
         NetParts {
             encoder: encoder.into_iter().map(some).collect(),
             lstm_input,
-            lstm_recurrent: Some(into_vec(d_recurrent)),
+            lstm_recurrent: Some(d_recurrent),
             target_mdn,
             mdn_embed,
             actor: actor.into_iter().map(some).collect(),
@@ -475,54 +517,54 @@ impl Forward {
     /// no head is active), adding their share to `d_embedding`.
     fn wdl_backward(
         &self,
-        p: &NetParts<FlexTensor>,
+        p: &NetParts<MatRef<'_>>,
         shape: &NetShape,
-        d_outputs: Vec<FlexTensor>,
-        d_embedding: &mut FlexTensor,
+        d_outputs: Vec<Mat>,
+        d_embedding: &mut Mat,
     ) -> [Option<Vec<f32>>; 7] {
         let Some((first_weights, first)) = &self.wdl_first else {
             return Default::default();
         };
-        let h = shape.hidden;
-        let (n, e) = (dims(first).0, 3 * h);
-        let (m, heads) = (self.wdl.len(), WDL_HEADS * h);
-        let mut second = vec![0.0f32; WDL_HEADS * h * h];
-        let mut second_bias = vec![0.0f32; WDL_HEADS * h];
-        let mut output = vec![0.0f32; WDL_HEADS * h * MDN_OUTPUTS];
-        let mut output_bias = vec![0.0f32; WDL_HEADS * MDN_OUTPUTS];
-        // The first layers' output gradient, active heads side by side `[n, mH]`.
-        let mut d_first = vec![0.0f32; n * m * h];
         let w = &p.wdl;
+        let first_weights = first_weights.as_ref().map_or(w[FIRST_EMBEDDING], Mat::view);
+        let h = shape.hidden;
+        let (n, e) = (first.rows, 3 * h);
+        let (m, heads) = (self.wdl.len(), WDL_HEADS * h);
+        let mut second = zeroed(WDL_HEADS * h * h);
+        let mut second_bias = zeroed(WDL_HEADS * h);
+        let mut output = zeroed(WDL_HEADS * h * MDN_OUTPUTS);
+        let mut output_bias = zeroed(WDL_HEADS * MDN_OUTPUTS);
+        // The first layers' output gradient, active heads side by side `[n, mH]`.
+        let mut d_first = Mat::zeros(n, m * h);
         for (slot, ((k, hidden, _), d_out)) in self.wdl.iter().zip(d_outputs).enumerate() {
             let k = *k;
             output[k * h * MDN_OUTPUTS..(k + 1) * h * MDN_OUTPUTS]
-                .copy_from_slice(&values(&matmul_tn(hidden, &d_out)));
+                .copy_from_slice(&matmul_tn(hidden.view(), d_out.view()).data);
             output_bias[k * MDN_OUTPUTS..(k + 1) * MDN_OUTPUTS]
                 .copy_from_slice(&column_sums(&d_out));
-            let mut d_hidden = matmul_nt(&d_out, &head(&w[OUTPUT], k));
-            relu_backward(&mut d_hidden, hidden);
-            let first_k = first.narrow(1, slot * h, h);
+            let mut d_hidden = matmul_nt(d_out.view(), head(w[OUTPUT], k));
+            relu_backward(&mut d_hidden, &hidden.data);
+            let first_k = first.view().columns(slot * h, h);
             second[k * h * h..(k + 1) * h * h]
-                .copy_from_slice(&values(&matmul_tn(&first_k, &d_hidden)));
+                .copy_from_slice(&matmul_tn(first_k, d_hidden.view()).data);
             second_bias[k * h..(k + 1) * h].copy_from_slice(&column_sums(&d_hidden));
-            let d_first_k = matmul_nt(&d_hidden, &head(&w[SECOND], k));
+            let d_first_k = matmul_nt(d_hidden.view(), head(w[SECOND], k));
             for (row, src) in
-                d_first.chunks_exact_mut(m * h).zip(values(&d_first_k).chunks_exact(h))
+                d_first.data.chunks_exact_mut(m * h).zip(d_first_k.data.chunks_exact(h))
             {
                 row[slot * h..(slot + 1) * h].copy_from_slice(src);
             }
         }
-        let mut d_first = flex(d_first, &[n, m * h]);
-        relu_backward(&mut d_first, first);
+        relu_backward(&mut d_first, &first.data);
         // One product each for the first layers' weights and the embedding's share.
-        let d_weights = matmul_tn(&self.embedding, &d_first);
+        let d_weights = matmul_tn(self.embedding.view(), d_first.view());
         let d_bias = column_sums(&d_first);
-        add_into(d_embedding, &matmul_nt(&d_first, first_weights));
-        let mut first_embedding = vec![0.0f32; e * heads];
-        let mut first_bias = vec![0.0f32; heads];
+        add_into(d_embedding, &matmul_nt(d_first.view(), first_weights));
+        let mut first_embedding = zeroed(e * heads);
+        let mut first_bias = zeroed(heads);
         for (slot, (k, _, _)) in self.wdl.iter().enumerate() {
             for (row, src) in
-                first_embedding.chunks_exact_mut(heads).zip(values(&d_weights).chunks_exact(m * h))
+                first_embedding.chunks_exact_mut(heads).zip(d_weights.data.chunks_exact(m * h))
             {
                 row[k * h..(k + 1) * h].copy_from_slice(&src[slot * h..(slot + 1) * h]);
             }
@@ -531,10 +573,13 @@ impl Forward {
         let mut grads: [Option<Vec<f32>>; 7] = Default::default();
         // The own head (the first active one, when active) also reads the action one-hot.
         if WdlHead::FUSED[self.wdl[0].0] == WdlHead::Own {
-            grads[FIRST_ACTION] = Some(into_vec(matmul_tn(
-                self.action_one_hot.as_ref().expect("set with the WDL heads"),
-                &d_first.narrow(1, 0, h),
-            )));
+            grads[FIRST_ACTION] = Some(
+                matmul_tn(
+                    self.action_one_hot.as_ref().expect("set with the WDL heads").view(),
+                    d_first.view().columns(0, h),
+                )
+                .into_data(),
+            );
         }
         grads[FIRST_EMBEDDING] = Some(first_embedding);
         grads[FIRST_BIAS] = Some(first_bias);

@@ -51,7 +51,7 @@ fn kernel(
     c: &LossCoefficients,
 ) -> (LossStats, HashMap<ParamId, Vec<f32>>) {
     let (tensors, ids) = net.kernel_parts().expect("a Flex network");
-    let (stats, grads) = loss_and_gradients(&tensors, &shape(), batch, c);
+    let (stats, grads) = loss_and_gradients(&tensors.map(view), &shape(), batch, c);
     let out = ids
         .into_list()
         .into_iter()
@@ -177,18 +177,18 @@ fn the_kernels_forward_outputs_equal_the_tensor_formulation() {
         t,
     );
     let (tensors, _) = net.kernel_parts().unwrap();
-    let have = Forward::run(&tensors, &s, &batch, &c);
+    let have = Forward::run(&tensors.map(view), &s, &batch, &c);
     let read2 = |x: Tensor<2>| x.into_data().try_into_vec::<f32>().unwrap();
-    assert_close(&read2(want.logits), &values(have.actor.last().unwrap()));
+    assert_close(&read2(want.logits), &have.actor.last().unwrap().data);
     assert_close(
         &want.value.into_data().try_into_vec::<f32>().unwrap(),
-        &values(have.critic.last().unwrap()),
+        &have.critic.last().unwrap().data,
     );
-    assert_close(&read2(want.target), &values(have.target_mdn.last().unwrap()));
+    assert_close(&read2(want.target), &have.target_mdn.last().unwrap().data);
     for (k, out) in want.wdl.into_iter().enumerate() {
         let (slot, _, mine) = &have.wdl[k];
         assert_eq!(*slot, k);
-        assert_close(&read2(out.unwrap()), &values(mine));
+        assert_close(&read2(out.unwrap()), &mine.data);
     }
 }
 
@@ -239,7 +239,6 @@ fn ppos_gradients_equal_burns_autodiff_of_the_tensor_formulation() {
 fn an_mlps_gradients_equal_burns_autodiff() {
     let device = Device::flex().autodiff();
     let (n, sizes) = (5, [4, 6, 3]);
-    let plain = |v: Vec<f32>, s: &[usize]| flex(v, s);
     let weights: Vec<Vec<f32>> =
         sizes.windows(2).enumerate().map(|(i, w)| wave(w[0] * w[1], 10 + i, 0.8)).collect();
     let biases: Vec<Vec<f32>> =
@@ -270,17 +269,17 @@ fn an_mlps_gradients_equal_burns_autodiff() {
         let grads = (y * t(&upstream, vec![n, sizes[2]])).sum().backward();
         let layers: Vec<DenseParams> = (0..2)
             .map(|i| Layer {
-                weight: plain(weights[i].clone(), &[sizes[i], sizes[i + 1]]),
-                bias: plain(biases[i].clone(), &[sizes[i + 1]]),
+                weight: MatRef::new(&weights[i], sizes[i], sizes[i + 1]),
+                bias: MatRef::new(&biases[i], 1, sizes[i + 1]),
             })
             .collect();
-        let xin = plain(x.clone(), &[n, sizes[0]]);
-        let outputs = mlp_forward(&layers, &xin, last_relu);
+        let xin = MatRef::new(&x, n, sizes[0]);
+        let outputs = mlp_forward(&layers, xin, last_relu);
         let (mine, d_input) = mlp_backward(
             &layers,
-            &xin,
+            xin,
             &outputs,
-            plain(upstream.clone(), &[n, sizes[2]]),
+            Mat::new(upstream.clone(), n, sizes[2]),
             last_relu,
             true,
         );
@@ -296,7 +295,7 @@ fn an_mlps_gradients_equal_burns_autodiff() {
             check(read2(ws[i].grad(&grads)), &mine[i].weight, "weight");
             check(read1(bs[i].grad(&grads)), &mine[i].bias, "bias");
         }
-        check(read2(input.grad(&grads)), &values(&d_input.unwrap()), "input");
+        check(read2(input.grad(&grads)), &d_input.unwrap().data, "input");
     }
 }
 
@@ -325,7 +324,7 @@ fn acting_equals_the_tensor_formulation() {
         1,
     );
     let (tensors, _) = net.kernel_parts().unwrap();
-    let have = act(&tensors, &s, &observations, &states, &keep, &h, &c);
+    let have = act(&tensors.map(view), &s, &observations, &states, &keep, &h, &c);
     let read2 = |x: Tensor<2>| x.into_data().try_into_vec::<f32>().unwrap();
     assert_close(&read2(want.logits), &have.logits);
     assert_close(&want.value.into_data().try_into_vec::<f32>().unwrap(), &have.values);
