@@ -1,6 +1,8 @@
 //! The network behind a small interface of its own (forward for acting, one optimisation step
-//! on a minibatch, save and load), so another burn backend can be added without touching the
-//! training loop.
+//! on a minibatch, save and load): what the training loop needs of a learner. Today's one
+//! learner runs the hand-written kernel ([`crate::net_kernel`]) on the CPU; another (a second
+//! kernel of the same mathematics on another device) would implement [`Network`] without
+//! touching the loop.
 //!
 //! One minibatch step: the minibatch's sequences are split over the threads; each thread
 //! computes its part's loss and every parameter's gradient by hand ([`crate::net_kernel`]),
@@ -33,10 +35,9 @@ pub struct ActOutput {
     pub target_mdn: Vec<f32>,
 }
 
-/// What the training loop needs of a network and its optimizer, whatever the backend: act
-/// for a batch of agents, one optimisation step on a minibatch, and its state as bytes. The
-/// burn `flex` implementation is [`Learner`]; another backend (burn's CUDA or wgpu, behind a
-/// cargo feature) implements this without touching the loop.
+/// What the training loop needs of a network and its optimizer: act for a batch of agents,
+/// one optimisation step on a minibatch, and its state as bytes. [`Learner`] is the one
+/// implementation (the hand-written kernel on the CPU, parameters in a burn module).
 pub trait Network {
     /// The network's sizes.
     fn shape(&self) -> &NetShape;

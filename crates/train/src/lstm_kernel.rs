@@ -188,14 +188,14 @@ pub(crate) fn forward(
     assert_eq!(keep.len(), b * t, "keep is [b, t]");
     let n = b * t;
     let saved_len = |len: usize| if save { len } else { 0 };
-    let mut gates = crate::net_kernel::zeroed(saved_len(n * four));
-    let mut h_in = crate::net_kernel::zeroed(saved_len(n * hidden));
-    let mut c_in = crate::net_kernel::zeroed(saved_len(n * hidden));
-    let mut tanh_c = crate::net_kernel::zeroed(saved_len(n * hidden));
-    let mut outputs = crate::net_kernel::zeroed(n * hidden);
+    let mut gates = crate::products::zeroed(saved_len(n * four));
+    let mut h_in = crate::products::zeroed(saved_len(n * hidden));
+    let mut c_in = crate::products::zeroed(saved_len(n * hidden));
+    let mut tanh_c = crate::products::zeroed(saved_len(n * hidden));
+    let mut outputs = crate::products::zeroed(n * hidden);
     let mut h = h0.to_vec();
     let mut c = c0.to_vec();
-    let mut mixed = crate::net_kernel::zeroed(b * four);
+    let mut mixed = crate::products::zeroed(b * four);
     for step in 0..t {
         // The cut at episode starts, as the tensor formulation does it: skipped when no
         // sequence starts (x * 1 = x), else a multiplication by 0 or 1.
@@ -248,7 +248,7 @@ pub(crate) fn forward(
 fn transposed(m: MatRef<'_>) -> Vec<f32> {
     let (rows, cols) = (m.rows(), m.cols());
     let data = m.as_contiguous().expect("a whole row-major matrix");
-    let mut out = crate::net_kernel::zeroed(rows * cols);
+    let mut out = crate::products::zeroed(rows * cols);
     for (r, row) in data.chunks_exact(cols).enumerate() {
         for (c, v) in row.iter().enumerate() {
             out[c * rows + r] = *v;
@@ -267,12 +267,12 @@ pub(crate) fn backward(
     let four = 4 * hidden;
     let n = b * t;
     let recurrent_t = MatRef::new(&saved.recurrent_t, four, hidden);
-    let mut grad_gates = crate::net_kernel::zeroed(n * four);
-    let mut step_gates = crate::net_kernel::zeroed(b * four);
-    let mut grad_c_in = crate::net_kernel::zeroed(b * hidden);
-    let mut dh_next = crate::net_kernel::zeroed(b * hidden);
-    let mut dc_next = crate::net_kernel::zeroed(b * hidden);
-    let mut dh_in = crate::net_kernel::zeroed(b * hidden);
+    let mut grad_gates = crate::products::zeroed(n * four);
+    let mut step_gates = crate::products::zeroed(b * four);
+    let mut grad_c_in = crate::products::zeroed(b * hidden);
+    let mut dh_next = crate::products::zeroed(b * hidden);
+    let mut dc_next = crate::products::zeroed(b * hidden);
+    let mut dh_in = crate::products::zeroed(b * hidden);
     for step in (0..t).rev() {
         for s in 0..b {
             let row = s * t + step;

@@ -5,14 +5,7 @@
 use burn::tensor::activation::log_softmax;
 use burn::tensor::{Tensor, TensorData};
 
-/// Gaussian components per MDN.
-pub const MDN_COMPONENTS: usize = 16;
-/// Values per component: weight logit, `mu_x`, `log sigma_x`, `mu_y`, `log sigma_y`.
-pub const COMPONENT_VALUES: usize = 5;
-/// Outputs of an MDN head (`16 x 5` = 80).
-pub const MDN_OUTPUTS: usize = MDN_COMPONENTS * COMPONENT_VALUES;
-/// Bounds of `log sigma`.
-pub const LOG_SIGMA_RANGE: (f32, f32) = (-5.0, 2.0);
+pub use crate::shape::{COMPONENT_VALUES, LOG_SIGMA_RANGE, MDN_COMPONENTS, MDN_OUTPUTS};
 
 const LOG_2PI: f32 = 1.837_877_1;
 

@@ -27,7 +27,7 @@ use burn::backend::flex::FlexTensor;
 use burn::tensor::Tensor;
 
 use crate::flex_kernel::{Tracked, flex, values};
-use crate::mdn::{COMPONENT_VALUES, LOG_SIGMA_RANGE, MDN_COMPONENTS, MDN_OUTPUTS};
+use crate::shape::{COMPONENT_VALUES, LOG_SIGMA_RANGE, MDN_COMPONENTS, MDN_OUTPUTS};
 
 const HALF_LOG_2PI: f64 = 0.918_938_533_204_672_7;
 
@@ -83,7 +83,7 @@ pub(crate) fn loss_and_gradient(
     assert_eq!(weights.len(), n * slots, "weights are [n, slots]");
     let (lo, hi) = LOG_SIGMA_RANGE;
     let k_count = MDN_COMPONENTS;
-    let mut gradient = crate::net_kernel::zeroed(out.len());
+    let mut gradient = crate::products::zeroed(out.len());
     let mut total = 0.0f64;
     let mut log_pi = [0.0f32; MDN_COMPONENTS];
     let mut log_p = [0.0f32; MDN_COMPONENTS];

@@ -21,40 +21,14 @@ use burn::tensor::activation::relu;
 use burn::tensor::{Device, Tensor, TensorData};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use serde::{Deserialize, Serialize};
 
 use burn::backend::Flex;
 use burn::backend::flex::FlexTensor;
 
-use crate::mdn::MDN_OUTPUTS;
 use crate::net_kernel::{Layer, NetParts};
+use crate::shape::MDN_OUTPUTS;
 
-/// Number of world-dynamics heads besides the target MDN (own, peers, reward, pedestrians).
-pub const WDL_HEADS: usize = 4;
-
-/// The sizes that define a network; saved in checkpoints so a policy rebuilds its network.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields)]
-pub struct NetShape {
-    /// Observation length (`activepose_env::observation::observation_len`).
-    pub observation: usize,
-    /// Critic state length (`activepose_env::observation::state_len`).
-    pub state: usize,
-    /// Action components (3 in the trained setting, 5 in the full one), each of 3 choices.
-    pub components: usize,
-    /// Hidden width of every layer and LSTM cells (paper: 128).
-    pub hidden: usize,
-}
-
-impl NetShape {
-    /// Choices per action component.
-    pub const CHOICES: usize = 3;
-
-    /// Actor outputs: `components * 3` logits.
-    pub fn logits(&self) -> usize {
-        self.components * Self::CHOICES
-    }
-}
+pub use crate::shape::{NetShape, WDL_HEADS};
 
 /// A dense layer `y = x W + b` with `W: [in, out]`.
 #[derive(Module, Debug)]

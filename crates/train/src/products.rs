@@ -144,8 +144,7 @@ pub fn matmul_into(out: &mut [f32], a: MatRef<'_>, b: MatRef<'_>) {
 
 /// `a b` as a new row-major vector of `a.rows() * b.cols()` values.
 pub fn matmul(a: MatRef<'_>, b: MatRef<'_>) -> Vec<f32> {
-    let mut out = Vec::with_capacity(a.rows * b.cols);
-    out.resize(a.rows * b.cols, 0.0);
+    let mut out = zeroed(a.rows * b.cols);
     matmul_into(&mut out, a, b);
     out
 }
@@ -153,6 +152,16 @@ pub fn matmul(a: MatRef<'_>, b: MatRef<'_>) -> Vec<f32> {
 thread_local! {
     /// The right operand copied row-major when it is a transposed view.
     static SCRATCH: RefCell<Vec<f32>> = const { RefCell::new(Vec::new()) };
+}
+
+/// `len` zeros in memory the allocator reuses. `vec![0.0; len]` asks for zeroed memory, which
+/// the allocator serves from fresh pages when it can (they are zero already), and the kernel
+/// then clears each fresh page on first touch: a quarter of the minibatch step in the profile
+/// (docs/training.md). Allocating, then writing the zeros, reuses freed memory instead.
+pub(crate) fn zeroed(len: usize) -> Vec<f32> {
+    let mut values = Vec::with_capacity(len);
+    values.resize(len, 0.0);
+    values
 }
 
 /// Which instructions the products use.

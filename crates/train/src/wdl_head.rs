@@ -10,7 +10,7 @@ use std::ops::{Index, IndexMut};
 
 use serde::{Deserialize, Serialize};
 
-use crate::model::WDL_HEADS;
+use crate::shape::WDL_HEADS;
 
 /// A WDL head.
 #[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]

@@ -5,7 +5,7 @@
 //! backward pass) run in place on the products' fresh buffers, one pass each.
 
 use super::Layer;
-use crate::products::{self, MatRef};
+use crate::products::{self, MatRef, zeroed};
 
 /// A row-major matrix the kernel owns: an activation or a gradient.
 #[derive(Debug, Clone, PartialEq)]
@@ -44,16 +44,6 @@ impl Mat {
     pub(crate) fn view(&self) -> MatRef<'_> {
         MatRef::new(&self.data, self.rows, self.cols)
     }
-}
-
-/// `len` zeros in memory the allocator reuses. `vec![0.0; len]` asks for zeroed memory, which
-/// the allocator serves from fresh pages when it can (they are zero already), and the kernel
-/// then clears each fresh page on first touch: a quarter of the minibatch step in the profile
-/// (docs/training.md). Allocating, then writing the zeros, reuses freed memory instead.
-pub(crate) fn zeroed(len: usize) -> Vec<f32> {
-    let mut values = Vec::with_capacity(len);
-    values.resize(len, 0.0);
-    values
 }
 
 /// A dense layer's parameters as views: `weight` `[in, out]`, `bias` `[1, out]`.

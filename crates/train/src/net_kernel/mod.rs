@@ -25,12 +25,11 @@
 mod dense;
 mod ppo;
 
-pub(crate) use dense::zeroed;
+pub(crate) use crate::products::zeroed;
 
-use crate::loss::{LossCoefficients, LossStats, Minibatch};
-use crate::mdn::MDN_OUTPUTS;
-use crate::model::{NetShape, WDL_HEADS};
+use crate::minibatch::{LossCoefficients, LossStats, Minibatch};
 use crate::products::MatRef;
+use crate::shape::{MDN_OUTPUTS, NetShape, WDL_HEADS};
 use crate::wdl_head::WdlHead;
 use dense::{
     DenseGrads, Mat, add_bias, add_into, column_sums, columns, concat_columns, dense_forward,

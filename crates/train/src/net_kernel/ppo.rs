@@ -11,8 +11,8 @@
 //! - a gradient `g` by `lp` becomes `g_j - p_j sum_k g_k` by the logits (log-softmax);
 //! - value error `max((v - R)^2, (v_clipped - R)^2)`, `v_clipped = old + clamp(v - old)`.
 
-use crate::loss::{LossCoefficients, Minibatch};
-use crate::model::NetShape;
+use crate::minibatch::{LossCoefficients, Minibatch};
+use crate::shape::NetShape;
 
 /// PPO's terms (before their coefficients) and the gradients of the weighted total.
 #[derive(Debug, Clone, Default)]
