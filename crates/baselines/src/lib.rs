@@ -48,6 +48,36 @@ pub trait Policy {
     }
 }
 
+/// Builds learned policies from checkpoints (the trainer provides one; the evaluation's sweeps
+/// and `simulate` call it, once per episode, from their worker threads: cache what is
+/// expensive to read). Beside [`Policy`], so that the evaluation and the trainer, which
+/// implement and call it, need not depend on each other.
+pub trait PolicyLoader: Sync {
+    /// The policy stored at `checkpoint`, for the team of `env`.
+    ///
+    /// # Errors
+    /// A message saying why the checkpoint cannot drive this team.
+    fn load(
+        &self,
+        checkpoint: &std::path::Path,
+        env: &CrowdPoseEnv,
+    ) -> Result<Box<dyn Policy>, String>;
+
+    /// Sets, in `env`, the settings of the env the policy at `checkpoint` was trained in that
+    /// shape what it observes (`EnvConfig::observe_reconstructed`), before the episode's env
+    /// is built. Default: none.
+    ///
+    /// # Errors
+    /// A message saying why the checkpoint cannot be read.
+    fn observe_as_trained(
+        &self,
+        _checkpoint: &std::path::Path,
+        _env: &mut activepose_env::EnvConfig,
+    ) -> Result<(), String> {
+        Ok(())
+    }
+}
+
 fn components(env: &CrowdPoseEnv) -> usize {
     env.config().world.action_space.nvec().len()
 }

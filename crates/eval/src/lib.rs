@@ -28,11 +28,9 @@ pub mod plots;
 mod replay;
 mod summary;
 
-use std::path::Path;
 use std::sync::Arc;
 
-use activepose_baselines::Policy;
-use activepose_env::{CrowdPoseEnv, EnvError};
+use activepose_env::EnvError;
 use activepose_sim::scene::Scene;
 use rayon::prelude::*;
 use thiserror::Error;
@@ -112,29 +110,7 @@ pub enum EvalError {
     },
 }
 
-/// Builds learned policies from checkpoints (the trainer provides one). Called once per
-/// episode, from the sweep's worker threads; cache what is expensive to read.
-pub trait PolicyLoader: Sync {
-    /// The policy stored at `checkpoint`, for the team of `env`.
-    ///
-    /// # Errors
-    /// A message saying why the checkpoint cannot drive this team.
-    fn load(&self, checkpoint: &Path, env: &CrowdPoseEnv) -> Result<Box<dyn Policy>, String>;
-
-    /// Sets, in `env`, the settings of the env the policy at `checkpoint` was trained in that
-    /// shape what it observes (`EnvConfig::observe_reconstructed`), before the episode's env
-    /// is built. Default: none.
-    ///
-    /// # Errors
-    /// A message saying why the checkpoint cannot be read.
-    fn observe_as_trained(
-        &self,
-        _checkpoint: &Path,
-        _env: &mut activepose_env::EnvConfig,
-    ) -> Result<(), String> {
-        Ok(())
-    }
-}
+pub use activepose_baselines::PolicyLoader;
 
 /// Runs every episode of the sweep in parallel; `progress` is called once per finished
 /// episode. Rows come back in a fixed order (scene, method, team, humans, seed), whatever the
@@ -197,10 +173,13 @@ pub fn run_sweep(
 #[cfg(test)]
 mod tests {
     use super::*;
+    use activepose_baselines::Policy;
     use activepose_baselines::RuleBasedFormation;
+    use activepose_env::CrowdPoseEnv;
     use activepose_sim::drone::Topology;
     use activepose_sim::world::AimSource;
     use behaviour::Behaviour;
+    use std::path::Path;
 
     fn tiny() -> EvalConfig {
         EvalConfig {

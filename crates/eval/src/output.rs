@@ -2,7 +2,6 @@
 //! place, so a crash or Ctrl-C never leaves a half-written file), and a sweep's own set of
 //! files. The trainer's run folders use the same writer.
 
-use std::io::Write;
 use std::path::{Path, PathBuf};
 
 use crate::plots::write_figures;
@@ -11,19 +10,7 @@ use crate::{
     summarize, summary_csv, summary_markdown,
 };
 
-/// Writes `bytes` to `path` atomically: to `.<name>.partial` beside it, synced, then renamed
-/// over it.
-///
-/// # Errors
-/// The file system's error, for the temporary file or the rename.
-pub fn write_atomically(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
-    let name = path.file_name().map(|n| n.to_string_lossy().into_owned()).unwrap_or_default();
-    let partial = path.with_file_name(format!(".{name}.partial"));
-    let mut file = std::fs::File::create(&partial)?;
-    file.write_all(bytes)?;
-    file.sync_all()?;
-    std::fs::rename(&partial, path)
-}
+pub use activepose_output::files::write_atomically;
 
 /// What [`write_sweep`] wrote.
 #[derive(Debug, Clone, PartialEq)]

@@ -167,9 +167,9 @@ fn write_synced(path: &Path, bytes: &[u8]) -> Result<(), TrainError> {
 }
 
 /// Writes `bytes` to `path` atomically (a synced temporary file renamed over it: the writer
-/// of every output folder, [`activepose_eval::output::write_atomically`]).
+/// of every output folder, [`activepose_output::files::write_atomically`]).
 pub fn write_atomically(path: &Path, bytes: &[u8]) -> Result<(), TrainError> {
-    activepose_eval::output::write_atomically(path, bytes).map_err(io(path))
+    activepose_output::files::write_atomically(path, bytes).map_err(io(path))
 }
 
 /// The directory name of iteration `iteration`'s checkpoint.

@@ -110,5 +110,5 @@ pub enum TrainError {
     },
     /// A figure could not be drawn or written.
     #[error("{0}")]
-    Plot(#[from] activepose_eval::plots::PlotError),
+    Plot(#[from] activepose_output::plot::PlotError),
 }

@@ -6,8 +6,8 @@
 use std::path::Path;
 
 use activepose_baselines::Policy;
+use activepose_baselines::PolicyLoader;
 use activepose_env::CrowdPoseEnv;
-use activepose_eval::PolicyLoader;
 use rand::SeedableRng;
 use rand_chacha::ChaCha8Rng;
 

@@ -20,7 +20,7 @@ use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
 
-use activepose_eval::plots::{Curve, CurvePanel, write_curves};
+use activepose_output::plot::{Curve, CurvePanel, write_curves};
 use activepose_sim::scene::Scene;
 use serde::Serialize;
 

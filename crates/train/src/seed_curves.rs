@@ -11,7 +11,7 @@
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
 
-use activepose_eval::plots::{Curve, CurvePanel, write_curve_grid};
+use activepose_output::plot::{Curve, CurvePanel, write_curve_grid};
 
 use crate::TrainError;
 use crate::run::{quantile, smoothed};

@@ -92,7 +92,7 @@ pub(super) fn unhex(text: &str) -> Result<Vec<u8>, TrainError> {
 /// Draws `curves.png` and `.svg`: depth errors (training, held out, the scores' peaks) and the
 /// held-out MPJPE (the networks, the peaks, the DLT) against epochs.
 pub(super) fn write_curves(out: &Path, metrics: &[EpochMetrics]) -> Result<(), TrainError> {
-    use activepose_eval::plots::{Curve, CurvePanel, write_curves};
+    use activepose_output::plot::{Curve, CurvePanel, write_curves};
     let curve = |name: &str, value: &dyn Fn(&EpochMetrics) -> Option<f64>| Curve {
         name: name.to_owned(),
         points: metrics.iter().filter_map(|m| Some((m.epoch as f64, value(m)?))).collect(),
