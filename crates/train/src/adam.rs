@@ -65,10 +65,10 @@ pub struct Adam {
     moments: BTreeMap<u64, Moments>,
 }
 
-/// A parameter's values and its summed gradient, read out of the module.
-struct Slot {
+/// A parameter's values and its summed gradient.
+struct Slot<'a> {
     id: ParamId,
-    values: Vec<f32>,
+    values: &'a mut [f32],
     grad: Vec<f32>,
     /// The gradient's squared L2 norm.
     square: f64,
@@ -142,6 +142,11 @@ impl ModuleMapper for Replace {
     }
 }
 
+/// `module` with the values of the parameters in `updated` replaced (ids and settings kept).
+pub(crate) fn with_values<M: Module>(module: &M, updated: HashMap<ParamId, Vec<f32>>) -> M {
+    module.clone().map(&mut Replace { updated })
+}
+
 fn read(t: Tensor<1>) -> Vec<f32> {
     t.into_data().try_into_vec::<f32>().expect("f32 tensor")
 }
@@ -176,10 +181,39 @@ impl Adam {
     ) -> Result<(M, f32), TrainError> {
         let mut gather = Gather { parts: &mut parts, slots: Vec::new() };
         module.visit(&mut gather);
-        let mut slots: Vec<Slot> = gather
-            .slots
+        let (mut ids, mut values, mut grads) = (Vec::new(), Vec::new(), Vec::new());
+        for (id, tensor, part_grads) in gather.slots {
+            ids.push(id);
+            values.push(read(tensor));
+            grads.push(part_grads);
+        }
+        let params: Vec<(ParamId, &mut [f32])> =
+            ids.iter().copied().zip(values.iter_mut().map(Vec::as_mut_slice)).collect();
+        let norm = self.step_in_place(params, grads, learning_rate, max_grad_norm)?;
+        let updated = ids.into_iter().zip(values).collect();
+        Ok((module.clone().map(&mut Replace { updated }), norm))
+    }
+
+    /// One step on parameters held as plain values, updated in place: `params[i]` with the
+    /// gradients `grads[i]` of the parts that gave it one (in part order; a parameter without
+    /// any is left as it is and not counted in the norm). The same arithmetic as
+    /// [`Adam::step`], which calls it, in the same order; returns the norm before clipping.
+    ///
+    /// # Errors
+    /// A non-finite gradient norm (nothing is changed then), or saved moments that do not fit
+    /// a parameter.
+    pub fn step_in_place(
+        &mut self,
+        params: Vec<(ParamId, &mut [f32])>,
+        grads: Vec<Vec<Vec<f32>>>,
+        learning_rate: f64,
+        max_grad_norm: f32,
+    ) -> Result<f32, TrainError> {
+        let mut slots: Vec<Slot<'_>> = params
             .into_par_iter()
-            .map(|(id, values, grads)| {
+            .zip(grads)
+            .filter(|(_, grads)| !grads.is_empty())
+            .map(|((id, values), grads)| {
                 let mut grads = grads.into_iter();
                 let mut grad = grads.next().unwrap_or_default();
                 for other in grads {
@@ -188,7 +222,7 @@ impl Adam {
                     }
                 }
                 let square = grad.iter().map(|g| f64::from(*g).powi(2)).sum();
-                Slot { id, values: read(values), grad, square }
+                Slot { id, values, grad, square }
             })
             .collect();
         let norm = slots.iter().map(|s| s.square).sum::<f64>().sqrt() as f32;
@@ -232,12 +266,10 @@ impl Adam {
             pieces.extend(chunks.map(|(((p, g), m), v)| (constants, p, g, m, v)));
         }
         pieces.into_par_iter().for_each(|(constants, p, g, m, v)| constants.apply(p, g, m, v));
-        let mut updated = HashMap::with_capacity(slots.len());
         for (slot, state) in slots.into_iter().zip(states) {
             self.moments.insert(slot.id.val(), state);
-            updated.insert(slot.id, slot.values);
         }
-        Ok((module.clone().map(&mut Replace { updated }), norm))
+        Ok(norm)
     }
 
     /// The moments as bytes (`APADAM01`, then per parameter: id, steps, length, first and

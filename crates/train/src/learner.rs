@@ -17,12 +17,16 @@ use burn::store::ModuleRecord;
 use burn::tensor::Device;
 
 use crate::TrainError;
+use crate::adam::Adam;
 pub use crate::adam::AdamSettings;
-use crate::adam::{Adam, PlainGradients};
 use crate::loss::{LossCoefficients, LossStats, Minibatch};
 use crate::model::{NetShape, PolicyNet};
 use crate::net_kernel::{self, NetParts};
-use burn::backend::flex::FlexTensor;
+use crate::products::MatRef;
+use burn::module::ParamId;
+
+/// One minibatch part's gradients, per parameter in field order (`None`: none).
+type PartGradients = Vec<Option<Vec<f32>>>;
 
 /// What acting needs from one step: logits, values and the target prediction per agent.
 #[derive(Debug, Clone, PartialEq)]
@@ -81,13 +85,29 @@ pub trait Network {
     fn optimizer_bytes(&self) -> Result<Vec<u8>, TrainError>;
 }
 
-/// The policy network with its optimizer, on burn's flex CPU backend.
+/// The policy network with its optimizer: the hand-written kernel's parameters as plain
+/// values, stepped in place; burn's module only as the template of their ids and shapes and
+/// as the record format of checkpoints (written at save, read at load).
 pub struct Learner {
     shape: NetShape,
+    /// The template: ids, shapes, and the record checkpoints hold. Its values are the
+    /// parameters' only at creation and load; [`Network::model_bytes`] writes the current ones.
     net: PolicyNet,
+    /// The parameters in the network's field order (`NetParts::into_list`).
+    params: Vec<PlainParam>,
+    /// Each of the network's parts' index in `params`.
+    layout: NetParts<usize>,
     optimizer: Adam,
-    /// The parameters acting reads (refreshed by [`Network::sync_acting`] after every update).
-    acting: NetParts<FlexTensor>,
+}
+
+/// One parameter as the kernel reads it: `[rows, cols]` row-major (a bias `[1, out]`, a fused
+/// `[heads, a, b]` parameter `[heads a, b]`), with its id in the module (the optimizer's key).
+#[derive(Debug, Clone)]
+struct PlainParam {
+    id: ParamId,
+    rows: usize,
+    cols: usize,
+    values: Vec<f32>,
 }
 
 impl std::fmt::Debug for Learner {
@@ -97,13 +117,13 @@ impl std::fmt::Debug for Learner {
 }
 
 impl Learner {
-    /// A fresh network (initialised from `seed`) and optimizer on burn's flex CPU backend.
+    /// A fresh network (initialised from `seed`) and optimizer.
     pub fn new(shape: NetShape, seed: u64, adam: AdamSettings) -> Self {
-        // Plain tensors: the step is differentiated by hand (`net_kernel`), so the learner's
-        // parameters carry no autodiff state at all.
+        // Plain tensors: the step is differentiated by hand (`net_kernel`), so the module
+        // carries no autodiff state at all.
         let net = PolicyNet::new(&shape, seed, &Device::flex());
-        let acting = acting_parts(&net);
-        Self { shape, optimizer: Adam::new(adam), net, acting }
+        let (params, layout) = plain_params(&net);
+        Self { shape, optimizer: Adam::new(adam), net, params, layout }
     }
 
     /// Parameters in the network.
@@ -130,12 +150,41 @@ impl Learner {
             .clone()
             .try_load_record(record)
             .map_err(|e| TrainError::Record(format!("model: {e:?}")))?;
+        (learner.params, learner.layout) = plain_params(&learner.net);
         if let Some(optimizer) = optimizer {
             learner.optimizer = Adam::from_bytes(adam, optimizer)?;
         }
-        learner.sync_acting();
         Ok(learner)
     }
+
+    /// The parameters as the kernel's views.
+    fn views(&self) -> NetParts<MatRef<'_>> {
+        self.layout.map(|&i| {
+            let p = &self.params[i];
+            MatRef::new(&p.values, p.rows, p.cols)
+        })
+    }
+}
+
+/// `net`'s parameters copied out as plain values, in field order, and where each part is.
+fn plain_params(net: &PolicyNet) -> (Vec<PlainParam>, NetParts<usize>) {
+    let (tensors, ids) =
+        net.kernel_parts().expect("the learner's module is on burn's Flex backend");
+    let views = tensors.map(net_kernel::view);
+    let params: Vec<PlainParam> = views
+        .clone()
+        .into_list()
+        .into_iter()
+        .zip(ids.clone().into_list())
+        .map(|(view, id)| PlainParam {
+            id,
+            rows: view.rows(),
+            cols: view.cols(),
+            values: view.as_contiguous().expect("a parameter is contiguous").to_vec(),
+        })
+        .collect();
+    let layout = ids.map(|id| params.iter().position(|p| p.id == *id).expect("every id listed"));
+    (params, layout)
 }
 
 impl Network for Learner {
@@ -151,8 +200,7 @@ impl Network for Learner {
         h: &mut Vec<f32>,
         c: &mut Vec<f32>,
     ) -> ActOutput {
-        let params = self.acting.map(net_kernel::view);
-        let out = net_kernel::act(&params, &self.shape, observations, states, keep, h, c);
+        let out = net_kernel::act(&self.views(), &self.shape, observations, states, keep, h, c);
         *h = out.h;
         *c = out.c;
         ActOutput { logits: out.logits, values: out.values, target_mdn: out.target_mdn }
@@ -170,19 +218,14 @@ impl Network for Learner {
         let bounds: Vec<std::ops::Range<usize>> = (0..parts)
             .map(|p| p * batch.sequences / parts..(p + 1) * batch.sequences / parts)
             .collect();
-        let (tensors, ids) =
-            self.net.kernel_parts().expect("the learner's network is on burn's Flex backend");
-        let ids = ids.into_list();
-        let params = tensors.map(net_kernel::view);
+        let params = self.views();
         let run = |range: std::ops::Range<usize>| {
             let part = batch.sequences_range(range);
             let (stats, grads) =
                 net_kernel::loss_and_gradients(&params, &self.shape, &part, coefficients);
-            let grads =
-                ids.iter().zip(grads.into_list()).filter_map(|(id, g)| Some((*id, g?))).collect();
-            (PlainGradients(grads), stats)
+            (grads.into_list(), stats)
         };
-        let results: Vec<(PlainGradients, LossStats)> =
+        let results: Vec<(PartGradients, LossStats)> =
             if parts == 1 { vec![run(bounds[0].clone())] } else { run_parts(&bounds, &run) };
         let mut stats = LossStats::default();
         for (_, part) in &results {
@@ -194,20 +237,25 @@ impl Network for Learner {
                 value: stats.total,
             });
         }
-        let grads: Vec<PlainGradients> = results.into_iter().map(|(g, _)| g).collect();
-        let (net, norm) = self.optimizer.step(&self.net, grads, learning_rate, max_grad_norm)?;
-        self.net = net;
+        // Each parameter's gradients, in part order.
+        let mut grads: Vec<Vec<Vec<f32>>> = vec![Vec::new(); self.params.len()];
+        for (part, _) in results {
+            for (slot, grad) in grads.iter_mut().zip(part) {
+                slot.extend(grad);
+            }
+        }
+        let params = self.params.iter_mut().map(|p| (p.id, p.values.as_mut_slice())).collect();
+        let norm = self.optimizer.step_in_place(params, grads, learning_rate, max_grad_norm)?;
         Ok((stats, norm))
     }
 
     fn sync_acting(&mut self) {
-        self.acting = acting_parts(&self.net);
+        // Acting reads the parameters the step updates in place: nothing to refresh.
     }
 
     fn model_bytes(&self) -> Result<Vec<u8>, TrainError> {
-        let bytes = self
-            .net
-            .clone()
+        let values = self.params.iter().map(|p| (p.id, p.values.clone())).collect();
+        let bytes = crate::adam::with_values(&self.net, values)
             .into_record()
             .into_bytes()
             .map_err(|e| TrainError::Record(format!("{e:?}")))?;
@@ -219,15 +267,10 @@ impl Network for Learner {
     }
 }
 
-/// The network's parameters as acting reads them (shared with it, not copied).
-fn acting_parts(net: &PolicyNet) -> NetParts<FlexTensor> {
-    net.kernel_parts().expect("the learner's network is on burn's Flex backend").0
-}
-
 /// Runs `run` on every range, one thread each (rayon's pool), results in range order.
-fn run_parts<F>(bounds: &[std::ops::Range<usize>], run: &F) -> Vec<(PlainGradients, LossStats)>
+fn run_parts<F>(bounds: &[std::ops::Range<usize>], run: &F) -> Vec<(PartGradients, LossStats)>
 where
-    F: Fn(std::ops::Range<usize>) -> (PlainGradients, LossStats) + Sync,
+    F: Fn(std::ops::Range<usize>) -> (PartGradients, LossStats) + Sync,
 {
     match bounds {
         [] => Vec::new(),
