@@ -221,7 +221,7 @@ impl WithSimd for Product<'_> {
         // Taken out of the thread's buffer and put back, not used inside `with`: a closure
         // would not be inlined into this target-feature context (280 ms a step instead of 9).
         let mut packed = PACKED.with(RefCell::take);
-        packed.resize(TILE_ROWS * k, 0.0);
+        packed.resize((TILE_ROWS + 1) * k, 0.0);
         sweep(simd, out, &a, b, b_stride, n, &mut packed);
         PACKED.with(|buffer| buffer.replace(packed));
     }
@@ -246,7 +246,10 @@ fn sweep<S: Simd>(
     let k = a.cols;
     let mut i = 0;
     while i < a.rows {
-        let rows = (a.rows - i).min(TILE_ROWS);
+        // Blocks of four rows; five rows left go as one block (five agents acting: one
+        // pass over the right operand, not two), which changes no bit.
+        let left = a.rows - i;
+        let rows = if left == TILE_ROWS + 1 { left } else { left.min(TILE_ROWS) };
         let packed = &mut packed[..rows * k];
         for (p, column) in packed.chunks_exact_mut(rows).enumerate() {
             for (r, slot) in column.iter_mut().enumerate() {
@@ -255,6 +258,7 @@ fn sweep<S: Simd>(
         }
         let tile = Tile { b, b_stride, n, i0: i };
         match rows {
+            5 => tile_rows::<S, 5>(simd, out, packed, &tile),
             4 => tile_rows::<S, 4>(simd, out, packed, &tile),
             3 => tile_rows::<S, 3>(simd, out, packed, &tile),
             2 => tile_rows::<S, 2>(simd, out, packed, &tile),
