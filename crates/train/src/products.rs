@@ -14,8 +14,8 @@
 //! `ACTIVEPOSE_PORTABLE_LANES=1` makes the whole process take the portable path (the README's
 //! test command can be run both ways).
 //!
-//! Each block of four output rows is first packed (`p`-major), then swept in tiles of four
-//! rows by four vectors of columns (sixteen accumulators in registers; two vectors where
+//! Each block of four output rows (five when five are left: five acting agents) is first
+//! packed (`p`-major), then swept in tiles of those rows by four vectors of columns (sixteen accumulators in registers; two vectors where
 //! there are 16 registers, not 32). Four by two was half as fast on AVX-512: too few
 //! independent sums to hide the multiply-add's latency.
 //!
