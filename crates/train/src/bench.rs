@@ -132,7 +132,6 @@ pub fn minibatch_and_inference(
             times.push(start.elapsed().as_secs_f64() * 1e3);
         }
     }
-    learner.sync_acting();
     let agents = 5;
     let mut rng = ChaCha8Rng::seed_from_u64(3);
     let obs: Vec<f32> =

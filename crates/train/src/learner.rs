@@ -71,8 +71,6 @@ pub trait Network {
         max_grad_norm: f32,
         threads: usize,
     ) -> Result<(LossStats, f32), TrainError>;
-    /// Makes acting see the latest parameters.
-    fn sync_acting(&mut self);
     /// The parameters as bytes.
     ///
     /// # Errors
@@ -249,10 +247,6 @@ impl Network for Learner {
         Ok((stats, norm))
     }
 
-    fn sync_acting(&mut self) {
-        // Acting reads the parameters the step updates in place: nothing to refresh.
-    }
-
     fn model_bytes(&self) -> Result<Vec<u8>, TrainError> {
         let values = self.params.iter().map(|p| (p.id, p.values.clone())).collect();
         let bytes = crate::adam::with_values(&self.net, values)
@@ -299,8 +293,6 @@ mod tests {
         let (b, nb) = two.step(&batch, &reference_coefficients(), 1e-3, 50.0, 2).unwrap();
         assert!((a.total - b.total).abs() < 1e-5 * a.total.abs().max(1.0), "{a:?} vs {b:?}");
         assert!((na - nb).abs() < 1e-4 * na, "{na} vs {nb}");
-        one.sync_acting();
-        two.sync_acting();
         let obs = vec![0.1; shape.observation];
         let st = vec![0.2; shape.state];
         let out = |l: &Learner| {

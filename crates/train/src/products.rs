@@ -154,10 +154,10 @@ thread_local! {
     static SCRATCH: RefCell<Vec<f32>> = const { RefCell::new(Vec::new()) };
 }
 
-/// `len` zeros in memory the allocator reuses. `vec![0.0; len]` asks for zeroed memory, which
-/// the allocator serves from fresh pages when it can (they are zero already), and the kernel
-/// then clears each fresh page on first touch: a quarter of the minibatch step in the profile
-/// (docs/training.md). Allocating, then writing the zeros, reuses freed memory instead.
+/// `len` zeros, written into plainly allocated memory rather than asked of the allocator as
+/// zeroed memory (which it may serve from fresh pages). Measured level with `vec![0.0; len]`
+/// on the step (docs/training.md, "The products"); kept as the kernel's one way to make a
+/// zeroed buffer.
 pub(crate) fn zeroed(len: usize) -> Vec<f32> {
     let mut values = Vec::with_capacity(len);
     values.resize(len, 0.0);

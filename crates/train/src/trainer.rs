@@ -466,7 +466,6 @@ impl Trainer {
                 updates += 1;
             }
         }
-        self.learner.sync_acting();
         let scale = 1.0 / updates.max(1) as f32;
         let mut losses = total;
         losses.scale(scale);

@@ -35,11 +35,6 @@ impl Mat {
         Self { data: zeroed(rows * cols), rows, cols }
     }
 
-    /// The values, row by row.
-    pub(crate) fn into_data(self) -> Vec<f32> {
-        self.data
-    }
-
     /// A read-only view.
     pub(crate) fn view(&self) -> MatRef<'_> {
         MatRef::new(&self.data, self.rows, self.cols)
@@ -143,10 +138,8 @@ pub(crate) fn mlp_backward(
             relu_backward(&mut grad, &outputs[i].data);
         }
         let input = if i == 0 { x } else { outputs[i - 1].view() };
-        grads[i] = DenseGrads {
-            weight: matmul_tn(input, grad.view()).into_data(),
-            bias: column_sums(&grad),
-        };
+        grads[i] =
+            DenseGrads { weight: matmul_tn(input, grad.view()).data, bias: column_sums(&grad) };
         if i > 0 || input_grad {
             grad = matmul_nt(grad.view(), layers[i].weight);
         } else {

@@ -25,7 +25,7 @@
 mod dense;
 mod ppo;
 
-pub(crate) use crate::products::zeroed;
+use crate::products::zeroed;
 
 use crate::minibatch::{LossCoefficients, LossStats, Minibatch};
 use crate::products::MatRef;
@@ -190,7 +190,7 @@ pub fn act(
         PolicyInputs { observations, states, keep, h0: h, c0: c, sequences: keep.len(), steps: 1 };
     let (forward, final_h, final_c) = Forward::policy(p, shape, &inputs, false);
     let Forward { mut actor, mut critic, mut target_mdn, .. } = forward;
-    let last = |outputs: &mut Vec<Mat>| outputs.pop().expect("two or more layers").into_data();
+    let last = |outputs: &mut Vec<Mat>| outputs.pop().expect("two or more layers").data;
     ActOutputs {
         logits: last(&mut actor),
         values: last(&mut critic),
@@ -470,7 +470,7 @@ impl Forward {
         relu_backward(&mut d_feedback, &self.feedback.data);
         let prediction = self.target_mdn.last().expect("three layers");
         let mdn_embed = Layer {
-            weight: Some(matmul_tn(prediction.view(), d_feedback.view()).into_data()),
+            weight: Some(matmul_tn(prediction.view(), d_feedback.view()).data),
             bias: Some(column_sums(&d_feedback)),
         };
         let target_mdn = match g.target {
@@ -494,7 +494,7 @@ impl Forward {
         let d_projected = Mat::new(d_projected, d_hidden.rows, 4 * h);
         let z = self.encoder.last().expect("three layers");
         let lstm_input = Layer {
-            weight: Some(matmul_tn(z.view(), d_projected.view()).into_data()),
+            weight: Some(matmul_tn(z.view(), d_projected.view()).data),
             bias: Some(column_sums(&d_projected)),
         };
         add_into(&mut d_z, &matmul_nt(d_projected.view(), p.lstm_input.weight));
@@ -577,7 +577,7 @@ impl Forward {
                     self.action_one_hot.as_ref().expect("set with the WDL heads").view(),
                     d_first.view().columns(0, h),
                 )
-                .into_data(),
+                .data,
             );
         }
         grads[FIRST_EMBEDDING] = Some(first_embedding);
