@@ -1,7 +1,7 @@
 """Env steps per second from Python, against the same environment stepped in a Rust loop.
 
 Every measurement uses uniformly random actions drawn before the clock starts, the default
-`crowd_pose_v5` config (CTCR, 500-step episodes, resets included) and one scene:
+`crowd_pose_v6` config (CTCR, 500-step episodes, resets included) and one scene:
 
 - Rust env loop: one `CrowdPoseEnv` stepped by Rust code inside the extension (no Python in
   the loop): the ceiling for the single-env rows;

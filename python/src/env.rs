@@ -155,7 +155,7 @@ fn step_result(
     }
 }
 
-/// One `crowd_pose_v5` environment (Rust: `activepose_env::CrowdPoseEnv`): the engine behind
+/// One `crowd_pose_v6` environment (Rust: `activepose_env::CrowdPoseEnv`): the engine behind
 /// `activepose.parallel_env` and the single-agent Gymnasium env.
 ///
 /// `Env(scene, config_json, seed)`: `scene` is a built-in name or a TOML path, `config_json`
@@ -181,7 +181,7 @@ impl PyEnv {
         })
     }
 
-    /// The environment id, `crowd_pose_v5`.
+    /// The environment id, `crowd_pose_v6`.
     #[getter]
     fn id(&self) -> &'static str {
         self.inner.id()

@@ -1,5 +1,5 @@
 //! `activepose._activepose`, the native module of the `activepose` Python package: the
-//! `crowd_pose_v5` environment (`Env`), its vector env (`VecEnv`, numpy buffers written in
+//! `crowd_pose_v6` environment (`Env`), its vector env (`VecEnv`, numpy buffers written in
 //! place), the scripted baselines, the pose metrics, evaluation sweeps and the Rust errors as
 //! Python exceptions with the same messages. The Python package (`python/pkg/activepose`)
 //! builds the PettingZoo, Gymnasium and RLlib views on top; `_activepose.pyi` documents
@@ -85,7 +85,7 @@ fn bench_rust_env(
     let scene = load_scene(scene)?;
     let mut env = CrowdPoseEnv::new(scene, config, seed).map_err(env_err)?;
     let Space::MultiDiscrete { nvec } = env.action_space(0) else {
-        unreachable!("crowd_pose_v5 acts in a MultiDiscrete space");
+        unreachable!("crowd_pose_v6 acts in a MultiDiscrete space");
     };
     let agents = env.possible_agents().len();
     py.detach(|| {

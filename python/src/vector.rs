@@ -36,7 +36,7 @@ pub struct VecBuffers {
     pub mpjpe_mm: Py<PyArray1<f32>>,
 }
 
-/// A batch of `crowd_pose_v5` environments (Rust: `activepose_env::vector::VecEnv`) with
+/// A batch of `crowd_pose_v6` environments (Rust: `activepose_env::vector::VecEnv`) with
 /// Gymnasium's next-step auto-reset: an instance whose last step ended its episode is reset
 /// by the next `step` (its actions ignored, reward 0, flags false).
 ///

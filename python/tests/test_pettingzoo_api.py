@@ -33,7 +33,7 @@ def test_passes_pettingzoos_parallel_api_test(options):
         parallel_api_test(activepose.parallel_env(seed=0, **options), num_cycles=1000)
     # parallel_api_test resets with options={"options": 1} to see that options are taken;
     # the env says it ignores that key. Nothing else may warn.
-    others = [str(w.message) for w in caught if "not used by crowd_pose_v5" not in str(w.message)]
+    others = [str(w.message) for w in caught if "not used by crowd_pose_v6" not in str(w.message)]
     assert others == []
 
 
@@ -57,7 +57,7 @@ def test_agents_spaces_and_state():
     env = activepose.parallel_env(cams=4, humans=2)
     assert env.possible_agents == ["camera_0", "camera_1", "camera_2", "camera_3"]
     assert env.agents == [], "no agents before the first reset"
-    assert str(env) == activepose.ENV_ID == "crowd_pose_v5"
+    assert str(env) == activepose.ENV_ID == "crowd_pose_v6"
     for a in env.possible_agents:
         assert env.observation_space(a) is env.observation_space(a)
         assert env.action_space(a) is env.action_space(a)
@@ -155,7 +155,7 @@ def test_reset_options_apply_to_one_episode():
     fixed_start = env.raw.cameras()[2].copy()
     env.reset(seed=0, options={"placement": "random"})
     assert not np.allclose(env.raw.cameras()[2], fixed_start)
-    with pytest.warns(UserWarning, match="not used by crowd_pose_v5"):
+    with pytest.warns(UserWarning, match="not used by crowd_pose_v6"):
         env.reset(options={"humanz": 3})
     with pytest.raises(activepose.SimError, match="humans"):
         env.reset(options={"humans": 9})

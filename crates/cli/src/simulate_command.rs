@@ -58,9 +58,9 @@ pub struct Args {
     /// Triangulate the team's estimate with RANSAC.
     #[arg(long)]
     pub ransac: bool,
-    /// The env version scripted cameras fly in: `crowd-pose-v5` (the default: masking on,
-    /// the deployed team's aiming) or `crowd-pose-v4`. A checkpoint flies in its own.
-    #[arg(long, value_parser = flags::serde_name::<EnvVersion>, default_value = "crowd-pose-v5")]
+    /// The env version scripted cameras fly in: `crowd-pose-v6` (the default: masking on,
+    /// the deployed team's aiming), `crowd-pose-v5` or `crowd-pose-v4`. A checkpoint flies in its own.
+    #[arg(long, value_parser = flags::serde_name::<EnvVersion>, default_value = "crowd-pose-v6")]
     pub env_version: EnvVersion,
     /// The detector model: `fitted` (the default), `crowd-pose-v2` (issue 12's fit) or
     /// `size-independent` (crowd_pose_v1's), for before/after comparisons.

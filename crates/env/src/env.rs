@@ -1,4 +1,4 @@
-//! `CrowdPoseEnv` (`crowd_pose_v5`): the parallel multi-agent environment.
+//! `CrowdPoseEnv` (`crowd_pose_v6`): the parallel multi-agent environment.
 
 use std::sync::Arc;
 
@@ -36,7 +36,7 @@ pub enum RewardKind {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct EnvConfig {
-    /// The env version whose rules apply (default crowd_pose_v5). `crowd_pose_v4` replays
+    /// The env version whose rules apply (default crowd_pose_v6). `crowd_pose_v4` replays
     /// that version whole: its observation and masking rules, and its world
     /// ([`WorldConfig::crowd_pose_v4`], which the env applies to `world` when it is built).
     pub version: EnvVersion,
@@ -65,7 +65,7 @@ pub struct EnvConfig {
     /// if the allowed choices together would still break the box or a safe distance (a
     /// diagonal move past a person, or two cameras closing in on each other), moving
     /// components are set to rest, first to last, until the move is safe. The actions applied
-    /// are what the critic's state shows as the last actions. **On by default** (crowd_pose_v5:
+    /// are what the critic's state shows as the last actions. **On by default** (crowd_pose_v5 and v6:
     /// the paper's safe distance is kept in training and evaluation, for every method, so
     /// accuracy is always compared at the same safety). Off (the authors' released
     /// experiment, and crowd_pose_v4's default), the mask is only reported in the infos, for a
@@ -84,7 +84,7 @@ pub struct EnvConfig {
 impl Default for EnvConfig {
     fn default() -> Self {
         Self {
-            version: EnvVersion::CrowdPoseV5,
+            version: EnvVersion::CrowdPoseV6,
             world: WorldConfig::default(),
             max_episode_steps: 500,
             lost_share_threshold: 0.55,
@@ -93,7 +93,7 @@ impl Default for EnvConfig {
             max_cameras: 8,
             human_safe_distance_m: 0.8,
             camera_safe_distance_m: 0.9,
-            action_masking: EnvVersion::CrowdPoseV5.masks_by_default(),
+            action_masking: EnvVersion::CrowdPoseV6.masks_by_default(),
             observe_reconstructed: false,
             shaped: ShapedConfig::default(),
         }
@@ -108,6 +108,15 @@ impl EnvConfig {
     pub fn crowd_pose_v4(mut self) -> Self {
         self.version = EnvVersion::CrowdPoseV4;
         self.world = self.world.crowd_pose_v4();
+        self
+    }
+
+    /// This config as crowd_pose_v5 ran it: its world ([`WorldConfig::crowd_pose_v5`]:
+    /// cameras do not turn to a teammate's sighting). Replays crowd_pose_v5's episodes bit
+    /// for bit.
+    pub fn crowd_pose_v5(mut self) -> Self {
+        self.version = EnvVersion::CrowdPoseV5;
+        self.world = self.world.crowd_pose_v5();
         self
     }
 }
@@ -262,9 +271,11 @@ impl CrowdPoseEnv {
             .into());
         }
         let mut config = config;
-        if config.version == EnvVersion::CrowdPoseV4 {
-            // crowd_pose_v4's world rules come with its version.
-            config.world = config.world.crowd_pose_v4();
+        // An older version's world rules come with it.
+        match config.version {
+            EnvVersion::CrowdPoseV4 => config.world = config.world.crowd_pose_v4(),
+            EnvVersion::CrowdPoseV5 => config.world = config.world.crowd_pose_v5(),
+            EnvVersion::CrowdPoseV6 => {}
         }
         let world = World::new(scene, config.world.clone(), seed)?;
         let cameras = config.world.cameras;
@@ -279,7 +290,7 @@ impl CrowdPoseEnv {
         })
     }
 
-    /// The environment id of this env's version (`crowd_pose_v5`); bumped whenever a change
+    /// The environment id of this env's version (`crowd_pose_v6`); bumped whenever a change
     /// could alter learning results.
     pub fn id(&self) -> &'static str {
         self.config.version.id()

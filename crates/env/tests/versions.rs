@@ -56,19 +56,24 @@ fn crowd_pose_v4() -> EnvConfig {
 /// differently elsewhere), as the world's golden digests do.
 #[test]
 fn every_env_version_replays_its_golden_digest() {
-    let v5 = episode_digest(&EnvConfig::default());
+    let v6 = episode_digest(&EnvConfig::default());
+    let v5 = episode_digest(&EnvConfig::default().crowd_pose_v5());
     let v4 = episode_digest(&crowd_pose_v4());
     if std::env::var_os("GOLDEN_PRINT").is_some() {
-        println!("crowd_pose_v5: {v5:#018x}\ncrowd_pose_v4: {v4:#018x}");
+        println!("crowd_pose_v6: {v6:#018x}\ncrowd_pose_v5: {v5:#018x}\ncrowd_pose_v4: {v4:#018x}");
     }
     assert_eq!(v4, GOLDEN_CROWD_POSE_V4, "crowd_pose_v4 no longer replays");
-    assert_eq!(v5, GOLDEN_CROWD_POSE_V5, "crowd_pose_v5 changed; if on purpose, regenerate");
+    assert_eq!(v5, GOLDEN_CROWD_POSE_V5, "crowd_pose_v5 no longer replays");
+    assert_eq!(v6, GOLDEN_CROWD_POSE_V6, "crowd_pose_v6 changed; if on purpose, regenerate");
 }
 
 /// crowd_pose_v4's digest, made by the code of commit a617454 (before crowd_pose_v5).
 const GOLDEN_CROWD_POSE_V4: u64 = 0xad4f_c3d3_5221_a2f3;
 
+/// crowd_pose_v5's digest, made by the code of commit 1bc7064 (before crowd_pose_v6).
 const GOLDEN_CROWD_POSE_V5: u64 = 0xb617_683d_a8c4_7d96;
+
+const GOLDEN_CROWD_POSE_V6: u64 = 0x6a43_0c7a_789d_7f96;
 
 /// A person one camera alone detects (the team cannot triangulate them) keeps that camera's
 /// box and IoT in their slot with zero 3D values and depth in crowd_pose_v5; crowd_pose_v4
@@ -138,18 +143,25 @@ fn config_is_v4(env: &CrowdPoseEnv) -> bool {
     env.id() == "crowd_pose_v4"
 }
 
-/// crowd_pose_v5's defaults: action masking on, the deployed team's aiming; the env says
-/// which version it is.
+/// crowd_pose_v6's defaults: action masking on, the deployed team's aiming with teammates'
+/// sightings; each env says which version it is, and an older version brings its aiming.
 #[test]
-fn crowd_pose_v5_masks_by_default_and_names_itself() {
+fn crowd_pose_v6_masks_by_default_and_names_itself() {
+    use activepose_sim::world::AimSource;
     let config = EnvConfig::default();
     assert!(config.action_masking);
-    assert_eq!(config.world.aim, activepose_sim::world::AimSource::Estimate);
+    assert_eq!(config.world.aim, AimSource::Estimate);
     let scene = Arc::new(Scene::builtin("blank").unwrap());
-    assert_eq!(CrowdPoseEnv::new(scene.clone(), config, 0).unwrap().id(), "crowd_pose_v5");
+    assert_eq!(CrowdPoseEnv::new(scene.clone(), config.clone(), 0).unwrap().id(), "crowd_pose_v6");
+    // A config that says only its version (as a crowd_pose_v5 run's config.toml does) gets
+    // that version's aiming when the env is built.
+    let named = EnvConfig { version: activepose_env::EnvVersion::CrowdPoseV5, ..config };
+    let v5 = CrowdPoseEnv::new(scene.clone(), named, 0).unwrap();
+    assert_eq!((v5.id(), v5.config().world.aim), ("crowd_pose_v5", AimSource::EstimateOrOwnBox));
+    assert!(v5.config().action_masking);
     let v4 = CrowdPoseEnv::new(scene, crowd_pose_v4(), 0).unwrap();
     assert_eq!(v4.id(), "crowd_pose_v4");
-    assert_eq!(v4.config().world.aim, activepose_sim::world::AimSource::LatestEstimate);
+    assert_eq!(v4.config().world.aim, AimSource::LatestEstimate);
 }
 
 /// With masking on (the default), no camera ever moves to within the safe distance of a

@@ -185,7 +185,7 @@ impl Team {
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 #[serde(deny_unknown_fields, default)]
 pub struct EvalConfig {
-    /// The env version every episode runs in (`crowd_pose_v5`, the default, or
+    /// The env version every episode runs in (`crowd_pose_v6`, the default, `crowd_pose_v5` or
     /// `crowd_pose_v4` to replay results made on it). A learned policy runs only in the
     /// version it was trained in.
     pub env_version: EnvVersion,
@@ -229,7 +229,7 @@ pub struct EvalConfig {
     /// Action masking (AM, the paper's safety module) for every method: the env turns each
     /// choice that would bring a camera within the safe distance of a person or another
     /// camera, or out of the box, into rest before executing it; learned policies also mask
-    /// their own logits. Absent: the env version's default (on in crowd_pose_v5, so every
+    /// their own logits. Absent: the env version's default (on in crowd_pose_v5 and v6, so every
     /// method is compared at the same safety; off in crowd_pose_v4).
     pub action_masking: Option<bool>,
 }
@@ -277,7 +277,7 @@ impl EvalConfig {
     }
 
     /// Whether every method's moves are masked: `action_masking`, or the env version's
-    /// default (on in crowd_pose_v5).
+    /// default (on in crowd_pose_v5 and v6).
     pub fn masking(&self) -> bool {
         self.action_masking.unwrap_or(self.env_version.masks_by_default())
     }
@@ -290,7 +290,7 @@ impl EvalConfig {
                 "cameras aim at the target's true centre (the authors' protocol, which a deployed team cannot follow)"
             }
             AimSource::Off => "no camera aims",
-            AimSource::Estimate | AimSource::LatestEstimate => {
+            AimSource::Estimate | AimSource::EstimateOrOwnBox | AimSource::LatestEstimate => {
                 "cameras aim at the team's own estimate (what a deployed team can do)"
             }
         };
@@ -342,6 +342,13 @@ impl EvalConfig {
                 "aim",
                 "latest_estimate".into(),
                 "estimate or ground_truth (crowd_pose_v4's rule comes with env_version = \"crowd_pose_v4\")",
+            ));
+        }
+        if self.aim == AimSource::EstimateOrOwnBox && self.env_version != EnvVersion::CrowdPoseV5 {
+            return Err(fail(
+                "aim",
+                "estimate_or_own_box".into(),
+                "estimate or ground_truth (crowd_pose_v5's rule comes with env_version = \"crowd_pose_v5\")",
             ));
         }
         if let Some(c) = self.cameras.iter().find(|c| !(1..=MAX_CAMERAS).contains(*c)) {

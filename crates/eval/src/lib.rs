@@ -543,7 +543,7 @@ mod tests {
         };
         let moving = episode::env_config(&setting(&Method::RuleBased), &config);
         assert_eq!(moving.world.aim, AimSource::GroundTruth);
-        assert!(moving.action_masking, "crowd_pose_v5 masks every method");
+        assert!(moving.action_masking, "crowd_pose_v5 and v6 masks every method");
         let passive = episode::env_config(&setting(&Method::Fixed), &config);
         assert_eq!(passive.world.aim, AimSource::Off);
         assert!(
@@ -551,7 +551,7 @@ mod tests {
             "{}",
             config.protocol_line()
         );
-        assert!(EvalConfig::default().protocol_line().contains("crowd_pose_v5"));
+        assert!(EvalConfig::default().protocol_line().contains("crowd_pose_v6"));
         let v4_rule = EvalConfig::from_toml("aim = \"latest_estimate\"", "v4.toml");
         assert!(v4_rule.unwrap_err().to_string().contains("env_version"));
         let v4 = "env_version = \"crowd_pose_v4\"\naim = \"latest_estimate\"";
@@ -570,7 +570,7 @@ mod tests {
             action_masking: Some(false),
             ..EvalConfig::default()
         };
-        // Masking is crowd_pose_v5's default, and off by default in crowd_pose_v4.
+        // Masking is crowd_pose_v5 and v6's default, and off by default in crowd_pose_v4.
         let masked = EvalConfig { action_masking: None, ..config.clone() };
         assert!(masked.masking());
         let v4 =

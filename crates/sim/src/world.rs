@@ -44,6 +44,9 @@ mod estimate;
 mod stages;
 pub use aim::AimedAt;
 use aim::{AimMemory, AimTarget};
+
+/// The projection of a camera whose message did not arrive.
+const ZERO_PROJECTION: ProjectionMatrix = [[0.0; 4]; 3];
 pub use estimate::PersonEstimate;
 use estimate::{people_estimates, triangulate_labelled};
 pub use stages::StageTimes;
@@ -79,12 +82,17 @@ const RANDOM_START_DRAWS: usize = 100;
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "snake_case")]
 pub enum AimSource {
-    /// What a deployed team can do (crowd_pose_v5, **default**): the team's estimate of the
+    /// What a deployed team can do (crowd_pose_v6, **default**): the team's estimate of the
     /// target's centre when the last perception made one; otherwise the target's box in the
-    /// camera's own image (it turns to centre it); otherwise its last estimate, for at most
-    /// [`WorldConfig::aim_memory_steps`] steps; otherwise it holds.
+    /// camera's own image (it turns to centre it); otherwise a teammate's sighting (the point
+    /// its box of the target puts the target at, ranged by the crowd's mean stature);
+    /// otherwise its last estimate, for at most [`WorldConfig::aim_memory_steps`] steps;
+    /// otherwise it holds.
     #[default]
     Estimate,
+    /// crowd_pose_v5's aiming: [`AimSource::Estimate`] without teammates' sightings (a camera
+    /// that neither an estimate nor its own image tells where the target is holds).
+    EstimateOrOwnBox,
     /// crowd_pose_v4's aiming: the team's latest estimate however old, holding before the
     /// first (a camera that alone sees the target does not turn to it).
     LatestEstimate,
@@ -183,10 +191,20 @@ impl WorldConfig {
     /// people's estimates keep the implausible joints ([`WorldConfig::people_keep_implausible_joints`]).
     /// It replays crowd_pose_v4's episodes bit for bit.
     pub fn crowd_pose_v4(mut self) -> Self {
-        if self.aim == AimSource::Estimate {
+        if matches!(self.aim, AimSource::Estimate | AimSource::EstimateOrOwnBox) {
             self.aim = AimSource::LatestEstimate;
         }
         self.people_keep_implausible_joints = true;
+        self
+    }
+
+    /// This config with the world of crowd_pose_v5: cameras do not turn to a teammate's
+    /// sighting ([`AimSource::EstimateOrOwnBox`] for [`AimSource::Estimate`]). It replays
+    /// crowd_pose_v5's episodes bit for bit.
+    pub fn crowd_pose_v5(mut self) -> Self {
+        if self.aim == AimSource::Estimate {
+            self.aim = AimSource::EstimateOrOwnBox;
+        }
         self
     }
 
@@ -659,12 +677,35 @@ impl World {
         let target_estimate = agent_targets[0];
         // Each agent's target centre (one shared by all with perfect messages).
         let centres: Vec<Option<Vec3>> = agent_targets.iter().map(|t| human_center(t)).collect();
+        let stature_m = 0.5 * (self.config.crowd.height_min + self.config.crowd.height_max);
         for (agent, memory) in self.aim_memory.iter_mut().enumerate() {
             if let Some(centre) = centres.get(agent).unwrap_or(&centres[0]) {
                 memory.estimate = Some((*centre, self.steps));
             }
             memory.target_box =
                 detections[agent].iter().find(|d| d.identity == HumanId(0)).map(|d| d.bbox);
+            // The teammates' boxes this agent holds: all with perfect messages, else those
+            // that arrived; the tallest box (the nearest sighting) ranges the target.
+            let held: Vec<(&ProjectionMatrix, &[Detection])> = match agent_messages.get(agent) {
+                None => projections.iter().zip(detections.iter().map(Vec::as_slice)).collect(),
+                Some(messages) => messages
+                    .iter()
+                    .map(|m| m.as_ref().map(|m| (&m.projection, m.detections.as_slice())))
+                    .map(|m| m.unwrap_or((&ZERO_PROJECTION, &[])))
+                    .collect(),
+            };
+            memory.teammate_sighting = held
+                .iter()
+                .enumerate()
+                .filter(|&(j, _)| j != agent)
+                .filter_map(|(j, (projection, seen))| {
+                    let bbox = seen.iter().find(|d| d.identity == HumanId(0))?.bbox;
+                    Some((bbox[3], *projection, bbox, self.drones[j].intrinsics.fy))
+                })
+                .max_by(|a, b| a.0.total_cmp(&b.0))
+                .and_then(|(_, projection, bbox, fy)| {
+                    aim::sighting(projection, bbox, fy, stature_m)
+                });
         }
         let joint_errors_mm =
             std::array::from_fn(|j| target_estimate[j].map(|p| 1000.0 * p.distance(truth[j])));

@@ -334,14 +334,14 @@ pub fn piecewise(points: &[[f64; 2]], x: f64) -> f64 {
 mod tests {
     use super::*;
 
-    /// Training runs on crowd_pose_v5 and keeps the safe distances by default: the env masks
+    /// Training runs on crowd_pose_v6 and keeps the safe distances by default: the env masks
     /// and enforces every action of the collector's envs (the env's tests check that no
     /// camera then moves inside a safe distance).
     #[test]
     fn training_keeps_the_safe_distance_by_default() {
         let c = TrainConfig::default();
         assert!(c.env.action_masking);
-        assert_eq!(c.env.version, activepose_env::EnvVersion::CrowdPoseV5);
+        assert_eq!(c.env.version, activepose_env::EnvVersion::CrowdPoseV6);
         let parsed: TrainConfig = toml::from_str("seed = 1").unwrap();
         assert!(parsed.env.action_masking, "a config that says nothing masks");
     }

@@ -50,7 +50,7 @@ pub struct RunOptions {
 /// `summary.json`.
 #[derive(Debug, Clone, Serialize)]
 pub struct RunSummary {
-    /// The env id the run trained in (`crowd_pose_v5`).
+    /// The env id the run trained in (`crowd_pose_v6`).
     pub env: String,
     /// Env steps trained.
     pub env_steps: u64,

@@ -173,7 +173,7 @@ fn fnv(bytes: impl IntoIterator<Item = u8>) -> u64 {
 
 /// The digest of a tiny run (`tiny(2)`: 2 cameras, CTCR, WDL, 3 iterations): its final model's
 /// bytes and its metrics without the wall-time columns.
-const GOLDEN_TRAINING: u64 = 0x27ab_0385_ec34_4064;
+const GOLDEN_TRAINING: u64 = 0xa9f0_e194_7060_8e1c;
 
 /// A golden digest of a tiny training run: it changes whenever anything alters what training
 /// computes (the env, the network, the losses, the optimizer, the metrics), which must then be

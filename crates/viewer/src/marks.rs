@@ -16,6 +16,7 @@ pub fn camera_label(i: usize, aimed: Option<AimedAt>) -> String {
         None => return format!("cam {i}"),
         Some(AimedAt::Estimate) => "estimate",
         Some(AimedAt::OwnBox) => "own box",
+        Some(AimedAt::TeammateBox) => "teammate's box",
         Some(AimedAt::LastEstimate) => "last estimate",
         Some(AimedAt::Held) => "held",
         Some(AimedAt::GroundTruth) => "ground truth",

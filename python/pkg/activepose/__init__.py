@@ -1,6 +1,6 @@
 """activepose: camera drones that learn to capture a walking person's 3D pose in a crowd.
 
-The Rust environment `crowd_pose_v5` for Python's MARL libraries:
+The Rust environment `crowd_pose_v6` for Python's MARL libraries:
 
 - `parallel_env(...)`: a PettingZoo `ParallelEnv` (one agent per camera);
 - `single_agent_env(...)` / `gymnasium.make("activepose/CrowdPoseSingle-v2")`: one learned

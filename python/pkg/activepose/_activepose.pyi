@@ -11,7 +11,7 @@ import numpy as np
 import numpy.typing as npt
 
 ENV_ID: str
-"""The environment id, `crowd_pose_v5`."""
+"""The environment id, `crowd_pose_v6`."""
 OBSERVATION_BOUND: float
 """Largest magnitude of an observation or state value (2.0)."""
 SHAPED_TERMS: list[str]
@@ -92,12 +92,12 @@ class StepResult:
         """`(14, 3)`: the target's true joints, metres."""
 
 class Env:
-    """One `crowd_pose_v5` environment."""
+    """One `crowd_pose_v6` environment."""
 
     def __init__(self, scene: str, config_json: str, seed: int) -> None: ...
     @property
     def id(self) -> str:
-        """`crowd_pose_v5`."""
+        """`crowd_pose_v6`."""
     @property
     def num_agents(self) -> int:
         """Cameras."""

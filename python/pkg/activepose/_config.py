@@ -106,7 +106,7 @@ def reset_options_json(options: Mapping[str, Any] | None) -> str | None:
     unknown = sorted(str(k) for k in options if k not in RESET_OPTION_KEYS)
     if unknown:
         warnings.warn(
-            f"reset options {unknown} are not used by crowd_pose_v5 (known: {', '.join(RESET_OPTION_KEYS)})",
+            f"reset options {unknown} are not used by crowd_pose_v6 (known: {', '.join(RESET_OPTION_KEYS)})",
             stacklevel=3,
         )
     return dumps(known) if known else None

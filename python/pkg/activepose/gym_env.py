@@ -1,4 +1,4 @@
-"""A single-agent Gymnasium view of `crowd_pose_v5`: one learned camera among scripted
+"""A single-agent Gymnasium view of `crowd_pose_v6`: one learned camera among scripted
 teammates.
 
 ```python

@@ -1,4 +1,4 @@
-"""`crowd_pose_v5` as a PettingZoo `ParallelEnv`.
+"""`crowd_pose_v6` as a PettingZoo `ParallelEnv`.
 
 ```python
 import activepose
@@ -68,7 +68,7 @@ def agent_infos(result: StepResult, agents: list[AgentID]) -> dict[AgentID, dict
 
 
 class CrowdPoseParallelEnv(WrapsEnv, ParallelEnv[AgentID, np.ndarray, np.ndarray]):
-    """Camera drones capturing a walking person's 3D pose (`crowd_pose_v5`), PettingZoo's
+    """Camera drones capturing a walking person's 3D pose (`crowd_pose_v6`), PettingZoo's
     parallel API over the Rust environment.
 
     Agents are `camera_0 .. camera_{cams-1}`; all act every step and leave together when the
@@ -208,5 +208,5 @@ def parallel_env(
     render_mode: str | None = None,
     **options: Any,
 ) -> CrowdPoseParallelEnv:
-    """`crowd_pose_v5` as a PettingZoo `ParallelEnv` (see `CrowdPoseParallelEnv`)."""
+    """`crowd_pose_v6` as a PettingZoo `ParallelEnv` (see `CrowdPoseParallelEnv`)."""
     return CrowdPoseParallelEnv(scene, cams, humans, reward, render_mode, **options)

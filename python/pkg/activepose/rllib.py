@@ -1,4 +1,4 @@
-"""Ray RLlib: `crowd_pose_v5` through `ray.rllib.env.wrappers.pettingzoo_env.ParallelPettingZooEnv`,
+"""Ray RLlib: `crowd_pose_v6` through `ray.rllib.env.wrappers.pettingzoo_env.ParallelPettingZooEnv`,
 one policy shared by every camera, PPO sampled by several env runners (Ray processes that
 may live on other machines of a Ray cluster).
 
@@ -31,7 +31,7 @@ except ImportError as error:  # pragma: no cover - exercised only without ray
 from .pettingzoo_env import parallel_env
 
 #: The name the env is registered under with `ray.tune.registry.register_env`.
-ENV_NAME = "activepose_crowd_pose_v5"
+ENV_NAME = "activepose_crowd_pose_v6"
 #: The one policy (RLModule) every camera maps to.
 SHARED_POLICY = "shared"
 

@@ -134,7 +134,7 @@ class VecEnv:
 
 
 class CrowdPoseVectorEnv(GymVectorEnv):
-    """`crowd_pose_v5` as a Gymnasium vector env with one slot per camera: slot
+    """`crowd_pose_v6` as a Gymnasium vector env with one slot per camera: slot
     `i * cams + j` is camera `j` of instance `i`, `num_envs = num_instances * cams`, all
     driven by one shared policy.
 

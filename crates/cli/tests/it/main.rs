@@ -780,8 +780,8 @@ fn each_command_help_shows_its_long_description() {
 
 /// Every policy flies in the env version it was trained in: a checkpoint written before
 /// versions were recorded is crowd_pose_v4's (simulate flies it there), and `eval` refuses to
-/// fly it in crowd_pose_v5 with a message naming the setting that would; scripted cameras fly
-/// in crowd_pose_v5 unless told otherwise.
+/// fly it in crowd_pose_v6 with a message naming the setting that would; scripted cameras fly
+/// in crowd_pose_v6 unless told otherwise.
 #[test]
 fn a_policy_flies_only_in_the_env_version_it_was_trained_in() {
     let checkpoint = Path::new(concat!(
@@ -794,7 +794,7 @@ fn a_policy_flies_only_in_the_env_version_it_was_trained_in() {
     assert_eq!(flown["env"], "crowd_pose_v4");
     let scripted =
         cli("simulate --cams 2 --humans 1 --episodes 1 --steps 5 --json --policy rule-based");
-    assert_eq!(scripted.json()["env"], "crowd_pose_v5");
+    assert_eq!(scripted.json()["env"], "crowd_pose_v6");
     let v4 = cli("simulate --cams 2 --humans 1 --episodes 1 --steps 5 --json --policy rule-based")
         .words("--env-version crowd-pose-v4");
     assert_eq!(v4.json()["env"], "crowd_pose_v4");
@@ -826,5 +826,5 @@ fn a_policy_trained_with_the_reconstructed_value_is_evaluated_with_it() {
     assert!(String::from_utf8_lossy(&out.stdout).contains("Flagged"));
     let flown =
         cli("simulate --cams 2 --humans 2 --episodes 1 --steps 5 --json").path("--policy", &run);
-    assert_eq!(flown.json()["env"], "crowd_pose_v5");
+    assert_eq!(flown.json()["env"], "crowd_pose_v6");
 }

@@ -257,7 +257,9 @@ fn golden_episode_digest() {
     );
 }
 
-/// Each earlier version's world replays its episodes bit for bit: crowd_pose_v4's
+/// Each earlier version's world replays its episodes bit for bit: crowd_pose_v5's
+/// ([`WorldConfig::crowd_pose_v5`]) gives the value `GOLDEN` had before crowd_pose_v6,
+/// crowd_pose_v4's
 /// ([`WorldConfig::crowd_pose_v4`]) gives its golden digest (the value `GOLDEN` had before
 /// crowd_pose_v5); with the estimate of crowd_pose_v1..v3
 /// ([`WorldConfig::keeping_implausible_joints`]) the default detector gives crowd_pose_v3's,
@@ -265,6 +267,7 @@ fn golden_episode_digest() {
 /// `DetectorConfig::crowd_pose_v2()` crowd_pose_v2's (the value `GOLDEN` had before issue 18).
 #[test]
 fn golden_digests_of_earlier_versions() {
+    assert_eq!(episode_digest(WorldConfig::default().crowd_pose_v5()), GOLDEN_CROWD_POSE_V5);
     let v4 = WorldConfig::default().crowd_pose_v4();
     assert_eq!(episode_digest(v4.clone()), GOLDEN_CROWD_POSE_V4);
     assert_eq!(episode_digest(v4.clone().keeping_implausible_joints()), GOLDEN_CROWD_POSE_V4);
@@ -319,7 +322,10 @@ fn in_front_of_all(world: &World, p: Vec3) -> bool {
     world.drones().iter().all(|d| d.camera().to_camera(p).z > 0.0)
 }
 
-const GOLDEN: u64 = 0x6a23_a309_09b2_f8b2;
+const GOLDEN: u64 = 0xdd1d_0b3a_b62c_d461;
+
+/// crowd_pose_v5's golden digest (commit 1bc7064, before crowd_pose_v6).
+const GOLDEN_CROWD_POSE_V5: u64 = 0x6a23_a309_09b2_f8b2;
 
 /// crowd_pose_v4's golden digest (commit a617454), which crowd_pose_v3 shares here.
 const GOLDEN_CROWD_POSE_V4: u64 = 0x574b_56d3_8570_ac18;
