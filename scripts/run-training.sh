@@ -6,7 +6,7 @@
 # evaluation against fixed, rule-based and random cameras, with a README naming what made
 # them. ID is NAME for the config's own seed (0 in every committed config) and NAME-seedK for
 # `--seed K` with another K; `--tag T` appends -T (runs of another env version beside the
-# committed ones: `--tag v5`).
+# committed ones: `--tag v6`).
 # The evaluation is EVAL_CONFIG when given; otherwise results/train/ID/eval.toml, written here:
 # the run's policy (greedy) beside fixed, rule-based and random cameras, Blank, the run's
 # camera count, 1..6 people, 10 episodes each of 500 steps from seed 0 (the evaluation seeds
@@ -163,6 +163,7 @@ checkpoints), then `activepose eval --config {eval_config} --out {out}/eval`.
 | training time | {s['total_train_time_s'] / 60:.1f} minutes of rollouts and updates (sum over the invocations) |
 | threads | {s['threads']} |
 | machine | {s['machine']} |
+| trainer built from commit | {s.get('binary_commit', 'not recorded (a trainer older than the record)')} |
 | last 10 iterations of training (sampled actions, formation and random starts) | MPJPE {s['final_mpjpe_mm']:.1f} mm, success rate {s['final_success_rate']:.3f} |
 
 Files: `metrics.csv` (one row per iteration, `docs/training.md`), `curves.png` / `curves.svg`,

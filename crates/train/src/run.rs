@@ -7,7 +7,7 @@
 //! | `metrics.csv` | one row per iteration ([`IterationMetrics::csv_header`]) |
 //! | `curves.png`, `curves.svg` | MPJPE and success rate against env steps (per iteration and a running median of 10) |
 //! | `checkpoints/` | the newest checkpoints ([`crate::checkpoint`]) |
-//! | `summary.json` | env steps, iterations, seed, wall time and machine, at the end |
+//! | `summary.json` | env, env steps, iterations, seed, wall time, machine and the trainer's commit, at the end |
 //!
 //! `--resume` continues from the newest whole checkpoint (a torn newest one is passed over for
 //! the one before it, and stderr says so: [`crate::checkpoint`]): rows of `metrics.csv`
@@ -69,11 +69,17 @@ pub struct RunSummary {
     pub threads: usize,
     /// The machine: CPU model and logical cores.
     pub machine: String,
+    /// The commit the trainer was built from ([`BUILD_COMMIT`]).
+    pub binary_commit: String,
     /// Mean MPJPE over the last 10 iterations, mm.
     pub final_mpjpe_mm: f32,
     /// Mean success rate over the last 10 iterations.
     pub final_success_rate: f32,
 }
+
+/// The commit this trainer was built from: 12 hex digits, `-dirty` when tracked files differed
+/// from it at build time, `unknown` when built outside a git checkout (see `build.rs`).
+pub const BUILD_COMMIT: &str = env!("ACTIVEPOSE_BUILD_COMMIT");
 
 /// The CPU model and core count of this machine.
 pub fn machine() -> String {
@@ -285,6 +291,7 @@ pub fn train(
         total_train_time_s: points.iter().map(|p| p[3] + p[4]).sum(),
         threads: config.threads,
         machine: machine(),
+        binary_commit: BUILD_COMMIT.to_owned(),
         final_mpjpe_mm: mean(1),
         final_success_rate: mean(2),
     };

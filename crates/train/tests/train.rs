@@ -83,6 +83,12 @@ fn a_smoke_run_writes_its_files_with_finite_losses() {
     assert_eq!(summary.iterations, 3);
     assert_eq!(summary.env_steps, 30);
     assert!(summary.finished);
+    // The record names the trainer's commit: 12 hex digits (and -dirty), or unknown.
+    let commit = summary.binary_commit.trim_end_matches("-dirty");
+    let hex = commit.len() == 12 && commit.chars().all(|c| c.is_ascii_hexdigit());
+    assert!(hex || commit == "unknown", "{}", summary.binary_commit);
+    let written = std::fs::read_to_string(dir.join("summary.json")).unwrap();
+    assert!(written.contains(&format!("\"binary_commit\": \"{}\"", summary.binary_commit)));
     for m in &seen {
         let l = &m.losses;
         for v in [l.total, l.policy, l.value, l.kl, l.entropy] {

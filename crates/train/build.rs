@@ -1,0 +1,33 @@
+//! Records the commit this crate is built from as `ACTIVEPOSE_BUILD_COMMIT` (12 hex digits,
+//! `-dirty` when tracked files differed from it at build time, `unknown` outside a git
+//! checkout), which every run's `summary.json` carries. It reruns when the checkout's HEAD,
+//! branch or index changes (a commit, a checkout, a `git add`).
+
+use std::process::Command;
+
+/// The trimmed output of `git ARGS` run in this crate's folder; `None` when git fails.
+fn git(args: &[&str]) -> Option<String> {
+    let out = Command::new("git").args(args).output().ok()?;
+    out.status.success().then(|| String::from_utf8_lossy(&out.stdout).trim().to_owned())
+}
+
+fn main() {
+    let commit = git(&["rev-parse", "--short=12", "HEAD"]);
+    let dirty = git(&["status", "--porcelain", "--untracked-files=no"])
+        .is_some_and(|changes| !changes.is_empty());
+    let value = match commit {
+        Some(commit) if dirty => format!("{commit}-dirty"),
+        Some(commit) => commit,
+        None => "unknown".to_owned(),
+    };
+    println!("cargo:rustc-env=ACTIVEPOSE_BUILD_COMMIT={value}");
+    println!("cargo:rerun-if-changed=build.rs");
+    if let Some(dir) = git(&["rev-parse", "--absolute-git-dir"]) {
+        for file in ["HEAD", "index", "packed-refs"] {
+            println!("cargo:rerun-if-changed={dir}/{file}");
+        }
+        if let Some(branch) = git(&["symbolic-ref", "-q", "HEAD"]) {
+            println!("cargo:rerun-if-changed={dir}/{branch}");
+        }
+    }
+}
