@@ -8,7 +8,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
 use crate::learner::{AdamSettings, Learner, Network};
-use crate::loss::{LossCoefficients, Minibatch, WdlTargets};
+use crate::minibatch::{LossCoefficients, Minibatch, WdlTargets};
 use crate::model::NetShape;
 use crate::wdl_head::PerHead;
 

@@ -7,7 +7,7 @@ use activepose_geometry::named_fields;
 use serde::{Deserialize, Serialize};
 
 use crate::TrainError;
-use crate::loss::LossCoefficients;
+use crate::minibatch::LossCoefficients;
 use crate::wdl_head::{PerHead, WdlHead};
 
 /// PPO's settings.

@@ -19,7 +19,7 @@ use burn::tensor::Device;
 use crate::TrainError;
 use crate::adam::Adam;
 pub use crate::adam::AdamSettings;
-use crate::loss::{LossCoefficients, LossStats, Minibatch};
+use crate::minibatch::{LossCoefficients, LossStats, Minibatch};
 use crate::model::{NetShape, PolicyNet};
 use crate::net_kernel::{self, NetParts};
 use crate::products::MatRef;

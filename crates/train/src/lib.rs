@@ -4,7 +4,7 @@
 //!
 //! Read in the paper's order: [`config`] (the TOML config, docs/paper.md's values as defaults),
 //! [`model`] (encoder, LSTM, target MDN, actor, critic, WDL heads), [`mdn`] (mixture
-//! likelihood and prediction), [`loss`] (PPO's losses and the WDL NLLs of a minibatch),
+//! likelihood and prediction), `loss` (the network's and the losses' forward passes written with burn's tensor operations: the tests' reference, built only with feature `reference`),
 //! [`net_kernel`] (a minibatch's loss and gradients by hand), [`learner`] (the network behind a
 //! small interface: act, step, save, load; global-norm clipping), [`adam`] (Adam with its moments kept out of the subnormal range), [`rollout`] (sequences from the vector env), [`gae`], [`trainer`] (the
 //! loop), [`checkpoint`] (atomic save and resume), [`run`] (a run's directory: metrics,
@@ -16,9 +16,11 @@ pub mod adam;
 pub mod bench;
 pub mod checkpoint;
 pub mod config;
+#[cfg(feature = "reference")]
 mod flex_kernel;
 pub mod gae;
 pub mod learner;
+#[cfg(feature = "reference")]
 pub mod loss;
 pub mod lstm_kernel;
 pub mod mdn;

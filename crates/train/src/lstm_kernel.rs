@@ -1,5 +1,7 @@
 //! The LSTM's time loop as one operation with a hand-written backward pass (backpropagation
-//! through time), for burn's Flex CPU backend with and without autodiff.
+//! through time): `forward` and `backward` on plain values, which training and acting call,
+//! and (feature `reference`, for the tests) `lstm_sequence`, the same as a burn operation on
+//! the Flex backend with and without autodiff.
 //!
 //! Written with burn's tensor operations, each of the 25 steps of a training sequence costs
 //! about fifteen autodiff nodes on `[B, H]` tensors, a zero tensor of the gates' size for each
@@ -18,22 +20,26 @@
 //! [`crate::net_kernel`]'s training step calls its `forward` and `backward` functions directly.
 //!
 //! Tensors on other backends (or an autodiff device with gradient checkpointing) are not
-//! handled here: [`lstm_sequence`] returns `None` and the caller uses the tensor formulation.
+//! handled here: `lstm_sequence` returns `None` and the caller uses the tensor formulation.
 
-use std::sync::Arc;
+// The burn operation (feature `reference`).
+#[cfg(feature = "reference")]
+use {
+    crate::flex_kernel::{Tracked, TrackedTensor, flex, values},
+    burn::backend::Flex,
+    burn::backend::autodiff::checkpoint::base::Checkpointer,
+    burn::backend::autodiff::checkpoint::strategy::NoCheckpointing,
+    burn::backend::autodiff::grads::Gradients,
+    burn::backend::autodiff::ops::{Backward, Ops, OpsKind},
+    burn::backend::flex::FlexTensor,
+    burn::tensor::Tensor,
+    std::sync::Arc,
+};
 
-use burn::backend::Flex;
-use burn::backend::autodiff::checkpoint::base::Checkpointer;
-use burn::backend::autodiff::checkpoint::strategy::NoCheckpointing;
-use burn::backend::autodiff::grads::Gradients;
-use burn::backend::autodiff::ops::{Backward, Ops, OpsKind};
-use burn::backend::flex::FlexTensor;
-use burn::tensor::Tensor;
-
-use crate::flex_kernel::{Tracked, TrackedTensor, flex, values};
 use crate::products::{self, MatRef};
 
 /// Outputs of [`lstm_sequence`].
+#[cfg(feature = "reference")]
 #[derive(Debug)]
 pub struct SequenceOutput {
     /// Hidden states of every step, `[b * t, H]`, sequence-major (carries the gradient).
@@ -56,6 +62,7 @@ pub struct SequenceOutput {
 /// Gradients flow to `projected`, `recurrent`, `h0` and `c0`, not through the final state.
 /// Returns `None` when the tensors are not on Flex (with or without autodiff, no
 /// checkpointing); nothing is consumed then except clones.
+#[cfg(feature = "reference")]
 pub fn lstm_sequence(
     projected: &Tensor<2>,
     recurrent: &Tensor<2>,
@@ -81,6 +88,7 @@ pub fn lstm_sequence(
 }
 
 /// The untracked path (inference): the forward pass alone, on Flex tensors.
+#[cfg(feature = "reference")]
 fn plain(
     projected: &Tensor<2>,
     recurrent: &Tensor<2>,
@@ -131,6 +139,7 @@ pub(crate) struct Saved {
 }
 
 /// A Flex tensor of the recurrent weights `[H, 4H]` as a matrix view.
+#[cfg(feature = "reference")]
 fn recurrent_view(w: &FlexTensor) -> MatRef<'_> {
     let shape = w.layout().shape();
     MatRef::new(w.as_slice::<f32>().expect("contiguous recurrent weights"), shape[0], shape[1])
@@ -309,9 +318,11 @@ pub(crate) fn backward(
 }
 
 /// The autodiff node of one LSTM sequence.
+#[cfg(feature = "reference")]
 #[derive(Debug)]
 struct LstmBackward;
 
+#[cfg(feature = "reference")]
 impl Backward<Flex, 4> for LstmBackward {
     type State = Arc<Saved>;
 
@@ -335,6 +346,7 @@ impl Backward<Flex, 4> for LstmBackward {
 }
 
 /// The tracked path: forward on the inner tensors, then one autodiff node for the sequence.
+#[cfg(feature = "reference")]
 fn tracked(
     projected: TrackedTensor,
     recurrent: TrackedTensor,

@@ -1,15 +1,21 @@
 //! Mixture density networks over 2D positions (docs/paper.md: 16 components of `(weight, mu_x,
 //! log sigma_x, mu_y, log sigma_y)`, `sigma = exp(clamp(log sigma, -5, 2))`), their negative
-//! log-likelihood and the weighted-mean prediction.
+//! log-likelihood and the weighted-mean prediction. The likelihood written with burn's tensor
+//! operations is the tests' reference (feature `reference`); training computes it in
+//! [`crate::mdn_kernel`].
 
+#[cfg(feature = "reference")]
 use burn::tensor::activation::log_softmax;
+#[cfg(feature = "reference")]
 use burn::tensor::{Tensor, TensorData};
 
 pub use crate::shape::{COMPONENT_VALUES, LOG_SIGMA_RANGE, MDN_COMPONENTS, MDN_OUTPUTS};
 
+#[cfg(feature = "reference")]
 const LOG_2PI: f32 = 1.837_877_1;
 
 /// `log(sum(exp(x)))` along the last dimension, stable (the max is taken detached).
+#[cfg(feature = "reference")]
 pub fn logsumexp_last<const D: usize>(x: Tensor<D>) -> Tensor<D> {
     let max = x.clone().max_dim(D - 1).detach();
     (x - max.clone()).exp().sum_dim(D - 1).log() + max
@@ -25,6 +31,7 @@ pub fn logsumexp_last<const D: usize>(x: Tensor<D>) -> Tensor<D> {
 ///
 /// On burn's Flex backend this is [`crate::mdn_kernel`]'s single operation with its
 /// hand-written gradient; elsewhere [`weighted_nll_tensor_ops`].
+#[cfg(feature = "reference")]
 pub fn weighted_nll(
     out: Tensor<2>,
     targets: &[f32],
@@ -48,6 +55,7 @@ pub fn weighted_nll(
 
 /// [`weighted_nll`] written with burn's tensor operations (any backend): `targets` `[N, P, 2]`,
 /// `weights` `[N, P]`.
+#[cfg(feature = "reference")]
 pub fn weighted_nll_tensor_ops(
     out: Tensor<2>,
     targets: Tensor<3>,

@@ -1,5 +1,7 @@
-//! The MDN negative log-likelihood ([`crate::mdn::weighted_nll`]) as one operation with a
-//! hand-written gradient, for burn's Flex CPU backend with and without autodiff.
+//! The MDN negative log-likelihood (`crate::mdn::weighted_nll`, the tensor reference) as one operation with a
+//! hand-written gradient: `loss_and_gradient` on plain values, which training calls, and
+//! (feature `reference`, for the tests) the same as a burn operation on the Flex backend with
+//! and without autodiff.
 //!
 //! Written with tensor operations, one head's NLL is about 25 autodiff nodes over `[N, P, 16]`
 //! tensors, and each of the five cuts of the `[N, 80]` output writes a zero tensor of the
@@ -16,17 +18,20 @@
 //!
 //! [`crate::net_kernel`]'s training step calls its `loss_and_gradient` directly.
 
-use std::sync::Arc;
+// The burn operation (feature `reference`).
+#[cfg(feature = "reference")]
+use {
+    crate::flex_kernel::{Tracked, flex, values},
+    burn::backend::Flex,
+    burn::backend::autodiff::checkpoint::base::Checkpointer,
+    burn::backend::autodiff::checkpoint::strategy::NoCheckpointing,
+    burn::backend::autodiff::grads::Gradients,
+    burn::backend::autodiff::ops::{Backward, Ops, OpsKind},
+    burn::backend::flex::FlexTensor,
+    burn::tensor::Tensor,
+    std::sync::Arc,
+};
 
-use burn::backend::Flex;
-use burn::backend::autodiff::checkpoint::base::Checkpointer;
-use burn::backend::autodiff::checkpoint::strategy::NoCheckpointing;
-use burn::backend::autodiff::grads::Gradients;
-use burn::backend::autodiff::ops::{Backward, Ops, OpsKind};
-use burn::backend::flex::FlexTensor;
-use burn::tensor::Tensor;
-
-use crate::flex_kernel::{Tracked, flex, values};
 use crate::shape::{COMPONENT_VALUES, LOG_SIGMA_RANGE, MDN_COMPONENTS, MDN_OUTPUTS};
 
 const HALF_LOG_2PI: f64 = 0.918_938_533_204_672_7;
@@ -35,6 +40,7 @@ const HALF_LOG_2PI: f64 = 0.918_938_533_204_672_7;
 /// mixture) under the MDN outputs `out` (`[n, 80]`), `-sum(weights * log p(target))` with
 /// `weights` `[n, slots]`; with `two_d` false only `x` is scored. Returns a `[1]` tensor, or
 /// `None` when `out` is not on Flex (with or without autodiff, no checkpointing).
+#[cfg(feature = "reference")]
 pub fn weighted_nll(
     out: &Tensor<2>,
     targets: &[f32],
@@ -156,9 +162,11 @@ pub(crate) fn loss_and_gradient(
 }
 
 /// The autodiff node of one head's NLL; its state is the gradient for an upstream 1.
+#[cfg(feature = "reference")]
 #[derive(Debug)]
 struct NllBackward;
 
+#[cfg(feature = "reference")]
 impl Backward<Flex, 1> for NllBackward {
     type State = Arc<FlexTensor>;
 

@@ -1,5 +1,5 @@
 //! What a minibatch step reads and reports, shared by the hand-written kernel
-//! ([`crate::net_kernel`]), its tensor reference ([`crate::loss`]) and the training loop: the
+//! ([`crate::net_kernel`]), its tensor reference (`crate::loss`, feature `reference`) and the training loop: the
 //! minibatch itself ([`Minibatch`], with its world-dynamics targets), the loss coefficients
 //! and the loss terms. It sits below all three, so none of them imports another for these.
 //!

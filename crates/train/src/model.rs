@@ -17,6 +17,7 @@
 //! one seed are identical whatever else runs in the process.
 
 use burn::module::{Module, Param, ParamId};
+#[cfg(feature = "reference")]
 use burn::tensor::activation::relu;
 use burn::tensor::{Device, Tensor, TensorData};
 use rand::{RngExt, SeedableRng};
@@ -39,6 +40,7 @@ pub struct Dense {
     pub bias: Param<Tensor<1>>,
 }
 
+#[cfg(feature = "reference")]
 impl Dense {
     /// `x W + b`.
     pub fn forward(&self, x: Tensor<2>) -> Tensor<2> {
@@ -64,6 +66,7 @@ pub struct Lstm {
 }
 
 /// The LSTM's carried state for `B` sequences.
+#[cfg(feature = "reference")]
 #[derive(Debug, Clone)]
 pub struct LstmState {
     /// Hidden state `[B, H]`.
@@ -72,6 +75,7 @@ pub struct LstmState {
     pub c: Tensor<2>,
 }
 
+#[cfg(feature = "reference")]
 impl Lstm {
     /// Runs `b` sequences of `t` steps; `x` is `[b * t, in]` (sequence-major), `keep` is
     /// `[b, t]`: 0 where an episode starts (the state is zeroed before that step), else 1.
@@ -181,6 +185,7 @@ pub struct WdlHeads {
     pub output_bias: Param<Tensor<3>>,
 }
 
+#[cfg(feature = "reference")]
 impl WdlHeads {
     /// The MDN outputs `[N, 80]` of the heads that `active` selects, in [`WDL_HEADS`] order
     /// (own, peers, reward, pedestrians); `None` for the others.
@@ -249,6 +254,7 @@ impl WdlHeads {
 
 /// The slices of a fused tensor that belong to `heads`, side by side along `dim` (each head's
 /// slice `width` wide).
+#[cfg(feature = "reference")]
 fn head_slices<const D: usize>(
     fused: Tensor<D>,
     dim: usize,
@@ -259,6 +265,7 @@ fn head_slices<const D: usize>(
 }
 
 /// Which of the four fused WDL heads a forward pass computes, and what they read.
+#[cfg(feature = "reference")]
 #[derive(Debug, Clone)]
 pub struct WdlRequest {
     /// `[N, logits]` one-hot of the actions taken (the own-camera head reads it).
@@ -268,6 +275,7 @@ pub struct WdlRequest {
 }
 
 /// Whether the target MDN's output is read by a loss ([`PolicyNet::forward`]).
+#[cfg(feature = "reference")]
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum TargetOutput {
     /// A loss reads it: computed with autodiff, gradients flow into the target MDN.
@@ -277,6 +285,7 @@ pub enum TargetOutput {
 }
 
 /// What one forward pass gives.
+#[cfg(feature = "reference")]
 #[derive(Debug, Clone)]
 pub struct Forward {
     /// Action logits `[N, components * 3]`.
@@ -339,12 +348,14 @@ impl Init<'_> {
 }
 
 /// Runs an MLP with ReLU after every layer but the last (and after the last with `last_relu`).
+#[cfg(feature = "reference")]
 fn mlp_forward(layers: &[Dense], x: Tensor<2>, last_relu: bool) -> Tensor<2> {
     mlp_forward_with(layers, x, last_relu, Dense::forward)
 }
 
 /// [`mlp_forward`] with each layer run by `layer_forward` ([`Dense::forward`], or
 /// [`Dense::forward_constant`] to record nothing).
+#[cfg(feature = "reference")]
 fn mlp_forward_with(
     layers: &[Dense],
     mut x: Tensor<2>,
@@ -444,7 +455,12 @@ impl PolicyNet {
     pub fn hidden(&self) -> usize {
         self.lstm.recurrent.val().dims()[0]
     }
+}
 
+/// The network's forward pass written with burn's tensor operations: the tests' reference
+/// for [`crate::net_kernel`], which is what trains and acts.
+#[cfg(feature = "reference")]
+impl PolicyNet {
     /// Runs `b` sequences of `t` steps. `observations` `[b * t, obs]`, `states` `[b * t,
     /// state]`, `keep` `[b, t]` (0 at episode starts); `wdl` asks for the four other WDL heads
     /// (which of them, and the actions taken, `[b * t, logits]`), `None` for none.

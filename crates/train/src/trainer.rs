@@ -17,7 +17,7 @@ use crate::TrainError;
 use crate::config::TrainConfig;
 use crate::gae::{GaeStep, advantages};
 use crate::learner::{AdamSettings, Learner, Network};
-use crate::loss::{LossStats, Minibatch, WdlTargets};
+use crate::minibatch::{LossStats, Minibatch, WdlTargets};
 use crate::model::NetShape;
 use crate::rollout::{Collector, Rollout};
 use crate::wdl_head::PerHead;

@@ -29,7 +29,7 @@ static ALLOCATOR: Cap<System> = Cap::new(System, usize::MAX);
 fn live_bytes_after_steps(wdl: [f32; 5]) -> (isize, isize) {
     let shape = NetShape { observation: 11, state: 7, components: 3, hidden: 8 };
     let batch = synthetic_minibatch(&shape, 4, 5, 3);
-    let coefficients = activepose_train::loss::LossCoefficients {
+    let coefficients = activepose_train::minibatch::LossCoefficients {
         wdl: activepose_train::wdl_head::PerHead(wdl),
         ..reference_coefficients()
     };

@@ -1,5 +1,5 @@
 //! One minibatch part's loss and every parameter's gradient, by hand: the whole network
-//! ([`crate::model::PolicyNet`]) and the whole loss ([`crate::loss::minibatch_loss`]) forward
+//! ([`crate::model::PolicyNet`]) and the whole loss (`crate::loss::minibatch_loss`, the tensor reference) forward
 //! and backward on plain row-major `f32` matrices, with no autodiff graph.
 //!
 //! Through burn's autodiff, a minibatch step records about 150 nodes per thread, allocates a
@@ -175,7 +175,7 @@ pub struct ActOutputs {
 /// One acting step of `keep.len()` agents: observations `[agents, observation]`, critic
 /// states `[agents, state]`, `keep` per agent (0 at an episode start, which zeroes the LSTM
 /// state first) and the carried LSTM state `h`, `c` (`[agents, H]`). The same values as
-/// [`crate::model::PolicyNet::forward`] to float tolerance (tested), with fewer operations, and
+/// `crate::model::PolicyNet::forward` (the tensor reference) to float tolerance (tested), with fewer operations, and
 /// the same to the bit as the training step's forward pass (one code path).
 pub fn act(
     p: &NetParts<MatRef<'_>>,

@@ -1,4 +1,4 @@
-//! PPO's loss terms ([`crate::loss::ppo_loss`]) and their gradients with respect to the
+//! PPO's loss terms (`crate::loss::ppo_loss`, the tensor reference) and their gradients with respect to the
 //! logits and the values, in one sweep over the samples.
 //!
 //! Per sample, with `lp = log_softmax(logits + mask)` per action component, `p = exp(lp)`,
