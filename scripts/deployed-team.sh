@@ -1,9 +1,13 @@
 #!/usr/bin/env bash
-# The deployed-team check (crowd_pose_v5 against crowd_pose_v4): the runs that lost the most
+# The deployed-team check (the current env against crowd_pose_v4): the runs that lost the most
 # whole episodes on crowd_pose_v4 (ctcr_wdl_2cams at training seed 2,
 # ctcr_wdl_no_agent_dynamics_2cams at seed 0) and one mappo_ctcr_2cams run, each trained again
-# on crowd_pose_v5 (`scripts/run-training.sh NAME [--seed K] --tag v5`), beside their v4 runs
-# and the scripted formations in both versions. Writes results/deployed_team/:
+# on the current env, beside their v4 runs and the scripted formations in both versions.
+# The committed results/deployed_team compares crowd_pose_v5's runs
+# (`scripts/run-training.sh NAME [--seed K] --tag v5`, the `-v5` paths and texts below) with
+# v4's. The current env is now crowd_pose_v6, whose runs are tagged v6 (`--tag v6`); for a
+# re-make on v6 the `-v5` paths and texts below become `-v6`. Scripted methods without a
+# version fly in scripts/lost-starts.py's default (crowd-pose-v5). Writes results/deployed_team/:
 # - lost_starts.md, lost_starts_1000-1039.md: scripts/lost-starts.py over the evaluation seeds
 #   0..9 and 40 seeds no evaluation uses (every policy flies in the env it was trained in);
 # - safety.md: scripts/safety-table.py over each run's own evaluation (closest approach per

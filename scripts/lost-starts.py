@@ -1,11 +1,12 @@
 #!/usr/bin/env python3
 """Which evaluation starts a learned policy never recovers from, and what it sees there.
 
-Flies each run's final policy (`RUN/checkpoint`, in the env version it was trained on) with
+Flies each run's final policy (`RUN/checkpoint`, in the env version it was trained on, or with
+`--env-version` in another that observes the same: a crowd_pose_v5 policy in crowd_pose_v6) with
 `activepose simulate` over evaluation seeds (Blank, the run's team size, one person: the seeds
 the WDL ablation loses are lost at every crowd size) and reads each episode's recording. A
 scripted method is named `POLICY:CAMERAS[:ENV]` instead of a run folder (`rule-based:2`, in
-crowd-pose-v5 unless ENV says `crowd-pose-v4`).
+crowd-pose-v6 unless ENV says `crowd-pose-v5` or `crowd-pose-v4`).
 
 - `seen at start`: how many cameras detect the target (ReID label 0) at the first step;
 - `first 2-view step`: the first step at which two or more cameras detect it (a triangulation
@@ -18,7 +19,7 @@ crowd-pose-v5 unless ENV says `crowd-pose-v4`).
   episode as ending parked when no camera moved 0.3 m (one move of the default drone) there.
 
 Usage: scripts/lost-starts.py RUN_DIR|POLICY:CAMERAS[:ENV]... [--seeds 0-9] [--steps 500]
-       [--bin PATH] > table.md
+       [--env-version ENV] [--bin PATH] > table.md
 The markdown goes to standard output; every episode is made by the printed command.
 """
 
@@ -69,17 +70,19 @@ def episode_facts(recording: dict) -> dict:
     }
 
 
-def flown(entry: str) -> tuple[str, list[str]]:
-    """A run folder or a scripted method: its name in the tables and its `simulate` flags."""
+def flown(entry: str, env_version: str | None) -> tuple[str, list[str]]:
+    """A run folder or a scripted method: its name in the tables and its `simulate` flags (a
+    run in `env_version` when given, else in its own)."""
     run = Path(entry)
     if run.is_dir():
         if not (run / "checkpoint").is_dir():
             raise SystemExit(f"error: {run}: no checkpoint/ folder (a finished run's final policy)")
-        return run.name, ["--cams", str(team_size(run)), "--policy", str(run / "checkpoint")]
+        flags = ["--cams", str(team_size(run)), "--policy", str(run / "checkpoint")]
+        return run.name, flags + (["--env-version", env_version] if env_version else [])
     parts = entry.split(":")
     if len(parts) not in (2, 3) or not parts[1].isdigit():
         raise SystemExit(f"error: {entry}: neither a run folder nor POLICY:CAMERAS[:ENV]")
-    env = parts[2] if len(parts) == 3 else "crowd-pose-v5"
+    env = parts[2] if len(parts) == 3 else "crowd-pose-v6"
     return entry, ["--cams", parts[1], "--policy", parts[0], "--env-version", env]
 
 
@@ -107,6 +110,11 @@ def main() -> int:
     parser.add_argument("--seeds", default="0-9", help="evaluation seeds, FIRST-LAST")
     parser.add_argument("--steps", type=int, default=500, help="steps per episode")
     parser.add_argument(
+        "--env-version",
+        help="fly every run in this env version (crowd-pose-v5 or crowd-pose-v6: the same "
+        "observation) instead of its own",
+    )
+    parser.add_argument(
         "--bin",
         default=os.environ.get("ACTIVEPOSE_BIN", "target/release/activepose"),
         help="the activepose binary (default: $ACTIVEPOSE_BIN, else target/release/activepose)",
@@ -116,7 +124,9 @@ def main() -> int:
     print("# The starts a policy never recovers from")
     print()
     print(
-        "Each run's final policy flown in Blank with its own team and one person over evaluation "
+        "Each run's final policy flown in Blank with its own team and one person"
+        + (f", in {args.env_version}," if args.env_version else "")
+        + " over evaluation "
         f"seeds {args.seeds} ({args.steps} steps). An episode is lost when no step reconstructs a "
         "joint of the target; \"seen at start\" counts the cameras detecting the target at the "
         "first step (triangulation needs two); an episode ends parked when no camera moved 0.3 m "
@@ -126,7 +136,7 @@ def main() -> int:
     rows, envs = [], {}
     with tempfile.TemporaryDirectory() as scratch:
         for entry in args.runs:
-            name, flags = flown(entry)
+            name, flags = flown(entry, args.env_version)
             for seed in range(first, last + 1):
                 path = Path(scratch) / "episode.json"
                 command = [
@@ -147,10 +157,12 @@ def main() -> int:
             f"| {facts['reconstructed']:.3f} | {facts['moved_m']:.2f} | {facts['distinct_actions']} |"
         )
     print()
+    env_flag = f" --env-version {args.env_version}" if args.env_version else ""
     print(
         f"Made by `scripts/lost-starts.py {' '.join(str(r) for r in args.runs)} --seeds {args.seeds} "
-        f"--steps {args.steps}`: `activepose simulate --cams N --humans 1 --policy RUN/checkpoint "
-        f"--episodes 1 --steps {args.steps} --seed S --record ... --json` per run and seed (a "
+        f"--steps {args.steps}{env_flag}`: `activepose simulate --cams N --humans 1 --policy "
+        f"RUN/checkpoint --episodes 1 --steps {args.steps} --seed S --record ... --json{env_flag}` "
+        f"per run and seed (a "
         f"scripted method: `--policy POLICY --env-version ENV`)."
     )
     return 0

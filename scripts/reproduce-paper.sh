@@ -108,7 +108,7 @@ fi
 # The evaluation protocol of the sweeps (all but the per-scene tables): 10 episodes of 500 steps
 # from evaluation seed 0 (the seeds of each run's own evaluation; tuning used 1000..).
 # Every committed result and policy was made on crowd_pose_v4: the sweeps replay it (the
-# results issue re-makes them all once on crowd_pose_v5).
+# results issue re-makes them all once on crowd_pose_v6).
 PROTOCOL=$'env_version = "crowd_pose_v4"\nepisodes = 10\nsteps = 500\nseed = 0'
 machine="$(lscpu 2>/dev/null | sed -n 's/^Model name: *//p' | head -1), $(nproc) logical cores"
 run_eval() { # CONFIG OUT -> activepose eval, its wall time and machine in OUT/wall_time.txt

@@ -58,10 +58,12 @@ pub struct Args {
     /// Triangulate the team's estimate with RANSAC.
     #[arg(long)]
     pub ransac: bool,
-    /// The env version scripted cameras fly in: `crowd-pose-v6` (the default: masking on,
-    /// the deployed team's aiming), `crowd-pose-v5` or `crowd-pose-v4`. A checkpoint flies in its own.
-    #[arg(long, value_parser = flags::serde_name::<EnvVersion>, default_value = "crowd-pose-v6")]
-    pub env_version: EnvVersion,
+    /// The env version the cameras fly in: `crowd-pose-v6` (scripted cameras' default: masking
+    /// on, the deployed team's aiming), `crowd-pose-v5` or `crowd-pose-v4`. A checkpoint flies
+    /// in its own unless this names another version with the same observation (v5 and v6
+    /// differ only in the aiming), to fly a policy in the other version's world.
+    #[arg(long, value_parser = flags::serde_name::<EnvVersion>)]
+    pub env_version: Option<EnvVersion>,
     /// The detector model: `fitted` (the default), `crowd-pose-v2` (issue 12's fit) or
     /// `size-independent` (crowd_pose_v1's), for before/after comparisons.
     #[arg(long, value_parser = flags::serde_name::<DetectorModel>, default_value = "fitted")]
@@ -144,7 +146,22 @@ fn flight(
         PolicyArg::Learned(path) => {
             let learned = LearnedPolicy::load(path, &args.policy, ActionChoice::Greedy)
                 .map_err(|e| policy_error(e.to_string()))?;
+            let trained = learned.info().env.version;
+            let version = args.env_version.unwrap_or(trained);
+            if !version.observes_like(trained) {
+                return Err(InputError {
+                    location: "--env-version".into(),
+                    message: format!(
+                        "{} observes differently from {}, which the policy was trained in \
+                         (allowed: {1} or, for a v5 or v6 policy, crowd-pose-v5 or crowd-pose-v6)",
+                        version.id(),
+                        trained.id()
+                    ),
+                }
+                .into());
+            }
             let env = new_env(EnvConfig {
+                version,
                 world: WorldConfig {
                     aim: learned.info().env.world.aim,
                     action_space: learned.info().env.world.action_space,
@@ -152,7 +169,7 @@ fn flight(
                 },
                 ..learned.info().env.clone()
             })?;
-            learned.check_fits(&env).map_err(policy_error)?;
+            learned.check_fits_observing(&env).map_err(policy_error)?;
             (env, Box::new(learned))
         }
         PolicyArg::Random | PolicyArg::Fixed | PolicyArg::RuleBased => {
@@ -163,7 +180,7 @@ fn flight(
                 _ => Box::new(Fixed),
             };
             let max_cameras = world.cameras.max(EnvConfig::default().max_cameras);
-            let version = args.env_version;
+            let version = args.env_version.unwrap_or_default();
             let action_masking = version.masks_by_default();
             let env = new_env(EnvConfig {
                 version,

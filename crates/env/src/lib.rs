@@ -83,6 +83,14 @@ impl EnvVersion {
         self != EnvVersion::CrowdPoseV4
     }
 
+    /// Whether an agent observes the same in envs of `self` and `other` (crowd_pose_v5 and v6
+    /// differ only in their world's aiming; crowd_pose_v4's observation differs from both), so
+    /// that a policy trained in one can fly in the other.
+    pub fn observes_like(self, other: EnvVersion) -> bool {
+        let v4 = EnvVersion::CrowdPoseV4;
+        (self == v4) == (other == v4)
+    }
+
     /// The env id of this version (`crowd_pose_v6` for the default).
     pub fn id(self) -> &'static str {
         match self {

@@ -159,6 +159,11 @@ fn crowd_pose_v6_masks_by_default_and_names_itself() {
     let v5 = CrowdPoseEnv::new(scene.clone(), named, 0).unwrap();
     assert_eq!((v5.id(), v5.config().world.aim), ("crowd_pose_v5", AimSource::EstimateOrOwnBox));
     assert!(v5.config().action_masking);
+    // v5 and v6 observe alike (a policy of one can fly in the other's world); v4 does not.
+    use activepose_env::EnvVersion::{CrowdPoseV4, CrowdPoseV5, CrowdPoseV6};
+    assert!(CrowdPoseV5.observes_like(CrowdPoseV6) && CrowdPoseV6.observes_like(CrowdPoseV5));
+    assert!(!CrowdPoseV4.observes_like(CrowdPoseV6) && !CrowdPoseV5.observes_like(CrowdPoseV4));
+    assert!(CrowdPoseV4.observes_like(CrowdPoseV4));
     let v4 = CrowdPoseEnv::new(scene, crowd_pose_v4(), 0).unwrap();
     assert_eq!(v4.id(), "crowd_pose_v4");
     assert_eq!(v4.config().world.aim, AimSource::LatestEstimate);

@@ -94,7 +94,8 @@ pub struct StepRecord {
     pub predicted_target: Option<Vec<[f32; 2]>>,
     /// Per camera, what its rule-based aiming turned it to at the start of this step:
     /// `estimate` (the team's estimate of the target), `own_box` (the target's box in its
-    /// own image), `last_estimate`, `held` (nothing to turn to), `ground_truth` (the authors'
+    /// own image), `teammate_box` (a teammate's box of the target, ranged by people's
+    /// stature: crowd_pose_v6), `last_estimate`, `held` (nothing to turn to), `ground_truth` (the authors'
     /// protocol) or `off` (no aiming). Optional: absent in recordings made before
     /// crowd_pose_v5.
     #[serde(default, skip_serializing_if = "Option::is_none")]

@@ -88,6 +88,29 @@ impl LearnedPolicy {
                 trained.id()
             ));
         }
+        self.check_sizes(env)
+    }
+
+    /// [`LearnedPolicy::check_fits`], but an env of another version that observes the same
+    /// ([`activepose_env::EnvVersion::observes_like`]: a crowd_pose_v5 policy in crowd_pose_v6's
+    /// world) fits too: what a policy does in the other version's world.
+    ///
+    /// # Errors
+    /// As [`LearnedPolicy::check_fits`], for a version that observes differently.
+    pub fn check_fits_observing(&self, env: &CrowdPoseEnv) -> Result<(), String> {
+        let (trained, flown) = (self.info.env.version, env.config().version);
+        if !trained.observes_like(flown) {
+            return Err(format!(
+                "the policy was trained on {} and observes differently in {}",
+                trained.id(),
+                flown.id()
+            ));
+        }
+        self.check_sizes(env)
+    }
+
+    /// The env's observation, state and action sizes against the policy's.
+    fn check_sizes(&self, env: &CrowdPoseEnv) -> Result<(), String> {
         let shape = &self.info.shape;
         let wanted = net_shape_for(env.config(), shape.hidden);
         let sizes = [

@@ -810,6 +810,25 @@ fn a_policy_flies_only_in_the_env_version_it_was_trained_in() {
     assert!(summary.contains("Env crowd_pose_v4") && summary.contains("masking off"), "{summary}");
 }
 
+/// A policy flies in its own env version unless `--env-version` names one that observes the
+/// same: a crowd_pose_v5 policy flies in v6's world (the aiming is all they differ in), not in
+/// crowd_pose_v4's, and the refusal names the flag.
+#[test]
+fn a_v5_policy_can_fly_in_v6s_world_and_not_in_v4s() {
+    let dir = scratch("fly-in-v6");
+    let config = dir.join("tiny-v5.toml");
+    let text = TINY_TRAIN.replace("[env]\n", "[env]\nversion = \"crowd_pose_v5\"\n");
+    std::fs::write(&config, text).unwrap();
+    let run = dir.join("run");
+    configured("train", &config, &run).words("--quiet").ok();
+    let fly =
+        || cli("simulate --cams 2 --humans 1 --episodes 1 --steps 5 --json").path("--policy", &run);
+    assert_eq!(fly().json()["env"], "crowd_pose_v5");
+    assert_eq!(fly().words("--env-version crowd-pose-v6").json()["env"], "crowd_pose_v6");
+    let refused = fly().words("--env-version crowd-pose-v4").fails();
+    assert!(refused.contains("--env-version") && refused.contains("crowd_pose_v5"), "{refused}");
+}
+
 /// A policy trained with the 0/1 "reconstructed" value in its observation is flown by `eval`
 /// and `simulate` with that value (its observation is 7 values longer than the default).
 #[test]
