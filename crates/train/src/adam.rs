@@ -67,7 +67,7 @@ pub struct Adam {
 
 /// A parameter's values and its summed gradient.
 struct Slot<'a> {
-    id: ParamId,
+    id: u64,
     values: &'a mut [f32],
     grad: Vec<f32>,
     /// The gradient's squared L2 norm.
@@ -142,11 +142,6 @@ impl ModuleMapper for Replace {
     }
 }
 
-/// `module` with the values of the parameters in `updated` replaced (ids and settings kept).
-pub(crate) fn with_values<M: Module>(module: &M, updated: HashMap<ParamId, Vec<f32>>) -> M {
-    module.clone().map(&mut Replace { updated })
-}
-
 fn read(t: Tensor<1>) -> Vec<f32> {
     t.into_data().try_into_vec::<f32>().expect("f32 tensor")
 }
@@ -187,8 +182,8 @@ impl Adam {
             values.push(read(tensor));
             grads.push(part_grads);
         }
-        let params: Vec<(ParamId, &mut [f32])> =
-            ids.iter().copied().zip(values.iter_mut().map(Vec::as_mut_slice)).collect();
+        let params: Vec<(u64, &mut [f32])> =
+            ids.iter().map(|id| id.val()).zip(values.iter_mut().map(Vec::as_mut_slice)).collect();
         let norm = self.step_in_place(params, grads, learning_rate, max_grad_norm)?;
         let updated = ids.into_iter().zip(values).collect();
         Ok((module.clone().map(&mut Replace { updated }), norm))
@@ -204,7 +199,7 @@ impl Adam {
     /// a parameter.
     pub fn step_in_place(
         &mut self,
-        params: Vec<(ParamId, &mut [f32])>,
+        params: Vec<(u64, &mut [f32])>,
         grads: Vec<Vec<Vec<f32>>>,
         learning_rate: f64,
         max_grad_norm: f32,
@@ -230,12 +225,12 @@ impl Adam {
             return Err(TrainError::NonFinite { what: "losses/grad_norm".into(), value: norm });
         }
         for slot in &slots {
-            if let Some(m) = self.moments.get(&slot.id.val())
+            if let Some(m) = self.moments.get(&slot.id)
                 && m.first.len() != slot.values.len()
             {
                 return Err(TrainError::Checkpoint(format!(
                     "the optimizer's moments for parameter {} hold {} values, the parameter {}",
-                    slot.id.val(),
+                    slot.id,
                     m.first.len(),
                     slot.values.len()
                 )));
@@ -245,7 +240,7 @@ impl Adam {
         let mut states: Vec<Moments> = slots
             .iter()
             .map(|s| {
-                let mut m = self.moments.remove(&s.id.val()).unwrap_or(Moments {
+                let mut m = self.moments.remove(&s.id).unwrap_or(Moments {
                     time: 0,
                     first: vec![0.0; s.values.len()],
                     second: vec![0.0; s.values.len()],
@@ -267,7 +262,7 @@ impl Adam {
         }
         pieces.into_par_iter().for_each(|(constants, p, g, m, v)| constants.apply(p, g, m, v));
         for (slot, state) in slots.into_iter().zip(states) {
-            self.moments.insert(slot.id.val(), state);
+            self.moments.insert(slot.id, state);
         }
         Ok(norm)
     }

@@ -8,22 +8,17 @@
 //! computes its part's loss and every parameter's gradient by hand ([`crate::net_kernel`]),
 //! with loss terms weighted by the *whole* minibatch's counts; [`crate::adam::Adam`] adds the
 //! parts' gradients in a fixed order, clips them by their global norm and steps the network
-//! once. The learner's parameters are plain burn-flex tensors: nothing of a step is recorded
-//! in an autodiff graph, so nothing can pile up over a run (docs/training.md, "Why training
-//! with WDL off slowed down"; `tests/graph_growth.rs`).
-
-use burn::module::Module;
-use burn::store::ModuleRecord;
-use burn::tensor::Device;
+//! once. The learner's parameters are plain values of its own ([`crate::params`]): nothing
+//! of a step is recorded in an autodiff graph, so nothing can pile up over a run
+//! (docs/training.md, "Why training with WDL off slowed down"; `tests/graph_growth.rs`).
 
 use crate::TrainError;
 use crate::adam::Adam;
 pub use crate::adam::AdamSettings;
 use crate::minibatch::{LossCoefficients, LossStats, Minibatch};
-use crate::model::{NetShape, PolicyNet};
-use crate::net_kernel::{self, NetParts};
-use crate::products::MatRef;
-use burn::module::ParamId;
+use crate::net_kernel;
+use crate::params::NetParams;
+use crate::shape::NetShape;
 
 /// One minibatch part's gradients, per parameter in field order (`None`: none).
 type PartGradients = Vec<Option<Vec<f32>>>;
@@ -84,28 +79,12 @@ pub trait Network {
 }
 
 /// The policy network with its optimizer: the hand-written kernel's parameters as plain
-/// values, stepped in place; burn's module only as the template of their ids and shapes and
-/// as the record format of checkpoints (written at save, read at load).
+/// values, stepped in place, and saved as a burnpack file.
 pub struct Learner {
     shape: NetShape,
-    /// The template: ids, shapes, and the record checkpoints hold. Its values are the
-    /// parameters' only at creation and load; [`Network::model_bytes`] writes the current ones.
-    net: PolicyNet,
-    /// The parameters in the network's field order (`NetParts::into_list`).
-    params: Vec<PlainParam>,
-    /// Each of the network's parts' index in `params`.
-    layout: NetParts<usize>,
+    /// The parameters in the network's field order.
+    params: NetParams,
     optimizer: Adam,
-}
-
-/// One parameter as the kernel reads it: `[rows, cols]` row-major (a bias `[1, out]`, a fused
-/// `[heads, a, b]` parameter `[heads a, b]`), with its id in the module (the optimizer's key).
-#[derive(Debug, Clone)]
-struct PlainParam {
-    id: ParamId,
-    rows: usize,
-    cols: usize,
-    values: Vec<f32>,
 }
 
 impl std::fmt::Debug for Learner {
@@ -117,16 +96,12 @@ impl std::fmt::Debug for Learner {
 impl Learner {
     /// A fresh network (initialised from `seed`) and optimizer.
     pub fn new(shape: NetShape, seed: u64, adam: AdamSettings) -> Self {
-        // Plain tensors: the step is differentiated by hand (`net_kernel`), so the module
-        // carries no autodiff state at all.
-        let net = PolicyNet::new(&shape, seed, &Device::flex());
-        let (params, layout) = plain_params(&net);
-        Self { shape, optimizer: Adam::new(adam), net, params, layout }
+        Self { shape, params: NetParams::initial(&shape, seed), optimizer: Adam::new(adam) }
     }
 
-    /// Parameters in the network.
+    /// Parameters (values) in the network.
     pub fn parameters(&self) -> usize {
-        self.net.num_params()
+        self.params.count()
     }
 
     /// A learner of `shape` with the parameters (and, when given, optimizer state) saved by
@@ -140,49 +115,18 @@ impl Learner {
         model: &[u8],
         optimizer: Option<&[u8]>,
     ) -> Result<Self, TrainError> {
-        let mut learner = Self::new(shape, 0, adam);
-        let record = ModuleRecord::from_bytes(burn::tensor::Bytes::from_bytes_vec(model.to_vec()))
-            .map_err(|e| TrainError::Record(format!("model: {e:?}")))?;
-        learner.net = learner
-            .net
-            .clone()
-            .try_load_record(record)
-            .map_err(|e| TrainError::Record(format!("model: {e:?}")))?;
-        (learner.params, learner.layout) = plain_params(&learner.net);
-        if let Some(optimizer) = optimizer {
-            learner.optimizer = Adam::from_bytes(adam, optimizer)?;
-        }
-        Ok(learner)
+        let params = NetParams::from_burnpack(&shape, model)?;
+        let optimizer = match optimizer {
+            Some(bytes) => Adam::from_bytes(adam, bytes)?,
+            None => Adam::new(adam),
+        };
+        Ok(Self { shape, params, optimizer })
     }
 
-    /// The parameters as the kernel's views.
-    fn views(&self) -> NetParts<MatRef<'_>> {
-        self.layout.map(|&i| {
-            let p = &self.params[i];
-            MatRef::new(&p.values, p.rows, p.cols)
-        })
+    /// The parameters, in the network's field order.
+    pub fn params(&self) -> &NetParams {
+        &self.params
     }
-}
-
-/// `net`'s parameters copied out as plain values, in field order, and where each part is.
-fn plain_params(net: &PolicyNet) -> (Vec<PlainParam>, NetParts<usize>) {
-    let (tensors, ids) =
-        net.kernel_parts().expect("the learner's module is on burn's Flex backend");
-    let views = tensors.map(net_kernel::view);
-    let params: Vec<PlainParam> = views
-        .clone()
-        .into_list()
-        .into_iter()
-        .zip(ids.clone().into_list())
-        .map(|(view, id)| PlainParam {
-            id,
-            rows: view.rows(),
-            cols: view.cols(),
-            values: view.as_contiguous().expect("a parameter is contiguous").to_vec(),
-        })
-        .collect();
-    let layout = ids.map(|id| params.iter().position(|p| p.id == *id).expect("every id listed"));
-    (params, layout)
 }
 
 impl Network for Learner {
@@ -198,7 +142,8 @@ impl Network for Learner {
         h: &mut Vec<f32>,
         c: &mut Vec<f32>,
     ) -> ActOutput {
-        let out = net_kernel::act(&self.views(), &self.shape, observations, states, keep, h, c);
+        let out =
+            net_kernel::act(&self.params.views(), &self.shape, observations, states, keep, h, c);
         *h = out.h;
         *c = out.c;
         ActOutput { logits: out.logits, values: out.values, target_mdn: out.target_mdn }
@@ -216,7 +161,7 @@ impl Network for Learner {
         let bounds: Vec<std::ops::Range<usize>> = (0..parts)
             .map(|p| p * batch.sequences / parts..(p + 1) * batch.sequences / parts)
             .collect();
-        let params = self.views();
+        let params = self.params.views();
         let run = |range: std::ops::Range<usize>| {
             let part = batch.sequences_range(range);
             let (stats, grads) =
@@ -236,24 +181,20 @@ impl Network for Learner {
             });
         }
         // Each parameter's gradients, in part order.
-        let mut grads: Vec<Vec<Vec<f32>>> = vec![Vec::new(); self.params.len()];
+        let mut grads: Vec<Vec<Vec<f32>>> = vec![Vec::new(); self.params.list().len()];
         for (part, _) in results {
             for (slot, grad) in grads.iter_mut().zip(part) {
                 slot.extend(grad);
             }
         }
-        let params = self.params.iter_mut().map(|p| (p.id, p.values.as_mut_slice())).collect();
+        let params =
+            self.params.list_mut().iter_mut().map(|p| (p.id, p.values.as_mut_slice())).collect();
         let norm = self.optimizer.step_in_place(params, grads, learning_rate, max_grad_norm)?;
         Ok((stats, norm))
     }
 
     fn model_bytes(&self) -> Result<Vec<u8>, TrainError> {
-        let values = self.params.iter().map(|p| (p.id, p.values.clone())).collect();
-        let bytes = crate::adam::with_values(&self.net, values)
-            .into_record()
-            .into_bytes()
-            .map_err(|e| TrainError::Record(format!("{e:?}")))?;
-        Ok(bytes.to_vec())
+        self.params.to_burnpack()
     }
 
     fn optimizer_bytes(&self) -> Result<Vec<u8>, TrainError> {
@@ -330,24 +271,39 @@ mod tests {
 mod record_tests {
     use super::*;
 
+    /// Every committed policy (`results/train/*/checkpoint/model.bpk`, written by burn's
+    /// recorder) loads, and saves back to the same bytes.
     #[test]
-    fn the_committed_checkpoint_loads_and_saves_back_to_the_same_bytes() {
-        // Written by a learner whose parameters were autodiff tensors; this one holds plain
-        // tensors with the same ids, and its records must be the same.
-        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../../results/train/ctcr_wdl_3cams/checkpoint");
-        let (learner, _) = crate::checkpoint::load_policy(&dir).expect("the committed policy");
-        let saved = std::fs::read(dir.join("model.bpk")).unwrap();
-        assert!(learner.model_bytes().unwrap() == saved, "same record bytes");
+    fn every_committed_checkpoint_loads_and_saves_back_to_the_same_bytes() {
+        let results = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../results/train");
+        let mut checked = 0;
+        for run in std::fs::read_dir(&results).unwrap() {
+            let dir = run.unwrap().path().join("checkpoint");
+            if !dir.join("model.bpk").is_file() {
+                continue;
+            }
+            let (learner, _) = crate::checkpoint::load_policy(&dir).expect("a committed policy");
+            let saved = std::fs::read(dir.join("model.bpk")).unwrap();
+            assert!(learner.model_bytes().unwrap() == saved, "{}: same bytes", dir.display());
+            checked += 1;
+        }
+        assert!(checked >= 10, "{checked} committed policies");
     }
 
+    /// A fresh network's file is what burn's recorder writes for the reference module of the
+    /// same seed (`model::PolicyNet`, on plain and on autodiff tensors), byte for byte: the
+    /// same values, names, ids and layout.
     #[test]
-    fn a_fresh_learners_record_does_not_depend_on_the_device_of_its_parameters() {
+    fn a_fresh_learners_file_is_burns_record_of_the_reference_module() {
+        use burn::module::Module;
+        use burn::tensor::Device;
         let shape = NetShape { observation: 6, state: 4, components: 3, hidden: 8 };
-        let plain = Learner::new(shape, 9, AdamSettings::default());
-        let autodiff = PolicyNet::new(&shape, 9, &Device::flex().autodiff());
-        let bytes = autodiff.into_record().into_bytes().unwrap().to_vec();
-        assert!(plain.model_bytes().unwrap() == bytes);
+        let ours = Learner::new(shape, 9, AdamSettings::default()).model_bytes().unwrap();
+        for device in [Device::flex(), Device::flex().autodiff()] {
+            let reference = crate::model::PolicyNet::new(&shape, 9, &device);
+            let bytes = reference.into_record().into_bytes().unwrap().to_vec();
+            assert!(ours == bytes, "our burnpack writer gives burn's bytes");
+        }
     }
 }
 

@@ -14,6 +14,7 @@
 
 pub mod adam;
 pub mod bench;
+pub mod burnpack;
 pub mod checkpoint;
 pub mod config;
 #[cfg(feature = "reference")]
@@ -28,6 +29,7 @@ pub mod mdn_kernel;
 pub mod minibatch;
 pub mod model;
 pub mod net_kernel;
+pub mod params;
 pub mod planesweep;
 pub mod policy;
 pub mod products;
