@@ -4,12 +4,15 @@
 # record in results/planesweep/: model.json (read by `activepose eval`'s fixed_planesweep
 # method), metrics.csv, the learning curves, config.toml, summary.json and a README naming what
 # made them.
+# Training needs the CLI's `planesweep` feature (burn's autodiff): the build this script makes
+# has it; an ACTIVEPOSE_BIN given must have been built with `--features planesweep`.
 # Usage: [ACTIVEPOSE_BIN=path] scripts/train-planesweep.sh [NAME]
 set -euo pipefail
 cd "$(dirname "$0")/.."
 name="${1:-blank}"
 config="configs/planesweep/$name.toml"
 [ -f "$config" ] || { echo "no $config (configs/planesweep/ holds: $(ls configs/planesweep | tr '\n' ' '))" >&2; exit 2; }
+features=planesweep
 source scripts/lib/activepose-bin.sh
 run="runs/planesweep-$name"
 out="results/planesweep"

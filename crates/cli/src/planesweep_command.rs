@@ -14,7 +14,8 @@ use crate::flags;
 /// `fixed_planesweep` method), `metrics.csv` (training and held-out depth errors, held-out
 /// MPJPE beside the sweep's peaks and the DLT), `config.toml`, `summary.json` and a
 /// checkpoint; run the same command again to continue a stopped run (only `epochs` may
-/// change). Configs: `configs/planesweep/`.
+/// change). Configs: `configs/planesweep/`. Needs a build with the `planesweep` feature
+/// (`cargo build --release -p activepose-cli --features planesweep`: burn's autodiff).
 #[derive(Debug, clap::Args)]
 pub struct Args {
     #[command(flatten)]

@@ -17,12 +17,17 @@
 //!
 //! The state is saved in a small binary format of its own ([`Adam::to_bytes`]).
 
-use std::collections::{BTreeMap, HashMap};
+use std::collections::BTreeMap;
 
-use burn::module::{Module, ModuleMapper, ModuleVisitor, Param, ParamId};
-use burn::optim::GradientsParams;
-use burn::tensor::{Tensor, TensorData};
 use rayon::prelude::*;
+// Adam over a burn module (`Adam::step`: PlaneSweepPose's training and the tests).
+#[cfg(feature = "burn")]
+use {
+    burn::module::{Module, ModuleMapper, ModuleVisitor, Param, ParamId},
+    burn::optim::GradientsParams,
+    burn::tensor::{Tensor, TensorData},
+    std::collections::HashMap,
+};
 
 use crate::TrainError;
 
@@ -80,12 +85,14 @@ const CHUNK: usize = 16_384;
 /// One minibatch part's gradients, taken out parameter by parameter: burn's
 /// [`GradientsParams`], or plain vectors by id ([`PlainGradients`], from
 /// [`crate::net_kernel`]).
+#[cfg(feature = "burn")]
 pub trait PartGradients {
     /// Takes the gradient of parameter `id` (a `D`-dimensional tensor) out, flat in row-major
     /// order; `None` when this part has none.
     fn take<const D: usize>(&mut self, id: ParamId) -> Option<Vec<f32>>;
 }
 
+#[cfg(feature = "burn")]
 impl PartGradients for GradientsParams {
     fn take<const D: usize>(&mut self, id: ParamId) -> Option<Vec<f32>> {
         // Taken out, not cloned: a tensor nobody else holds reads out without a copy.
@@ -94,9 +101,11 @@ impl PartGradients for GradientsParams {
 }
 
 /// Gradients as plain vectors by parameter id.
+#[cfg(feature = "burn")]
 #[derive(Debug, Clone, Default)]
 pub struct PlainGradients(pub HashMap<ParamId, Vec<f32>>);
 
+#[cfg(feature = "burn")]
 impl PartGradients for PlainGradients {
     fn take<const D: usize>(&mut self, id: ParamId) -> Option<Vec<f32>> {
         self.0.remove(&id)
@@ -105,11 +114,13 @@ impl PartGradients for PlainGradients {
 
 /// Reads every parameter that has a gradient in some part (a parameter without one is left
 /// as it is, as burn's optimizers do).
+#[cfg(feature = "burn")]
 struct Gather<'a, G> {
     parts: &'a mut [G],
     slots: Vec<(ParamId, Tensor<1>, Vec<Vec<f32>>)>,
 }
 
+#[cfg(feature = "burn")]
 impl<G: PartGradients> ModuleVisitor for Gather<'_, G> {
     fn visit_float<const D: usize>(&mut self, param: &Param<Tensor<D>>) {
         let grads: Vec<Vec<f32>> =
@@ -122,10 +133,12 @@ impl<G: PartGradients> ModuleVisitor for Gather<'_, G> {
 }
 
 /// Puts the updated values back, keeping each parameter's id and settings.
+#[cfg(feature = "burn")]
 struct Replace {
     updated: HashMap<ParamId, Vec<f32>>,
 }
 
+#[cfg(feature = "burn")]
 impl ModuleMapper for Replace {
     fn map_float<const D: usize>(&mut self, param: Param<Tensor<D>>) -> Param<Tensor<D>> {
         let Some(values) = self.updated.remove(&param.id) else {
@@ -142,6 +155,7 @@ impl ModuleMapper for Replace {
     }
 }
 
+#[cfg(feature = "burn")]
 fn read(t: Tensor<1>) -> Vec<f32> {
     t.into_data().try_into_vec::<f32>().expect("f32 tensor")
 }
@@ -167,6 +181,7 @@ impl Adam {
     ///
     /// # Errors
     /// A non-finite gradient norm, or saved moments that do not fit a parameter.
+    #[cfg(feature = "burn")]
     pub fn step<M: Module, G: PartGradients>(
         &mut self,
         module: &M,
@@ -192,7 +207,7 @@ impl Adam {
     /// One step on parameters held as plain values, updated in place: `params[i]` with the
     /// gradients `grads[i]` of the parts that gave it one (in part order; a parameter without
     /// any is left as it is and not counted in the norm). The same arithmetic as
-    /// [`Adam::step`], which calls it, in the same order; returns the norm before clipping.
+    /// `Adam::step` (feature `burn`), which calls it, in the same order; returns the norm before clipping.
     ///
     /// # Errors
     /// A non-finite gradient norm (nothing is changed then), or saved moments that do not fit

@@ -9,7 +9,7 @@ use serde::Serialize;
 
 use crate::learner::{AdamSettings, Learner, Network};
 use crate::minibatch::{LossCoefficients, Minibatch, WdlTargets};
-use crate::model::NetShape;
+use crate::shape::NetShape;
 use crate::wdl_head::PerHead;
 
 /// The reference's shapes: 3 cameras padded to 8 slots, 7 human slots.

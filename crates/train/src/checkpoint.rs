@@ -47,8 +47,8 @@ use sha2::{Digest, Sha256};
 use crate::TrainError;
 use crate::config::TrainConfig;
 use crate::learner::{Learner, Network};
-use crate::model::NetShape;
 use crate::rollout::CollectorState;
+use crate::shape::NetShape;
 use crate::trainer::{Trainer, TrainerState, adam_settings};
 
 /// The folder of a run's checkpoints.

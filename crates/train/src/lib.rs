@@ -1,16 +1,22 @@
 //! The MAPPO trainer of activepose: camera agents sharing one recurrent policy with a
 //! centralised critic, paid by CTCR (or the team or shaped reward), with the five
-//! world-dynamics (WDL) auxiliary losses, on burn's flex CPU backend.
+//! world-dynamics (WDL) auxiliary losses, differentiated by hand on the CPU.
 //!
 //! Read in the paper's order: [`config`] (the TOML config, docs/paper.md's values as defaults),
-//! [`model`] (encoder, LSTM, target MDN, actor, critic, WDL heads), [`mdn`] (mixture
-//! likelihood and prediction), `loss` (the network's and the losses' forward passes written with burn's tensor operations: the tests' reference, built only with feature `reference`),
-//! [`net_kernel`] (a minibatch's loss and gradients by hand), [`learner`] (the network behind a
+//! [`shape`] (the network's sizes), [`params`] (its parameters: names, shapes, values, the
+//! burnpack file of [`burnpack`]), [`net_kernel`] (encoder, LSTM, target MDN, actor, critic,
+//! WDL heads and every loss, forward and backward by hand, with [`lstm_kernel`],
+//! [`mdn_kernel`] and [`products`]), [`mdn`] (an MDN's prediction), [`learner`] (the network behind a
 //! small interface: act, step, save, load; global-norm clipping), [`adam`] (Adam with its moments kept out of the subnormal range), [`rollout`] (sequences from the vector env), [`gae`], [`trainer`] (the
 //! loop), [`checkpoint`] (atomic save and resume), [`run`] (a run's directory: metrics,
 //! plots, checkpoints), [`policy`] (a checkpoint as a `baselines::Policy`), [`mod@bench`], [`step_timing`] (where a
 //! deployed step's time goes); [`planesweep`] trains PlaneSweepPose's depth networks, the
-//! learned fixed-camera baseline.
+//! learned fixed-camera baseline (feature `planesweep`).
+//!
+//! Features: `reference` builds `model` and `loss`, the network and its losses written a second
+//! time with burn's tensor operations, which the tests compare the kernel's outputs and
+//! gradients with (the crate's tests turn it on); `planesweep` builds PlaneSweepPose's
+//! training on burn's autodiff. Without them the crate does not depend on burn.
 
 pub mod adam;
 pub mod bench;
@@ -27,6 +33,7 @@ pub mod lstm_kernel;
 pub mod mdn;
 pub mod mdn_kernel;
 pub mod minibatch;
+#[cfg(feature = "reference")]
 pub mod model;
 pub mod net_kernel;
 pub mod params;
@@ -84,6 +91,9 @@ pub enum TrainError {
     /// A burn record could not be written or read.
     #[error("record: {0}")]
     Record(String),
+    /// What this build leaves out (a feature it was built without).
+    #[error("{0}")]
+    Unavailable(String),
     /// A checkpoint that does not fit, is missing, or is torn (a file missing, empty, or not
     /// as its `digest.json` records).
     #[error("checkpoint: {0}")]

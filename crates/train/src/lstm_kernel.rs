@@ -11,7 +11,7 @@
 //! for the hidden state's gradient, then the recurrent weights' gradient as one
 //! `[H, B T] x [B T, 4H]` product over all steps.
 //!
-//! The forward pass computes what [`crate::model::Lstm`]'s tensor formulation computes, in the
+//! The forward pass computes what `crate::model::Lstm`'s tensor formulation (the reference) computes, in the
 //! same order, with burn-flex's sigmoid and a `tanh` of its own (within 3 units in the last
 //! place of the exact value, four times faster than libm's), so its outputs equal the tensor
 //! formulation's to float tolerance (tested: relative 1e-6). Training and acting both run this

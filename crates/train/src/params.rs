@@ -2,7 +2,7 @@
 //! plain row-major `f32` values, each with its name, shape and id, in the network's field
 //! order ([`NetParts::into_list`]). They are initialised from the trainer's own seeded stream
 //! and saved as a burnpack file ([`crate::burnpack`]): the same values, names, ids and bytes as
-//! the burn module [`crate::model::PolicyNet`] (the tests' reference) gives for one seed.
+//! the burn module `crate::model::PolicyNet` (the tests' reference, feature `reference`) gives for one seed.
 //!
 //! Initialisation is PyTorch's default for linear layers, `U(-1/sqrt(fan_in), 1/sqrt(fan_in))`
 //! for weights and biases alike, drawn from one `ChaCha8Rng` seeded with the run's seed,

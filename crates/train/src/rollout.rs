@@ -14,7 +14,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::learner::Network;
-use crate::model::NetShape;
+use crate::shape::NetShape;
 
 /// What masks a logit out (added to it): large enough that its probability is 0 in f32.
 pub const MASKED_LOGIT: f32 = -1e9;

@@ -1,6 +1,6 @@
 //! The network's sizes, shared by the hand-written kernel ([`crate::net_kernel`], with
 //! [`crate::lstm_kernel`] and [`crate::mdn_kernel`]) and the tensor formulation
-//! ([`crate::model`], [`crate::mdn`]): the widths a checkpoint records ([`NetShape`]), the
+//! (`crate::model`, `crate::loss`, feature `reference`): the widths a checkpoint records ([`NetShape`]), the
 //! number of fused world-dynamics heads and an MDN head's layout. It sits below both, so
 //! neither imports the other for them.
 

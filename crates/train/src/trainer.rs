@@ -18,8 +18,8 @@ use crate::config::TrainConfig;
 use crate::gae::{GaeStep, advantages};
 use crate::learner::{AdamSettings, Learner, Network};
 use crate::minibatch::{LossStats, Minibatch, WdlTargets};
-use crate::model::NetShape;
 use crate::rollout::{Collector, Rollout};
+use crate::shape::NetShape;
 use crate::wdl_head::PerHead;
 
 /// Running mean and variance of value targets (MAPPO's value normalisation).

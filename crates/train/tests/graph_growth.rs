@@ -17,7 +17,7 @@ use std::alloc::System;
 
 use activepose_train::bench::{reference_coefficients, synthetic_minibatch};
 use activepose_train::learner::{AdamSettings, Learner, Network};
-use activepose_train::model::NetShape;
+use activepose_train::shape::NetShape;
 use cap::Cap;
 
 /// The system allocator, counting the bytes currently allocated (no limit).

@@ -1,5 +1,5 @@
 //! One minibatch part's loss and every parameter's gradient, by hand: the whole network
-//! ([`crate::model::PolicyNet`]) and the whole loss (`crate::loss::minibatch_loss`, the tensor reference) forward
+//! (`crate::model::PolicyNet` in the reference) and the whole loss (`crate::loss::minibatch_loss`, the tensor reference) forward
 //! and backward on plain row-major `f32` matrices, with no autodiff graph.
 //!
 //! Through burn's autodiff, a minibatch step records about 150 nodes per thread, allocates a
@@ -45,7 +45,7 @@ pub struct Layer<T> {
     pub bias: T,
 }
 
-/// Something per parameter of [`crate::model::PolicyNet`] (its tensors, views of its values,
+/// Something per parameter of the network ([`crate::params`]: its tensors, views of its values,
 /// its ids or its gradients), field for field. As views ([`MatRef`]) a bias is `[1, out]` and
 /// a fused `[4, a, b]` parameter is `[4 a, b]`.
 #[derive(Debug, Clone, PartialEq)]
@@ -113,6 +113,7 @@ impl<T> NetParts<T> {
 ///
 /// # Panics
 /// When the tensor is not a contiguous `f32` tensor (a parameter always is).
+#[cfg(feature = "reference")]
 pub fn view(tensor: &burn::backend::flex::FlexTensor) -> MatRef<'_> {
     let shape = tensor.layout().shape();
     let values = tensor.as_slice::<f32>().expect("a parameter is a contiguous f32 tensor");

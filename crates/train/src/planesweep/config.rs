@@ -6,7 +6,6 @@ use activepose_pose::planesweep::SweepConfig;
 use serde::{Deserialize, Serialize};
 
 use super::data::Episode;
-use super::network::NetworkShape;
 use crate::TrainError;
 
 /// First seed of the training episodes (plus `100_000 * seed`); the held-out episodes start at
@@ -136,5 +135,23 @@ impl PlanesweepConfig {
             }
         }
         out
+    }
+}
+
+/// The networks' sizes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct NetworkShape {
+    /// Channels of every hidden layer.
+    pub channels: usize,
+    /// Convolutions per network (the last one gives the logits), at least 1.
+    pub layers: usize,
+    /// Kernel width in planes (odd).
+    pub kernel: usize,
+}
+
+impl Default for NetworkShape {
+    fn default() -> Self {
+        Self { channels: 16, layers: 3, kernel: 5 }
     }
 }

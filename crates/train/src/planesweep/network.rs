@@ -10,25 +10,8 @@ use burn::tensor::ops::ConvOptions;
 use burn::tensor::{Device, Tensor, TensorData};
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
-use serde::{Deserialize, Serialize};
 
-/// The networks' sizes.
-#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
-#[serde(deny_unknown_fields, default)]
-pub struct NetworkShape {
-    /// Channels of every hidden layer.
-    pub channels: usize,
-    /// Convolutions per network (the last one gives the logits), at least 1.
-    pub layers: usize,
-    /// Kernel width in planes (odd).
-    pub kernel: usize,
-}
-
-impl Default for NetworkShape {
-    fn default() -> Self {
-        Self { channels: 16, layers: 3, kernel: 5 }
-    }
-}
+use super::config::NetworkShape;
 
 /// One convolution's parameters.
 #[derive(Module, Debug)]

@@ -1,4 +1,4 @@
-use super::network::NetworkShape;
+use super::super::NetworkShape;
 use super::*;
 
 /// A run small enough for a debug-build test: 3 fixed cameras, 2 people, coarse sweeps.
