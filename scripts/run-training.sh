@@ -64,11 +64,15 @@ resolved, run_id, out, path = sys.argv[1:5]
 env = tomllib.load(open(resolved, "rb"))["env"]
 cameras = env["world"]["cameras"]
 version = env.get("version", "crowd_pose_v4")
+# A run trained under the authors' protocol is evaluated under it, every method alike.
+aim = env["world"].get("aim", "estimate")
+aim_line = 'aim = "ground_truth"\n' if aim == "ground_truth" else ""
 open(path, "w").write(f"""# Written by scripts/run-training.sh: the policy of run `{run_id}` (greedy actions) against
 # fixed, rule-based and random cameras on the same seeds, Blank, {cameras} cameras, 1..6 people,
-# 10 episodes each, in the env the run trained on; episodes start in the paper's formation.
+# 10 episodes each, in the env the run trained on (its aiming too); episodes start in the
+# paper's formation.
 env_version = "{version}"
-methods = [
+{aim_line}methods = [
   "fixed",
   "rule_based",
   "random",
