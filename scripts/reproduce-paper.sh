@@ -12,21 +12,29 @@
 # (large_teams), and refreshes results/README.md and docs/paper-comparison.md.
 #
 # Usage: [ACTIVEPOSE_BIN=path] scripts/reproduce-paper.sh [--skip-training] [--sections LIST]
+#        [--tag T]
 #   --skip-training: evaluate what is already in results/train/ (runs not there are left out
 #   of the tables, and the tables say which).
 #   --sections LIST: only these evaluations, comma-separated (default: table1, figure4,
 #   scenes, wdl_ablation, ransac, robustness, large_teams).
+#   --tag T: the runs of another env version, trained and read as results/train/NAME[-seedK]-T
+#   (`scripts/run-training.sh --tag T`), and every sweep run in crowd_pose_T (`--tag v6`: the
+#   re-make on crowd_pose_v6). Without it, the untagged runs and crowd_pose_v4, which they were
+#   made on. Its sections are written to results/SECTION-T (results/wdl_ablation-v6) until the
+#   re-make is whole.
 # About 25-45 minutes per 700k-step run on 2 cores (results/train/*/README.md gives each
 # run's time); the evaluations take about 20 minutes in all.
 set -euo pipefail
 cd "$(dirname "$0")/.."
-usage="usage: scripts/reproduce-paper.sh [--skip-training] [--sections table1,figure4,scenes,wdl_ablation,ransac,robustness,large_teams]"
+invocation="scripts/reproduce-paper.sh${*:+ $*}"
+usage="usage: scripts/reproduce-paper.sh [--skip-training] [--sections table1,figure4,scenes,wdl_ablation,ransac,robustness,large_teams] [--tag T]"
 ALL_SECTIONS="table1,figure4,scenes,wdl_ablation,ransac,robustness,large_teams"
-skip_training=false sections="$ALL_SECTIONS"
+skip_training=false sections="$ALL_SECTIONS" tag=""
 while [ $# -gt 0 ]; do
   case "$1" in
     --skip-training) skip_training=true; shift ;;
     --sections) sections="${2:?$usage}"; shift 2 ;;
+    --tag) tag="${2:?$usage}"; shift 2 ;;
     *) echo "$usage" >&2; exit 2 ;;
   esac
 done
@@ -70,11 +78,17 @@ export ACTIVEPOSE_BIN="$bin"
 entry_name() { echo "${1%%|*}"; }
 entry_config() { local rest="${1#*|}"; echo "${rest%%|*}"; }
 entry_seeds() { echo "${1##*|}"; }
-run_dir() { # CONFIG SEED -> results/train/ folder of that run
-  if [ "$2" = 0 ]; then echo "results/train/$1"; else echo "results/train/$1-seed$2"; fi
+tag_args=() tag_suffix=""
+if [ -n "$tag" ]; then tag_args=(--tag "$tag") tag_suffix="-$tag"; fi
+run_dir() { # CONFIG [SEED] -> results/train/ folder of that run (seed 0 when not given)
+  if [ "${2:-0}" = 0 ]; then echo "results/train/$1$tag_suffix"; else echo "results/train/$1-seed$2$tag_suffix"; fi
 }
 train_seed() { # CONFIG SEED -> scripts/run-training.sh (seed 0 is the config's own)
-  if [ "$2" = 0 ]; then scripts/run-training.sh "$1"; else scripts/run-training.sh "$1" --seed "$2"; fi
+  if [ "$2" = 0 ]; then
+    scripts/run-training.sh "$1" "${tag_args[@]}"
+  else
+    scripts/run-training.sh "$1" --seed "$2" "${tag_args[@]}"
+  fi
 }
 train_entries() { # ENTRY... -> every seed of each entry, entry by entry
   local entry config seed
@@ -92,9 +106,9 @@ if ! $skip_training; then
       train_seed "$config" "$seed"
     done
   done
-  for config in "${TEAM_RUNS[@]}"; do scripts/run-training.sh "$config"; done
+  for config in "${TEAM_RUNS[@]}"; do train_seed "$config" 0; done
   train_entries "${ABLATION[@]}"
-  scripts/run-training.sh "$RANSAC_RUN"
+  train_seed "$RANSAC_RUN" 0
   train_entries "${LARGE_TEAMS[@]}"
   scripts/train-planesweep.sh
 fi
@@ -109,7 +123,8 @@ fi
 # from evaluation seed 0 (the seeds of each run's own evaluation; tuning used 1000..).
 # Every committed result and policy was made on crowd_pose_v4: the sweeps replay it (the
 # results issue re-makes them all once on crowd_pose_v6).
-PROTOCOL=$'env_version = "crowd_pose_v4"\nepisodes = 10\nsteps = 500\nseed = 0'
+env_version="crowd_pose_${tag:-v4}"
+PROTOCOL="env_version = \"$env_version\""$'\nepisodes = 10\nsteps = 500\nseed = 0'
 machine="$(lscpu 2>/dev/null | sed -n 's/^Model name: *//p' | head -1), $(nproc) logical cores"
 run_eval() { # CONFIG OUT -> activepose eval, its wall time and machine in OUT/wall_time.txt
   local start=$SECONDS
@@ -149,7 +164,7 @@ done
 # Table 1's sweep, on evaluation seeds 0..9 of every people count (the seeds of each run's own
 # evaluation; tuning used 1000..).
 section_table1() {
-out=results/table1
+out=results/table1$tag_suffix
 sweep "$out" "# Table 1 (written by scripts/reproduce-paper.sh): Blank, 3 cameras, 1..6 people, 10
 # episodes of 500 steps each from seed 0; learned policies act greedily." "${methods[@]}" <<TOML
 scenes = ["blank"]
@@ -169,7 +184,7 @@ fi
 {
   echo "# Table 1: 3 cameras, Blank, mean over 1..6 people"
   echo
-  echo "Made by \`scripts/reproduce-paper.sh\`: \`activepose eval --config $out/eval.toml --out $out/eval\`,"
+  echo "Made by \`$invocation\`: \`activepose eval --config $out/eval.toml --out $out/eval\`,"
   echo "then \`scripts/table1.py $out/eval \"$OURS\"\` and \`activepose curves\` over the runs' metrics."
   echo "Each learned policy is the final checkpoint of its run in \`results/train/\` (700k env steps"
   echo "unless its README says otherwise); the tuned formation is \`results/baselines/tuned_rule_based/choice.toml\`."
@@ -211,7 +226,7 @@ echo "wrote $out/README.md"
 # is padded to 8 cameras, so one network serves them all).
 per_team=() ours_sizes=()
 for cameras in 2 3 4 5; do
-  dir="results/train/ctcr_wdl_${cameras}cams"
+  dir="$(run_dir "ctcr_wdl_${cameras}cams")"
   if finished "$dir"; then
     per_team+=("{ cameras = $cameras, checkpoint = \"$dir/checkpoint\" }")
     ours_sizes+=("$cameras")
@@ -221,8 +236,8 @@ ours_methods=()
 if [ ${#per_team[@]} -gt 0 ]; then
   ours_methods+=("{ learned_per_team = { name = \"$OURS\", checkpoints = [$(IFS=,; echo "${per_team[*]}")] } }")
 fi
-if finished results/train/ctcr_wdl_3cams; then
-  ours_methods+=('{ learned = { name = "Ours (3-camera model)", checkpoint = "results/train/ctcr_wdl_3cams/checkpoint" } }')
+if finished "$(run_dir ctcr_wdl_3cams)"; then
+  ours_methods+=("{ learned = { name = \"Ours (3-camera model)\", checkpoint = \"$(run_dir ctcr_wdl_3cams)/checkpoint\" } }")
 fi
 sweep() { # OUT HEADER METHODS... -> OUT/eval.toml (the sweep's settings come on stdin), then
   # activepose eval of it into OUT/eval
@@ -242,11 +257,11 @@ sweep_readme() { # OUT TITLE TEXT -> OUT/README.md around the sweep's summary
   {
     echo "# $2"
     echo
-    echo "Made by \`scripts/reproduce-paper.sh\`: \`activepose eval --config $1/eval.toml --out $1/eval\`."
+    echo "Made by \`$invocation\`: \`activepose eval --config $1/eval.toml --out $1/eval\`."
     echo "$3"
-    echo "Ours is the final policy of each size's run in \`results/train/ctcr_wdl_<n>cams\` (seed 0,"
+    echo "Ours is the final policy of each size's run in \`results/train/ctcr_wdl_<n>cams$tag_suffix\` (seed 0,"
     echo "700k env steps unless its README says otherwise); sizes trained so far: ${ours_sizes[*]:-none}."
-    echo "\"Ours (3-camera model)\" is \`results/train/ctcr_wdl_3cams\` flying every size."
+    echo "\"Ours (3-camera model)\" is \`$(run_dir ctcr_wdl_3cams)\` flying every size."
     echo
     cat "$1/eval/summary.md"
   } > "$1/README.md"
@@ -255,7 +270,7 @@ sweep_readme() { # OUT TITLE TEXT -> OUT/README.md around the sweep's summary
 
 # Figure 4: team size (2..5 cameras) and crowd size (1..6 people), Blank.
 section_figure4() {
-out=results/figure4
+out=results/figure4$tag_suffix
 sweep "$out" "# Figure 4 (written by scripts/reproduce-paper.sh): Blank, 2..5 cameras, 1..6 people, 10
 # episodes of 500 steps each from seed 0; learned policies act greedily." \
   '"fixed"' '"fixed_ransac"' '"rule_based"' "$tuned" "${ours_methods[@]}" <<TOML
@@ -278,7 +293,7 @@ sweep_readme "$out" "Figure 4: accuracy against team size and crowd size" \
 # The paper's per-scene tables: the three scenes the policy never saw (it trained in Blank
 # only) beside Blank, 6 people, 3..5 cameras, and Figure 7.
 section_scenes() {
-out=results/scenes
+out=results/scenes$tag_suffix
 sweep "$out" "# Per-scene tables (written by scripts/reproduce-paper.sh): four scenes, 3..5 cameras, 6 people,
 # 20 episodes of 500 steps each from seed 0 (the fixed-camera sweep's seeds); learned policies
 # trained in Blank only, acting greedily." \
@@ -298,10 +313,11 @@ python3 scripts/topologies-table.py results/baselines/topologies/summary.csv "$o
 # The WDL ablation: 2 cameras, each scene (Blank, where the runs trained, and the three unseen
 # ones), 1..6 people.
 section_wdl_ablation() {
-out=results/wdl_ablation
+out=results/wdl_ablation$tag_suffix
 ablation_methods=()
 ablation_runs=()
 ablation_dirs=()
+ablation_missing=()
 for entry in "${ABLATION[@]}"; do
   for seed in $(entry_seeds "$entry"); do
     dir="$(run_dir "$(entry_config "$entry")" "$seed")"
@@ -310,6 +326,8 @@ for entry in "${ABLATION[@]}"; do
       ablation_methods+=("{ learned = { name = \"$(entry_name "$entry") seed $seed\", checkpoint = \"$dir/checkpoint\" } }")
       ablation_runs+=("\`${dir#results/train/}\`")
       ablation_dirs+=("$dir")
+    else
+      ablation_missing+=("\`${dir#results/train/}\`")
     fi
   done
 done
@@ -332,9 +350,12 @@ TOML
   {
     echo "# The WDL ablation: 2 cameras, four scenes, 1..6 people"
     echo
-    echo "Made by \`scripts/reproduce-paper.sh\`: \`activepose eval --config $out/eval.toml --out $out/eval\`,"
+    echo "Made by \`$invocation\`: \`activepose eval --config $out/eval.toml --out $out/eval\`,"
     echo "then \`scripts/table1.py $out/eval \"CTCR + WDL (ours)\" --scene SCENE\` for each scene."
     echo "Each learned method is the final policy of each of its finished runs (trained in Blank): ${ablation_runs[*]}."
+    if [ ${#ablation_missing[@]} -gt 0 ]; then
+      echo "Not trained yet, so not in the tables: ${ablation_missing[*]}."
+    fi
     echo "A method's value is the mean over its training seeds (the tables' \`seeds\` column); with one seed the intervals are over evaluation episodes only, with more over seeds and episodes (scripts/table1.py)."
     echo "Figure 7 of the ablation: [figure7_scenes.png](eval/figure7_scenes.png)."
     echo "The starts the WDL variants never recover from, and what their cameras saw there: [lost_starts.md](lost_starts.md), on the evaluation seeds, and [lost_starts_1000-1039.md](lost_starts_1000-1039.md), on 40 seeds no evaluation uses (\`scripts/lost-starts.py\`)."
@@ -359,14 +380,14 @@ echo "wrote $out/README.md"
 # the DLT-trained policy flown with RANSAC (is it the training or the triangulation?), Blank,
 # 3 cameras, 1..6 people.
 section_ransac() {
-out=results/ransac
+out=results/ransac$tag_suffix
 mkdir -p "$out"
-if finished "results/train/$RANSAC_RUN"; then
+if finished "$(run_dir "$RANSAC_RUN")"; then
   sweep "$out" "# RANSAC (written by scripts/reproduce-paper.sh): Blank, 3 cameras, 1..6 people, 10 episodes of
 # 500 steps each from seed 0; learned policies act greedily." \
     '"fixed_ransac"' "${ours_seeds[@]}" \
-    '{ learned = { name = "Ours flown with RANSAC", checkpoint = "results/train/ctcr_wdl_3cams/checkpoint", ransac = true } }' \
-    "{ learned = { name = \"Ours trained with RANSAC\", checkpoint = \"results/train/$RANSAC_RUN/checkpoint\", ransac = true } }" <<TOML
+    "{ learned = { name = \"Ours flown with RANSAC\", checkpoint = \"$(run_dir ctcr_wdl_3cams)/checkpoint\", ransac = true } }" \
+    "{ learned = { name = \"Ours trained with RANSAC\", checkpoint = \"$(run_dir "$RANSAC_RUN")/checkpoint\", ransac = true } }" <<TOML
 scenes = ["blank"]
 cameras = [3]
 humans = [1, 2, 3, 4, 5, 6]
@@ -376,14 +397,14 @@ TOML
   {
     echo "# Ours trained with RANSAC triangulation: 3 cameras, Blank, mean over 1..6 people"
     echo
-    echo "Made by \`scripts/reproduce-paper.sh\`: \`activepose eval --config $out/eval.toml --out $out/eval\`, then"
+    echo "Made by \`$invocation\`: \`activepose eval --config $out/eval.toml --out $out/eval\`, then"
     echo "\`scripts/table1.py $out/eval \"$OURS\"\`. The paper makes this comparison at 5 cameras (46.7 against"
     echo "35.0 mm); here it is made at 3, where ours has three training seeds to compare with."
     echo
     cat "$out/eval/table1.md"
   } > "$out/README.md"
 else
-  echo "# RANSAC: \`results/train/$RANSAC_RUN\` is not trained yet (scripts/reproduce-paper.sh trains it)." > "$out/README.md"
+  echo "# RANSAC: \`$(run_dir "$RANSAC_RUN")\` is not trained yet (scripts/reproduce-paper.sh trains it)." > "$out/README.md"
 fi
 echo "wrote $out/README.md"
 }
@@ -391,7 +412,7 @@ echo "wrote $out/README.md"
 # The safety and robustness table: the formations and ours (every trained seed) under each of
 # the paper's settings, Blank, 3 cameras, 1..6 people, Table 1's seeds.
 section_robustness() {
-out=results/robustness
+out=results/robustness$tag_suffix
 settings=()
 for setting in plain ema noise ema_noise oca action_masking; do
   case "$setting" in
@@ -419,12 +440,12 @@ done
 {
   echo "# Safety and robustness: 3 cameras, Blank, mean over 1..6 people"
   echo
-  echo "Made by \`scripts/reproduce-paper.sh\`: one \`activepose eval\` sweep per setting"
+  echo "Made by \`$invocation\`: one \`activepose eval\` sweep per setting"
   echo "(\`$out/<setting>/eval.toml\`), then \`scripts/robustness-table.py\`. Settings: plain moves; EMA"
   echo "smoothing of the moves (eta 0.5, the paper's delay); moves scaled by U[0.8, 1.2) (the paper's"
   echo "action noise); both; obstacle-collision avoidance (\`[motion.oca]\` at the paper's values); action"
   echo "masking (the env rests every choice that would come within 0.8 m of a person, 0.9 m of a camera or"
-  echo "leave the box). Ours is every trained seed of \`results/train/ctcr_wdl_3cams*\`, pooled."
+  echo "leave the box). Ours is every trained seed of \`results/train/ctcr_wdl_3cams*$tag_suffix\`, pooled."
   echo
   python3 scripts/robustness-table.py "${settings[@]}"
   echo
@@ -442,7 +463,7 @@ echo "wrote $out/README.md"
 # against the scripted formations and the 8- and 16-camera fixed topologies, Blank, 1..6
 # people. A learned policy flies only its own team size (8 cameras: the ring and octagon8).
 section_large_teams() {
-out=results/large_teams
+out=results/large_teams$tag_suffix
 mkdir -p "$out"
 local large_methods=() large_runs=() curves=() compare=() name config dir seed runs methods_done=0
 for entry in "${LARGE_TEAMS[@]}"; do
