@@ -56,6 +56,12 @@ create_exception!(
 );
 create_exception!(
     activepose,
+    PolicyError,
+    ActivePoseError,
+    "A learned policy that cannot be loaded (no whole checkpoint there, a torn one) or does not fit an environment (another env version, observation or team size) (Rust: `activepose_train::TrainError`)."
+);
+create_exception!(
+    activepose,
     ConfigError,
     ActivePoseError,
     "A config or option that does not parse: an unknown field or name, a value of the wrong type."

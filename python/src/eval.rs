@@ -7,6 +7,7 @@ use activepose_eval::{
     EpisodeRow, EvalConfig, episodes_csv, histograms_csv, plots, pooled_behaviour, run_sweep,
     summarize, summary_csv, summary_markdown,
 };
+use activepose_train::policy::{ActionChoice, CheckpointLoader};
 use pyo3::prelude::*;
 
 use crate::errors::{EvalError, eval_err, parse_json, to_json};
@@ -20,13 +21,15 @@ pub struct PyEvalResult {
 }
 
 fn sweep(py: Python<'_>, config: EvalConfig) -> PyResult<PyEvalResult> {
-    let rows = py.detach(|| run_sweep(&config, None, |_| {})).map_err(eval_err)?;
+    // Learned methods load their checkpoints as `activepose eval` does (greedy actions).
+    let loader = CheckpointLoader { choice: ActionChoice::Greedy };
+    let rows = py.detach(|| run_sweep(&config, Some(&loader), |_| {})).map_err(eval_err)?;
     Ok(PyEvalResult { config, rows })
 }
 
 /// Runs the sweep of an `EvalConfig` given as JSON (rayon, every core; the GIL released).
-/// Learned methods need the trainer's policy loader, which the Python package does not link:
-/// they raise `EvalError`.
+/// Learned methods (`learned`, `learned_per_team`) load their checkpoints as `activepose eval`
+/// does and act greedily: the same episodes, to the bit.
 ///
 /// Raises `ConfigError` for JSON that does not parse, `EvalError` for a field out of range,
 /// `SimError` for an unknown scene.

@@ -171,6 +171,7 @@ fn _activepose(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<vector::PyVecEnv>()?;
     m.add_class::<vector::VecBuffers>()?;
     m.add_class::<policy::PyScriptedPolicy>()?;
+    m.add_class::<policy::PyLearnedPolicy>()?;
     m.add_class::<metrics::PyMetricAccumulator>()?;
     m.add_class::<eval::PyEvalResult>()?;
     m.add_function(wrap_pyfunction!(builtin_scenes, m)?)?;
@@ -191,5 +192,6 @@ fn _activepose(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("PoseError", py.get_type::<errors::PoseError>())?;
     m.add("EvalError", py.get_type::<errors::EvalError>())?;
     m.add("ConfigError", py.get_type::<errors::ConfigError>())?;
+    m.add("PolicyError", py.get_type::<errors::PolicyError>())?;
     Ok(())
 }

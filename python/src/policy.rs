@@ -1,13 +1,17 @@
 //! `ScriptedPolicy`: the scripted baselines of `activepose_baselines` (fixed, random moves,
-//! the rule-based formation, the one-step oracle), acting on an `Env`.
+//! the rule-based formation, the one-step oracle), and `LearnedPolicy`: a trained camera
+//! policy (`activepose_train::policy::LearnedPolicy`), each acting on an `Env`.
+
+use std::path::PathBuf;
 
 use activepose_baselines::{Fixed, OneStepOracle, Policy, RandomMoves, RuleBasedFormation};
+use activepose_train::policy::{ActionChoice, LearnedPolicy};
 use numpy::ndarray::Array2;
 use numpy::{IntoPyArray, PyArray2};
 use pyo3::prelude::*;
 
 use crate::env::PyEnv;
-use crate::errors::{ConfigError, env_err};
+use crate::errors::{ConfigError, PolicyError, env_err, to_json};
 
 /// The names `ScriptedPolicy` knows, as the eval configs spell the methods.
 pub const POLICIES: [&str; 4] = ["fixed", "random", "rule_based", "oracle"];
@@ -75,20 +79,97 @@ impl PyScriptedPolicy {
         py: Python<'py>,
         env: PyRef<'py, PyEnv>,
     ) -> PyResult<Bound<'py, PyArray2<i64>>> {
-        if env.inner.agents().is_empty() {
-            return Err(env_err(activepose_env::EnvError::NeedsReset));
-        }
-        let (world_env, observations) = (&env.inner, &env.last_observations);
-        let inner = &mut self.inner;
-        let actions = py.detach(|| inner.act(world_env, observations));
-        let (agents, components) = (actions.len(), actions.first().map_or(0, Vec::len));
-        let flat: Vec<i64> = actions.into_iter().flatten().map(|c| c as i64).collect();
-        Ok(Array2::from_shape_vec((agents, components), flat)
-            .expect("one action per agent")
-            .into_pyarray(py))
+        act_on(py, self.inner.as_mut(), &env)
     }
 
     fn __repr__(&self) -> String {
         format!("ScriptedPolicy({:?})", self.inner.name())
+    }
+}
+
+/// The actions of `policy` for `env`'s current step, `(agents, components)` int64.
+fn act_on<'py>(
+    py: Python<'py>,
+    policy: &mut (dyn Policy + Send),
+    env: &PyEnv,
+) -> PyResult<Bound<'py, PyArray2<i64>>> {
+    if env.inner.agents().is_empty() {
+        return Err(env_err(activepose_env::EnvError::NeedsReset));
+    }
+    let (world_env, observations) = (&env.inner, &env.last_observations);
+    let actions = py.detach(|| policy.act(world_env, observations));
+    let (agents, components) = (actions.len(), actions.first().map_or(0, Vec::len));
+    let flat: Vec<i64> = actions.into_iter().flatten().map(|c| c as i64).collect();
+    Ok(Array2::from_shape_vec((agents, components), flat)
+        .expect("one action per agent")
+        .into_pyarray(py))
+}
+
+/// A trained camera policy (Rust: `activepose_train::policy::LearnedPolicy`), the one network
+/// every camera of a team shares, with each camera's LSTM state carried from step to step.
+///
+/// `LearnedPolicy(path, *, greedy=True, name=None)`: `path` is a checkpoint folder
+/// (`results/train/NAME/checkpoint`) or a run folder (its newest whole checkpoint); `greedy`
+/// picks each component's most likely choice (evaluation's default), otherwise samples, seeded
+/// by `reset`. Raises `PolicyError` when there is no whole checkpoint there.
+#[pyclass(module = "activepose._activepose", name = "LearnedPolicy")]
+pub struct PyLearnedPolicy {
+    inner: LearnedPolicy,
+    path: PathBuf,
+}
+
+#[pymethods]
+impl PyLearnedPolicy {
+    #[new]
+    #[pyo3(signature = (path, *, greedy=true, name=None))]
+    fn new(path: PathBuf, greedy: bool, name: Option<String>) -> PyResult<Self> {
+        let choice = if greedy { ActionChoice::Greedy } else { ActionChoice::Sampled };
+        let name = name.unwrap_or_else(|| path.display().to_string());
+        let inner = LearnedPolicy::load(&path, &name, choice)
+            .map_err(|e| PolicyError::new_err(format!("{}: {e}", path.display())))?;
+        Ok(Self { inner, path })
+    }
+
+    /// The policy's name in tables (its path unless given).
+    #[getter]
+    fn name(&self) -> String {
+        self.inner.name().to_owned()
+    }
+
+    /// The env version the policy was trained in (`crowd_pose_v6`, ...): it flies only there.
+    #[getter]
+    fn env_version(&self) -> &'static str {
+        self.inner.info().env.version.id()
+    }
+
+    /// What the checkpoint records besides the parameters (the network's sizes, the env
+    /// settings of training, the scene, iterations and env steps) as JSON.
+    fn info_json(&self) -> PyResult<String> {
+        to_json(self.inner.info(), "policy info")
+    }
+
+    /// Starts an episode: clears every camera's LSTM state, and reseeds the sampling.
+    fn reset(&mut self, seed: u64) {
+        self.inner.reset(seed);
+    }
+
+    /// `(agents, components)` int64: every camera's action for `env`'s current step, from its
+    /// latest observations (the LSTM states move on one step).
+    ///
+    /// Raises `NeedsResetError` when `env` has no running episode, `PolicyError` when the
+    /// policy does not fit `env` (another env version, observation or team size).
+    fn act<'py>(
+        &mut self,
+        py: Python<'py>,
+        env: PyRef<'py, PyEnv>,
+    ) -> PyResult<Bound<'py, PyArray2<i64>>> {
+        self.inner
+            .check_fits(&env.inner)
+            .map_err(|e| PolicyError::new_err(format!("{}: {e}", self.path.display())))?;
+        act_on(py, &mut self.inner, &env)
+    }
+
+    fn __repr__(&self) -> String {
+        format!("LearnedPolicy({:?})", self.path.display().to_string())
     }
 }

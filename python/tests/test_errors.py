@@ -133,7 +133,7 @@ def test_other_errors_have_the_rust_messages():
     with pytest.raises(activepose.EvalError) as e:
         activepose.evaluate({"methods": [{"learned": {"name": "Ours", "checkpoint": "x.ckpt"}}], "cameras": [3],
                              "humans": [1], "episodes": 1, "steps": 2})
-    assert message(e) == "method `Ours`: learned policies need a policy loader, and none was given"
+    assert message(e).startswith("method `Ours`: x.ckpt: checkpoint: x.ckpt holds no checkpoint (no model.bpk")
     with pytest.raises(activepose.EvalError, match=r"^sweep\.toml: "):
         _activepose.evaluate_toml("methods = [\"telepathy\"]", "sweep.toml")
     with pytest.raises(activepose.ConfigError, match=r"^env snapshot: "):

@@ -30,6 +30,7 @@ from ._activepose import (
     EnvError,
     EvalError,
     NeedsResetError,
+    PolicyError,
     PoseError,
     SimError,
     StepResult,
@@ -41,7 +42,7 @@ from ._activepose import (
 from ._activepose import SHAPED_TERMS as _SHAPED_TERMS
 from ._activepose import Env as RawEnv
 from ._config import default_env_config
-from .baselines import SCRIPTED_POLICIES, ScriptedPolicy, run_episode
+from .baselines import SCRIPTED_POLICIES, LearnedPolicy, ScriptedPolicy, run_episode
 from .gym_env import GYM_ID, CrowdPoseSingleAgentEnv, single_agent_env
 from .metrics import EvalResult, MetricAccumulator, evaluate, frame_metrics
 from .pettingzoo_env import CrowdPoseParallelEnv, parallel_env
@@ -87,8 +88,10 @@ __all__ = [
     "EpisodeRecording",
     "EvalError",
     "EvalResult",
+    "LearnedPolicy",
     "MetricAccumulator",
     "NeedsResetError",
+    "PolicyError",
     "PoseError",
     "RawEnv",
     "Recording",

@@ -47,6 +47,9 @@ class EvalError(ActivePoseError):
 class ConfigError(ActivePoseError):
     """A config or option that does not parse."""
 
+class PolicyError(ActivePoseError):
+    """A learned policy that cannot be loaded or does not fit an environment."""
+
 @final
 class StepResult:
     """What `Env.reset` and `Env.step` return (rows in agent order)."""
@@ -222,6 +225,23 @@ class ScriptedPolicy:
         """The policy's name."""
     def reset(self, seed: int) -> None:
         """Starts an episode."""
+    def act(self, env: Env) -> npt.NDArray[np.int64]:
+        """`(agents, components)`: every camera's action now."""
+
+class LearnedPolicy:
+    """A trained camera policy (a checkpoint or run folder)."""
+
+    def __init__(self, path: str | os.PathLike[str], *, greedy: bool = True, name: str | None = None) -> None: ...
+    @property
+    def name(self) -> str:
+        """The policy's name in tables."""
+    @property
+    def env_version(self) -> str:
+        """The env version the policy was trained in."""
+    def info_json(self) -> str:
+        """The checkpoint's shapes and training env settings, as JSON."""
+    def reset(self, seed: int) -> None:
+        """Starts an episode (clears the LSTM states)."""
     def act(self, env: Env) -> npt.NDArray[np.int64]:
         """`(agents, components)`: every camera's action now."""
 

@@ -1,5 +1,6 @@
-"""The scripted baselines (Rust: `activepose_baselines`), acting on any of the package's
-environments, and a helper that runs one scored episode.
+"""The scripted baselines (Rust: `activepose_baselines`) and the learned policies (Rust:
+`activepose_train::policy`), acting on any of the package's environments, and a helper that
+runs one scored episode.
 
 ```python
 import activepose
@@ -12,9 +13,11 @@ print(activepose.run_episode(policy, env, seed=0)["mpjpe_mm"])
 
 from __future__ import annotations
 
+import json
+import os
 import secrets
 
-from typing import Any
+from typing import Any, Union
 
 import numpy as np
 
@@ -71,7 +74,60 @@ class ScriptedPolicy:
         return f"ScriptedPolicy({self.name!r})"
 
 
-def run_episode(policy: ScriptedPolicy, env: Any, *, seed: int | None = None) -> dict[str, Any]:
+class LearnedPolicy:
+    """A trained camera policy: the one network every camera of a team shares, each camera's
+    LSTM state carried from step to step (`reset` clears them).
+
+    `path` is a checkpoint folder (`results/train/NAME/checkpoint`) or a run folder (its
+    newest whole checkpoint: what `activepose train` writes). `greedy` picks each component's
+    most likely choice, as `activepose eval` does; otherwise actions are sampled, seeded by
+    `reset`. The policy flies only in the env version it was trained in (`env_version`) and
+    with a team its observation fits; `act` raises `PolicyError` otherwise. It acts on the
+    environment's latest observations: `act(env)`, as `ScriptedPolicy` does.
+
+    ```python
+    policy = activepose.LearnedPolicy("results/train/ctcr_wdl_3cams/checkpoint")
+    env = activepose.parallel_env(cams=3, humans=3, version=policy.env_version, action_masking=False)
+    print(activepose.run_episode(policy, env, seed=0)["mpjpe_mm"])
+    ```
+    """
+
+    def __init__(self, path: Union[str, "os.PathLike[str]"], *, greedy: bool = True, name: str | None = None) -> None:
+        self._raw = _activepose.LearnedPolicy(os.fspath(path), greedy=greedy, name=name)
+
+    @property
+    def name(self) -> str:
+        """The policy's name in tables (its path unless given)."""
+        return self._raw.name
+
+    @property
+    def env_version(self) -> str:
+        """The env version the policy was trained in (`crowd_pose_v6`, ...)."""
+        return self._raw.env_version
+
+    @property
+    def info(self) -> dict[str, Any]:
+        """What the checkpoint records besides the parameters: `shape` (the network's sizes),
+        `env` (the env settings of training), `scene`, `iterations`, `env_steps`."""
+        return json.loads(self._raw.info_json())
+
+    def reset(self, seed: int) -> None:
+        """Starts an episode: clears every camera's LSTM state and reseeds the sampling."""
+        self._raw.reset(int(seed))
+
+    def act(self, env: Any) -> np.ndarray:
+        """Every camera's action now, int64 `(cameras, components)` (a new array)."""
+        return self._raw.act(raw_env(env))
+
+    def act_dict(self, env: Any) -> dict[str, np.ndarray]:
+        """`act(env)` keyed by PettingZoo agent name (`camera_0`, ...)."""
+        return {f"camera_{i}": row for i, row in enumerate(self.act(env))}
+
+    def __repr__(self) -> str:
+        return repr(self._raw)
+
+
+def run_episode(policy: ScriptedPolicy | LearnedPolicy, env: Any, *, seed: int | None = None) -> dict[str, Any]:
     """Runs one episode of the PettingZoo env `env` under `policy` (reset with `seed`, the
     policy reset with `seed or 0`) and scores the target's reconstruction every step.
 

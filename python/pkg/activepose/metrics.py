@@ -146,8 +146,9 @@ def evaluate(config: dict[str, Any] | str | os.PathLike[str]) -> EvalResult:
     each, in parallel on every core).
 
     `config` is an `EvalConfig`: a dict (fields left out take their defaults), a path to a
-    TOML file like those in `configs/eval/`, or TOML text. Learned methods need the trainer,
-    which the Python package does not link: they raise `EvalError`.
+    TOML file like those in `configs/eval/`, or TOML text. Learned methods (`learned`,
+    `learned_per_team`) load their checkpoints and act greedily, as `activepose eval` does:
+    the same config gives the same episodes, to the bit.
     """
     if isinstance(config, dict):
         return EvalResult(_activepose.evaluate_json(dumps(config)))
