@@ -11,7 +11,7 @@ use pyo3::exceptions::PyRuntimeError;
 use pyo3::prelude::*;
 
 use crate::env::{load_scene, negative_message, to_indices};
-use crate::errors::{env_err, parse_json, to_json};
+use crate::errors::{WrongShapeError, env_err, parse_json, to_json};
 
 /// The arrays a `VecEnv` writes, instance-major then agent-major (the Rust `VecBuffers`,
 /// shaped). A `VecEnv` call given these in `out=` overwrites them in place; without `out=` it
@@ -211,12 +211,29 @@ impl PyVecEnv {
         actions: PyReadonlyArrayDyn<'_, i64>,
         out: Option<Py<VecBuffers>>,
     ) -> PyResult<Py<VecBuffers>> {
+        let (agents, components) = (self.inner.agents(), self.nvec.len());
+        // Flat, one row per agent of every instance, or one block per instance: any other
+        // shape is a mistake even when its size fits.
+        let instances = self.inner.instances();
+        let shape = actions.shape();
+        let fits = match shape {
+            [_] => true,
+            [rows, cols] => *rows == instances * agents && *cols == components,
+            [n, a, c] => *n == instances && *a == agents && *c == components,
+            _ => false,
+        };
+        // A wrong count is the Rust check's to name; a right count in the wrong shape is ours.
+        if !fits && actions.len() == instances * agents * components {
+            return Err(WrongShapeError::new_err(format!(
+                "actions: shape {shape:?}, expected [{instances}, {agents}, {components}], [{}, {components}] or flat",
+                instances * agents
+            )));
+        }
         let given: Vec<i64> = match actions.as_slice() {
             Ok(slice) => slice.to_vec(),
             Err(_) => actions.as_array().iter().copied().collect(),
         };
         let indices = to_indices(given.iter().copied());
-        let (agents, components) = (self.inner.agents(), self.nvec.len());
         self.with_buffers(py, out, move |env, buffers| {
             env.step_into(&indices, buffers).map_err(|e| {
                 // The Rust check names the agent within its instance: find the first

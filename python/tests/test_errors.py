@@ -98,6 +98,10 @@ def test_vector_env_errors_have_the_rust_messages():
     with pytest.raises(activepose.WrongShapeError) as e:
         vec.step(np.ones((1, 3, 3), np.int64))
     assert message(e) == "actions: got 9, expected 18"
+    # The right number of values in the wrong shape is refused too, naming the shapes taken.
+    with pytest.raises(activepose.WrongShapeError) as e:
+        vec.step(np.ones((3, 3, 2), np.int64))
+    assert message(e) == "actions: shape [3, 3, 2], expected [2, 3, 3], [6, 3] or flat"
     bad = np.ones((2, 3, 3), np.int64)
     bad[1, 2, 0] = 4
     with pytest.raises(activepose.ActionOutOfRangeError) as e:

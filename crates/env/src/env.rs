@@ -262,6 +262,14 @@ impl CrowdPoseEnv {
             return Err(fail("lost_patience", "0".into(), ">= 1").into());
         }
         config.shaped.validate()?;
+        for (field, value) in [
+            ("human_safe_distance_m", config.human_safe_distance_m),
+            ("camera_safe_distance_m", config.camera_safe_distance_m),
+        ] {
+            if !(0.0..=10.0).contains(&value) {
+                return Err(fail(field, value.to_string(), "[0, 10] m").into());
+            }
+        }
         if !(config.lost_share_threshold > 0.0 && config.lost_share_threshold <= 1.0) {
             return Err(fail(
                 "lost_share_threshold",

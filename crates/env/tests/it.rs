@@ -291,6 +291,18 @@ fn camera_features_use_the_topologys_wider_box() {
 fn a_bad_config_is_an_error() {
     let config = EnvConfig { max_cameras: 2, ..EnvConfig::default() };
     assert!(CrowdPoseEnv::new(scene("blank"), config, 0).is_err(), "3 cameras do not fit 2 slots");
+    // A safe distance must be a distance: negative, NaN or absurd ones are refused by name.
+    for bad in [-1.0, f32::NAN, f32::INFINITY, 11.0] {
+        let config = EnvConfig { human_safe_distance_m: bad, ..EnvConfig::default() };
+        let message = CrowdPoseEnv::new(scene("blank"), config, 0).unwrap_err().to_string();
+        assert!(
+            message.contains("human_safe_distance_m") && message.contains("[0, 10] m"),
+            "{message}"
+        );
+        let config = EnvConfig { camera_safe_distance_m: bad, ..EnvConfig::default() };
+        let message = CrowdPoseEnv::new(scene("blank"), config, 0).unwrap_err().to_string();
+        assert!(message.contains("camera_safe_distance_m"), "{message}");
+    }
 }
 
 mod vector {

@@ -79,6 +79,8 @@ def construction_seed(seed: int | None) -> int:
     an env that was never seeded gives different episodes on every run)."""
     if seed is None:
         return secrets.randbits(63)
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
+        raise TypeError(f"seed must be an integer, got {type(seed).__name__} {seed!r}")
     if not 0 <= int(seed) < 2**64:
         raise ValueError(f"seed must be in 0..2**64, got {seed}")
     return int(seed)
@@ -88,6 +90,8 @@ def reset_seed(seed: int | None) -> int | None:
     """A reset seed checked for the Rust side's `u64`."""
     if seed is None:
         return None
+    if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)):
+        raise TypeError(f"seed must be an integer, got {type(seed).__name__} {seed!r}")
     if not 0 <= int(seed) < 2**64:
         raise ValueError(f"seed must be in 0..2**64, got {seed}")
     return int(seed)
