@@ -62,6 +62,12 @@ create_exception!(
 );
 create_exception!(
     activepose,
+    TrainError,
+    ActivePoseError,
+    "A training run that cannot start or go on: a bad config, a folder that already holds a run, a torn checkpoint, a non-finite loss (Rust: `activepose_train::TrainError`)."
+);
+create_exception!(
+    activepose,
     ConfigError,
     ActivePoseError,
     "A config or option that does not parse: an unknown field or name, a value of the wrong type."

@@ -13,6 +13,7 @@ mod eval;
 mod metrics;
 mod policy;
 mod recording;
+mod train;
 mod vector;
 
 use std::time::Instant;
@@ -182,6 +183,7 @@ fn _activepose(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(metrics::frame_metrics, m)?)?;
     m.add_function(wrap_pyfunction!(eval::evaluate_json, m)?)?;
     m.add_function(wrap_pyfunction!(eval::evaluate_toml, m)?)?;
+    m.add_function(wrap_pyfunction!(train::train, m)?)?;
     m.add_function(wrap_pyfunction!(recording::read_recording, m)?)?;
     m.add("ActivePoseError", py.get_type::<errors::ActivePoseError>())?;
     m.add("EnvError", py.get_type::<errors::EnvError>())?;
@@ -193,5 +195,6 @@ fn _activepose(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add("EvalError", py.get_type::<errors::EvalError>())?;
     m.add("ConfigError", py.get_type::<errors::ConfigError>())?;
     m.add("PolicyError", py.get_type::<errors::PolicyError>())?;
+    m.add("TrainError", py.get_type::<errors::TrainError>())?;
     Ok(())
 }

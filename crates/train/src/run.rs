@@ -16,6 +16,7 @@
 
 use std::fs;
 use std::io::Write;
+use std::ops::ControlFlow;
 use std::path::{Path, PathBuf};
 use std::sync::Arc;
 use std::time::Instant;
@@ -232,6 +233,24 @@ pub fn train(
     options: &RunOptions,
     mut on_iteration: impl FnMut(&IterationMetrics),
 ) -> Result<RunSummary, TrainError> {
+    train_until(config, scene, options, |m| {
+        on_iteration(m);
+        ControlFlow::Continue(())
+    })
+}
+
+/// [`train`], with `on_iteration` able to stop the run after any iteration
+/// ([`ControlFlow::Break`]): that iteration is checkpointed, as the last of an invocation is,
+/// so the run continues from it with `resume` (what a Ctrl-C in Python does).
+///
+/// # Errors
+/// As [`train`].
+pub fn train_until(
+    config: TrainConfig,
+    scene: Arc<Scene>,
+    options: &RunOptions,
+    mut on_iteration: impl FnMut(&IterationMetrics) -> ControlFlow<()>,
+) -> Result<RunSummary, TrainError> {
     let started = Instant::now();
     let out = &options.out;
     let metrics_path = out.join("metrics.csv");
@@ -262,15 +281,19 @@ pub fn train(
         writeln!(metrics, "{row}").map_err(io(&metrics_path))?;
         metrics.flush().map_err(io(&metrics_path))?;
         rows.push(row);
-        on_iteration(&m);
+        let stop = on_iteration(&m).is_break();
         done_here += 1;
         let due = trainer.iteration() % config.checkpoint_every as u64 == 0;
-        let last = trainer.finished() || options.max_iterations.is_some_and(|x| done_here >= x);
+        let last =
+            stop || trainer.finished() || options.max_iterations.is_some_and(|x| done_here >= x);
         if due || last {
             checkpoint::save(out, &trainer, KEEP_CHECKPOINTS)?;
         }
         if due && !last {
             write_training_curves(out, &rows, &name)?;
+        }
+        if stop {
+            break;
         }
     }
     // Once more at the end of every invocation (a resumed finished run redraws them too).

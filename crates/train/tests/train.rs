@@ -11,7 +11,7 @@ use activepose_sim::scene::Scene;
 use activepose_train::checkpoint::{self, DigestFile};
 use activepose_train::config::TrainConfig;
 use activepose_train::policy::{ActionChoice, LearnedPolicy};
-use activepose_train::run::{RunOptions, train};
+use activepose_train::run::{RunOptions, train, train_until};
 use activepose_train::wdl_head::WdlHead;
 
 fn tiny(seed: u64) -> TrainConfig {
@@ -222,6 +222,15 @@ fn one_seed_gives_identical_runs_and_resume_equals_uninterrupted() {
     assert_eq!(summary.iterations, 3);
     assert_eq!(metrics_without_times(&pieces), metrics_without_times(&whole));
     assert!(final_model(&pieces) == final_model(&whole), "resumed = uninterrupted, bit for bit");
+
+    // A callback that stops the run after its first iteration (a Ctrl-C in Python) leaves a
+    // checkpoint there, and resuming from it ends as the uninterrupted run does.
+    let stopped = fresh_dir("stopped");
+    let stop = |_: &_| std::ops::ControlFlow::Break(());
+    let first = train_until(tiny(2), scene(), &options(&stopped, false, None), stop).unwrap();
+    assert!(first.iterations == 1 && !first.finished);
+    train(tiny(2), scene(), &options(&stopped, true, None), |_| {}).unwrap();
+    assert!(final_model(&stopped) == final_model(&whole), "stopped and resumed = uninterrupted");
 
     // Another seed differs.
     let other = fresh_dir("other");

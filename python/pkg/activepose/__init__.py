@@ -7,8 +7,10 @@ The Rust environment `crowd_pose_v6` for Python's MARL libraries:
   camera among scripted teammates, a Gymnasium `Env`;
 - `VecEnv` and `vector_env(...)`: batched rollouts over the Rust vector env (threads, numpy
   buffers written in place), the latter a Gymnasium `VectorEnv`;
-- `ScriptedPolicy`, `run_episode`, `frame_metrics`, `MetricAccumulator`, `evaluate`: the
-  scripted baselines, the paper's metrics and evaluation sweeps;
+- `ScriptedPolicy`, `LearnedPolicy`, `run_episode`, `frame_metrics`, `MetricAccumulator`,
+  `evaluate`: the scripted baselines, the trained policies, the paper's metrics and
+  evaluation sweeps;
+- `train(config, out)`: the Rust trainer (MAPPO + CTCR + WDL), checkpointed and resumable;
 - `read_recording`: `activepose simulate --record` files as numpy arrays;
 - `activepose.rllib`: Ray RLlib training with a shared policy (needs ray[rllib], torch).
 
@@ -34,6 +36,7 @@ from ._activepose import (
     PoseError,
     SimError,
     StepResult,
+    TrainError,
     VecBuffers,
     WrongShapeError,
     __version__,
@@ -47,6 +50,7 @@ from .gym_env import GYM_ID, CrowdPoseSingleAgentEnv, single_agent_env
 from .metrics import EvalResult, MetricAccumulator, evaluate, frame_metrics
 from .pettingzoo_env import CrowdPoseParallelEnv, parallel_env
 from .recording import EpisodeRecording, Recording, read_recording
+from .training import train
 from .vector import CrowdPoseVectorEnv, VecEnv, vector_env
 
 #: Names of the shaped reward's terms (the columns of `StepResult.shaped`).
@@ -98,6 +102,7 @@ __all__ = [
     "ScriptedPolicy",
     "SimError",
     "StepResult",
+    "TrainError",
     "VecBuffers",
     "VecEnv",
     "WrongShapeError",
@@ -111,5 +116,6 @@ __all__ = [
     "read_recording",
     "run_episode",
     "single_agent_env",
+    "train",
     "vector_env",
 ]

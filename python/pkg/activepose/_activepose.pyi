@@ -5,7 +5,7 @@ Every array a method returns is new unless the method says it writes into `out`.
 
 import os
 import pathlib
-from typing import Any, Sequence, final
+from typing import Any, Callable, Sequence, final
 
 import numpy as np
 import numpy.typing as npt
@@ -49,6 +49,9 @@ class ConfigError(ActivePoseError):
 
 class PolicyError(ActivePoseError):
     """A learned policy that cannot be loaded or does not fit an environment."""
+
+class TrainError(ActivePoseError):
+    """A training run that cannot start or go on."""
 
 @final
 class StepResult:
@@ -319,6 +322,18 @@ def evaluate_json(config_json: str) -> EvalResult:
 
 def evaluate_toml(text: str, source_name: str = "eval config") -> EvalResult:
     """Runs the sweep of an `EvalConfig` given as TOML text."""
+
+def train(
+    config_text: str,
+    source_name: str,
+    out: str,
+    *,
+    resume: bool = False,
+    iterations: int | None = None,
+    seed: int | None = None,
+    on_iteration: Callable[[dict[str, float]], object] | None = None,
+) -> str:
+    """Trains (or continues) a run; returns its summary as JSON."""
 
 def read_recording(path: str | os.PathLike[str]) -> dict[str, Any]:
     """Reads and checks a recording with the Rust reader (`activepose_formats::recording`):
