@@ -5,6 +5,7 @@ metrics are the CLI's for the same config and seed, and bad input raises `TrainE
 from __future__ import annotations
 
 import os
+import signal
 import subprocess
 from pathlib import Path
 
@@ -55,6 +56,12 @@ def test_a_stopped_run_resumes_to_the_uninterrupted_one(tmp_path: Path) -> None:
         activepose.train(TINY, tmp_path / "stopped", progress=False, callback=stop)
     with pytest.raises(activepose.TrainError, match="already holds a run"):
         activepose.train(TINY, tmp_path / "stopped", progress=False)
+    # A Ctrl-C (SIGINT) during the run stops it the same way: KeyboardInterrupt, a checkpoint.
+    with pytest.raises(KeyboardInterrupt):
+        activepose.train(TINY, tmp_path / "interrupted", progress=False,
+                         callback=lambda row: signal.raise_signal(signal.SIGINT))
+    interrupted = activepose.train(TINY, tmp_path / "interrupted", resume=True, progress=False)
+    assert interrupted["iterations"] == 3
     resumed = activepose.train(TINY, tmp_path / "stopped", resume=True, progress=False)
     assert resumed["finished"] and resumed["iterations"] == 3
     assert metrics_without_times(tmp_path / "stopped") == metrics_without_times(tmp_path / "whole")
