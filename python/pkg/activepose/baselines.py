@@ -40,7 +40,32 @@ def raw_env(env: Any) -> _activepose.Env:
     raise TypeError(f"not an activepose environment: {type(env).__name__}")
 
 
-class ScriptedPolicy:
+class _TeamPolicy:
+    """What every camera team policy offers: a name, `reset(seed)` and `act(env)` (the raw
+    policy in `self._raw` does the work)."""
+
+    _raw: Any
+
+    @property
+    def name(self) -> str:
+        """The policy's name."""
+        return self._raw.name
+
+    def reset(self, seed: int) -> None:
+        """Starts an episode (a policy that draws reseeds here; a learned one also clears its
+        LSTM states)."""
+        self._raw.reset(int(seed))
+
+    def act(self, env: Any) -> np.ndarray:
+        """Every camera's action now, int64 `(cameras, components)` (a new array)."""
+        return self._raw.act(raw_env(env))
+
+    def act_dict(self, env: Any) -> dict[str, np.ndarray]:
+        """`act(env)` keyed by PettingZoo agent name (`camera_0`, ...)."""
+        return {f"camera_{i}": row for i, row in enumerate(self.act(env))}
+
+
+class ScriptedPolicy(_TeamPolicy):
     """A scripted camera team: `"fixed"` (never moves), `"random"` (uniform choices),
     `"rule_based"` (cameras spread evenly around the team's estimate of the target at
     `radius_m` and `height_m`) or `"oracle"` (one-step lookahead over `samples` joint actions
@@ -53,28 +78,11 @@ class ScriptedPolicy:
     def __init__(self, name: str, *, radius_m: float = 2.5, height_m: float = 2.5, samples: int = 16) -> None:
         self._raw = _activepose.ScriptedPolicy(name, radius_m=radius_m, height_m=height_m, samples=samples)
 
-    @property
-    def name(self) -> str:
-        """The policy's name."""
-        return self._raw.name
-
-    def reset(self, seed: int) -> None:
-        """Starts an episode (the random policy and the oracle reseed here)."""
-        self._raw.reset(int(seed))
-
-    def act(self, env: Any) -> np.ndarray:
-        """Every camera's action now, int64 `(cameras, components)` (a new array)."""
-        return self._raw.act(raw_env(env))
-
-    def act_dict(self, env: Any) -> dict[str, np.ndarray]:
-        """`act(env)` keyed by PettingZoo agent name (`camera_0`, ...)."""
-        return {f"camera_{i}": row for i, row in enumerate(self.act(env))}
-
     def __repr__(self) -> str:
         return f"ScriptedPolicy({self.name!r})"
 
 
-class LearnedPolicy:
+class LearnedPolicy(_TeamPolicy):
     """A trained camera policy: the one network every camera of a team shares, each camera's
     LSTM state carried from step to step (`reset` clears them).
 
@@ -96,11 +104,6 @@ class LearnedPolicy:
         self._raw = _activepose.LearnedPolicy(os.fspath(path), greedy=greedy, name=name)
 
     @property
-    def name(self) -> str:
-        """The policy's name in tables (its path unless given)."""
-        return self._raw.name
-
-    @property
     def env_version(self) -> str:
         """The env version the policy was trained in (`crowd_pose_v6`, ...)."""
         return self._raw.env_version
@@ -110,18 +113,6 @@ class LearnedPolicy:
         """What the checkpoint records besides the parameters: `shape` (the network's sizes),
         `env` (the env settings of training), `scene`, `iterations`, `env_steps`."""
         return json.loads(self._raw.info_json())
-
-    def reset(self, seed: int) -> None:
-        """Starts an episode: clears every camera's LSTM state and reseeds the sampling."""
-        self._raw.reset(int(seed))
-
-    def act(self, env: Any) -> np.ndarray:
-        """Every camera's action now, int64 `(cameras, components)` (a new array)."""
-        return self._raw.act(raw_env(env))
-
-    def act_dict(self, env: Any) -> dict[str, np.ndarray]:
-        """`act(env)` keyed by PettingZoo agent name (`camera_0`, ...)."""
-        return {f"camera_{i}": row for i, row in enumerate(self.act(env))}
 
     def __repr__(self) -> str:
         return repr(self._raw)
