@@ -57,9 +57,14 @@ def test_a_stopped_run_resumes_to_the_uninterrupted_one(tmp_path: Path) -> None:
     with pytest.raises(activepose.TrainError, match="already holds a run"):
         activepose.train(TINY, tmp_path / "stopped", progress=False)
     # A Ctrl-C (SIGINT) during the run stops it the same way: KeyboardInterrupt, a checkpoint.
-    with pytest.raises(KeyboardInterrupt):
-        activepose.train(TINY, tmp_path / "interrupted", progress=False,
-                         callback=lambda row: signal.raise_signal(signal.SIGINT))
+    # (Python's own handler, which a process started in the background may lack.)
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        with pytest.raises(KeyboardInterrupt):
+            activepose.train(TINY, tmp_path / "interrupted", progress=False,
+                             callback=lambda row: signal.raise_signal(signal.SIGINT))
+    finally:
+        signal.signal(signal.SIGINT, previous)
     interrupted = activepose.train(TINY, tmp_path / "interrupted", resume=True, progress=False)
     assert interrupted["iterations"] == 3
     resumed = activepose.train(TINY, tmp_path / "stopped", resume=True, progress=False)
