@@ -28,7 +28,7 @@ for id in "${pairs[@]}"; do
     runs+=("$run")
   done
 done
-scripted=(rule-based:2:crowd-pose-v4 rule-based:2 fixed:2:crowd-pose-v4 fixed:2)
+scripted=(rule-based:2:crowd-pose-v4 rule-based:2:crowd-pose-v5 fixed:2:crowd-pose-v4 fixed:2:crowd-pose-v5)
 python3 scripts/lost-starts.py "${runs[@]}" "${scripted[@]}" > "$out/lost_starts.md"
 python3 scripts/lost-starts.py "${runs[@]}" "${scripted[@]}" --seeds 1000-1039 > "$out/lost_starts_1000-1039.md"
 {

@@ -71,6 +71,9 @@ LARGE_TEAMS=(
   "Ours (stratified CTCR)|ctcr_wdl_8cams_stratified|0 1 2"
 )
 
+# With PlaneSweepPose's training (the CLI's planesweep feature): scripts/train-planesweep.sh
+# runs this same binary.
+features=planesweep
 source scripts/lib/activepose-bin.sh  # ACTIVEPOSE_BIN, or this checkout's release build
 # The runs and sweeps below use the same binary.
 export ACTIVEPOSE_BIN="$bin"

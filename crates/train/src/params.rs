@@ -165,7 +165,7 @@ impl NetParams {
     ///
     /// # Errors
     /// [`TrainError::Record`] for a file that is not burnpack, a parameter it lacks, has twice
-    /// or in another shape, or a tensor the network does not have.
+    /// or in another shape, a tensor the network does not have, or two parameters of one id.
     pub fn from_burnpack(shape: &NetShape, bytes: &[u8]) -> Result<Self, TrainError> {
         let mut tensors = burnpack::read(bytes)?;
         let mut params = Vec::with_capacity(tensors.len());
@@ -187,6 +187,15 @@ impl NetParams {
             return Err(TrainError::Record(format!(
                 "model: the file holds {}, which this network does not have",
                 extra.name
+            )));
+        }
+        let mut ids: Vec<u64> = params.iter().map(|p| p.id).collect();
+        ids.sort_unstable();
+        if let Some(pair) = ids.windows(2).find(|w| w[0] == w[1]) {
+            // The optimizer keys its moments by id: two parameters of one id would share them.
+            return Err(TrainError::Record(format!(
+                "model: two parameters have the id {}",
+                pair[0]
             )));
         }
         Ok(Self::with_params(shape, params))
@@ -240,5 +249,11 @@ mod tests {
         let extra = burnpack::write(&tensors).unwrap();
         let error = NetParams::from_burnpack(&SHAPE, &extra).unwrap_err().to_string();
         assert!(error.contains("extra"), "{error}");
+        // Two parameters of one id would share the optimizer's moments.
+        let mut tensors = burnpack::read(&bytes).unwrap();
+        tensors[1].param_id = tensors[0].param_id;
+        let twice = burnpack::write(&tensors).unwrap();
+        let error = NetParams::from_burnpack(&SHAPE, &twice).unwrap_err().to_string();
+        assert!(error.contains("two parameters have the id 1"), "{error}");
     }
 }

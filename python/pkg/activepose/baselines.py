@@ -111,7 +111,7 @@ class LearnedPolicy(_TeamPolicy):
     @property
     def info(self) -> dict[str, Any]:
         """What the checkpoint records besides the parameters: `shape` (the network's sizes),
-        `env` (the env settings of training), `scene`, `iterations`, `env_steps`."""
+        `env` (the env settings of training), `scene`, `iteration`, `env_steps`, `seed`."""
         return json.loads(self._raw.info_json())
 
     def __repr__(self) -> str:

@@ -27,7 +27,7 @@ DEFAULT_TOTAL_ENV_STEPS = 700_000
 
 def _config_text(config: str | os.PathLike[str]) -> tuple[str, str]:
     """The TOML text of `config` (a path to a file, or TOML text) and the name messages use."""
-    if isinstance(config, os.PathLike) or (isinstance(config, str) and "\n" not in config and config.endswith(".toml")):
+    if isinstance(config, os.PathLike) or (isinstance(config, str) and "\n" not in config and Path(config).is_file()):
         path = Path(config)
         return path.read_text(), str(path)
     if isinstance(config, str):
