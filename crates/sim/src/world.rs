@@ -684,6 +684,10 @@ impl World {
             }
             memory.target_box =
                 detections[agent].iter().find(|d| d.identity == HumanId(0)).map(|d| d.bbox);
+            // Only crowd_pose_v6's aiming reads a teammate's sighting: no other spends on it.
+            if self.config.aim != AimSource::Estimate {
+                continue;
+            }
             // The teammates' boxes this agent holds: all with perfect messages, else those
             // that arrived; the tallest box (the nearest sighting) ranges the target.
             let held: Vec<(&ProjectionMatrix, &[Detection])> = match agent_messages.get(agent) {
