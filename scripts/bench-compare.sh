@@ -95,14 +95,18 @@ if command -v valgrind >/dev/null; then
 fi
 
 same=yes
+# Both binaries run under one name and write to one path, so that the command each recording
+# names is the same: then the recordings and printed results must match byte for byte.
+mkdir -p "$work/bin"
 for scene in blank school_gym urban_street wilderness; do
   for cams in 3 5 8; do
     args=(simulate --scene "$scene" --cams "$cams" --humans 7 --policy random --episodes 1 --steps 150 --seed 5 --json)
-    "$base" "${args[@]}" --record "$work/base.json" >"$work/base.out"
-    "$new" "${args[@]}" --record "$work/new.json" >"$work/new.out"
-    # The recordings name the binary that made them; nothing else may differ.
-    if ! cmp -s <(grep -v '"command"' "$work/base.json") <(grep -v '"command"' "$work/new.json") ||
-      ! cmp -s "$work/base.out" "$work/new.out"; then
+    for which in base new; do
+      ln -sf "${!which}" "$work/bin/activepose"
+      "$work/bin/activepose" "${args[@]}" --record "$work/recording.json" >"$work/$which.out"
+      mv "$work/recording.json" "$work/$which.json"
+    done
+    if ! cmp -s "$work/base.json" "$work/new.json" || ! cmp -s "$work/base.out" "$work/new.out"; then
       echo "  episodes differ: $scene, $cams cameras"
       same=no
     fi

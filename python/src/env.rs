@@ -4,7 +4,8 @@
 use std::sync::Arc;
 
 use activepose_env::observation::{self, observation_len, state_len};
-use activepose_env::{AgentInfo, CrowdPoseEnv, EnvConfig, EnvError, Restored, Step};
+use activepose_env::{CrowdPoseEnv, EnvConfig, EnvError, Restored, Step, StepInfo};
+use activepose_sim::actions::ActionError;
 use activepose_sim::scene::Scene;
 use numpy::ndarray::{Array1, Array2, Array3};
 use numpy::{IntoPyArray, PyArray1, PyArray2, PyArray3};
@@ -37,7 +38,8 @@ pub fn to_indices(values: impl IntoIterator<Item = i64>) -> Vec<usize> {
 /// The env's error, with a negative component's value written as given (the Rust env holds
 /// indices, which cannot be negative, but its message format is kept).
 pub fn negative_message(error: EnvError, given: impl Fn(usize, usize) -> Option<i64>) -> PyErr {
-    if let EnvError::ActionOutOfRange { agent, component, got: NEGATIVE, allowed } = error
+    if let EnvError::Action(ActionError::OutOfRange { agent, component, got: NEGATIVE, allowed }) =
+        error
         && let Some(value) = given(agent, component)
     {
         return crate::errors::ActionOutOfRangeError::new_err(format!(
@@ -89,23 +91,23 @@ fn joints_array<'py>(py: Python<'py>, joints: impl Iterator<Item = [f32; 3]>) ->
         .unbind()
 }
 
-/// Builds a [`StepResult`] from the env's outputs.
+/// Builds a [`StepResult`] from the env's outputs: a reset's (`step` `None`) or a step's.
 fn step_result(
     py: Python<'_>,
     env: &CrowdPoseEnv,
     observations: &[Vec<f32>],
-    infos: &[AgentInfo],
+    infos: &StepInfo,
     step: Option<&Step>,
 ) -> StepResult {
-    let agents = infos.len();
+    let agents = observations.len();
     let components = env.config().world.action_space.nvec().len();
     let len = observation_len(env.config().max_cameras);
     let flat: Vec<f32> = observations.iter().flatten().copied().collect();
-    let masks: Vec<bool> = infos.iter().flat_map(|i| i.action_mask.iter().copied()).collect();
+    let masks: Vec<bool> = infos.action_masks.iter().flatten().copied().collect();
     let shaped: Vec<f32> = infos
+        .shaped
         .iter()
-        .flat_map(|i| {
-            let s = i.shaped;
+        .flat_map(|s| {
             [
                 s.centring,
                 s.distance,
@@ -118,10 +120,10 @@ fn step_result(
             ]
         })
         .collect();
-    let first = &infos[0];
+    let report = &infos.report;
     let rewards = step.map_or_else(|| vec![0.0; agents], |s| s.rewards.clone());
     let truth: Vec<[f32; 3]> = match step {
-        Some(s) => s.target_truth.iter().map(|j| j.to_array()).collect(),
+        Some(_) => report.target_truth.iter().map(|j| j.to_array()).collect(),
         None => env.world().crowd().people()[0].pose.joints.iter().map(|j| j.to_array()).collect(),
     };
     StepResult {
@@ -136,19 +138,19 @@ fn step_result(
             .expect("3 choices per component")
             .into_pyarray(py)
             .unbind(),
-        team_reward: first.team_reward,
-        ctcr: Array1::from_iter(infos.iter().map(|i| i.ctcr)).into_pyarray(py).unbind(),
-        mpjpe_mm: first.mpjpe_mm,
-        lost_joints: first.lost_joints,
-        min_camera_human_distance_m: first.min_camera_human_distance_m,
+        team_reward: report.team_reward,
+        ctcr: Array1::from_vec(report.ctcr.clone()).into_pyarray(py).unbind(),
+        mpjpe_mm: report.target_mpjpe_mm(),
+        lost_joints: report.lost_joints(),
+        min_camera_human_distance_m: report.min_camera_human_distance_m,
         shaped: Array2::from_shape_vec((agents, SHAPED_TERMS.len()), shaped)
             .expect("8 terms per agent")
             .into_pyarray(py)
             .unbind(),
-        target_estimate: step.map(|s| {
+        target_estimate: step.map(|_| {
             joints_array(
                 py,
-                s.target_estimate.iter().map(|j| j.map_or([f32::NAN; 3], |j| j.to_array())),
+                report.target_estimate.iter().map(|j| j.map_or([f32::NAN; 3], |j| j.to_array())),
             )
         }),
         target_truth: joints_array(py, truth.into_iter()),

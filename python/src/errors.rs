@@ -22,13 +22,13 @@ create_exception!(
     activepose,
     ActionOutOfRangeError,
     EnvError,
-    "An action component outside its range (`EnvError::ActionOutOfRange`)."
+    "An action component outside its range (`ActionError::OutOfRange`)."
 );
 create_exception!(
     activepose,
     WrongShapeError,
     EnvError,
-    "The wrong number of actions, components, agents or buffer elements (`EnvError::WrongShape`)."
+    "The wrong number of actions, components, agents or buffer elements (`ActionError::WrongShape`, `EnvError::WrongShape`)."
 );
 create_exception!(
     activepose,
@@ -78,8 +78,11 @@ pub fn env_err(error: activepose_env::EnvError) -> PyErr {
     use activepose_env::EnvError as E;
     let message = error.to_string();
     match error {
-        E::ActionOutOfRange { .. } => ActionOutOfRangeError::new_err(message),
-        E::WrongShape { .. } => WrongShapeError::new_err(message),
+        E::Action(activepose_sim::actions::ActionError::OutOfRange { .. }) => {
+            ActionOutOfRangeError::new_err(message)
+        }
+        E::Action(activepose_sim::actions::ActionError::WrongShape { .. })
+        | E::WrongShape { .. } => WrongShapeError::new_err(message),
         E::NeedsReset => NeedsResetError::new_err(message),
         E::Sim(_) => SimError::new_err(message),
     }

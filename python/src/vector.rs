@@ -98,7 +98,7 @@ impl PyVecEnv {
                 rewards: rewards.as_slice_mut()?,
                 terminations: terminations.as_slice_mut()?,
                 truncations: truncations.as_slice_mut()?,
-                action_masks: action_masks.as_slice_mut()?,
+                action_masks: Some(action_masks.as_slice_mut()?),
                 team_rewards: team_rewards.as_slice_mut()?,
                 mpjpe_mm: mpjpe_mm.as_slice_mut()?,
             };

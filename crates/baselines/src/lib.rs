@@ -227,9 +227,11 @@ impl Policy for OneStepOracle {
                     .collect(),
             );
         }
+        let space = env.config().world.action_space;
         let score = |actions: &Vec<Vec<usize>>| {
             let mut trial = env.world().clone();
-            trial.step(actions).map_or(f64::NEG_INFINITY, |report| report.team_reward)
+            let Ok(actions) = space.check_per_camera(actions, n) else { return f64::NEG_INFINITY };
+            trial.step(&actions).map_or(f64::NEG_INFINITY, |report| report.team_reward)
         };
         let scores: Vec<f64> = candidates.iter().map(score).collect();
         let best = scores

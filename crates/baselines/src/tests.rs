@@ -18,7 +18,7 @@ fn run(policy: &mut dyn Policy, env: &mut CrowdPoseEnv, steps: usize) -> f64 {
     for _ in 0..steps {
         let actions = policy.act(env, &observations);
         let step = env.step(&actions).unwrap();
-        total += step.infos[0].team_reward;
+        total += step.infos.report.team_reward;
         observations = step.observations;
     }
     total / steps as f64

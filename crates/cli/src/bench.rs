@@ -2,11 +2,11 @@
 
 use std::time::Duration;
 
+use activepose_bench::core::{CoreReport, CoreSettings, core_report};
+use activepose_bench::estimators::{GameSource, TeamReport, error_against_time, team_report};
+use activepose_bench::sim::sim_report;
 use activepose_eval::plots;
-use activepose_pose::bench::{CoreReport, CoreSettings, core_report};
 use activepose_pose::shapley::ShapleyMethod;
-use activepose_sim::bench::sim_report;
-use activepose_sim::reward_bench::{GameSource, TeamReport, team_report};
 use activepose_sim::world::MAX_CAMERAS;
 use clap::{Subcommand, ValueEnum};
 use serde::Serialize;
@@ -105,7 +105,7 @@ struct StepReport {
     scene: String,
     checkpoint: String,
     #[serde(flatten)]
-    timing: activepose_train::step_timing::StepTiming,
+    timing: activepose_bench::step::StepTiming,
 }
 
 /// Options of `bench train`.
@@ -132,11 +132,11 @@ pub struct TrainArgs {
 #[derive(Debug, Serialize)]
 struct TrainReport {
     #[serde(flatten)]
-    network: activepose_train::bench::NetworkTimings,
+    network: activepose_bench::train::NetworkTimings,
     #[serde(flatten)]
-    end_to_end: Option<activepose_train::bench::EndToEnd>,
+    end_to_end: Option<activepose_bench::train::EndToEnd>,
     #[serde(skip_serializing_if = "Option::is_none")]
-    trained_against_fresh: Option<activepose_train::bench::TrainedAgainstFresh>,
+    trained_against_fresh: Option<activepose_bench::train::TrainedAgainstFresh>,
 }
 
 /// Options of `bench sim`.
@@ -223,7 +223,7 @@ fn run_step(args: &StepArgs) -> anyhow::Result<()> {
     let scene = std::sync::Arc::new(flags::scene(&args.scene)?);
     let mut policy = LearnedPolicy::load(&args.checkpoint, "learned", ActionChoice::Greedy)
         .map_err(|e| anyhow::anyhow!("--checkpoint {}: {e}", args.checkpoint.display()))?;
-    let timing = activepose_train::step_timing::time_steps(
+    let timing = activepose_bench::step::time_steps(
         &mut policy,
         scene.clone(),
         args.cameras,
@@ -254,7 +254,7 @@ fn run_step(args: &StepArgs) -> anyhow::Result<()> {
     println!(
         "| **total** | **{:.3}** | **{}** |",
         t.total_ms,
-        activepose_train::step_timing::PAPER_TOTAL_MS
+        activepose_bench::step::PAPER_TOTAL_MS
     );
     Ok(())
 }
@@ -264,14 +264,14 @@ fn run_train(args: &TrainArgs) -> anyhow::Result<()> {
     flags::check_range("threads", [args.threads], 1..=256)?;
     // The split minibatch and the rollouts run on rayon's global pool.
     let _ = rayon::ThreadPoolBuilder::new().num_threads(args.threads).build_global();
-    let network = activepose_train::bench::minibatch_and_inference(args.steps, args.threads)?;
+    let network = activepose_bench::train::minibatch_and_inference(args.steps, args.threads)?;
     let end_to_end = (args.iterations > 0)
-        .then(|| activepose_train::bench::end_to_end(args.iterations, args.threads))
+        .then(|| activepose_bench::train::end_to_end(args.iterations, args.threads))
         .transpose()?;
     let trained_against_fresh = args
         .checkpoint
         .as_ref()
-        .map(|c| activepose_train::bench::trained_against_fresh(c, args.steps, args.threads))
+        .map(|c| activepose_bench::train::trained_against_fresh(c, args.steps, args.threads))
         .transpose()?;
     let report = TrainReport { network, end_to_end, trained_against_fresh };
     if args.json {
@@ -344,7 +344,7 @@ fn run_ctcr(args: &CtcrArgs) -> anyhow::Result<()> {
     }
     if let Some(dir) = &args.figure {
         std::fs::create_dir_all(dir)?;
-        let panels: Vec<_> = teams.iter().map(plots::error_against_time).collect();
+        let panels: Vec<_> = teams.iter().map(error_against_time).collect();
         for file in plots::write_curves(dir, "ctcr_error_vs_time", &panels)? {
             eprintln!("wrote {}", file.display());
         }

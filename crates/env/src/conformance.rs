@@ -14,6 +14,8 @@
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 
+use activepose_sim::actions::ActionError;
+
 use crate::observation::state_len;
 use crate::{CrowdPoseEnv, EnvError, Space, Step};
 
@@ -69,12 +71,18 @@ pub fn check(make: impl Fn() -> CrowdPoseEnv, steps: usize) -> Result<(), Confor
     ensure(agents == env.possible_agents(), || {
         "after reset, agents() must list every possible agent".into()
     })?;
-    ensure(observations.len() == agents.len() && infos.len() == agents.len(), || {
-        format!(
-            "reset must return one observation and one info per agent ({} agents)",
-            agents.len()
-        )
-    })?;
+    ensure(
+        observations.len() == agents.len()
+            && infos.action_masks.len() == agents.len()
+            && infos.shaped.len() == agents.len()
+            && infos.report.ctcr.len() == agents.len(),
+        || {
+            format!(
+                "reset must return one observation and one info per agent ({} agents)",
+                agents.len()
+            )
+        },
+    )?;
     for (&agent, observation) in agents.iter().zip(&observations) {
         ensure(env.observation_space(agent).contains_f32(observation), || {
             format!(
@@ -88,12 +96,11 @@ pub fn check(make: impl Fn() -> CrowdPoseEnv, steps: usize) -> Result<(), Confor
             return Err(ConformanceError("action_space must be MultiDiscrete".into()));
         }
     };
-    for info in &infos {
-        ensure(info.action_mask.len() == nvec.iter().sum::<usize>(), || {
+    for mask in &infos.action_masks {
+        ensure(mask.len() == nvec.iter().sum::<usize>(), || {
             "action_mask must hold one flag per component choice".into()
         })?;
-        let resting: Vec<bool> =
-            (0..3.min(nvec.len())).map(|k| info.action_mask[3 * k + 1]).collect();
+        let resting: Vec<bool> = (0..3.min(nvec.len())).map(|k| mask[3 * k + 1]).collect();
         ensure(resting.iter().all(|b| *b), || "resting (choice 1) must never be masked".into())?;
     }
     let state = env.state();
@@ -102,15 +109,18 @@ pub fn check(make: impl Fn() -> CrowdPoseEnv, steps: usize) -> Result<(), Confor
             && state.iter().all(|x| x.is_finite()),
         || "state() must have state_len(max_cameras) finite values".into(),
     )?;
-    ensure(matches!(env.step(&[]), Err(EnvError::WrongShape { .. })), || {
+    ensure(matches!(env.step(&[]), Err(EnvError::Action(ActionError::WrongShape { .. }))), || {
         "step with no actions must return WrongShape".into()
     })?;
     let mut bad = vec![vec![1; nvec.len()]; agents.len()];
     bad[0][0] = nvec[0];
     ensure(
-        matches!(env.step(&bad), Err(EnvError::ActionOutOfRange { agent: 0, component: 0, .. })),
+        matches!(
+            env.step(&bad),
+            Err(EnvError::Action(ActionError::OutOfRange { agent: 0, component: 0, .. }))
+        ),
         || {
-            "an out-of-range action must return ActionOutOfRange naming the agent and component"
+            "an out-of-range action must return ActionError::OutOfRange naming the agent and component"
                 .into()
         },
     )?;

@@ -2,6 +2,7 @@
 
 use std::sync::Arc;
 
+use activepose_sim::actions::{Actions, REST};
 use activepose_sim::drone::DroneConfig;
 use activepose_sim::scene::{BoxBounds, Scene};
 use activepose_sim::world::{Placement, StepReport, World, WorldConfig};
@@ -132,26 +133,50 @@ pub struct ResetOptions {
     pub placement: Option<Placement>,
 }
 
-/// Per-agent extra information of a step.
-#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct AgentInfo {
-    /// The team reward `r(N)`.
-    pub team_reward: f64,
-    /// This camera's CTCR.
-    pub ctcr: f64,
-    /// Target MPJPE over reconstructed joints, mm (`None`: every joint lost).
-    pub mpjpe_mm: Option<f32>,
-    /// Lost joints of the target.
-    pub lost_joints: usize,
-    /// Per component and choice (`3 x 3`, row major), whether the choice is allowed.
-    pub action_mask: Vec<bool>,
-    /// Smallest camera-to-person distance this step, metres.
-    pub min_camera_human_distance_m: f32,
-    /// This camera's shaped reward, term by term.
-    pub shaped: ShapedTerms,
+/// One env's outputs of a reset or a step, written into memory the caller owns (rows in agent
+/// order). A vector env lends slices of its batch buffers, the Python package a numpy array's.
+#[derive(Debug)]
+pub struct Outputs<'a> {
+    /// `agents x observation_len`: each agent's observation.
+    pub observations: &'a mut [f32],
+    /// `state_len`: the centralised critic's state ([`CrowdPoseEnv::state`]); `None`: not
+    /// written.
+    pub state: Option<&'a mut [f32]>,
+    /// `agents`: each agent's reward (0 on a reset).
+    pub rewards: &'a mut [f32],
+    /// `agents x (sum of the action space's choices)`: each agent's action mask for the next
+    /// step ([`CrowdPoseEnv::action_mask`]); `None`: not computed (the env computes what
+    /// action masking itself needs).
+    pub action_masks: Option<&'a mut [bool]>,
 }
 
-/// What `step` returns (PettingZoo's parallel API, one entry per agent).
+/// How a step ended, and the world's report of it: the step's information beside what
+/// [`Outputs`] received (team reward, CTCR, the team's estimate, the truth, distances).
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepOutcome {
+    /// The episode ended for a reason inside the task (the target was lost too long).
+    pub terminated: bool,
+    /// The episode was cut at the time limit.
+    pub truncated: bool,
+    /// The world's report of the step.
+    pub report: StepReport,
+}
+
+/// What a reset or step reports beside the agents' outputs (PettingZoo's infos): the world's
+/// report, which every agent shares, and what is each agent's own.
+#[derive(Debug, Clone, PartialEq)]
+pub struct StepInfo {
+    /// The world's report (team reward, each camera's CTCR, the team's estimate of the target
+    /// and its truth, detections, distances).
+    pub report: StepReport,
+    /// Per agent, per component and choice (`3 x 3`, row major), whether the choice is allowed
+    /// in the next step.
+    pub action_masks: Vec<Vec<bool>>,
+    /// Per agent, its shaped reward term by term.
+    pub shaped: Vec<ShapedTerms>,
+}
+
+/// What [`CrowdPoseEnv::step`] returns (PettingZoo's parallel API, one entry per agent).
 #[derive(Debug, Clone, PartialEq)]
 pub struct Step {
     /// Each agent's observation.
@@ -162,14 +187,8 @@ pub struct Step {
     pub terminations: Vec<bool>,
     /// The episode was cut at the time limit.
     pub truncations: Vec<bool>,
-    /// Each agent's extra information.
-    pub infos: Vec<AgentInfo>,
-    /// The team's estimate of the target this step (for evaluation; agents see observations).
-    pub target_estimate: [Option<glam::Vec3>; activepose_pose::skeleton::JOINT_COUNT],
-    /// The target's true joints this step (for evaluation).
-    pub target_truth: [glam::Vec3; activepose_pose::skeleton::JOINT_COUNT],
-    /// Smallest camera-to-person distance this step, metres.
-    pub min_camera_human_distance_m: f32,
+    /// The step's information.
+    pub infos: StepInfo,
 }
 
 /// The lost-target counter: +1 on a bad step, -1 on a good one, never below 0.
@@ -183,9 +202,13 @@ pub struct CrowdPoseEnv {
     config: EnvConfig,
     world: World,
     seeds: ChaCha8Rng,
-    last_actions: Vec<Vec<usize>>,
+    last_actions: Actions,
     bad_steps: usize,
     running: bool,
+    /// Every agent's action mask of the world as it stands (`agents x mask_len`), when
+    /// computed since the world last changed: a step's masks for the next one serve action
+    /// masking there.
+    masks: Option<Vec<bool>>,
     /// How the running episode started and the actions applied since, for snapshots.
     episode: EpisodeLog,
 }
@@ -209,11 +232,23 @@ pub enum Restored {
     Reset {
         /// Each agent's observation.
         observations: Vec<Vec<f32>>,
-        /// Each agent's info.
-        infos: Vec<AgentInfo>,
+        /// The reset's information.
+        infos: Box<StepInfo>,
     },
     /// The episode's last step.
     Stepped(Box<Step>),
+}
+
+/// What [`CrowdPoseEnv::restore_into`] found the env had last returned (its outputs written
+/// into the caller's [`Outputs`]).
+#[derive(Debug, Clone, PartialEq)]
+pub enum RestoredOutcome {
+    /// No episode had started (nothing written).
+    NotStarted,
+    /// The episode had just been reset: the reset's report.
+    Reset(StepReport),
+    /// The episode's last step.
+    Stepped(StepOutcome),
 }
 
 /// A [`CrowdPoseEnv`]'s state, small enough for a training checkpoint: the running episode's
@@ -288,12 +323,13 @@ impl CrowdPoseEnv {
         let world = World::new(scene, config.world.clone(), seed)?;
         let cameras = config.world.cameras;
         Ok(Self {
+            last_actions: Actions::resting(config.world.action_space, cameras),
             config,
             world,
             seeds: ChaCha8Rng::seed_from_u64(seed),
-            last_actions: vec![vec![1, 1, 1]; cameras],
             bad_steps: 0,
             running: false,
+            masks: None,
             episode: EpisodeLog::default(),
         })
     }
@@ -336,17 +372,43 @@ impl CrowdPoseEnv {
         &self.world
     }
 
-    /// Starts an episode. `Some(seed)` reseeds; `None` continues with the next seed of the
-    /// environment's own stream. `options` change the crowd size or the cameras' placement
-    /// for this episode only. Returns each agent's observation and info.
+    /// Checks every agent's action given flat (`agents x components`, agent-major) against
+    /// the action space: what [`CrowdPoseEnv::step_into`] takes.
     ///
     /// # Errors
-    /// A crowd size outside `1..=7`, or a crowd that cannot be placed.
-    pub fn reset(
+    /// [`EnvError::Action`]: the wrong number of choices, or one out of range.
+    pub fn check_actions(&self, choices: &[usize]) -> Result<Actions, EnvError> {
+        Ok(self.config.world.action_space.check(choices, self.config.world.cameras)?)
+    }
+
+    /// The length of each of [`Outputs`]' slices: observations, state, rewards, action masks.
+    pub fn output_sizes(&self) -> [usize; 4] {
+        let agents = self.config.world.cameras;
+        let nvec = self.config.world.action_space.nvec();
+        [
+            agents * observation::observation_len_of(&self.config),
+            observation::state_len(self.config.max_cameras, nvec.len()),
+            agents,
+            agents * nvec.iter().sum::<usize>(),
+        ]
+    }
+
+    /// Starts an episode, writing each agent's first observation (and the state and masks
+    /// when asked) into `out`, zero rewards, and returning the world's first report.
+    /// `Some(seed)` reseeds; `None` continues with the next seed of the environment's own
+    /// stream. `options` change the crowd size or the cameras' placement for this episode
+    /// only.
+    ///
+    /// # Errors
+    /// Outputs of the wrong sizes, a crowd size outside `1..=7`, or a crowd that cannot be
+    /// placed.
+    pub fn reset_into(
         &mut self,
         seed: Option<u64>,
         options: Option<&ResetOptions>,
-    ) -> Result<(Vec<Vec<f32>>, Vec<AgentInfo>), EnvError> {
+        mut out: Outputs<'_>,
+    ) -> Result<StepReport, EnvError> {
+        self.check_outputs(&out)?;
         let options = options.copied().unwrap_or_default();
         let humans = options.humans.unwrap_or(self.config.world.humans);
         let placement = options.placement.unwrap_or(self.config.world.placement);
@@ -356,7 +418,104 @@ impl CrowdPoseEnv {
         let episode_seed = self.seeds.random::<u64>();
         self.start_episode(episode_seed, humans, placement)?;
         let report = self.world.observe()?;
-        Ok((self.observations(&report), self.infos(&report)))
+        out.rewards.fill(0.0);
+        self.write_outputs(&report, &mut out);
+        Ok(report)
+    }
+
+    /// Advances every agent by one action (checked by [`CrowdPoseEnv::check_actions`]):
+    /// applies action masking when it is on, steps the world, and writes each agent's
+    /// observation and reward (and the state and next masks when asked) into `out`. Returns
+    /// how the step ended and the world's report of it. Every other step and reset of the
+    /// env, its vector env's and the Python package's, goes through here.
+    ///
+    /// # Errors
+    /// [`EnvError::NeedsReset`] outside an episode, [`EnvError::WrongShape`] for outputs of
+    /// the wrong sizes.
+    pub fn step_into(
+        &mut self,
+        mut actions: Actions,
+        mut out: Outputs<'_>,
+    ) -> Result<StepOutcome, EnvError> {
+        if !self.running {
+            return Err(EnvError::NeedsReset);
+        }
+        self.check_outputs(&out)?;
+        if actions.cameras() != self.config.world.cameras
+            || actions.components() != self.config.world.action_space.nvec().len()
+        {
+            return Err(activepose_sim::actions::ActionError::WrongShape {
+                what: "actions".into(),
+                got: actions.as_flat().len(),
+                expected: self.config.world.cameras * self.config.world.action_space.nvec().len(),
+            }
+            .into());
+        }
+        if self.config.action_masking {
+            self.mask(&mut actions);
+        }
+        let report = self.world.step(&actions)?;
+        self.masks = None;
+        self.episode.actions.extend(actions.as_flat().iter().map(|&c| c as u8));
+        self.last_actions = actions;
+        let lost = report.lost_joints();
+        let bad =
+            lost as f32 / report.joint_errors_mm.len() as f32 >= self.config.lost_share_threshold;
+        self.bad_steps = next_bad_steps(self.bad_steps, bad);
+        let terminated = self.bad_steps >= self.config.lost_patience;
+        let truncated = !terminated && self.world.steps() >= self.config.max_episode_steps;
+        self.running = !(terminated || truncated);
+        let team = report.team_reward as f32;
+        match self.config.reward {
+            RewardKind::Team => out.rewards.fill(team),
+            RewardKind::Ctcr => {
+                for (r, &c) in out.rewards.iter_mut().zip(&report.ctcr) {
+                    *r = c as f32;
+                }
+            }
+            RewardKind::Shaped | RewardKind::TeamAndShaped => {
+                let base = if self.config.reward == RewardKind::Shaped { None } else { Some(team) };
+                for (agent, r) in out.rewards.iter_mut().enumerate() {
+                    let shaped = self.shaped_terms_of(agent, &report).total;
+                    *r = base.map_or(shaped, |team| team + shaped);
+                }
+            }
+        }
+        self.write_outputs(&report, &mut out);
+        Ok(StepOutcome { terminated, truncated, report })
+    }
+
+    /// Starts an episode: [`CrowdPoseEnv::reset_into`] into fresh buffers, with each agent's
+    /// observation, masks and shaped terms.
+    ///
+    /// # Errors
+    /// As [`CrowdPoseEnv::reset_into`].
+    pub fn reset(
+        &mut self,
+        seed: Option<u64>,
+        options: Option<&ResetOptions>,
+    ) -> Result<(Vec<Vec<f32>>, StepInfo), EnvError> {
+        let mut buffers = OwnedOutputs::of(self);
+        let report = self.reset_into(seed, options, buffers.lend())?;
+        let (observations, _, infos) = buffers.into_parts(self, report);
+        Ok((observations, infos))
+    }
+
+    /// Advances every agent by one action (one index per component):
+    /// [`CrowdPoseEnv::step_into`] into fresh buffers, with each agent's masks and shaped
+    /// terms in the infos.
+    ///
+    /// # Errors
+    /// [`EnvError::NeedsReset`] outside an episode, [`EnvError::Action`] for bad actions.
+    pub fn step(&mut self, actions: &[Vec<usize>]) -> Result<Step, EnvError> {
+        if !self.running {
+            return Err(EnvError::NeedsReset);
+        }
+        let actions =
+            self.config.world.action_space.check_per_camera(actions, self.config.world.cameras)?;
+        let mut buffers = OwnedOutputs::of(self);
+        let outcome = self.step_into(actions, buffers.lend())?;
+        Ok(buffers.into_step(self, outcome))
     }
 
     /// Resets the world to an episode's start and clears the episode's counters.
@@ -366,6 +525,7 @@ impl CrowdPoseEnv {
         humans: usize,
         placement: Placement,
     ) -> Result<(), EnvError> {
+        self.masks = None;
         self.world.set_episode_start(humans, placement)?;
         self.world.reset(episode_seed)?;
         self.episode = EpisodeLog {
@@ -379,10 +539,61 @@ impl CrowdPoseEnv {
             ),
         };
         self.last_actions =
-            vec![vec![1; self.config.world.action_space.nvec().len()]; self.config.world.cameras];
+            Actions::resting(self.config.world.action_space, self.config.world.cameras);
         self.bad_steps = 0;
         self.running = true;
         Ok(())
+    }
+
+    /// Checks that `out`'s slices have [`CrowdPoseEnv::output_sizes`].
+    fn check_outputs(&self, out: &Outputs<'_>) -> Result<(), EnvError> {
+        let [observations, state, rewards, masks] = self.output_sizes();
+        let given = [
+            ("observations", out.observations.len(), observations),
+            ("state", out.state.as_ref().map_or(state, |s| s.len()), state),
+            ("rewards", out.rewards.len(), rewards),
+            ("action_masks", out.action_masks.as_ref().map_or(masks, |m| m.len()), masks),
+        ];
+        match given.into_iter().find(|(_, got, expected)| got != expected) {
+            Some((what, got, expected)) => {
+                Err(EnvError::WrongShape { what: what.into(), got, expected })
+            }
+            None => Ok(()),
+        }
+    }
+
+    /// Writes the observations, and the state and masks when asked, of the world as `report`
+    /// left it.
+    fn write_outputs(&mut self, report: &StepReport, out: &mut Outputs<'_>) {
+        let layout = observation::ObservationLayout::of(&self.config);
+        let drones = self.world.drones();
+        for (agent, slot) in out.observations.chunks_mut(layout.len()).enumerate() {
+            observation::write_observation(
+                slot,
+                agent,
+                &report.detections[agent],
+                &report.people_estimates[agent],
+                layout,
+                &self.world,
+                &drones[agent].camera(),
+            );
+        }
+        if let Some(state) = out.state.as_deref_mut() {
+            self.write_state(state);
+        }
+        if let Some(masks) = out.action_masks.as_deref_mut() {
+            masks.copy_from_slice(self.current_masks());
+        }
+    }
+
+    /// Every agent's mask of the world as it stands, computed once per world state.
+    fn current_masks(&mut self) -> &[bool] {
+        if self.masks.is_none() {
+            let agents = self.config.world.cameras;
+            let masks = (0..agents).flat_map(|agent| self.mask_of(agent)).collect();
+            self.masks = Some(masks);
+        }
+        self.masks.as_deref().expect("just computed")
     }
 
     /// Switches the timing of the world's step stages on (from zero) or off
@@ -404,22 +615,28 @@ impl CrowdPoseEnv {
     }
 
     /// Puts the env in the state `snapshot` was taken in: the episode is restarted from its
-    /// seed and its actions replayed, then the seed stream is restored. Returns what the env
-    /// last returned: the last step, or the reset when no step followed it.
+    /// seed and its actions replayed through [`CrowdPoseEnv::step_into`], each step's outputs
+    /// written into `out`, then the seed stream is restored. Returns what the env last
+    /// returned: the last step, or the reset when no step followed it.
     ///
     /// # Errors
-    /// A snapshot that does not fit this env (bad stream position, actions of the wrong
-    /// shape or out of range), or what [`CrowdPoseEnv::step`] reports.
-    pub fn restore(&mut self, snapshot: &EnvSnapshot) -> Result<Restored, EnvError> {
+    /// Outputs of the wrong sizes, a snapshot that does not fit this env (bad stream position,
+    /// actions of the wrong shape or out of range), or what [`CrowdPoseEnv::step_into`]
+    /// reports.
+    pub fn restore_into(
+        &mut self,
+        snapshot: &EnvSnapshot,
+        mut out: Outputs<'_>,
+    ) -> Result<RestoredOutcome, EnvError> {
+        self.check_outputs(&out)?;
         let seeds = snapshot.seeds.generator("seeds")?;
-        let mut last = Restored::NotStarted;
+        let mut last = RestoredOutcome::NotStarted;
         if snapshot.started {
             self.start_episode(snapshot.episode_seed, snapshot.humans, snapshot.placement)?;
             let report = self.world.observe()?;
-            last = Restored::Reset {
-                observations: self.observations(&report),
-                infos: self.infos(&report),
-            };
+            out.rewards.fill(0.0);
+            self.write_outputs(&report, &mut out);
+            last = RestoredOutcome::Reset(report);
             let components = self.config.world.action_space.nvec().len();
             let per_step = self.config.world.cameras * components;
             if !snapshot.actions.len().is_multiple_of(per_step) {
@@ -430,11 +647,15 @@ impl CrowdPoseEnv {
                 });
             }
             for step in snapshot.actions.chunks(per_step) {
-                let actions: Vec<Vec<usize>> = step
-                    .chunks(components)
-                    .map(|a| a.iter().map(|&c| c as usize).collect())
-                    .collect();
-                last = Restored::Stepped(Box::new(self.step(&actions)?));
+                let choices: Vec<usize> = step.iter().map(|&c| usize::from(c)).collect();
+                let actions = self.check_actions(&choices)?;
+                let out = Outputs {
+                    observations: &mut *out.observations,
+                    state: out.state.as_deref_mut(),
+                    rewards: &mut *out.rewards,
+                    action_masks: out.action_masks.as_deref_mut(),
+                };
+                last = RestoredOutcome::Stepped(self.step_into(actions, out)?);
             }
         } else {
             self.running = false;
@@ -443,73 +664,23 @@ impl CrowdPoseEnv {
         Ok(last)
     }
 
-    /// Advances every agent by one action (one index per component).
+    /// [`CrowdPoseEnv::restore_into`] into fresh buffers: what the env last returned, as
+    /// [`CrowdPoseEnv::reset`] and [`CrowdPoseEnv::step`] return it.
     ///
     /// # Errors
-    /// [`EnvError::NeedsReset`] outside an episode, [`EnvError::WrongShape`] and
-    /// [`EnvError::ActionOutOfRange`] for bad actions.
-    pub fn step(&mut self, actions: &[Vec<usize>]) -> Result<Step, EnvError> {
-        self.step_with_report(actions).map(|(step, _)| step)
-    }
-
-    /// [`CrowdPoseEnv::step`], also returning the world's full report of the step
-    /// (detections, Shapley values, ...) for recordings and viewers.
-    ///
-    /// # Errors
-    /// As [`CrowdPoseEnv::step`].
-    pub fn step_with_report(
-        &mut self,
-        actions: &[Vec<usize>],
-    ) -> Result<(Step, StepReport), EnvError> {
-        if !self.running {
-            return Err(EnvError::NeedsReset);
-        }
-        if actions.len() != self.config.world.cameras {
-            return Err(EnvError::WrongShape {
-                what: "actions".into(),
-                got: actions.len(),
-                expected: self.config.world.cameras,
-            });
-        }
-        for (agent, action) in actions.iter().enumerate() {
-            self.check_action(agent, action)?;
-        }
-        let actions: Vec<Vec<usize>> = if self.config.action_masking {
-            self.masked_actions(actions)?
-        } else {
-            actions.to_vec()
-        };
-        let report = self.world.step(&actions)?;
-        self.episode.actions.extend(actions.iter().flatten().map(|&c| c as u8));
-        self.last_actions = actions;
-        let lost = report.joint_errors_mm.iter().filter(|e| e.is_none()).count();
-        let bad =
-            lost as f32 / report.joint_errors_mm.len() as f32 >= self.config.lost_share_threshold;
-        self.bad_steps = next_bad_steps(self.bad_steps, bad);
-        let terminated = self.bad_steps >= self.config.lost_patience;
-        let truncated = !terminated && self.world.steps() >= self.config.max_episode_steps;
-        self.running = !(terminated || truncated);
-        let n = self.config.world.cameras;
-        let infos = self.infos(&report);
-        let rewards = match self.config.reward {
-            RewardKind::Team => vec![report.team_reward as f32; n],
-            RewardKind::Ctcr => report.ctcr.iter().map(|&c| c as f32).collect(),
-            RewardKind::Shaped => infos.iter().map(|i| i.shaped.total).collect(),
-            RewardKind::TeamAndShaped => {
-                infos.iter().map(|i| report.team_reward as f32 + i.shaped.total).collect()
+    /// As [`CrowdPoseEnv::restore_into`].
+    pub fn restore(&mut self, snapshot: &EnvSnapshot) -> Result<Restored, EnvError> {
+        let mut buffers = OwnedOutputs::of(self);
+        Ok(match self.restore_into(snapshot, buffers.lend())? {
+            RestoredOutcome::NotStarted => Restored::NotStarted,
+            RestoredOutcome::Reset(report) => {
+                let (observations, _, infos) = buffers.into_parts(self, report);
+                Restored::Reset { observations, infos: Box::new(infos) }
             }
-        };
-        let step = Step {
-            observations: self.observations(&report),
-            rewards,
-            terminations: vec![terminated; n],
-            truncations: vec![truncated; n],
-            infos,
-            target_estimate: report.target_estimate,
-            target_truth: report.target_truth,
-            min_camera_human_distance_m: report.min_camera_human_distance_m,
-        };
-        Ok((step, report))
+            RestoredOutcome::Stepped(outcome) => {
+                Restored::Stepped(Box::new(buffers.into_step(self, outcome)))
+            }
+        })
     }
 
     /// Where each field of [`CrowdPoseEnv::state`] lies.
@@ -523,63 +694,40 @@ impl CrowdPoseEnv {
     /// The centralised critic's state: every camera's true features, the last actions and
     /// every person's true centre ([`observation::state_len`] values).
     pub fn state(&self) -> Vec<f32> {
-        let components = self.config.world.action_space.nvec().len();
-        let mut out = vec![0.0; observation::state_len(self.config.max_cameras, components)];
-        let centres: Vec<_> =
-            self.world.crowd().people().iter().take(MAX_HUMANS).map(|p| p.pose.center()).collect();
-        observation::write_state(
-            &mut out,
-            &self.last_actions,
-            &centres,
-            self.config.max_cameras,
-            components,
-            &self.world,
-        );
+        let mut out = vec![0.0; self.state_layout().len()];
+        self.write_state(&mut out);
         out
     }
 
-    fn observations(&self, report: &StepReport) -> Vec<Vec<f32>> {
-        let drones = self.world.drones();
-        let layout = observation::ObservationLayout::of(&self.config);
-        (0..drones.len())
-            .map(|agent| {
-                let mut out = vec![0.0; layout.len()];
-                observation::write_observation(
-                    &mut out,
-                    agent,
-                    &report.detections[agent],
-                    &report.people_estimates[agent],
-                    layout,
-                    &self.world,
-                    &drones[agent].camera(),
-                );
-                out
-            })
-            .collect()
+    /// Writes [`CrowdPoseEnv::state`] into `out`.
+    fn write_state(&self, out: &mut [f32]) {
+        let centres: Vec<_> =
+            self.world.crowd().people().iter().take(MAX_HUMANS).map(|p| p.pose.center()).collect();
+        observation::write_state(
+            out,
+            &self.last_actions,
+            &centres,
+            self.config.max_cameras,
+            self.config.world.action_space.nvec().len(),
+            &self.world,
+        );
     }
 
-    fn infos(&self, report: &StepReport) -> Vec<AgentInfo> {
-        let found: Vec<f32> = report.joint_errors_mm.iter().flatten().copied().collect();
-        let mpjpe_mm = (!found.is_empty()).then(|| found.iter().sum::<f32>() / found.len() as f32);
-        let lost_joints = report.joint_errors_mm.len() - found.len();
-        (0..self.world.drones().len())
-            .map(|agent| AgentInfo {
-                team_reward: report.team_reward,
-                ctcr: report.ctcr[agent],
-                mpjpe_mm,
-                lost_joints,
-                action_mask: self.action_mask(agent).unwrap_or_default(),
-                min_camera_human_distance_m: report.min_camera_human_distance_m,
-                shaped: shaped_terms(
-                    &self.world.drones()[agent],
-                    self.world.crowd().people(),
-                    &report.detections[agent],
-                    report.box_overshoot_m.get(agent).copied().unwrap_or(0.0),
-                    self.world.camera_box(),
-                    &self.config.shaped,
-                ),
-            })
-            .collect()
+    /// Every agent's shaped reward, term by term, for the step `report` reports (the world
+    /// as it stands after it).
+    pub fn shaped_terms(&self, report: &StepReport) -> Vec<ShapedTerms> {
+        (0..self.world.drones().len()).map(|agent| self.shaped_terms_of(agent, report)).collect()
+    }
+
+    fn shaped_terms_of(&self, agent: usize, report: &StepReport) -> ShapedTerms {
+        shaped_terms(
+            &self.world.drones()[agent],
+            self.world.crowd().people(),
+            &report.detections[agent],
+            report.box_overshoot_m.get(agent).copied().unwrap_or(0.0),
+            self.world.camera_box(),
+            &self.config.shaped,
+        )
     }
 
     /// Per component and choice, whether moving by that choice alone (other components at
@@ -589,20 +737,25 @@ impl CrowdPoseEnv {
     /// `None` for an agent that does not exist.
     pub fn action_mask(&self, agent: usize) -> Option<Vec<bool>> {
         self.world.drones().get(agent)?;
+        Some(self.mask_of(agent))
+    }
+
+    /// [`CrowdPoseEnv::action_mask`] of an agent that exists.
+    fn mask_of(&self, agent: usize) -> Vec<bool> {
         let nvec = self.config.world.action_space.nvec();
         let cameras = self.camera_positions();
         let mut mask = Vec::with_capacity(nvec.iter().sum());
         for (component, &choices) in nvec.iter().enumerate() {
             for choice in 0..choices {
-                let allowed = component >= 3 || choice == 1 || {
-                    let mut action = vec![1; nvec.len()];
+                let allowed = component >= 3 || choice == REST || {
+                    let mut action = vec![REST; nvec.len()];
                     action[component] = choice;
                     self.move_is_safe(agent, &action, &cameras)
                 };
                 mask.push(allowed);
             }
         }
-        Some(mask)
+        mask
     }
 
     /// What [`EnvConfig::action_masking`] makes of `action` for `agent`: masked choices rest,
@@ -610,30 +763,44 @@ impl CrowdPoseEnv {
     /// components are never changed.
     ///
     /// # Errors
-    /// [`EnvError::WrongShape`] for an agent that does not exist or an action of the wrong
-    /// length, [`EnvError::ActionOutOfRange`] for a choice out of range.
+    /// [`EnvError::WrongShape`] for an agent that does not exist, [`EnvError::Action`] for an
+    /// action of the wrong length or a choice out of range.
     pub fn masked_action(&self, agent: usize, action: &[usize]) -> Result<Vec<usize>, EnvError> {
-        self.masked_action_among(agent, action, &self.camera_positions())
+        if agent >= self.config.world.cameras {
+            return Err(EnvError::WrongShape {
+                what: "agents".into(),
+                got: agent.saturating_add(1),
+                expected: self.config.world.cameras,
+            });
+        }
+        self.config.world.action_space.check_camera(agent, action)?;
+        Ok(self.masked_choices(agent, action, &self.mask_of(agent), &self.camera_positions()))
     }
 
-    /// What [`EnvConfig::action_masking`] makes of every agent's action. crowd_pose_v5 judges
-    /// the cameras in order, each against where the cameras before it will be once they have
-    /// made their allowed moves and where the later ones stand now, so no two cameras end a
-    /// step inside their safe distance through moving; crowd_pose_v4 judged each against where
-    /// the others stood.
-    fn masked_actions(&self, actions: &[Vec<usize>]) -> Result<Vec<Vec<usize>>, EnvError> {
+    /// What [`EnvConfig::action_masking`] makes of every agent's action. crowd_pose_v5 and v6
+    /// judge the cameras in order, each against where the cameras before it will be once they
+    /// have made their allowed moves and where the later ones stand now, so no two cameras end
+    /// a step inside their safe distance through moving; crowd_pose_v4 judged each against
+    /// where the others stood.
+    fn mask(&mut self, actions: &mut Actions) {
+        let mask_len: usize = self.config.world.action_space.nvec().iter().sum();
+        let masks = self.current_masks().to_vec();
         let mut cameras = self.camera_positions();
         let drone_config = &self.config.world.drone;
-        let mut masked = Vec::with_capacity(actions.len());
-        for (agent, action) in actions.iter().enumerate() {
-            let allowed = self.masked_action_among(agent, action, &cameras)?;
+        for (agent, mask) in masks.chunks(mask_len).enumerate() {
+            let allowed = self.masked_choices(agent, actions.of(agent), mask, &cameras);
+            for (component, (&given, &kept)) in
+                actions.of(agent).to_vec().iter().zip(&allowed).enumerate()
+            {
+                if given != kept {
+                    actions.rest(agent, component);
+                }
+            }
             if self.config.version != EnvVersion::CrowdPoseV4 {
                 let drone = &self.world.drones()[agent];
                 cameras[agent] = drone.pose.position + drone.move_of(&allowed, drone_config);
             }
-            masked.push(allowed);
         }
-        Ok(masked)
     }
 
     /// Every camera's position now.
@@ -641,15 +808,16 @@ impl CrowdPoseEnv {
         self.world.drones().iter().map(|d| d.pose.position).collect()
     }
 
-    /// [`CrowdPoseEnv::masked_action`] with the other cameras at `cameras`.
-    fn masked_action_among(
+    /// `agent`'s `action` (in range) with its masked choices at rest (`mask`: its action mask)
+    /// and then its moving components at rest, first to last, until the move is safe with the
+    /// other cameras at `cameras`.
+    fn masked_choices(
         &self,
         agent: usize,
         action: &[usize],
+        mask: &[bool],
         cameras: &[glam::Vec3],
-    ) -> Result<Vec<usize>, EnvError> {
-        self.check_action(agent, action)?;
-        let mask = self.action_mask(agent).unwrap_or_default();
+    ) -> Vec<usize> {
         let nvec = self.config.world.action_space.nvec();
         let mut offset = 0;
         let mut masked: Vec<usize> = action
@@ -658,44 +826,16 @@ impl CrowdPoseEnv {
             .map(|(&choice, &choices)| {
                 let allowed = mask[offset + choice];
                 offset += choices;
-                if allowed { choice } else { 1 }
+                if allowed { choice } else { REST }
             })
             .collect();
         for component in 0..3 {
             if self.move_is_safe(agent, &masked, cameras) {
                 break;
             }
-            masked[component] = 1;
+            masked[component] = REST;
         }
-        Ok(masked)
-    }
-
-    /// Checks that `agent` exists and `action` has one choice in range per component.
-    fn check_action(&self, agent: usize, action: &[usize]) -> Result<(), EnvError> {
-        let nvec = self.config.world.action_space.nvec();
-        if agent >= self.config.world.cameras {
-            return Err(EnvError::WrongShape {
-                what: "agents".into(),
-                got: agent.saturating_add(1),
-                expected: self.config.world.cameras,
-            });
-        }
-        if action.len() != nvec.len() {
-            return Err(EnvError::WrongShape {
-                what: format!("actions[{agent}]"),
-                got: action.len(),
-                expected: nvec.len(),
-            });
-        }
-        if let Some((component, &got)) = action.iter().enumerate().find(|(k, v)| **v >= nvec[*k]) {
-            return Err(EnvError::ActionOutOfRange {
-                agent,
-                component,
-                got,
-                allowed: nvec[component],
-            });
-        }
-        Ok(())
+        masked
     }
 
     /// Whether `agent`'s translation by `action` (the world's nominal move, before smoothing,
@@ -718,6 +858,63 @@ impl CrowdPoseEnv {
             j == agent || next.distance(other) >= self.config.camera_safe_distance_m
         });
         inside && clear_of_people && clear_of_cameras
+    }
+}
+
+/// Fresh buffers for the wrappers [`CrowdPoseEnv::reset`], [`CrowdPoseEnv::step`] and
+/// [`CrowdPoseEnv::restore`]: every output asked for but the state.
+struct OwnedOutputs {
+    observations: Vec<f32>,
+    rewards: Vec<f32>,
+    action_masks: Vec<bool>,
+}
+
+impl OwnedOutputs {
+    fn of(env: &CrowdPoseEnv) -> Self {
+        let [observations, _, rewards, masks] = env.output_sizes();
+        Self {
+            observations: vec![0.0; observations],
+            rewards: vec![0.0; rewards],
+            action_masks: vec![false; masks],
+        }
+    }
+
+    fn lend(&mut self) -> Outputs<'_> {
+        Outputs {
+            observations: &mut self.observations,
+            state: None,
+            rewards: &mut self.rewards,
+            action_masks: Some(&mut self.action_masks),
+        }
+    }
+
+    /// Each agent's observation, the rewards and the infos of the step `report` reports.
+    fn into_parts(
+        self,
+        env: &CrowdPoseEnv,
+        report: StepReport,
+    ) -> (Vec<Vec<f32>>, Vec<f32>, StepInfo) {
+        let agents = self.rewards.len();
+        let rows = |len: usize| len / agents.max(1);
+        let observations =
+            self.observations.chunks(rows(self.observations.len())).map(<[f32]>::to_vec).collect();
+        let action_masks =
+            self.action_masks.chunks(rows(self.action_masks.len())).map(<[bool]>::to_vec).collect();
+        let shaped = env.shaped_terms(&report);
+        (observations, self.rewards, StepInfo { report, action_masks, shaped })
+    }
+
+    fn into_step(self, env: &CrowdPoseEnv, outcome: StepOutcome) -> Step {
+        let agents = self.rewards.len();
+        let StepOutcome { terminated, truncated, report } = outcome;
+        let (observations, rewards, infos) = self.into_parts(env, report);
+        Step {
+            observations,
+            rewards,
+            terminations: vec![terminated; agents],
+            truncations: vec![truncated; agents],
+            infos,
+        }
     }
 }
 

@@ -5,19 +5,11 @@ use thiserror::Error;
 /// What went wrong with an environment call.
 #[derive(Debug, Clone, PartialEq, Error)]
 pub enum EnvError {
-    /// An action component outside its range.
-    #[error("agent {agent}: action component {component} = {got} is outside 0..{allowed}")]
-    ActionOutOfRange {
-        /// The agent.
-        agent: usize,
-        /// Which component.
-        component: usize,
-        /// The value given.
-        got: usize,
-        /// The number of choices.
-        allowed: usize,
-    },
-    /// The wrong number of actions or components.
+    /// An action that does not fit the action space (checked once, by
+    /// `activepose_sim::drone::ActionSpace::check`).
+    #[error(transparent)]
+    Action(#[from] activepose_sim::actions::ActionError),
+    /// The wrong number of instances, or buffers or a snapshot of the wrong size.
     #[error("{what}: got {got}, expected {expected}")]
     WrongShape {
         /// What was counted.

@@ -33,7 +33,8 @@ pub mod shaped;
 pub mod vector;
 
 pub use env::{
-    AgentInfo, CrowdPoseEnv, EnvConfig, EnvSnapshot, ResetOptions, Restored, RewardKind, Step,
+    CrowdPoseEnv, EnvConfig, EnvSnapshot, Outputs, ResetOptions, Restored, RestoredOutcome,
+    RewardKind, Step, StepInfo, StepOutcome,
 };
 pub use error::EnvError;
 pub use spaces::Space;

@@ -22,6 +22,7 @@
 //! `[0, 20]` m ahead in camera frames.
 
 use activepose_geometry::Camera;
+use activepose_sim::actions::Actions;
 use activepose_sim::crowd::HumanId;
 use activepose_sim::drone::Drone;
 use activepose_sim::perception::Detection;
@@ -287,7 +288,7 @@ pub fn intersection_over_target(bbox: [f32; 4], target: [f32; 4]) -> f32 {
 /// When `out` has the wrong length.
 pub fn write_state(
     out: &mut [f32],
-    last_actions: &[Vec<usize>],
+    last_actions: &Actions,
     true_centres: &[Vec3],
     max_cameras: usize,
     components: usize,

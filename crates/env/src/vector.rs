@@ -27,8 +27,11 @@ use rayon::prelude::*;
 
 use activepose_sim::scene::Scene;
 
+use activepose_sim::actions::{ActionError, Actions};
+use activepose_sim::world::StepReport;
+
 use crate::observation::{observation_len_of, state_len};
-use crate::{CrowdPoseEnv, EnvConfig, EnvError, EnvSnapshot, Restored};
+use crate::{CrowdPoseEnv, EnvConfig, EnvError, EnvSnapshot, Outputs, RestoredOutcome};
 
 /// Contiguous per-step outputs, instance-major then agent-major (`[instance][agent][...]`).
 #[derive(Debug, Clone, PartialEq)]
@@ -43,8 +46,9 @@ pub struct VecBuffers {
     pub terminations: Vec<bool>,
     /// `instances x agents`.
     pub truncations: Vec<bool>,
-    /// `instances x agents x (sum of the action space's choices)`.
-    pub action_masks: Vec<bool>,
+    /// `instances x agents x (sum of the action space's choices)`: each agent's action mask
+    /// for the next step; `None`: not computed (a caller that flies without masks).
+    pub action_masks: Option<Vec<bool>>,
     /// `instances x agents`: the team reward (for logging whatever the agents receive).
     pub team_rewards: Vec<f32>,
     /// `instances`: the target's MPJPE this step, mm (NaN when every joint was lost).
@@ -67,8 +71,8 @@ pub struct VecBuffersMut<'a> {
     pub terminations: &'a mut [bool],
     /// `instances x agents`.
     pub truncations: &'a mut [bool],
-    /// `instances x agents x (sum of the action space's choices)`.
-    pub action_masks: &'a mut [bool],
+    /// `instances x agents x (sum of the action space's choices)`; `None`: not computed.
+    pub action_masks: Option<&'a mut [bool]>,
     /// `instances x agents`.
     pub team_rewards: &'a mut [f32],
     /// `instances`.
@@ -84,7 +88,7 @@ impl VecBuffers {
             rewards: &mut self.rewards,
             terminations: &mut self.terminations,
             truncations: &mut self.truncations,
-            action_masks: &mut self.action_masks,
+            action_masks: self.action_masks.as_deref_mut(),
             team_rewards: &mut self.team_rewards,
             mpjpe_mm: &mut self.mpjpe_mm,
         }
@@ -178,7 +182,8 @@ impl VecEnv {
         &self.envs
     }
 
-    /// Buffers of the right sizes, zeroed.
+    /// Buffers of the right sizes, zeroed, with action masks (set `action_masks` to `None` to
+    /// have none computed).
     pub fn buffers(&self) -> VecBuffers {
         let sizes = self.buffer_sizes();
         VecBuffers {
@@ -187,7 +192,7 @@ impl VecEnv {
             rewards: vec![0.0; sizes.rewards],
             terminations: vec![false; sizes.terminations],
             truncations: vec![false; sizes.truncations],
-            action_masks: vec![false; sizes.action_masks],
+            action_masks: Some(vec![false; sizes.action_masks]),
             team_rewards: vec![0.0; sizes.team_rewards],
             mpjpe_mm: vec![f32::NAN; sizes.mpjpe_mm],
         }
@@ -229,9 +234,9 @@ impl VecEnv {
             .zip(split(buffers, &layout))
             .enumerate()
             .map(|(k, (env, mut out))| {
-                let (observations, infos) =
-                    env.reset(Some(seed.wrapping_mul(0x9E37_79B9).wrapping_add(k as u64)), None)?;
-                out.write_reset(env, &observations, &infos);
+                let seed = seed.wrapping_mul(0x9E37_79B9).wrapping_add(k as u64);
+                let report = env.reset_into(Some(seed), None, out.outputs())?;
+                out.finish(false, false, &report);
                 Ok(())
             })
             .collect();
@@ -265,47 +270,41 @@ impl VecEnv {
         buffers: VecBuffersMut<'_>,
     ) -> Result<(), EnvError> {
         self.check(&buffers)?;
-        let components = self.mask_len / 3;
-        let expected = self.instances() * self.agents * components;
+        let components = self.envs[0].config().world.action_space.nvec().len();
+        let per_instance = self.agents * components;
+        let expected = self.instances() * per_instance;
         if actions.len() != expected {
-            return Err(EnvError::WrongShape {
+            return Err(ActionError::WrongShape {
                 what: "actions".into(),
                 got: actions.len(),
                 expected,
-            });
-        }
-        // Check every action before stepping anything, so a bad one moves no instance.
-        let nvec = self.envs[0].config().world.action_space.nvec();
-        for (i, chunk) in actions.chunks(components).enumerate() {
-            if let Some((component, &got)) = chunk.iter().enumerate().find(|(k, v)| **v >= nvec[*k])
-            {
-                return Err(EnvError::ActionOutOfRange {
-                    agent: i % self.agents,
-                    component,
-                    got,
-                    allowed: nvec[component],
-                });
             }
+            .into());
         }
+        // Check every action before stepping anything, so a bad one moves no instance (an
+        // instance about to reset ignores its actions, but they are checked all the same).
+        let checked: Vec<Actions> = self
+            .envs
+            .iter()
+            .zip(actions.chunks(per_instance))
+            .map(|(env, actions)| env.check_actions(actions))
+            .collect::<Result<_, _>>()?;
         let layout = self.layout();
-        let per_instance = self.agents * components;
         let results: Vec<Result<bool, EnvError>> = self
             .envs
             .par_iter_mut()
             .zip(self.needs_reset.par_iter())
             .zip(split(buffers, &layout))
-            .zip(actions.par_chunks(per_instance))
+            .zip(checked)
             .map(|(((env, &needs_reset), mut out), actions)| {
                 if needs_reset {
-                    let (observations, infos) = env.reset(None, None)?;
-                    out.write_reset(env, &observations, &infos);
+                    let report = env.reset_into(None, None, out.outputs())?;
+                    out.finish(false, false, &report);
                     return Ok(false);
                 }
-                let actions: Vec<Vec<usize>> =
-                    actions.chunks(components).map(<[usize]>::to_vec).collect();
-                let step = env.step(&actions)?;
-                out.write_step(env, &step);
-                Ok(step.terminations[0] || step.truncations[0])
+                let step = env.step_into(actions, out.outputs())?;
+                out.finish(step.terminated, step.truncated, &step.report);
+                Ok(step.terminated || step.truncated)
             })
             .collect();
         // Store every instance's flag before reporting the first error (an instance that
@@ -359,12 +358,12 @@ impl VecEnv {
             .zip(split(buffers, &layout))
             .zip(snapshot.envs.par_iter())
             .map(|((env, mut out), snap)| {
-                match env.restore(snap)? {
-                    Restored::NotStarted => {}
-                    Restored::Reset { observations, infos } => {
-                        out.write_reset(env, &observations, &infos)
+                match env.restore_into(snap, out.outputs())? {
+                    RestoredOutcome::NotStarted => {}
+                    RestoredOutcome::Reset(report) => out.finish(false, false, &report),
+                    RestoredOutcome::Stepped(step) => {
+                        out.finish(step.terminated, step.truncated, &step.report);
                     }
-                    Restored::Stepped(step) => out.write_step(env, &step),
                 }
                 Ok(())
             })
@@ -391,7 +390,11 @@ impl VecEnv {
             ("rewards", buffers.rewards.len(), expected.rewards),
             ("terminations", buffers.terminations.len(), expected.terminations),
             ("truncations", buffers.truncations.len(), expected.truncations),
-            ("action_masks", buffers.action_masks.len(), expected.action_masks),
+            (
+                "action_masks",
+                buffers.action_masks.as_ref().map_or(expected.action_masks, |m| m.len()),
+                expected.action_masks,
+            ),
             ("team_rewards", buffers.team_rewards.len(), expected.team_rewards),
             ("mpjpe_mm", buffers.mpjpe_mm.len(), expected.mpjpe_mm),
         ];
@@ -454,26 +457,29 @@ struct Slot<'a> {
     rewards: &'a mut [f32],
     terminations: &'a mut [bool],
     truncations: &'a mut [bool],
-    action_masks: &'a mut [bool],
+    action_masks: Option<&'a mut [bool]>,
     team_rewards: &'a mut [f32],
     mpjpe_mm: &'a mut f32,
 }
 
-fn split<'a>(
-    buffers: VecBuffersMut<'a>,
-    layout: &Layout,
-) -> impl IndexedParallelIterator<Item = Slot<'a>> {
+/// Each instance's slices of `buffers`, in instance order.
+fn split<'a>(buffers: VecBuffersMut<'a>, layout: &Layout) -> Vec<Slot<'a>> {
     let a = layout.agents;
+    let instances = buffers.mpjpe_mm.len();
+    let mut masks: Vec<Option<&'a mut [bool]>> = match buffers.action_masks {
+        Some(masks) => masks.chunks_mut(a * layout.mask_len).map(Some).collect(),
+        None => (0..instances).map(|_| None).collect(),
+    };
     buffers
         .observations
-        .par_chunks_mut(a * layout.observation_len)
-        .zip(buffers.states.par_chunks_mut(layout.state_len))
-        .zip(buffers.rewards.par_chunks_mut(a))
-        .zip(buffers.terminations.par_chunks_mut(a))
-        .zip(buffers.truncations.par_chunks_mut(a))
-        .zip(buffers.action_masks.par_chunks_mut(a * layout.mask_len))
-        .zip(buffers.team_rewards.par_chunks_mut(a))
-        .zip(buffers.mpjpe_mm.par_iter_mut())
+        .chunks_mut(a * layout.observation_len)
+        .zip(buffers.states.chunks_mut(layout.state_len))
+        .zip(buffers.rewards.chunks_mut(a))
+        .zip(buffers.terminations.chunks_mut(a))
+        .zip(buffers.truncations.chunks_mut(a))
+        .zip(masks.drain(..))
+        .zip(buffers.team_rewards.chunks_mut(a))
+        .zip(buffers.mpjpe_mm.iter_mut())
         .map(
             |(
                 (
@@ -492,47 +498,26 @@ fn split<'a>(
                 mpjpe_mm,
             },
         )
+        .collect()
 }
 
 impl Slot<'_> {
-    fn write_common(
-        &mut self,
-        env: &CrowdPoseEnv,
-        observations: &[Vec<f32>],
-        infos: &[crate::AgentInfo],
-    ) {
-        for (out, observation) in
-            self.observations.chunks_mut(observations[0].len()).zip(observations)
-        {
-            out.copy_from_slice(observation);
+    /// The env's own outputs, written by its reset or step.
+    fn outputs(&mut self) -> Outputs<'_> {
+        Outputs {
+            observations: self.observations,
+            state: Some(self.state),
+            rewards: self.rewards,
+            action_masks: self.action_masks.as_deref_mut(),
         }
-        self.state.copy_from_slice(&env.state());
-        let mask_len = infos[0].action_mask.len();
-        for (out, info) in self.action_masks.chunks_mut(mask_len).zip(infos) {
-            out.copy_from_slice(&info.action_mask);
-        }
-        for (out, info) in self.team_rewards.iter_mut().zip(infos) {
-            *out = info.team_reward as f32;
-        }
-        *self.mpjpe_mm = infos[0].mpjpe_mm.unwrap_or(f32::NAN);
     }
 
-    fn write_reset(
-        &mut self,
-        env: &CrowdPoseEnv,
-        observations: &[Vec<f32>],
-        infos: &[crate::AgentInfo],
-    ) {
-        self.write_common(env, observations, infos);
-        self.rewards.fill(0.0);
-        self.terminations.fill(false);
-        self.truncations.fill(false);
-    }
-
-    fn write_step(&mut self, env: &CrowdPoseEnv, step: &crate::Step) {
-        self.write_common(env, &step.observations, &step.infos);
-        self.rewards.copy_from_slice(&step.rewards);
-        self.terminations.copy_from_slice(&step.terminations);
-        self.truncations.copy_from_slice(&step.truncations);
+    /// The batch's own outputs of a reset or step that ended as the flags say and that the
+    /// world reported as `report`.
+    fn finish(&mut self, terminated: bool, truncated: bool, report: &StepReport) {
+        self.terminations.fill(terminated);
+        self.truncations.fill(truncated);
+        self.team_rewards.fill(report.team_reward as f32);
+        *self.mpjpe_mm = report.target_mpjpe_mm().unwrap_or(f32::NAN);
     }
 }

@@ -60,15 +60,17 @@ fn agents_receive_the_chosen_reward_and_observations_pad_to_the_maximum_team() {
         let mut env = CrowdPoseEnv::new(scene("blank"), config, 2).unwrap();
         env.reset(Some(2), None).unwrap();
         let step = env.step(&vec![vec![1, 1, 1]; small]).unwrap();
-        for (reward, info) in step.rewards.iter().zip(&step.infos) {
+        let team = step.infos.report.team_reward;
+        for (agent, reward) in step.rewards.iter().enumerate() {
+            let shaped = f64::from(step.infos.shaped[agent].total);
             let expected = match kind {
-                RewardKind::Team => info.team_reward,
-                RewardKind::Ctcr => info.ctcr,
-                RewardKind::Shaped => f64::from(info.shaped.total),
+                RewardKind::Team => team,
+                RewardKind::Ctcr => step.infos.report.ctcr[agent],
+                RewardKind::Shaped => shaped,
                 RewardKind::TeamAndShaped => {
                     // The team term is there: the sum is not the shaped reward alone.
-                    assert!(info.team_reward.abs() > 1e-3);
-                    info.team_reward + f64::from(info.shaped.total)
+                    assert!(team.abs() > 1e-3);
+                    team + shaped
                 }
             };
             assert!((f64::from(*reward) - expected).abs() < 1e-6);
@@ -94,7 +96,7 @@ fn the_action_mask_blocks_leaving_the_box() {
     // The fixed formation flies at the box's ceiling (3 m): moving up must be masked when the
     // camera's up axis points into the ceiling.
     let step = env.step(&vec![vec![1, 1, 1]; 3]).unwrap();
-    let mask = &step.infos[0].action_mask;
+    let mask = &step.infos.action_masks[0];
     assert!(!mask[3 + 2], "up at the ceiling is masked: {mask:?}");
     assert!(mask[3 + 1] && mask[1] && mask[7], "resting is allowed");
 }
@@ -146,7 +148,7 @@ fn action_masking_keeps_random_cameras_clear_of_people() {
                 changed += usize::from(masked != *action);
             }
             let step = env.step(&actions).unwrap();
-            close_steps += usize::from(step.min_camera_human_distance_m < 0.8);
+            close_steps += usize::from(step.infos.report.min_camera_human_distance_m < 0.8);
             if step.terminations[0] || step.truncations[0] {
                 env.reset(None, None).unwrap();
             }
@@ -444,7 +446,7 @@ fn arena_buffers<'a>(
         rewards,
         terminations,
         truncations,
-        action_masks,
+        action_masks: Some(action_masks),
         team_rewards,
         mpjpe_mm,
     }
@@ -483,7 +485,7 @@ fn the_vector_env_writes_into_memory_the_caller_brings() {
         assert_eq!(bits(got.mpjpe_mm), bits(&buffers.mpjpe_mm));
         assert_eq!(got.terminations, &buffers.terminations[..]);
         assert_eq!(got.truncations, &buffers.truncations[..]);
-        assert_eq!(got.action_masks, &buffers.action_masks[..]);
+        assert_eq!(got.action_masks.as_deref(), buffers.action_masks.as_deref());
     }
     let whole = arena_buffers(&sizes, &mut floats, &mut flags);
     let short = VecBuffersMut { observations: &mut whole.observations[1..], ..whole };
@@ -573,7 +575,8 @@ fn a_restored_snapshot_continues_bit_for_bit() {
                 .iter()
                 .flat_map(|v| v.iter().map(|x| x.to_bits()))
                 .collect();
-        let flags: Vec<bool> = [&b.terminations, &b.truncations, &b.action_masks]
+        let masks = b.action_masks.as_ref().expect("asked for");
+        let flags: Vec<bool> = [&b.terminations, &b.truncations, masks]
             .iter()
             .flat_map(|v| v.iter().copied())
             .collect();
@@ -617,4 +620,113 @@ fn the_state_layout_names_where_its_fields_are() {
     let x = observation::denormalise(state[at], area.min[0], area.max[0]);
     let y = observation::denormalise(state[at + 1], area.min[1], area.max[1]);
     assert!((x - target.x).abs() < 1e-4 && (y - target.y).abs() < 1e-4);
+}
+
+/// The one basic step writes what `step` returns into the caller's slices, computes the state
+/// and the masks only when asked (and the same either way), and refuses outputs of the wrong
+/// sizes by name; the per-step information is the world's report.
+#[test]
+fn the_basic_step_writes_into_the_callers_slices_and_masks_only_when_asked() {
+    use activepose_env::Outputs;
+    let config = EnvConfig { reward: RewardKind::TeamAndShaped, ..EnvConfig::default() };
+    let mut wrapped = CrowdPoseEnv::new(scene("urban_street"), config.clone(), 5).unwrap();
+    let mut bare = wrapped.clone();
+    let mut asked = wrapped.clone();
+    let [observations, state, rewards, masks] = bare.output_sizes();
+    let (mut obs_bare, mut rew_bare) = (vec![0.0; observations], vec![0.0; rewards]);
+    let (mut obs_asked, mut rew_asked) = (vec![0.0; observations], vec![0.0; rewards]);
+    let (mut state_asked, mut masks_asked) = (vec![0.0; state], vec![false; masks]);
+    let (first, _) = wrapped.reset(Some(5), None).unwrap();
+    fn none<'a>(observations: &'a mut [f32], rewards: &'a mut [f32]) -> Outputs<'a> {
+        Outputs { observations, state: None, rewards, action_masks: None }
+    }
+    bare.reset_into(Some(5), None, none(&mut obs_bare, &mut rew_bare)).unwrap();
+    asked
+        .reset_into(
+            Some(5),
+            None,
+            Outputs {
+                observations: &mut obs_asked,
+                state: Some(&mut state_asked),
+                rewards: &mut rew_asked,
+                action_masks: Some(&mut masks_asked),
+            },
+        )
+        .unwrap();
+    assert_eq!(first.concat(), obs_bare);
+    let mut rng = ChaCha8Rng::seed_from_u64(3);
+    for _ in 0..60 {
+        let choices: Vec<usize> = (0..9).map(|_| rng.random_range(0..3)).collect();
+        let per_agent: Vec<Vec<usize>> = choices.chunks(3).map(<[usize]>::to_vec).collect();
+        let step = wrapped.step(&per_agent).unwrap();
+        let outcome = bare
+            .step_into(bare.check_actions(&choices).unwrap(), none(&mut obs_bare, &mut rew_bare))
+            .unwrap();
+        let with_masks = asked
+            .step_into(
+                asked.check_actions(&choices).unwrap(),
+                Outputs {
+                    observations: &mut obs_asked,
+                    state: Some(&mut state_asked),
+                    rewards: &mut rew_asked,
+                    action_masks: Some(&mut masks_asked),
+                },
+            )
+            .unwrap();
+        assert_eq!(step.observations.concat(), obs_bare);
+        assert_eq!(step.rewards, rew_bare);
+        assert_eq!((obs_bare.clone(), rew_bare.clone()), (obs_asked.clone(), rew_asked.clone()));
+        assert_eq!(step.infos.report, outcome.report, "the infos are the world's report");
+        assert_eq!(outcome, with_masks);
+        assert_eq!(step.terminations[0], outcome.terminated);
+        assert_eq!(state_asked, asked.state());
+        let expected: Vec<bool> = (0..3).flat_map(|a| asked.action_mask(a).unwrap()).collect();
+        assert_eq!(masks_asked, expected);
+        assert_eq!(step.infos.action_masks.concat(), expected);
+        let shaped = wrapped.shaped_terms(&step.infos.report);
+        for (agent, reward) in step.rewards.iter().enumerate() {
+            assert_eq!(*reward, step.infos.report.team_reward as f32 + shaped[agent].total);
+        }
+        if outcome.terminated || outcome.truncated {
+            break;
+        }
+    }
+    let mut short = vec![0.0; rewards - 1];
+    let error =
+        bare.step_into(bare.check_actions(&[1; 9]).unwrap(), none(&mut obs_bare, &mut short));
+    assert_eq!(
+        error.unwrap_err().to_string(),
+        format!("rewards: got {}, expected {rewards}", rewards - 1)
+    );
+    let error = bare.check_actions(&[1, 1, 1, 1, 5, 1, 1, 1, 1]).unwrap_err().to_string();
+    assert_eq!(error, "agent 1: action component 1 = 5 is outside 0..3");
+}
+
+/// A vector env asked for no masks writes the same observations, states and rewards as one
+/// that is, with masking on (the env then computes what masking needs itself) and off.
+#[test]
+fn a_vector_env_without_masks_steps_the_same() {
+    use activepose_env::vector::VecEnv;
+    for action_masking in [true, false] {
+        let config = EnvConfig { action_masking, max_episode_steps: 20, ..EnvConfig::default() };
+        let mut with = VecEnv::new(scene("school_gym"), &config, 3, true).unwrap();
+        let mut without = with.clone();
+        let mut a = with.buffers();
+        let mut b = without.buffers();
+        b.action_masks = None;
+        with.reset(9, &mut a).unwrap();
+        without.reset(9, &mut b).unwrap();
+        let mut rng = ChaCha8Rng::seed_from_u64(9);
+        for _ in 0..45 {
+            let actions: Vec<usize> = (0..3 * 3 * 3).map(|_| rng.random_range(0..3)).collect();
+            with.step(&actions, &mut a).unwrap();
+            without.step(&actions, &mut b).unwrap();
+            let bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+            assert_eq!(bits(&a.observations), bits(&b.observations));
+            assert_eq!(bits(&a.states), bits(&b.states));
+            assert_eq!(bits(&a.rewards), bits(&b.rewards));
+            assert_eq!((&a.terminations, &a.truncations), (&b.terminations, &b.truncations));
+            assert!(b.action_masks.is_none());
+        }
+    }
 }

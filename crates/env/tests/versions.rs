@@ -34,7 +34,7 @@ fn episode_digest(config: &EnvConfig) -> u64 {
             words.extend(step.observations.iter().flatten().map(|x| u64::from(x.to_bits())));
             words.extend(step.rewards.iter().map(|x| u64::from(x.to_bits())));
             words.extend(env.state().iter().map(|x| u64::from(x.to_bits())));
-            words.extend(step.infos.iter().flat_map(|i| i.action_mask.iter().map(|&m| m as u64)));
+            words.extend(step.infos.action_masks.iter().flatten().map(|&m| m as u64));
             words.push(u64::from(step.terminations[0]) + 2 * u64::from(step.truncations[0]));
             if step.terminations[0] || step.truncations[0] {
                 env.reset(None, None).unwrap();
@@ -94,7 +94,8 @@ fn a_person_one_camera_alone_sees_keeps_its_box_and_no_3d_values() {
         for _ in 0..150 {
             let actions: Vec<Vec<usize>> =
                 (0..3).map(|_| (0..3).map(|_| rng.random_range(0..3)).collect()).collect();
-            let (step, report) = env.step_with_report(&actions).unwrap();
+            let step = env.step(&actions).unwrap();
+            let report = &step.infos.report;
             for (agent, observation) in step.observations.iter().enumerate() {
                 for (h, estimate) in report.people_estimates[agent].iter().enumerate() {
                     let at = CAMERA_FEATURES + h * HUMAN_FEATURES;
@@ -236,7 +237,8 @@ fn the_reconstructed_value_marks_the_slots_the_team_triangulated() {
     for _ in 0..60 {
         let stay = vec![vec![1, 1, 1]; 3];
         let plain = a.step(&stay).unwrap();
-        let (flagged, report) = b.step_with_report(&stay).unwrap();
+        let flagged = b.step(&stay).unwrap();
+        let report = &flagged.infos.report;
         for agent in 0..3 {
             let (x, y) = (&plain.observations[agent], &flagged.observations[agent]);
             assert_eq!(y.len(), n);

@@ -24,7 +24,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let scene = Arc::new(Scene::builtin("blank")?);
     let config = WorldConfig { cameras, humans: 6, aim: AimSource::Off, ..WorldConfig::default() };
     let min_confidence = config.triangulation.min_confidence;
-    let stay = vec![vec![1, 1, 1]; cameras];
+    let stay = activepose_sim::actions::Actions::resting(Default::default(), cameras);
     let (mut old_metrics, mut new_metrics) =
         (MetricAccumulator::default(), MetricAccumulator::default());
     // (cause, dropped now) -> (joints, sum of their errors, largest error; metres)

@@ -327,15 +327,16 @@ pub fn run_policy(
     let (mut closest, mut reward, mut steps) = (f32::INFINITY, 0.0, 0);
     loop {
         let actions = policy.act(env, &observations);
-        let (step, report) = env.step_with_report(&actions)?;
-        let estimate = scoring.estimate(env.world(), &report, dt)?;
-        let frame = FrameMetrics::new(&estimate, &step.target_truth, LostJoints::Exclude)
+        let step = env.step(&actions)?;
+        let report = &step.infos.report;
+        let estimate = scoring.estimate(env.world(), report, dt)?;
+        let frame = FrameMetrics::new(&estimate, &report.target_truth, LostJoints::Exclude)
             .expect("14 joints");
         metrics.push(&frame);
         if let Some(observe) = observe.as_mut() {
             observe(&ObservedStep {
                 world: env.world(),
-                report: &report,
+                report,
                 actions: &actions,
                 rewards: &step.rewards,
                 scored_estimate: &estimate,
@@ -353,9 +354,9 @@ pub fn run_policy(
                 pitch_rad: d.pose.pitch,
             })
             .collect();
-        behaviour.push_step(&cameras, &step.target_truth, step.min_camera_human_distance_m);
-        closest = closest.min(step.min_camera_human_distance_m);
-        reward += step.infos[0].team_reward;
+        behaviour.push_step(&cameras, &report.target_truth, report.min_camera_human_distance_m);
+        closest = closest.min(report.min_camera_human_distance_m);
+        reward += report.team_reward;
         steps += 1;
         if step.terminations[0] || step.truncations[0] {
             break;

@@ -286,29 +286,6 @@ pub fn write_figures(
     Ok(written)
 }
 
-/// `activepose bench ctcr --figure`: one team size's Shapley estimators
-/// ([`activepose_sim::reward_bench::team_report`]) as curves of log10 relative RMSE (%) against log10 time per
-/// step (us), budgets in increasing order.
-pub fn error_against_time(team: &activepose_sim::reward_bench::TeamReport) -> CurvePanel {
-    let mut curves: Vec<Curve> = Vec::new();
-    for m in &team.estimators {
-        let point = (m.us_per_step.log10(), (100.0 * m.relative_rmse).log10());
-        match curves.iter_mut().find(|c| c.name == m.family) {
-            Some(curve) => curve.points.push(point),
-            None => {
-                curves.push(Curve { name: m.family.clone(), points: vec![point], band: Vec::new() })
-            }
-        }
-    }
-    CurvePanel {
-        title: format!("{} cameras ({})", team.cameras, team.reference.method),
-        x_title: "time per step, log10 us".into(),
-        y_title: "relative RMSE, log10 %".into(),
-        curves,
-        y_cap: None,
-    }
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;

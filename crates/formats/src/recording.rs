@@ -446,7 +446,8 @@ mod tests {
         let mut steps = Vec::new();
         for _ in 0..3 {
             let actions = vec![vec![1, 1, 1]; 2];
-            let report = world.step(&actions).unwrap();
+            let checked = world.config().action_space.check_per_camera(&actions, 2).unwrap();
+            let report = world.step(&checked).unwrap();
             let rewards = report.ctcr.clone();
             let estimate = report.target_estimate;
             steps.push(StepRecord::new(&world, &report, &actions, rewards, &estimate, None));

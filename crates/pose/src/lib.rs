@@ -23,7 +23,6 @@
 mod error;
 mod viewset;
 
-pub mod bench;
 pub mod ctcr;
 pub mod estimate;
 pub mod filter;

@@ -19,7 +19,7 @@
 
 mod error;
 
-pub mod bench;
+pub mod actions;
 pub mod body;
 pub mod clip;
 pub mod comms;
@@ -28,7 +28,6 @@ pub mod drone;
 pub mod gait;
 pub mod motion;
 pub mod perception;
-pub mod reward_bench;
 pub mod scene;
 pub mod streams;
 pub mod terrain;

@@ -19,7 +19,7 @@ pub const COMMS: u64 = 6;
 pub const ROLLOUT_ACTIONS: u64 = 7;
 /// The trainer's minibatch shuffling (`activepose_train::trainer`).
 pub const MINIBATCH_SHUFFLE: u64 = 9;
-/// `activepose bench ctcr`'s random moves (`reward_bench::reward_games`).
+/// `activepose bench ctcr`'s random moves (`activepose_bench::estimators::reward_games`).
 pub const REWARD_BENCH_ACTIONS: u64 = 10;
 
 #[cfg(test)]

@@ -10,7 +10,7 @@
 //!
 //! let scene = Arc::new(Scene::builtin("blank").unwrap());
 //! let mut world = World::new(scene, WorldConfig { cameras: 3, humans: 4, ..WorldConfig::default() }, 1).unwrap();
-//! let stay = vec![vec![1, 1, 1]; 3];
+//! let stay = world.config().action_space.check(&[1; 9], 3).unwrap();
 //! let report = world.step(&stay).unwrap();
 //! assert_eq!(report.ctcr.len(), 3);
 //! ```
@@ -30,6 +30,7 @@ use rand_chacha::ChaCha8Rng;
 use serde::{Deserialize, Serialize};
 
 use crate::SimError;
+use crate::actions::Actions;
 use crate::comms::{Comms, CommsConfig, Message};
 use crate::crowd::{Crowd, CrowdConfig, HumanId, Person};
 use crate::drone::{ActionSpace, Drone, DroneConfig, Topology, fixed_formation};
@@ -313,6 +314,20 @@ pub struct StepReport {
     pub box_overshoot_m: Vec<f32>,
 }
 
+impl StepReport {
+    /// The target's joints the team lost this step (of [`JOINT_COUNT`]).
+    pub fn lost_joints(&self) -> usize {
+        self.joint_errors_mm.iter().filter(|e| e.is_none()).count()
+    }
+
+    /// The target's MPJPE over the joints the team reconstructed, mm (`None`: every joint
+    /// lost).
+    pub fn target_mpjpe_mm(&self) -> Option<f32> {
+        let found: Vec<f32> = self.joint_errors_mm.iter().flatten().copied().collect();
+        (!found.is_empty()).then(|| found.iter().sum::<f32>() / found.len() as f32)
+    }
+}
+
 /// The world.
 #[derive(Debug, Clone)]
 pub struct World {
@@ -459,13 +474,23 @@ impl World {
         self.stage_times.as_ref()
     }
 
-    /// Advances the world by one step: each camera applies its action (one index per action
-    /// component, `0..3`), the crowd walks `dt_s`, and the cameras perceive.
+    /// Advances the world by one step: each camera applies its action (checked against the
+    /// world's action space by [`ActionSpace::check`]), the crowd walks `dt_s`, and the
+    /// cameras perceive.
     ///
     /// # Errors
-    /// [`SimError::InvalidField`] for a missing camera action or an out-of-range component.
-    pub fn step(&mut self, actions: &[Vec<usize>]) -> Result<StepReport, SimError> {
-        self.check_actions(actions)?;
+    /// [`SimError::InvalidField`] for actions of another number of cameras or another action
+    /// space, or on internal inconsistencies.
+    pub fn step(&mut self, actions: &Actions) -> Result<StepReport, SimError> {
+        let components = self.config.action_space.nvec().len();
+        if actions.cameras() != self.drones.len() || actions.components() != components {
+            return Err(SimError::invalid_field(
+                "actions",
+                "actions",
+                format!("{} cameras x {} components", actions.cameras(), actions.components()),
+                format!("{} cameras x {components} components", self.drones.len()),
+            ));
+        }
         let mut watch = Stopwatch::start(self.stage_times.is_some());
         let truth_centre =
             (self.config.aim == AimSource::GroundTruth).then(|| self.crowd.target().pose.center());
@@ -491,7 +516,7 @@ impl World {
         let commanded: Vec<Vec3> = self
             .drones
             .iter()
-            .zip(actions)
+            .zip(actions.iter())
             .map(|(d, a)| d.move_of(a, &self.config.drone))
             .collect();
         let positions: Vec<Vec3> = self.drones.iter().map(|d| d.pose.position).collect();
@@ -503,7 +528,7 @@ impl World {
         );
         let mut overshoots = Vec::with_capacity(self.drones.len());
         for (((drone, action), step), aim) in
-            self.drones.iter_mut().zip(actions).zip(executed).zip(aims)
+            self.drones.iter_mut().zip(actions.iter()).zip(executed).zip(aims)
         {
             let overshoot = drone.translate(step, &self.camera_box);
             overshoots.push(overshoot);
@@ -529,37 +554,6 @@ impl World {
         report.box_overshoot_m = overshoots;
         report.aimed_at = aimed_at;
         Ok(report)
-    }
-
-    fn check_actions(&self, actions: &[Vec<usize>]) -> Result<(), SimError> {
-        let nvec = self.config.action_space.nvec();
-        let fail = |field: String, value: String, allowed: String| {
-            SimError::invalid_field("actions", field, value, allowed)
-        };
-        if actions.len() != self.drones.len() {
-            return Err(fail(
-                "actions".into(),
-                actions.len().to_string(),
-                format!("one per camera ({})", self.drones.len()),
-            ));
-        }
-        for (agent, action) in actions.iter().enumerate() {
-            if action.len() != nvec.len() {
-                return Err(fail(
-                    format!("actions[{agent}]"),
-                    format!("{action:?}"),
-                    format!("{} components", nvec.len()),
-                ));
-            }
-            if let Some((k, value)) = action.iter().enumerate().find(|(k, v)| **v >= nvec[*k]) {
-                return Err(fail(
-                    format!("actions[{agent}][{k}]"),
-                    value.to_string(),
-                    format!("0..{}", nvec[k]),
-                ));
-            }
-        }
-        Ok(())
     }
 
     /// Detection, team triangulation and rewards of the current state, without moving

@@ -222,7 +222,7 @@ where
 #[cfg(test)]
 mod tests {
     use super::*;
-    use crate::bench::{reference_coefficients, synthetic_minibatch};
+    use crate::fixtures::{reference_coefficients, synthetic_minibatch};
 
     #[test]
     fn splitting_the_minibatch_over_threads_gives_the_same_step() {
@@ -310,7 +310,7 @@ mod record_tests {
 #[cfg(test)]
 mod non_finite_tests {
     use super::*;
-    use crate::bench::{reference_coefficients, synthetic_minibatch};
+    use crate::fixtures::{reference_coefficients, synthetic_minibatch};
 
     #[test]
     fn a_nan_loss_is_refused_and_leaves_the_network_unchanged() {

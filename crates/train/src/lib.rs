@@ -9,8 +9,8 @@
 //! [`mdn_kernel`] and [`products`]), [`mdn`] (an MDN's prediction), [`learner`] (the network behind a
 //! small interface: act, step, save, load; global-norm clipping), [`adam`] (Adam with its moments kept out of the subnormal range), [`rollout`] (sequences from the vector env), [`gae`], [`trainer`] (the
 //! loop), [`checkpoint`] (atomic save and resume), [`run`] (a run's directory: metrics,
-//! plots, checkpoints), [`policy`] (a checkpoint as a `baselines::Policy`), [`mod@bench`], [`step_timing`] (where a
-//! deployed step's time goes); [`planesweep`] trains PlaneSweepPose's depth networks, the
+//! plots, checkpoints), [`policy`] (a checkpoint as a `baselines::Policy`), [`fixtures`] (a synthetic minibatch, the
+//! tests' and benchmarks' input); [`planesweep`] trains PlaneSweepPose's depth networks, the
 //! learned fixed-camera baseline (feature `planesweep`).
 //!
 //! Features: `reference` builds `model` and `loss`, the network and its losses written a second
@@ -19,10 +19,10 @@
 //! training on burn's autodiff. Without them the crate does not depend on burn.
 
 pub mod adam;
-pub mod bench;
 pub mod burnpack;
 pub mod checkpoint;
 pub mod config;
+pub mod fixtures;
 #[cfg(feature = "reference")]
 mod flex_kernel;
 pub mod gae;
@@ -44,7 +44,6 @@ pub mod rollout;
 pub mod run;
 pub mod seed_curves;
 pub mod shape;
-pub mod step_timing;
 pub mod trainer;
 pub mod wdl_head;
 

@@ -184,11 +184,15 @@ impl Collector {
         shape: NetShape,
         seed: u64,
     ) -> Result<Self, activepose_env::EnvError> {
+        let mask_actions = envs.envs()[0].config().action_masking;
         let mut buffers = envs.buffers();
+        // The masks reach the policy only when the env masks actions.
+        if !mask_actions {
+            buffers.action_masks = None;
+        }
         envs.reset(seed, &mut buffers)?;
         let instances = envs.instances();
         let agents = envs.agents();
-        let mask_actions = envs.envs()[0].config().action_masking;
         let mut sampler = ChaCha8Rng::seed_from_u64(seed);
         sampler.set_stream(activepose_sim::streams::ROLLOUT_ACTIONS);
         Ok(Self {
@@ -274,7 +278,8 @@ impl Collector {
             out.fill(0.0);
             return;
         }
-        for (o, &allowed) in out.iter_mut().zip(&self.buffers.action_masks) {
+        let masks = self.buffers.action_masks.as_deref().expect("masks are asked when masking");
+        for (o, &allowed) in out.iter_mut().zip(masks) {
             *o = if allowed { 0.0 } else { MASKED_LOGIT };
         }
     }

@@ -15,7 +15,7 @@
 
 use std::alloc::System;
 
-use activepose_train::bench::{reference_coefficients, synthetic_minibatch};
+use activepose_train::fixtures::{reference_coefficients, synthetic_minibatch};
 use activepose_train::learner::{AdamSettings, Learner, Network};
 use activepose_train::shape::NetShape;
 use cap::Cap;

@@ -202,7 +202,8 @@ mod tests {
         let (mut seen, mut occluded, mut dropped) = (0, 0, 0);
         for _ in 0..40 {
             let actions = vec![vec![1; 3]; 3];
-            let report = world.step(&actions).unwrap();
+            let checked = world.config().action_space.check_per_camera(&actions, 3).unwrap();
+            let report = world.step(&checked).unwrap();
             let record = StepRecord::new(&world, &report, &actions, vec![], &[], None);
             let people: Vec<Vec<Vec3>> =
                 record.people.iter().map(|p| p.iter().map(|&j| Vec3::from(j)).collect()).collect();

@@ -11,8 +11,13 @@ fn in_topology(cameras: usize, topology: Topology) -> WorldConfig {
     WorldConfig { cameras, topology: Some(topology), ..WorldConfig::default() }
 }
 
-fn stay(cameras: usize) -> Vec<Vec<usize>> {
-    vec![vec![1, 1, 1]; cameras]
+fn stay(cameras: usize) -> Actions {
+    Actions::resting(ActionSpace::Translation, cameras)
+}
+
+/// One translation action per camera, checked.
+fn moves(actions: &[Vec<usize>]) -> Actions {
+    ActionSpace::Translation.check_per_camera(actions, actions.len()).unwrap()
 }
 
 /// Mean MPJPE (lost joints left out) and lost-joint share over `steps` steps.
@@ -55,7 +60,7 @@ fn the_same_seed_gives_the_same_episode_bit_for_bit() {
         for k in 0..40 {
             let actions: Vec<Vec<usize>> =
                 (0..4).map(|i| vec![(k + i) % 3, (k * 7 + i) % 3, (k * 3 + 2 * i) % 3]).collect();
-            push_report_bits(&w.step(&actions).unwrap(), &mut bits);
+            push_report_bits(&w.step(&moves(&actions)).unwrap(), &mut bits);
         }
         bits
     };
@@ -84,7 +89,7 @@ fn cameras_stay_in_the_box_and_keep_the_target_in_view() {
     let b = scene.config.camera_box;
     for k in 0..120 {
         let push_out = vec![vec![2, 2, k % 3]; 3];
-        world.step(&push_out).unwrap();
+        world.step(&moves(&push_out)).unwrap();
         for drone in world.drones() {
             let p = drone.pose.position;
             for axis in 0..3 {
@@ -119,9 +124,12 @@ fn rewards_are_consistent() {
 fn bad_actions_and_configs_are_errors() {
     let mut world = world("blank", 3, 2, 0);
     assert!(matches!(world.step(&stay(2)), Err(SimError::InvalidField { .. })));
-    let bad = vec![vec![1, 1, 1], vec![1, 3, 1], vec![1, 1, 1]];
-    let error = world.step(&bad).unwrap_err().to_string();
-    assert!(error.contains("actions[1][1]") && error.contains("0..3"), "{error}");
+    // Actions of another action space (checked for it) are refused too, naming both shapes.
+    let error = world.step(&Actions::resting(ActionSpace::Full, 3)).unwrap_err().to_string();
+    assert!(
+        error.contains("3 cameras x 5 components") && error.contains("x 3 components"),
+        "{error}"
+    );
     let scene = Arc::new(Scene::builtin("blank").unwrap());
     assert!(
         World::new(scene.clone(), WorldConfig { humans: 8, ..WorldConfig::default() }, 0).is_err()
@@ -141,7 +149,7 @@ fn a_cloned_world_can_try_actions_and_come_back() {
     let mut world = world("blank", 3, 4, 8);
     world.step(&stay(3)).unwrap();
     let mut trial = world.clone();
-    let push = vec![vec![2, 0, 2]; 3];
+    let push = moves(&vec![vec![2, 0, 2]; 3]);
     let tried = trial.step(&push).unwrap();
     // The trial moved the clone's cameras, not the original's.
     assert_ne!(world.drones(), trial.drones());
@@ -226,7 +234,7 @@ fn episode_digest(config: WorldConfig) -> u64 {
     for k in 0..25usize {
         let actions: Vec<Vec<usize>> =
             (0..3).map(|i| vec![(k + i) % 3, (2 * k + i) % 3, (k / 2 + i) % 3]).collect();
-        push_report_bits(&world.step(&actions).unwrap(), &mut words);
+        push_report_bits(&world.step(&moves(&actions)).unwrap(), &mut words);
         words.extend(
             world
                 .crowd()

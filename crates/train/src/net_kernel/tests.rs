@@ -6,7 +6,7 @@ use burn::tensor::{Device, Tensor, TensorData};
 
 use super::dense::DenseParams;
 use super::*;
-use crate::bench::{reference_coefficients, synthetic_minibatch};
+use crate::fixtures::{reference_coefficients, synthetic_minibatch};
 use crate::flex_kernel::{gradient_values, wave};
 use crate::loss::{minibatch_loss, ppo_loss};
 use crate::model::{LstmState, PolicyNet, TargetOutput, WdlRequest};

@@ -90,7 +90,8 @@ pub fn episode_views(
     let mut out = Vec::new();
     for step in 1..=steps {
         let actions = policy.act(&env, &observations);
-        let (result, report) = env.step_with_report(&actions)?;
+        let result = env.step(&actions)?;
+        let report = &result.infos.report;
         if step % every == 0 {
             out.push(StepViews {
                 projections: env

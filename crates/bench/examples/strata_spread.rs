@@ -6,14 +6,14 @@
 //! `k`-subsets `S` of the others (every one of the 2^16 coalitions is valued), averaged over
 //! players and games.
 //!
-//! Run: `cargo run --release -p activepose-sim --example strata_spread [GAMES] [SEED]`
+//! Run: `cargo run --release -p activepose-bench --example strata_spread [GAMES] [SEED]`
 //! (defaults 10 and 100: seeds apart from `bench ctcr`'s 0).
 
 use std::sync::Arc;
 
+use activepose_bench::estimators::{GameSource, reward_games};
 use activepose_pose::ViewSet;
 use activepose_pose::shapley::CoalitionGame;
-use activepose_sim::reward_bench::{GameSource, reward_games};
 use activepose_sim::scene::Scene;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {

@@ -7,86 +7,9 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
-use crate::learner::{AdamSettings, Learner, Network};
-use crate::minibatch::{LossCoefficients, Minibatch, WdlTargets};
-use crate::shape::NetShape;
-use crate::wdl_head::PerHead;
-
-/// The reference's shapes: 3 cameras padded to 8 slots, 7 human slots.
-pub fn reference_shape() -> NetShape {
-    NetShape { observation: 207, state: 165, components: 3, hidden: 128 }
-}
-
-/// A minibatch of random data of the reference's sizes (`sequences x steps` samples).
-pub fn synthetic_minibatch(
-    shape: &NetShape,
-    sequences: usize,
-    steps: usize,
-    seed: u64,
-) -> Minibatch {
-    let mut rng = ChaCha8Rng::seed_from_u64(seed);
-    let n = sequences * steps;
-    let mut uniform = |count: usize, lo: f32, hi: f32| -> Vec<f32> {
-        (0..count).map(|_| rng.random_range(lo..hi)).collect()
-    };
-    let observations = uniform(n * shape.observation, -1.0, 1.0);
-    let states = uniform(n * shape.state, -1.0, 1.0);
-    let old_logits = uniform(n * shape.logits(), -0.2, 0.2);
-    let advantages = uniform(n, -1.5, 1.5);
-    let returns = uniform(n, -1.5, 1.5);
-    let old_values: Vec<f32> = returns.iter().map(|r| r + 0.05).collect();
-    let mut action_one_hot = vec![0.0; n * shape.logits()];
-    let mut old_log_prob = vec![0.0; n];
-    let mut pick = ChaCha8Rng::seed_from_u64(seed + 1);
-    for s in 0..n {
-        for c in 0..shape.components {
-            let a = pick.random_range(0..NetShape::CHOICES);
-            action_one_hot[s * shape.logits() + c * 3 + a] = 1.0;
-            let l = &old_logits[s * shape.logits() + c * 3..s * shape.logits() + c * 3 + 3];
-            let max = l.iter().copied().fold(f32::NEG_INFINITY, f32::max);
-            let z: f32 = l.iter().map(|x| (x - max).exp()).sum();
-            old_log_prob[s] += l[a] - max - z.ln();
-        }
-    }
-    let head = |slots: usize, rng: &mut ChaCha8Rng| WdlTargets {
-        slots,
-        values: (0..n * slots * 2).map(|_| rng.random_range(-1.0..1.0)).collect(),
-        weights: vec![1.0 / (n * slots) as f32; n * slots],
-    };
-    let mut targets_rng = ChaCha8Rng::seed_from_u64(seed + 2);
-    let wdl = PerHead([1, 2, 1, 1, 6].map(|slots| head(slots, &mut targets_rng)));
-    Minibatch {
-        sequences,
-        steps,
-        observations,
-        states,
-        keep: vec![1.0; n],
-        initial_h: vec![0.0; sequences * shape.hidden],
-        initial_c: vec![0.0; sequences * shape.hidden],
-        action_one_hot,
-        logit_mask: vec![0.0; n * shape.logits()],
-        old_logits,
-        old_log_prob,
-        advantages,
-        returns,
-        old_values,
-        weights: vec![1.0 / n as f32; n],
-        wdl,
-    }
-}
-
-/// The reference's loss coefficients (the defaults of docs/paper.md, the KL coefficient at its
-/// start).
-pub fn reference_coefficients() -> LossCoefficients {
-    LossCoefficients {
-        clip: 0.3,
-        kl: 0.2,
-        value: 0.1,
-        value_clip: 1000.0,
-        entropy: 0.0,
-        wdl: PerHead([1.0, 1.0, 1.0, 1.0, 0.1]),
-    }
-}
+use activepose_train::TrainError;
+use activepose_train::fixtures::{reference_coefficients, reference_shape, synthetic_minibatch};
+use activepose_train::learner::{AdamSettings, Learner, Network};
 
 /// Results of [`minibatch_and_inference`].
 #[derive(Debug, Clone, Serialize)]
@@ -116,10 +39,7 @@ fn median(mut v: Vec<f64>) -> f64 {
 ///
 /// # Errors
 /// A non-finite loss (a bug: the data are well scaled).
-pub fn minibatch_and_inference(
-    steps: usize,
-    threads: usize,
-) -> Result<NetworkTimings, crate::TrainError> {
+pub fn minibatch_and_inference(steps: usize, threads: usize) -> Result<NetworkTimings, TrainError> {
     let shape = reference_shape();
     let mut learner = Learner::new(shape, 0, AdamSettings::default());
     let batch = synthetic_minibatch(&shape, 14, 25, 1);
@@ -174,14 +94,13 @@ pub struct EndToEnd {
 ///
 /// # Errors
 /// Env or training errors.
-pub fn end_to_end(iterations: u64, threads: usize) -> Result<EndToEnd, crate::TrainError> {
-    let mut config = crate::config::TrainConfig { threads, ..Default::default() };
+pub fn end_to_end(iterations: u64, threads: usize) -> Result<EndToEnd, TrainError> {
+    let mut config = activepose_train::config::TrainConfig { threads, ..Default::default() };
     config.env.world.placement = activepose_sim::world::Placement::Random;
     let scene = std::sync::Arc::new(
-        activepose_sim::scene::Scene::builtin("blank")
-            .map_err(|e| crate::TrainError::Env(e.into()))?,
+        activepose_sim::scene::Scene::builtin("blank").map_err(|e| TrainError::Env(e.into()))?,
     );
-    let mut trainer = crate::trainer::Trainer::new(config.clone(), scene)?;
+    let mut trainer = activepose_train::trainer::Trainer::new(config.clone(), scene)?;
     trainer.iterate()?;
     let start = Instant::now();
     for _ in 0..iterations {
@@ -218,10 +137,13 @@ pub fn trained_against_fresh(
     checkpoint: &std::path::Path,
     steps: usize,
     threads: usize,
-) -> Result<TrainedAgainstFresh, crate::TrainError> {
-    let dir = crate::checkpoint::locate(checkpoint)?;
-    let read =
-        |name: &str| std::fs::read(dir.join(name)).map_err(crate::checkpoint::io(&dir.join(name)));
+) -> Result<TrainedAgainstFresh, TrainError> {
+    let dir = activepose_train::checkpoint::locate(checkpoint)?;
+    let read = |name: &str| {
+        let path = dir.join(name);
+        std::fs::read(&path)
+            .map_err(|source| TrainError::Io { path: path.display().to_string(), source })
+    };
     let (model, optimizer) = (read("model.bpk")?, read("optimizer.bin")?);
     let shape = reference_shape();
     let adam = AdamSettings::default();

@@ -1,6 +1,6 @@
 //! Benchmarks of the per-step core: triangulation and CTCR.
 //!
-//! Run with `cargo bench -p activepose-pose --bench core`. Each benchmark checks its result
+//! Run with `cargo bench -p activepose-bench --bench core`. Each benchmark checks its result
 //! before timing it. `activepose bench core --json` reports the same quantities as numbers.
 
 use activepose_pose::ctcr::{TriangulationGame, ctcr};

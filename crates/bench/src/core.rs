@@ -7,13 +7,13 @@ use std::time::{Duration, Instant};
 
 use serde::Serialize;
 
-use crate::PoseError;
-use crate::ctcr::{TriangulationGame, ctcr};
-use crate::planesweep::{SweepConfig, SweepNet, plane_sweep, plane_sweep_with};
-use crate::reward::RewardConfig;
-use crate::shapley::{SamplingConfig, ShapleyMethod};
-use crate::synthetic::{SyntheticNoise, SyntheticScene, ring_scene};
-use crate::triangulation::{DltSolver, TriangulationConfig, triangulate};
+use activepose_pose::PoseError;
+use activepose_pose::ctcr::{TriangulationGame, ctcr};
+use activepose_pose::planesweep::{SweepConfig, SweepNet, plane_sweep, plane_sweep_with};
+use activepose_pose::reward::RewardConfig;
+use activepose_pose::shapley::{SamplingConfig, ShapleyMethod};
+use activepose_pose::synthetic::{SyntheticNoise, SyntheticScene, ring_scene};
+use activepose_pose::triangulation::{DltSolver, TriangulationConfig, triangulate};
 
 /// Median time of one call of `f`, microseconds: one warm-up call, then batches sized to
 /// about a tenth of `min_time`, for at least `min_time` and at least five batches.
@@ -82,7 +82,7 @@ pub struct CoreReport {
     pub triangulate_14j_5views_us: f64,
     /// RANSAC DLT of 14 joints from 5 views.
     pub triangulate_14j_5views_ransac_us: f64,
-    /// The plane sweep of 14 joints from 5 views ([`crate::planesweep`], default settings).
+    /// The plane sweep of 14 joints from 5 views ([`activepose_pose::planesweep`], default settings).
     pub plane_sweep_14j_5views_us: f64,
     /// The same sweep with PlaneSweepPose's depth networks ([`SweepNet::with_shape`]: 16
     /// channels, 3 layers, kernel 5, the trained model's shape; the time does not depend on

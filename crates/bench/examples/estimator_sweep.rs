@@ -1,18 +1,18 @@
 //! Scores a chosen list of Shapley estimators against the exact CTCR on the world's reward
-//! games (`sim::reward_bench`), one team size at a time: the quick loop behind
+//! games (`bench::estimators`), one team size at a time: the quick loop behind
 //! `activepose bench ctcr` for trying estimators.
 //!
-//! Run: `cargo run --release -p activepose-sim --example estimator_sweep CAMERAS [GAMES] [SEED]
+//! Run: `cargo run --release -p activepose-bench --example estimator_sweep CAMERAS [GAMES] [SEED]
 //! [FILTER]` (defaults 50 games, seed 0: `bench ctcr`'s games; FILTER, or `!FILTER`, keeps the
 //! estimators whose name holds it, or does not).
 
 use std::sync::Arc;
 
-use activepose_pose::ctcr::ctcr;
-use activepose_pose::shapley::ShapleyMethod;
-use activepose_sim::reward_bench::{
+use activepose_bench::estimators::{
     Estimator, GameSource, hybrid, kernel, measure, reference_ctcr, reward_games, stratified,
 };
+use activepose_pose::ctcr::ctcr;
+use activepose_pose::shapley::ShapleyMethod;
 use activepose_sim::scene::Scene;
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
@@ -90,7 +90,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let baseline = stratified(3, 4, true);
     let baseline_us = timed(&mut games, &baseline)?.us_per_step;
     println!("{}: {baseline_us:.1} us per step (CPU time, mean)", baseline.name);
-    if cameras <= activepose_sim::reward_bench::EXACT_REFERENCE_MAX_CAMERAS {
+    if cameras <= activepose_bench::estimators::EXACT_REFERENCE_MAX_CAMERAS {
         estimators.push(exact);
     }
     println!("| estimator | us per step | / baseline | relative RMSE |");

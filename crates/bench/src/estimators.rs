@@ -15,6 +15,7 @@
 use std::sync::Arc;
 use std::time::Instant;
 
+use activepose_output::plot::{Curve, CurvePanel};
 use activepose_pose::ctcr::{TriangulationGame, ctcr};
 use activepose_pose::shapley::kernel::KernelConfig;
 use activepose_pose::shapley::stratified::StratifiedConfig;
@@ -23,10 +24,10 @@ use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
-use crate::SimError;
-use crate::scene::Scene;
-use crate::streams;
-use crate::world::{World, WorldConfig};
+use activepose_sim::SimError;
+use activepose_sim::scene::Scene;
+use activepose_sim::streams;
+use activepose_sim::world::{World, WorldConfig};
 
 /// Largest team whose reference is the exact value (`2^24` coalitions per joint take seconds).
 pub const EXACT_REFERENCE_MAX_CAMERAS: usize = 24;
@@ -89,9 +90,13 @@ pub fn reward_games(
             episode += 1;
             world.reset(source.seed + episode)?;
         }
-        let actions: Vec<Vec<usize>> = (0..source.cameras)
-            .map(|_| (0..3).map(|_| actions_rng.random_range(0..3)).collect())
-            .collect();
+        let choices: Vec<usize> =
+            (0..source.cameras * 3).map(|_| actions_rng.random_range(0..3)).collect();
+        let actions = world
+            .config()
+            .action_space
+            .check(&choices, source.cameras)
+            .map_err(|e| SimError::invalid_field("reward games", "actions", e, "in range"))?;
         world.step(&actions)?;
         if world.steps() % source.stride == 0
             && let Some(game) = world.reward_game()
@@ -390,6 +395,29 @@ pub fn team_report(
         },
         estimators,
     })
+}
+
+/// `activepose bench ctcr --figure`: one team size's Shapley estimators
+/// ([`team_report`]) as curves of log10 relative RMSE (%) against log10 time per
+/// step (us), budgets in increasing order.
+pub fn error_against_time(team: &TeamReport) -> CurvePanel {
+    let mut curves: Vec<Curve> = Vec::new();
+    for m in &team.estimators {
+        let point = (m.us_per_step.log10(), (100.0 * m.relative_rmse).log10());
+        match curves.iter_mut().find(|c| c.name == m.family) {
+            Some(curve) => curve.points.push(point),
+            None => {
+                curves.push(Curve { name: m.family.clone(), points: vec![point], band: Vec::new() })
+            }
+        }
+    }
+    CurvePanel {
+        title: format!("{} cameras ({})", team.cameras, team.reference.method),
+        x_title: "time per step, log10 us".into(),
+        y_title: "relative RMSE, log10 %".into(),
+        curves,
+        y_cap: None,
+    }
 }
 
 #[cfg(test)]

@@ -16,8 +16,8 @@ use activepose_env::CrowdPoseEnv;
 use activepose_sim::scene::Scene;
 use serde::Serialize;
 
-use crate::TrainError;
-use crate::policy::LearnedPolicy;
+use activepose_train::TrainError;
+use activepose_train::policy::LearnedPolicy;
 
 /// Mean time per step of each stage, milliseconds, over the steps timed.
 #[derive(Debug, Clone, Serialize)]

@@ -5,15 +5,15 @@ use std::collections::BTreeMap;
 use std::sync::Arc;
 use std::time::Duration;
 
-use activepose_pose::bench::median_call_us;
+use crate::core::median_call_us;
 use activepose_pose::shapley::ShapleyMethod;
 use rand::{RngExt, SeedableRng};
 use rand_chacha::ChaCha8Rng;
 use serde::Serialize;
 
-use crate::SimError;
-use crate::scene::Scene;
-use crate::world::{World, WorldConfig};
+use activepose_sim::SimError;
+use activepose_sim::scene::Scene;
+use activepose_sim::world::{World, WorldConfig};
 
 /// Steps per second of a world of `cameras` and `humans` in `scene`, CTCR by `shapley`, under
 /// uniformly random actions, a new episode every 500 steps; measured for at least `min_time`.
@@ -36,8 +36,8 @@ pub fn world_steps_per_s(
             episode += 1;
             world.reset(episode).expect("the crowd fits");
         }
-        let actions: Vec<Vec<usize>> =
-            (0..cameras).map(|_| (0..3).map(|_| rng.random_range(0..3)).collect()).collect();
+        let choices: Vec<usize> = (0..cameras * 3).map(|_| rng.random_range(0..3)).collect();
+        let actions = world.config().action_space.check(&choices, cameras).expect("in range");
         std::hint::black_box(world.step(&actions).expect("valid actions"));
     });
     Ok(1e6 / us)
