@@ -78,11 +78,11 @@ struct Output {
 /// # Errors
 /// Bad input or flags ([`InputError`]) and output failures.
 pub fn run(args: &Args) -> anyhow::Result<()> {
-    let input = multiview::read(&args.views.input)?;
+    let input = multiview::read(args.views.input()?)?;
     let flag_error = |message: String| InputError { location: "flags".into(), message };
     let Some(truth) = input.ground_truth.as_deref() else {
         return Err(InputError {
-            location: args.views.input.display().to_string(),
+            location: args.views.input()?.display().to_string(),
             message:
                 "`ctcr` needs \"ground_truth\": [[x, y, z], ...] (one point per joint, metres)"
                     .into(),

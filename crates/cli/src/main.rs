@@ -12,6 +12,7 @@ mod flags;
 mod input;
 mod output;
 mod planesweep_command;
+mod rig_triangulate;
 mod simulate_command;
 mod synth_command;
 mod train_command;

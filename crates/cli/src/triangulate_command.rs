@@ -17,6 +17,12 @@ INPUT (JSON): {"cameras": [{"K": 3x3, "R": 3x3, "t": [3]}, ...], "views": [{"key
 [[u, v, conf], ...]}, ...]} with x_cam = R x_world + t in metres, one view per camera, the
 same joints in every view, conf 0 for "not detected".
 
+A REAL RIG instead: --rig calibration.toml (anipose's or FreeMoCap's) --keypoints DIR (one CSV
+per camera, DeepLabCut's or frame,joint,x,y[,score], each file's name ending with its camera's
+name) triangulates every frame as aniposelib 0.8 does (points undistorted with OpenCV's model,
+the homogeneous DLT on normalised coordinates; with --ransac its triangulate_ransac) and writes
+anipose's pose-3d CSV columns ({joint}_x, _y, _z, _error, _ncams, ..., fnum). docs/real-rigs.md.
+
 OUTPUT (JSON): {"joints": [[x, y, z] | null, ...], "reprojection_error_px": [e | null, ...],
 "views_used": [[i, ...], ...]}; null marks a lost joint (fewer than two usable views, or
 degenerate geometry). Full description: docs/cli-formats.md."#;
@@ -29,9 +35,13 @@ pub struct Args {
     /// Reject outlier views with RANSAC over view pairs.
     #[arg(long)]
     pub ransac: bool,
-    /// RANSAC inlier threshold, pixels.
+    /// RANSAC inlier threshold, pixels (of the `--input` file's RANSAC; a rig's is
+    /// aniposelib's, which keeps the cameras' subset of smallest reprojection error).
     #[arg(long, default_value_t = 5.0, requires = "ransac")]
     pub ransac_threshold_px: f32,
+    /// A real rig's recording instead of an `--input` file.
+    #[command(flatten)]
+    pub rig: crate::rig_triangulate::RigArgs,
 }
 
 /// Options of the commands that triangulate a multi-view file (`triangulate`, `ctcr`): where
@@ -40,7 +50,7 @@ pub struct Args {
 pub struct MultiviewArgs {
     /// Input JSON file (`-` for standard input).
     #[arg(long)]
-    pub input: PathBuf,
+    pub input: Option<PathBuf>,
     /// Write the result here instead of standard output.
     #[arg(long)]
     pub output: Option<PathBuf>,
@@ -74,6 +84,17 @@ pub enum WeightingArg {
 }
 
 impl MultiviewArgs {
+    /// The `--input` file, which the command needs.
+    ///
+    /// # Errors
+    /// When `--input` was not given.
+    pub fn input(&self) -> Result<&std::path::Path, input::InputError> {
+        self.input.as_deref().ok_or_else(|| input::InputError {
+            location: "--input".into(),
+            message: "missing: give the multi-view JSON file (or, for `triangulate`, --rig and --keypoints)".into(),
+        })
+    }
+
     /// The triangulation settings these flags describe (without RANSAC).
     pub fn config(&self) -> TriangulationConfig {
         let weighting = match self.weighting {
@@ -106,7 +127,17 @@ struct Output {
 /// # Errors
 /// Bad input or flags ([`input::InputError`]) and output failures.
 pub fn run(args: &Args) -> anyhow::Result<()> {
-    let input = activepose_formats::multiview::read(&args.views.input)?;
+    if args.rig.rig.is_some() {
+        if args.views.input.is_some() {
+            return Err(input::InputError {
+                location: "--input".into(),
+                message: "give either --input or --rig with --keypoints, not both".into(),
+            }
+            .into());
+        }
+        return crate::rig_triangulate::run(&args.rig, args.ransac, args.views.output.as_deref());
+    }
+    let input = activepose_formats::multiview::read(args.views.input()?)?;
     let mut config = args.views.config();
     if args.ransac {
         config.ransac = Some(RansacConfig {

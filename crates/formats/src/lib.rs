@@ -9,6 +9,9 @@
 //!   optionally the truth), written by `activepose synth` and read by `triangulate` and
 //!   `ctcr` (docs/cli-formats.md);
 //! - [`camera`]: the camera object both share;
+//! - [`anipose`]: a real rig's calibration as anipose (aniposelib) and FreeMoCap write it,
+//!   `calibration.toml`, and [`keypoints2d`]: each of its cameras' 2D keypoints from
+//!   DeepLabCut's CSV or a plain CSV (docs/real-rigs.md);
 //! - [`sweep_net`]: a trained PlaneSweepPose depth regressor (`activepose-planesweep/1`),
 //!   written by `activepose train-planesweep` and read by `activepose eval`.
 //!
@@ -17,8 +20,10 @@
 
 use std::fmt;
 
+pub mod anipose;
 pub mod camera;
 mod json;
+pub mod keypoints2d;
 pub mod multiview;
 pub mod recording;
 pub mod sweep_net;

@@ -29,6 +29,7 @@ pub mod filter;
 pub mod metrics;
 pub mod planesweep;
 pub mod reward;
+pub mod rig;
 pub mod shapley;
 pub mod skeleton;
 pub mod synthetic;

@@ -1,0 +1,96 @@
+//! `activepose triangulate --rig`: the committed anipose example (examples/rig, made by its
+//! make_example.py with aniposelib 0.8) triangulates to aniposelib's own numbers, and bad rigs
+//! are refused by name.
+
+use std::path::{Path, PathBuf};
+
+use super::{cli, scratch};
+
+fn example(file: &str) -> PathBuf {
+    Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/rig")).join(file)
+}
+
+/// An anipose pose-3d CSV: its header and rows of cells (`NaN` as NaN).
+fn read_csv(text: &str) -> (Vec<String>, Vec<Vec<f64>>) {
+    let mut lines = text.lines();
+    let header = lines.next().unwrap().split(',').map(str::to_owned).collect();
+    let rows = lines
+        .map(|l| {
+            l.split(',').map(|c| if c == "NaN" { f64::NAN } else { c.parse().unwrap() }).collect()
+        })
+        .collect();
+    (header, rows)
+}
+
+/// Our CSV against aniposelib's: the same columns, NaN where it has NaN, each point within
+/// 1e-6 of its distance from the origin, each error within 1e-6 relative or 1e-6 px, the same
+/// camera counts.
+fn assert_matches(ours: &str, reference: &str) {
+    let ((h1, a), (h2, b)) = (read_csv(ours), read_csv(reference));
+    assert_eq!(h1, h2);
+    assert_eq!(a.len(), b.len());
+    let mut compared = 0;
+    for (row_a, row_b) in a.iter().zip(&b) {
+        for (pa, pb) in row_a[..row_a.len() - 1].chunks(5).zip(row_b[..row_b.len() - 1].chunks(5)) {
+            assert_eq!(pa[0].is_nan(), pb[0].is_nan(), "{pa:?} against {pb:?}");
+            assert_eq!(pa[4], pb[4], "cameras used: {pa:?} against {pb:?}");
+            if pb[0].is_nan() {
+                continue;
+            }
+            let norm = pb[..3].iter().map(|v| v * v).sum::<f64>().sqrt();
+            let gap = (0..3).map(|k| (pa[k] - pb[k]).powi(2)).sum::<f64>().sqrt();
+            assert!(gap <= 1e-6 * norm, "{pa:?} against {pb:?}");
+            let tolerance = 1e-6 * pb[3] + 1e-6;
+            assert!((pa[3] - pb[3]).abs() <= tolerance, "error {} against {}", pa[3], pb[3]);
+            compared += 1;
+        }
+    }
+    assert!(compared > 150, "only {compared} points compared");
+}
+
+#[test]
+fn an_anipose_rig_triangulates_to_aniposelibs_points() {
+    let dir = scratch("rig-example");
+    for (flags, reference) in
+        [("", "reference_triangulate.csv"), ("--ransac", "reference_ransac.csv")]
+    {
+        let out = dir.join(format!("ours{}.csv", flags.replace('-', "")));
+        cli(&format!("triangulate {flags}"))
+            .path("--rig", &example("calibration.toml"))
+            .path("--keypoints", &example("keypoints"))
+            .path("--output", &out)
+            .ok();
+        let ours = std::fs::read_to_string(&out).unwrap();
+        assert_matches(&ours, &std::fs::read_to_string(example(reference)).unwrap());
+    }
+}
+
+#[test]
+fn a_rig_with_a_missing_camera_or_other_joints_is_refused_by_name() {
+    let dir = scratch("rig-bad");
+    std::fs::create_dir_all(dir.join("keypoints")).unwrap();
+    for camera in ["A", "B", "C"] {
+        let file = format!("vid-cam{camera}.csv");
+        std::fs::copy(example("keypoints").join(&file), dir.join("keypoints").join(&file)).unwrap();
+    }
+    let triangulate = || {
+        cli("triangulate")
+            .path("--rig", &example("calibration.toml"))
+            .path("--keypoints", &dir.join("keypoints"))
+    };
+    let error = triangulate().refused();
+    assert!(error.contains("no .csv file whose name ends with camera `D`"), "{error}");
+    let other = std::fs::read_to_string(example("keypoints/vid-camD.csv"))
+        .unwrap()
+        .replace("nose", "snout");
+    std::fs::write(dir.join("keypoints/vid-camD.csv"), other).unwrap();
+    let error = triangulate().refused();
+    assert!(error.contains("vid-camD.csv") && error.contains("snout"), "{error}");
+    // Renamed onto one name in every camera, the joints agree again.
+    std::fs::write(dir.join("joints.toml"), "neck = \"neck\"\n").unwrap();
+    let out = triangulate().path("--joints", &dir.join("joints.toml")).ok();
+    let csv = String::from_utf8(out.stdout).unwrap();
+    assert!(csv.starts_with("neck_x,neck_y,neck_z,neck_error,neck_ncams,fnum\n"), "{csv}");
+    let error = cli("triangulate").path("--keypoints", &dir).refused();
+    assert!(error.contains("--rig"), "{error}");
+}
