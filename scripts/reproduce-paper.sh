@@ -7,7 +7,8 @@
 # scripts/table1.py's bootstrap intervals and the learning curves over seeds.
 #
 # It then evaluates, each into results/SECTION/: Figure 4 (figure4), the per-scene tables
-# (scenes), the WDL ablation (wdl_ablation), RANSAC (ransac), the safety and robustness
+# (scenes), the WDL ablation (wdl_ablation), the authors' protocol (authors_protocol: the
+# cameras aimed at the ground truth in training and evaluation), RANSAC (ransac), the safety and robustness
 # table (robustness) and the large-teams comparison of exact and sampled CTCR at 8 cameras
 # (large_teams), and refreshes results/README.md and docs/paper-comparison.md.
 #
@@ -16,7 +17,7 @@
 #   --skip-training: evaluate what is already in results/train/ (runs not there are left out
 #   of the tables, and the tables say which).
 #   --sections LIST: only these evaluations, comma-separated (default: table1, figure4,
-#   scenes, wdl_ablation, ransac, robustness, large_teams).
+#   scenes, wdl_ablation, authors_protocol, ransac, robustness, large_teams).
 #   --tag T: the runs of another env version, trained and read as results/train/NAME[-seedK]-T
 #   (`scripts/run-training.sh --tag T`), and every sweep run in crowd_pose_T (`--tag v6`: the
 #   re-make on crowd_pose_v6). Without it, the untagged runs and crowd_pose_v4, which they were
@@ -27,8 +28,8 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 invocation="scripts/reproduce-paper.sh${*:+ $*}"
-usage="usage: scripts/reproduce-paper.sh [--skip-training] [--sections table1,figure4,scenes,wdl_ablation,ransac,robustness,large_teams] [--tag T]"
-ALL_SECTIONS="table1,figure4,scenes,wdl_ablation,ransac,robustness,large_teams"
+usage="usage: scripts/reproduce-paper.sh [--skip-training] [--sections table1,figure4,scenes,wdl_ablation,authors_protocol,ransac,robustness,large_teams] [--tag T]"
+ALL_SECTIONS="table1,figure4,scenes,wdl_ablation,authors_protocol,ransac,robustness,large_teams"
 skip_training=false sections="$ALL_SECTIONS" tag=""
 while [ $# -gt 0 ]; do
   case "$1" in
@@ -63,6 +64,14 @@ ABLATION=(
   "CTCR + WDL without human prediction|ctcr_wdl_no_human_prediction_2cams|0 1 2"
   "CTCR + WDL (ours)|ctcr_wdl_2cams|0 1 2"
 )
+# The authors' protocol (every camera aimed at the target's true centre, in training and
+# evaluation, as their code does): the pair that decides the WDL claim at 2 cameras, and
+# Table 1's ours at 3 (method name|config|seeds).
+AUTHORS_PROTOCOL=(
+  "CTCR without WDL aimed at the truth|mappo_ctcr_2cams_gt_aim|0 1 2"
+  "CTCR + WDL (ours) aimed at the truth|ctcr_wdl_2cams_gt_aim|0 1 2"
+)
+AUTHORS_PROTOCOL_3CAMS=("$OURS aimed at the truth|ctcr_wdl_3cams_gt_aim|0 1 2")
 RANSAC_RUN=ctcr_wdl_ransac_3cams
 # Large teams: ours at 8 cameras trained on exact CTCR and on the stratified estimator at its
 # 16-camera budget (legend name|config|training seeds; 300k env steps each).
@@ -111,6 +120,7 @@ if ! $skip_training; then
   done
   for config in "${TEAM_RUNS[@]}"; do train_seed "$config" 0; done
   train_entries "${ABLATION[@]}"
+  train_entries "${AUTHORS_PROTOCOL[@]}" "${AUTHORS_PROTOCOL_3CAMS[@]}"
   train_seed "$RANSAC_RUN" 0
   train_entries "${LARGE_TEAMS[@]}"
   scripts/train-planesweep.sh
@@ -376,6 +386,103 @@ TOML
 else
   echo "# The WDL ablation: no 2-camera run is trained yet (scripts/reproduce-paper.sh trains them)." > "$out/README.md"
 fi
+echo "wrote $out/README.md"
+}
+
+# The authors' protocol: the cameras aimed at the target's true centre of the previous step in
+# training and evaluation, every method alike (the formations too). At 2 cameras the WDL pair
+# in the four scenes, 1..6 people; at 3 cameras Table 1's ours against the formations, Blank.
+section_authors_protocol() {
+out=results/authors_protocol$tag_suffix
+mkdir -p "$out"
+local pair_methods=() pair_dirs=() three_methods=() three_dirs=() missing_runs=() entry seed dir
+for entry in "${AUTHORS_PROTOCOL[@]}" "${AUTHORS_PROTOCOL_3CAMS[@]}"; do
+  for seed in $(entry_seeds "$entry"); do
+    dir="$(run_dir "$(entry_config "$entry")" "$seed")"
+    if ! finished "$dir"; then
+      missing_runs+=("\`${dir#results/train/}\`")
+      continue
+    fi
+    # "<name> seed K": scripts/table1.py pools a method's seeds.
+    local method="{ learned = { name = \"$(entry_name "$entry") seed $seed\", checkpoint = \"$dir/checkpoint\" } }"
+    if [[ "$(entry_config "$entry")" == *_2cams_* ]]; then
+      pair_methods+=("$method") pair_dirs+=("$dir")
+    else
+      three_methods+=("$method") three_dirs+=("$dir")
+    fi
+  done
+done
+local ours_pair="$(entry_name "${AUTHORS_PROTOCOL[1]}")" ours_three="$(entry_name "${AUTHORS_PROTOCOL_3CAMS[0]}")"
+local scenes=(blank school_gym urban_street wilderness)
+if [ ${#pair_methods[@]} -gt 0 ]; then
+  sweep "$out/pair" "# The authors' protocol, 2 cameras (written by scripts/reproduce-paper.sh): every camera aimed at
+# the target's true centre, four scenes, 1..6 people, 10 episodes of 500 steps each from seed 0;
+# policies trained in Blank under the same aiming, acting greedily." \
+    '"rule_based"' "$tuned" "${pair_methods[@]}" <<TOML
+aim = "ground_truth"
+scenes = ["blank", "school_gym", "urban_street", "wilderness"]
+cameras = [2]
+humans = [1, 2, 3, 4, 5, 6]
+$PROTOCOL
+TOML
+  for scene in "${scenes[@]}"; do
+    python3 scripts/table1.py "$out/pair/eval" "$ours_pair" --scene "$scene" > /dev/null
+  done
+  python3 scripts/lost-starts.py "${pair_dirs[@]}" > "$out/pair/lost_starts.md"
+fi
+if [ ${#three_methods[@]} -gt 0 ]; then
+  sweep "$out/three" "# The authors' protocol, 3 cameras (written by scripts/reproduce-paper.sh): every camera aimed at
+# the target's true centre, Blank, 1..6 people, 10 episodes of 500 steps each from seed 0;
+# policies trained under the same aiming, acting greedily." \
+    '"fixed"' '"rule_based"' "$tuned" "${three_methods[@]}" <<TOML
+aim = "ground_truth"
+scenes = ["blank"]
+cameras = [3]
+humans = [1, 2, 3, 4, 5, 6]
+$PROTOCOL
+TOML
+  python3 scripts/table1.py "$out/three/eval" "$ours_three" > /dev/null
+  python3 scripts/lost-starts.py "${three_dirs[@]}" > "$out/three/lost_starts.md"
+fi
+{
+  echo "# The authors' protocol: cameras aimed at the ground truth"
+  echo
+  echo "Made by \`$invocation\`. The authors' code turns every camera to the target's true centre of"
+  echo "the previous step, in training and in evaluation (\`aim = \"ground_truth\"\`), which no deployed"
+  echo "team can do; here every method, the formations included, flies with that aiming, and each learned"
+  echo "policy was trained with it (\`configs/train/*_gt_aim.toml\`). The deployed team's results, where"
+  echo "each camera aims at what the team itself knows, are in \`results/wdl_ablation$tag_suffix\` and"
+  echo "\`results/table1$tag_suffix\`. A learned method's value is the mean over its training seeds; its"
+  echo "interval resamples seeds and evaluation episodes (scripts/table1.py)."
+  if [ ${#missing_runs[@]} -gt 0 ]; then
+    echo
+    echo "Not trained yet, so not in the tables: ${missing_runs[*]}."
+  fi
+  if [ ${#pair_methods[@]} -gt 0 ]; then
+    echo
+    echo "## The WDL pair, 2 cameras"
+    echo
+    echo "\`activepose eval --config $out/pair/eval.toml --out $out/pair/eval\`, then"
+    echo "\`scripts/table1.py $out/pair/eval \"$ours_pair\" --scene SCENE\` for each scene."
+    echo "The starts each run never recovers from: [pair/lost_starts.md](pair/lost_starts.md)."
+    for scene in "${scenes[@]}"; do
+      echo
+      echo "### $scene"
+      echo
+      cat "$out/pair/eval/table1_$scene.md"
+    done
+  fi
+  if [ ${#three_methods[@]} -gt 0 ]; then
+    echo
+    echo "## Table 1's ours against the formations, 3 cameras, Blank"
+    echo
+    echo "\`activepose eval --config $out/three/eval.toml --out $out/three/eval\`, then"
+    echo "\`scripts/table1.py $out/three/eval \"$ours_three\"\`. The starts each run never recovers"
+    echo "from: [three/lost_starts.md](three/lost_starts.md)."
+    echo
+    cat "$out/three/eval/table1.md"
+  fi
+} > "$out/README.md"
 echo "wrote $out/README.md"
 }
 
