@@ -2,7 +2,7 @@
 # The paper's results from trained policies, one command: trains every run of RUNS that is not
 # finished (a finished run is only published again, an interrupted one resumes from its last
 # checkpoint: scripts/run-training.sh), tunes the rule-based formation on the tuning seeds
-# (scripts/tune-rule-based.sh, once), then evaluates Table 1 (results/table1/): every method
+# (scripts/tune-rule-based.sh, once per env version), then evaluates Table 1 (results/table1/): every method
 # on the same evaluation seeds, the learned ones over their training seeds, with
 # scripts/table1.py's bootstrap intervals and the learning curves over seeds.
 #
@@ -149,8 +149,10 @@ finished() { # RUN_DIR -> whether it holds a finished run's final policy
     python3 -c 'import json, sys; sys.exit(0 if json.load(open(sys.argv[1]))["finished"] else 1)' "$1/summary.json"
 }
 
-[ -f results/baselines/tuned_rule_based/choice.toml ] || scripts/tune-rule-based.sh
-tuned="$(python3 -c 'import sys, tomllib; print(tomllib.load(open(sys.argv[1], "rb"))["method"])' results/baselines/tuned_rule_based/choice.toml)"
+# The tuned formation of the env version the sweeps run in (tuned once, on tuning seeds).
+tuned_choice="results/baselines/tuned_rule_based$tag_suffix/choice.toml"
+[ -f "$tuned_choice" ] || scripts/tune-rule-based.sh "${tag_args[@]}"
+tuned="$(python3 -c 'import sys, tomllib; print(tomllib.load(open(sys.argv[1], "rb"))["method"])' "$tuned_choice")"
 
 # Table 1's methods: the scripted ones and every finished learned policy.
 methods=('"fixed"' '"rule_based"' "$tuned")
@@ -200,7 +202,7 @@ fi
   echo "Made by \`$invocation\`: \`activepose eval --config $out/eval.toml --out $out/eval\`,"
   echo "then \`scripts/table1.py $out/eval \"$OURS\"\` and \`activepose curves\` over the runs' metrics."
   echo "Each learned policy is the final checkpoint of its run in \`results/train/\` (700k env steps"
-  echo "unless its README says otherwise); the tuned formation is \`results/baselines/tuned_rule_based/choice.toml\`."
+  echo "unless its README says otherwise); the tuned formation is \`$tuned_choice\`."
   echo
   cat "$out/eval/table1.md"
   echo
@@ -370,6 +372,7 @@ TOML
       echo "Not trained yet, so not in the tables: ${ablation_missing[*]}."
     fi
     echo "A method's value is the mean over its training seeds (the tables' \`seeds\` column); with one seed the intervals are over evaluation episodes only, with more over seeds and episodes (scripts/table1.py)."
+    echo "The tuned formation is \`$tuned_choice\` (tuned on tuning seeds in $env_version)."
     echo "Figure 7 of the ablation: [figure7_scenes.png](eval/figure7_scenes.png)."
     echo "The starts the WDL variants never recover from, and what their cameras saw there: [lost_starts.md](lost_starts.md), on the evaluation seeds, and [lost_starts_1000-1039.md](lost_starts_1000-1039.md), on 40 seeds no evaluation uses (\`scripts/lost-starts.py\`)."
     for scene in "${ablation_scenes[@]}"; do
@@ -453,7 +456,9 @@ fi
   echo "policy was trained with it (\`configs/train/*_gt_aim.toml\`). The deployed team's results, where"
   echo "each camera aims at what the team itself knows, are in \`results/wdl_ablation$tag_suffix\` and"
   echo "\`results/table1$tag_suffix\`. A learned method's value is the mean over its training seeds; its"
-  echo "interval resamples seeds and evaluation episodes (scripts/table1.py)."
+  echo "interval resamples seeds and evaluation episodes (scripts/table1.py). The tuned formation is"
+  echo "\`$tuned_choice\` (its distance and height tuned on tuning seeds in $env_version with the"
+  echo "deployed team's aiming; flown here, like every method, aimed at the truth)."
   if [ ${#missing_runs[@]} -gt 0 ]; then
     echo
     echo "Not trained yet, so not in the tables: ${missing_runs[*]}."

@@ -77,14 +77,16 @@ def main():
             f"| {folder.name} | `{read(folder / 'command.txt')}` | {sweep_seeds(folder / 'config.toml')} | {episodes} | {seconds} | "
             f"[summary.md]({folder.relative_to(RESULTS)}/summary.md) | {figures(folder)} |"
         )
-    choice = RESULTS / "baselines/tuned_rule_based/choice.toml"
-    if choice.exists():
+    for choice in sorted((RESULTS / "baselines").glob("tuned_rule_based*/choice.toml")):
         tuned = tomllib.load(open(choice, "rb"))
+        folder = choice.parent.relative_to(RESULTS)
+        version = "crowd_pose_" + folder.name.rsplit("-", 1)[1] if "-" in folder.name else "crowd_pose_v4"
         lines += [
             "",
-            f"The tuned rule-based formation (`scripts/tune-rule-based.sh`, tuning seeds only): "
+            f"The tuned rule-based formation of {version} (`scripts/tune-rule-based.sh"
+            f"{' --tag ' + folder.name.rsplit('-', 1)[1] if '-' in folder.name else ''}`, tuning seeds only): "
             f"{tuned['radius_m']} m from the target, {tuned['height_m']} m high; the grid is "
-            f"[tuned_rule_based/grid.csv](baselines/tuned_rule_based/grid.csv).",
+            f"[{folder.name}/grid.csv]({folder}/grid.csv).",
         ]
     lines += [
         "",

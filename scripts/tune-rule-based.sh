@@ -6,16 +6,35 @@
 # rate is at least the paper formation's (MPJPE leaves lost joints out, so a formation flown so
 # close that it loses the target most of the time scores well on it alone), as a
 # `rule_based_at` method that evaluation configs include.
-# Usage: [ACTIVEPOSE_BIN=path] scripts/tune-rule-based.sh
+# With `--tag T` the grid runs in crowd_pose_T (the config's env_version replaced; `--tag v6`:
+# tuned in crowd_pose_v6, with its aiming and action masking) into
+# results/baselines/tuned_rule_based-T/; without it, in the config's crowd_pose_v4.
+# Usage: [ACTIVEPOSE_BIN=path] scripts/tune-rule-based.sh [--tag T]
 set -euo pipefail
 cd "$(dirname "$0")/.."
+usage="usage: scripts/tune-rule-based.sh [--tag T]"
+tag=""
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --tag) tag="${2:?$usage}"; shift 2 ;;
+    *) echo "$usage" >&2; exit 2 ;;
+  esac
+done
 source scripts/lib/activepose-bin.sh  # ACTIVEPOSE_BIN, or this checkout's release build
 out=results/baselines/tuned_rule_based
+config=configs/eval/tune_rule_based.toml
+if [ -n "$tag" ]; then
+  [[ "$tag" =~ ^[A-Za-z0-9_]+$ ]] || { echo "--tag: $tag is not a word of letters, digits and _" >&2; exit 2; }
+  out="$out-$tag"
+  mkdir -p "$out"
+  sed "s/^env_version = .*/env_version = \"crowd_pose_$tag\"/" configs/eval/tune_rule_based.toml > "$out/tune_rule_based.toml"
+  config="$out/tune_rule_based.toml"
+fi
 start=$SECONDS
-"$bin" eval --config configs/eval/tune_rule_based.toml --out "$out" --quiet > /dev/null
-python3 - "$out" "$((SECONDS - start))" <<'PY'
+"$bin" eval --config "$config" --out "$out" --quiet > /dev/null
+python3 - "$out" "$((SECONDS - start))" "$config" <<'PY'
 import csv, re, sys
-out, seconds = sys.argv[1], int(sys.argv[2])
+out, seconds, config = sys.argv[1], int(sys.argv[2]), sys.argv[3]
 rows = list(csv.DictReader(open(f"{out}/summary.csv")))
 episodes = list(csv.DictReader(open(f"{out}/episodes.csv")))
 grid = {}
@@ -45,7 +64,7 @@ with open(f"{out}/grid.csv", "w") as f:
     for t in table:
         w.writerow({k: (f"{v:.4f}" if isinstance(v, float) else v) for k, v in t.items()})
 with open(f"{out}/choice.toml", "w") as f:
-    f.write(f"""# Written by scripts/tune-rule-based.sh from grid.csv (configs/eval/tune_rule_based.toml,
+    f.write(f"""# Written by scripts/tune-rule-based.sh from grid.csv ({config},
 # tuning seeds 1000..1009, {seconds} s): of the grid points whose success rate is at least the
 # paper formation's ({paper['success_rate']:.3f}), the one of lowest MPJPE, {best['mpjpe_mm']:.1f} mm (success {best['success_rate']:.3f}).
 radius_m = {best['radius_m']}
