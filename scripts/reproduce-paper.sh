@@ -144,9 +144,25 @@ run_eval() { # CONFIG OUT -> activepose eval, its wall time and machine in OUT/w
   "$bin" eval --config "$1" --out "$2" --quiet > /dev/null
   echo "$((SECONDS - start)) s on $machine" > "$2/wall_time.txt"
 }
-finished() { # RUN_DIR -> whether it holds a finished run's final policy
-  [ -f "$1/checkpoint/model.bpk" ] &&
-    python3 -c 'import json, sys; sys.exit(0 if json.load(open(sys.argv[1]))["finished"] else 1)' "$1/summary.json"
+finished() { # RUN_DIR -> whether it holds a finished run's final policy; a run trained in
+  # another env version than the sweeps run in stops the script (its folder or tag is wrong)
+  [ -f "$1/checkpoint/model.bpk" ] || return 1
+  local code=0
+  python3 - "$1/summary.json" "$env_version" <<'PY' || code=$?
+import json, sys
+summary = json.load(open(sys.argv[1]))
+# Runs made before versions were recorded were made on crowd_pose_v4.
+env = summary.get("env", "crowd_pose_v4")
+if env != sys.argv[2]:
+    print(f"{sys.argv[1]}: trained on {env}, but the sweeps run in {sys.argv[2]}", file=sys.stderr)
+    sys.exit(3)
+sys.exit(0 if summary["finished"] else 1)
+PY
+  case "$code" in
+    0) return 0 ;;
+    1) return 1 ;;
+    *) exit 2 ;;
+  esac
 }
 
 # The tuned formation of the env version the sweeps run in (tuned once, on tuning seeds).
