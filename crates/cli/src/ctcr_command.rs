@@ -24,7 +24,15 @@ OUTPUT (JSON): {"team_reward": r, "shapley": [...], "ctcr": [...], "mpjpe_mm": m
 "lost_joints": k, "method": "exact" | "sampled", "orders": o, "standard_error": [...] | null}.
 r(X) = 1 - mean over joints of GM(error), GM(e) = 2 (e/c)^2 / ((e/c)^2 + 4), a lost joint
 scoring 2, and r = 0 for fewer than two cameras. MPJPE is over the joints all cameras
-reconstruct. Full description: docs/cli-formats.md."#;
+reconstruct. Full description: docs/cli-formats.md.
+
+A REAL RIG instead (no ground truth): --rig calibration.toml --keypoints DIR (as for
+`triangulate`; --unit-mm gives the calibration's unit, 1 for millimetres) scores every frame
+against the whole rig's RANSAC reconstruction (a camera is then paid for agreeing with the
+rest) and gives each camera's held-out reprojection error (its detections against the point
+the other cameras triangulate), which has no such bias: {"cameras": [...], "frames": [{"frame",
+"team_reward", "shapley", "ctcr", "joints"}, ...], "mean_shapley", "mean_ctcr",
+"held_out_reprojection_px": [...]}. docs/real-rigs.md."#;
 
 /// Options of `ctcr` (its help text is [`LONG_ABOUT`]).
 #[derive(Debug, clap::Args)]
@@ -50,6 +58,12 @@ pub struct Args {
     /// Seed of the sampler.
     #[arg(long, default_value_t = 0)]
     pub seed: u64,
+    /// A real rig's recording instead of an `--input` file.
+    #[command(flatten)]
+    pub rig: crate::rig_triangulate::RigArgs,
+    /// The rig calibration's unit of length in millimetres (1: millimetres, 1000: metres).
+    #[arg(long, default_value_t = 1.0, requires = "rig")]
+    pub unit_mm: f64,
 }
 
 /// `--aggregation` values.
@@ -78,8 +92,35 @@ struct Output {
 /// # Errors
 /// Bad input or flags ([`InputError`]) and output failures.
 pub fn run(args: &Args) -> anyhow::Result<()> {
-    let input = multiview::read(args.views.input()?)?;
     let flag_error = |message: String| InputError { location: "flags".into(), message };
+    let aggregation = match args.aggregation {
+        AggregationArg::PerJoint => RewardAggregation::PerJoint,
+        AggregationArg::Mpjpe => RewardAggregation::Mpjpe,
+    };
+    let reward = RewardConfig { gm_scale_mm: args.gm_scale_mm, aggregation };
+    reward.validate().map_err(|e| flag_error(e.to_string()))?;
+    if args.rig.rig.is_some() {
+        if args.views.input.is_some() {
+            return Err(flag_error(
+                "give either --input or --rig with --keypoints, not both".into(),
+            )
+            .into());
+        }
+        if !(args.unit_mm.is_finite() && args.unit_mm > 0.0) {
+            return Err(InputError {
+                location: "--unit-mm".into(),
+                message: format!("{} is not a positive length", args.unit_mm),
+            }
+            .into());
+        }
+        return crate::rig_triangulate::contributions(
+            &args.rig,
+            args.unit_mm,
+            &reward,
+            args.views.output.as_deref(),
+        );
+    }
+    let input = multiview::read(args.views.input()?)?;
     let Some(truth) = input.ground_truth.as_deref() else {
         return Err(InputError {
             location: args.views.input()?.display().to_string(),
@@ -93,12 +134,6 @@ pub fn run(args: &Args) -> anyhow::Result<()> {
         return Err(flag_error("--orders must be at least 1".into()).into());
     }
     let triangulation = args.views.config();
-    let aggregation = match args.aggregation {
-        AggregationArg::PerJoint => RewardAggregation::PerJoint,
-        AggregationArg::Mpjpe => RewardAggregation::Mpjpe,
-    };
-    let reward = RewardConfig { gm_scale_mm: args.gm_scale_mm, aggregation };
-    reward.validate().map_err(|e| flag_error(e.to_string()))?;
     triangulation.validate().map_err(|e| flag_error(e.to_string()))?;
     let views = input.views();
     let mut game = TriangulationGame::new(&views, truth, &triangulation, &reward)?;

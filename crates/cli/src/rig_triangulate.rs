@@ -8,7 +8,10 @@ use std::path::{Path, PathBuf};
 
 use activepose_formats::anipose::read_calibration;
 use activepose_formats::keypoints2d::{Keypoints2d, camera_files};
+use activepose_pose::reward::RewardConfig;
+use activepose_pose::rig::contributions::{frame_contributions, held_out_reprojection};
 use activepose_pose::rig::{RigCamera, RigPoint, triangulate_frames};
+use serde::Serialize;
 
 use crate::input::InputError;
 
@@ -171,4 +174,77 @@ pub fn run(args: &RigArgs, ransac: bool, output: Option<&Path>) -> anyhow::Resul
             Ok(())
         }
     }
+}
+
+/// One frame's scores in `ctcr --rig`'s output.
+#[derive(Debug, Serialize)]
+struct FrameScores {
+    frame: usize,
+    team_reward: f64,
+    shapley: Vec<f64>,
+    ctcr: Vec<f64>,
+    joints: usize,
+}
+
+/// `ctcr --rig`'s output.
+#[derive(Debug, Serialize)]
+struct Contributions {
+    cameras: Vec<String>,
+    reference: &'static str,
+    unit_mm: f64,
+    frames: Vec<FrameScores>,
+    mean_team_reward: Option<f64>,
+    mean_shapley: Vec<Option<f64>>,
+    mean_ctcr: Vec<Option<f64>>,
+    held_out_reprojection_px: Vec<Option<f64>>,
+}
+
+/// Each camera's contribution to the rig's recording (`ctcr --rig`): per frame against the
+/// whole rig's RANSAC reconstruction, the mean over the frames that have one, and each
+/// camera's held-out reprojection error; JSON to `output` (standard output when `None`).
+///
+/// # Errors
+/// As [`load`], a rig of more cameras than are scored exactly, and output failures.
+pub fn contributions(
+    args: &RigArgs,
+    unit_mm: f64,
+    reward: &RewardConfig,
+    output: Option<&Path>,
+) -> anyhow::Result<()> {
+    let (cameras, _, tracks) = load(args)?;
+    let reference = triangulate_frames(&cameras, &tracks, true);
+    let extrinsics: Vec<_> = cameras.iter().map(RigCamera::extrinsics).collect();
+    let mut frames = Vec::new();
+    for (f, reference) in reference.iter().enumerate() {
+        let undistorted: Vec<Vec<Option<[f64; 2]>>> = cameras
+            .iter()
+            .zip(&tracks)
+            .map(|(c, t)| t[f].iter().map(|p| p.map(|p| c.undistort(p))).collect())
+            .collect();
+        let points: Vec<Option<[f64; 3]>> =
+            reference.iter().map(|r| r.as_ref().map(|r| r.point)).collect();
+        if let Some(c) = frame_contributions(&extrinsics, &undistorted, &points, unit_mm, reward)? {
+            frames.push(FrameScores {
+                frame: f,
+                team_reward: c.team_reward,
+                shapley: c.shapley,
+                ctcr: c.ctcr,
+                joints: c.joints,
+            });
+        }
+    }
+    let mean = |value: &dyn Fn(&FrameScores) -> f64| -> Option<f64> {
+        (!frames.is_empty()).then(|| frames.iter().map(value).sum::<f64>() / frames.len() as f64)
+    };
+    let result = Contributions {
+        cameras: cameras.iter().map(|c| c.name.clone()).collect(),
+        reference: "the whole rig's RANSAC reconstruction (aniposelib's triangulate_ransac)",
+        unit_mm,
+        mean_team_reward: mean(&|f| f.team_reward),
+        mean_shapley: (0..cameras.len()).map(|i| mean(&|f| f.shapley[i])).collect(),
+        mean_ctcr: (0..cameras.len()).map(|i| mean(&|f| f.ctcr[i])).collect(),
+        held_out_reprojection_px: held_out_reprojection(&cameras, &tracks),
+        frames,
+    };
+    crate::output::write_json(&result, output)
 }

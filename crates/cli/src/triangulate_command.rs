@@ -91,7 +91,7 @@ impl MultiviewArgs {
     pub fn input(&self) -> Result<&std::path::Path, input::InputError> {
         self.input.as_deref().ok_or_else(|| input::InputError {
             location: "--input".into(),
-            message: "missing: give the multi-view JSON file (or, for `triangulate`, --rig and --keypoints)".into(),
+            message: "missing: give the multi-view JSON file, or --rig with --keypoints".into(),
         })
     }
 

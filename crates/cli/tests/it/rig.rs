@@ -94,3 +94,36 @@ fn a_rig_with_a_missing_camera_or_other_joints_is_refused_by_name() {
     let error = cli("triangulate").path("--keypoints", &dir).refused();
     assert!(error.contains("--rig"), "{error}");
 }
+
+#[test]
+fn ctcr_scores_each_rig_camera_against_the_rigs_own_reconstruction() {
+    let out = cli("ctcr")
+        .path("--rig", &example("calibration.toml"))
+        .path("--keypoints", &example("keypoints"))
+        .json();
+    assert_eq!(out["cameras"], serde_json::json!(["A", "B", "C", "D"]));
+    let frames = out["frames"].as_array().unwrap();
+    assert_eq!(frames.len(), 40, "every frame has a reference joint");
+    for frame in frames {
+        let shapley: Vec<f64> =
+            frame["shapley"].as_array().unwrap().iter().map(|v| v.as_f64().unwrap()).collect();
+        let team = frame["team_reward"].as_f64().unwrap();
+        // Efficiency: the Shapley values add up to the whole rig's reward.
+        assert!((shapley.iter().sum::<f64>() - team).abs() < 1e-9, "{frame}");
+        assert!((frame["ctcr"][0].as_f64().unwrap() - 4.0 * shapley[0]).abs() < 1e-12);
+    }
+    for held in out["held_out_reprojection_px"].as_array().unwrap() {
+        assert!(held.as_f64().is_some_and(|v| v > 0.0 && v < 100.0), "{out}");
+    }
+    // The unit only rescales the errors: the same rig read as metres scores differently.
+    let metres = cli("ctcr --unit-mm 1000")
+        .path("--rig", &example("calibration.toml"))
+        .path("--keypoints", &example("keypoints"))
+        .json();
+    assert_ne!(metres["mean_team_reward"], out["mean_team_reward"]);
+    let error = cli("ctcr --unit-mm 0")
+        .path("--rig", &example("calibration.toml"))
+        .path("--keypoints", &example("keypoints"))
+        .refused();
+    assert!(error.contains("--unit-mm"), "{error}");
+}

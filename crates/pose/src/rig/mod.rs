@@ -16,10 +16,14 @@
 //!   error; [`reprojection_errors`] and [`mean_reprojection_error`] as its
 //!   `reprojection_error`.
 //!
+//! [`contributions`] scores each camera of a recording without a ground truth.
+//!
 //! Everything is `f64` (aniposelib computes in double precision); the simulator's own cameras
 //! (`activepose_geometry::Camera`) are `f32` and distortion-free.
 
 use nalgebra::{Matrix3, Matrix4, SymmetricEigen, Vector3, Vector4};
+
+pub mod contributions;
 
 /// OpenCV's default number of iterations of `undistortPoints`.
 pub const UNDISTORT_ITERATIONS: usize = 5;
