@@ -151,6 +151,14 @@ pub fn rodrigues(r: [f64; 3]) -> Matrix3<f64> {
     Matrix3::identity() * c + k * k.transpose() * (1.0 - c) + cross * s
 }
 
+/// The Rodrigues vector of a rotation matrix (rows of `r`), OpenCV's `Rodrigues` the other
+/// way: the axis times the angle, radians.
+pub fn rodrigues_vector(r: [[f64; 3]; 3]) -> [f64; 3] {
+    let m = Matrix3::from_fn(|i, j| r[i][j]);
+    let v = nalgebra::Rotation3::from_matrix_unchecked(m).scaled_axis();
+    [v.x, v.y, v.z]
+}
+
 /// The homogeneous DLT of one point from its undistorted normalised image coordinates in each
 /// camera (`None`: not seen) and each camera's `[R | t]`: the right singular vector of the
 /// smallest singular value of the stacked rows `x P_3 - P_1`, `y P_3 - P_2`, made inhomogeneous
@@ -415,5 +423,9 @@ mod tests {
         let x = r * Vector3::new(1.0, 0.0, 0.0);
         assert!((x - Vector3::new(0.0, 1.0, 0.0)).norm() < 1e-15);
         assert_eq!(rodrigues([0.0; 3]), Matrix3::identity());
+        let v = [0.3, -1.2, 0.7];
+        let m = rodrigues(v);
+        let back = rodrigues_vector(std::array::from_fn(|i| [m[(i, 0)], m[(i, 1)], m[(i, 2)]]));
+        assert!((0..3).all(|k| (back[k] - v[k]).abs() < 1e-12), "{back:?}");
     }
 }
