@@ -322,6 +322,8 @@ coords,x,y,likelihood,x,y,likelihood
                 .unwrap_err()
                 .contains("`ear`")
         );
+        // DeepLabCut on Windows writes CRLF line ends.
+        assert_eq!(Keypoints2d::parse("w.csv", &DLC.replace('\n', "\r\n")).unwrap(), dlc);
     }
 
     #[test]
