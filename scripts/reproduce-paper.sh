@@ -448,6 +448,7 @@ TOML
     python3 scripts/table1.py "$out/pair/eval" "$ours_pair" --scene "$scene" > /dev/null
   done
   python3 scripts/lost-starts.py "${pair_dirs[@]}" > "$out/pair/lost_starts.md"
+  python3 scripts/lost-starts.py "${pair_dirs[@]}" --seeds 1000-1039 > "$out/pair/lost_starts_1000-1039.md"
 fi
 if [ ${#three_methods[@]} -gt 0 ]; then
   sweep "$out/three" "# The authors' protocol, 3 cameras (written by scripts/reproduce-paper.sh): every camera aimed at
@@ -462,6 +463,7 @@ $PROTOCOL
 TOML
   python3 scripts/table1.py "$out/three/eval" "$ours_three" > /dev/null
   python3 scripts/lost-starts.py "${three_dirs[@]}" > "$out/three/lost_starts.md"
+  python3 scripts/lost-starts.py "${three_dirs[@]}" --seeds 1000-1039 > "$out/three/lost_starts_1000-1039.md"
 fi
 {
   echo "# The authors' protocol: cameras aimed at the ground truth"
@@ -485,7 +487,8 @@ fi
     echo
     echo "\`activepose eval --config $out/pair/eval.toml --out $out/pair/eval\`, then"
     echo "\`scripts/table1.py $out/pair/eval \"$ours_pair\" --scene SCENE\` for each scene."
-    echo "The starts each run never recovers from: [pair/lost_starts.md](pair/lost_starts.md)."
+    echo "The starts each run never recovers from: [pair/lost_starts.md](pair/lost_starts.md), on the evaluation"
+    echo "seeds, and [pair/lost_starts_1000-1039.md](pair/lost_starts_1000-1039.md), on 40 seeds no evaluation uses."
     for scene in "${scenes[@]}"; do
       echo
       echo "### $scene"
@@ -499,7 +502,7 @@ fi
     echo
     echo "\`activepose eval --config $out/three/eval.toml --out $out/three/eval\`, then"
     echo "\`scripts/table1.py $out/three/eval \"$ours_three\"\`. The starts each run never recovers"
-    echo "from: [three/lost_starts.md](three/lost_starts.md)."
+    echo "from: [three/lost_starts.md](three/lost_starts.md) and [three/lost_starts_1000-1039.md](three/lost_starts_1000-1039.md)."
     echo
     cat "$out/three/eval/table1.md"
   fi
