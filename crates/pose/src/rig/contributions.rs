@@ -12,7 +12,7 @@
 
 use crate::PoseError;
 use crate::reward::RewardConfig;
-use crate::rig::{RigCamera, reprojection_errors, triangulate};
+use crate::rig::{RigCamera, triangulate};
 use crate::shapley::shapley_from_values;
 
 /// Most cameras whose subsets are all scored (2^12 subsets a frame).
@@ -101,6 +101,14 @@ pub fn held_out_reprojection(
 ) -> Vec<Option<f64>> {
     let extrinsics: Vec<_> = cameras.iter().map(RigCamera::extrinsics).collect();
     let frames = pixels.first().map_or(0, Vec::len);
+    // Every detection undistorted once, for every camera it is held out from.
+    let undistorted: Vec<Vec<Vec<Option<[f64; 2]>>>> = cameras
+        .iter()
+        .zip(pixels)
+        .map(|(c, track)| {
+            track.iter().map(|f| f.iter().map(|p| p.map(|p| c.undistort(p))).collect()).collect()
+        })
+        .collect();
     (0..cameras.len())
         .map(|held| {
             let mut sum = 0.0;
@@ -109,18 +117,11 @@ pub fn held_out_reprojection(
                 for (j, detection) in frame.iter().enumerate() {
                     let Some(seen) = *detection else { continue };
                     let others: Vec<Option<[f64; 2]>> = (0..cameras.len())
-                        .map(|i| {
-                            if i == held {
-                                None
-                            } else {
-                                pixels[i][f][j].map(|p| cameras[i].undistort(p))
-                            }
-                        })
+                        .map(|i| if i == held { None } else { undistorted[i][f][j] })
                         .collect();
                     let Some(point) = triangulate(&others, &extrinsics) else { continue };
-                    let e = reprojection_errors(&cameras[held..=held], point, &[Some(seen)]);
-                    let [dx, dy] = e[0].expect("detected");
-                    sum += dx.hypot(dy);
+                    let q = cameras[held].project(point);
+                    sum += (seen[0] - q[0]).hypot(seen[1] - q[1]);
                     count += 1;
                 }
             }
