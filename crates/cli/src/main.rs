@@ -11,6 +11,7 @@ mod eval_command;
 mod flags;
 mod input;
 mod output;
+mod place_command;
 mod planesweep_command;
 mod rig_triangulate;
 mod simulate_command;
@@ -46,6 +47,9 @@ enum Command {
     /// Score each camera's contribution (Shapley value and CTCR) to a reconstruction.
     #[command(long_about = ctcr_command::LONG_ABOUT)]
     Ctcr(ctcr_command::Args),
+    /// Find where one more camera would help a real rig most (CTCR over a grid of places).
+    #[command(long_about = place_command::LONG_ABOUT)]
+    Place(place_command::Args),
     Eval(eval_command::Args),
     /// Run scripted cameras in the simulated crowd and report the paper's metrics.
     Simulate(simulate_command::Args),
@@ -66,6 +70,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         Command::Triangulate(args) => triangulate_command::run(&args),
         Command::Ctcr(args) => ctcr_command::run(&args),
+        Command::Place(args) => place_command::run(&args),
         Command::Eval(args) => eval_command::run(&args),
         Command::Simulate(args) => simulate_command::run(&args),
         Command::Synth(args) => synth_command::run(&args),

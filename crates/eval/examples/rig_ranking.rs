@@ -15,62 +15,16 @@
 
 use std::sync::Arc;
 
+use activepose_eval::placement::rig_camera;
+use activepose_eval::spearman;
 use activepose_pose::reward::RewardConfig;
 use activepose_pose::rig::contributions::{frame_contributions, held_out_reprojection};
-use activepose_pose::rig::{Distortion, RigCamera, rodrigues_vector, triangulate_ransac};
+use activepose_pose::rig::{RigCamera, triangulate_ransac};
 use activepose_sim::actions::Actions;
 use activepose_sim::crowd::HumanId;
-use activepose_sim::drone::Drone;
 use activepose_sim::perception::labelled_keypoints;
 use activepose_sim::scene::Scene;
 use activepose_sim::world::{AimSource, Placement, World, WorldConfig};
-
-/// A simulated camera as a rig camera: no distortion, metres.
-fn rig_camera(drone: &Drone, name: String) -> RigCamera {
-    let camera = drone.camera();
-    let k = camera.intrinsics;
-    let r = camera.camera_from_world.rotation;
-    // glam's matrices are column-major: row i, column j is col(j)[i].
-    let rotation =
-        rodrigues_vector(std::array::from_fn(|i| std::array::from_fn(|j| f64::from(r.col(j)[i]))));
-    let t = camera.camera_from_world.translation;
-    RigCamera {
-        name,
-        size_px: [k.width_px, k.height_px],
-        focal_px: [f64::from(k.fx), f64::from(k.fy)],
-        principal_px: [f64::from(k.cx), f64::from(k.cy)],
-        distortion: Distortion::default(),
-        rotation,
-        translation: [f64::from(t.x), f64::from(t.y), f64::from(t.z)],
-    }
-}
-
-/// Spearman's rank correlation (ranks averaged over ties).
-fn spearman(a: &[f64], b: &[f64]) -> f64 {
-    let ranks = |v: &[f64]| -> Vec<f64> {
-        let mut order: Vec<usize> = (0..v.len()).collect();
-        order.sort_by(|&i, &j| v[i].total_cmp(&v[j]));
-        let mut r = vec![0.0; v.len()];
-        let mut i = 0;
-        while i < order.len() {
-            let mut j = i;
-            while j + 1 < order.len() && v[order[j + 1]] == v[order[i]] {
-                j += 1;
-            }
-            for &k in &order[i..=j] {
-                r[k] = (i + j) as f64 / 2.0;
-            }
-            i = j + 1;
-        }
-        r
-    };
-    let (ra, rb) = (ranks(a), ranks(b));
-    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
-    let (ma, mb) = (mean(&ra), mean(&rb));
-    let cov: f64 = ra.iter().zip(&rb).map(|(x, y)| (x - ma) * (y - mb)).sum();
-    let var = |v: &[f64], m: f64| v.iter().map(|x| (x - m).powi(2)).sum::<f64>();
-    cov / (var(&ra, ma) * var(&rb, mb)).sqrt()
-}
 
 fn main() {
     let args: Vec<usize> =
@@ -93,8 +47,12 @@ fn main() {
         let mut world =
             World::new(scene.clone(), config.clone(), rig as u64).expect("a valid world");
         let rest = Actions::resting(config.action_space, cameras);
-        let rig_cameras: Vec<RigCamera> =
-            world.drones().iter().enumerate().map(|(i, d)| rig_camera(d, format!("{i}"))).collect();
+        let rig_cameras: Vec<RigCamera> = world
+            .drones()
+            .iter()
+            .enumerate()
+            .map(|(i, d)| rig_camera(&d.camera(), format!("{i}")))
+            .collect();
         let extrinsics: Vec<_> = rig_cameras.iter().map(RigCamera::extrinsics).collect();
         let mut truth_sum = vec![0.0; cameras];
         let mut free_sum = vec![0.0; cameras];

@@ -24,6 +24,7 @@ pub mod behaviour;
 mod config;
 mod episode;
 pub mod output;
+pub mod placement;
 pub mod plots;
 mod replay;
 mod summary;
@@ -41,8 +42,8 @@ pub use episode::{
 };
 pub use replay::{Rank, best_and_worst, record_episode, recording_name, replay_episode};
 pub use summary::{
-    SummaryRow, console_table, episodes_csv, histograms_csv, mean_std, pooled_behaviour, summarize,
-    summary_csv, summary_markdown,
+    SummaryRow, console_table, episodes_csv, histograms_csv, mean_std, pooled_behaviour, spearman,
+    summarize, summary_csv, summary_markdown,
 };
 
 /// What can go wrong in a sweep.

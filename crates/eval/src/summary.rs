@@ -32,6 +32,38 @@ pub struct SummaryRow {
     pub lost_joint_ratio: (f64, f64),
 }
 
+/// Spearman's rank correlation of two equally long lists (ranks averaged over ties): 1 for
+/// the same order, -1 for the reverse; NaN when either list is constant or shorter than 2.
+///
+/// # Panics
+/// When the lengths differ.
+pub fn spearman(a: &[f64], b: &[f64]) -> f64 {
+    assert_eq!(a.len(), b.len(), "two lists of one length");
+    let ranks = |v: &[f64]| -> Vec<f64> {
+        let mut order: Vec<usize> = (0..v.len()).collect();
+        order.sort_by(|&i, &j| v[i].total_cmp(&v[j]));
+        let mut r = vec![0.0; v.len()];
+        let mut i = 0;
+        while i < order.len() {
+            let mut j = i;
+            while j + 1 < order.len() && v[order[j + 1]] == v[order[i]] {
+                j += 1;
+            }
+            for &k in &order[i..=j] {
+                r[k] = (i + j) as f64 / 2.0;
+            }
+            i = j + 1;
+        }
+        r
+    };
+    let (ra, rb) = (ranks(a), ranks(b));
+    let mean = |v: &[f64]| v.iter().sum::<f64>() / v.len() as f64;
+    let (ma, mb) = (mean(&ra), mean(&rb));
+    let cov: f64 = ra.iter().zip(&rb).map(|(x, y)| (x - ma) * (y - mb)).sum();
+    let var = |v: &[f64], m: f64| v.iter().map(|x| (x - m).powi(2)).sum::<f64>();
+    cov / (var(&ra, ma) * var(&rb, mb)).sqrt()
+}
+
 /// Mean and sample standard deviation of the finite values (NaN, NaN when there are none;
 /// a standard deviation of 0 for one value).
 pub fn mean_std(values: &[f64]) -> (f64, f64) {
@@ -336,4 +368,19 @@ pub fn console_table(summary: &[SummaryRow], config: &EvalConfig) -> String {
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::spearman;
+
+    #[test]
+    fn spearman_reads_orders_and_ties() {
+        assert_eq!(spearman(&[1.0, 2.0, 3.0], &[10.0, 20.0, 30.0]), 1.0);
+        assert_eq!(spearman(&[1.0, 2.0, 3.0], &[3.0, 2.0, 1.0]), -1.0);
+        // Ties share their ranks: [0.5, 0.5, 2] against [0, 1, 2].
+        let tied = spearman(&[5.0, 5.0, 9.0], &[1.0, 2.0, 3.0]);
+        assert!((tied - 0.866_025_403_784_438_6).abs() < 1e-12, "{tied}");
+        assert!(spearman(&[1.0, 1.0], &[1.0, 2.0]).is_nan(), "a constant list has no order");
+    }
 }

@@ -53,6 +53,39 @@ impl Keypoints2d {
         }
     }
 
+    /// The keypoints as DeepLabCut's single-animal CSV, `scorer` named in its first row: what
+    /// [`Keypoints2d::read`] reads back (`NaN` for a joint not detected; numbers written
+    /// exactly, so the round trip loses nothing).
+    pub fn to_deeplabcut_csv(&self, scorer: &str) -> String {
+        use std::fmt::Write as _;
+        let mut out = String::from("scorer");
+        for _ in 0..3 * self.joints.len() {
+            let _ = write!(out, ",{scorer}");
+        }
+        out.push_str("\nbodyparts");
+        for joint in &self.joints {
+            let _ = write!(out, ",{joint},{joint},{joint}");
+        }
+        out.push_str("\ncoords");
+        for _ in &self.joints {
+            out.push_str(",x,y,likelihood");
+        }
+        out.push('\n');
+        for (f, frame) in self.frames.iter().enumerate() {
+            let _ = write!(out, "{f}");
+            for detection in frame {
+                match detection {
+                    Some([x, y, score]) => {
+                        let _ = write!(out, ",{x:?},{y:?},{score:?}");
+                    }
+                    None => out.push_str(",NaN,NaN,NaN"),
+                }
+            }
+            out.push('\n');
+        }
+        out
+    }
+
     /// The same keypoints with joints renamed by `map` (file name to new name); joints the map
     /// does not name are dropped.
     ///
@@ -322,6 +355,13 @@ coords,x,y,likelihood,x,y,likelihood
                 .unwrap_err()
                 .contains("`ear`")
         );
+        // Written back as DeepLabCut's CSV, read again, the same.
+        let written = dlc.to_deeplabcut_csv("DLC_resnet50");
+        assert_eq!(
+            written,
+            DLC.replace("30,40,0.2", "30.0,40.0,0.2").replace("31,41", "31.0,41.0")
+        );
+        assert_eq!(Keypoints2d::parse("c.csv", &written).unwrap(), dlc);
         // DeepLabCut on Windows writes CRLF line ends.
         assert_eq!(Keypoints2d::parse("w.csv", &DLC.replace('\n', "\r\n")).unwrap(), dlc);
     }

@@ -1,7 +1,8 @@
 //! Figures as PNG and SVG in one style (plotters; text in the shipped DejaVu Sans, so that no
 //! system font is needed): panels of series (lines with error bars, densities with bands,
 //! bars), laid out in a grid under one legend, and curves over a continuous axis
-//! ([`CurvePanel`], the training curves). The evaluation's figures (Figures 4 and 7, the
+//! ([`CurvePanel`], the training curves), and maps of values at places seen from above
+//! ([`MapPanel`], where a camera would help most). The evaluation's figures (Figures 4 and 7, the
 //! behaviour histograms) and the trainer's curves are built on it.
 
 use std::ops::Range;
@@ -13,6 +14,9 @@ use plotters::coord::ranged1d::{DefaultFormatting, KeyPointHint};
 use plotters::coord::types::RangedCoordf64;
 use plotters::prelude::*;
 use thiserror::Error;
+
+mod map;
+pub use map::{MapFigure, MapPanel, write_map};
 
 /// A figure that could not be drawn or written.
 #[derive(Debug, Error)]
@@ -384,14 +388,45 @@ pub fn write_figure(dir: &Path, figure: &Figure) -> Result<Vec<PathBuf>, PlotErr
     let width_px = PANEL_PX.0 * figure.columns as u32;
     let (_, legend_rows) = legend_layout(&legend_entries(figure), width_px);
     let size = (width_px, PANEL_PX.1 * rows + legend_rows * LEGEND_ROW_PX + 4);
+    write_png_and_svg(dir, &figure.name, size, figure)
+}
+
+/// Something drawn the same way on any plotters backend.
+trait Drawing {
+    /// Draws onto `root`; `file` names the file in errors.
+    fn draw<DB: DrawingBackend>(
+        &self,
+        root: DrawingArea<DB, Shift>,
+        file: &Path,
+    ) -> Result<(), PlotError>;
+}
+
+impl Drawing for Figure {
+    fn draw<DB: DrawingBackend>(
+        &self,
+        root: DrawingArea<DB, Shift>,
+        file: &Path,
+    ) -> Result<(), PlotError> {
+        draw_figure(root, self, file)
+    }
+}
+
+/// Draws `drawing` at `size` pixels as `<name>.png` and `<name>.svg` in `dir`, each first
+/// under a temporary name, then renamed, so an interrupted run leaves no half-written figure.
+fn write_png_and_svg(
+    dir: &Path,
+    name: &str,
+    size: (u32, u32),
+    drawing: &impl Drawing,
+) -> Result<Vec<PathBuf>, PlotError> {
     let mut written = Vec::new();
     for extension in ["png", "svg"] {
-        let path = dir.join(format!("{}.{extension}", figure.name));
-        let partial = dir.join(format!(".{}.partial.{extension}", figure.name));
+        let path = dir.join(format!("{name}.{extension}"));
+        let partial = dir.join(format!(".{name}.partial.{extension}"));
         let drawn = if extension == "png" {
-            draw_figure(BitMapBackend::new(&partial, size).into_drawing_area(), figure, &path)
+            drawing.draw(BitMapBackend::new(&partial, size).into_drawing_area(), &path)
         } else {
-            draw_figure(SVGBackend::new(&partial, size).into_drawing_area(), figure, &path)
+            drawing.draw(SVGBackend::new(&partial, size).into_drawing_area(), &path)
         };
         let renamed =
             drawn.and_then(|()| std::fs::rename(&partial, &path).map_err(draw_error(&path)));

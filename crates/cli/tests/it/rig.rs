@@ -127,3 +127,65 @@ fn ctcr_scores_each_rig_camera_against_the_rigs_own_reconstruction() {
         .refused();
     assert!(error.contains("--unit-mm"), "{error}");
 }
+
+fn walk_rig(file: &str) -> PathBuf {
+    Path::new(concat!(env!("CARGO_MANIFEST_DIR"), "/../../examples/walk-rig")).join(file)
+}
+
+/// `place` on the committed walk-rig (four cameras, three bunched within 100 degrees and one
+/// across, so the side between 230 and 340 degrees is open), on a small grid.
+fn place() -> super::Cli {
+    cli("place --min-score 0.3 --azimuth-step 90 --radii 3 --heights 2 --draws 1 --frames 8")
+        .path("--rig", &walk_rig("calibration.toml"))
+        .path("--keypoints", &walk_rig("pose-2d"))
+}
+
+#[test]
+fn place_ranks_a_grid_of_candidates_and_draws_them() {
+    let dir = scratch("place");
+    let out = place().path("--out", &dir).ok();
+    let printed = String::from_utf8(out.stdout).unwrap();
+    assert!(printed.contains("8 of 200 frames simulated"), "{printed}");
+    assert!(printed.contains("up from the cameras' image rows"), "{printed}");
+    let csv = std::fs::read_to_string(dir.join("placement.csv")).unwrap();
+    let rows: Vec<Vec<&str>> = csv.lines().skip(1).map(|l| l.split(',').collect()).collect();
+    assert_eq!(rows.len(), 4, "{csv}");
+    assert_eq!(rows[0][0], "1");
+    // The open side wins; CTCRs are ranked.
+    assert_eq!(rows[0][1], "270", "{csv}");
+    let ctcr: Vec<f64> = rows.iter().map(|r| r[10].parse().unwrap()).collect();
+    assert!(ctcr.windows(2).all(|w| w[0] >= w[1]), "{ctcr:?}");
+    let json: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(dir.join("placement.json")).unwrap())
+            .unwrap();
+    assert_eq!(json["report"]["candidates"].as_array().unwrap().len(), 4);
+    assert_eq!(json["report"]["up_source"], "camera_rows");
+    assert_eq!(json["settings"]["like"], "A");
+    let stature = json["report"]["stature_m"].as_f64().unwrap();
+    assert!((1.5..2.0).contains(&stature), "the walker's 1.55-1.95 m: {stature}");
+    for figure in ["placement.png", "placement.svg"] {
+        assert!(std::fs::metadata(dir.join(figure)).unwrap().len() > 1000, "{figure}");
+    }
+    // The same seed, the same files.
+    let again = scratch("place-again");
+    place().path("--out", &again).ok();
+    assert_eq!(std::fs::read_to_string(again.join("placement.csv")).unwrap(), csv);
+}
+
+#[test]
+fn place_refuses_a_rig_without_the_skeletons_joints_or_a_camera_it_lacks() {
+    let dir = scratch("place-bad");
+    // The aniposelib example names six joints, not activepose's fourteen.
+    let error = cli("place")
+        .path("--rig", &example("calibration.toml"))
+        .path("--keypoints", &example("keypoints"))
+        .path("--out", &dir)
+        .refused();
+    assert!(error.contains("left_shoulder") && error.contains("--joints"), "{error}");
+    let error = place().path("--out", &dir).arg("--like").arg("E").refused();
+    assert!(error.contains("no camera `E`") && error.contains("A, B, C, D"), "{error}");
+    let error = place().path("--out", &dir).arg("--unit-mm").arg("1000").refused();
+    assert!(error.contains("--unit-mm"), "a subject 1800 m tall: {error}");
+    let error = cli("place").path("--out", &dir).refused();
+    assert!(error.contains("--rig"), "{error}");
+}

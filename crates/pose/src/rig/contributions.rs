@@ -63,21 +63,16 @@ pub fn frame_contributions(
     let mut values = vec![0.0; 1 << n];
     let mut errors = vec![None; joints.len()];
     for (mask, value) in values.iter_mut().enumerate() {
-        let size = mask.count_ones() as usize;
-        if size < 2 {
-            continue;
-        }
-        for (slot, &j) in errors.iter_mut().zip(&joints) {
-            let views: Vec<Option<[f64; 2]>> = (0..n)
-                .map(|i| if mask & (1 << i) != 0 { undistorted[i][j] } else { None })
-                .collect();
-            let truth = reference[j].expect("scored joints have a reference");
-            *slot = triangulate(&views, extrinsics).map(|p| {
-                let d: f64 = (0..3).map(|k| (p[k] - truth[k]).powi(2)).sum::<f64>().sqrt();
-                d * unit_mm
-            });
-        }
-        *value = reward.team_reward(size, &errors);
+        *value = subset_worth(
+            mask,
+            extrinsics,
+            undistorted,
+            reference,
+            &joints,
+            unit_mm,
+            reward,
+            &mut errors,
+        );
     }
     let shapley = shapley_from_values(n, &values);
     Ok(Some(FrameContributions {
@@ -86,6 +81,46 @@ pub fn frame_contributions(
         shapley,
         joints: joints.len(),
     }))
+}
+
+/// The team reward of the cameras in `mask` (bit `i`: camera `i`) against `reference`, over
+/// the `joints` it holds: each joint triangulated from the subset's views of it
+/// ([`triangulate`] of `undistorted[camera][joint]`), its error against the reference in
+/// millimetres (`unit_mm` per unit of the rig), a joint the subset cannot triangulate lost,
+/// and [`RewardConfig::team_reward`] of those errors (0 for fewer than two cameras).
+/// `errors` is scratch space of `joints.len()` slots, left holding the per-joint errors.
+///
+/// # Panics
+/// When a joint of `joints` has no reference, or the slices' lengths do not match.
+#[allow(clippy::too_many_arguments)]
+pub fn subset_worth(
+    mask: usize,
+    extrinsics: &[[[f64; 4]; 3]],
+    undistorted: &[Vec<Option<[f64; 2]>>],
+    reference: &[Option<[f64; 3]>],
+    joints: &[usize],
+    unit_mm: f64,
+    reward: &RewardConfig,
+    errors: &mut [Option<f64>],
+) -> f64 {
+    let size = mask.count_ones() as usize;
+    if size < 2 {
+        errors.fill(None);
+        return 0.0;
+    }
+    let n = extrinsics.len();
+    let mut views = vec![None; n];
+    for (slot, &j) in errors.iter_mut().zip(joints) {
+        for (i, view) in views.iter_mut().enumerate() {
+            *view = if mask & (1 << i) != 0 { undistorted[i][j] } else { None };
+        }
+        let truth = reference[j].expect("scored joints have a reference");
+        *slot = triangulate(&views, extrinsics).map(|p| {
+            let d: f64 = (0..3).map(|k| (p[k] - truth[k]).powi(2)).sum::<f64>().sqrt();
+            d * unit_mm
+        });
+    }
+    reward.team_reward(size, errors)
 }
 
 /// Each camera's held-out reprojection error over a recording, pixels: for every frame and
