@@ -48,3 +48,46 @@ def test_the_cli_triangulates_anipose_rigs_as_aniposelib_does(tmp_path: Path, se
         # A 2-camera subset's error is tiny (hundredths of a pixel), so relative precision is
         # worse there: 1e-6 relative or 1e-6 px.
         np.testing.assert_allclose(a[..., 3][seen], b[..., 3][seen], rtol=1e-6, atol=1e-6)
+
+
+def test_hdf5_and_numpy_keypoints_convert_to_what_the_cli_reads(tmp_path: Path) -> None:
+    """anipose's pose-2d HDF5 tables (DeepLabCut's, written here with pandas) and NumPy arrays
+    convert, through `python -m activepose.rigs`, to CSVs that triangulate to exactly the points
+    of the committed example's own CSVs."""
+    pd = pytest.importorskip("pandas")
+    pytest.importorskip("tables", reason="pandas.read_hdf needs PyTables")
+    from activepose.rigs import to_csv
+
+    example = ROOT / "examples/rig"
+    h5_dir, npy_dir = tmp_path / "h5", tmp_path / "npy"
+    h5_dir.mkdir()
+    npy_dir.mkdir()
+    joints = None
+    for csv in sorted((example / "keypoints").glob("*.csv")):
+        table = pd.read_csv(csv, header=[0, 1, 2], index_col=0)
+        table.to_hdf(h5_dir / (csv.stem + ".h5"), key="df_with_missing", format="table")
+        joints = list(dict.fromkeys(table.columns.get_level_values(1)))
+        np.save(npy_dir / (csv.stem + ".npy"), table.to_numpy(dtype=float).reshape(len(table), len(joints), 3))
+    outputs = {}
+    for name, src, extra in [("h5", h5_dir, []), ("npy", npy_dir, ["--joints", ",".join(joints)])]:
+        converted = tmp_path / f"{name}-csv"
+        subprocess.run([sys.executable, "-m", "activepose.rigs", str(src), str(converted), *extra], check=True)
+        out = tmp_path / f"{name}.csv"
+        subprocess.run(
+            [BIN, "triangulate", "--rig", str(example / "calibration.toml"), "--keypoints", str(converted), "--output", str(out)],
+            check=True,
+        )
+        outputs[name] = out.read_text()
+    reference = subprocess.run(
+        [BIN, "triangulate", "--rig", str(example / "calibration.toml"), "--keypoints", str(example / "keypoints")],
+        check=True,
+        capture_output=True,
+        text=True,
+    ).stdout
+    assert outputs["h5"] == reference
+    assert outputs["npy"] == reference
+    # An unnamed array's joints are numbered, for a --joints map to rename.
+    unnamed = to_csv(npy_dir, tmp_path / "unnamed")
+    assert unnamed[0].read_text().splitlines()[1].startswith("bodyparts,0,0,0,1,1,1")
+    with pytest.raises(ValueError, match="6 joints, but 2 names"):
+        to_csv(npy_dir, tmp_path / "bad", joints=["a", "b"])

@@ -21,7 +21,7 @@ use std::fmt::Write as _;
 use std::path::PathBuf;
 use std::sync::Arc;
 
-use activepose_eval::placement::rig_camera;
+use activepose_eval::placement::{rig_camera, rig_extrinsics};
 use activepose_formats::anipose::calibration_toml;
 use activepose_formats::keypoints2d::Keypoints2d;
 use activepose_geometry::{Camera, CameraPose, Intrinsics};
@@ -101,23 +101,14 @@ fn main() {
         .collect();
     // The calibration's frame: camera A's, millimetres. `p_rig = 1000 (R_A p + t_A)`.
     let a = rig_camera(&ground[0].0, "A".into());
-    let r_a = DMat3::from_cols_array_2d(&{
-        let e = a.extrinsics();
-        [[e[0][0], e[1][0], e[2][0]], [e[0][1], e[1][1], e[2][1]], [e[0][2], e[1][2], e[2][2]]]
-    });
-    let t_a = DVec3::from(a.translation);
+    let (r_a, t_a) = rig_extrinsics(&a);
     let to_rig = |p: Vec3| (1000.0 * (r_a * p.as_dvec3() + t_a)).to_array();
     let rig: Vec<RigCamera> = ground
         .iter()
         .zip(CAMERAS)
         .map(|((camera, distortion), (name, ..))| {
             let g = rig_camera(camera, name.into());
-            let e = g.extrinsics();
-            let r_i = DMat3::from_cols_array_2d(&[
-                [e[0][0], e[1][0], e[2][0]],
-                [e[0][1], e[1][1], e[2][1]],
-                [e[0][2], e[1][2], e[2][2]],
-            ]);
+            let (r_i, _) = rig_extrinsics(&g);
             let r = r_i * r_a.transpose();
             let t = 1000.0 * (DVec3::from(g.translation) - r * t_a);
             RigCamera {

@@ -255,28 +255,24 @@ pub fn rig_camera(camera: &Camera, name: String) -> RigCamera {
     }
 }
 
+/// A rig camera's `R` and `t` (`x_cam = R x_rig + t`, the rig's units) in glam's types.
+pub fn rig_extrinsics(camera: &RigCamera) -> (DMat3, DVec3) {
+    let e = camera.extrinsics();
+    let r = DMat3::from_cols_array_2d(&std::array::from_fn(|j| std::array::from_fn(|i| e[i][j])));
+    (r, DVec3::new(e[0][3], e[1][3], e[2][3]))
+}
+
 /// A rig camera's centre in its rig's frame.
 fn centre_rig(camera: &RigCamera) -> DVec3 {
-    let e = camera.extrinsics();
-    let r = DMat3::from_cols_array_2d(&[
-        [e[0][0], e[1][0], e[2][0]],
-        [e[0][1], e[1][1], e[2][1]],
-        [e[0][2], e[1][2], e[2][2]],
-    ]);
-    -(r.transpose() * DVec3::new(e[0][3], e[1][3], e[2][3]))
+    let (r, t) = rig_extrinsics(camera);
+    -(r.transpose() * t)
 }
 
 /// A rig camera as the simulator's: its intrinsics (no distortion) at its place in `frame`.
 fn sim_camera(camera: &RigCamera, frame: &GroundFrame) -> Result<Camera, PlacementError> {
     let fail =
         |source| PlacementError::Camera { what: format!("camera `{}`", camera.name), source };
-    let e = camera.extrinsics();
-    let r = DMat3::from_cols_array_2d(&[
-        [e[0][0], e[1][0], e[2][0]],
-        [e[0][1], e[1][1], e[2][1]],
-        [e[0][2], e[1][2], e[2][2]],
-    ]);
-    let t = DVec3::new(e[0][3], e[1][3], e[2][3]);
+    let (r, t) = rig_extrinsics(camera);
     let rotation = r * frame.rig_from_ground();
     let translation = (r * DVec3::from(frame.origin_rig) + t) * frame.metres_per_unit;
     let transform =

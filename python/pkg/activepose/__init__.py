@@ -13,6 +13,8 @@ The Rust environment `crowd_pose_v6` for Python's MARL libraries:
 - `train(config, out)`: the Rust trainer (MAPPO + CTCR + WDL), checkpointed and resumable;
 - `read_recording`: `activepose simulate --record` files as numpy arrays;
 - `activepose.rllib`: Ray RLlib training with a shared policy (needs ray[rllib], torch).
+- `activepose.rigs`: a real rig's 2D keypoints from DeepLabCut's HDF5 (anipose's pose-2d) or
+  NumPy arrays, converted to the CSVs `activepose triangulate/ctcr/place --rig` read.
 
 Errors from Rust are raised as the exceptions below, with the Rust messages.
 """
