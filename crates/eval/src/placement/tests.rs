@@ -25,10 +25,7 @@ fn rig_camera_at(name: &str, azimuth_deg: f64, height: f32) -> RigCamera {
     let intrinsics = Intrinsics::try_new(1000.0, 1000.0, 640.0, 360.0, 1280, 720).unwrap();
     let ground = rig_camera(&Camera::from_pose(intrinsics, &pose), name.into());
     let (q, o) = rig_from_ground();
-    let r_g = DMat3::from_cols_array_2d(&{
-        let e = ground.extrinsics();
-        [[e[0][0], e[1][0], e[2][0]], [e[0][1], e[1][1], e[2][1]], [e[0][2], e[1][2], e[2][2]]]
-    });
+    let (r_g, _) = rig_extrinsics(&ground);
     let r = r_g * q.transpose();
     let t = 1000.0 * (DVec3::from(ground.translation) - r * o);
     let rows = [r.row(0).to_array(), r.row(1).to_array(), r.row(2).to_array()];
@@ -81,15 +78,7 @@ fn the_ground_frame_is_found_from_the_subject_and_the_first_camera() {
     // The subject alone leans its walk's way, a few degrees; a rolled camera is not used.
     let mut rolled = bunched_rig();
     rolled[1].rotation = rodrigues_vector({
-        let r = DMat3::from_rotation_z(1.2)
-            * DMat3::from_cols_array_2d(&{
-                let e = rolled[1].extrinsics();
-                [
-                    [e[0][0], e[1][0], e[2][0]],
-                    [e[0][1], e[1][1], e[2][1]],
-                    [e[0][2], e[1][2], e[2][2]],
-                ]
-            });
+        let r = DMat3::from_rotation_z(1.2) * rig_extrinsics(&rolled[1]).0;
         [r.row(0).to_array(), r.row(1).to_array(), r.row(2).to_array()]
     });
     let leaning = place(&rolled, &walker(6), &config()).unwrap();
