@@ -159,3 +159,61 @@ def train(
         if started:
             ray.shutdown()
     return results
+
+
+class RLlibPolicy:
+    """A camera policy trained by `train` (the shared RLModule of an algorithm checkpoint, as
+    `checkpoint_dir` or `rllib_shared_policy.py --checkpoint` saves it), acting like the
+    package's own policies: `act_dict(env)` on the env's latest observations, so
+    `activepose.run_episode(RLlibPolicy(path), env, seed=s)` scores it on the same episodes
+    as a `LearnedPolicy` or a `ScriptedPolicy`.
+
+    `greedy` takes each component's most likely choice (the distribution's mode, as
+    `LearnedPolicy` does by default); otherwise actions are sampled from torch's generator,
+    seeded by `reset`. The module is a feed-forward MLP (the default PPO module), so `reset`
+    clears no state. `path` is the algorithm checkpoint, or the module's own folder.
+    """
+
+    def __init__(self, path: str | os.PathLike[str], *, greedy: bool = True, name: str | None = None) -> None:
+        from pathlib import Path
+
+        from ray.rllib.core.rl_module.rl_module import RLModule
+
+        root = Path(path)
+        module_dir = root / "learner_group" / "learner" / "rl_module" / SHARED_POLICY
+        if not module_dir.is_dir():
+            module_dir = root
+        if not (module_dir / "module_state.pkl").exists() and not any(module_dir.glob("module_state*")):
+            raise FileNotFoundError(f"{root}: no RLlib checkpoint of the `{SHARED_POLICY}` module (learner_group/learner/rl_module/{SHARED_POLICY})")
+        self._module = RLModule.from_checkpoint(str(module_dir))
+        self._module.eval()
+        self._dist = self._module.get_inference_action_dist_cls()
+        self.greedy = greedy
+        self.name = name or f"rllib:{root.name}"
+
+    def __repr__(self) -> str:
+        return f"RLlibPolicy({self.name!r}, greedy={self.greedy})"
+
+    def reset(self, seed: int = 0) -> None:
+        """Seeds the sampling (torch's global generator) for a new episode."""
+        import torch
+
+        torch.manual_seed(int(seed))
+
+    def act(self, env: Any) -> Any:
+        """Every camera's action now, int64 `(cameras, components)`, from the env's latest
+        observations."""
+        import numpy as np
+        import torch
+
+        observations = getattr(env, "unwrapped", env).last_result.observations
+        with torch.no_grad():
+            batch = {"obs": torch.as_tensor(np.asarray(observations), dtype=torch.float32)}
+            logits = self._module.forward_inference(batch)["action_dist_inputs"]
+            dist = self._dist.from_logits(logits)
+            actions = (dist.to_deterministic() if self.greedy else dist).sample()
+        return actions.numpy().astype(np.int64)
+
+    def act_dict(self, env: Any) -> dict[str, Any]:
+        """`act(env)` keyed by PettingZoo agent name (`camera_0`, ...)."""
+        return {f"camera_{i}": row for i, row in enumerate(self.act(env))}
