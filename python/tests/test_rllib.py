@@ -54,6 +54,10 @@ def test_an_rllib_checkpoint_flies_as_a_policy_on_the_packages_episodes(tmp_path
     actions = policy.act(env)
     assert actions.shape == (3, 3) and actions.dtype == np.int64
     assert all(env.action_space(a).contains(row) for a, row in zip(env.agents, actions))
+    # A relative path loads the same module (RLlib itself takes absolute ones only).
+    import os
+
+    assert (RLlibPolicy(os.path.relpath(checkpoint)).act(env) == actions).all()
     first = activepose.run_episode(policy, env, seed=3)
     again = activepose.run_episode(policy, env, seed=3)
     assert repr(first) == repr(again)  # NaN-safe: the same episode, value for value

@@ -185,7 +185,8 @@ class RLlibPolicy:
             module_dir = root
         if not (module_dir / "module_state.pkl").exists() and not any(module_dir.glob("module_state*")):
             raise FileNotFoundError(f"{root}: no RLlib checkpoint of the `{SHARED_POLICY}` module (learner_group/learner/rl_module/{SHARED_POLICY})")
-        self._module = RLModule.from_checkpoint(str(module_dir))
+        # RLlib reads checkpoints through pyarrow, which takes absolute paths only.
+        self._module = RLModule.from_checkpoint(str(module_dir.resolve()))
         self._module.eval()
         self._dist = self._module.get_inference_action_dist_cls()
         self.greedy = greedy
